@@ -1,0 +1,33 @@
+# Everything a fresh machine needs: Python 3.10+, pip and the package registries.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+PIP := $(VENV)/bin/pip
+OUT ?= out
+# rclpy's ament_index lookups need the prefix that holds share/; the venv is that prefix.
+export AMENT_PREFIX_PATH := $(abspath $(VENV))
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: demo test install lint bench clean
+
+$(VENV)/.deps: requirements.txt
+	python3 -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+	$(PIP) install --quiet -r requirements.txt
+	touch $@
+
+# A real (non-editable) install: `pip install -e .` would skip share/ and the ament marker.
+install: $(VENV)/.deps
+	$(PIP) install --quiet --no-deps --force-reinstall .
+
+demo: install
+	mkdir -p $(OUT)
+	$(VENV)/bin/eha_sim --scenario paper_fig4 --csv $(OUT)/demo.csv --plot $(OUT)/demo.png
+
+test: install
+	$(PY) -m pytest -q test
+
+lint: $(VENV)/.deps
+	$(VENV)/bin/flake8 eha_ros test bench setup.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info $(OUT)

@@ -1,0 +1,27 @@
+"""eha_ros: a real-time electro-hydraulic flight-control actuator emulator.
+
+The physics (this package's modules other than the ROS layers) never imports rclpy.
+"""
+
+from .first_order import FirstOrderModel
+from .model import ActuatorModel, InputError
+from .parameters import EhaParameters, ParameterError, preset, PRESETS
+from .second_order import SecondOrderModel
+from .state import ActuatorState
+
+__all__ = [
+    'ActuatorModel', 'ActuatorState', 'EhaParameters', 'FirstOrderModel', 'InputError',
+    'MODEL_NAMES', 'ParameterError', 'PRESETS', 'SecondOrderModel', 'make_model', 'preset',
+]
+
+__version__ = '0.1.0'
+
+_MODELS = {m.name: m for m in (FirstOrderModel, SecondOrderModel)}
+MODEL_NAMES = tuple(_MODELS)
+
+
+def make_model(name, params=None, dt=1.0e-3):
+    """Return the ``first_order`` or ``second_order`` model with ``params`` and step ``dt``."""
+    if name not in _MODELS:
+        raise ValueError(f'model: must be one of {", ".join(_MODELS)} (got {name!r})')
+    return _MODELS[name](params, dt)

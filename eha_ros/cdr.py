@@ -1,0 +1,338 @@
+"""Exact-length CDR encoders for the messages eha_ros publishes and records.
+
+The payloads are what a ROS 2 (Fast DDS) publisher puts on the wire: the XCDR1
+encapsulation header ``00 01 00 00`` (little endian, no options) followed by the
+plain CDR body, where every primitive is aligned to its own size (8 for 64-bit
+values) counted from the start of the body. Unlike
+``rclpy.serialization.serialize_message``, which can leave up to 8 uninitialised
+padding bytes at the end, these functions return exactly the serialized bytes, so
+strict readers such as ``rosbags`` accept them.
+
+No rclpy import: the module is plain :mod:`struct` with precompiled ``Struct``
+objects, fast enough to record several messages per 1 kHz tick.
+"""
+
+from numbers import Integral, Real
+import struct
+
+__all__ = [
+    'CdrDecodeError',
+    'PARAMETER_NOT_SET',
+    'PARAMETER_BOOL',
+    'PARAMETER_INTEGER',
+    'PARAMETER_DOUBLE',
+    'PARAMETER_STRING',
+    'PARAMETER_BYTE_ARRAY',
+    'PARAMETER_BOOL_ARRAY',
+    'PARAMETER_INTEGER_ARRAY',
+    'PARAMETER_DOUBLE_ARRAY',
+    'PARAMETER_STRING_ARRAY',
+    'decode_bool',
+    'decode_float64',
+    'encode_bool',
+    'encode_diagnostic_array',
+    'encode_float64',
+    'encode_joint_state',
+    'encode_parameter_event',
+    'parameter_type',
+]
+
+# rcl_interfaces/msg/ParameterType constants.
+PARAMETER_NOT_SET = 0
+PARAMETER_BOOL = 1
+PARAMETER_INTEGER = 2
+PARAMETER_DOUBLE = 3
+PARAMETER_STRING = 4
+PARAMETER_BYTE_ARRAY = 5
+PARAMETER_BOOL_ARRAY = 6
+PARAMETER_INTEGER_ARRAY = 7
+PARAMETER_DOUBLE_ARRAY = 8
+PARAMETER_STRING_ARRAY = 9
+
+_HEADER_LE = b'\x00\x01\x00\x00'
+_HEADER_BE = b'\x00\x00\x00\x00'
+_ZEROS = bytes(8)
+
+_U32 = struct.Struct('<I')
+_U8 = struct.Struct('<B')
+_I64 = struct.Struct('<q')
+_BOOL_BODY = struct.Struct('<?')
+_TIME = struct.Struct('<iI')
+_FLOAT64_MESSAGE = struct.Struct('<4sd')
+_BOOL_MESSAGE = struct.Struct('<4s?')
+_FLOAT64_LE = struct.Struct('<d')
+_FLOAT64_BE = struct.Struct('>d')
+
+# Precompiled packers for runs of n float64 / int64 values, built on first use.
+_DOUBLE_RUNS = {}
+_INT64_RUNS = {}
+
+
+class CdrDecodeError(ValueError):
+    """A CDR payload is too short or has an unsupported encapsulation header."""
+
+
+def _double_run(count):
+    packer = _DOUBLE_RUNS.get(count)
+    if packer is None:
+        packer = _DOUBLE_RUNS[count] = struct.Struct('<%dd' % count)
+    return packer
+
+
+def _int64_run(count):
+    packer = _INT64_RUNS.get(count)
+    if packer is None:
+        packer = _INT64_RUNS[count] = struct.Struct('<%dq' % count)
+    return packer
+
+
+def _put_string(body, text):
+    """Append a CDR string (uint32 length including the NUL, bytes, NUL)."""
+    data = text.encode()
+    body += _ZEROS[:-len(body) % 4]
+    body += _U32.pack(len(data) + 1)
+    body += data
+    body += b'\x00'
+
+
+def _put_strings(body, texts):
+    body += _ZEROS[:-len(body) % 4]
+    body += _U32.pack(len(texts))
+    for text in texts:
+        _put_string(body, text)
+
+
+def _put_doubles(body, values):
+    """Append a float64 sequence; the alignment pad only precedes actual elements."""
+    count = len(values)
+    body += _ZEROS[:-len(body) % 4]
+    body += _U32.pack(count)
+    if count:
+        body += _ZEROS[:-len(body) % 8]
+        body += _double_run(count).pack(*values)
+
+
+def _put_int64s(body, values):
+    count = len(values)
+    body += _ZEROS[:-len(body) % 4]
+    body += _U32.pack(count)
+    if count:
+        body += _ZEROS[:-len(body) % 8]
+        body += _int64_run(count).pack(*values)
+
+
+def _put_octets(body, data):
+    body += _ZEROS[:-len(body) % 4]
+    body += _U32.pack(len(data))
+    body += data
+
+
+def _put_header(body, sec, nanosec, frame_id):
+    body += _TIME.pack(sec, nanosec)
+    _put_string(body, frame_id)
+
+
+def encode_float64(value):
+    """Encode ``std_msgs/msg/Float64`` (12 bytes)."""
+    return _FLOAT64_MESSAGE.pack(_HEADER_LE, value)
+
+
+def encode_bool(value):
+    """Encode ``std_msgs/msg/Bool`` (5 bytes)."""
+    return _BOOL_MESSAGE.pack(_HEADER_LE, value)
+
+
+def encode_joint_state(sec, nanosec, frame_id, names, positions, velocities, efforts):
+    """
+    Encode ``sensor_msgs/msg/JointState``.
+
+    :param sec: header stamp seconds (int32).
+    :param nanosec: header stamp nanoseconds (uint32).
+    :param frame_id: header frame id.
+    :param names: joint names (sequence of str).
+    :param positions: joint positions (sequence of float, may be empty).
+    :param velocities: joint velocities (sequence of float, may be empty).
+    :param efforts: joint efforts (sequence of float, may be empty).
+    :returns: the CDR payload, encapsulation header included.
+    """
+    body = bytearray()
+    _put_header(body, sec, nanosec, frame_id)
+    _put_strings(body, names)
+    _put_doubles(body, positions)
+    _put_doubles(body, velocities)
+    _put_doubles(body, efforts)
+    return _HEADER_LE + body
+
+
+def _status_fields(status):
+    if isinstance(status, dict):
+        return (status['level'], status['name'], status.get('message', ''),
+                status.get('hardware_id', ''), status.get('values', ()))
+    return status
+
+
+def encode_diagnostic_array(sec, nanosec, statuses, frame_id=''):
+    """
+    Encode ``diagnostic_msgs/msg/DiagnosticArray``.
+
+    :param sec: header stamp seconds.
+    :param nanosec: header stamp nanoseconds.
+    :param statuses: one entry per ``DiagnosticStatus``, either a tuple
+        ``(level, name, message, hardware_id, values)`` or a dict with those keys
+        (``message``, ``hardware_id`` and ``values`` optional). ``level`` is the byte
+        0 OK, 1 WARN, 2 ERROR, 3 STALE; ``values`` is a sequence of ``(key, value)``
+        string pairs or a dict.
+    :param frame_id: header frame id.
+    :returns: the CDR payload, encapsulation header included.
+    """
+    body = bytearray()
+    _put_header(body, sec, nanosec, frame_id)
+    body += _ZEROS[:-len(body) % 4]
+    body += _U32.pack(len(statuses))
+    for status in statuses:
+        level, name, message, hardware_id, values = _status_fields(status)
+        body += _U8.pack(level)
+        _put_string(body, name)
+        _put_string(body, message)
+        _put_string(body, hardware_id)
+        if isinstance(values, dict):
+            values = values.items()
+        else:
+            values = tuple(values)
+        body += _ZEROS[:-len(body) % 4]
+        body += _U32.pack(len(values))
+        for key, value in values:
+            _put_string(body, key)
+            _put_string(body, value)
+    return _HEADER_LE + body
+
+
+def _is_bool(value):
+    return isinstance(value, bool)
+
+
+def _is_integer(value):
+    return isinstance(value, Integral) and not isinstance(value, bool)
+
+
+def _is_double(value):
+    return isinstance(value, Real) and not isinstance(value, Integral)
+
+
+def _is_string(value):
+    return isinstance(value, str)
+
+
+def _is_byte(value):
+    return isinstance(value, bytes) and len(value) == 1
+
+
+_ARRAY_TYPES = (
+    (_is_byte, PARAMETER_BYTE_ARRAY),
+    (_is_bool, PARAMETER_BOOL_ARRAY),
+    (_is_integer, PARAMETER_INTEGER_ARRAY),
+    (_is_double, PARAMETER_DOUBLE_ARRAY),
+    (_is_string, PARAMETER_STRING_ARRAY),
+)
+
+
+def parameter_type(value):
+    """
+    Infer the ``rcl_interfaces/msg/ParameterType`` of a Python value as rclpy does.
+
+    ``None`` is NOT_SET; bool, int, float and str are the scalars; ``bytes`` or a
+    list of 1-byte ``bytes`` is BYTE_ARRAY; a list or tuple of bool, int, float or str
+    is the matching array type. As in rclpy, an empty list is BYTE_ARRAY.
+
+    :raises TypeError: for any other value.
+    """
+    if value is None:
+        return PARAMETER_NOT_SET
+    if _is_bool(value):
+        return PARAMETER_BOOL
+    if _is_integer(value):
+        return PARAMETER_INTEGER
+    if _is_double(value):
+        return PARAMETER_DOUBLE
+    if _is_string(value):
+        return PARAMETER_STRING
+    if isinstance(value, (bytes, bytearray)):
+        return PARAMETER_BYTE_ARRAY
+    if isinstance(value, (list, tuple)):
+        for is_element, array_type in _ARRAY_TYPES:
+            if all(is_element(element) for element in value):
+                return array_type
+    raise TypeError('no ROS parameter type for %r' % (value,))
+
+
+def _put_parameter_value(body, value):
+    """Append ``rcl_interfaces/msg/ParameterValue``: the inferred type's field is set."""
+    kind = parameter_type(value)
+    body += _U8.pack(kind)
+    body += _BOOL_BODY.pack(kind == PARAMETER_BOOL and value)
+    body += _ZEROS[:-len(body) % 8]
+    body += _I64.pack(value if kind == PARAMETER_INTEGER else 0)
+    body += _FLOAT64_LE.pack(value if kind == PARAMETER_DOUBLE else 0.0)
+    _put_string(body, value if kind == PARAMETER_STRING else '')
+    if kind == PARAMETER_BYTE_ARRAY:
+        _put_octets(body, b''.join(value) if isinstance(value, (list, tuple)) else value)
+    else:
+        _put_octets(body, b'')
+    _put_octets(body, bytes(value) if kind == PARAMETER_BOOL_ARRAY else b'')
+    _put_int64s(body, value if kind == PARAMETER_INTEGER_ARRAY else ())
+    _put_doubles(body, value if kind == PARAMETER_DOUBLE_ARRAY else ())
+    _put_strings(body, value if kind == PARAMETER_STRING_ARRAY else ())
+
+
+def _put_parameters(body, parameters):
+    body += _ZEROS[:-len(body) % 4]
+    body += _U32.pack(len(parameters))
+    for name, value in parameters:
+        _put_string(body, name)
+        _put_parameter_value(body, value)
+
+
+def encode_parameter_event(sec, nanosec, node, new=(), changed=(), deleted=()):
+    """
+    Encode ``rcl_interfaces/msg/ParameterEvent``.
+
+    :param sec: stamp seconds.
+    :param nanosec: stamp nanoseconds.
+    :param node: fully qualified name of the node whose parameters these are.
+    :param new: ``(name, value)`` pairs of new parameters; the type is inferred with
+        :func:`parameter_type`.
+    :param changed: ``(name, value)`` pairs of changed parameters.
+    :param deleted: ``(name, value)`` pairs of deleted parameters (value usually None).
+    :returns: the CDR payload, encapsulation header included.
+    """
+    body = bytearray(_TIME.pack(sec, nanosec))
+    _put_string(body, node)
+    _put_parameters(body, tuple(new))
+    _put_parameters(body, tuple(changed))
+    _put_parameters(body, tuple(deleted))
+    return _HEADER_LE + body
+
+
+def _body_unpacker(data, little_endian, big_endian, type_name):
+    header = bytes(data[:4])
+    if header[:2] == _HEADER_LE[:2]:
+        unpacker = little_endian
+    elif header[:2] == _HEADER_BE[:2]:
+        unpacker = big_endian
+    else:
+        raise CdrDecodeError('%s: unsupported CDR encapsulation %s' % (type_name, header.hex()))
+    if len(data) < 4 + unpacker.size:
+        raise CdrDecodeError('%s: %d bytes is too short' % (type_name, len(data)))
+    return unpacker
+
+
+def decode_float64(data):
+    """Decode a ``std_msgs/msg/Float64`` payload (trailing DDS padding is ignored)."""
+    unpacker = _body_unpacker(data, _FLOAT64_LE, _FLOAT64_BE, 'std_msgs/msg/Float64')
+    return unpacker.unpack_from(data, 4)[0]
+
+
+def decode_bool(data):
+    """Decode a ``std_msgs/msg/Bool`` payload (trailing DDS padding is ignored)."""
+    _body_unpacker(data, _BOOL_BODY, _BOOL_BODY, 'std_msgs/msg/Bool')
+    return data[4] != 0

@@ -1,0 +1,36 @@
+"""Where the package's config files are: the installed share directory, else the source."""
+
+import os
+import sys
+
+__all__ = ['config_dir', 'scenario_path']
+
+
+def config_dir():
+    """Return the ``config`` directory: ament index, then ``sys.prefix/share``, then source."""
+    candidates = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(os.path.join(get_package_share_directory('eha_ros'), 'config'))
+    except Exception:  # not installed in an ament prefix, or no AMENT_PREFIX_PATH
+        pass
+    candidates.append(os.path.join(sys.prefix, 'share', 'eha_ros', 'config'))
+    candidates.append(os.path.join(os.path.dirname(os.path.dirname(__file__)), 'config'))
+    for candidate in candidates:
+        if os.path.isfile(os.path.join(candidate, 'eha.yaml')):
+            return candidate
+    raise FileNotFoundError('eha_ros config directory not found; looked in '
+                            + ', '.join(candidates))
+
+
+def scenario_path(name_or_path):
+    """Return the path of a scenario given as a file path or a name in config/scenarios."""
+    if os.path.isfile(name_or_path):
+        return name_or_path
+    directory = os.path.join(config_dir(), 'scenarios')
+    path = os.path.join(directory, name_or_path + '.yaml')
+    if not os.path.isfile(path):
+        names = sorted(f[:-5] for f in os.listdir(directory) if f.endswith('.yaml'))
+        raise FileNotFoundError(
+            f'scenario {name_or_path!r}: no such file, and not one of {", ".join(names)}')
+    return path

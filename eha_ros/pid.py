@@ -1,0 +1,33 @@
+"""PID position controller with current saturation and conditional-integration anti-windup.
+
+Block 1 of the EHA model: ``Err = Com - theta``,
+``Cor = sat(Kp*Err + I + Kd*dErr/dt, +-CorM)`` [A], ``I' = Ki*Err``.
+"""
+
+__all__ = ['pid_current']
+
+
+def pid_current(error, previous_error, integral, dt, kp, ki, kd, current_max):
+    """Return ``(Cor [A], I after the step [A], saturated: -1, 0 or +1)``.
+
+    ``error`` and ``previous_error`` are Err [rad] now and one step ago, ``integral`` is
+    the integrator state I [A], ``dt`` the step [s]. The integrator is frozen while the
+    output is saturated and the error drives it further into saturation, and is kept
+    within +-CorM, so it never winds up.
+    """
+    unsaturated = kp * error + integral
+    if kd:
+        unsaturated += kd * (error - previous_error) / dt
+    if unsaturated > current_max:
+        current, saturated = current_max, 1
+    elif unsaturated < -current_max:
+        current, saturated = -current_max, -1
+    else:
+        current, saturated = unsaturated, 0
+    if saturated * error <= 0.0:  # not saturated, or the error unwinds the saturation
+        integral += ki * error * dt
+        if integral > current_max:
+            integral = current_max
+        elif integral < -current_max:
+            integral = -current_max
+    return current, integral, saturated

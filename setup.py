@@ -1,0 +1,31 @@
+"""Install eha_ros: the electro-hydraulic actuator emulator."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'eha_ros'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'bench']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
+    ],
+    install_requires=['setuptools', 'numpy', 'PyYAML', 'mcap'],
+    zip_safe=True,
+    maintainer='eha_ros developers',
+    maintainer_email='eha_ros@example.com',
+    description='Real-time electro-hydraulic flight-control actuator emulator for ROS 2',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'eha_sim = eha_ros.sim_cli:main',
+        ],
+    },
+)

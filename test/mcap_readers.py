@@ -1,0 +1,175 @@
+"""Read an MCAP file with three independent readers, for tests of recorded bags.
+
+Each ``read_with_*`` function returns the same shape::
+
+    {'reader': str, 'complete': bool, 'profile': str, 'library': str,
+     'topics': {topic: {'count': int, 'schema': str, 'metadata': {str: str},
+                        'first': dict, 'first_log_time': int, 'last_log_time': int}},
+     'errors': [str]}
+
+where ``first`` is the first message decoded on that topic, as plain dicts, lists,
+numbers and strings (byte and uint8 values as ints), so the readers can be compared
+with each other and with what was written. ``complete`` is False when the file had no
+valid footer and was read by scanning (a writer killed mid-run).
+
+- :func:`read_with_mcap`: the ``mcap`` package, ``make_reader`` with
+  ``mcap_ros2.decoder.DecoderFactory``; falls back to ``NonSeekingReader`` (which stops
+  with ``EndOfFile`` after the last whole record) when there is no footer.
+- :func:`read_with_rosbags`: ``rosbags.highlevel.AnyReader`` on the bare file, types
+  from the schemas in the file, strict CDR size checks; it needs a footer.
+- :func:`read_with_foxglove`: ``test/js/read_mcap.mjs`` under Node (``@mcap/core``
+  indexed reader, or ``McapStreamReader`` without a footer, and
+  ``@foxglove/rosmsg2-serialization``). Needs ``npm ci --prefix test/js``.
+"""
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+import shutil
+import subprocess
+
+from mcap.exceptions import EndOfFile, McapError
+from mcap.reader import make_reader, NonSeekingReader
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.serde import SerdeError
+
+__all__ = [
+    'JS_DIR',
+    'plain',
+    'read_with_all_readers',
+    'read_with_foxglove',
+    'read_with_mcap',
+    'read_with_rosbags',
+]
+
+JS_DIR = Path(__file__).resolve().parent / 'js'
+_JS_READER = JS_DIR / 'read_mcap.mjs'
+
+
+def plain(value):
+    """Turn a decoded message (any of the readers' classes) into dicts, lists and scalars."""
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return value
+    if isinstance(value, (bytes, bytearray)):
+        return value[0] if len(value) == 1 else list(value)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (list, tuple)):
+        return [plain(item) for item in value]
+    if dataclasses.is_dataclass(value):
+        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if f.name != '__msgtype__'}
+    slots = getattr(type(value), '__slots__', None)
+    if slots is not None:
+        return {name: plain(getattr(value, name)) for name in slots}
+    raise TypeError('cannot convert %r' % (value,))
+
+
+def _topic_entry(schema, metadata):
+    return {'count': 0, 'schema': schema, 'metadata': dict(metadata), 'first': None,
+            'first_log_time': None, 'last_log_time': None}
+
+
+def _count(entry, log_time, decoded):
+    entry['count'] += 1
+    if entry['first'] is None:
+        entry['first'] = plain(decoded)
+        entry['first_log_time'] = log_time
+    entry['last_log_time'] = log_time
+
+
+def read_with_mcap(path):
+    """Read every message with the ``mcap`` + ``mcap-ros2-support`` Python packages."""
+    result = {'reader': 'seeking', 'complete': True, 'topics': {}, 'errors': []}
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        try:
+            reader.get_summary()
+        except (McapError, ValueError) as error:
+            result.update(reader='non_seeking', complete=False, summary_error=str(error))
+            stream.seek(0)
+            reader = NonSeekingReader(stream, decoder_factories=[DecoderFactory()])
+        header = reader.get_header()
+        result.update(profile=header.profile, library=header.library)
+        try:
+            for schema, channel, message, decoded in reader.iter_decoded_messages():
+                entry = result['topics'].get(channel.topic)
+                if entry is None:
+                    entry = result['topics'][channel.topic] = _topic_entry(
+                        schema.name, channel.metadata)
+                _count(entry, message.log_time, decoded)
+        except EndOfFile:
+            if result['complete']:
+                raise
+    return result
+
+
+def read_with_rosbags(path):
+    """Read every message with ``rosbags`` (strict CDR); the file needs a footer."""
+    result = {'reader': 'rosbags', 'complete': True, 'topics': {}, 'errors': []}
+    with AnyReader([Path(path)]) as reader:
+        for connection in reader.connections:
+            result['topics'][connection.topic] = _topic_entry(connection.msgtype, {})
+            result['topics'][connection.topic]['qos'] = [
+                str(qos) for qos in connection.ext.offered_qos_profiles]
+        for connection, log_time, raw in reader.messages():
+            try:
+                decoded = reader.deserialize(raw, connection.msgtype)
+            except SerdeError as error:
+                result['errors'].append('%s: %s' % (connection.topic, error))
+                continue
+            _count(result['topics'][connection.topic], log_time, decoded)
+    return result
+
+
+def _exact_bigint(obj):
+    # read_mcap.mjs prints 64-bit integers beyond 2**53 as {"bigint": "digits"}.
+    if len(obj) == 1 and isinstance(obj.get('bigint'), str):
+        return int(obj['bigint'])
+    return obj
+
+
+def read_with_foxglove(path):
+    """Read every message with Foxglove's TypeScript readers under Node."""
+    if not (JS_DIR / 'node_modules' / '@mcap' / 'core').is_dir():
+        raise RuntimeError(
+            'the Node MCAP readers are not installed in %s: run `npm ci --prefix test/js` '
+            '(the Makefile test target does)' % JS_DIR)
+    node = shutil.which('node')
+    if node is None:
+        raise RuntimeError('node (Node.js 20) is not on PATH; the Foxglove reader needs it')
+    completed = subprocess.run(
+        [node, str(_JS_READER), os.fspath(path)], capture_output=True, text=True,
+        timeout=120, check=False)
+    if completed.returncode != 0:
+        raise RuntimeError('%s failed (%d): %s' % (_JS_READER.name, completed.returncode,
+                                                  completed.stderr))
+    output = json.loads(completed.stdout, object_hook=_exact_bigint)
+    result = {
+        'reader': 'foxglove_' + output.get('reader', 'none'),
+        'complete': output.get('complete', False),
+        'profile': output.get('profile'),
+        'library': output.get('library'),
+        'topics': {},
+        'errors': output['errors'],
+    }
+    for topic, info in output['topics'].items():
+        result['topics'][topic] = {
+            'count': info['count'], 'schema': info['schema'], 'metadata': info['metadata'],
+            'first': info['first'], 'first_log_time': info['firstLogTime'],
+            'last_log_time': info['lastLogTime']}
+    return result
+
+
+def read_with_all_readers(path):
+    """Return ``{'mcap': ..., 'rosbags': ..., 'foxglove': ...}`` for one file."""
+    return {
+        'mcap': read_with_mcap(path),
+        'rosbags': read_with_rosbags(path),
+        'foxglove': read_with_foxglove(path),
+    }
