@@ -11,12 +11,12 @@ Borello's four-case friction algorithm each (sub-)step h::
     omega+ = omega + h*(Tact - TFR)/J
     if omega != 0 and omega+ * omega < 0: omega+ = 0   # must stop at the sign change
 
-with ``T12 = Disp*sat(GP*(XS - Disp*omega/GQ), +-PSR)`` (XS the spool's mean over h), then ``theta+ = theta + h*omega+``
-and the end stops. Explicit integration is stable only for ``h < 2*J/Ceq``, so a step
-``dt`` is split into ``substeps`` equal sub-steps no longer than ``max_substep_s``
-(default ``J/Ceq``, half the stability limit, where the speed's Euler factor
-``1 - h*Ceq/J`` stays >= 0 and the response does not ring). The whole chain, PID
-included, runs at the sub-step; command and load are held over the step.
+with ``T12 = Disp*sat(GP*(XS - Disp*omega/GQ), +-PSR)``, XS the spool's mean over h,
+then ``theta+ = theta + h*omega+`` and the end stops. Explicit integration is stable
+only for ``h < 2*J/Ceq``, so a step ``dt`` is split into ``substeps`` equal sub-steps no
+longer than ``max_substep_s`` (default ``J/Ceq``, half the stability limit, where the
+speed's Euler factor ``1 - h*Ceq/J`` stays >= 0 and the response does not ring). The
+whole chain, PID included, runs at the sub-step; command and load are held over the step.
 """
 
 import math

@@ -1,0 +1,78 @@
+"""The vectorised first-order path gives bit-identically the scalar model's numbers."""
+
+from eha_ros import EhaParameters, FirstOrderModel, InputError, preset
+from eha_ros.fleet import FirstOrderFleet
+import numpy as np
+import pytest
+
+FIELDS = ('angle', 'velocity', 'spool_position', 'integral', 'current', 'pressure',
+          'motor_torque', 'friction_torque', 'stuck', 'aiding', 'current_saturated',
+          'spool_on_stop', 'pressure_saturated', 'end_stop')
+
+
+def random_parameter_sets(rng, n):
+    sets = []
+    for i in range(n):
+        static = float(rng.uniform(0.5, 3.0))
+        sets.append(preset(
+            'irreversible' if i % 3 == 0 else 'reversible',
+            kp_a_per_rad=float(rng.uniform(0.01, 0.3)),
+            ki_a_per_rad_s=float(rng.uniform(0.0, 0.1)),
+            kd_a_s_per_rad=float(rng.choice([0.0, 1e-3])),
+            static_friction_nm=static,
+            dynamic_friction_nm=static * float(rng.uniform(0.3, 1.0)),
+            torque_motor_gain_nm_per_a=float(rng.uniform(1.0, 8.0)),
+            supply_pressure_pa=float(rng.uniform(5e6, 30e6))))
+    return sets
+
+
+def assert_fleet_equals_models(fleet, models, step):
+    for name in FIELDS:
+        expected = np.array([getattr(m.state, name) for m in models])
+        actual = getattr(fleet, name)
+        assert np.array_equal(actual, expected.astype(actual.dtype)), (step, name)
+
+
+def test_fleet_with_per_actuator_parameters_equals_scalar_models():
+    rng = np.random.default_rng(2026)
+    sets = random_parameter_sets(rng, 24)
+    fleet = FirstOrderFleet(sets, dt=1e-3)
+    models = [FirstOrderModel(p, 1e-3) for p in sets]
+    # Commands held for 150 steps (steps, reversals, end stops), loads varying every step.
+    commands = np.repeat(rng.uniform(-0.8, 0.8, (8, len(sets))), 150, axis=0)
+    loads = rng.uniform(-45.0, 45.0, commands.shape)
+    seen_stuck = seen_moving = False
+    for k in range(len(commands)):
+        fleet.step(commands[k], loads[k])
+        for i, model in enumerate(models):
+            model.step(float(commands[k, i]), float(loads[k, i]))
+        assert_fleet_equals_models(fleet, models, k)
+        seen_stuck |= bool(fleet.stuck.any())
+        seen_moving |= bool((~fleet.stuck).any())
+    assert seen_stuck and seen_moving
+    assert set(np.unique(fleet.end_stop)) <= {-1, 0, 1}
+
+
+def test_fleet_with_shared_parameters_equals_scalar_models():
+    fleet = FirstOrderFleet(EhaParameters(), n=5, dt=2e-3)
+    models = [FirstOrderModel(EhaParameters(), 2e-3) for _ in range(5)]
+    commands = np.array([0.0, 0.1, -0.3, 0.6, -0.6])
+    for k in range(400):
+        loads = 10.0 * np.sin(k / 20.0 + np.arange(5))
+        fleet.step(commands, loads)
+        for i, model in enumerate(models):
+            model.step(float(commands[i]), float(loads[i]))
+    assert_fleet_equals_models(fleet, models, 400)
+
+
+def test_fleet_rejects_non_finite_inputs_and_bad_sizes():
+    fleet = FirstOrderFleet(EhaParameters(), n=3)
+    fleet.step(0.1, 0.0)
+    before = fleet.angle.copy()
+    with pytest.raises(InputError):
+        fleet.step([0.1, np.nan, 0.1], 0.0)
+    assert np.array_equal(fleet.angle, before)
+    with pytest.raises(ValueError):
+        fleet.step([0.1, 0.2], 0.0)
+    with pytest.raises(ValueError, match='n'):
+        FirstOrderFleet(EhaParameters(), n=0)
