@@ -23,7 +23,11 @@ demo: install
 	mkdir -p $(OUT)
 	$(VENV)/bin/eha_sim --scenario paper_fig4 --csv $(OUT)/demo.csv --plot $(OUT)/demo.png
 
-test: install
+# Foxglove's TypeScript MCAP readers, for the tests that read our files with them.
+test/js/node_modules/.package-lock.json: test/js/package-lock.json
+	npm ci --prefix test/js --no-audit --no-fund
+
+test: install test/js/node_modules/.package-lock.json
 	$(PY) -m pytest -q test
 
 lint: $(VENV)/.deps

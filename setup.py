@@ -22,7 +22,6 @@ setup(
     maintainer_email='eha_ros@example.com',
     description='Real-time electro-hydraulic flight-control actuator emulator for ROS 2',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'eha_sim = eha_ros.sim_cli:main',

@@ -50,7 +50,9 @@ PARAMETER_DOUBLE_ARRAY = 8
 PARAMETER_STRING_ARRAY = 9
 
 _HEADER_LE = b'\x00\x01\x00\x00'
-_HEADER_BE = b'\x00\x00\x00\x00'
+# Encapsulation identifiers (first two header bytes) the decoders accept.
+_CDR_LE_ID = b'\x00\x01'
+_CDR_BE_ID = b'\x00\x00'
 _ZEROS = bytes(8)
 
 _U32 = struct.Struct('<I')
@@ -314,13 +316,14 @@ def encode_parameter_event(sec, nanosec, node, new=(), changed=(), deleted=()):
 
 
 def _body_unpacker(data, little_endian, big_endian, type_name):
-    header = bytes(data[:4])
-    if header[:2] == _HEADER_LE[:2]:
+    identifier = bytes(data[:2])
+    if identifier == _CDR_LE_ID:
         unpacker = little_endian
-    elif header[:2] == _HEADER_BE[:2]:
+    elif identifier == _CDR_BE_ID:
         unpacker = big_endian
     else:
-        raise CdrDecodeError('%s: unsupported CDR encapsulation %s' % (type_name, header.hex()))
+        raise CdrDecodeError('%s: unsupported CDR encapsulation %s'
+                             % (type_name, bytes(data[:4]).hex()))
     if len(data) < 4 + unpacker.size:
         raise CdrDecodeError('%s: %d bytes is too short' % (type_name, len(data)))
     return unpacker

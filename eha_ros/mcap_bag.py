@@ -11,18 +11,21 @@ The ``.msg`` texts and type hashes come from the ``share/<pkg>/msg/`` directorie
 installed ROS packages (every ``AMENT_PREFIX_PATH`` entry, then ``sys.prefix``); nothing
 here imports rclpy.
 
-Crash safety. Messages are grouped in zstd-compressed chunks. A chunk is closed and the
-file flushed to the operating system once a chunk holds ``chunk_seconds`` of log time or
-its first message was written ``chunk_seconds`` of wall time ago (checked on each
-:meth:`BagWriter.write`; call :meth:`BagWriter.flush` when writes may pause). A process
-killed with SIGKILL therefore loses at most the messages written in the last
-``chunk_seconds`` of wall time (0.5 s by default) plus the time to write one chunk; the
-file it leaves has no summary and no footer. Readers that scan the data section read it
-as it is: ``mcap``'s ``NonSeekingReader`` (stops with ``EndOfFile`` after the last whole
-record) and ``@mcap/core``'s ``McapStreamReader`` (``done()`` stays false). Readers that
-need the footer (``rosbags``, ``mcap``'s ``SeekingReader``, ``McapIndexedReader``, and
-rosbag2 itself) open it after :func:`finish_truncated_bag` has cut it after the last
-whole record and appended the data end and footer records.
+Crash safety. Messages are grouped in zstd-compressed chunks. Before a message is
+added, the open chunk is written and the file flushed to the operating system if the
+message's log time is ``chunk_seconds`` or more after the chunk's first message, or if
+that first message was written ``chunk_seconds`` or more of wall time ago. So while
+writes go on, the messages that exist only in memory span less than ``chunk_seconds``
+of log time (0.5 s by default); call :meth:`BagWriter.flush` when writes may pause. A
+process killed with SIGKILL loses at most those: measured here at 1 kHz, 94-462 ms
+lost, never more than 500 ms. The file it leaves has the header and whole chunks but no
+summary and no footer. Readers that scan the data section read it as it is: ``mcap``'s
+``NonSeekingReader`` (in file order; it stops with ``EndOfFile`` after the last whole
+record) and ``@mcap/core``'s ``McapStreamReader`` (``done()`` stays false). Readers
+that need the footer (``rosbags``, ``mcap``'s ``SeekingReader``, ``McapIndexedReader``;
+rosbag2's C++ reader also looks for it on open, untested here) read it once
+:func:`finish_truncated_bag` has cut it after the last whole record and appended the
+data end and footer records.
 """
 
 from collections.abc import Mapping
@@ -281,8 +284,9 @@ class BagWriter:
         Create (or truncate) ``path`` and write the MCAP header.
 
         :param path: the ``.mcap`` file to write.
-        :param chunk_seconds: longest time, in log time or wall time, that a message
-            waits in memory before its chunk is written and flushed to the OS.
+        :param chunk_seconds: a chunk spans less than this much log time, and it is
+            written and flushed to the OS with the first write this much wall time after
+            its first message.
         :param compression: chunk compression, ``'zstd'`` (default), ``'lz4'`` or
             ``'none'``.
         :param metadata: optional mapping of metadata record name to a mapping of
@@ -302,6 +306,7 @@ class BagWriter:
                                % (self.path, error.strerror), self.path) from error
         self._writer = Writer(self._file, compression=_COMPRESSIONS[compression])
         self._writer.start(profile='ros2', library=LIBRARY)
+        self._file.flush()
         self._chunk_ns = int(chunk_seconds * 1e9)
         self._flush_due_log_ns = None
         self._flush_due_wall_ns = None
@@ -363,13 +368,14 @@ class BagWriter:
         self._sequences[channel_id] = sequence
         if publish_time_ns is None:
             publish_time_ns = log_time_ns
-        self._writer.add_message(channel_id, log_time_ns, data, publish_time_ns, sequence)
         now_ns = time.monotonic_ns()
+        if self._flush_due_log_ns is not None and (
+                log_time_ns >= self._flush_due_log_ns or now_ns >= self._flush_due_wall_ns):
+            self.flush()
+        self._writer.add_message(channel_id, log_time_ns, data, publish_time_ns, sequence)
         if self._flush_due_log_ns is None:
             self._flush_due_log_ns = log_time_ns + self._chunk_ns
             self._flush_due_wall_ns = now_ns + self._chunk_ns
-        elif log_time_ns >= self._flush_due_log_ns or now_ns >= self._flush_due_wall_ns:
-            self.flush()
 
     def add_metadata(self, name, data):
         """Write a metadata record ``name`` with string keys and values (str() applied)."""

@@ -13,8 +13,9 @@ with each other and with what was written. ``complete`` is False when the file h
 valid footer and was read by scanning (a writer killed mid-run).
 
 - :func:`read_with_mcap`: the ``mcap`` package, ``make_reader`` with
-  ``mcap_ros2.decoder.DecoderFactory``; falls back to ``NonSeekingReader`` (which stops
-  with ``EndOfFile`` after the last whole record) when there is no footer.
+  ``mcap_ros2.decoder.DecoderFactory``, messages in file order; falls back to
+  ``NonSeekingReader`` (which stops with ``EndOfFile`` after the last whole record)
+  when there is no footer.
 - :func:`read_with_rosbags`: ``rosbags.highlevel.AnyReader`` on the bare file, types
   from the schemas in the file, strict CDR size checks; it needs a footer.
 - :func:`read_with_foxglove`: ``test/js/read_mcap.mjs`` under Node (``@mcap/core``
@@ -22,6 +23,7 @@ valid footer and was read by scanning (a writer killed mid-run).
   ``@foxglove/rosmsg2-serialization``). Needs ``npm ci --prefix test/js``.
 """
 
+import array
 import dataclasses
 import json
 import os
@@ -59,11 +61,12 @@ def plain(value):
         return value.tolist()
     if isinstance(value, np.generic):
         return value.item()
-    if isinstance(value, (list, tuple)):
+    if isinstance(value, (list, tuple, array.array)):
         return [plain(item) for item in value]
     if dataclasses.is_dataclass(value):
+        # rosbags' message classes: ROS 2 field names are lower case, constants upper case.
         return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)
-                if f.name != '__msgtype__'}
+                if f.name.islower() and not f.name.startswith('__')}
     slots = getattr(type(value), '__slots__', None)
     if slots is not None:
         return {name: plain(getattr(value, name)) for name in slots}
@@ -88,16 +91,19 @@ def read_with_mcap(path):
     result = {'reader': 'seeking', 'complete': True, 'topics': {}, 'errors': []}
     with open(path, 'rb') as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        header = reader.get_header()
+        result.update(profile=header.profile, library=header.library)
         try:
             reader.get_summary()
         except (McapError, ValueError) as error:
             result.update(reader='non_seeking', complete=False, summary_error=str(error))
             stream.seek(0)
             reader = NonSeekingReader(stream, decoder_factories=[DecoderFactory()])
-        header = reader.get_header()
-        result.update(profile=header.profile, library=header.library)
         try:
-            for schema, channel, message, decoded in reader.iter_decoded_messages():
+            # File order: sorting by log time would read to the end before yielding, and a
+            # file without footer ends in EndOfFile.
+            for schema, channel, message, decoded in reader.iter_decoded_messages(
+                    log_time_order=False):
                 entry = result['topics'].get(channel.topic)
                 if entry is None:
                     entry = result['topics'][channel.topic] = _topic_entry(
@@ -147,8 +153,8 @@ def read_with_foxglove(path):
         [node, str(_JS_READER), os.fspath(path)], capture_output=True, text=True,
         timeout=120, check=False)
     if completed.returncode != 0:
-        raise RuntimeError('%s failed (%d): %s' % (_JS_READER.name, completed.returncode,
-                                                  completed.stderr))
+        raise RuntimeError('%s failed (%d): %s'
+                           % (_JS_READER.name, completed.returncode, completed.stderr))
     output = json.loads(completed.stdout, object_hook=_exact_bigint)
     result = {
         'reader': 'foxglove_' + output.get('reader', 'none'),

@@ -1,0 +1,180 @@
+"""eha_ros.cdr against rclpy's and rosbags' CDR (de)serializers."""
+
+import struct
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from eha_ros import cdr
+from mcap_readers import plain
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import get_typestore, Stores
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+
+ROSBAGS = get_typestore(Stores.ROS2_JAZZY)
+
+# Byte values stay below 128: rosbags decodes ROS 2 byte (octet) arrays as int8.
+PARAMETER_VALUES = [
+    None, True, False, -3, 2**40, 2.5, 'sv_gain', b'\x01\x7f', [b'\x07'], [True, False],
+    [1, -2, 3], [0.5, 1.5, 2.5], ['a', 'bc', ''], [],
+]
+
+
+def assert_exact_payload(ours, message):
+    """Check ``ours`` decodes to ``message`` everywhere and is rclpy's bytes, unpadded."""
+    assert ours[:4] == b'\x00\x01\x00\x00'
+    assert deserialize_message(ours, type(message)) == message
+    # rclpy's payload is the same bytes, except that its padding may be uninitialised and
+    # that it can carry extra bytes at the end (96 for the ParameterEvent below).
+    reference = serialize_message(message)
+    assert len(reference) >= len(ours)
+    differing = [i for i in range(len(ours)) if ours[i] != reference[i]]
+    assert all(ours[i] == 0 for i in differing), differing
+    # rosbags' strict reader accepts at most 3 trailing bytes; ours must parse to its end.
+    type_name = message.__class__.__module__.split('.')[0] + '/msg/' + type(message).__name__
+    decoded = ROSBAGS.deserialize_cdr(ours, type_name)
+    assert ROSBAGS.serialize_cdr(decoded, type_name) == ours
+    assert plain(decoded) == plain_rclpy(message)
+
+
+def plain_rclpy(message):
+    """Turn an rclpy message into the dicts/lists form of mcap_readers.plain."""
+    if hasattr(message, 'get_fields_and_field_types'):
+        return {name: plain_rclpy(getattr(message, name))
+                for name in message.get_fields_and_field_types()}
+    if isinstance(message, (list, tuple)):
+        return [plain_rclpy(item) for item in message]
+    return plain(message)
+
+
+def joint_state(sec, nanosec, frame_id, names, positions, velocities, efforts):
+    message = JointState(name=names, position=positions, velocity=velocities, effort=efforts)
+    message.header.stamp.sec = sec
+    message.header.stamp.nanosec = nanosec
+    message.header.frame_id = frame_id
+    return message
+
+
+@pytest.mark.parametrize('value', [0.0, -1.25, 1e300, float('inf')])
+def test_float64(value):
+    data = cdr.encode_float64(value)
+    assert len(data) == 12
+    assert_exact_payload(data, Float64(data=value))
+    assert cdr.decode_float64(data) == value
+
+
+@pytest.mark.parametrize('value', [True, False])
+def test_bool(value):
+    data = cdr.encode_bool(value)
+    assert len(data) == 5
+    assert_exact_payload(data, Bool(data=value))
+    assert cdr.decode_bool(data) is value
+
+
+def test_decoders_accept_dds_padding_and_big_endian():
+    assert cdr.decode_float64(serialize_message(Float64(data=3.5))) == 3.5
+    assert cdr.decode_bool(serialize_message(Bool(data=True))) is True
+    assert cdr.decode_float64(b'\x00\x00\x00\x00' + struct.pack('>d', 2.0)) == 2.0
+
+
+@pytest.mark.parametrize('data', [b'', b'\x00\x01\x00\x00\x00', b'\x01\x07\x00\x00' + bytes(8)])
+def test_decode_rejects_short_or_foreign_payloads(data):
+    with pytest.raises(cdr.CdrDecodeError):
+        cdr.decode_float64(data)
+
+
+@pytest.mark.parametrize('names, positions, velocities, efforts, length', [
+    (['tab'], [0.0125], [-0.5], [12.0], 84),
+    (['left_tab', 'right_tab'], [0.1, -0.1], [0.0, 0.0], [1.0, 2.0], 132),
+    (['tab'], [], [0.25], [], 64),
+    ([], [], [], [], 44),
+])
+def test_joint_state(names, positions, velocities, efforts, length):
+    data = cdr.encode_joint_state(1700000000, 123456789, 'tab_hinge', names, positions,
+                                  velocities, efforts)
+    assert len(data) == length
+    assert_exact_payload(data, joint_state(1700000000, 123456789, 'tab_hinge', names,
+                                           positions, velocities, efforts))
+
+
+def test_joint_state_unicode_frame_and_names():
+    data = cdr.encode_joint_state(-1, 5, 'Ruder\u00e4', ['\u03b4_tab'], [1.0], [], [])
+    assert_exact_payload(data, joint_state(-1, 5, 'Ruder\u00e4', ['\u03b4_tab'], [1.0], [], []))
+
+
+def test_diagnostic_array():
+    statuses = [
+        (0, 'eha_emulator: actuator', 'OK', 'left_tab',
+         [('motor_speed_rad_s', '12.5'), ('pressure_bar', '80.1')]),
+        {'level': 2, 'name': 'eha_emulator: servo valve', 'message': 'spool stuck',
+         'values': {'fault': 'sv_jam'}},
+        (1, 'eha_emulator: timing', 'late ticks', '', ()),
+    ]
+    data = cdr.encode_diagnostic_array(42, 7, statuses, frame_id='base')
+    expected = DiagnosticArray(status=[
+        DiagnosticStatus(level=b'\x00', name='eha_emulator: actuator', message='OK',
+                         hardware_id='left_tab',
+                         values=[KeyValue(key='motor_speed_rad_s', value='12.5'),
+                                 KeyValue(key='pressure_bar', value='80.1')]),
+        DiagnosticStatus(level=b'\x02', name='eha_emulator: servo valve',
+                         message='spool stuck', values=[KeyValue(key='fault', value='sv_jam')]),
+        DiagnosticStatus(level=b'\x01', name='eha_emulator: timing', message='late ticks'),
+    ])
+    expected.header.stamp.sec = 42
+    expected.header.stamp.nanosec = 7
+    expected.header.frame_id = 'base'
+    assert_exact_payload(data, expected)
+    assert_exact_payload(cdr.encode_diagnostic_array(0, 0, []), DiagnosticArray())
+
+
+def parameter_value(value):
+    """Build the rclpy ParameterValue an rclpy node would publish for ``value``."""
+    kind = cdr.parameter_type(value)
+    message = ParameterValue(type=kind)
+    field = {
+        ParameterType.PARAMETER_BOOL: 'bool_value',
+        ParameterType.PARAMETER_INTEGER: 'integer_value',
+        ParameterType.PARAMETER_DOUBLE: 'double_value',
+        ParameterType.PARAMETER_STRING: 'string_value',
+        ParameterType.PARAMETER_BOOL_ARRAY: 'bool_array_value',
+        ParameterType.PARAMETER_INTEGER_ARRAY: 'integer_array_value',
+        ParameterType.PARAMETER_DOUBLE_ARRAY: 'double_array_value',
+        ParameterType.PARAMETER_STRING_ARRAY: 'string_array_value',
+    }.get(kind)
+    if field is not None:
+        setattr(message, field, value)
+    elif kind == ParameterType.PARAMETER_BYTE_ARRAY:
+        octets = b''.join(value) if isinstance(value, list) else value
+        message.byte_array_value = [bytes([octet]) for octet in octets]
+    return message
+
+
+def test_parameter_types_follow_rclpy():
+    from rclpy.parameter import Parameter as RclpyParameter
+    for value in PARAMETER_VALUES:
+        if isinstance(value, bytes):
+            continue  # rclpy takes only lists of 1-byte bytes for BYTE_ARRAY
+        rclpy_type = RclpyParameter.Type.from_parameter_value(value)
+        assert cdr.parameter_type(value) == rclpy_type.value, value
+    with pytest.raises(TypeError):
+        cdr.parameter_type({'not': 'a parameter'})
+    with pytest.raises(TypeError):
+        cdr.parameter_type([1, 'mixed'])
+
+
+def test_parameter_event():
+    new = [('p%02d' % i, value) for i, value in enumerate(PARAMETER_VALUES)]
+    changed = [('sv_gain', 0.004), ('use_sim_time', True)]
+    deleted = [('old', None)]
+    data = cdr.encode_parameter_event(1700000001, 999999999, '/left_tab/eha_emulator', new,
+                                      changed, deleted)
+    expected = ParameterEvent(
+        node='/left_tab/eha_emulator',
+        new_parameters=[Parameter(name=n, value=parameter_value(v)) for n, v in new],
+        changed_parameters=[Parameter(name=n, value=parameter_value(v)) for n, v in changed],
+        deleted_parameters=[Parameter(name=n, value=parameter_value(v)) for n, v in deleted])
+    expected.stamp.sec = 1700000001
+    expected.stamp.nanosec = 999999999
+    assert_exact_payload(data, expected)
+    assert_exact_payload(cdr.encode_parameter_event(0, 0, '/n'), ParameterEvent(node='/n'))
