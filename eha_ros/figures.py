@@ -1,0 +1,173 @@
+"""PNG figures: a single run, and the paper's Fig. 1 (inertia sweep) and Fig. 4 claims.
+
+matplotlib is imported only when a figure is drawn, and through its object-oriented API
+with the Agg canvas (no pyplot, no display, no global backend change).
+"""
+
+import math
+
+import numpy as np
+
+from . import make_model
+from .parameters import preset
+from .scenario import load_scenario
+from .simulation import run_metrics, simulate
+
+__all__ = ['FIGURE_SCENARIO', 'INERTIAS_KG_M2', 'fig4', 'inertia_sweep', 'plot_run',
+           'run_models']
+
+FIGURE_SCENARIO = 'paper_fig4'
+# The inertias J [kg*m^2] of the paper's Fig. 1 claim.
+INERTIAS_KG_M2 = (1e-4, 1e-3, 1e-2, 1e-1, 1.0)
+_PRESET_COLORS = {'reversible': 'tab:blue', 'irreversible': 'tab:red'}
+_DPI = 120
+
+
+def _figure(rows, height_ratios, title):
+    """Return a figure and its ``rows`` stacked axes sharing the time axis."""
+    from matplotlib.figure import Figure
+    figure = Figure(figsize=(11, 2.2 * sum(height_ratios) + 0.8), layout='constrained')
+    axes = figure.subplots(rows, 1, sharex=True, height_ratios=height_ratios)
+    figure.suptitle(title, fontsize=13)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel('time t [s]')
+    return figure, axes
+
+
+def _legend(ax):
+    """Put the legend of ``ax`` outside, right of the plot, so it never hides a curve."""
+    ax.legend(fontsize=9, loc='center left', bbox_to_anchor=(1.01, 0.5), frameon=False)
+
+
+def plot_run(result, path, title='eha_sim run'):
+    """Write a PNG of one ``SimulationResult``: angle, velocity, torques, pressure.
+
+    Panels: angle theta and command Com [deg]; velocity omega [deg/s]; torques T12, TFR
+    and TLD [N*m]; pressure P12 [MPa], shaded where friction holds the actuator (stuck).
+    """
+    figure, (angle_ax, speed_ax, torque_ax, pressure_ax) = _figure(4, (1.4, 1, 1, 1), title)
+    t = result.t
+    angle_ax.plot(t, np.degrees(result.command), color='0.5', ls='--', lw=1.2,
+                  label='command Com')
+    angle_ax.plot(t, np.degrees(result.angle), color='tab:blue', lw=1.6, label='angle θ')
+    angle_ax.set_ylabel('angle [deg]')
+    _legend(angle_ax)
+    speed_ax.plot(t, np.degrees(result.velocity), color='tab:green', lw=1.2)
+    speed_ax.set_ylabel('velocity ω [deg/s]')
+    for values, label, color in ((result.motor_torque, 'motor T12 = Disp·P12', 'tab:blue'),
+                                 (result.friction_torque, 'friction TFR', 'tab:orange'),
+                                 (result.load_torque, 'load TLD', 'tab:red')):
+        torque_ax.plot(t, values, color=color, lw=1.2, label=label)
+    torque_ax.set_ylabel('torque [N·m]')
+    _legend(torque_ax)
+    pressure_ax.plot(t, result.pressure / 1e6, color='tab:purple', lw=1.2,
+                     label='pressure P12')
+    pressure_ax.fill_between(t, 0, 1, where=result.stuck, step='pre', color='0.6', alpha=0.3,
+                             lw=0, transform=pressure_ax.get_xaxis_transform(),
+                             label='stuck (friction holds)')
+    pressure_ax.set_ylabel('P12 [MPa]')
+    _legend(pressure_ax)
+    figure.savefig(path, dpi=_DPI)
+
+
+def run_models(case, params, models=('first_order', 'second_order')):
+    """Run ``case`` (a ``Scenario``) with ``params`` on each model: {name: result}."""
+    return {name: simulate(make_model(name, params, case.dt_s), case.command, case.load,
+                           case.duration_s) for name in models}
+
+
+def _draw_inputs(ax, result):
+    ax.plot(result.t, result.load_torque, color='tab:red', lw=1.2)
+    ax.set_ylabel('load TLD [N·m]')
+
+
+def inertia_sweep(path, case=None, inertias_kg_m2=INERTIAS_KG_M2):
+    """Write the Fig. 1 claim: first vs second order over inertias; return max |dtheta|.
+
+    ``case`` is the test ``Scenario`` (default paper_fig4, the 20 deg step with the 2 Hz
+    10 N*m load from 0.5 s). The first-order model ignores J (one curve); the
+    second-order model is run at each J. Return ``{J: max |theta2 - theta1| [rad]}``.
+    """
+    case = case or load_scenario(FIGURE_SCENARIO)
+    params = case.params()
+    first = run_models(case, params, ('first_order',))['first_order']
+    figure, (angle_ax, diff_ax, load_ax) = _figure(3, (1.6, 1.3, 0.6), (
+        f'First- vs second-order model over inertia J ({case.name}, {case.preset})'))
+    angle_ax.plot(first.t, np.degrees(first.command), color='0.6', ls=':', lw=1.2,
+                  label='command')
+    colors = _colors(len(inertias_kg_m2))
+    differences = {}
+    for inertia, color in zip(inertias_kg_m2, colors):
+        second = run_models(case, params.replace(inertia_kg_m2=inertia),
+                            ('second_order',))['second_order']
+        difference = np.abs(second.angle - first.angle)
+        differences[inertia] = float(np.max(difference))
+        label = f'2nd order, J = {inertia:g} kg·m²'
+        angle_ax.plot(second.t, np.degrees(second.angle), color=color, lw=1.4, label=label)
+        diff_ax.plot(second.t, np.maximum(np.degrees(difference), 1e-6), color=color, lw=1.2,
+                     label=f'J = {inertia:g} kg·m²: max {math.degrees(differences[inertia]):.3g}°')
+    angle_ax.plot(first.t, np.degrees(first.angle), color='black', ls='--', lw=1.6,
+                  label='1st order (independent of J)')
+    angle_ax.set_ylabel('angle θ [deg]')
+    _legend(angle_ax)
+    diff_ax.set_yscale('log')
+    diff_ax.set_ylim(1e-5, None)
+    diff_ax.set_ylabel('|θ2nd − θ1st| [deg]')
+    _legend(diff_ax)
+    _draw_inputs(load_ax, first)
+    figure.savefig(path, dpi=_DPI)
+    return differences
+
+
+def _colors(n):
+    from matplotlib import colormaps
+    return colormaps['viridis'](np.linspace(0.0, 0.85, n))
+
+
+def fig4(path, case=None):
+    """Write the Fig. 4 claim: the test case, first vs second order, both presets.
+
+    ``case`` is the test ``Scenario`` (default paper_fig4); its parameters apply on top of
+    each preset. Panels: angle [deg], tracking error Com - theta [deg], load [N*m].
+    Return ``{(preset, model): SimulationResult}``.
+    """
+    case = case or load_scenario(FIGURE_SCENARIO)
+    results = {}
+    for name in _PRESET_COLORS:
+        for model, result in run_models(case, preset(name, **case.parameters)).items():
+            results[name, model] = result
+    figure, (angle_ax, error_ax, load_ax) = _figure(3, (1.5, 1.3, 0.6), (
+        f'Step under sinusoidal load ({case.name}): first vs second order, '
+        'reversible and irreversible'))
+    any_result = next(iter(results.values()))
+    angle_ax.plot(any_result.t, np.degrees(any_result.command), color='0.6', ls=':', lw=1.2,
+                  label='command')
+    for (name, model), result in results.items():
+        color = _PRESET_COLORS[name]
+        style = ({'lw': 3.0, 'alpha': 0.45} if model == 'second_order'
+                 else {'lw': 1.2, 'ls': '--'})
+        label = f'{name}, {model.replace("_", " ")}'
+        angle_ax.plot(result.t, np.degrees(result.angle), color=color, label=label, **style)
+        error_ax.plot(result.t, np.degrees(result.command - result.angle), color=color,
+                      label=label, **style)
+    angle_ax.set_ylabel('angle θ [deg]')
+    _legend(angle_ax)
+    error_ax.set_ylabel('error Com − θ [deg]\n(zoomed)')
+    error_ax.set_ylim(*_zoom_limits(results))
+    _draw_inputs(load_ax, any_result)
+    figure.savefig(path, dpi=_DPI)
+    return results
+
+
+def _zoom_limits(results):
+    """Error-axis limits [deg] that show the tracking ripple once the step has settled."""
+    errors = []
+    for result in results.values():
+        settle_time_s = run_metrics(result).settle_time_s
+        settled = result.t >= (settle_time_s if settle_time_s is not None else 0.0)
+        errors.append(np.degrees(result.command - result.angle)[settled])
+    errors = np.concatenate(errors)
+    low, high = float(np.min(errors)), float(np.max(errors))
+    margin = max(0.15 * (high - low), 0.05)
+    return low - margin, high + margin

@@ -1,0 +1,240 @@
+"""``eha_sim``: run the actuator offline, faster than real time; write CSV and plots.
+
+Usage::
+
+    eha_sim [--scenario NAME|PATH] [--model {first_order,second_order}] [--duration S]
+            [--dt S] [--command PROFILE] [--load PROFILE]
+            [--preset {reversible,irreversible}] [--set NAME=VALUE ...]
+            [--csv FILE] [--plot FILE.png]
+    eha_sim --figure {inertia_sweep,fig4} --plot FILE.png [run options as above]
+
+A scenario provides the defaults and explicit options override it; without one the
+defaults are first_order, reversible, 1.5 s, dt 1e-3 s, ``step:20deg``, ``const:0``.
+``--set`` overrides one parameter (SI; ``deg`` allowed for angles), on top of the preset
+and the scenario's parameters. In ``--figure`` mode the run options give the base test
+case (default: the scenario paper_fig4) and the figure sweeps model, preset or inertia.
+Bad arguments print one line ``eha_sim: error: ...`` and exit with status 2.
+"""
+
+import argparse
+import dataclasses
+import math
+import os
+import sys
+
+from . import make_model, MODEL_NAMES
+from .figures import FIGURE_SCENARIO
+from .parameters import PARAMETER_INFO, PRESETS
+from .profiles import parse_profile, ProfileError
+from .scenario import load_scenario, Scenario, ScenarioError
+from .simulation import run_metrics, simulate, step_count
+
+__all__ = ['main']
+
+PROG = 'eha_sim'
+FIGURES = ('inertia_sweep', 'fig4')
+_DEFAULT_CASE = Scenario(name='defaults', command=parse_profile('step:20deg'))
+# Output options: name -> the file suffix it needs ('' for any).
+_OUTPUTS = {'csv': '', 'plot': '.png'}
+
+
+class UsageError(Exception):
+    """A bad command line; the message says what is wrong."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser that raises ``UsageError`` instead of printing usage and exiting."""
+
+    def error(self, message):
+        raise UsageError(message)
+
+
+def _number(text):
+    """Parse a finite float for argparse."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f'{text!r} is not finite')
+    return value
+
+
+def _profile(text):
+    """Parse a profile for argparse."""
+    try:
+        return parse_profile(text)
+    except ProfileError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _parameter(text):
+    """Parse ``NAME=VALUE`` (VALUE SI, or with ``deg`` for an angle) to ``(name, value)``."""
+    name, sep, value_text = text.partition('=')
+    name, value_text = name.strip(), value_text.strip()
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f'{text!r}: expected NAME=VALUE')
+    if name not in PARAMETER_INFO:
+        raise argparse.ArgumentTypeError(
+            f'{name!r} is not a parameter; parameters are {", ".join(PARAMETER_INFO)}')
+    scale = 1.0
+    if value_text.endswith('deg'):
+        if PARAMETER_INFO[name][1] != 'rad':
+            raise argparse.ArgumentTypeError(f'{name}: only an angle [rad] may carry deg')
+        value_text, scale = value_text[:-3], math.pi / 180.0
+    return name, _number(value_text) * scale
+
+
+def build_parser():
+    """Return the argument parser of ``eha_sim``."""
+    parser = _Parser(prog=PROG, allow_abbrev=False, description=(
+        'Run the electro-hydraulic actuator model offline and write a CSV and a plot.'))
+    parser.add_argument('--scenario', metavar='NAME|PATH',
+                        help='scenario file (config/scenarios/NAME.yaml or a path); '
+                             'it provides the defaults, options override it')
+    parser.add_argument('--model', choices=MODEL_NAMES, help='default first_order')
+    parser.add_argument('--duration', type=_number, metavar='S',
+                        help='simulated time [s], default 1.5')
+    parser.add_argument('--dt', type=_number, metavar='S', help='model step [s], default 1e-3')
+    parser.add_argument('--command', type=_profile, metavar='PROFILE',
+                        help='command angle [rad, or deg suffix], e.g. step:20deg@0, '
+                             'sine:5deg,1, ramp:10deg; default step:20deg')
+    parser.add_argument('--load', type=_profile, metavar='PROFILE',
+                        help='load torque [N*m], > 0 resists positive rotation, e.g. '
+                             'const:5, sine:10,2@0.5; default const:0')
+    parser.add_argument('--preset', choices=tuple(PRESETS), help='default reversible')
+    parser.add_argument('--set', type=_parameter, action='append', default=[],
+                        metavar='NAME=VALUE', help='override one parameter (repeatable)')
+    parser.add_argument('--csv', metavar='FILE', help='write one row per step to FILE')
+    parser.add_argument('--plot', metavar='FILE.png', help='write a plot of the run')
+    parser.add_argument('--figure', choices=FIGURES,
+                        help='write a paper figure to --plot instead of a single run')
+    return parser
+
+
+def _case(args):
+    """Return the run as a validated ``Scenario``: defaults, then scenario, then options."""
+    base = _DEFAULT_CASE
+    name = args.scenario or (FIGURE_SCENARIO if args.figure else None)
+    if name is not None:
+        try:
+            base = load_scenario(name)
+        except (ScenarioError, FileNotFoundError, OSError) as error:
+            raise UsageError(str(error)) from None
+    overrides = {key: value for key, value in (
+        ('model', args.model), ('duration_s', args.duration), ('dt_s', args.dt),
+        ('command', args.command), ('load', args.load), ('preset', args.preset))
+        if value is not None}
+    case = dataclasses.replace(base, parameters={**base.parameters, **dict(args.set)},
+                               **overrides)
+    if not 0.0 < case.dt_s <= 1.0:
+        raise UsageError(f'dt: must be in (0, 1] s (got {case.dt_s!r})')
+    try:
+        step_count(case.duration_s, case.dt_s)
+        case.params()
+    except ValueError as error:  # ParameterError included
+        raise UsageError(str(error)) from None
+    return case
+
+
+def _check_outputs(args):
+    """Fail before running if an output path cannot be written."""
+    if args.figure and not args.plot:
+        raise UsageError('--figure needs --plot FILE.png')
+    if args.figure and args.csv:
+        raise UsageError('--figure writes only the --plot file; drop --csv')
+    if args.figure and (args.model or (args.figure == 'fig4' and args.preset)):
+        raise UsageError(f'--figure {args.figure} runs every model'
+                         + (' and preset' if args.figure == 'fig4' else '')
+                         + '; drop --model/--preset')
+    for option, suffix in _OUTPUTS.items():
+        path = getattr(args, option)
+        if path is None:
+            continue
+        directory = os.path.dirname(os.path.abspath(path))
+        if suffix and not path.lower().endswith(suffix):
+            raise UsageError(f'--{option} {path}: the file name must end in {suffix}')
+        if os.path.isdir(path):
+            raise UsageError(f'--{option} {path}: is a directory')
+        if not os.path.isdir(directory):
+            raise UsageError(f'--{option} {path}: directory {directory} does not exist')
+        if not os.access(directory, os.W_OK) or (
+                os.path.exists(path) and not os.access(path, os.W_OK)):
+            raise UsageError(f'--{option} {path}: not writable')
+
+
+def _scenario_label(case):
+    """Return ', scenario: NAME' for a run from a scenario, else ''."""
+    return '' if case.name == _DEFAULT_CASE.name else f', scenario: {case.name}'
+
+
+def _print_run(case, result, metrics):
+    """Print the run's summary."""
+    def deg(rad):
+        return 'n/a' if rad is None else f'{math.degrees(rad):.4f} deg'
+    settle = 'not settled' if metrics.settle_time_s is None else f'{metrics.settle_time_s:.3f} s'
+    substeps = (f' ({result.substeps} sub-steps of {result.dt / result.substeps:.3g} s)'
+                if case.model == 'second_order' else '')
+    print(f'model: {case.model}{substeps}, preset: {case.preset}{_scenario_label(case)}')
+    print(f'steps: {metrics.steps} x dt {result.dt:g} s = {metrics.duration_s:g} s')
+    print(f'settle time (2 %): {settle}, overshoot: {deg(metrics.overshoot_rad)}')
+    print(f'final angle: {deg(metrics.final_angle_rad)}, '
+          f'peak error after the step: {deg(metrics.peak_error_rad)}')
+    print(f'wall time: {metrics.wall_time_s:.4f} s, '
+          f'real-time factor: {metrics.real_time_factor:.1f}')
+
+
+def _run(args, case):
+    """Simulate ``case``, print the summary and write the requested outputs."""
+    model = make_model(case.model, case.params(), case.dt_s)
+    result = simulate(model, case.command, case.load, case.duration_s)
+    _print_run(case, result, run_metrics(result))
+    if args.csv:
+        result.write_csv(args.csv)
+        print(f'wrote {args.csv}')
+    if args.plot:
+        from .figures import plot_run
+        plot_run(result, args.plot,
+                 title=f'eha_sim: {case.model}, {case.preset}{_scenario_label(case)}')
+        print(f'wrote {args.plot}')
+
+
+def _figure(args, case):
+    """Draw the paper figure ``args.figure`` on the test case ``case``; print its numbers."""
+    from . import figures
+    if args.figure == 'inertia_sweep':
+        for inertia, difference in figures.inertia_sweep(args.plot, case).items():
+            print(f'J = {inertia:g} kg*m^2: max |theta2 - theta1| = '
+                  f'{math.degrees(difference):.4g} deg')
+    else:
+        for (preset_name, model), result in figures.fig4(args.plot, case).items():
+            metrics = run_metrics(result)
+            print(f'{preset_name}, {model}: '
+                  f'final angle {math.degrees(metrics.final_angle_rad):.4f} deg, '
+                  f'peak error after the step {math.degrees(metrics.peak_error_rad):.4f} deg')
+    print(f'wrote {args.plot}')
+
+
+def _print_error(error):
+    """Print ``error`` as one line on stderr."""
+    print(f'{PROG}: error: ' + ' '.join(str(error).split()), file=sys.stderr)
+
+
+def main(argv=None):
+    """Run ``eha_sim`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        case = _case(args)
+        _check_outputs(args)
+        (_figure if args.figure else _run)(args, case)
+    except UsageError as error:
+        _print_error(error)
+        return 2
+    except OSError as error:
+        _print_error(error)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,209 @@
+"""Offline simulation: run one actuator model over command and load profiles.
+
+Time convention (zero-order hold, one row per step, no initial row). Step ``k``
+(k = 0 .. steps-1) starts at ``k*dt``: the command Com and load TLD are the profiles'
+values at ``k*dt``, held over the step. Row ``k`` reports those inputs, the time at the
+END of the step ``t = (k+1)*dt`` and the state after the step. The initial state (at
+rest at 0 rad, t = 0) is not a row, so a run of ``duration_s`` has exactly
+``steps = round(duration_s/dt)`` rows and its last row is at ``t = steps*dt``.
+"""
+
+from dataclasses import dataclass
+import math
+import time
+
+import numpy as np
+
+__all__ = ['CSV_COLUMNS', 'MAX_STEPS', 'RunMetrics', 'SETTLE_BAND', 'SimulationResult',
+           'run_metrics', 'simulate', 'step_count']
+
+# The CSV's columns, in order, all SI: s, rad, N*m, rad, rad/s, N*m, N*m, 0/1, m, Pa, A.
+CSV_COLUMNS = ('t', 'command', 'load_torque', 'angle', 'velocity', 'motor_torque',
+               'friction_torque', 'stuck', 'spool_position', 'pressure', 'current')
+# State fields recorded per step: the CSV's state columns plus ``aiding``.
+_STATE_FIELDS = ('angle', 'velocity', 'motor_torque', 'friction_torque', 'stuck', 'aiding',
+                 'spool_position', 'pressure', 'current')
+_BOOL_FIELDS = ('stuck', 'aiding')
+# A bound on one run's length (ten million steps is about 1 GB of arrays).
+MAX_STEPS = 10_000_000
+# Settling band: a fraction of the step amplitude.
+SETTLE_BAND = 0.02
+
+
+def step_count(duration_s, dt):
+    """Return the number of steps (CSV rows) of a run: round(duration_s/dt), at least 1.
+
+    Raise ``ValueError`` when the duration is not finite and positive, when it is shorter
+    than half a step, or when the run would exceed ``MAX_STEPS``.
+    """
+    if not (math.isfinite(duration_s) and duration_s > 0.0):
+        raise ValueError(f'duration: must be a finite time > 0 s (got {duration_s!r})')
+    steps = round(duration_s / dt)
+    if steps < 1:
+        raise ValueError(f'duration: {duration_s!r} s is shorter than one step of {dt!r} s')
+    if steps > MAX_STEPS:
+        raise ValueError(f'duration: {duration_s!r} s at dt {dt!r} s is {steps} steps; '
+                         f'the limit is {MAX_STEPS}')
+    return steps
+
+
+@dataclass
+class SimulationResult:
+    """One run's per-step record (numpy arrays, one element per step) and its cost.
+
+    Arrays, SI units: ``t`` [s] (end of the step), ``command`` Com [rad] and
+    ``load_torque`` TLD [N*m] (held over the step), then the state after the step:
+    ``angle`` theta [rad], ``velocity`` omega [rad/s], ``motor_torque`` T12 [N*m],
+    ``friction_torque`` TFR [N*m], ``stuck`` and ``aiding`` (bool), ``spool_position``
+    XS [m], ``pressure`` P12 [Pa], ``current`` Cor [A].
+    Run facts: ``model`` (name), ``dt`` [s], ``steps``, ``substeps`` (second-order
+    sub-steps per step, 1 for the first-order model), ``wall_time_s`` (the stepping loop
+    only) and ``real_time_factor`` (simulated time / wall time; > 1 is faster than real
+    time).
+    """
+
+    model: str
+    dt: float
+    substeps: int
+    wall_time_s: float
+    t: np.ndarray
+    command: np.ndarray
+    load_torque: np.ndarray
+    angle: np.ndarray
+    velocity: np.ndarray
+    motor_torque: np.ndarray
+    friction_torque: np.ndarray
+    stuck: np.ndarray
+    aiding: np.ndarray
+    spool_position: np.ndarray
+    pressure: np.ndarray
+    current: np.ndarray
+
+    @property
+    def steps(self):
+        """Return the number of rows, one per model step."""
+        return len(self.t)
+
+    @property
+    def duration_s(self):
+        """Simulated time [s]: steps*dt."""
+        return self.steps * self.dt
+
+    @property
+    def real_time_factor(self):
+        """Simulated time over wall time (inf if the clock did not advance)."""
+        return self.duration_s / self.wall_time_s if self.wall_time_s > 0.0 else math.inf
+
+    def write_csv(self, path):
+        """Write the header and one row per step to ``path``.
+
+        Floats are written with ``repr`` (shortest text that reads back bit-exactly), so
+        equal runs give byte-identical files; ``stuck`` is written 0/1.
+        """
+        columns = [getattr(self, name).astype(int if name == 'stuck' else float).tolist()
+                   for name in CSV_COLUMNS]
+        with open(path, 'w', encoding='ascii', newline='\n') as stream:
+            stream.write(','.join(CSV_COLUMNS) + '\n')
+            stream.writelines(','.join(map(repr, row)) + '\n' for row in zip(*columns))
+
+
+def simulate(model, command, load, duration_s):
+    """Run ``model`` (from ``make_model``) for ``duration_s`` [s] from its current state.
+
+    Time t = 0 is the model's state at the call (a fresh or reset model is at rest at 0).
+
+    ``command`` (rad) and ``load`` (N*m, > 0 resists positive rotation) are ``Profile``
+    objects (anything with ``value(t)``), sampled at the start of each step; see the module
+    docstring for the time convention. Return a ``SimulationResult``.
+    """
+    dt = model.dt
+    steps = step_count(duration_s, dt)
+    start_times = [k * dt for k in range(steps)]
+    commands = [command.value(t) for t in start_times]
+    loads = [load.value(t) for t in start_times]
+    records = {name: np.empty(steps, dtype=bool if name in _BOOL_FIELDS else float)
+               for name in _STATE_FIELDS}
+    angle, velocity, motor_torque, friction_torque, stuck, aiding, spool, pressure, current = (
+        records[name] for name in _STATE_FIELDS)
+    step = model.step
+    began = time.perf_counter()
+    for k in range(steps):
+        s = step(commands[k], loads[k])
+        angle[k] = s.angle
+        velocity[k] = s.velocity
+        motor_torque[k] = s.motor_torque
+        friction_torque[k] = s.friction_torque
+        stuck[k] = s.stuck
+        aiding[k] = s.aiding
+        spool[k] = s.spool_position
+        pressure[k] = s.pressure
+        current[k] = s.current
+    wall_time_s = time.perf_counter() - began
+    return SimulationResult(
+        model=model.name, dt=dt, substeps=getattr(model, 'substeps', 1),
+        wall_time_s=wall_time_s, t=(np.arange(steps) + 1.0) * dt,
+        command=np.array(commands), load_torque=np.array(loads), **records)
+
+
+@dataclass
+class RunMetrics:
+    """Summary of a run; the step-response figures are None where they do not apply.
+
+    The step is the first change of the command (at t = 0 when Com(0) differs from the
+    initial angle), judged over its window: the rows until the command or the load next
+    changes. It must be held for more than one step (a sine or ramp command has no step).
+    ``settle_time_s``: time from the step until the angle stays within ``SETTLE_BAND``
+    (2 %) of the step amplitude around the commanded value, None if it does not within
+    the window. ``overshoot_rad``: the angle's largest excursion past the commanded value
+    in the window (>= 0). ``peak_error_rad``: the largest |Com - theta| once the step
+    response is over: after the window when the command or load changes later (e.g. under
+    a load applied after the step), else from the settle time; over the whole run when
+    there is no settled step. ``final_angle_rad``: theta at the last row.
+    """
+
+    steps: int
+    duration_s: float
+    wall_time_s: float
+    real_time_factor: float
+    final_angle_rad: float
+    peak_error_rad: float
+    settle_time_s: object = None
+    overshoot_rad: object = None
+
+
+def _first_change(values, after):
+    """Return the first row > ``after`` whose value differs from row ``after``, else len."""
+    changed = np.nonzero(values[after + 1:] != values[after])[0]
+    return after + 1 + int(changed[0]) if changed.size else len(values)
+
+
+def run_metrics(result, initial_angle_rad=0.0):
+    """Return the ``RunMetrics`` of ``result``; the run started at ``initial_angle_rad``."""
+    command = result.command
+    if command[0] != initial_angle_rad:
+        step_row, before = 0, initial_angle_rad
+    else:
+        step_row = _first_change(command, 0)
+        before = command[0]
+    error = np.abs(command - result.angle)
+    settle_time_s = overshoot_rad = None
+    tracking_from = 0
+    if step_row < result.steps:
+        window = min(_first_change(command, step_row),
+                     _first_change(result.load_torque, step_row))
+        target = command[step_row]
+        amplitude = target - before
+        if window - step_row > 1:
+            deviation = (result.angle[step_row:window] - target) * math.copysign(1.0, amplitude)
+            overshoot_rad = max(0.0, float(np.max(deviation)))
+            outside = np.nonzero(np.abs(deviation) > SETTLE_BAND * abs(amplitude))[0]
+            settled_row = step_row + (int(outside[-1]) + 1 if outside.size else 0)
+            if settled_row < window:
+                # The step is applied at the start of its row; row k ends at t[k].
+                settle_time_s = float(result.t[settled_row]) - step_row * result.dt
+                tracking_from = window if window < result.steps else settled_row
+    return RunMetrics(
+        steps=result.steps, duration_s=result.duration_s, wall_time_s=result.wall_time_s,
+        real_time_factor=result.real_time_factor, final_angle_rad=float(result.angle[-1]),
+        peak_error_rad=float(np.max(error[tracking_from:])),
+        settle_time_s=settle_time_s, overshoot_rad=overshoot_rad)

@@ -1,0 +1,156 @@
+"""eha_sim end to end, as a subprocess: the CSV, scenarios, determinism and bad arguments."""
+
+import csv
+import math
+import os
+import subprocess
+import sys
+
+import eha_ros
+from eha_ros.profiles import parse_profile
+from eha_ros.simulation import CSV_COLUMNS
+import numpy as np
+import pytest
+
+# Run the same eha_ros that this test imported (installed or source tree).
+PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(eha_ros.__file__)))
+
+
+def eha_sim(*args, cwd):
+    """Run ``eha_sim ARGS`` and return the completed process (text output)."""
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join(filter(None, [PACKAGE_ROOT, env.get('PYTHONPATH')]))
+    return subprocess.run([sys.executable, '-m', 'eha_ros.sim_cli', *map(str, args)],
+                          cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+
+
+def read_csv(path):
+    """Return the header and the rows (as float lists) of a CSV file."""
+    with open(path, newline='') as stream:
+        rows = list(csv.reader(stream))
+    return tuple(rows[0]), np.array([[float(v) for v in row] for row in rows[1:]])
+
+
+def column(rows, name):
+    return rows[:, CSV_COLUMNS.index(name)]
+
+
+def test_csv_has_one_row_per_step_with_the_profiles(tmp_path):
+    command, load = 'sine:5deg,3@0.01+step:2deg@0.1', 'ramp:20@0.05+const:-1@0.2'
+    run = eha_sim('--duration', 0.3, '--dt', 2e-3, '--command', command, '--load', load,
+                  '--csv', 'run.csv', cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert run.stderr == ''
+    header, rows = read_csv(tmp_path / 'run.csv')
+    assert header == CSV_COLUMNS
+    assert rows.shape == (150, len(CSV_COLUMNS))
+    dt = 2e-3
+    k = np.arange(150)
+    assert np.array_equal(column(rows, 't'), (k + 1) * dt)
+    assert column(rows, 'command').tolist() == [parse_profile(command).value(i * dt) for i in k]
+    assert column(rows, 'load_torque').tolist() == [parse_profile(load).value(i * dt) for i in k]
+    assert set(column(rows, 'stuck')) <= {0.0, 1.0}
+    for word in ('first_order', 'reversible', 'steps: 150', 'settle time', 'overshoot',
+                 'final angle', 'wall time', 'real-time factor'):
+        assert word in run.stdout
+
+
+def test_defaults_are_the_20_deg_step_without_load(tmp_path):
+    run = eha_sim('--csv', 'run.csv', cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    _, rows = read_csv(tmp_path / 'run.csv')
+    assert len(rows) == 1500
+    assert np.all(column(rows, 'command') == math.radians(20.0))
+    assert np.all(column(rows, 'load_torque') == 0.0)
+
+
+def test_paper_scenario_runs_with_its_profiles(tmp_path):
+    run = eha_sim('--scenario', 'paper_fig4', '--csv', 'run.csv', cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert 'paper_fig4' in run.stdout
+    _, rows = read_csv(tmp_path / 'run.csv')
+    assert len(rows) == 1500
+    start = column(rows, 't') - 1e-3
+    expected = np.where(start >= 0.5, 10.0 * np.sin(2.0 * np.pi * 2.0 * (start - 0.5)), 0.0)
+    assert np.allclose(column(rows, 'load_torque'), expected, rtol=0.0, atol=1e-9)
+    assert np.all(column(rows, 'command') == math.radians(20.0))
+
+
+def test_options_override_the_scenario(tmp_path):
+    run = eha_sim('--scenario', 'paper_fig4', '--duration', 0.2, '--model', 'second_order',
+                  '--set', 'travel_limit_rad=10deg', '--csv', 'run.csv', cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert 'second_order' in run.stdout and 'sub-steps' in run.stdout
+    _, rows = read_csv(tmp_path / 'run.csv')
+    assert len(rows) == 200
+    # The 20 deg command is beyond the 10 deg stop set on the command line.
+    assert np.max(np.abs(column(rows, 'angle'))) <= math.radians(10.0)
+    assert np.max(column(rows, 'angle')) == pytest.approx(math.radians(10.0), abs=1e-12)
+
+
+@pytest.mark.parametrize('model', ['first_order', 'second_order'])
+def test_two_runs_write_byte_identical_csvs(tmp_path, model):
+    for name in ('a.csv', 'b.csv'):
+        run = eha_sim('--scenario', 'paper_fig4', '--model', model, '--csv', name,
+                      cwd=tmp_path)
+        assert run.returncode == 0, run.stderr
+    assert (tmp_path / 'a.csv').read_bytes() == (tmp_path / 'b.csv').read_bytes()
+
+
+BAD_ARGUMENTS = [
+    (['--bogus', '1'], '--bogus'),
+    (['--model', 'third_order'], 'third_order'),
+    (['--command', 'step:abc'], 'abc'),
+    (['--load', 'sine:10'], 'sine'),
+    (['--set', 'no_such_parameter=1'], 'no_such_parameter'),
+    (['--set', 'kp_a_per_rad'], 'NAME=VALUE'),
+    (['--set', 'kp_a_per_rad=1deg'], 'kp_a_per_rad'),
+    (['--set', 'dynamic_friction_nm=2'], 'dynamic_friction_nm'),
+    (['--set', 'opposing_efficiency=0'], 'opposing_efficiency'),
+    (['--dt', '0'], 'dt'),
+    (['--dt', '-1e-3'], 'dt'),
+    (['--dt', 'nan'], 'dt'),
+    (['--duration', '0'], 'duration'),
+    (['--csv', 'no_such_dir/run.csv'], 'no_such_dir'),
+    (['--csv', '.'], 'directory'),
+    (['--plot', 'run.svg'], '.png'),
+    (['--scenario', 'no_such_scenario'], 'no_such_scenario'),
+    (['--figure', 'fig4'], '--plot'),
+    (['--figure', 'fig9', '--plot', 'f.png'], 'fig9'),
+    (['--figure', 'fig4', '--plot', 'f.png', '--preset', 'irreversible'], '--preset'),
+    (['--figure', 'inertia_sweep', '--plot', 'f.png', '--model', 'first_order'], '--model'),
+]
+
+
+@pytest.mark.parametrize('arguments, named', BAD_ARGUMENTS)
+def test_bad_arguments_give_one_line_and_status_2(tmp_path, arguments, named):
+    (tmp_path / 'kept.csv').write_text('precious\n')
+    # Where a run case has no --csv of its own, an existing CSV must survive the failure.
+    extra = [] if {'--csv', '--figure'} & set(arguments) else ['--csv', 'kept.csv']
+    run = eha_sim(*arguments, *extra, cwd=tmp_path)
+    assert run.returncode == 2
+    assert run.stdout == ''
+    lines = run.stderr.splitlines()
+    assert len(lines) == 1, run.stderr
+    assert lines[0].startswith('eha_sim: error: ')
+    assert named in lines[0]
+    # Nothing was written or clobbered.
+    assert (tmp_path / 'kept.csv').read_text() == 'precious\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['kept.csv']
+
+
+def test_bad_scenario_file_is_one_line(tmp_path):
+    (tmp_path / 'broken.yaml').write_text('command: step:20deg\nmodel: [unclosed\n')
+    run = eha_sim('--scenario', 'broken.yaml', cwd=tmp_path)
+    assert run.returncode == 2
+    assert len(run.stderr.splitlines()) == 1 and 'broken.yaml' in run.stderr
+
+
+def test_library_imports_need_no_matplotlib(tmp_path):
+    code = ('import sys, eha_ros.sim_cli, eha_ros.simulation, eha_ros.figures; '
+            'print("matplotlib" in sys.modules)')
+    env = dict(os.environ, PYTHONPATH=PACKAGE_ROOT)
+    run = subprocess.run([sys.executable, '-c', code], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == 'False'
