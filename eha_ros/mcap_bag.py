@@ -4,40 +4,60 @@ A file written by :class:`BagWriter` has profile ``ros2``; one schema per messag
 named ``pkg/msg/Type`` with encoding ``ros2msg`` and the full ``.msg`` text (each nested
 type appended after a line of 80 ``=`` and ``MSG: pkg/Type``, in rosbag2's order); one
 channel per topic with message encoding ``cdr`` and the metadata ``offered_qos_profiles``
-(the YAML rosbag2 writes) and ``topic_type_hash`` (the type's ``RIHS01_`` hash). So
-``ros2 bag info/play``, Foxglove, ``rosbags`` and the ``mcap`` readers accept it.
+(the YAML rosbag2 writes) and ``topic_type_hash`` (the type's ``RIHS01_`` hash); messages
+in zstd-compressed chunks, each followed by its message indexes; a summary section (chunk
+indexes, schemas, channels, statistics, metadata indexes), summary offsets and a footer
+with the summary CRC. So ``ros2 bag info/play``, Foxglove, ``rosbags`` and the ``mcap``
+readers accept it.
 
 The ``.msg`` texts and type hashes come from the ``share/<pkg>/msg/`` directories of the
 installed ROS packages (every ``AMENT_PREFIX_PATH`` entry, then ``sys.prefix``); nothing
 here imports rclpy.
 
-Crash safety. Messages are grouped in zstd-compressed chunks. Before a message is
-added, the open chunk is written and the file flushed to the operating system if the
-message's log time is ``chunk_seconds`` or more after the chunk's first message, or if
-that first message was written ``chunk_seconds`` or more of wall time ago. So while
-writes go on, the messages that exist only in memory span less than ``chunk_seconds``
-of log time (0.5 s by default); call :meth:`BagWriter.flush` when writes may pause. A
-process killed with SIGKILL loses at most those: measured here at 1 kHz, 94-462 ms
-lost, never more than 500 ms. The file it leaves has the header and whole chunks but no
-summary and no footer. Readers that scan the data section read it as it is: ``mcap``'s
-``NonSeekingReader`` (in file order; it stops with ``EndOfFile`` after the last whole
-record) and ``@mcap/core``'s ``McapStreamReader`` (``done()`` stays false). Readers
-that need the footer (``rosbags``, ``mcap``'s ``SeekingReader``, ``McapIndexedReader``;
-rosbag2's C++ reader also looks for it on open, untested here) read it once
-:func:`finish_truncated_bag` has cut it after the last whole record and appended the
-data end and footer records.
+Crash safety. The file on disk is a complete, indexed MCAP file from the moment the
+:class:`BagWriter` constructor returns. Messages collect in an open chunk in memory. The
+chunk is closed and committed before a message is added if that message's log time is
+``chunk_seconds`` or more after the chunk's first message, or if the chunk's first message
+was written ``chunk_seconds`` or more of wall time ago; also by :meth:`BagWriter.flush`
+and :meth:`BagWriter.close` (:meth:`BagWriter.add_metadata` commits its record at once).
+A commit is one ``pwritev`` call at the offset where the previous data end record began:
+the chunk, its message indexes, then a new data end record, summary section, summary
+offsets, footer and closing magic. The file only grows, so every commit takes it from one
+complete file to the next. A process killed with SIGKILL therefore leaves a file that
+every reader opens through its index (``mcap``'s ``SeekingReader``, ``rosbags``,
+``@mcap/core``'s ``McapIndexedReader``; rosbag2's C++ reader is not tested here) or by
+scanning (``NonSeekingReader``, ``McapStreamReader``), and loses only the open
+chunk: messages spanning less than ``chunk_seconds`` of log time (0.5 s by default; call
+:meth:`BagWriter.flush` when writes may pause).
+
+The exception is a kill during the commit's write call itself, which the kernel may cut
+short (it checks for a fatal signal before each page it copies): the file is then torn.
+:func:`finish_truncated_bag` repairs it, keeping every chunk that was whole. The summary
+grows by one chunk index (77 bytes + 10 per topic in the chunk) per chunk, so a commit
+rewrites it whole: at 1 kHz on 8 topics, 1.1 MB after 1 h and 9 MB after 8 h of run,
+measured 0.14 ms and 1.0 ms per commit (every 0.5 s: 0.03 % and 0.2 % of a core), and
+that is also the window in which a kill tears the file.
 """
 
 from collections.abc import Mapping
 from functools import lru_cache
+import io
 import json
+import mmap
 import os
 import re
 import struct
 import sys
 import time
+from typing import NamedTuple
+import zlib
 
-from mcap.writer import CompressionType, Writer
+from mcap.data_stream import ReadDataStream, RecordBuilder
+from mcap.exceptions import EndOfFile
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel, ChunkIndex, Header, Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
+import zstandard
 
 __all__ = [
     'BagOpenError',
@@ -52,22 +72,27 @@ __all__ = [
 LIBRARY = 'eha_ros mcap_bag'
 
 _MCAP_MAGIC = b'\x89MCAP0\r\n'
-_OPCODE_FOOTER = 0x02
-_OPCODE_DATA_END = 0x0F
 _RECORD_PREFIX = struct.Struct('<BQ')
-# A DataEnd with no data section CRC, then a Footer that points at no summary.
-_DATA_END_AND_FOOTER = (
-    _RECORD_PREFIX.pack(_OPCODE_DATA_END, 4) + struct.pack('<I', 0)
-    + _RECORD_PREFIX.pack(_OPCODE_FOOTER, 20) + struct.pack('<QQI', 0, 0, 0)
-    + _MCAP_MAGIC)
-_FOOTER_SIZE = _RECORD_PREFIX.size + 20
+# Message: opcode, length, channel_id, sequence, log_time, publish_time; then the data.
+_MESSAGE_PREFIX = struct.Struct('<BQHIQQ')
+_MESSAGE_FIELDS_SIZE = _MESSAGE_PREFIX.size - _RECORD_PREFIX.size
+# Message index: opcode, length, channel_id, byte length of the (log_time, offset) pairs.
+_MESSAGE_INDEX_PREFIX = struct.Struct('<BQHI')
+_MESSAGE_INDEX_ENTRY = struct.Struct('<QQ')
+# Chunk: message_start_time, message_end_time, uncompressed_size, uncompressed_crc; then
+# the compression name (u32 length + text) and the records (u64 length + bytes).
+_CHUNK_FIELDS = struct.Struct('<QQQI')
+_UINT32 = struct.Struct('<I')
+_UINT64 = struct.Struct('<Q')
+# Footer: opcode, length, summary_start, summary_offset_start, summary_crc.
+_FOOTER = struct.Struct('<BQQQI')
+_FOOTER_CRC_START = _FOOTER.size - _UINT32.size
+_DATA_END = _RECORD_PREFIX.pack(Opcode.DATA_END, 4) + _UINT32.pack(0)
+_UINT32_MASK = 0xFFFFFFFF
+# Linux's IOV_MAX: the most buffers one pwritev call takes.
+_IOV_MAX = 1024
 
-_COMPRESSIONS = {
-    'zstd': CompressionType.ZSTD,
-    'lz4': CompressionType.LZ4,
-    'none': CompressionType.NONE,
-    None: CompressionType.NONE,
-}
+_COMPRESSIONS = ('zstd', 'lz4', 'none', None)
 
 # rosbag2 (rosbag2_cpp LocalMessageDefinitionSource) finds nested types with this
 # expression, keeps them in a sorted set and appends each one once, depth first.
@@ -233,65 +258,371 @@ def offered_qos_profiles_yaml(qos='reliable'):
     return '\n'.join(('- ' if i == 0 else '  ') + line for i, line in enumerate(lines))
 
 
+def _serialized(record):
+    builder = RecordBuilder()
+    record.write(builder)
+    return builder.end()
+
+
+def _compressor(compression):
+    """Return the chunk record's compression name and a function compressing bytes."""
+    if compression == 'zstd':
+        return 'zstd', zstandard.ZstdCompressor().compress
+    if compression == 'lz4':
+        import lz4.frame  # optional, as for the mcap package
+        return 'lz4', lz4.frame.compress
+    return '', bytes
+
+
+def _decompress(compression, data, uncompressed_size):
+    if compression == 'zstd':
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=uncompressed_size)
+    if compression == 'lz4':
+        import lz4.frame
+        return lz4.frame.decompress(data)
+    if compression == '':
+        return data
+    raise ValueError('unknown chunk compression %r' % compression)
+
+
+def _write_at(fd, buffers, offset):
+    """Write ``buffers`` at ``offset``, in one ``pwritev`` unless the kernel writes less."""
+    buffers = [buffer for buffer in buffers if len(buffer)]
+    end = offset + sum(len(buffer) for buffer in buffers)
+    while buffers:
+        written = os.pwritev(fd, buffers[:_IOV_MAX], offset)
+        if written == 0:
+            raise OSError('pwritev wrote nothing at offset %d' % offset)
+        offset += written
+        while buffers and written >= len(buffers[0]):
+            written -= len(buffers.pop(0))
+        if written:
+            buffers[0] = bytes(memoryview(buffers[0])[written:])
+    return end
+
+
+def _message_indexes(pairs):
+    """
+    Return the message index records of a chunk, as rosbag2's and mcap's writers order them.
+
+    :param pairs: {channel id: packed (log time [ns], offset in the chunk) pairs}, in the
+        order of each channel's first message in the chunk.
+    :returns: (the records, {channel id: offset of its record from the first one},
+        {channel id: message count}).
+    """
+    parts, offsets, counts, position = [], {}, {}, 0
+    for channel_id, channel_pairs in pairs.items():
+        offsets[channel_id] = position
+        counts[channel_id] = len(channel_pairs) // _MESSAGE_INDEX_ENTRY.size
+        parts.append(_MESSAGE_INDEX_PREFIX.pack(
+            Opcode.MESSAGE_INDEX, 6 + len(channel_pairs), channel_id, len(channel_pairs)))
+        parts.append(channel_pairs)
+        position += _MESSAGE_INDEX_PREFIX.size + len(channel_pairs)
+    return b''.join(parts), offsets, counts
+
+
+class _Chunk(NamedTuple):
+    """A chunk record with its message indexes, to be placed after the data section."""
+
+    record: bytes  # b'' for a chunk already in the file
+    length: int
+    message_indexes: bytes
+    message_index_offsets: dict
+    message_counts: dict
+    start_ns: int
+    end_ns: int
+    compression: str
+    compressed_size: int
+    uncompressed_size: int
+
+
+class _MetadataRecord(NamedTuple):
+    name: str
+    record: bytes
+
+
+def _seal_chunk(records, pairs, compression, compress):
+    """Compress a chunk's records; ``pairs`` as for :func:`_message_indexes`."""
+    data = compress(records)
+    times = [log_time for channel_pairs in pairs.values()
+             for log_time, _ in _MESSAGE_INDEX_ENTRY.iter_unpack(channel_pairs)]
+    name = compression.encode()
+    fields_size = _CHUNK_FIELDS.size + _UINT32.size + len(name) + _UINT64.size
+    record = b''.join((
+        _RECORD_PREFIX.pack(Opcode.CHUNK, fields_size + len(data)),
+        _CHUNK_FIELDS.pack(min(times), max(times), len(records), zlib.crc32(records)),
+        _UINT32.pack(len(name)), name, _UINT64.pack(len(data)), data))
+    indexes, offsets, counts = _message_indexes(pairs)
+    return _Chunk(record, len(record), indexes, offsets, counts, min(times), max(times),
+                  compression, len(data), len(records))
+
+
+class _Summary:
+    """The summary of what the data section holds, kept serialized, and its layout."""
+
+    def __init__(self, data_end):
+        self.data_end = data_end  # where the data end record, and so the tail, begins
+        self.schemas = {}  # schema id -> Schema record
+        self.channels = {}  # channel id -> Channel record
+        self.chunk_indexes = bytearray()
+        self.chunk_indexes_crc = 0
+        self.metadata_indexes = bytearray()
+        self.message_counts = {}
+        self.message_start_ns = 0
+        self.message_end_ns = 0
+        self.chunk_count = 0
+        self.metadata_count = 0
+
+    def save(self):
+        """Return the state :meth:`restore` returns to (schemas and channels excepted)."""
+        return (self.data_end, len(self.chunk_indexes), self.chunk_indexes_crc,
+                len(self.metadata_indexes), dict(self.message_counts), self.message_start_ns,
+                self.message_end_ns, self.chunk_count, self.metadata_count)
+
+    def restore(self, saved):
+        (self.data_end, chunk_indexes_size, self.chunk_indexes_crc, metadata_indexes_size,
+         self.message_counts, self.message_start_ns, self.message_end_ns, self.chunk_count,
+         self.metadata_count) = saved
+        del self.chunk_indexes[chunk_indexes_size:]
+        del self.metadata_indexes[metadata_indexes_size:]
+
+    def add(self, item):
+        """Place a _Chunk or _MetadataRecord at the data end; return its bytes to write."""
+        start = self.data_end
+        if isinstance(item, _MetadataRecord):
+            self.metadata_indexes += _serialized(MetadataIndex(start, len(item.record), item.name))
+            self.metadata_count += 1
+            self.data_end += len(item.record)
+            return [item.record]
+        indexes_start = start + item.length
+        chunk_index = _serialized(ChunkIndex(
+            message_start_time=item.start_ns, message_end_time=item.end_ns,
+            chunk_start_offset=start, chunk_length=item.length,
+            message_index_offsets={channel_id: indexes_start + offset for channel_id, offset
+                                   in item.message_index_offsets.items()},
+            message_index_length=len(item.message_indexes), compression=item.compression,
+            compressed_size=item.compressed_size, uncompressed_size=item.uncompressed_size))
+        self.chunk_indexes += chunk_index
+        self.chunk_indexes_crc = zlib.crc32(chunk_index, self.chunk_indexes_crc)
+        if not self.message_counts:
+            self.message_start_ns, self.message_end_ns = item.start_ns, item.end_ns
+        self.message_start_ns = min(self.message_start_ns, item.start_ns)
+        self.message_end_ns = max(self.message_end_ns, item.end_ns)
+        for channel_id, count in item.message_counts.items():
+            self.message_counts[channel_id] = self.message_counts.get(channel_id, 0) + count
+        self.chunk_count += 1
+        self.data_end = indexes_start + len(item.message_indexes)
+        return [item.record, item.message_indexes]
+
+    def tail(self):
+        """Return the data end, summary, summary offsets, footer and magic, as buffers."""
+        summary_start = self.data_end + len(_DATA_END)
+        statistics = _serialized(Statistics(
+            attachment_count=0, channel_count=len(self.channels),
+            channel_message_counts=self.message_counts, chunk_count=self.chunk_count,
+            message_count=sum(self.message_counts.values()),
+            message_end_time=self.message_end_ns, message_start_time=self.message_start_ns,
+            metadata_count=self.metadata_count, schema_count=len(self.schemas)))
+        # Chunk indexes first: their CRC is kept, so only the small groups are summed here.
+        groups = ((Opcode.CHUNK_INDEX, self.chunk_indexes),
+                  (Opcode.SCHEMA, b''.join(self.schemas.values())),
+                  (Opcode.CHANNEL, b''.join(self.channels.values())),
+                  (Opcode.STATISTICS, statistics),
+                  (Opcode.METADATA_INDEX, self.metadata_indexes))
+        buffers, summary_offsets = [_DATA_END], []
+        crc, position = self.chunk_indexes_crc, summary_start
+        for opcode, group in groups:
+            if group:
+                if opcode != Opcode.CHUNK_INDEX:
+                    crc = zlib.crc32(group, crc)
+                buffers.append(group)
+                summary_offsets.append(_serialized(SummaryOffset(opcode, position, len(group))))
+                position += len(group)
+        summary_offsets = b''.join(summary_offsets)
+        footer = _FOOTER.pack(Opcode.FOOTER, _FOOTER.size - _RECORD_PREFIX.size,
+                              summary_start, position, 0)[:_FOOTER_CRC_START]
+        crc = zlib.crc32(footer, zlib.crc32(summary_offsets, crc))
+        return buffers + [summary_offsets, footer + _UINT32.pack(crc) + _MCAP_MAGIC]
+
+
+def _header_end(view):
+    if view[:len(_MCAP_MAGIC)] != _MCAP_MAGIC or len(view) < len(_MCAP_MAGIC) + 9:
+        raise ValueError('not an MCAP file: no MCAP magic and header')
+    opcode, length = _RECORD_PREFIX.unpack_from(view, len(_MCAP_MAGIC))
+    end = len(_MCAP_MAGIC) + _RECORD_PREFIX.size + length
+    if opcode != Opcode.HEADER or end > len(view):
+        raise ValueError('not an MCAP file: no whole header record after the magic')
+    return end
+
+
+def _is_complete(view, header_end):
+    """Whether the file ends with a footer whose summary is intact (its CRC matches)."""
+    footer_start = len(view) - len(_MCAP_MAGIC) - _FOOTER.size
+    if footer_start < header_end or view[-len(_MCAP_MAGIC):] != _MCAP_MAGIC:
+        return False
+    opcode, length, summary_start, _, crc = _FOOTER.unpack_from(view, footer_start)
+    if (opcode, length) != (Opcode.FOOTER, _FOOTER.size - _RECORD_PREFIX.size):
+        return False
+    if summary_start == 0:
+        return True
+    data_end = summary_start - len(_DATA_END)
+    if not header_end <= data_end <= footer_start - len(_DATA_END):
+        return False
+    if _RECORD_PREFIX.unpack_from(view, data_end) != (Opcode.DATA_END, 4):
+        return False
+    summary_crc = zlib.crc32(view[footer_start:footer_start + _FOOTER_CRC_START],
+                             zlib.crc32(view[summary_start:footer_start]))
+    return crc in (0, summary_crc)
+
+
+def _read_chunk(view, start, end):
+    """Return (_Chunk, schemas, channels) of the chunk record at ``start``; None if damaged."""
+    fields = view[start + _RECORD_PREFIX.size:end]
+    try:
+        start_ns, end_ns, uncompressed_size, crc = _CHUNK_FIELDS.unpack_from(fields)
+        position = _CHUNK_FIELDS.size
+        (name_size,) = _UINT32.unpack_from(fields, position)
+        compression = fields[position + 4:position + 4 + name_size].decode()
+        position += 4 + name_size
+        (data_size,) = _UINT64.unpack_from(fields, position)
+        position += _UINT64.size
+        if position + data_size != len(fields):
+            return None
+        records = _decompress(compression, fields[position:], uncompressed_size)
+    except (struct.error, UnicodeDecodeError, ValueError, RuntimeError, zstandard.ZstdError):
+        return None
+    if len(records) != uncompressed_size or crc not in (0, zlib.crc32(records)):
+        return None
+    schemas, channels, pairs = {}, {}, {}
+    offset = 0
+    while offset < len(records):
+        opcode, length = _RECORD_PREFIX.unpack_from(records, offset)
+        record_end = offset + _RECORD_PREFIX.size + length
+        if opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+            (record_id,) = struct.unpack_from('<H', records, offset + _RECORD_PREFIX.size)
+            (schemas if opcode == Opcode.SCHEMA else channels)[record_id] = (
+                records[offset:record_end])
+        elif opcode == Opcode.MESSAGE:
+            channel_id, _, log_time = struct.unpack_from(
+                '<HIQ', records, offset + _RECORD_PREFIX.size)
+            pairs.setdefault(channel_id, bytearray()).extend(
+                _MESSAGE_INDEX_ENTRY.pack(log_time, offset))
+        offset = record_end
+    indexes, offsets, counts = _message_indexes(pairs)
+    chunk = _Chunk(b'', end - start, indexes, offsets, counts, start_ns, end_ns, compression,
+                   data_size, uncompressed_size)
+    return chunk, schemas, channels
+
+
+def _read_metadata(view, start, end):
+    record = view[start:end]
+    stream = ReadDataStream(io.BytesIO(record[_RECORD_PREFIX.size:]))
+    try:
+        metadata = Metadata.read(stream)
+    except (EndOfFile, UnicodeDecodeError, struct.error):
+        return None
+    if stream.count != len(record) - _RECORD_PREFIX.size:
+        return None
+    return _MetadataRecord(metadata.name, record)
+
+
+def _scan_data_section(view, header_end):
+    """
+    Index the whole, intact records of a data section written by :class:`BagWriter`.
+
+    :returns: (the _Summary, the offset to write the rest at, the buffers to write there
+        before the tail: the message indexes of the last chunk if they were cut).
+    """
+    summary = _Summary(header_end)
+    position = header_end
+    while position + _RECORD_PREFIX.size <= len(view):
+        opcode, length = _RECORD_PREFIX.unpack_from(view, position)
+        end = position + _RECORD_PREFIX.size + length
+        if end > len(view):
+            break
+        if opcode == Opcode.CHUNK:
+            parsed = _read_chunk(view, position, end)
+            if parsed is None:
+                break
+            chunk, schemas, channels = parsed
+            for record_id, record in schemas.items():
+                summary.schemas.setdefault(record_id, record)
+            for record_id, record in channels.items():
+                summary.channels.setdefault(record_id, record)
+            summary.add(chunk)
+            if view[end:summary.data_end] != chunk.message_indexes:
+                return summary, end, [chunk.message_indexes]
+        elif opcode == Opcode.METADATA:
+            metadata = _read_metadata(view, position, end)
+            if metadata is None:
+                break
+            summary.add(metadata)
+        else:
+            break
+        position = summary.data_end
+    return summary, position, []
+
+
 def finish_truncated_bag(path):
     """
-    Make an MCAP file left by a killed writer readable by readers that need a footer.
+    Make an MCAP file torn by a kill during a write readable again.
 
-    The file is cut after its last whole record (before any data end record) and a data
-    end record, a footer without summary and the closing magic are appended. A file that
-    already ends with a footer is left unchanged.
+    :class:`BagWriter` leaves a complete file after every commit; only a kill during a
+    commit's write call (or a file of a writer that writes no summary until it closes)
+    leaves one without an intact footer and summary. The file is cut after its last whole
+    record of the data section (a chunk that decompresses to its CRC, with its message
+    indexes, rewritten if they were cut, or a metadata record) and a new data end record,
+    summary, footer and magic are written there, as :class:`BagWriter` writes them. A
+    complete file is left unchanged.
 
     :returns: the number of bytes cut (0 if the file was complete).
-    :raises ValueError: if the file does not start with the MCAP magic.
+    :raises ValueError: if the file does not start with the MCAP magic and a header.
     """
     with open(path, 'r+b') as f:
         size = os.fstat(f.fileno()).st_size
-        if f.read(len(_MCAP_MAGIC)) != _MCAP_MAGIC:
-            raise ValueError('%s is not an MCAP file' % path)
-        if size >= 2 * len(_MCAP_MAGIC) + _FOOTER_SIZE:
-            f.seek(size - len(_MCAP_MAGIC) - _FOOTER_SIZE)
-            tail = f.read()
-            if (tail.endswith(_MCAP_MAGIC)
-                    and _RECORD_PREFIX.unpack_from(tail) == (_OPCODE_FOOTER, 20)):
+        if size < len(_MCAP_MAGIC):
+            raise ValueError('%s is not an MCAP file: %d bytes' % (path, size))
+        with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as view:
+            try:
+                header_end = _header_end(view)
+            except ValueError as error:
+                raise ValueError('%s is %s' % (path, error)) from None
+            if _is_complete(view, header_end):
                 return 0
-        end = len(_MCAP_MAGIC)
-        while end + _RECORD_PREFIX.size <= size:
-            f.seek(end)
-            opcode, length = _RECORD_PREFIX.unpack(f.read(_RECORD_PREFIX.size))
-            record_end = end + _RECORD_PREFIX.size + length
-            if opcode == _OPCODE_DATA_END or record_end > size:
-                break
-            end = record_end
-        f.truncate(end)
-        f.seek(end)
-        f.write(_DATA_END_AND_FOOTER)
-    return size - end
+            summary, cut, buffers = _scan_data_section(view, header_end)
+        end = _write_at(f.fileno(), buffers + summary.tail(), cut)
+        os.ftruncate(f.fileno(), end)
+    return size - cut
 
 
 class BagWriter:
     """
     A rosbag2-compatible MCAP writer for CDR-serialized ROS 2 messages.
 
-    Use as a context manager, or call :meth:`close` to write the summary and index::
+    Use as a context manager, or call :meth:`close` to write the last chunk::
 
         with BagWriter('run.mcap') as bag:
             channel = bag.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
             bag.write(channel, payload, log_time_ns)
+
+    The file is a complete MCAP file after every commit (see the module documentation).
+    A commit that fails (``OSError``, e.g. a full disk) raises and keeps what it had to
+    write in memory; the next commit writes it again from the same offset.
     """
 
     def __init__(self, path, *, chunk_seconds=0.5, compression='zstd', metadata=None):
         """
-        Create (or truncate) ``path`` and write the MCAP header.
+        Create (or truncate) ``path`` and write the MCAP header and an empty summary.
 
         :param path: the ``.mcap`` file to write.
         :param chunk_seconds: a chunk spans less than this much log time, and it is
-            written and flushed to the OS with the first write this much wall time after
-            its first message.
+            committed with the first write this much wall time after its first message;
+            a SIGKILL loses at most the open chunk.
         :param compression: chunk compression, ``'zstd'`` (default), ``'lz4'`` or
             ``'none'``.
         :param metadata: optional mapping of metadata record name to a mapping of
             string keys and values, written at once (see :meth:`add_metadata`).
-        :raises BagOpenError: if the file cannot be created.
+        :raises BagOpenError: if the file cannot be created or written.
         """
         if chunk_seconds <= 0:
             raise ValueError('chunk_seconds must be positive, not %r' % (chunk_seconds,))
@@ -299,23 +630,37 @@ class BagWriter:
             raise ValueError("compression must be 'zstd', 'lz4' or 'none', not %r"
                              % (compression,))
         self.path = os.fspath(path)
+        self._compression, self._compress = _compressor(compression)
+        header = _MCAP_MAGIC + _serialized(Header(profile='ros2', library=LIBRARY))
+        self._summary = _Summary(len(header))
         try:
-            self._file = open(self.path, 'wb')
+            self._file = open(self.path, 'wb', buffering=0)
         except OSError as error:
             raise BagOpenError(error.errno, 'cannot create MCAP bag %r: %s'
                                % (self.path, error.strerror), self.path) from error
-        self._writer = Writer(self._file, compression=_COMPRESSIONS[compression])
-        self._writer.start(profile='ros2', library=LIBRARY)
-        self._file.flush()
+        try:
+            _write_at(self._file.fileno(), [header] + self._summary.tail(), 0)
+        except OSError as error:
+            self._file.close()
+            raise BagOpenError(error.errno, 'cannot write MCAP bag %r: %s'
+                               % (self.path, error.strerror), self.path) from error
         self._chunk_ns = int(chunk_seconds * 1e9)
         self._flush_due_log_ns = None
         self._flush_due_wall_ns = None
+        self._chunk = bytearray()  # the open chunk's records
+        self._chunk_pairs = {}  # channel id -> packed (log time, offset) pairs
+        self._pending = []  # _Chunk and _MetadataRecord items a failed commit did not write
+        self._torn = False  # a failed commit may have left bytes past the next tail's end
         self._schema_ids = {}
         self._channels = {}
         self._sequences = {}
         self._closed = False
         for name, data in (metadata or {}).items():
             self.add_metadata(name, data)
+
+    def _check_open(self):
+        if self._closed:
+            raise ValueError('the MCAP bag %r is closed' % self.path)
 
     def add_topic(self, topic, msg_type, qos='reliable'):
         """
@@ -327,6 +672,7 @@ class BagWriter:
         :raises MessageDefinitionNotFoundError: if the type's ``.msg`` is not installed.
         :raises ValueError: if the topic was added before with another type.
         """
+        self._check_open()
         package, name = _split_type_name(msg_type)
         schema_name = '%s/msg/%s' % (package, name)
         known = self._channels.get(topic)
@@ -335,18 +681,24 @@ class BagWriter:
                 raise ValueError('topic %s already has type %s, not %s'
                                  % (topic, known[1], schema_name))
             return known[0]
+        definition = message_definition(schema_name)
+        metadata = {
+            'offered_qos_profiles': offered_qos_profiles_yaml(qos),
+            'topic_type_hash': type_description_hash(schema_name),
+        }
         schema_id = self._schema_ids.get(schema_name)
         if schema_id is None:
-            schema_id = self._writer.register_schema(
-                name=schema_name, encoding='ros2msg',
-                data=message_definition(schema_name).encode())
+            schema_id = len(self._schema_ids) + 1
+            record = _serialized(Schema(id=schema_id, name=schema_name, encoding='ros2msg',
+                                        data=definition.encode()))
             self._schema_ids[schema_name] = schema_id
-        channel_id = self._writer.register_channel(
-            topic=topic, message_encoding='cdr', schema_id=schema_id,
-            metadata={
-                'offered_qos_profiles': offered_qos_profiles_yaml(qos),
-                'topic_type_hash': type_description_hash(schema_name),
-            })
+            self._summary.schemas[schema_id] = record
+            self._chunk += record
+        channel_id = len(self._channels) + 1
+        record = _serialized(Channel(id=channel_id, topic=topic, message_encoding='cdr',
+                                     schema_id=schema_id, metadata=metadata))
+        self._summary.channels[channel_id] = record
+        self._chunk += record
         self._channels[topic] = (channel_id, schema_name)
         self._sequences[channel_id] = 0
         return channel_id
@@ -360,42 +712,103 @@ class BagWriter:
         :param log_time_ns: receive time in ns (rosbag2's ``recv_timestamp``; it drives
             ``ros2 bag play``).
         :param publish_time_ns: send time in ns; defaults to ``log_time_ns``.
+        :raises OSError: if the commit this write triggered failed (the message is kept).
         """
+        self._check_open()
         channel_id = topic_or_channel
         if channel_id not in self._sequences:
             channel_id = self._channels[topic_or_channel][0]
-        sequence = self._sequences[channel_id] + 1
-        self._sequences[channel_id] = sequence
         if publish_time_ns is None:
             publish_time_ns = log_time_ns
+        sequence = self._sequences[channel_id] + 1
+        try:
+            prefix = _MESSAGE_PREFIX.pack(
+                Opcode.MESSAGE, _MESSAGE_FIELDS_SIZE + len(data), channel_id,
+                sequence & _UINT32_MASK, log_time_ns, publish_time_ns)
+        except struct.error as error:
+            raise ValueError('log_time_ns and publish_time_ns must be integers in [0, 2**64) '
+                             'ns, not %r and %r' % (log_time_ns, publish_time_ns)) from error
+        self._sequences[channel_id] = sequence
         now_ns = time.monotonic_ns()
-        if self._flush_due_log_ns is not None and (
-                log_time_ns >= self._flush_due_log_ns or now_ns >= self._flush_due_wall_ns):
-            self.flush()
-        self._writer.add_message(channel_id, log_time_ns, data, publish_time_ns, sequence)
+        commit = self._flush_due_log_ns is not None and (
+            log_time_ns >= self._flush_due_log_ns or now_ns >= self._flush_due_wall_ns)
+        if commit:
+            self._seal_chunk()
+        pairs = self._chunk_pairs.get(channel_id)
+        if pairs is None:
+            pairs = self._chunk_pairs[channel_id] = bytearray()
+        chunk = self._chunk
+        pairs += _MESSAGE_INDEX_ENTRY.pack(log_time_ns, len(chunk))
+        chunk += prefix
+        chunk += data
         if self._flush_due_log_ns is None:
             self._flush_due_log_ns = log_time_ns + self._chunk_ns
             self._flush_due_wall_ns = now_ns + self._chunk_ns
+        if commit:
+            self._commit()
 
     def add_metadata(self, name, data):
-        """Write a metadata record ``name`` with string keys and values (str() applied)."""
-        self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+        """
+        Write a metadata record ``name`` with string keys and values (str() applied).
+
+        The record is committed at once, with a new summary; the open chunk stays open.
+        """
+        self._check_open()
+        record = _serialized(Metadata(name=name, metadata={
+            str(key): str(value) for key, value in data.items()}))
+        self._pending.append(_MetadataRecord(name, record))
+        self._commit()
 
     def flush(self):
-        """Write the chunk in progress, if any, and flush the file to the OS."""
-        self._writer.flush()
-        self._flush_due_log_ns = None
-        self._flush_due_wall_ns = None
+        """
+        Commit the open chunk, if it holds messages, with a new summary and footer.
 
-    def close(self):
-        """Write the last chunk, the summary (statistics, indexes) and the footer."""
+        Afterwards the file on disk is complete up to the last message written.
+        Does nothing once the bag is closed.
+        """
         if self._closed:
             return
-        self._closed = True
+        self._seal_chunk()
+        if self._pending:
+            self._commit()
+
+    def close(self):
+        """Commit the last chunk (the file is then complete and final) and close it."""
+        if self._closed:
+            return
         try:
-            self._writer.finish()
+            self.flush()
         finally:
+            self._closed = True
             self._file.close()
+
+    def _seal_chunk(self):
+        self._flush_due_log_ns = None
+        self._flush_due_wall_ns = None
+        if not self._chunk_pairs:
+            return  # schema and channel records alone stay for the next chunk
+        self._pending.append(_seal_chunk(
+            self._chunk, self._chunk_pairs, self._compression, self._compress))
+        self._chunk = bytearray()
+        self._chunk_pairs = {}
+
+    def _commit(self):
+        """Write the pending records and a new tail over the old one, in one pwritev."""
+        summary = self._summary
+        saved = summary.save()
+        buffers = []
+        for item in self._pending:
+            buffers += summary.add(item)
+        try:
+            end = _write_at(self._file.fileno(), buffers + summary.tail(), saved[0])
+            if self._torn:
+                os.ftruncate(self._file.fileno(), end)
+        except OSError:
+            summary.restore(saved)
+            self._torn = True
+            raise
+        self._torn = False
+        self._pending.clear()
 
     def __enter__(self):
         """Return the writer itself."""

@@ -13,13 +13,13 @@ with each other and with what was written. ``complete`` is False when the file h
 valid footer and was read by scanning (a writer killed mid-run).
 
 - :func:`read_with_mcap`: the ``mcap`` package, ``make_reader`` with
-  ``mcap_ros2.decoder.DecoderFactory``, messages in file order; falls back to
-  ``NonSeekingReader`` (which stops with ``EndOfFile`` after the last whole record)
-  when there is no footer.
+  ``mcap_ros2.decoder.DecoderFactory``, messages in file order; ``NonSeekingReader``
+  (which stops with ``EndOfFile`` after the last whole record) when there is no footer
+  or ``linear=True``.
 - :func:`read_with_rosbags`: ``rosbags.highlevel.AnyReader`` on the bare file, types
   from the schemas in the file, strict CDR size checks; it needs a footer.
 - :func:`read_with_foxglove`: ``test/js/read_mcap.mjs`` under Node (``@mcap/core``
-  indexed reader, or ``McapStreamReader`` without a footer, and
+  indexed reader, or ``McapStreamReader`` without a footer or with ``stream=True``, and
   ``@foxglove/rosmsg2-serialization``). Needs ``npm ci --prefix test/js``.
 """
 
@@ -86,8 +86,13 @@ def _count(entry, log_time, decoded):
     entry['last_log_time'] = log_time
 
 
-def read_with_mcap(path):
-    """Read every message with the ``mcap`` + ``mcap-ros2-support`` Python packages."""
+def read_with_mcap(path, linear=False):
+    """
+    Read every message with the ``mcap`` + ``mcap-ros2-support`` Python packages.
+
+    :param linear: read with ``NonSeekingReader`` (the data section in file order, then
+        the summary and the footer) instead of ``make_reader``'s choice.
+    """
     result = {'reader': 'seeking', 'complete': True, 'topics': {}, 'errors': []}
     with open(path, 'rb') as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
@@ -97,6 +102,8 @@ def read_with_mcap(path):
             reader.get_summary()
         except (McapError, ValueError) as error:
             result.update(reader='non_seeking', complete=False, summary_error=str(error))
+        if linear or not result['complete']:
+            result['reader'] = 'non_seeking'
             stream.seek(0)
             reader = NonSeekingReader(stream, decoder_factories=[DecoderFactory()])
         try:
@@ -140,8 +147,13 @@ def _exact_bigint(obj):
     return obj
 
 
-def read_with_foxglove(path):
-    """Read every message with Foxglove's TypeScript readers under Node."""
+def read_with_foxglove(path, stream=False):
+    """
+    Read every message with Foxglove's TypeScript readers under Node.
+
+    :param stream: read with ``McapStreamReader`` (the whole file in order) even if the
+        file has a valid footer, instead of ``McapIndexedReader``.
+    """
     if not (JS_DIR / 'node_modules' / '@mcap' / 'core').is_dir():
         raise RuntimeError(
             'the Node MCAP readers are not installed in %s: run `npm ci --prefix test/js` '
@@ -150,8 +162,8 @@ def read_with_foxglove(path):
     if node is None:
         raise RuntimeError('node (Node.js 20) is not on PATH; the Foxglove reader needs it')
     completed = subprocess.run(
-        [node, str(_JS_READER), os.fspath(path)], capture_output=True, text=True,
-        timeout=120, check=False)
+        [node, str(_JS_READER)] + (['--stream'] if stream else []) + [os.fspath(path)],
+        capture_output=True, text=True, timeout=120, check=False)
     if completed.returncode != 0:
         raise RuntimeError('%s failed (%d): %s'
                            % (_JS_READER.name, completed.returncode, completed.stderr))

@@ -5,6 +5,7 @@ import math
 import mmap
 import os
 from pathlib import Path
+import random
 import shutil
 import signal
 import struct
@@ -145,10 +146,13 @@ def realistic_bag(tmp_path_factory):
         'stamp': {'sec': sec, 'nanosec': nanosec}, 'node': NAMESPACE + '/eha_emulator',
         'new_parameters': parameter_messages(NEW_PARAMETERS), 'changed_parameters': [],
         'deleted_parameters': []})
-    return path, expected, read_with_all_readers(path)
+    results = dict(read_with_all_readers(path), mcap_linear=read_with_mcap(path, linear=True),
+                   foxglove_stream=read_with_foxglove(path, stream=True))
+    return path, expected, results
 
 
-@pytest.mark.parametrize('reader', ['mcap', 'rosbags', 'foxglove'])
+@pytest.mark.parametrize('reader', ['mcap', 'rosbags', 'foxglove', 'mcap_linear',
+                                    'foxglove_stream'])
 def test_every_message_decodes_with_each_reader(realistic_bag, reader):
     _, expected, results = realistic_bag
     result = results[reader]
@@ -169,6 +173,8 @@ def test_indexed_readers_use_the_summary(realistic_bag):
     _, _, results = realistic_bag
     assert results['mcap']['reader'] == 'seeking'
     assert results['foxglove']['reader'] == 'foxglove_indexed'
+    assert results['mcap_linear']['reader'] == 'non_seeking'
+    assert results['foxglove_stream']['reader'] == 'foxglove_stream'
     for reader in ('mcap', 'foxglove'):
         assert results[reader]['profile'] == 'ros2'
         assert 'eha_ros' in results[reader]['library']
@@ -294,16 +300,36 @@ def test_unknown_type_and_bad_arguments(tmp_path):
         BagWriter(tmp_path / 'c.mcap', compression='gzip')
 
 
-def test_open_bag_is_flushed_after_chunk_seconds_of_log_time(tmp_path):
+def read_everywhere(path):
+    """Read with the three readers through the file's index and the two that scan it."""
+    return dict(read_with_all_readers(path), mcap_linear=read_with_mcap(path, linear=True),
+                foxglove_stream=read_with_foxglove(path, stream=True))
+
+
+def summary_of(path):
+    with open(path, 'rb') as stream:
+        return make_reader(stream).get_summary()
+
+
+def test_open_bag_is_complete_after_each_chunk_of_log_time(tmp_path):
     path = tmp_path / 'log_time.mcap'
     with BagWriter(path, chunk_seconds=0.5) as bag:
         channel = bag.add_topic('/x', 'std_msgs/msg/Float64')
+        # A new bag is a complete file, with its (empty) summary.
+        for name, result in read_everywhere(path).items():
+            assert result['errors'] == [], name
+            assert result['complete'] is True, name
         for tick in range(1200):
             bag.write(channel, cdr.encode_float64(tick), T0_NS + tick * TICK_NS)
-        on_disk = read_with_mcap(path)
-        assert on_disk['complete'] is False
-        # Two chunks of 0.5 s were closed; the last 0.2 s is still in memory.
-        assert on_disk['topics']['/x']['count'] == 1000
+        # Two chunks of 0.5 s were committed, each with a new summary and footer; the
+        # last 0.2 s is still in memory.
+        for name, result in read_everywhere(path).items():
+            assert result['errors'] == [], name
+            assert result['complete'] is True, name
+            assert result['topics']['/x']['count'] == 1000, name
+        summary = summary_of(path)
+        assert summary.statistics.message_count == 1000
+        assert len(summary.chunk_indexes) == 2
 
 
 def test_open_bag_is_flushed_after_chunk_seconds_of_wall_time(tmp_path):
@@ -313,7 +339,7 @@ def test_open_bag_is_flushed_after_chunk_seconds_of_wall_time(tmp_path):
         bag.write(channel, cdr.encode_float64(0.0), T0_NS)
         assert '/x' not in read_with_mcap(path)['topics']
         time.sleep(0.25)
-        # Log time stands still (a paused simulation clock); wall time forces the flush
+        # Log time stands still (a paused simulation clock); wall time forces the commit
         # of the chunk before this message starts the next one.
         bag.write(channel, cdr.encode_float64(1.0), T0_NS)
         assert read_with_mcap(path)['topics']['/x']['count'] == 1
@@ -321,6 +347,25 @@ def test_open_bag_is_flushed_after_chunk_seconds_of_wall_time(tmp_path):
         assert read_with_mcap(path)['topics']['/x']['count'] == 1
         bag.flush()
         assert read_with_mcap(path)['topics']['/x']['count'] == 3
+
+
+def test_bad_times_and_a_closed_bag_raise_and_lose_nothing(tmp_path):
+    path = tmp_path / 'bad_time.mcap'
+    bag = BagWriter(path)
+    channel = bag.add_topic('/x', 'std_msgs/msg/Float64')
+    bag.write(channel, cdr.encode_float64(0.0), T0_NS)
+    for bad_time in (-1, 1.5, 2**64):
+        with pytest.raises(ValueError, match='log_time_ns'):
+            bag.write(channel, cdr.encode_float64(1.0), bad_time)
+    bag.write(channel, cdr.encode_float64(2.0), T0_NS + 1)
+    bag.close()
+    bag.flush()
+    with pytest.raises(ValueError, match='closed'):
+        bag.write(channel, cdr.encode_float64(3.0), T0_NS + 2)
+    with open(path, 'rb') as stream:
+        messages = [(message.sequence, message.log_time, cdr.decode_float64(message.data))
+                    for _, _, message in make_reader(stream).iter_messages()]
+    assert messages == [(1, T0_NS, 0.0), (2, T0_NS + 1, 2.0)]
 
 
 def test_finish_truncated_bag_leaves_complete_files_alone(realistic_bag, tmp_path):
@@ -332,6 +377,11 @@ def test_finish_truncated_bag_leaves_complete_files_alone(realistic_bag, tmp_pat
     (tmp_path / 'text.mcap').write_text('not a bag')
     with pytest.raises(ValueError, match='not an MCAP file'):
         finish_truncated_bag(tmp_path / 'text.mcap')
+
+
+def writer_env():
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
 
 
 # Records /joint_states and /command at 1 kHz, log time = T0 + tick ms, paced by the
@@ -361,23 +411,20 @@ while True:
 """
 
 
-def test_sigkill_loses_at_most_the_last_chunk(tmp_path):
-    path = tmp_path / 'killed.mcap'
-    progress_path = tmp_path / 'progress'
+def run_and_kill(path, progress_path, kill_tick):
+    """Run KILLED_WRITER until it has written ``kill_tick``, SIGKILL it; return its last tick."""
     progress_path.write_bytes(struct.pack('<q', -1))
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
     child = subprocess.Popen(
         [sys.executable, '-c', KILLED_WRITER, str(path), str(progress_path), str(T0_NS)],
-        env=env)
+        env=writer_env())
     with open(progress_path, 'r+b') as f:
         progress = mmap.mmap(f.fileno(), 8)
     try:
         deadline = time.monotonic() + 60
-        while struct.unpack('<q', progress[:8])[0] < 2750:
+        while struct.unpack('<q', progress[:8])[0] < kill_tick:
             assert child.poll() is None, 'the writer exited early'
             assert time.monotonic() < deadline, 'the writer is not progressing'
-            time.sleep(0.01)
+            time.sleep(0.002)
         os.kill(child.pid, signal.SIGKILL)
         child.wait(timeout=10)
         last_written = struct.unpack('<q', progress[:8])[0]
@@ -387,24 +434,143 @@ def test_sigkill_loses_at_most_the_last_chunk(tmp_path):
             child.wait()
         progress.close()
     assert child.returncode == -signal.SIGKILL
+    return last_written
 
-    # Readers that scan the data section read the file as the killed process left it.
-    direct = {'mcap': read_with_mcap(path), 'foxglove': read_with_foxglove(path)}
-    assert direct['foxglove']['reader'] == 'foxglove_stream'
-    # The footer-needing readers read it once finish_truncated_bag() has closed it.
-    finished = tmp_path / 'finished.mcap'
-    shutil.copyfile(path, finished)
-    finish_truncated_bag(finished)
-    results = dict(read_with_all_readers(finished), **{
-        'direct_' + name: result for name, result in direct.items()})
+
+@pytest.mark.parametrize('seed', range(4))
+def test_sigkill_leaves_a_complete_file_missing_at_most_one_chunk(tmp_path, seed):
+    # Kill points drawn from a seeded generator, so they fall anywhere in a chunk's 0.5 s.
+    kill_tick = random.Random(seed).randrange(600, 2400)
+    path = tmp_path / 'killed.mcap'
+    last_written = run_and_kill(path, tmp_path / 'progress', kill_tick)
+    left = path.read_bytes()
+    # The file as the killed process left it, no repair: every reader opens it through its
+    # summary and index (and the scanning readers reach its footer).
+    results = read_everywhere(path)
+    assert results['mcap']['reader'] == 'seeking'
+    assert results['foxglove']['reader'] == 'foxglove_indexed'
+    last_kept = {}
     for name, result in results.items():
         assert result['errors'] == [], name
-        assert result['complete'] is not name.startswith('direct_'), name
-        last_kept = (result['topics']['/joint_states']['last_log_time'] - T0_NS) // TICK_NS
-        # Every message up to the last flushed one is there, on both topics.
+        assert result['complete'] is True, name
+        last_kept[name] = (result['topics']['/joint_states']['last_log_time'] - T0_NS) // TICK_NS
+        # Every message up to the last commit is there, on both topics.
         for topic in ('/joint_states', '/command'):
-            assert result['topics'][topic]['count'] == last_kept + 1, (name, topic)
-        loss_ms = last_written - last_kept
-        # Log-time chunking bounds the loss: at most 0.5 s of ticks were still in memory.
-        assert 0 <= loss_ms <= 500, (name, loss_ms)
-        assert last_kept >= 1500, name
+            assert result['topics'][topic]['count'] == last_kept[name] + 1, (name, topic)
+            assert result['topics'][topic]['first_log_time'] == T0_NS, (name, topic)
+    [kept] = set(last_kept.values())
+    # Only the open chunk was lost: less than chunk_seconds = 0.5 s of log time, so at
+    # most 500 of the 1 ms ticks.
+    assert 0 <= last_written - kept <= 500
+    assert summary_of(path).statistics.message_count == 2 * (kept + 1)
+    assert finish_truncated_bag(path) == 0
+    assert path.read_bytes() == left
+
+
+def write_two_commits(path):
+    """Write a bag committed twice by flush(); return the file's bytes after each commit."""
+    with BagWriter(path, chunk_seconds=60, metadata={'eha_ros': {'run': 'torn'}}) as bag:
+        command = bag.add_topic('/command', 'std_msgs/msg/Float64')
+        joint_states = bag.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
+        for tick in range(300):
+            time_ns = T0_NS + tick * TICK_NS
+            sec, nanosec = stamp(time_ns)
+            bag.write(command, cdr.encode_float64(tick), time_ns)
+            bag.write(joint_states, cdr.encode_joint_state(
+                sec, nanosec, '', ['tab'], [angle(tick)], [0.0], [0.0]), time_ns)
+        bag.flush()
+        first = path.read_bytes()
+        # A topic added after the first commit: its schema and channel are in chunk 2.
+        fault = bag.add_topic('/fault_active', 'std_msgs/msg/Bool')
+        for tick in range(300, 600):
+            time_ns = T0_NS + tick * TICK_NS
+            bag.write(command, cdr.encode_float64(tick), time_ns)
+            bag.write(fault, cdr.encode_bool(tick % 2 == 0), time_ns)
+        bag.flush()
+        second = path.read_bytes()
+    assert path.read_bytes() == second
+    return first, second
+
+
+def data_end(contents):
+    """Return the offset of the data end record, read from the footer."""
+    # Footer: opcode (1), length (8), summary_start (8), summary_offset_start (8), crc (4);
+    # then the 8-byte magic. The data end record (13 bytes) precedes the summary.
+    summary_start = struct.unpack_from('<Q', contents, len(contents) - 8 - 29 + 9)[0]
+    return summary_start - 13
+
+
+def test_finish_truncated_bag_repairs_a_torn_commit(tmp_path):
+    first, second = write_two_commits(tmp_path / 'two.mcap')
+    for name, (state, messages) in {'first': (first, 600), 'second': (second, 1200)}.items():
+        (tmp_path / (name + '.mcap')).write_bytes(state)
+        for reader, result in read_everywhere(tmp_path / (name + '.mcap')).items():
+            assert result['errors'] == [], (name, reader)
+            assert sum(t['count'] for t in result['topics'].values()) == messages, reader
+    # The second commit wrote chunk 2, its message indexes and a new tail over the first
+    # commit's tail, starting at the first commit's data end record.
+    chunk_start = data_end(first)
+    assert second[:chunk_start] == first[:chunk_start]
+    opcode, length = struct.unpack_from('<BQ', second, chunk_start)
+    assert opcode == 0x06
+    chunk_end = chunk_start + 9 + length
+    indexes_end = data_end(second)
+    rng = random.Random(4)
+    regions = [
+        # Cut inside chunk 2: it is dropped, the file is the first commit's again.
+        (chunk_start + 1, chunk_end, first),
+        # Cut inside its message indexes: they are rewritten, chunk 2 is kept.
+        (chunk_end, indexes_end, second),
+        # Cut inside the new tail: all data is there, the tail is written again.
+        (indexes_end, len(second), second),
+    ]
+    torn = tmp_path / 'torn.mcap'
+    for low, high, expected in regions:
+        for cut in sorted(rng.sample(range(low, high), min(8, high - low))):
+            # A short write leaves the new bytes up to the cut over the old tail, or, when
+            # the file was cut short, nothing after them.
+            for contents in (second[:cut] + first[cut:], second[:cut]):
+                torn.write_bytes(contents)
+                assert finish_truncated_bag(torn) > 0, cut
+                assert torn.read_bytes() == expected, cut
+
+
+# Writes a bag, then lowers RLIMIT_FSIZE so the next commit fails as on a full disk (a
+# short write, then EFBIG), writes on, raises the limit again and closes.
+DISK_FULL_WRITER = """
+import errno, os, resource, signal, sys
+from eha_ros import cdr
+from eha_ros.mcap_bag import BagWriter
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+path, t0 = sys.argv[1], int(sys.argv[2])
+bag = BagWriter(path, chunk_seconds=60)
+channel = bag.add_topic('/x', 'std_msgs/msg/Float64')
+for tick in range(1000):
+    bag.write(channel, cdr.encode_float64(tick), t0 + tick * 1000000)
+bag.flush()
+limits = resource.getrlimit(resource.RLIMIT_FSIZE)
+resource.setrlimit(resource.RLIMIT_FSIZE, (os.path.getsize(path) + 100, limits[1]))
+for tick in range(1000, 2000):
+    bag.write(channel, cdr.encode_float64(tick), t0 + tick * 1000000)
+try:
+    bag.flush()
+except OSError as error:
+    print('flush failed', errno.errorcode[error.errno], flush=True)
+resource.setrlimit(resource.RLIMIT_FSIZE, limits)
+for tick in range(2000, 2100):
+    bag.write(channel, cdr.encode_float64(tick), t0 + tick * 1000000)
+bag.close()
+"""
+
+
+def test_a_failed_commit_is_written_again_by_the_next(tmp_path):
+    path = tmp_path / 'full.mcap'
+    completed = subprocess.run(
+        [sys.executable, '-c', DISK_FULL_WRITER, str(path), str(T0_NS)], env=writer_env(),
+        capture_output=True, text=True, timeout=60, check=True)
+    assert completed.stdout.split() == ['flush', 'failed', 'EFBIG']
+    for name, result in read_everywhere(path).items():
+        assert result['errors'] == [], name
+        assert result['complete'] is True, name
+        assert result['topics']['/x']['count'] == 2100, name
+        assert result['topics']['/x']['last_log_time'] == T0_NS + 2099 * TICK_NS, name

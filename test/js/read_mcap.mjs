@@ -1,9 +1,11 @@
 // Read an MCAP file with Foxglove's TypeScript libraries and print a JSON summary.
 //
-// usage: node read_mcap.mjs FILE.mcap
+// usage: node read_mcap.mjs [--stream] FILE.mcap
 //
 // The indexed reader (footer, summary and chunk indexes) is tried first; a file that has
 // no valid footer (a writer killed mid-run) is read with the streaming reader instead.
+// With --stream, only the streaming reader reads the file (complete: it reached the end
+// magic).
 // Every message is decoded with @foxglove/rosmsg2-serialization from the schema text in
 // the file. Output: {reader, complete, indexedError, profile, library, topics: {topic:
 // {count, schema, schemaEncoding, messageEncoding, metadata, firstLogTime, lastLogTime,
@@ -158,21 +160,26 @@ async function readStream(path, summary) {
 }
 
 async function main() {
-  const path = process.argv[2];
+  const streamOnly = process.argv[2] === '--stream';
+  const path = process.argv[streamOnly ? 3 : 2];
   let summary = new Summary();
-  try {
-    await readIndexed(path, summary);
-    summary.result.reader = 'indexed';
-    summary.result.complete = true;
-  } catch (error) {
-    summary = new Summary();
-    summary.result.indexedError = error.message;
+  if (!streamOnly) {
     try {
-      summary.result.complete = await readStream(path, summary);
-      summary.result.reader = 'stream';
-    } catch (streamError) {
-      summary.result.errors.push(`stream reader: ${streamError.message}`);
+      await readIndexed(path, summary);
+      summary.result.reader = 'indexed';
+      summary.result.complete = true;
+      process.stdout.write(JSON.stringify(summary.result) + '\n');
+      return;
+    } catch (error) {
+      summary = new Summary();
+      summary.result.indexedError = error.message;
     }
+  }
+  try {
+    summary.result.complete = await readStream(path, summary);
+    summary.result.reader = 'stream';
+  } catch (streamError) {
+    summary.result.errors.push(`stream reader: ${streamError.message}`);
   }
   process.stdout.write(JSON.stringify(summary.result) + '\n');
 }
