@@ -21,7 +21,7 @@ install: $(VENV)/.deps
 
 demo: install
 	mkdir -p $(OUT)
-	$(VENV)/bin/eha_sim --scenario paper_fig4 --csv $(OUT)/demo.csv --plot $(OUT)/demo.png
+	$(VENV)/bin/eha_demo --scenario paper_fig4 --plot $(OUT)/demo.png
 
 # Foxglove's TypeScript MCAP readers, for the tests that read our files with them.
 test/js/node_modules/.package-lock.json: test/js/package-lock.json

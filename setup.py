@@ -25,6 +25,9 @@ setup(
     entry_points={
         'console_scripts': [
             'eha_sim = eha_ros.sim_cli:main',
+            'eha_node = eha_ros.node:main',
+            'eha_scenario = eha_ros.scenario_node:main',
+            'eha_demo = eha_ros.demo:main',
         ],
     },
 )

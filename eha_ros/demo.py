@@ -1,0 +1,199 @@
+"""``make demo``: the emulator and a scenario driver as two processes over DDS.
+
+Starts ``eha_node`` configured as the scenario says (model, preset, parameter overrides)
+and ``eha_scenario`` playing it, records in this process what the node publishes, then
+stops the node (SIGINT) and prints a summary: settle time (2 % band of the final command,
+before the load starts), peak tracking error after settling, steps run, catch-up steps
+and late ticks (from ``/diagnostics``). Writes a plot of what was published. It runs on a
+private ROS domain (``--domain-id``, default from the pid) with localhost discovery, so it
+neither sees nor disturbs other nodes; it exits 0 only if both processes did, and leaves
+no process behind.
+"""
+
+import argparse
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+__all__ = ['main', 'summarize']
+
+SETTLE_BAND = 0.02
+_NS = 10 ** 9
+
+
+def _stamp_ns(msg):
+    return msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
+
+
+def summarize(scenario, times_s, angles_rad):
+    """Return settle time [s] (None if never), peak error after it [rad] and the band [rad].
+
+    ``times_s`` are scenario times of the published angles; the command at each is the
+    scenario's profile value. Settling is judged before the load first acts (or over the
+    whole run without load): the last entry into the 2 % band of the final command.
+    """
+    load_start = next((t for t in times_s if scenario.load.value(t) != 0.0), math.inf)
+    band = SETTLE_BAND * abs(scenario.command.value(scenario.duration_s)) or SETTLE_BAND
+    settle = None
+    for t, angle in zip(times_s, angles_rad):
+        if t >= load_start:
+            break
+        inside = abs(angle - scenario.command.value(t)) <= band
+        if not inside:
+            settle = None
+        elif settle is None:
+            settle = t
+    errors = [abs(a - scenario.command.value(t)) for t, a in zip(times_s, angles_rad)
+              if settle is not None and t >= settle]
+    return settle, max(errors, default=math.nan), band
+
+
+def _plot(path, scenario, record):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    deg = 180.0 / math.pi
+    t, angle = record['t'], record['angle']
+    figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+    top.plot(t, [scenario.command.value(x) * deg for x in t], 'k--', lw=1,
+             label='command (scenario)')
+    top.plot(t, [a * deg for a in angle], lw=1.5, label='angle (published)')
+    top.set_ylabel('angle [deg]')
+    top.legend(loc='lower right')
+    top.grid(True, alpha=0.3)
+    bottom.plot(record['load_t'], record['load'], 'k--', lw=1, label='load torque (sent)')
+    bottom.plot(record['friction_t'], record['friction'], lw=1,
+                label='friction torque (published)')
+    bottom.plot(t, record['effort'], lw=1, label='motor torque (published)')
+    bottom.set_ylabel('torque [N*m]')
+    bottom.set_xlabel('time [s]')
+    bottom.legend(loc='lower right')
+    bottom.grid(True, alpha=0.3)
+    top.set_title(f'eha_node over DDS: scenario {scenario.name} ({scenario.model}, '
+                  f'{scenario.preset})')
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+def _node_command(scenario):
+    from .config_files import config_dir
+    args = ['--ros-args', '--params-file', os.path.join(config_dir(), 'eha.yaml'),
+            '-p', f'model:={scenario.model}', '-p', f'preset:={scenario.preset}',
+            '-p', f'rate:={1.0 / scenario.dt_s!r}']
+    for name, value in scenario.parameters.items():
+        args += ['-p', f'{name}:={float(value)!r}']
+    return [sys.executable, '-m', 'eha_ros.node', *args]
+
+
+def _stop(process, timeout_s=10.0):
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+    try:
+        return process.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+        return -signal.SIGKILL
+
+
+def main(args=None):
+    """Run the demo; return 0 when both processes ran and exited cleanly."""
+    parser = argparse.ArgumentParser(prog='eha_demo', description=__doc__.split('\n')[0])
+    parser.add_argument('--scenario', default='paper_fig4')
+    parser.add_argument('--plot', default=os.path.join('out', 'demo_node.png'))
+    parser.add_argument('--domain-id', type=int, default=os.getpid() % 100 + 101)
+    options = parser.parse_args(args)
+
+    from .scenario import load_scenario
+    scenario = load_scenario(options.scenario)
+    os.environ['ROS_DOMAIN_ID'] = str(options.domain_id)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    rclpy.init()
+    node = rclpy.create_node('eha_demo')
+    states, friction, diagnostics, commands, loads = [], [], [], [], []
+    clock = node.get_clock()
+    node.create_subscription(JointState, 'joint_states', states.append, 1000)
+    node.create_subscription(
+        Float64, 'friction/torque',
+        lambda m: friction.append((clock.now().nanoseconds, m.data)), 1000)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, 10)
+    node.create_subscription(
+        Float64, 'command', lambda m: commands.append((clock.now().nanoseconds, m.data)), 1000)
+    node.create_subscription(
+        Float64, 'load_torque', lambda m: loads.append((clock.now().nanoseconds, m.data)), 1000)
+
+    def spin_until(condition, timeout_s):
+        deadline = time.monotonic() + timeout_s
+        while not condition() and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        return condition()
+
+    emulator = subprocess.Popen(_node_command(scenario))
+    player = None
+    status = 1
+    try:
+        if not spin_until(lambda: len(states) > 100 or emulator.poll() is not None, 30.0):
+            raise RuntimeError('eha_node did not start publishing')
+        player = subprocess.Popen([sys.executable, '-m', 'eha_ros.scenario_node',
+                                   options.scenario, '--listeners', 'eha', 'eha_demo'])
+        spin_until(lambda: player.poll() is not None, scenario.duration_s + 60.0)
+        player_status = player.wait(1.0)
+        marker = len(diagnostics)
+        spin_until(lambda: len(diagnostics) > marker, 3.0)  # the latest counters
+        node_status = _stop(emulator)
+        status = 0 if (player_status, node_status) == (0, 0) else 1
+        print(f'eha_scenario exit {player_status}, eha_node exit {node_status}')
+    finally:
+        for process in (player, emulator):
+            if process is not None:
+                _stop(process)
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+    if not commands:
+        print('demo: no command seen', file=sys.stderr)
+        return 1
+    start = commands[0][0]
+    played = [m for m in states if start <= _stamp_ns(m) < start + scenario.duration_s * _NS]
+    record = {
+        't': [(_stamp_ns(m) - start) * 1e-9 for m in played],
+        'angle': [m.position[0] for m in played],
+        'effort': [m.effort[0] for m in played],
+    }
+    for name, series in (('friction', friction), ('load', loads)):
+        kept = [((t - start) * 1e-9, v) for t, v in series
+                if start <= t <= start + scenario.duration_s * _NS]
+        record[name + '_t'] = [t for t, _ in kept]
+        record[name] = [v for _, v in kept]
+    settle, peak, band = summarize(scenario, record['t'], record['angle'])
+    deg = 180.0 / math.pi
+    print(f'scenario {scenario.name}: {scenario.description}')
+    print(f'  published samples in the run: {len(record["t"])}')
+    print('  settle time (2 %% band, %.3f deg): %s' % (
+        band * deg, 'not settled' if settle is None else f'{settle:.3f} s'))
+    print(f'  peak error after settling: {peak * deg:.3f} deg')
+    if diagnostics:
+        for entry in diagnostics[-1].status:
+            if entry.name.endswith('timing'):
+                values = {v.key: v.value for v in entry.values}
+                print(f'  steps run: {values["steps"]}, catch-up steps: '
+                      f'{values["catch_up_steps"]}, late ticks: {values["late_ticks"]}, '
+                      f'worst tick latency: {values["worst_tick_latency_ms"]} ms')
+    os.makedirs(os.path.dirname(os.path.abspath(options.plot)), exist_ok=True)
+    _plot(options.plot, scenario, record)
+    print(f'  plot: {options.plot}')
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())

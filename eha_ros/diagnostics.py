@@ -1,0 +1,143 @@
+"""The emulator's ``/diagnostics`` content, built from its counters.
+
+Pure functions, no rclpy: each returns ``diagnostic_msgs/DiagnosticStatus`` content as a
+dict (``level``, ``name``, ``message``, ``hardware_id``, ``values``) that
+``eha_ros.cdr.encode_diagnostic_array`` encodes. Three statuses, named
+``<node>: timing``, ``<node>: inputs`` and ``<node>: actuator`` (plus the recorder's
+``<node>: logging`` once logging exists). Levels, as a diagnostic aggregator expects:
+
+- timing: ERROR when steps were skipped (a clock leap beyond the catch-up limit) or a
+  model step failed in the last window; WARN when the clock jumped back, when more than
+  ``LATE_TICK_WARN_FRACTION`` of the window's ticks were late, or while a sim-time node
+  waits for its first ``/clock``; OK otherwise (late ticks are caught up, so a few are
+  normal: see DESIGN.md);
+- inputs: WARN when a command, load or parameter update was rejected in the last window;
+- actuator: WARN while the actuator is on an end stop; saturations are reported as
+  values only (they are normal in a full-rate slew).
+"""
+
+__all__ = [
+    'OK', 'WARN', 'ERROR', 'STALE', 'LATE_TICK_WARN_FRACTION',
+    'ActuatorCounters', 'InputCounters',
+    'actuator_status', 'input_status', 'timing_status',
+]
+
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+LATE_TICK_WARN_FRACTION = 0.10
+
+
+class InputCounters:
+    """Inputs since start: accepted and rejected commands and loads, rejected parameter sets."""
+
+    __slots__ = ('commands', 'loads', 'commands_rejected', 'loads_rejected',
+                 'parameters_rejected', 'parameters_applied')
+
+    def __init__(self):
+        """Start with every counter at zero."""
+        for name in self.__slots__:
+            setattr(self, name, 0)
+
+    def as_dict(self):
+        """Return ``{counter: value}``."""
+        return {name: getattr(self, name) for name in self.__slots__}
+
+
+class ActuatorCounters:
+    """Model steps since start spent on an end stop or in each saturation; failed steps."""
+
+    __slots__ = ('end_stop_steps', 'current_saturated_steps', 'spool_on_stop_steps',
+                 'pressure_saturated_steps', 'failed_steps')
+
+    def __init__(self):
+        """Start with every counter at zero."""
+        for name in self.__slots__:
+            setattr(self, name, 0)
+
+    def as_dict(self):
+        """Return ``{counter: value}``."""
+        return {name: getattr(self, name) for name in self.__slots__}
+
+
+def _delta(now, previous, key):
+    return now[key] - (previous or {}).get(key, 0)
+
+
+def _status(level, name, message, hardware_id, values):
+    return {'level': level, 'name': name, 'message': message, 'hardware_id': hardware_id,
+            'values': [(key, str(value)) for key, value in values]}
+
+
+def timing_status(node, timing, previous, window_s, *, model, rate_hz, substeps,
+                  sim_time, started, failed_steps=0, previous_failed_steps=0):
+    """Return the timing status.
+
+    :param node: the node's fully qualified name (status name prefix and hardware id).
+    :param timing: ``StepperCounters.as_dict()`` now; ``previous`` the same one window
+        earlier (or None at the first report).
+    :param window_s: steady-clock seconds between the two.
+    :param model: model name; ``rate_hz`` the model rate; ``substeps`` per model step.
+    :param sim_time: True when the node follows ``/clock``; ``started`` whether the clock
+        lock is anchored (a sim-time node waits for its first ``/clock``).
+    :param failed_steps: model steps that raised (non-finite state refused) since start,
+        ``previous_failed_steps`` one window earlier.
+    """
+    ticks = _delta(timing, previous, 'ticks')
+    late = _delta(timing, previous, 'late_ticks')
+    skipped = _delta(timing, previous, 'skipped_steps')
+    jumps = _delta(timing, previous, 'clock_jumps_back')
+    failed = failed_steps - previous_failed_steps
+    steps = _delta(timing, previous, 'steps')
+    tick_rate = ticks / window_s if window_s > 0 else 0.0
+    step_rate = steps / window_s if window_s > 0 else 0.0
+    if skipped or failed:
+        level = ERROR
+        message = (f'{skipped} steps skipped (clock leap)' if skipped
+                   else f'{failed} model steps failed')
+    elif sim_time and not started:
+        level, message = WARN, 'waiting for /clock'
+    elif jumps:
+        level, message = WARN, 'clock jumped back'
+    elif ticks and late > LATE_TICK_WARN_FRACTION * ticks:
+        level, message = WARN, f'{late} of {ticks} ticks late (caught up)'
+    elif sim_time and not steps:
+        level, message = OK, 'clock paused'
+    else:
+        level, message = OK, 'running'
+    values = [
+        ('model', model), ('clock', 'sim time (/clock)' if sim_time else 'steady'),
+        ('rate_hz', rate_hz), ('substeps_per_step', substeps),
+        ('tick_rate_hz', f'{tick_rate:.1f}'), ('step_rate_hz', f'{step_rate:.1f}'),
+        ('steps', timing['steps']), ('catch_up_steps', timing['catch_up_steps']),
+        ('late_ticks', timing['late_ticks']), ('idle_ticks', timing['idle_ticks']),
+        ('worst_tick_latency_ms', f'{timing["worst_latency_ns"] * 1e-6:.3f}'),
+        ('recent_worst_tick_latency_ms', f'{timing["recent_worst_latency_ns"] * 1e-6:.3f}'),
+        ('clock_jumps_back', timing['clock_jumps_back']),
+        ('skipped_steps', timing['skipped_steps']), ('failed_steps', failed_steps),
+    ]
+    return _status(level, f'{node}: timing', message, node, values)
+
+
+def input_status(node, inputs, previous):
+    """Return the inputs status from ``InputCounters.as_dict()`` now and a window earlier."""
+    rejected = {key: _delta(inputs, previous, key)
+                for key in ('commands_rejected', 'loads_rejected', 'parameters_rejected')}
+    if any(rejected.values()):
+        level = WARN
+        message = 'rejected: ' + ', '.join(
+            f'{count} {key.split("_")[0]}' for key, count in rejected.items() if count)
+    else:
+        level, message = OK, 'ok'
+    return _status(level, f'{node}: inputs', message, node, list(inputs.items()))
+
+
+def actuator_status(node, actuator, *, end_stop, current_saturated, spool_on_stop,
+                    pressure_saturated):
+    """Return the actuator status: the latest step's flags (-1/0/+1) and step counts."""
+    if end_stop:
+        level, message = WARN, f'on {"+" if end_stop > 0 else "-"} end stop'
+    else:
+        level, message = OK, 'ok'
+    values = [('end_stop', end_stop), ('current_saturated', current_saturated),
+              ('spool_on_stop', spool_on_stop), ('pressure_saturated', pressure_saturated)]
+    values += [(key, value) for key, value in actuator.items() if key != 'failed_steps']
+    return _status(level, f'{node}: actuator', message, node, values)

@@ -1,0 +1,474 @@
+"""The ``eha`` node: the actuator model run in real time (or sim time) over ROS topics.
+
+Run as ``eha_node --ros-args --params-file config/eha.yaml`` (``ros2 run eha_ros eha_node``).
+Every topic is relative, so ``--ros-args -r __ns:=/left_tab`` moves a whole actuator.
+
+Topics and QoS (every one KEEP_LAST, VOLATILE: a late joiner wants the live stream, not
+history):
+
+====================  =====================  ===========  =====  ==========================
+topic                 type                   reliability  depth  why
+====================  =====================  ===========  =====  ==========================
+command (in)          std_msgs/Float64 [rad]  RELIABLE     10     a command sent once (a
+                                                                 step) must not be lost;
+                                                                 matches the default
+                                                                 publisher QoS; the latest
+                                                                 value wins
+load_torque (in)      std_msgs/Float64 [N*m]  RELIABLE     10     as command
+joint_states          sensor_msgs/JointState  RELIABLE     10     the ROS default: matches
+                                                                 both reliable and
+                                                                 best-effort subscribers;
+                                                                 KEEP_LAST never blocks the
+                                                                 model on a slow reader
+friction/torque,      std_msgs/Float64        RELIABLE     10     as joint_states
+servo/current,
+valve/spool_position,
+valve/pressure
+friction/stuck,       std_msgs/Bool           RELIABLE     10     as joint_states
+friction/aiding
+/diagnostics          diagnostic_msgs/        RELIABLE     10     what diagnostic_aggregator
+                      DiagnosticArray                            and rqt_robot_monitor use
+====================  =====================  ===========  =====  ==========================
+
+Positive ``load_torque`` resists positive rotation. ``joint_states`` carries position =
+angle theta [rad], velocity omega [rad/s], effort = hydraulic motor torque T12 [N*m];
+its stamp is the model time of the step expressed in ROS time (start time + n/rate), so
+catch-up steps carry their own times. ``/diagnostics`` (absolute, by convention) is
+published at 1 Hz of the steady clock, also under sim time.
+
+Stepping: a timer at ``rate`` runs, at each tick, exactly the steps that are due from the
+clock (``eha_ros.clock_stepper``): rclpy drops late ticks, the next tick catches up, and
+model time stays within one step of the clock over any run length. Real time uses the
+steady clock; with ``use_sim_time`` the model advances in lock-step with ``/clock`` from
+its first message (a paused clock pauses the model; a clock that jumps back is counted
+and the model continues from its state). Inputs take effect at the next model step;
+parameter changes are validated with the library's rules and applied between two steps
+(the executor is single-threaded). Outputs are published as exact CDR bytes
+(``eha_ros.cdr``): cheaper than rclpy message conversion, and what a recorder stores.
+
+Recorder hook (for MCAP logging): ``EhaNode(recorder=obj)`` or ``attach_recorder(obj)``,
+none by default. ``obj`` provides::
+
+    on_start(info)                                # dict: node, version, model, preset,
+                                                  #   rate_hz, dt_s, substeps, sim_time,
+                                                  #   parameters (every parameter's value)
+    on_input(topic, data, receive_time_ns, step)  # every command/load as received (raw CDR
+                                                  #   bytes, accepted or not); it is first
+                                                  #   used by the step that takes the step
+                                                  #   count from ``step`` to ``step + 1``
+    on_output(topic, data, time_ns, step)         # every published message (CDR bytes) at
+                                                  #   ROS time ``time_ns``; ``step`` = steps
+                                                  #   run when it was published
+    on_parameters(changes, time_ns, step)         # {name: value} applied; effective as for
+                                                  #   on_input
+    close()                                       # at shutdown
+    diagnostic_status()                           # optional: a status dict for
+                                                  #   /diagnostics (``eha_ros.diagnostics``)
+
+Topics are fully resolved names; times are ROS time [ns] (sim time under ``use_sim_time``).
+Everything is called from the executor thread; a call must be quick (queue and write
+elsewhere).
+"""
+
+import math
+import signal
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.clock import Clock, ClockType, JumpThreshold
+from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+
+from . import __version__, make_model, MODEL_NAMES
+from .cdr import (CdrDecodeError, decode_float64, encode_bool, encode_diagnostic_array,
+                  encode_float64, encode_joint_state)
+from .clock_stepper import ClockStepper
+from .diagnostics import (actuator_status, ActuatorCounters, input_status, InputCounters,
+                          timing_status)
+from .parameters import (EhaParameters, PARAMETER_INFO, ParameterError, preset as make_preset,
+                         PRESETS)
+from .ros_parameters import node_descriptors, NODE_PARAMETER_DEFAULTS, physical_descriptor
+
+__all__ = ['EhaNode', 'INPUT_QOS', 'OUTPUT_QOS', 'main']
+
+INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+DIAGNOSTICS_PERIOD_S = 1.0
+WARN_THROTTLE_S = 1.0
+SPIN_TIMEOUT_S = 0.1  # the longest a stop request waits when nothing else wakes the node
+_NS = 10 ** 9
+_EFFICIENCIES = ('opposing_efficiency', 'aiding_efficiency')
+
+
+class EhaNode(Node):
+    """One emulated EHA: parameters, input subscriptions, clock-locked stepping, outputs.
+
+    Raises ``ParameterError`` (naming the parameter) or an rclpy ``ParameterException``
+    when the start-up parameters are invalid.
+    """
+
+    def __init__(self, recorder=None, **node_kwargs):
+        """Declare and validate the parameters, build the model, wire topics and timers."""
+        super().__init__('eha', **node_kwargs)
+        self._recorder = None
+        self._declare_parameters()
+        self._read_node_parameters()
+        params = self._read_physical_parameters()
+        self.model = make_model(self._model_name, params, 1.0 / self._rate_hz)
+        self.stepper = ClockStepper(self._rate_hz)
+        self.inputs = InputCounters()
+        self.actuator = ActuatorCounters()
+        self._command_rad = 0.0
+        self._load_nm = 0.0
+        self._parameter_requests = 0
+        self._ros_offset_ns = 0
+        self._sim_time = self.get_parameter('use_sim_time').value
+        self._log_substeps()
+
+        self._joint_states = self._output(JointState, 'joint_states')
+        self._float_outputs = (
+            (self._output(Float64, 'friction/torque'), 'friction_torque'),
+            (self._output(Float64, 'servo/current'), 'current'),
+            (self._output(Float64, 'valve/spool_position'), 'spool_position'),
+            (self._output(Float64, 'valve/pressure'), 'pressure'),
+        )
+        self._bool_outputs = (
+            (self._output(Bool, 'friction/stuck'), 'stuck'),
+            (self._output(Bool, 'friction/aiding'), 'aiding'),
+        )
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', OUTPUT_QOS)
+        self._command_sub = self.create_subscription(
+            Float64, 'command', self._on_command, INPUT_QOS, raw=True)
+        self._load_sub = self.create_subscription(
+            Float64, 'load_torque', self._on_load, INPUT_QOS, raw=True)
+
+        self.add_pre_set_parameters_callback(self._on_parameter_request)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self._sim_time:
+            # Every /clock update wakes a guard condition: its callback runs after the
+            # callbacks already ready (inputs received before that /clock), as a timer would,
+            # and sees the very first /clock (an rcl ROS-time timer misses it).
+            self._sim_wake = self.create_guard_condition(self._on_tick_sim_time)
+            self._clock_jumps = self.get_clock().create_jump_callback(
+                JumpThreshold(min_forward=Duration(nanoseconds=1),
+                              min_backward=Duration(nanoseconds=-1), on_clock_change=True),
+                post_callback=lambda jump: self._sim_wake.trigger())
+        else:
+            self._tick_timer = self.create_timer(1.0 / self._rate_hz, self._on_tick,
+                                                 clock=steady)
+        self._diagnostics_timer = self.create_timer(
+            DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=steady)
+        self._previous_report = None
+        if recorder is not None:
+            self.attach_recorder(recorder)
+        self.get_logger().info(
+            f'{self._model_name} model at {self._rate_hz:g} Hz, preset {self._preset}, '
+            f'{"sim time (/clock)" if self._sim_time else "steady clock"}, '
+            f'publishing every {self._publish_divider} step(s)')
+
+    # -- parameters ---------------------------------------------------------------------
+
+    def _declare_parameters(self):
+        descriptors = node_descriptors()
+        for name, default in NODE_PARAMETER_DEFAULTS.items():
+            self.declare_parameter(name, default, descriptors[name])
+        preset_name = self.get_parameter('preset').value
+        if preset_name not in PRESETS:
+            raise ParameterError('preset', 'one of ' + ', '.join(PRESETS), preset_name)
+        defaults = make_preset(preset_name).as_dict()
+        for name in PARAMETER_INFO:
+            self.declare_parameter(name, defaults[name], physical_descriptor(name))
+
+    def _read_node_parameters(self):
+        value = self.get_parameter
+        self._model_name = value('model').value
+        if self._model_name not in MODEL_NAMES:
+            raise ParameterError('model', 'one of ' + ', '.join(MODEL_NAMES), self._model_name)
+        self._rate_hz = value('rate').value
+        if not (math.isfinite(self._rate_hz) and self._rate_hz > 0.0):
+            raise ParameterError('rate', 'a finite number > 0 [Hz]', self._rate_hz)
+        self._publish_divider = value('publish_divider').value
+        self._preset = value('preset').value
+        self._joint_names = [value('joint_name').value]
+
+    def _read_physical_parameters(self):
+        return EhaParameters(**{name: self.get_parameter(name).value
+                                for name in PARAMETER_INFO})
+
+    def _on_parameter_request(self, parameters):
+        """Count every set request (pre-set): requests minus applied sets = rejected ones."""
+        self._parameter_requests += 1
+        return parameters
+
+    def _validate_parameters(self, parameters):
+        """On-set: accept only a set the library validates; the reason names the rule."""
+        changes = {p.name: p.value for p in parameters if p.name in PARAMETER_INFO}
+        if changes:
+            try:
+                self.model.params.replace(**changes)
+            except ParameterError as error:
+                return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters):
+        """Post-set: swap the validated parameter set in; the next step uses it."""
+        self.inputs.parameters_applied += 1
+        changes = {p.name: p.value for p in parameters if p.name in PARAMETER_INFO}
+        if changes:
+            self.model.params = self.model.params.replace(**changes)
+            shown = ', '.join(f'{name}={value!r}' for name, value in changes.items())
+            self.get_logger().info(
+                f'parameters applied from step {self.stepper.counters.steps + 1}: {shown}')
+            if any(name == 'inertia_kg_m2' or name in _DAMPING for name in changes):
+                self._log_substeps()
+        for p in parameters:
+            if p.name == 'publish_divider':
+                self._publish_divider = p.value
+                changes[p.name] = p.value
+        if changes and self._recorder is not None:
+            self._recorder.on_parameters(changes, self.get_clock().now().nanoseconds,
+                                         self.stepper.counters.steps)
+
+    def _log_substeps(self):
+        substeps = getattr(self.model, 'substeps', 1)
+        if self._model_name == 'second_order':
+            self.get_logger().info(
+                f'second_order model: {substeps} sub-step(s) of '
+                f'{self.model.substep_s * 1e6:.2f} us per {1e3 / self._rate_hz:g} ms step '
+                f'(stability limit 2*J/Ceq = '
+                f'{self.model.params.second_order_dt_limit * 1e6:.2f} us)')
+
+    # -- inputs -------------------------------------------------------------------------
+
+    def _decode_input(self, data, name):
+        """Return the finite value of a raw Float64, or None (rejected, counted, warned)."""
+        try:
+            value = decode_float64(data)
+        except CdrDecodeError as error:
+            reason = str(error)
+        else:
+            if math.isfinite(value):
+                return value
+            reason = f'{value!r} is not finite'
+        self.get_logger().warning(
+            f'{name} rejected: {reason}; keeping the last good value',
+            throttle_duration_sec=WARN_THROTTLE_S)
+        return None
+
+    def _on_command(self, data):
+        value = self._decode_input(data, 'command')
+        if value is None:
+            self.inputs.commands_rejected += 1
+        else:
+            self.inputs.commands += 1
+            self._command_rad = value
+        if self._recorder is not None:
+            self._recorder.on_input(self._command_sub.topic_name, data,
+                                    self.get_clock().now().nanoseconds,
+                                    self.stepper.counters.steps)
+
+    def _on_load(self, data):
+        value = self._decode_input(data, 'load_torque')
+        if value is None:
+            self.inputs.loads_rejected += 1
+        else:
+            self.inputs.loads += 1
+            self._load_nm = value
+        if self._recorder is not None:
+            self._recorder.on_input(self._load_sub.topic_name, data,
+                                    self.get_clock().now().nanoseconds,
+                                    self.stepper.counters.steps)
+
+    # -- stepping -----------------------------------------------------------------------
+
+    def _on_tick(self):
+        """Steady-clock tick: anchor on the timer's grid at the first one, then step."""
+        until_next = self._tick_timer.time_until_next_call()
+        now = time.monotonic_ns()
+        if not self.stepper.started:
+            self._ros_offset_ns = self.get_clock().now().nanoseconds - now
+            self.stepper.start(now + until_next - self.stepper.period_ns)
+        self._run_steps(self.stepper.due(now))
+
+    def _on_tick_sim_time(self):
+        """Sim-time tick: anchor at the first /clock reading, then follow it."""
+        now = self.get_clock().now().nanoseconds
+        if not self.stepper.started:
+            if now <= 0:
+                return
+            self.stepper.start(now)
+            self.get_logger().info(f'/clock started at {now * 1e-9:.9f} s')
+            return
+        jumps = self.stepper.counters.clock_jumps_back
+        self._run_steps(self.stepper.due(now))
+        if self.stepper.counters.clock_jumps_back != jumps:
+            self.get_logger().warning(
+                f'/clock jumped back to {now * 1e-9:.9f} s; the model continues from its '
+                'state at the new time')
+
+    def _run_steps(self, count):
+        if not count:
+            return
+        model = self.model
+        stepper = self.stepper
+        actuator = self.actuator
+        command, load = self._command_rad, self._load_nm
+        first = stepper.counters.steps - count + 1
+        recorder = self._recorder
+        publish_time = self.get_clock().now().nanoseconds if recorder is not None else 0
+        for step in range(first, first + count):
+            try:
+                s = model.step(command, load)
+            except FloatingPointError as error:
+                actuator.failed_steps += 1
+                self.get_logger().error(f'step {step}: {error}',
+                                        throttle_duration_sec=WARN_THROTTLE_S)
+                continue
+            if s.end_stop:
+                actuator.end_stop_steps += 1
+            if s.current_saturated:
+                actuator.current_saturated_steps += 1
+            if s.spool_on_stop:
+                actuator.spool_on_stop_steps += 1
+            if s.pressure_saturated:
+                actuator.pressure_saturated_steps += 1
+            if step % self._publish_divider:
+                continue
+            sec, nanosec = divmod(self._ros_offset_ns + stepper.step_time_ns(step), _NS)
+            data = encode_joint_state(sec, nanosec, '', self._joint_names, (s.angle,),
+                                      (s.velocity,), (s.motor_torque,))
+            self._joint_states.publish(data)
+            if recorder is not None:
+                recorder.on_output(self._joint_states.topic_name, data, publish_time, step)
+            for publisher, field in self._float_outputs:
+                data = encode_float64(getattr(s, field))
+                publisher.publish(data)
+                if recorder is not None:
+                    recorder.on_output(publisher.topic_name, data, publish_time, step)
+            for publisher, field in self._bool_outputs:
+                data = encode_bool(getattr(s, field))
+                publisher.publish(data)
+                if recorder is not None:
+                    recorder.on_output(publisher.topic_name, data, publish_time, step)
+
+    # -- diagnostics --------------------------------------------------------------------
+
+    def _publish_diagnostics(self):
+        now_steady = time.monotonic_ns()
+        timing = self.stepper.counters.as_dict()
+        inputs = self.inputs.as_dict()
+        inputs['parameters_rejected'] = self._parameter_requests - inputs['parameters_applied']
+        previous = self._previous_report
+        window_s = ((now_steady - previous['steady_ns']) * 1e-9 if previous
+                    else DIAGNOSTICS_PERIOD_S)
+        node = self.get_fully_qualified_name()
+        s = self.model.state
+        statuses = [
+            timing_status(
+                node, timing, previous and previous['timing'], window_s,
+                model=self._model_name, rate_hz=self._rate_hz,
+                substeps=getattr(self.model, 'substeps', 1), sim_time=self._sim_time,
+                started=self.stepper.started, failed_steps=self.actuator.failed_steps,
+                previous_failed_steps=previous['failed_steps'] if previous else 0),
+            input_status(node, inputs, previous and previous['inputs']),
+            actuator_status(node, self.actuator.as_dict(), end_stop=s.end_stop,
+                            current_saturated=s.current_saturated,
+                            spool_on_stop=s.spool_on_stop,
+                            pressure_saturated=s.pressure_saturated),
+        ]
+        if self._recorder is not None and hasattr(self._recorder, 'diagnostic_status'):
+            status = self._recorder.diagnostic_status()
+            if status is not None:
+                statuses.append(status)
+        self.stepper.reset_recent()
+        self._previous_report = {'steady_ns': now_steady, 'timing': timing, 'inputs': inputs,
+                                 'failed_steps': self.actuator.failed_steps}
+        now_ros = self.get_clock().now().nanoseconds
+        sec, nanosec = divmod(now_ros, _NS)
+        data = encode_diagnostic_array(sec, nanosec, statuses)
+        self._diagnostics.publish(data)
+        if self._recorder is not None:
+            self._recorder.on_output(self._diagnostics.topic_name, data, now_ros,
+                                     self.stepper.counters.steps)
+
+    # -- recorder -----------------------------------------------------------------------
+
+    def attach_recorder(self, recorder):
+        """Hand every input, output and parameter change from now on to ``recorder``."""
+        recorder.on_start(self.run_info())
+        self._recorder = recorder
+
+    def close_recorder(self):
+        """Detach and close the recorder, if any (called at shutdown)."""
+        recorder, self._recorder = self._recorder, None
+        if recorder is not None:
+            recorder.close()
+
+    def run_info(self):
+        """Return what identifies this run: node, version, model, rate, every parameter."""
+        return {
+            'node': self.get_fully_qualified_name(), 'version': __version__,
+            'model': self._model_name, 'preset': self._preset, 'rate_hz': self._rate_hz,
+            'dt_s': self.model.dt, 'substeps': getattr(self.model, 'substeps', 1),
+            'sim_time': self._sim_time,
+            'parameters': {name: self.get_parameter(name).value for name in (
+                *NODE_PARAMETER_DEFAULTS, *PARAMETER_INFO, 'use_sim_time')},
+        }
+
+    def _output(self, msg_type, topic):
+        return self.create_publisher(msg_type, topic, OUTPUT_QOS)
+
+
+_DAMPING = ('motor_damping_nm_s_per_rad', 'pressure_gain_pa_per_m', 'flow_gain_m2_per_s',
+            'displacement_m3_per_rad')
+
+
+def main(args=None):
+    """Run the ``eha`` node until SIGINT or SIGTERM; return the exit status.
+
+    rclpy's own signal handlers shut the context down from under a running callback (a
+    publish then fails); instead both signals set a flag that the spin loop checks between
+    two callbacks, so no callback, and no recorder write, is cut in half.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop_requests = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda received, frame: stop_requests.append(received))
+    node = None
+    try:
+        node = EhaNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop_requests and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+    except (ParameterError, ParameterException) as error:
+        print(f'eha_node: invalid start-up parameter: {error}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close_recorder()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

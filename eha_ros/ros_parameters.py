@@ -1,0 +1,85 @@
+"""ROS parameter descriptors of the ``eha`` node: every model parameter and the node's own.
+
+Physical parameters (``PARAMETER_INFO``) are doubles, changeable at runtime; their
+description carries the unit and the paper's symbol, their ``additional_constraints`` the
+library's rule, and a ``FloatingPointRange`` bounds them where a bound is a plain
+interval (the library's validation in the node's on-set callback enforces the rest,
+e.g. strict positivity and ``TFRd0 <= TFRs0``, and gives the reason of a rejection).
+
+Node parameters: ``model`` and ``rate`` are read-only (they fix the model and the step);
+``preset`` is read-only too (it only supplies the default efficiencies: change
+``opposing_efficiency`` and ``aiding_efficiency`` at runtime instead); ``joint_name`` is
+read-only; ``publish_divider`` can be changed at runtime.
+"""
+
+import math
+
+from rcl_interfaces.msg import (
+    FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType)
+
+from .parameters import PARAMETER_INFO
+
+__all__ = ['NODE_PARAMETER_DEFAULTS', 'node_descriptors', 'physical_descriptor']
+
+NODE_PARAMETER_DEFAULTS = {
+    'model': 'first_order',
+    'preset': 'reversible',
+    'rate': 1000.0,
+    'publish_divider': 1,
+    'joint_name': 'eha',
+}
+
+# name -> (lower bound, upper bound, rule text); the rule text is the library's.
+_RULES = {
+    'kp_a_per_rad': (0.0, math.inf, '>= 0'),
+    'ki_a_per_rad_s': (0.0, math.inf, '>= 0'),
+    'kd_a_s_per_rad': (0.0, math.inf, '>= 0'),
+    'static_friction_nm': (0.0, math.inf, '>= 0, >= dynamic_friction_nm'),
+    'dynamic_friction_nm': (0.0, math.inf, '>= 0, <= static_friction_nm (TFRd0 <= TFRs0)'),
+    'opposing_efficiency': (0.0, 1.0, 'in (0, 1]'),
+    'aiding_efficiency': (-math.inf, 1.0, '<= 1; <= 0 makes the actuator self-locking'),
+    'travel_limit_rad': (0.0, math.pi, '> 0, < pi'),
+}
+_POSITIVE = (0.0, math.inf, '> 0')
+
+
+def physical_descriptor(name):
+    """Return the ``ParameterDescriptor`` of physical parameter ``name``."""
+    symbol, unit, description = PARAMETER_INFO[name]
+    low, high, rule = _RULES.get(name, _POSITIVE)
+    return ParameterDescriptor(
+        name=name, type=ParameterType.PARAMETER_DOUBLE,
+        description=f'{description} [{unit}], paper symbol {symbol}',
+        additional_constraints=f'{rule}; validated with the model rules, applied '
+                               'between two model steps',
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+
+
+def node_descriptors():
+    """Return ``{name: ParameterDescriptor}`` of the node's own parameters."""
+    return {
+        'model': ParameterDescriptor(
+            name='model', type=ParameterType.PARAMETER_STRING, read_only=True,
+            description='actuator model: first_order (degraded, inertia neglected) or '
+                        'second_order (reference, sub-stepped)',
+            additional_constraints='first_order | second_order'),
+        'preset': ParameterDescriptor(
+            name='preset', type=ParameterType.PARAMETER_STRING, read_only=True,
+            description='reversible | irreversible: supplies the default efficiencies '
+                        'EtOJ and EtAJ',
+            additional_constraints='reversible | irreversible'),
+        'rate': ParameterDescriptor(
+            name='rate', type=ParameterType.PARAMETER_DOUBLE, read_only=True,
+            description='model steps per second [Hz]; the model step is 1/rate',
+            additional_constraints='> 0',
+            floating_point_range=[FloatingPointRange(
+                from_value=0.0, to_value=math.inf, step=0.0)]),
+        'publish_divider': ParameterDescriptor(
+            name='publish_divider', type=ParameterType.PARAMETER_INTEGER,
+            description='publish the outputs every Nth model step',
+            additional_constraints='>= 1',
+            integer_range=[IntegerRange(from_value=1, to_value=2 ** 31 - 1, step=1)]),
+        'joint_name': ParameterDescriptor(
+            name='joint_name', type=ParameterType.PARAMETER_STRING, read_only=True,
+            description='joint name in the published sensor_msgs/JointState'),
+    }

@@ -1,0 +1,189 @@
+"""Shared helpers for tests that run real rclpy nodes over real DDS, isolated per session.
+
+Importing this module isolates the test session: a ROS_DOMAIN_ID derived from the pid
+(unique among concurrent sessions on this machine) and ROS_AUTOMATIC_DISCOVERY_RANGE=
+LOCALHOST, set in ``os.environ`` before any rclpy context exists, so the in-process probe
+and every node subprocess share them. Nothing sleeps a fixed time: every wait is on a
+condition with a timeout.
+"""
+
+import atexit
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+from rcl_interfaces.srv import GetParameters, SetParameters
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter, parameter_value_to_python
+
+__all__ = ['NodeProcess', 'RosProbe', 'REPO', 'diagnostic_values', 'node_env', 'wait_until']
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+os.environ['ROS_DOMAIN_ID'] = str(os.getpid() % 100 + 1)
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+
+# The probe's writers send a heartbeat every 5 ms instead of Fast DDS's 3 s, so that
+# ``Publisher.wait_for_all_acked`` (the proof that an input sits in the node's reader)
+# returns within milliseconds. Only the probe gets it: node processes run with defaults.
+_PROBE_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="eha_test_probe_writer" is_default_profile="true">
+    <times><heartbeatPeriod><sec>0</sec><nanosec>5000000</nanosec></heartbeatPeriod></times>
+  </data_writer>
+</profiles>
+"""
+with tempfile.NamedTemporaryFile('w', suffix='.xml', prefix='eha_probe_',
+                                 delete=False) as _profile:
+    _profile.write(_PROBE_PROFILE)
+os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = _profile.name
+atexit.register(os.unlink, _profile.name)
+
+
+def node_env():
+    """Return the environment for a node subprocess: this session's, the repo importable."""
+    env = dict(os.environ)
+    env.pop('FASTRTPS_DEFAULT_PROFILES_FILE')
+    env['PYTHONPATH'] = os.pathsep.join(p for p in (REPO, env.get('PYTHONPATH')) if p)
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def wait_until(condition, timeout_s, step=None, what='condition'):
+    """Call ``step()`` (default: nothing) until ``condition()`` is true; fail after timeout."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
+        if step is None:
+            time.sleep(0.01)
+        else:
+            step()
+
+
+class NodeProcess:
+    """A node run as ``sys.executable -m MODULE --ros-args ARGS`` with its output captured."""
+
+    def __init__(self, *ros_args, module='eha_ros.node', args=()):
+        """Start the process; ``ros_args`` go after ``--ros-args``."""
+        self._log = tempfile.TemporaryFile(mode='w+')
+        command = [sys.executable, '-m', module, *args]
+        if ros_args:
+            command += ['--ros-args', *ros_args]
+        self.process = subprocess.Popen(command, cwd=REPO, env=node_env(), stdout=self._log,
+                                        stderr=subprocess.STDOUT)
+
+    def output(self):
+        """Return everything the process printed so far."""
+        self._log.seek(0)
+        return self._log.read()
+
+    def wait(self, timeout_s=20.0):
+        """Wait for the process to exit; return its status."""
+        return self.process.wait(timeout_s)
+
+    def stop(self, sig=signal.SIGINT, timeout_s=10.0):
+        """Send ``sig`` and return the exit status."""
+        if self.process.poll() is None:
+            self.process.send_signal(sig)
+        return self.wait(timeout_s)
+
+    def __enter__(self):
+        """Use as a context manager: the process never outlives the block."""
+        return self
+
+    def __exit__(self, *exc):
+        """Kill the process if it is still running; close the log."""
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait(10.0)
+        self._log.close()
+
+
+class RosProbe:
+    """An in-process rclpy node on its own context: subscribe, publish, call services."""
+
+    def __init__(self, name='probe'):
+        """Create the context, node and executor."""
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin(self, timeout_s=0.01):
+        """Process whatever is ready, waiting at most ``timeout_s``."""
+        self.executor.spin_once(timeout_sec=timeout_s)
+
+    def wait_for(self, condition, timeout_s=10.0, what='condition'):
+        """Spin until ``condition()`` is true; fail after ``timeout_s``."""
+        wait_until(condition, timeout_s, self.spin, what)
+
+    def collect(self, msg_type, topic, qos=100, raw=False):
+        """Subscribe to ``topic``; return the list that receives every message."""
+        received = []
+        self.node.create_subscription(msg_type, topic, received.append, qos, raw=raw)
+        return received
+
+    def publisher(self, msg_type, topic, qos=10, timeout_s=10.0):
+        """Create a publisher and wait until a subscriber matches it."""
+        publisher = self.node.create_publisher(msg_type, topic, qos)
+        self.wait_for(lambda: publisher.get_subscription_count() > 0, timeout_s,
+                      f'a subscriber on {topic}')
+        return publisher
+
+    def wait_for_publisher(self, topic, timeout_s=10.0):
+        """Wait until some node publishes ``topic``."""
+        self.wait_for(lambda: self.node.count_publishers(topic) > 0, timeout_s,
+                      f'a publisher on {topic}')
+
+    def _call(self, srv_type, service, request, timeout_s):
+        client = self.node.create_client(srv_type, service)
+        self.wait_for(client.service_is_ready, timeout_s, f'service {service}')
+        future = client.call_async(request)
+        self.wait_for(future.done, timeout_s, f'a response from {service}')
+        self.node.destroy_client(client)
+        return future.result()
+
+    def set_parameters(self, node, values, timeout_s=10.0):
+        """Set ``{name: value}`` on ``node`` one by one; return the SetParametersResults."""
+        request = SetParameters.Request()
+        request.parameters = [Parameter(name, value=value).to_parameter_msg()
+                              for name, value in values.items()]
+        return self._call(SetParameters, f'{node}/set_parameters', request, timeout_s).results
+
+    def get_parameters(self, node, names, timeout_s=10.0):
+        """Return ``{name: value}`` of ``names`` on ``node``."""
+        request = GetParameters.Request(names=list(names))
+        response = self._call(GetParameters, f'{node}/get_parameters', request, timeout_s)
+        return {name: parameter_value_to_python(value)
+                for name, value in zip(names, response.values)}
+
+    def close(self):
+        """Destroy the node and shut the context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    def __enter__(self):
+        """Use as a context manager."""
+        return self
+
+    def __exit__(self, *exc):
+        """Close on leaving the block."""
+        self.close()
+
+
+def diagnostic_values(array, suffix):
+    """Return (level, message, {key: value}) of the status whose name ends with ``suffix``."""
+    for status in array.status:
+        if status.name.endswith(suffix):
+            return (status.level[0] if isinstance(status.level, bytes) else status.level,
+                    status.message, {v.key: v.value for v in status.values})
+    raise KeyError(suffix)

@@ -1,0 +1,52 @@
+"""eha_scenario plays a scenario onto command and load_torque; make demo's two processes."""
+
+import os
+import subprocess
+import sys
+
+from eha_ros.scenario import load_scenario
+from ros_helpers import node_env, NodeProcess, REPO, RosProbe
+from std_msgs.msg import Float64
+
+SCENARIO = """description: a short ramp with a constant load
+duration_s: 0.4
+dt_s: 0.002
+command: ramp:0.5@0.1
+load: const:3
+"""
+
+
+def test_the_player_waits_for_a_listener_then_plays_the_profiles_and_exits_zero(tmp_path):
+    path = tmp_path / 'ramp.yaml'
+    path.write_text(SCENARIO)
+    scenario = load_scenario(str(path))
+    with RosProbe() as probe, NodeProcess(module='eha_ros.scenario_node',
+                                          args=[str(path), '--listeners', 'probe']) as player:
+        probe.wait_for_publisher('/command', 20.0)
+        commands = probe.collect(Float64, '/command', qos=1000)
+        loads = probe.collect(Float64, '/load_torque', qos=1000)
+        probe.wait_for(lambda: player.process.poll() is not None, 20.0, 'the player ending')
+        assert player.wait() == 0, player.output()
+        probe.wait_for(lambda: commands and commands[-1].data == scenario.command.value(0.4),
+                       5.0, 'the final command')
+    values = [m.data for m in commands]
+    assert values[0] == 0.0  # the ramp starts at 0.1 s
+    assert all(b >= a for a, b in zip(values, values[1:]))
+    assert {m.data for m in loads} == {3.0}
+
+
+def test_the_player_gives_up_without_an_emulator():
+    with NodeProcess(module='eha_ros.scenario_node', args=['paper_fig4', '--wait', '0.5']) as p:
+        assert p.wait() == 1
+        assert 'no emulator subscribed' in p.output()
+
+
+def test_the_demo_runs_node_and_player_over_dds_and_exits_zero(tmp_path):
+    plot = tmp_path / 'demo.png'
+    result = subprocess.run(
+        [sys.executable, '-m', 'eha_ros.demo', '--plot', str(plot)], cwd=REPO,
+        env=node_env(), capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert 'eha_scenario exit 0, eha_node exit 0' in result.stdout
+    assert 'settle time' in result.stdout and 'late ticks' in result.stdout
+    assert os.path.getsize(plot) > 10_000
