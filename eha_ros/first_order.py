@@ -23,8 +23,6 @@ reported spool position is the one at the step's end; speed, pressure and torque
 the step's.
 """
 
-import math
-
 from .end_stops import apply_end_stops
 from .friction import friction_level
 from .model import ActuatorModel
@@ -90,21 +88,9 @@ class FirstOrderModel(ActuatorModel):
         angle, velocity, end_stop = apply_end_stops(
             s.angle + dt * velocity, velocity, p.travel_limit_rad)
 
-        if not math.isfinite(angle + velocity + spool + integral + friction):
-            raise FloatingPointError('first-order step gave a non-finite state; state kept')
-        s.angle = angle
-        s.velocity = velocity
-        s.spool_position = spool_end
-        s.integral = integral
-        s.error = error
-        s.current = current
-        s.flapper_position = flapper
-        s.pressure = pressure
-        s.motor_torque = disp * pressure
-        s.friction_torque = friction
-        s.stuck = stuck
-        s.aiding = aiding
-        s.current_saturated = current_saturated
-        s.spool_on_stop = spool_on_stop
-        s.pressure_saturated = pressure_saturated
-        s.end_stop = end_stop
+        self._commit(
+            angle=angle, velocity=velocity, spool_position=spool_end, integral=integral,
+            error=error, current=current, flapper_position=flapper, pressure=pressure,
+            friction_torque=friction, stuck=stuck, aiding=aiding,
+            current_saturated=current_saturated, spool_on_stop=spool_on_stop,
+            pressure_saturated=pressure_saturated, end_stop=end_stop)

@@ -84,5 +84,29 @@ class ActuatorModel:
         return self.state
 
     def _advance(self, command, load):
-        """Integrate one dt; implemented by each model."""
+        """Integrate one dt; implemented by each model, which ends with ``_commit``."""
         raise NotImplementedError
+
+    def _commit(self, *, angle, velocity, spool_position, integral, error, current,
+                flapper_position, pressure, friction_torque, stuck, aiding,
+                current_saturated, spool_on_stop, pressure_saturated, end_stop):
+        """Store a step's results in ``state``; a non-finite one is refused, the old kept."""
+        if not math.isfinite(angle + velocity + spool_position + integral + friction_torque):
+            raise FloatingPointError(f'{self.name} step gave a non-finite state; state kept')
+        s = self.state
+        s.angle = angle
+        s.velocity = velocity
+        s.spool_position = spool_position
+        s.integral = integral
+        s.error = error
+        s.current = current
+        s.flapper_position = flapper_position
+        s.pressure = pressure
+        s.motor_torque = self._params.displacement_m3_per_rad * pressure
+        s.friction_torque = friction_torque
+        s.stuck = stuck
+        s.aiding = aiding
+        s.current_saturated = current_saturated
+        s.spool_on_stop = spool_on_stop
+        s.pressure_saturated = pressure_saturated
+        s.end_stop = end_stop

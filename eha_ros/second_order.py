@@ -98,21 +98,9 @@ class SecondOrderModel(ActuatorModel):
             angle, velocity, end_stop = apply_end_stops(
                 angle + h * new_velocity, new_velocity, thm)
 
-        if not math.isfinite(angle + velocity + spool + integral + friction):
-            raise FloatingPointError('second-order step gave a non-finite state; state kept')
-        s.angle = angle
-        s.velocity = velocity
-        s.spool_position = spool
-        s.integral = integral
-        s.error = previous_error
-        s.current = current
-        s.flapper_position = flapper
-        s.pressure = pressure
-        s.motor_torque = disp * pressure
-        s.friction_torque = friction
-        s.stuck = stuck
-        s.aiding = aiding
-        s.current_saturated = current_saturated
-        s.spool_on_stop = spool_on_stop
-        s.pressure_saturated = pressure_saturated
-        s.end_stop = end_stop
+        self._commit(
+            angle=angle, velocity=velocity, spool_position=spool, integral=integral,
+            error=previous_error, current=current, flapper_position=flapper, pressure=pressure,
+            friction_torque=friction, stuck=stuck, aiding=aiding,
+            current_saturated=current_saturated, spool_on_stop=spool_on_stop,
+            pressure_saturated=pressure_saturated, end_stop=end_stop)
