@@ -28,6 +28,7 @@ setup(
             'eha_node = eha_ros.node:main',
             'eha_scenario = eha_ros.scenario_node:main',
             'eha_demo = eha_ros.demo:main',
+            'eha_replay = eha_ros.replay:main',
         ],
     },
 )

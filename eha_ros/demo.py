@@ -7,7 +7,9 @@ before the load starts), peak tracking error after settling, steps run, catch-up
 and late ticks (from ``/diagnostics``). Writes a plot of what was published. It runs on a
 private ROS domain (``--domain-id``, default from the pid) with localhost discovery, so it
 neither sees nor disturbs other nodes; it exits 0 only if both processes did, and leaves
-no process behind.
+no process behind. The node records the run to MCAP (``--record-dir``); the demo ends by
+replaying that file through the model (``eha_replay``), which must reproduce every
+published output bit for bit.
 """
 
 import argparse
@@ -79,11 +81,11 @@ def _plot(path, scenario, record):
     plt.close(figure)
 
 
-def _node_command(scenario):
+def _node_command(scenario, record_dir):
     from .config_files import config_dir
     args = ['--ros-args', '--params-file', os.path.join(config_dir(), 'eha.yaml'),
             '-p', f'model:={scenario.model}', '-p', f'preset:={scenario.preset}',
-            '-p', f'rate:={1.0 / scenario.dt_s!r}']
+            '-p', f'rate:={1.0 / scenario.dt_s!r}', '-p', f'record_dir:={record_dir}']
     for name, value in scenario.parameters.items():
         args += ['-p', f'{name}:={float(value)!r}']
     return [sys.executable, '-m', 'eha_ros.node', *args]
@@ -105,6 +107,8 @@ def main(args=None):
     parser = argparse.ArgumentParser(prog='eha_demo', description=__doc__.split('\n')[0])
     parser.add_argument('--scenario', default='paper_fig4')
     parser.add_argument('--plot', default=os.path.join('out', 'demo_node.png'))
+    parser.add_argument('--record-dir', default=os.path.join('out', 'runs'),
+                        help='where the node writes its MCAP run file, replayed at the end')
     parser.add_argument('--domain-id', type=int, default=os.getpid() % 100 + 101)
     options = parser.parse_args(args)
 
@@ -138,7 +142,8 @@ def main(args=None):
             rclpy.spin_once(node, timeout_sec=0.05)
         return condition()
 
-    emulator = subprocess.Popen(_node_command(scenario))
+    runs_before = set(_run_files(options.record_dir))
+    emulator = subprocess.Popen(_node_command(scenario, options.record_dir))
     player = None
     status = 1
     try:
@@ -192,7 +197,21 @@ def main(args=None):
     os.makedirs(os.path.dirname(os.path.abspath(options.plot)), exist_ok=True)
     _plot(options.plot, scenario, record)
     print(f'  plot: {options.plot}')
-    return status
+    recorded = sorted(set(_run_files(options.record_dir)) - runs_before)
+    if len(recorded) != 1:
+        print(f'demo: expected one new run file in {options.record_dir}, found {recorded}',
+              file=sys.stderr)
+        return 1
+    from .replay import main as replay
+    print(f'  run file: {recorded[0]}; eha_replay re-runs it through the model:')
+    return status or replay([recorded[0]])
+
+
+def _run_files(directory):
+    if not os.path.isdir(directory):
+        return []
+    return [os.path.join(directory, name) for name in os.listdir(directory)
+            if name.endswith('.mcap')]
 
 
 if __name__ == '__main__':

@@ -51,7 +51,9 @@ none by default. ``obj`` provides::
 
     on_start(info)                                # dict: node, version, model, preset,
                                                   #   rate_hz, dt_s, substeps, sim_time,
-                                                  #   parameters (every parameter's value)
+                                                  #   time_ns (ROS time now), topics ({role:
+                                                  #   resolved name}), parameters (every
+                                                  #   parameter's value)
     on_input(topic, data, receive_time_ns, step)  # every command/load as received (raw CDR
                                                   #   bytes, accepted or not); it is first
                                                   #   used by the step that takes the step
@@ -68,9 +70,16 @@ none by default. ``obj`` provides::
 Topics are fully resolved names; times are ROS time [ns] (sim time under ``use_sim_time``).
 Everything is called from the executor thread; a call must be quick (queue and write
 elsewhere).
+
+``main`` records every run with ``eha_ros.run_recorder.RunRecorder`` unless the parameter
+``record`` is false: one MCAP file per run in ``record_dir`` (default ``eha_runs`` in the
+working directory), named ``<namespace>_<node>_<start time>.mcap``; format in
+``eha_ros.run_file``. A recording failure (unwritable directory, full disk) never stops
+the emulation: ``/diagnostics`` reports ``<node>: logging`` ERROR.
 """
 
 import math
+import os
 import signal
 import sys
 import time
@@ -97,6 +106,7 @@ from .diagnostics import (actuator_status, ActuatorCounters, input_status, Input
 from .parameters import (EhaParameters, PARAMETER_INFO, ParameterError, preset as make_preset,
                          PRESETS)
 from .ros_parameters import node_descriptors, NODE_PARAMETER_DEFAULTS, physical_descriptor
+from .run_recorder import run_file_path, RunRecorder
 
 __all__ = ['EhaNode', 'INPUT_QOS', 'OUTPUT_QOS', 'main']
 
@@ -426,7 +436,13 @@ class EhaNode(Node):
             'node': self.get_fully_qualified_name(), 'version': __version__,
             'model': self._model_name, 'preset': self._preset, 'rate_hz': self._rate_hz,
             'dt_s': self.model.dt, 'substeps': getattr(self.model, 'substeps', 1),
-            'sim_time': self._sim_time,
+            'sim_time': self._sim_time, 'time_ns': self.get_clock().now().nanoseconds,
+            'topics': {
+                'command': self._command_sub.topic_name,
+                'load_torque': self._load_sub.topic_name,
+                'joint_states': self._joint_states.topic_name,
+                **{field: publisher.topic_name
+                   for publisher, field in self._float_outputs + self._bool_outputs}},
             'parameters': {name: self.get_parameter(name).value for name in (
                 *NODE_PARAMETER_DEFAULTS, *PARAMETER_INFO, 'use_sim_time')},
         }
@@ -437,6 +453,25 @@ class EhaNode(Node):
 
 _DAMPING = ('motor_damping_nm_s_per_rad', 'pressure_gain_pa_per_m', 'flow_gain_m2_per_s',
             'displacement_m3_per_rad')
+
+
+def _record(node):
+    """Attach a recorder writing this run to a new file in ``record_dir`` (made if missing).
+
+    A directory or file that cannot be created is the recorder's to report (logging ERROR
+    on /diagnostics, and logged here); the emulation runs either way.
+    """
+    directory = node.get_parameter('record_dir').value
+    try:
+        os.makedirs(directory, exist_ok=True)
+    except OSError:
+        pass
+    recorder = RunRecorder(run_file_path(directory, node.get_fully_qualified_name()))
+    node.attach_recorder(recorder)
+    if recorder.error is None:
+        node.get_logger().info(f'recording the run to {recorder.path}')
+    else:
+        node.get_logger().error(f'not recording: {recorder.error}')
 
 
 def main(args=None):
@@ -453,6 +488,8 @@ def main(args=None):
     node = None
     try:
         node = EhaNode()
+        if node.get_parameter('record').value:
+            _record(node)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop_requests and rclpy.ok():

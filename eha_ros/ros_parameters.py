@@ -9,7 +9,10 @@ e.g. strict positivity and ``TFRd0 <= TFRs0``, and gives the reason of a rejecti
 Node parameters: ``model`` and ``rate`` are read-only (they fix the model and the step);
 ``preset`` is read-only too (it only supplies the default efficiencies: change
 ``opposing_efficiency`` and ``aiding_efficiency`` at runtime instead); ``joint_name`` is
-read-only; ``publish_divider`` can be changed at runtime.
+read-only; ``publish_divider`` can be changed at runtime. ``record`` (default true) and
+``record_dir`` (default ``eha_runs``, relative to the working directory, as rosbag2 writes
+its bags there) are read at start: each run is recorded to one MCAP file in
+``record_dir`` (``eha_ros.run_recorder``).
 """
 
 import math
@@ -27,6 +30,8 @@ NODE_PARAMETER_DEFAULTS = {
     'rate': 1000.0,
     'publish_divider': 1,
     'joint_name': 'eha',
+    'record': True,
+    'record_dir': 'eha_runs',
 }
 
 # name -> (lower bound, upper bound, rule text); the rule text is the library's.
@@ -82,4 +87,13 @@ def node_descriptors():
         'joint_name': ParameterDescriptor(
             name='joint_name', type=ParameterType.PARAMETER_STRING, read_only=True,
             description='joint name in the published sensor_msgs/JointState'),
+        'record': ParameterDescriptor(
+            name='record', type=ParameterType.PARAMETER_BOOL, read_only=True,
+            description='record the run (inputs, outputs, parameters) to an MCAP file in '
+                        'record_dir; eha_replay re-runs it'),
+        'record_dir': ParameterDescriptor(
+            name='record_dir', type=ParameterType.PARAMETER_STRING, read_only=True,
+            description='directory of the run files (created if missing; relative to the '
+                        'working directory); a file per run, '
+                        '<namespace>_<node>_<start time>.mcap'),
     }

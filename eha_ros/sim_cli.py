@@ -5,7 +5,7 @@ Usage::
     eha_sim [--scenario NAME|PATH] [--model {first_order,second_order}] [--duration S]
             [--dt S] [--command PROFILE] [--load PROFILE]
             [--preset {reversible,irreversible}] [--set NAME=VALUE ...]
-            [--csv FILE] [--plot FILE.png]
+            [--csv FILE] [--plot FILE.png] [--mcap FILE.mcap]
     eha_sim --figure {inertia_sweep,fig4} --plot FILE.png [run options as above]
 
 A scenario provides the defaults and explicit options override it; without one the
@@ -29,13 +29,13 @@ from .profiles import parse_profile, ProfileError
 from .scenario import load_scenario, Scenario, ScenarioError
 from .simulation import run_metrics, simulate, step_count
 
-__all__ = ['main']
+__all__ = ['build_parser', 'main', 'number_argument', 'parameter_argument']
 
 PROG = 'eha_sim'
 FIGURES = ('inertia_sweep', 'fig4')
 _DEFAULT_CASE = Scenario(name='defaults', command=parse_profile('step:20deg'))
 # Output options: name -> the file suffix it needs ('' for any).
-_OUTPUTS = {'csv': '', 'plot': '.png'}
+_OUTPUTS = {'csv': '', 'plot': '.png', 'mcap': '.mcap'}
 
 
 class UsageError(Exception):
@@ -49,7 +49,7 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def _number(text):
+def number_argument(text):
     """Parse a finite float for argparse."""
     try:
         value = float(text)
@@ -68,7 +68,7 @@ def _profile(text):
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
-def _parameter(text):
+def parameter_argument(text):
     """Parse ``NAME=VALUE`` (VALUE SI, or with ``deg`` for an angle) to ``(name, value)``."""
     name, sep, value_text = text.partition('=')
     name, value_text = name.strip(), value_text.strip()
@@ -82,7 +82,7 @@ def _parameter(text):
         if PARAMETER_INFO[name][1] != 'rad':
             raise argparse.ArgumentTypeError(f'{name}: only an angle [rad] may carry deg')
         value_text, scale = value_text[:-3], math.pi / 180.0
-    return name, _number(value_text) * scale
+    return name, number_argument(value_text) * scale
 
 
 def build_parser():
@@ -93,9 +93,10 @@ def build_parser():
                         help='scenario file (config/scenarios/NAME.yaml or a path); '
                              'it provides the defaults, options override it')
     parser.add_argument('--model', choices=MODEL_NAMES, help='default first_order')
-    parser.add_argument('--duration', type=_number, metavar='S',
+    parser.add_argument('--duration', type=number_argument, metavar='S',
                         help='simulated time [s], default 1.5')
-    parser.add_argument('--dt', type=_number, metavar='S', help='model step [s], default 1e-3')
+    parser.add_argument('--dt', type=number_argument, metavar='S',
+                        help='model step [s], default 1e-3')
     parser.add_argument('--command', type=_profile, metavar='PROFILE',
                         help='command angle [rad, or deg suffix], e.g. step:20deg@0, '
                              'sine:5deg,1, ramp:10deg; default step:20deg')
@@ -103,10 +104,13 @@ def build_parser():
                         help='load torque [N*m], > 0 resists positive rotation, e.g. '
                              'const:5, sine:10,2@0.5; default const:0')
     parser.add_argument('--preset', choices=tuple(PRESETS), help='default reversible')
-    parser.add_argument('--set', type=_parameter, action='append', default=[],
+    parser.add_argument('--set', type=parameter_argument, action='append', default=[],
                         metavar='NAME=VALUE', help='override one parameter (repeatable)')
     parser.add_argument('--csv', metavar='FILE', help='write one row per step to FILE')
     parser.add_argument('--plot', metavar='FILE.png', help='write a plot of the run')
+    parser.add_argument('--mcap', metavar='FILE.mcap',
+                        help='write the run as an eha_ros run file (what eha_node records; '
+                             'eha_replay verifies it)')
     parser.add_argument('--figure', choices=FIGURES,
                         help='write a paper figure to --plot instead of a single run')
     return parser
@@ -141,8 +145,8 @@ def _check_outputs(args):
     """Fail before running if an output path cannot be written."""
     if args.figure and not args.plot:
         raise UsageError('--figure needs --plot FILE.png')
-    if args.figure and args.csv:
-        raise UsageError('--figure writes only the --plot file; drop --csv')
+    if args.figure and (args.csv or args.mcap):
+        raise UsageError('--figure writes only the --plot file; drop --csv/--mcap')
     if args.figure and (args.model or (args.figure == 'fig4' and args.preset)):
         raise UsageError(f'--figure {args.figure} runs every model'
                          + (' and preset' if args.figure == 'fig4' else '')
@@ -197,6 +201,13 @@ def _run(args, case):
         plot_run(result, args.plot,
                  title=f'eha_sim: {case.model}, {case.preset}{_scenario_label(case)}')
         print(f'wrote {args.plot}')
+    if args.mcap:
+        from .run_recorder import record_simulation
+        recorder = record_simulation(args.mcap, result, preset=case.preset,
+                                     params=case.params())
+        if recorder.error is not None:
+            raise OSError(recorder.error)
+        print(f'wrote {args.mcap}')
 
 
 def _figure(args, case):

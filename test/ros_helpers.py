@@ -74,6 +74,10 @@ class NodeProcess:
         """Start the process; ``ros_args`` go after ``--ros-args``."""
         self._log = tempfile.TemporaryFile(mode='w+')
         command = [sys.executable, '-m', module, *args]
+        if module == 'eha_ros.node' and not any(
+                str(a).startswith(('record:=', 'record_dir:=')) for a in ros_args):
+            # Record only where a test asks: users get record:=true, tests a clean tree.
+            ros_args = (*ros_args, '-p', 'record:=false')
         if ros_args:
             command += ['--ros-args', *ros_args]
         self.process = subprocess.Popen(command, cwd=REPO, env=node_env(), stdout=self._log,

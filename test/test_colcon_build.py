@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SCRIPTS = ('eha_sim', 'eha_node', 'eha_scenario', 'eha_demo')
+SCRIPTS = ('eha_sim', 'eha_node', 'eha_scenario', 'eha_demo', 'eha_replay')
 
 
 def test_colcon_build_installs_executables_config_and_ament_marker(tmp_path):

@@ -44,9 +44,13 @@ def test_the_player_gives_up_without_an_emulator():
 def test_the_demo_runs_node_and_player_over_dds_and_exits_zero(tmp_path):
     plot = tmp_path / 'demo.png'
     result = subprocess.run(
-        [sys.executable, '-m', 'eha_ros.demo', '--plot', str(plot)], cwd=REPO,
+        [sys.executable, '-m', 'eha_ros.demo', '--plot', str(plot),
+         '--record-dir', str(tmp_path / 'runs')], cwd=REPO,
         env=node_env(), capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
     assert 'eha_scenario exit 0, eha_node exit 0' in result.stdout
     assert 'settle time' in result.stdout and 'late ticks' in result.stdout
     assert os.path.getsize(plot) > 10_000
+    # the node recorded the run, and replaying it reproduced every output exactly
+    assert len(os.listdir(tmp_path / 'runs')) == 1
+    assert 'result: every output bit-identical to the recording' in result.stdout

@@ -1,0 +1,358 @@
+"""eha_node records every run to MCAP: real nodes over real DDS, files read by three readers.
+
+Each test starts real ``eha_node`` processes (ROS_DOMAIN_ID per session, localhost
+discovery), drives them from an in-process probe, stops them with SIGINT (or SIGKILL),
+and checks the run file: all three independent readers decode every message, the inputs
+are the bytes that were sent, the outputs the bytes the probe received, and
+``eha_replay`` reproduces the run bit-identically, in real time (with forced catch-up
+steps) and under sim time. ``eha_replay --publish`` drives a fresh node from a recording.
+"""
+
+import glob
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from eha_ros.parameters import preset
+from eha_ros.run_file import decode_joint_state, read_run
+from mcap_readers import read_with_all_readers, read_with_foxglove
+import pytest
+from rclpy.duration import Duration
+from ros_helpers import diagnostic_values, node_env, NodeProcess, REPO, RosProbe, wait_until
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+NODE_MODULE = os.environ.get('EHA_TEST_NODE_MODULE', 'eha_ros.node')
+# Held commands [rad] and how many output steps each is held (long enough to settle).
+HELD_COMMANDS = ((0.10, 350), (-0.05, 300), (0.20, 350))
+# A burst of commands a few steps apart: several arrive within one model step's batch.
+BURST = tuple(0.01 * k for k in range(1, 13))
+SIM_T0_NS = 100 * 10 ** 9
+
+
+def start_node(record_dir, *ros_args):
+    return NodeProcess('-p', f'record_dir:={record_dir}', *ros_args, module=NODE_MODULE)
+
+
+def run_file_in(directory, timeout_s=10.0):
+    wait_until(lambda: len(glob.glob(os.path.join(directory, '*.mcap'))) == 1, timeout_s,
+               what=f'one run file in {directory}')
+    return glob.glob(os.path.join(directory, '*.mcap'))[0]
+
+
+def replay(*args, timeout_s=120):
+    return subprocess.run([sys.executable, '-m', 'eha_ros.replay', *map(str, args)],
+                          cwd=REPO, env=node_env(), capture_output=True, text=True,
+                          timeout=timeout_s)
+
+
+def logging_status(diagnostics):
+    for array in reversed(diagnostics):
+        try:
+            return diagnostic_values(array, ': logging')
+        except KeyError:
+            continue
+    return None
+
+
+def wait_steps(probe, received, count):
+    target = len(received) + count
+    probe.wait_for(lambda: len(received) >= target, 20.0, f'{count} more joint_states')
+
+
+def assert_readers_decode_everything(path):
+    results = read_with_all_readers(path)
+    counts = None
+    for name, result in results.items():
+        assert result['errors'] == [], name
+        assert result['complete'], name
+        topic_counts = {topic: entry['count'] for topic, entry in result['topics'].items()
+                        if entry['count']}
+        counts = counts or topic_counts
+        assert topic_counts == counts, name
+    return counts
+
+
+def is_subsequence(part, whole):
+    iterator = iter(whole)
+    return all(any(item == candidate for candidate in iterator) for item in part)
+
+
+@pytest.fixture(scope='module')
+def real_time_run(tmp_path_factory):
+    """Record a real-time run with jitter, a forced catch-up, bad inputs, parameters."""
+    directory = tmp_path_factory.mktemp('real_time')
+    sent_commands = []
+    with start_node(directory) as node, RosProbe() as probe:
+        received = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        command = probe.publisher(Float64, 'command')
+        load = probe.publisher(Float64, 'load_torque')
+        probe.wait_for(lambda: len(received) > 0, 20.0, 'the first joint_states')
+
+        def send(publisher, value, log=None):
+            publisher.publish(Float64(data=value))
+            if log is not None:
+                log.append(value)
+
+        send(load, 2.0)
+        for value, hold in HELD_COMMANDS:
+            send(command, value, sent_commands)
+            wait_steps(probe, received, hold)
+        for k, value in enumerate(BURST):
+            send(command, value, sent_commands)
+            if k % 3 == 2:
+                wait_steps(probe, received, 1 + k % 4)
+        send(command, math.nan, sent_commands)  # rejected: not finite
+        # Force catch-up steps: the node stopped for 60 ms must run them in one batch.
+        node.process.send_signal(signal.SIGSTOP)
+        time.sleep(0.06)  # the length of the stall, not a wait for a condition
+        node.process.send_signal(signal.SIGCONT)
+        results = probe.set_parameters('/eha', {'kp_a_per_rad': 0.08, 'publish_divider': 3})
+        assert all(r.successful for r in results)
+        wait_steps(probe, received, 60)
+        results = probe.set_parameters('/eha', {'publish_divider': 1,
+                                                'static_friction_nm': 0.5})
+        assert results[1].successful is False  # TFRd0 <= TFRs0 violated: rejected
+        send(load, -3.0)
+        send(command, 0.0, sent_commands)
+        wait_steps(probe, received, 300)
+        probe.wait_for(lambda: logging_status(diagnostics) is not None, 10.0, 'logging status')
+        status = logging_status(diagnostics)
+        assert node.stop(signal.SIGINT) == 0, node.output()
+        path = run_file_in(directory)
+    return {'path': path, 'received': list(received), 'commands': sent_commands,
+            'status': status}
+
+
+def test_real_time_run_file_holds_every_message_for_all_three_readers(real_time_run):
+    path = real_time_run['path']
+    counts = assert_readers_decode_everything(path)
+    run = read_run(path)
+    assert run.closed and run.complete
+    assert counts['/command'] == len(real_time_run['commands'])
+    commands = run.inputs['command'].values()
+    sent = real_time_run['commands']
+    assert [v for v in commands if v is not None] == [v for v in sent if math.isfinite(v)]
+    assert commands.count(None) == 1
+    # Every joint_states the probe received is in the file, in order, byte for byte,
+    # including the last one before SIGINT: nothing is lost at a clean shutdown.
+    from mcap.reader import make_reader
+    with open(path, 'rb') as stream:
+        recorded = [m.data for _, c, m in make_reader(stream).iter_messages(
+            topics=['/joint_states'], log_time_order=False)]
+    assert is_subsequence(real_time_run['received'], recorded)
+    assert real_time_run['received'][-1] in recorded[-400:]
+    # The forced stall shows as catch-up: several steps published with one log time.
+    times = run.outputs['output_time_ns']
+    assert max(int((times == t).sum()) for t in set(times.tolist())) >= 20
+    # publish_divider 3 for a while: output steps with gaps of 3.
+    assert 3 in set((run.output_steps[1:] - run.output_steps[:-1]).tolist())
+    # SetParameters applies one parameter at a time: one change each; the rejected one
+    # is not there.
+    assert [c for _, _, c in run.parameter_changes] == [
+        {'kp_a_per_rad': 0.08}, {'publish_divider': 3}, {'publish_divider': 1}]
+    level, message, values = real_time_run['status']
+    assert level == 0, message
+    assert values['file'] == os.path.abspath(path)
+    assert int(values['messages_written']) > 0 and int(values['bytes']) > 0
+
+
+def test_real_time_run_replays_bit_identically(real_time_run):
+    completed = replay(real_time_run['path'])
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'every output bit-identical' in completed.stdout
+    assert '(1 rejected)' in completed.stdout
+    assert '3 parameter change(s)' in completed.stdout
+
+
+def test_publish_drives_a_fresh_node_with_the_recorded_timing(real_time_run, tmp_path):
+    """--publish --rate 2: the new node follows the commands, twice as fast."""
+    original = read_run(real_time_run['path'])
+    with start_node(tmp_path) as node, RosProbe() as probe:
+        received = probe.collect(JointState, 'joint_states', raw=True)
+        probe.wait_for(lambda: len(received) > 0, 20.0, 'the first joint_states')
+        completed = replay(real_time_run['path'], '--publish', '--rate', '2')
+        assert completed.returncode == 0, completed.stdout + completed.stderr
+        wait_steps(probe, received, 300)
+        assert node.stop(signal.SIGTERM) == 0
+    played = read_run(run_file_in(tmp_path))
+    assert played.closed and played.complete  # SIGTERM closes the file as SIGINT does
+    first, second = original.inputs['command'], played.inputs['command']
+    assert second.data == first.data
+    # Timing: intervals between inputs halved, within 30 ms (DDS and sleep jitter).
+    a = [t - first.receive_time_ns[0] for t in first.receive_time_ns]
+    b = [t - second.receive_time_ns[0] for t in second.receive_time_ns]
+    assert max(abs(x / 2 - y) for x, y in zip(a, b)) < 30e6
+    # Following: at the end of each held command both actuators have come to rest on it.
+    # At rest the position loop's static stiffness G = Disp*GP*GM*Kp/KFB [N*m/rad] holds
+    # the load against the static friction, so |Com - theta| <= (|TLD| + FR(TFRs0))/G,
+    # whatever the timing of the inputs; the two runs agree within twice that.
+    p = preset('reversible')
+    stiffness = (p.displacement_m3_per_rad * p.pressure_gain_pa_per_m
+                 * p.torque_motor_gain_nm_per_a * p.kp_a_per_rad / p.feedback_stiffness_nm_per_m)
+    load = 2.0
+    friction = p.static_friction_nm + (1.0 / p.opposing_efficiency - 1.0) * load
+    tolerance = (load + friction) / stiffness
+    for k, (value, _) in enumerate(HELD_COMMANDS):
+        angles = []
+        for run in (original, played):
+            end = run.inputs['command'].steps_done[k + 1]
+            angles.append(run.outputs['angle'][run.output_steps <= end][-1])
+        assert all(abs(angle - value) <= tolerance for angle in angles), (value, angles)
+        assert abs(angles[0] - angles[1]) <= 2 * tolerance
+
+
+def _sim_time_session(directory, drive):
+    """Run a sim-time node recording to ``directory``; ``drive(probe, ...)`` runs it."""
+    with start_node(directory, '-p', 'use_sim_time:=true') as node, RosProbe() as probe:
+        stamps = []
+        probe.node.create_subscription(
+            JointState, 'joint_states', lambda data: stamps.append(decode_joint_state(data)[0]),
+            1000, raw=True)
+        drive(probe, stamps)
+        assert node.stop(signal.SIGINT) == 0, node.output()
+    return run_file_in(directory)
+
+
+def test_sim_time_run_replays_bit_identically_and_publish_clock_reproduces_it(tmp_path):
+    def drive(probe, stamps):
+        clock = probe.publisher(Clock, '/clock')
+        command = probe.publisher(Float64, 'command')
+        load = probe.publisher(Float64, 'load_torque')
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+
+        def publish_clock(time_ns):
+            message = Clock()
+            message.clock.sec, message.clock.nanosec = divmod(time_ns, 10 ** 9)
+            clock.publish(message)
+
+        def started():
+            for array in diagnostics:
+                for status in array.status:
+                    if status.name.endswith(': timing') and 'waiting' not in status.message:
+                        return True
+            return False
+
+        publish_clock(SIM_T0_NS)
+        wait_until(started, 20.0, step=lambda: (publish_clock(SIM_T0_NS), probe.spin(0.05)),
+                   what='the node to take /clock')
+        now = SIM_T0_NS
+        # Clock advances of 1 to 40 steps, inputs in between: lock-step, so each input
+        # reaches the node before the next /clock.
+        for k in range(40):
+            now += 10 ** 6 * (1 + (k * 7) % 40)
+            target = now
+            publish_clock(target)
+            probe.wait_for(lambda: stamps and stamps[-1] >= target, 10.0, 'the step')
+            if k % 2 == 0:
+                command.publish(Float64(data=0.004 * k * (-1) ** k))
+            if k % 5 == 0:
+                load.publish(Float64(data=float(k % 3)))
+            if k == 21:
+                command.publish(Float64(data=math.inf))
+            for publisher in (command, load):
+                assert publisher.wait_for_all_acked(Duration(seconds=10))
+
+    recorded = _sim_time_session(tmp_path / 'recorded', drive)
+    completed = replay(recorded)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'sim time' in completed.stdout and 'every output bit-identical' in completed.stdout
+    assert_readers_decode_everything(recorded)
+
+    def play(probe, stamps):
+        completed = replay(recorded, '--publish', '--clock')
+        assert completed.returncode == 0, completed.stdout + completed.stderr
+
+    played = _sim_time_session(tmp_path / 'played', play)
+    a, b = read_run(recorded), read_run(played)
+    for role in ('command', 'load_torque'):
+        assert b.inputs[role].data == a.inputs[role].data
+        assert b.inputs[role].steps_done == a.inputs[role].steps_done
+    common = min(a.steps, b.steps)
+    for quantity in ('angle', 'velocity', 'motor_torque', 'pressure', 'stuck'):
+        assert (a.outputs[quantity][a.output_steps <= common].tolist()
+                == b.outputs[quantity][b.output_steps <= common].tolist()), quantity
+
+
+def test_sigkill_leaves_a_readable_file_missing_at_most_one_second(tmp_path):
+    with start_node(tmp_path) as node, RosProbe() as probe:
+        stamps = []
+        probe.node.create_subscription(
+            JointState, 'joint_states', lambda data: stamps.append(decode_joint_state(data)[0]),
+            1000, raw=True)
+        command = probe.publisher(Float64, 'command')
+        command.publish(Float64(data=0.1))
+        probe.wait_for(lambda: len(stamps) >= 2500, 30.0, '2.5 s of joint_states')
+        node.process.kill()
+        node.wait()
+        last_received_ns = stamps[-1]
+    path = run_file_in(tmp_path)
+    counts = assert_readers_decode_everything(path)
+    run = read_run(path)
+    assert not run.closed
+    assert counts['/command'] == 1
+    lost_s = (last_received_ns - run.outputs['stamp_ns'][-1]) * 1e-9
+    assert lost_s <= 1.0, f'{lost_s:.3f} s of outputs lost'
+    completed = replay(path)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'did not close' in completed.stdout
+
+
+@pytest.fixture
+def full_filesystem(tmp_path):
+    """Mount a 256 KiB tmpfs (root only); unmount it afterwards."""
+    directory = tmp_path / 'tiny'
+    directory.mkdir()
+    mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs',
+                              str(directory)], capture_output=True, check=False)
+    if mounted.returncode != 0:
+        pytest.skip('cannot mount a tmpfs here (needs root): ' + mounted.stderr.decode())
+    try:
+        yield directory
+    finally:
+        subprocess.run(['umount', '-l', str(directory)], check=False)
+
+
+def test_recording_failures_never_stop_the_emulation(full_filesystem, tmp_path):
+    """A full disk (ENOSPC) and an uncreatable record_dir: node runs, logging is ERROR."""
+    unwritable = '/proc/eha_runs'
+    with start_node(full_filesystem, '-r', '__ns:=/full') as full, \
+            start_node(unwritable, '-r', '__ns:=/nodir') as nodir, RosProbe() as probe:
+        full_states = probe.collect(JointState, '/full/joint_states', raw=True)
+        nodir_states = probe.collect(JointState, '/nodir/joint_states', raw=True)
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+
+        def error_status(node):
+            for array in reversed(diagnostics):
+                try:
+                    status = diagnostic_values(array, node + ': logging')
+                except KeyError:
+                    continue
+                if status[0] == 2:
+                    return status
+            return None
+
+        probe.wait_for(lambda: error_status('/full/eha') and error_status('/nodir/eha'),
+                       30.0, 'logging ERROR from both nodes')
+        for states in (full_states, nodir_states):
+            wait_steps(probe, states, 500)  # still running and publishing
+        _, message, values = error_status('/full/eha')
+        assert 'No space left on device' in message
+        _, nodir_message, _ = error_status('/nodir/eha')
+        assert unwritable in nodir_message
+        assert int(values['messages_dropped']) > 0
+        assert full.stop(signal.SIGTERM) == 0 and nodir.stop(signal.SIGTERM) == 0
+    # What the full disk took is a file cut short (its last commit tore): read by scanning
+    # (Foxglove's stream reader; eha_replay) up to its last whole record.
+    path = run_file_in(full_filesystem)
+    result = read_with_foxglove(path, stream=True)
+    assert result['errors'] == [] and result['topics']['/full/joint_states']['count'] > 0
+    completed = replay(path)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'cut short' in completed.stdout or 'did not close' in completed.stdout

@@ -1,0 +1,138 @@
+"""eha_replay on offline runs (eha_sim --mcap): exact verification, what-ifs, exports, errors.
+
+The node-run cases (real time with jitter, sim time, --publish) are in
+test_node_recording.py; here the run files come from ``eha_sim --mcap``, which writes the
+same format, so every replay feature is checked quickly and deterministically.
+"""
+
+import dataclasses
+import math
+import subprocess
+import sys
+
+from eha_ros import make_model
+from eha_ros.mcap_bag import BagWriter
+from eha_ros.replay import compare, replay_run
+from eha_ros.run_file import read_run
+from eha_ros.run_recorder import record_simulation
+from eha_ros.scenario import load_scenario
+from eha_ros.simulation import simulate
+import numpy as np
+import pytest
+from ros_helpers import node_env, REPO
+
+SCENARIO = 'paper_fig4'  # a 20 deg step, then a 2 Hz sinusoidal load from 0.5 s
+
+
+def run_cli(module, *args):
+    return subprocess.run([sys.executable, '-m', module, *map(str, args)], cwd=REPO,
+                          env=node_env(), capture_output=True, text=True, timeout=120)
+
+
+@pytest.fixture(scope='module')
+def offline(tmp_path_factory):
+    """Run the scenario with eha_sim, written as CSV and as a run file."""
+    directory = tmp_path_factory.mktemp('offline')
+    csv, mcap = directory / 'sim.csv', directory / 'sim.mcap'
+    completed = run_cli('eha_ros.sim_cli', '--scenario', SCENARIO, '--csv', csv, '--mcap', mcap)
+    assert completed.returncode == 0, completed.stderr
+    return {'dir': directory, 'csv': csv, 'mcap': mcap}
+
+
+def test_offline_run_replays_bit_identically_and_exports_the_same_csv(offline):
+    csv, png = offline['dir'] / 'replay.csv', offline['dir'] / 'replay.png'
+    completed = run_cli('eha_ros.replay', offline['mcap'], '--csv', csv, '--plot', png)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'every output bit-identical' in completed.stdout
+    assert 'steps: 1500 ' in completed.stdout
+    # The replay is the run itself: its CSV is byte for byte the one eha_sim wrote.
+    assert csv.read_bytes() == offline['csv'].read_bytes()
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_a_one_ulp_difference_in_one_output_is_a_mismatch(tmp_path):
+    case = load_scenario(SCENARIO)
+    result = simulate(make_model(case.model, case.params(), case.dt_s), case.command,
+                      case.load, case.duration_s)
+    angle = result.angle.copy()
+    angle[700] = np.nextafter(angle[700], math.inf)
+    path = tmp_path / 'tampered.mcap'
+    record_simulation(path, dataclasses.replace(result, angle=angle), preset=case.preset,
+                      params=case.params())
+    completed = run_cli('eha_ros.replay', path)
+    assert completed.returncode == 1
+    assert 'MISMATCH: 1 output values differ' in completed.stdout
+    angle_row = next(line for line in completed.stdout.splitlines() if line.startswith('angle'))
+    assert angle_row.split()[-1] == '1'
+
+
+def test_inputs_take_effect_at_the_step_the_table_says(offline):
+    run = read_run(offline['mcap'])
+    assert all(count == 0 for _, count in compare(replay_run(run)).values())
+    # One step late, the load sine drives a different trajectory: the table is what
+    # makes the replay exact, not a coincidence of the inputs.
+    loads = run.inputs['load_torque']
+    loads.steps_done = [step + 1 for step in loads.steps_done]
+    report = compare(replay_run(run))
+    assert report['angle'][1] > 0 and report['motor_torque'][1] > 0
+
+
+def test_what_if_second_order_model_agrees_at_low_inertia_only(offline):
+    """The paper's Fig. 1 claim: the degraded model is right at low inertia only."""
+    completed = run_cli('eha_ros.replay', offline['mcap'], '--model', 'second_order')
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'what-if: second_order model' in completed.stdout
+    run = read_run(offline['mcap'])
+    low = compare(replay_run(run, 'second_order'))['angle'][0]
+    high = compare(replay_run(run, 'second_order', {'inertia_kg_m2': 1.0}))['angle'][0]
+    step = math.radians(20.0)
+    assert 0.0 < low < 0.01 * step  # within 1 % of the 20 deg step at J = 1e-3 kg*m^2
+    assert high > 10 * low  # and far off at J = 1 kg*m^2
+
+
+def test_what_if_inertia_changes_nothing_in_the_first_order_model(offline):
+    """The degraded model neglects J: any --set inertia_kg_m2 gives zero residuals."""
+    completed = run_cli('eha_ros.replay', offline['mcap'], '--set', 'inertia_kg_m2=1.0')
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'what-if done: 0 output values differ' in completed.stdout
+    completed = run_cli('eha_ros.replay', offline['mcap'], '--set', 'kp_a_per_rad=0.1')
+    assert completed.returncode == 0
+    assert 'what-if done: 0 output' not in completed.stdout
+
+
+def test_a_cut_file_replays_what_it_holds_and_says_so(offline, tmp_path):
+    data = offline['mcap'].read_bytes()
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(data[:len(data) // 2])
+    completed = run_cli('eha_ros.replay', cut)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'cut short' in completed.stdout and 'every output bit-identical' in completed.stdout
+    steps = int(completed.stdout.split('steps: ')[1].split()[0])
+    assert 0 < steps < 1500
+
+
+def one_line_error(completed):
+    assert completed.returncode == 2, completed.stdout + completed.stderr
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('eha_replay: error: ')
+    return lines[0]
+
+
+def test_bad_input_is_one_line_and_status_2(offline, tmp_path):
+    assert 'cannot open' in one_line_error(run_cli('eha_ros.replay', tmp_path / 'none.mcap'))
+    text = tmp_path / 'text.mcap'
+    text.write_text('hello')
+    assert 'not a readable MCAP file' in one_line_error(run_cli('eha_ros.replay', text))
+    plain = tmp_path / 'plain.mcap'
+    with BagWriter(plain) as bag:
+        bag.write(bag.add_topic('/x', 'std_msgs/msg/Float64'), b'\x00\x01\x00\x00' + bytes(8),
+                  1)
+    assert 'not an eha_ros run file' in one_line_error(run_cli('eha_ros.replay', plain))
+    corrupt = tmp_path / 'corrupt.mcap'
+    data = bytearray(offline['mcap'].read_bytes())
+    middle = len(data) // 3
+    data[middle:middle + 64] = bytes(64)
+    corrupt.write_bytes(bytes(data))
+    one_line_error(run_cli('eha_ros.replay', corrupt))
+    one_line_error(run_cli('eha_ros.replay', offline['mcap'], '--set', 'static_friction_nm=0.1'))
+    one_line_error(run_cli('eha_ros.replay', offline['mcap'], '--rate', '2'))

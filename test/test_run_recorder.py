@@ -1,0 +1,228 @@
+"""eha_ros.run_recorder and eha_ros.run_file: the run-file format, written and read back.
+
+The CDR of the step table and the decoders are checked against rclpy's own serialization;
+the files against the three independent readers; failures (an uncreatable file, a full
+disk) against a real unwritable path and a real full filesystem.
+"""
+
+import os
+import subprocess
+import sys
+import time
+
+from eha_ros import preset
+from eha_ros.cdr import encode_bool, encode_float64, encode_joint_state
+from eha_ros.diagnostics import ERROR, OK
+from eha_ros.run_file import (
+    decode_joint_state, decode_parameter_event, decode_step_table, encode_step_table,
+    read_run, RunFileError, SOURCE_END, SOURCE_OUTPUTS, STEP_COLUMNS)
+from eha_ros.run_recorder import run_file_path, RunRecorder
+from mcap.reader import make_reader
+from mcap_readers import read_with_all_readers
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
+from rclpy.serialization import deserialize_message, serialize_message
+from ros_helpers import node_env, REPO
+from sensor_msgs.msg import JointState
+from std_msgs.msg import MultiArrayDimension, MultiArrayLayout, UInt64MultiArray
+import yaml
+
+NODE = '/left_tab/eha'
+T0_NS = 1_700_000_000_000_000_000
+
+
+def info(**changes):
+    parameters = {'model': 'first_order', 'rate': 1000.0, **preset('reversible').as_dict()}
+    return {'node': NODE, 'model': 'first_order', 'preset': 'reversible', 'rate_hz': 1000.0,
+            'dt_s': 0.001, 'substeps': 1, 'sim_time': False, 'time_ns': T0_NS,
+            'parameters': parameters, **changes}
+
+
+def feed_steps(recorder, first, count):
+    """Hand ``count`` steps of outputs to ``recorder`` as the node does (one per tick)."""
+    for step in range(first, first + count):
+        time_ns = T0_NS + step * 1_000_000
+        sec, nanosec = divmod(time_ns, 10 ** 9)
+        recorder.on_output('/left_tab/joint_states', encode_joint_state(
+            sec, nanosec, '', ['eha'], (step * 1e-3,), (0.0,), (0.0,)), time_ns, step)
+        for topic in ('friction/torque', 'servo/current', 'valve/spool_position',
+                      'valve/pressure'):
+            recorder.on_output('/left_tab/' + topic, encode_float64(step * 0.5), time_ns, step)
+        for topic in ('friction/stuck', 'friction/aiding'):
+            recorder.on_output('/left_tab/' + topic, encode_bool(step % 2 == 0), time_ns, step)
+
+
+def test_step_table_is_the_cdr_rclpy_writes():
+    rows = [(0, 1, 0), (3, 1, 1), (4, 0, 2 ** 64 - 1)]
+    message = UInt64MultiArray(
+        layout=MultiArrayLayout(dim=[
+            MultiArrayDimension(label='row', size=3, stride=9),
+            MultiArrayDimension(label=STEP_COLUMNS, size=3, stride=3)], data_offset=0),
+        data=[value for row in rows for value in row])
+    # Same length and content as rclpy's (whose padding bytes are not initialised).
+    data = encode_step_table(rows)
+    assert len(data) == len(serialize_message(message))
+    assert deserialize_message(data, UInt64MultiArray) == message
+    assert decode_step_table(serialize_message(message)) == rows
+    empty = deserialize_message(encode_step_table([]), UInt64MultiArray)
+    assert empty.layout.dim[0].size == 0 and list(empty.data) == []
+
+
+def test_decoders_read_rclpy_serialization():
+    values = [('b', True), ('i', -7), ('d', 0.25), ('s', 'text'), ('ba', b'\x01\x02'),
+              ('bools', [True, False]), ('ints', [1, 2]), ('doubles', [1.5]),
+              ('strings', ['a', 'bc'])]
+    kinds = {'b': 1, 'i': 2, 'd': 3, 's': 4, 'ba': 5, 'bools': 6, 'ints': 7, 'doubles': 8,
+             'strings': 9}
+    fields = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
+              5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
+              8: 'double_array_value', 9: 'string_array_value'}
+
+    def parameter(name, value):
+        kind = kinds[name]
+        content = [bytes([b]) for b in value] if kind == 5 else value
+        return Parameter(name=name, value=ParameterValue(type=kind, **{fields[kind]: content}))
+
+    event = ParameterEvent(node=NODE, new_parameters=[parameter(n, v) for n, v in values],
+                           changed_parameters=[parameter('d', 0.5)])
+    event.stamp.sec, event.stamp.nanosec = 12, 345
+    stamp, node, new, changed, deleted = decode_parameter_event(serialize_message(event))
+    assert (stamp, node, changed, deleted) == (12 * 10 ** 9 + 345, NODE, {'d': 0.5}, {})
+    assert new == dict(values)
+    state = JointState(name=['eha'], position=[0.1], velocity=[-2.0], effort=[3.5])
+    state.header.stamp.sec, state.header.stamp.nanosec = 5, 6
+    assert decode_joint_state(serialize_message(state)) == (5 * 10 ** 9 + 6, 0.1, -2.0, 3.5)
+
+
+def test_offline_run_file_is_what_rosbag2_writes(tmp_path):
+    path = tmp_path / 'run.mcap'
+    completed = subprocess.run(
+        [sys.executable, '-m', 'eha_ros.sim_cli', '--scenario', 'paper_fig4', '--mcap',
+         str(path)], cwd=REPO, env=node_env(), capture_output=True, text=True, timeout=60)
+    assert completed.returncode == 0, completed.stderr
+    results = read_with_all_readers(path)
+    for name, result in results.items():
+        assert result['errors'] == [] and result['complete'], name
+        counts = {t: e['count'] for t, e in result['topics'].items() if e['count']}
+        # paper_fig4: 1.5 s at 1 ms; the command is a step at 0 (one message), the load a
+        # sine from 0.5 s (a message whenever it changes: 0 then every step after 0.5 s).
+        assert counts['/joint_states'] == 1500, name
+        assert counts['/command'] == 1, name
+        assert counts['/load_torque'] == 1 + 1000 - 1, name
+        assert counts['/parameter_events'] == 1, name
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        assert reader.get_header().profile == 'ros2'
+        for channel in summary.channels.values():
+            assert channel.message_encoding == 'cdr'
+            assert set(channel.metadata) == {'offered_qos_profiles', 'topic_type_hash'}
+            assert channel.metadata['topic_type_hash'].startswith('RIHS01_')
+        metadata = {record.name: record.metadata for record in reader.iter_metadata()}
+    identity = metadata['eha_ros']
+    assert identity['source'] == 'eha_sim' and identity['model'] == 'first_order'
+    assert float(identity['dt_s']) == 0.001
+    bag = yaml.safe_load(metadata['rosbag2']['serialized_metadata'])
+    information = bag['rosbag2_bagfile_information']
+    assert information['ros_distro'] == 'jazzy'
+    assert information['custom_data']['model'] == 'first_order'
+
+
+def test_clean_close_writes_everything_queued(tmp_path):
+    path = tmp_path / 'run.mcap'
+    recorder = RunRecorder(path)
+    recorder.on_start(info())
+    recorder.on_input('/left_tab/command', encode_float64(0.1), T0_NS, 0)
+    feed_steps(recorder, 1, 3000)
+    recorder.on_parameters({'kp_a_per_rad': 0.1}, T0_NS + 3_000_000_000, 3000)
+    feed_steps(recorder, 3001, 7)
+    recorder.close()
+    assert recorder.error is None and recorder.dropped == 0
+    run = read_run(path)
+    assert run.closed and run.complete and run.steps == 3007
+    assert run.output_steps.tolist() == list(range(1, 3008))
+    assert run.parameter_changes == [(3000, T0_NS + 3_000_000_000, {'kp_a_per_rad': 0.1})]
+    assert run.inputs['command'].steps_done == [0]
+    assert run.outputs['angle'][-1] == 3007 * 1e-3
+    level, message, _, _, values = (recorder.diagnostic_status()[key] for key in (
+        'level', 'message', 'name', 'hardware_id', 'values'))
+    assert level == OK and dict(values)['messages_written'] == str(recorder.written)
+
+
+def test_output_runs_and_end_row_in_the_step_table(tmp_path):
+    path = tmp_path / 'run.mcap'
+    recorder = RunRecorder(path, threaded=False)
+    recorder.on_start(info())
+    feed_steps(recorder, 1, 5)
+    feed_steps(recorder, 8, 2)  # steps 6 and 7 not published (publish_divider, a failure)
+    recorder.close()
+    with open(path, 'rb') as stream:
+        rows = [row for _, _, message in make_reader(stream).iter_messages(
+            topics=[NODE + '/record/steps']) for row in decode_step_table(message.data)]
+    assert [row for row in rows if row[0] == SOURCE_OUTPUTS] == [
+        (SOURCE_OUTPUTS, 1, 1), (SOURCE_OUTPUTS, 6, 8)]
+    assert rows[-1] == (SOURCE_END, 0, 9)
+    assert read_run(path).output_steps.tolist() == [1, 2, 3, 4, 5, 8, 9]
+
+
+def test_file_that_cannot_be_created_is_reported_not_raised():
+    path = '/proc/eha_no_such_dir/run.mcap'
+    recorder = RunRecorder(path)
+    recorder.on_start(info())
+    feed_steps(recorder, 1, 10)
+    recorder.close()
+    status = recorder.diagnostic_status()
+    assert status['level'] == ERROR and path in status['message']
+    assert status['name'] == NODE + ': logging'
+    assert recorder.dropped == 70
+
+
+@pytest.fixture
+def full_filesystem(tmp_path):
+    directory = tmp_path / 'tiny'
+    directory.mkdir()
+    mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=64k', 'tmpfs',
+                              str(directory)], capture_output=True, check=False)
+    if mounted.returncode != 0:
+        pytest.skip('cannot mount a tmpfs here (needs root): ' + mounted.stderr.decode())
+    try:
+        yield directory
+    finally:
+        subprocess.run(['umount', '-l', str(directory)], check=False)
+
+
+@pytest.mark.parametrize('threaded', [False, True])
+def test_full_disk_stops_the_recording_not_the_caller(full_filesystem, threaded):
+    recorder = RunRecorder(full_filesystem / 'run.mcap', threaded=threaded)
+    recorder.on_start(info())
+    step = 1
+    deadline = time.monotonic() + 30.0
+    while recorder.error is None:  # 64 KiB fill within a few seconds of run
+        assert time.monotonic() < deadline, 'the disk never filled'
+        feed_steps(recorder, step, 100)
+        step += 100
+        time.sleep(0.005)  # pace the caller as the node's ticks would
+    feed_steps(recorder, step, 100)  # the caller goes on; nothing raises
+    recorder.close()
+    status = recorder.diagnostic_status()
+    assert status['level'] == ERROR
+    assert 'No space left on device' in status['message']
+    assert int(dict(status['values'])['messages_dropped']) >= 700
+
+
+def test_run_file_names_hold_node_and_start_time_and_never_collide(tmp_path):
+    first = run_file_path(tmp_path, '/left_tab/eha', 0)
+    assert os.path.basename(first).startswith('left_tab_eha_')
+    assert first.endswith('.mcap')
+    open(first, 'w').close()
+    second = run_file_path(tmp_path, '/left_tab/eha', 0)
+    assert second != first and second.endswith('_2.mcap')
+    assert run_file_path(tmp_path, '/right_tab/eha', 0) != first
+
+
+def test_reading_what_is_not_a_run_file_raises_run_file_error(tmp_path):
+    text = tmp_path / 'notes.mcap'
+    text.write_text('not mcap')
+    for path in (text, tmp_path / 'missing.mcap'):
+        with pytest.raises(RunFileError):
+            read_run(path)
