@@ -37,9 +37,19 @@ grows by one chunk index (77 bytes + 10 per topic in the chunk) per chunk, so a 
 rewrites it whole: at 1 kHz on 8 topics, 1.1 MB after 1 h and 9 MB after 8 h of run,
 measured 0.14 ms and 1.0 ms per commit (every 0.5 s: 0.03 % and 0.2 % of a core), and
 that is also the window in which a kill tears the file.
+
+A commit whose write fails (``ENOSPC``, ``EFBIG``) may have written part of its bytes over
+the previous tail. Before the ``OSError`` reaches the caller, the file is cut back to the
+previous data end and the previous tail (kept in memory) is written there again, into
+the space the cut freed: the file is again the previous commit's complete, indexed file.
+The failed commit's records stay in memory and the next commit writes them. If writing
+the previous tail back fails too, the file is cut after its last whole record (the
+scanning readers read it) and the ``OSError`` says that it has no footer until a commit
+succeeds or :func:`finish_truncated_bag` repairs it.
 """
 
 from collections.abc import Mapping
+import contextlib
 from functools import lru_cache
 import io
 import json
@@ -415,7 +425,13 @@ class _Summary:
         return [item.record, item.message_indexes]
 
     def tail(self):
-        """Return the data end, summary, summary offsets, footer and magic, as buffers."""
+        """
+        Return the data end, summary, summary offsets, footer and magic, as buffers.
+
+        The chunk and metadata index buffers are this summary's own bytearrays, which
+        :meth:`add` extends: after :meth:`restore` to the state of this call they hold
+        these bytes again, so the buffers are this tail again.
+        """
         summary_start = self.data_end + len(_DATA_END)
         statistics = _serialized(Statistics(
             attachment_count=0, channel_count=len(self.channels),
@@ -607,7 +623,10 @@ class BagWriter:
 
     The file is a complete MCAP file after every commit (see the module documentation).
     A commit that fails (``OSError``, e.g. a full disk) raises and keeps what it had to
-    write in memory; the next commit writes it again from the same offset.
+    write in memory; the next commit writes it again from the same offset. Before it
+    raises, the file is cut back to the end of the previous commit and the previous tail,
+    which a short write may have overwritten, is written again, so the file stays the
+    previous commit's complete file; if that fails too, the ``OSError`` says so.
     """
 
     def __init__(self, path, *, chunk_seconds=0.5, compression='zstd', metadata=None):
@@ -638,8 +657,9 @@ class BagWriter:
         except OSError as error:
             raise BagOpenError(error.errno, 'cannot create MCAP bag %r: %s'
                                % (self.path, error.strerror), self.path) from error
+        self._tail = self._summary.tail()  # the tail on disk, at self._summary.data_end
         try:
-            _write_at(self._file.fileno(), [header] + self._summary.tail(), 0)
+            _write_at(self._file.fileno(), [header] + self._tail, 0)
         except OSError as error:
             self._file.close()
             raise BagOpenError(error.errno, 'cannot write MCAP bag %r: %s'
@@ -650,7 +670,7 @@ class BagWriter:
         self._chunk = bytearray()  # the open chunk's records
         self._chunk_pairs = {}  # channel id -> packed (log time, offset) pairs
         self._pending = []  # _Chunk and _MetadataRecord items a failed commit did not write
-        self._torn = False  # a failed commit may have left bytes past the next tail's end
+        self._torn = False  # a failed rollback may have left bytes past the next tail's end
         self._schema_ids = {}
         self._channels = {}
         self._sequences = {}
@@ -799,16 +819,47 @@ class BagWriter:
         buffers = []
         for item in self._pending:
             buffers += summary.add(item)
+        tail = summary.tail()
         try:
-            end = _write_at(self._file.fileno(), buffers + summary.tail(), saved[0])
+            end = _write_at(self._file.fileno(), buffers + tail, saved[0])
             if self._torn:
                 os.ftruncate(self._file.fileno(), end)
-        except OSError:
+        except OSError as error:
             summary.restore(saved)
-            self._torn = True
+            self._roll_back(error)
             raise
+        self._tail = tail
         self._torn = False
         self._pending.clear()
+
+    def _roll_back(self, error):
+        """
+        Make the file the previous commit's again after a commit's write ``error``.
+
+        A short write may have overwritten part of the previous tail. The file is cut at
+        the previous data end and that tail written again: it fits, as the cut freed the
+        space it took. The summary must already be restored to the previous commit.
+
+        :raises OSError: if that fails too; the file is then cut at the data end again, so
+            it ends after its last whole record, without a footer until the next commit
+            succeeds or :func:`finish_truncated_bag` repairs it.
+        """
+        fd, data_end = self._file.fileno(), self._summary.data_end
+        try:
+            os.ftruncate(fd, data_end)
+            _write_at(fd, self._tail, data_end)
+        except OSError as rollback_error:
+            self._torn = True
+            with contextlib.suppress(OSError):  # else the scanning readers stop in the tail
+                os.ftruncate(fd, data_end)
+            raise OSError(
+                rollback_error.errno,
+                'commit to MCAP bag %r failed (%s), and writing back the tail of the previous '
+                'commit failed too (%s): the file has no footer (it ends after its last whole '
+                'record, which scanning readers read) until a commit succeeds or '
+                'finish_truncated_bag() repairs it' % (self.path, error, rollback_error)
+            ) from error
+        self._torn = False
 
     def __enter__(self):
         """Return the writer itself."""

@@ -6,6 +6,7 @@ import mmap
 import os
 from pathlib import Path
 import random
+import select
 import shutil
 import signal
 import struct
@@ -535,42 +536,175 @@ def test_finish_truncated_bag_repairs_a_torn_commit(tmp_path):
                 assert torn.read_bytes() == expected, cut
 
 
-# Writes a bag, then lowers RLIMIT_FSIZE so the next commit fails as on a full disk (a
-# short write, then EFBIG), writes on, raises the limit again and closes.
+# Writes 1000 messages and commits them (a copy of that file is saved beside it), then
+# lowers RLIMIT_FSIZE so the commits of the next 1000 and then 100 messages fail as on a full
+# disk (a short write, then EFBIG), raises the limit again, writes 100 more and closes.
+# The limit falls past the end of the committed file, or inside its tail so that writing
+# the tail back fails too. After each commit it prints the outcome and waits for a line.
 DISK_FULL_WRITER = """
-import errno, os, resource, signal, sys
+import errno, os, resource, shutil, signal, sys
 from eha_ros import cdr
 from eha_ros.mcap_bag import BagWriter
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-path, t0 = sys.argv[1], int(sys.argv[2])
+path, t0, limit_at = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 bag = BagWriter(path, chunk_seconds=60)
 channel = bag.add_topic('/x', 'std_msgs/msg/Float64')
-for tick in range(1000):
-    bag.write(channel, cdr.encode_float64(tick), t0 + tick * 1000000)
+
+
+def write(first, last):
+    for tick in range(first, last):
+        bag.write(channel, cdr.encode_float64(tick), t0 + tick * 1000000)
+
+
+def flush_and_wait():
+    try:
+        bag.flush()
+    except OSError as error:
+        print(errno.errorcode[error.errno], error, flush=True)
+    else:
+        print('committed', flush=True)
+    sys.stdin.readline()
+
+
+write(0, 1000)
 bag.flush()
+shutil.copyfile(path, path + '.first')
+size = os.path.getsize(path)
+with open(path, 'rb') as f:
+    f.seek(size - 28)  # the footer's summary_start, after the 13-byte data end record
+    tail_start = int.from_bytes(f.read(8), 'little') - 13
 limits = resource.getrlimit(resource.RLIMIT_FSIZE)
-resource.setrlimit(resource.RLIMIT_FSIZE, (os.path.getsize(path) + 100, limits[1]))
-for tick in range(1000, 2000):
-    bag.write(channel, cdr.encode_float64(tick), t0 + tick * 1000000)
-try:
-    bag.flush()
-except OSError as error:
-    print('flush failed', errno.errorcode[error.errno], flush=True)
+limit = {'past_the_tail': size + 100, 'inside_the_tail': tail_start + 40}[limit_at]
+resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limits[1]))
+write(1000, 2000)
+flush_and_wait()
+write(2000, 2100)
+flush_and_wait()
 resource.setrlimit(resource.RLIMIT_FSIZE, limits)
-for tick in range(2000, 2100):
-    bag.write(channel, cdr.encode_float64(tick), t0 + tick * 1000000)
+write(2100, 2200)
 bag.close()
 """
 
 
-def test_a_failed_commit_is_written_again_by_the_next(tmp_path):
-    path = tmp_path / 'full.mcap'
-    completed = subprocess.run(
-        [sys.executable, '-c', DISK_FULL_WRITER, str(path), str(T0_NS)], env=writer_env(),
-        capture_output=True, text=True, timeout=60, check=True)
-    assert completed.stdout.split() == ['flush', 'failed', 'EFBIG']
+def read_line(child, timeout_s=60):
+    """Return the next line the child prints, waiting at most ``timeout_s``."""
+    ready, _, _ = select.select([child.stdout], [], [], timeout_s)
+    assert ready, 'the writer printed nothing for %g s' % timeout_s
+    return child.stdout.readline()
+
+
+def float64_values(path):
+    """Return the Float64 values of ``path`` in log time order, read through its index."""
+    with open(path, 'rb') as stream:
+        return [cdr.decode_float64(message.data)
+                for _, _, message in make_reader(stream).iter_messages(log_time_order=True)]
+
+
+def assert_holds_the_first_n(path, count):
+    """Assert every reader opens ``path`` through its footer and reads ticks 0..count-1."""
     for name, result in read_everywhere(path).items():
         assert result['errors'] == [], name
         assert result['complete'] is True, name
-        assert result['topics']['/x']['count'] == 2100, name
-        assert result['topics']['/x']['last_log_time'] == T0_NS + 2099 * TICK_NS, name
+        assert result['topics']['/x']['count'] == count, name
+        assert result['topics']['/x']['first_log_time'] == T0_NS, name
+        assert result['topics']['/x']['last_log_time'] == T0_NS + (count - 1) * TICK_NS, name
+    assert float64_values(path) == [float(tick) for tick in range(count)]
+
+
+@pytest.mark.parametrize('limit_at', ['past_the_tail', 'inside_the_tail'])
+def test_a_failed_commit_leaves_the_last_file_and_the_next_writes_it(tmp_path, limit_at):
+    path = tmp_path / 'full.mcap'
+    child = subprocess.Popen(
+        [sys.executable, '-c', DISK_FULL_WRITER, str(path), str(T0_NS), limit_at],
+        env=writer_env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        for _ in range(2):
+            outcome = read_line(child)
+            assert outcome.split()[0] == 'EFBIG', outcome
+            first = (tmp_path / 'full.mcap.first').read_bytes()
+            left = path.read_bytes()
+            if limit_at == 'past_the_tail':
+                # The short write had overwritten the whole tail with chunk data; the file
+                # as left is the first commit's again, byte for byte.
+                assert 'failed too' not in outcome
+                assert left == first
+                assert_holds_the_first_n(path, 1000)
+                assert finish_truncated_bag(path) == 0
+            else:
+                # The tail no longer fits under the limit: the error says so, and the file
+                # is the first commit's cut after its last record, which scans still read.
+                assert 'writing back the tail of the previous commit failed too' in outcome
+                assert 'no footer' in outcome
+                assert left == first[:data_end(first)]
+                for result in (read_with_mcap(path), read_with_foxglove(path)):
+                    assert result['errors'] == []
+                    assert result['complete'] is False
+                    assert result['topics']['/x']['count'] == 1000
+            child.stdin.write('\n')
+            child.stdin.flush()
+        child.communicate(timeout=60)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+    assert child.returncode == 0
+    # The two failed commits' chunks, then the last one, were written once the limit rose.
+    assert_holds_the_first_n(path, 2200)
+    assert len(summary_of(path).chunk_indexes) == 4
+
+
+@pytest.fixture
+def small_filesystem(tmp_path):
+    """Mount a 256 KiB tmpfs for the test (needs root and mount permission)."""
+    if os.geteuid() != 0:
+        pytest.skip('mounting a tmpfs needs root')
+    mount_point = tmp_path / 'small_fs'
+    mount_point.mkdir()
+    mounted = subprocess.run(
+        ['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs', str(mount_point)],
+        capture_output=True, text=True, timeout=30, check=False)
+    if mounted.returncode != 0:
+        pytest.skip('cannot mount a tmpfs here: %s' % mounted.stderr.strip())
+    try:
+        yield mount_point
+    finally:
+        subprocess.run(['umount', str(mount_point)], timeout=30, check=True)
+
+
+def test_a_full_filesystem_leaves_the_last_commit_and_freed_space_takes_the_rest(
+        small_filesystem):
+    ballast = small_filesystem / 'ballast'
+    ballast.write_bytes(bytes(96 * 1024))
+    path = small_filesystem / 'full.mcap'
+    bag = BagWriter(path, chunk_seconds=3600)
+    try:
+        channel = bag.add_topic('/x', 'std_msgs/msg/Float64')
+        committed, tick = 0, 0
+        # Commits of 2000 messages each until the filesystem is full.
+        while True:
+            for tick in range(committed, committed + 2000):
+                bag.write(channel, cdr.encode_float64(tick), T0_NS + tick * TICK_NS)
+            try:
+                bag.flush()
+            except OSError as error:
+                assert error.errno == errno.ENOSPC
+                break
+            committed = tick + 1
+            last_commit = path.read_bytes()
+            assert committed < 10**6, 'the filesystem never filled'
+        assert committed > 0
+        # The file as left is the last successful commit's, in every reader.
+        assert path.read_bytes() == last_commit
+        assert_holds_the_first_n(path, committed)
+        # Still full: the next commit fails too and leaves the same file.
+        written = tick + 1
+        with pytest.raises(OSError) as raised:
+            bag.flush()
+        assert raised.value.errno == errno.ENOSPC
+        assert path.read_bytes() == last_commit
+        ballast.unlink()
+        for tick in range(written, written + 100):
+            bag.write(channel, cdr.encode_float64(tick), T0_NS + tick * TICK_NS)
+    finally:
+        bag.close()
+    assert_holds_the_first_n(path, written + 100)
