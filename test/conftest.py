@@ -1,6 +1,34 @@
-"""Make the source tree importable when pytest runs from a checkout."""
+"""Make the source tree importable when pytest runs from a checkout; shared fixtures."""
 
 import os
+import subprocess
 import sys
 
+import pytest
+
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+@pytest.fixture
+def small_filesystem(tmp_path):
+    """Return ``mount(size)``: a real tmpfs of ``size`` (e.g. '64k') that a test can fill.
+
+    Needs root (CI and the developers' machines run as root); unmounted after the test.
+    """
+    points = []
+
+    def mount(size='256k'):
+        if os.geteuid() != 0:
+            pytest.skip('mounting a tmpfs needs root')
+        point = tmp_path / f'small_fs_{len(points)}'
+        point.mkdir()
+        mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', f'size={size}', 'tmpfs',
+                                  str(point)], capture_output=True, text=True, check=False)
+        if mounted.returncode != 0:
+            pytest.skip('cannot mount a tmpfs here: ' + mounted.stderr.strip())
+        points.append(point)
+        return point
+
+    yield mount
+    for point in points:
+        subprocess.run(['umount', '-l', str(point)], check=False)

@@ -653,29 +653,12 @@ def test_a_failed_commit_leaves_the_last_file_and_the_next_writes_it(tmp_path, l
     assert len(summary_of(path).chunk_indexes) == 4
 
 
-@pytest.fixture
-def small_filesystem(tmp_path):
-    """Mount a 256 KiB tmpfs for the test (needs root and mount permission)."""
-    if os.geteuid() != 0:
-        pytest.skip('mounting a tmpfs needs root')
-    mount_point = tmp_path / 'small_fs'
-    mount_point.mkdir()
-    mounted = subprocess.run(
-        ['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs', str(mount_point)],
-        capture_output=True, text=True, timeout=30, check=False)
-    if mounted.returncode != 0:
-        pytest.skip('cannot mount a tmpfs here: %s' % mounted.stderr.strip())
-    try:
-        yield mount_point
-    finally:
-        subprocess.run(['umount', str(mount_point)], timeout=30, check=True)
-
-
 def test_a_full_filesystem_leaves_the_last_commit_and_freed_space_takes_the_rest(
         small_filesystem):
-    ballast = small_filesystem / 'ballast'
+    directory = small_filesystem('256k')
+    ballast = directory / 'ballast'
     ballast.write_bytes(bytes(96 * 1024))
-    path = small_filesystem / 'full.mcap'
+    path = directory / 'full.mcap'
     bag = BagWriter(path, chunk_seconds=3600)
     try:
         channel = bag.add_topic('/x', 'std_msgs/msg/Float64')

@@ -304,25 +304,11 @@ def test_sigkill_leaves_a_readable_file_missing_at_most_one_second(tmp_path):
     assert 'did not close' in completed.stdout
 
 
-@pytest.fixture
-def full_filesystem(tmp_path):
-    """Mount a 256 KiB tmpfs (root only); unmount it afterwards."""
-    directory = tmp_path / 'tiny'
-    directory.mkdir()
-    mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs',
-                              str(directory)], capture_output=True, check=False)
-    if mounted.returncode != 0:
-        pytest.skip('cannot mount a tmpfs here (needs root): ' + mounted.stderr.decode())
-    try:
-        yield directory
-    finally:
-        subprocess.run(['umount', '-l', str(directory)], check=False)
-
-
-def test_recording_failures_never_stop_the_emulation(full_filesystem, tmp_path):
+def test_recording_failures_never_stop_the_emulation(small_filesystem, tmp_path):
+    directory = small_filesystem('256k')
     """A full disk (ENOSPC) and an uncreatable record_dir: node runs, logging is ERROR."""
     unwritable = '/proc/eha_runs'
-    with start_node(full_filesystem, '-r', '__ns:=/full') as full, \
+    with start_node(directory, '-r', '__ns:=/full') as full, \
             start_node(unwritable, '-r', '__ns:=/nodir') as nodir, RosProbe() as probe:
         full_states = probe.collect(JointState, '/full/joint_states', raw=True)
         nodir_states = probe.collect(JointState, '/nodir/joint_states', raw=True)
@@ -350,7 +336,7 @@ def test_recording_failures_never_stop_the_emulation(full_filesystem, tmp_path):
         assert full.stop(signal.SIGTERM) == 0 and nodir.stop(signal.SIGTERM) == 0
     # What the full disk took is a file cut short (its last commit tore): read by scanning
     # (Foxglove's stream reader; eha_replay) up to its last whole record.
-    path = run_file_in(full_filesystem)
+    path = run_file_in(directory)
     result = read_with_foxglove(path, stream=True)
     assert result['errors'] == [] and result['topics']['/full/joint_states']['count'] > 0
     completed = replay(path)

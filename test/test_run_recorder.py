@@ -177,23 +177,9 @@ def test_file_that_cannot_be_created_is_reported_not_raised():
     assert recorder.dropped == 70
 
 
-@pytest.fixture
-def full_filesystem(tmp_path):
-    directory = tmp_path / 'tiny'
-    directory.mkdir()
-    mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=64k', 'tmpfs',
-                              str(directory)], capture_output=True, check=False)
-    if mounted.returncode != 0:
-        pytest.skip('cannot mount a tmpfs here (needs root): ' + mounted.stderr.decode())
-    try:
-        yield directory
-    finally:
-        subprocess.run(['umount', '-l', str(directory)], check=False)
-
-
 @pytest.mark.parametrize('threaded', [False, True])
-def test_full_disk_stops_the_recording_not_the_caller(full_filesystem, threaded):
-    recorder = RunRecorder(full_filesystem / 'run.mcap', threaded=threaded)
+def test_full_disk_stops_the_recording_not_the_caller(small_filesystem, threaded):
+    recorder = RunRecorder(small_filesystem('64k') / 'run.mcap', threaded=threaded)
     recorder.on_start(info())
     step = 1
     deadline = time.monotonic() + 30.0
