@@ -37,12 +37,12 @@ import argparse
 import math
 import os
 import sys
-import tempfile
 import time
 
 import numpy as np
 
 from . import make_model, MODEL_NAMES
+from .dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
 from .parameters import EhaParameters, PARAMETER_INFO, ParameterError
 from .run_file import QUANTITIES, read_run, RunFileError
 from .sim_cli import number_argument, parameter_argument
@@ -282,17 +282,9 @@ def _input_events(run):
     return sorted(events, key=lambda event: (event[0], event[1]))
 
 
-# Fast DDS profile for the lock-step player's own participant: a reliable writer learns
-# that its sample arrived at the next heartbeat, 3 s apart by default (measured: 1.4 s per
-# wait_for_all_acked on average); 2 ms makes the lock-step about 50 times faster.
-_FAST_DDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <publisher profile_name="eha_replay" is_default_profile="true">
-    <times><heartbeatPeriod><sec>0</sec><nanosec>2000000</nanosec></heartbeatPeriod></times>
-  </publisher>
-</profiles>
-"""
-_PROFILE_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+# The lock-step player waits for each input to be acknowledged: with Fast DDS's 3 s
+# heartbeat that took 1.4 s per input on average; 2 ms makes it about 50 times faster.
+_HEARTBEAT_NS = 2_000_000
 
 
 class _Player:
@@ -300,10 +292,9 @@ class _Player:
 
     def __init__(self, run, clock):
         self._profile = None
-        if clock and _PROFILE_VARIABLE not in os.environ:
-            with tempfile.NamedTemporaryFile('w', suffix='.xml', delete=False) as profile:
-                profile.write(_FAST_DDS_PROFILE)
-            self._profile = os.environ[_PROFILE_VARIABLE] = profile.name
+        if clock and PROFILES_VARIABLE not in os.environ:
+            self._profile = write_heartbeat_profile(_HEARTBEAT_NS)
+            os.environ[PROFILES_VARIABLE] = self._profile
         from diagnostic_msgs.msg import DiagnosticArray
         import rclpy
         from rclpy.context import Context

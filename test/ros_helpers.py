@@ -15,6 +15,7 @@ import sys
 import tempfile
 import time
 
+from eha_ros.dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
 from rcl_interfaces.srv import GetParameters, SetParameters
 import rclpy
 from rclpy.context import Context
@@ -32,24 +33,14 @@ os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 # The probe's writers send a heartbeat every 5 ms instead of Fast DDS's 3 s, so that
 # ``Publisher.wait_for_all_acked`` (the proof that an input sits in the node's reader)
 # returns within milliseconds. Only the probe gets it: node processes run with defaults.
-_PROBE_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <data_writer profile_name="eha_test_probe_writer" is_default_profile="true">
-    <times><heartbeatPeriod><sec>0</sec><nanosec>5000000</nanosec></heartbeatPeriod></times>
-  </data_writer>
-</profiles>
-"""
-with tempfile.NamedTemporaryFile('w', suffix='.xml', prefix='eha_probe_',
-                                 delete=False) as _profile:
-    _profile.write(_PROBE_PROFILE)
-os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = _profile.name
-atexit.register(os.unlink, _profile.name)
+os.environ[PROFILES_VARIABLE] = write_heartbeat_profile(5_000_000)
+atexit.register(os.unlink, os.environ[PROFILES_VARIABLE])
 
 
 def node_env():
     """Return the environment for a node subprocess: this session's, the repo importable."""
     env = dict(os.environ)
-    env.pop('FASTRTPS_DEFAULT_PROFILES_FILE')
+    env.pop(PROFILES_VARIABLE)
     env['PYTHONPATH'] = os.pathsep.join(p for p in (REPO, env.get('PYTHONPATH')) if p)
     env['PYTHONUNBUFFERED'] = '1'
     return env
