@@ -266,8 +266,12 @@ class EhaNode(Node):
 
     # -- inputs -------------------------------------------------------------------------
 
-    def _decode_input(self, data, name):
-        """Return the finite value of a raw Float64, or None (rejected, counted, warned)."""
+    def _receive_input(self, data, name, subscription):
+        """Record a raw Float64 input; return its finite value, or None (rejected, warned)."""
+        if self._recorder is not None:
+            self._recorder.on_input(subscription.topic_name, data,
+                                    self.get_clock().now().nanoseconds,
+                                    self.stepper.counters.steps)
         try:
             value = decode_float64(data)
         except CdrDecodeError as error:
@@ -282,28 +286,20 @@ class EhaNode(Node):
         return None
 
     def _on_command(self, data):
-        value = self._decode_input(data, 'command')
+        value = self._receive_input(data, 'command', self._command_sub)
         if value is None:
             self.inputs.commands_rejected += 1
         else:
             self.inputs.commands += 1
             self._command_rad = value
-        if self._recorder is not None:
-            self._recorder.on_input(self._command_sub.topic_name, data,
-                                    self.get_clock().now().nanoseconds,
-                                    self.stepper.counters.steps)
 
     def _on_load(self, data):
-        value = self._decode_input(data, 'load_torque')
+        value = self._receive_input(data, 'load_torque', self._load_sub)
         if value is None:
             self.inputs.loads_rejected += 1
         else:
             self.inputs.loads += 1
             self._load_nm = value
-        if self._recorder is not None:
-            self._recorder.on_input(self._load_sub.topic_name, data,
-                                    self.get_clock().now().nanoseconds,
-                                    self.stepper.counters.steps)
 
     # -- stepping -----------------------------------------------------------------------
 

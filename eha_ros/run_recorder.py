@@ -107,6 +107,7 @@ class RunRecorder:
         self._next_table_ns = 0  # steady clock [ns]
         self._next_table_log_ns = 0  # log time [ns]: set at the start event
         self._start_event = None
+        self._events_topic = None  # set at on_start, when the file could be created
         self._closed = False
 
     # -- the hook -----------------------------------------------------------------------
@@ -127,7 +128,8 @@ class RunRecorder:
             self._fail(error)
             return
         self._steps_channel = self._roles[topics['steps'][0]][1]
-        self._events_channel = self._roles[topics['parameter_events'][0]][1]
+        self._events_topic = topics['parameter_events'][0]
+        self._events_channel = self._roles[self._events_topic][1]
         self._joint_states_channel = self._roles[topics['joint_states'][0]][1]
         self._input_sources = {topics['command'][0]: SOURCE_COMMAND,
                                topics['load_torque'][0]: SOURCE_LOAD}
@@ -142,26 +144,18 @@ class RunRecorder:
 
     def on_input(self, topic, data, receive_time_ns, step):
         """Record an input as received; its row says which step first uses it."""
-        if self._start_event is not None:
-            self._record_start(receive_time_ns)
-        role = self._roles.get(topic)
-        if role is None or self.error is not None:
-            self.dropped += 1
+        channel = self._recording_channel(topic, receive_time_ns)
+        if channel is None:
             return
-        channel = role[1]
         sequence = self._emit(channel, data, receive_time_ns)
         self._rows.append((self._input_sources.get(topic, SOURCE_COMMAND), sequence, step))
         self._last_step = max(self._last_step, step)
 
     def on_output(self, topic, data, time_ns, step):
         """Record a published output; a new run of output steps gets a row."""
-        if self._start_event is not None:
-            self._record_start(time_ns)
-        role = self._roles.get(topic)
-        if role is None or self.error is not None:
-            self.dropped += 1
+        channel = self._recording_channel(topic, time_ns)
+        if channel is None:
             return
-        channel = role[1]
         sequence = self._emit(channel, data, time_ns)
         if channel != self._joint_states_channel:
             return
@@ -174,10 +168,7 @@ class RunRecorder:
 
     def on_parameters(self, changes, time_ns, step):
         """Record applied parameter changes as a ParameterEvent and its row."""
-        if self._start_event is not None:
-            self._record_start(time_ns)
-        if self.error is not None:
-            self.dropped += 1
+        if self._recording_channel(self._events_topic, time_ns) is None:
             return
         sec, nanosec = divmod(time_ns, _NS)
         data = encode_parameter_event(sec, nanosec, self._node,
@@ -223,6 +214,19 @@ class RunRecorder:
                 'values': [(key, str(value)) for key, value in values]}
 
     # -- writing ------------------------------------------------------------------------
+
+    def _recording_channel(self, topic, time_ns):
+        """Return the channel of ``topic``, or None (the message counted as dropped).
+
+        The first message of the run also writes the start parameters, at its time.
+        """
+        if self._start_event is not None:
+            self._record_start(time_ns)
+        role = self._roles.get(topic)
+        if role is None or self.error is not None:
+            self.dropped += 1
+            return None
+        return role[1]
 
     def _record_start(self, time_ns):
         """Write the start parameters as message 1 of /parameter_events (step 0)."""

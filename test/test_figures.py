@@ -2,10 +2,7 @@
 
 import math
 import os
-import subprocess
-import sys
 
-import eha_ros
 from eha_ros import make_model
 from eha_ros.figures import fig4, INERTIAS_KG_M2, plot_run
 from eha_ros.profiles import parse_profile
@@ -14,8 +11,8 @@ from eha_ros.simulation import simulate
 from matplotlib.image import imread
 import numpy as np
 import pytest
+from sim_cli_process import eha_sim
 
-PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(eha_ros.__file__)))
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 
 
@@ -31,13 +28,6 @@ def assert_drawn_png(path, min_width=800):
     drawn = np.mean(gray < 0.9)
     assert 0.01 < drawn < 0.5
     assert np.std(gray) > 0.05
-
-
-def eha_sim(*args, cwd):
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join(filter(None, [PACKAGE_ROOT, env.get('PYTHONPATH')]))
-    return subprocess.run([sys.executable, '-m', 'eha_ros.sim_cli', *map(str, args)],
-                          cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
 
 
 def test_run_plot(tmp_path):

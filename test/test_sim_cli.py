@@ -6,22 +6,11 @@ import os
 import subprocess
 import sys
 
-import eha_ros
 from eha_ros.profiles import parse_profile
 from eha_ros.simulation import CSV_COLUMNS
 import numpy as np
 import pytest
-
-# Run the same eha_ros that this test imported (installed or source tree).
-PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(eha_ros.__file__)))
-
-
-def eha_sim(*args, cwd):
-    """Run ``eha_sim ARGS`` and return the completed process (text output)."""
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join(filter(None, [PACKAGE_ROOT, env.get('PYTHONPATH')]))
-    return subprocess.run([sys.executable, '-m', 'eha_ros.sim_cli', *map(str, args)],
-                          cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+from sim_cli_process import eha_sim, PACKAGE_ROOT
 
 
 def read_csv(path):
