@@ -18,7 +18,9 @@ $(VENV)/.deps: requirements.txt
 	touch $@
 
 # A real (non-editable) install: `pip install -e .` would skip share/ and the ament marker.
+# Built afresh: a stale build/ from an earlier layout would be installed along.
 install: $(VENV)/.deps
+	rm -rf build
 	$(PIP) install --quiet --no-deps --force-reinstall .
 
 demo: install

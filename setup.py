@@ -24,11 +24,11 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'eha_sim = eha_ros.sim_cli:main',
-            'eha_node = eha_ros.node:main',
-            'eha_scenario = eha_ros.scenario_node:main',
-            'eha_demo = eha_ros.demo:main',
-            'eha_replay = eha_ros.replay:main',
+            'eha_sim = eha_ros.cli.sim:main',
+            'eha_node = eha_ros.cli.node:main',
+            'eha_scenario = eha_ros.cli.scenario:main',
+            'eha_demo = eha_ros.cli.demo:main',
+            'eha_replay = eha_ros.cli.replay:main',
         ],
     },
 )

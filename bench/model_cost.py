@@ -33,9 +33,10 @@ import sys
 import tempfile
 import time
 
-from eha_ros import FirstOrderModel, SecondOrderModel, sim_cli
-from eha_ros.fleet import FirstOrderFleet
-from eha_ros.scenario import load_scenario
+from eha_ros import FirstOrderModel, SecondOrderModel
+from eha_ros.cli import sim as sim_cli
+from eha_ros.model.fleet import FirstOrderFleet
+from eha_ros.sim.scenario import load_scenario
 import numpy as np
 from scipy.integrate import solve_ivp
 

@@ -70,7 +70,7 @@ def worker_node(rate_hz, duration_s):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from eha_ros.node import EhaNode, SPIN_TIMEOUT_S
+    from eha_ros.ros.node import EhaNode, SPIN_TIMEOUT_S
 
     starts, durations, steps_after = [], [], []
     recording = [False]
@@ -130,8 +130,8 @@ def worker_rclpy(rate_hz, duration_s):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool, Float64
 
-    from eha_ros.cdr import encode_bool, encode_float64, encode_joint_state
-    from eha_ros.node import OUTPUT_QOS, SPIN_TIMEOUT_S
+    from eha_ros.recording.cdr import encode_bool, encode_float64, encode_joint_state
+    from eha_ros.ros.node import OUTPUT_QOS, SPIN_TIMEOUT_S
 
     rclpy.init()
     node = rclpy.create_node('eha_baseline')

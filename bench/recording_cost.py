@@ -31,10 +31,10 @@ REPO = os.path.dirname(HERE)
 sys.path[:0] = [REPO, os.path.join(REPO, 'test')]
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from eha_ros.cdr import encode_bool, encode_float64, encode_joint_state  # noqa: E402
-from eha_ros.replay import replay_run  # noqa: E402
-from eha_ros.run_file import read_run  # noqa: E402
-from eha_ros.run_recorder import RunRecorder  # noqa: E402
+from eha_ros.recording.cdr import encode_bool, encode_float64, encode_joint_state  # noqa: E402
+from eha_ros.recording.replay import replay_run  # noqa: E402
+from eha_ros.recording.run_file import read_run  # noqa: E402
+from eha_ros.recording.run_recorder import RunRecorder  # noqa: E402
 from ros_helpers import diagnostic_values, node_env, RosProbe  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
@@ -74,8 +74,8 @@ _NODE_RUNNER = """
 import signal, sys, rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
-from eha_ros.node import EhaNode
-from eha_ros.run_recorder import run_file_path, RunRecorder
+from eha_ros.ros.node import EhaNode
+from eha_ros.recording.run_recorder import run_file_path, RunRecorder
 mode, directory = sys.argv[1], sys.argv[2]
 rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
 stop = []

@@ -3,11 +3,11 @@
 The physics (this package's modules other than the ROS layers) never imports rclpy.
 """
 
-from .first_order import FirstOrderModel
-from .model import ActuatorModel, InputError
-from .parameters import EhaParameters, ParameterError, preset, PRESETS
-from .second_order import SecondOrderModel
-from .state import ActuatorState
+from .model.actuator import ActuatorModel, InputError
+from .model.first_order import FirstOrderModel
+from .model.parameters import EhaParameters, ParameterError, preset, PRESETS
+from .model.second_order import SecondOrderModel
+from .model.state import ActuatorState
 
 __all__ = [
     'ActuatorModel', 'ActuatorState', 'EhaParameters', 'FirstOrderModel', 'InputError',

@@ -15,7 +15,7 @@ import sys
 import tempfile
 import time
 
-from eha_ros.dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
+from eha_ros.ros.dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
 from rcl_interfaces.srv import GetParameters, SetParameters
 import rclpy
 from rclpy.context import Context
@@ -61,11 +61,11 @@ def wait_until(condition, timeout_s, step=None, what='condition'):
 class NodeProcess:
     """A node run as ``sys.executable -m MODULE --ros-args ARGS`` with its output captured."""
 
-    def __init__(self, *ros_args, module='eha_ros.node', args=()):
+    def __init__(self, *ros_args, module='eha_ros.cli.node', args=()):
         """Start the process; ``ros_args`` go after ``--ros-args``."""
         self._log = tempfile.TemporaryFile(mode='w+')
         command = [sys.executable, '-m', module, *args]
-        if module == 'eha_ros.node' and not any(
+        if module == 'eha_ros.cli.node' and not any(
                 str(a).startswith(('record:=', 'record_dir:=')) for a in ros_args):
             # Record only where a test asks: users get record:=true, tests a clean tree.
             ros_args = (*ros_args, '-p', 'record:=false')

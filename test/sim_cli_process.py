@@ -14,5 +14,5 @@ def eha_sim(*args, cwd, timeout_s=300):
     """Run ``eha_sim ARGS`` in ``cwd``; return the completed process (text output)."""
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(filter(None, [PACKAGE_ROOT, env.get('PYTHONPATH')]))
-    return subprocess.run([sys.executable, '-m', 'eha_ros.sim_cli', *map(str, args)],
+    return subprocess.run([sys.executable, '-m', 'eha_ros.cli.sim', *map(str, args)],
                           cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout_s)

@@ -1,9 +1,9 @@
-"""eha_ros.cdr against rclpy's and rosbags' CDR (de)serializers."""
+"""eha_ros.recording.cdr against rclpy's and rosbags' CDR (de)serializers."""
 
 import struct
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from eha_ros import cdr
+from eha_ros.recording import cdr
 from mcap_readers import plain
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue

@@ -3,7 +3,7 @@
 from fractions import Fraction
 import random
 
-from eha_ros.clock_stepper import ClockStepper
+from eha_ros.ros.clock_stepper import ClockStepper
 import pytest
 
 NS = 10 ** 9

@@ -3,7 +3,7 @@
 import os
 
 from eha_ros import EhaParameters, preset
-from eha_ros.parameters import PARAMETER_INFO
+from eha_ros.model.parameters import PARAMETER_INFO
 import yaml
 
 CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),

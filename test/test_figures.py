@@ -1,13 +1,13 @@
-"""eha_ros.figures: the PNGs of eha_sim (a run, the inertia sweep, Fig. 4) are real images."""
+"""eha_ros.sim.figures: the PNGs of eha_sim (a run, the inertia sweep, Fig. 4) are real images."""
 
 import math
 import os
 
 from eha_ros import make_model
-from eha_ros.figures import fig4, INERTIAS_KG_M2, plot_run
-from eha_ros.profiles import parse_profile
-from eha_ros.scenario import load_scenario
-from eha_ros.simulation import simulate
+from eha_ros.sim.figures import fig4, INERTIAS_KG_M2, plot_run
+from eha_ros.sim.profiles import parse_profile
+from eha_ros.sim.scenario import load_scenario
+from eha_ros.sim.simulation import simulate
 from matplotlib.image import imread
 import numpy as np
 import pytest

@@ -1,7 +1,7 @@
 """The vectorised first-order path gives bit-identically the scalar model's numbers."""
 
 from eha_ros import EhaParameters, FirstOrderModel, InputError, preset
-from eha_ros.fleet import FirstOrderFleet
+from eha_ros.model.fleet import FirstOrderFleet
 import numpy as np
 import pytest
 

@@ -1,4 +1,4 @@
-"""eha_ros.mcap_bag: files that mcap, rosbags and Foxglove's readers all decode."""
+"""eha_ros.recording.mcap_bag: files that mcap, rosbags and Foxglove's readers all decode."""
 
 import errno
 import math
@@ -14,8 +14,8 @@ import subprocess
 import sys
 import time
 
-from eha_ros import cdr
-from eha_ros.mcap_bag import (
+from eha_ros.recording import cdr
+from eha_ros.recording.mcap_bag import (
     BagOpenError, BagWriter, finish_truncated_bag, message_definition,
     MessageDefinitionNotFoundError, type_description_hash)
 from mcap.reader import make_reader
@@ -389,8 +389,8 @@ def writer_env():
 # wall clock, and publishes the last tick it wrote in an 8-byte shared file.
 KILLED_WRITER = """
 import mmap, struct, sys, time
-from eha_ros import cdr
-from eha_ros.mcap_bag import BagWriter
+from eha_ros.recording import cdr
+from eha_ros.recording.mcap_bag import BagWriter
 path, progress_path, t0 = sys.argv[1], sys.argv[2], int(sys.argv[3])
 with open(progress_path, 'r+b') as f:
     progress = mmap.mmap(f.fileno(), 8)
@@ -543,8 +543,8 @@ def test_finish_truncated_bag_repairs_a_torn_commit(tmp_path):
 # the tail back fails too. After each commit it prints the outcome and waits for a line.
 DISK_FULL_WRITER = """
 import errno, os, resource, shutil, signal, sys
-from eha_ros import cdr
-from eha_ros.mcap_bag import BagWriter
+from eha_ros.recording import cdr
+from eha_ros.recording.mcap_bag import BagWriter
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 path, t0, limit_at = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 bag = BagWriter(path, chunk_seconds=60)
@@ -686,8 +686,28 @@ def test_a_full_filesystem_leaves_the_last_commit_and_freed_space_takes_the_rest
         assert raised.value.errno == errno.ENOSPC
         assert path.read_bytes() == last_commit
         ballast.unlink()
+        # The close writes the failed commit's messages, 100 more and a new tail: about one
+        # commit's growth. Freed tmpfs blocks are returned at unlink, but the test checks
+        # that rather than assuming it, so a close that still fails is the writer's fault.
+        needed = 2 * len(last_commit) * 2000 // committed
+        wait_until(lambda: free_bytes(directory) >= needed, 5.0,
+                   f'{needed} bytes free after removing the ballast')
         for tick in range(written, written + 100):
             bag.write(channel, cdr.encode_float64(tick), T0_NS + tick * TICK_NS)
     finally:
         bag.close()
     assert_holds_the_first_n(path, written + 100)
+
+
+def free_bytes(directory):
+    """Return the bytes an unprivileged writer may still write in ``directory``'s fs."""
+    stats = os.statvfs(directory)
+    return stats.f_bavail * stats.f_frsize
+
+
+def wait_until(condition, timeout_s, what):
+    """Poll ``condition`` until it holds; fail naming ``what`` after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, f'timed out after {timeout_s} s waiting for {what}'
+        time.sleep(0.01)

@@ -4,7 +4,7 @@ import math
 import signal
 
 from diagnostic_msgs.msg import DiagnosticArray
-from eha_ros.parameters import EhaParameters, preset
+from eha_ros.model.parameters import EhaParameters, preset
 import pytest
 from rclpy.duration import Duration
 from rclpy.serialization import deserialize_message

@@ -1,7 +1,7 @@
 """The eha node's parameter declarations: every model parameter described, ranges, read-only."""
 
-from eha_ros.node import EhaNode
-from eha_ros.parameters import PARAMETER_INFO, ParameterError, preset
+from eha_ros.model.parameters import PARAMETER_INFO, ParameterError, preset
+from eha_ros.ros.node import EhaNode
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -77,7 +77,7 @@ class ListRecorder:
 
 
 def test_the_recorder_hook_gets_inputs_as_received_outputs_and_parameter_changes(context):
-    from eha_ros.cdr import decode_float64, encode_float64
+    from eha_ros.recording.cdr import decode_float64, encode_float64
     from std_msgs.msg import Float64
     from rclpy.executors import SingleThreadedExecutor
     recorder = ListRecorder()

@@ -17,8 +17,8 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from eha_ros.parameters import preset
-from eha_ros.run_file import decode_joint_state, read_run
+from eha_ros.model.parameters import preset
+from eha_ros.recording.run_file import decode_joint_state, read_run
 from mcap_readers import read_with_all_readers, read_with_foxglove
 import pytest
 from rclpy.duration import Duration
@@ -27,7 +27,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-NODE_MODULE = os.environ.get('EHA_TEST_NODE_MODULE', 'eha_ros.node')
+NODE_MODULE = os.environ.get('EHA_TEST_NODE_MODULE', 'eha_ros.cli.node')
 # Held commands [rad] and how many output steps each is held (long enough to settle).
 HELD_COMMANDS = ((0.10, 350), (-0.05, 300), (0.20, 350))
 # A burst of commands a few steps apart: several arrive within one model step's batch.
@@ -46,7 +46,7 @@ def run_file_in(directory, timeout_s=10.0):
 
 
 def replay(*args, timeout_s=120):
-    return subprocess.run([sys.executable, '-m', 'eha_ros.replay', *map(str, args)],
+    return subprocess.run([sys.executable, '-m', 'eha_ros.cli.replay', *map(str, args)],
                           cwd=REPO, env=node_env(), capture_output=True, text=True,
                           timeout=timeout_s)
 

@@ -4,7 +4,7 @@ import os
 import subprocess
 import sys
 
-from eha_ros.scenario import load_scenario
+from eha_ros.sim.scenario import load_scenario
 from ros_helpers import node_env, NodeProcess, REPO, RosProbe
 from std_msgs.msg import Float64
 
@@ -20,7 +20,7 @@ def test_the_player_waits_for_a_listener_then_plays_the_profiles_and_exits_zero(
     path = tmp_path / 'ramp.yaml'
     path.write_text(SCENARIO)
     scenario = load_scenario(str(path))
-    with RosProbe() as probe, NodeProcess(module='eha_ros.scenario_node',
+    with RosProbe() as probe, NodeProcess(module='eha_ros.cli.scenario',
                                           args=[str(path), '--listeners', 'probe']) as player:
         probe.wait_for_publisher('/command', 20.0)
         commands = probe.collect(Float64, '/command', qos=1000)
@@ -36,7 +36,7 @@ def test_the_player_waits_for_a_listener_then_plays_the_profiles_and_exits_zero(
 
 
 def test_the_player_gives_up_without_an_emulator():
-    with NodeProcess(module='eha_ros.scenario_node', args=['paper_fig4', '--wait', '0.5']) as p:
+    with NodeProcess(module='eha_ros.cli.scenario', args=['paper_fig4', '--wait', '0.5']) as p:
         assert p.wait() == 1
         assert 'no emulator subscribed' in p.output()
 
@@ -44,7 +44,7 @@ def test_the_player_gives_up_without_an_emulator():
 def test_the_demo_runs_node_and_player_over_dds_and_exits_zero(tmp_path):
     plot = tmp_path / 'demo.png'
     result = subprocess.run(
-        [sys.executable, '-m', 'eha_ros.demo', '--plot', str(plot),
+        [sys.executable, '-m', 'eha_ros.cli.demo', '--plot', str(plot),
          '--record-dir', str(tmp_path / 'runs')], cwd=REPO,
         env=node_env(), capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr

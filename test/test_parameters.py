@@ -3,7 +3,7 @@
 import math
 
 from eha_ros import EhaParameters, ParameterError, preset
-from eha_ros.parameters import PARAMETER_INFO
+from eha_ros.model.parameters import PARAMETER_INFO
 import pytest
 
 

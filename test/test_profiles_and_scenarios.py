@@ -2,8 +2,8 @@
 
 import math
 
-from eha_ros.profiles import parse_profile, ProfileError
-from eha_ros.scenario import load_scenario, ScenarioError
+from eha_ros.sim.profiles import parse_profile, ProfileError
+from eha_ros.sim.scenario import load_scenario, ScenarioError
 import pytest
 
 

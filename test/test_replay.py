@@ -11,12 +11,12 @@ import subprocess
 import sys
 
 from eha_ros import make_model
-from eha_ros.mcap_bag import BagWriter
-from eha_ros.replay import compare, replay_run
-from eha_ros.run_file import read_run
-from eha_ros.run_recorder import record_simulation
-from eha_ros.scenario import load_scenario
-from eha_ros.simulation import simulate
+from eha_ros.recording.mcap_bag import BagWriter
+from eha_ros.recording.replay import compare, replay_run
+from eha_ros.recording.run_file import read_run
+from eha_ros.recording.run_recorder import record_simulation
+from eha_ros.sim.scenario import load_scenario
+from eha_ros.sim.simulation import simulate
 import numpy as np
 import pytest
 from ros_helpers import node_env, REPO
@@ -34,14 +34,14 @@ def offline(tmp_path_factory):
     """Run the scenario with eha_sim, written as CSV and as a run file."""
     directory = tmp_path_factory.mktemp('offline')
     csv, mcap = directory / 'sim.csv', directory / 'sim.mcap'
-    completed = run_cli('eha_ros.sim_cli', '--scenario', SCENARIO, '--csv', csv, '--mcap', mcap)
+    completed = run_cli('eha_ros.cli.sim', '--scenario', SCENARIO, '--csv', csv, '--mcap', mcap)
     assert completed.returncode == 0, completed.stderr
     return {'dir': directory, 'csv': csv, 'mcap': mcap}
 
 
 def test_offline_run_replays_bit_identically_and_exports_the_same_csv(offline):
     csv, png = offline['dir'] / 'replay.csv', offline['dir'] / 'replay.png'
-    completed = run_cli('eha_ros.replay', offline['mcap'], '--csv', csv, '--plot', png)
+    completed = run_cli('eha_ros.cli.replay', offline['mcap'], '--csv', csv, '--plot', png)
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'every output bit-identical' in completed.stdout
     assert 'steps: 1500 ' in completed.stdout
@@ -59,7 +59,7 @@ def test_a_one_ulp_difference_in_one_output_is_a_mismatch(tmp_path):
     path = tmp_path / 'tampered.mcap'
     record_simulation(path, dataclasses.replace(result, angle=angle), preset=case.preset,
                       params=case.params())
-    completed = run_cli('eha_ros.replay', path)
+    completed = run_cli('eha_ros.cli.replay', path)
     assert completed.returncode == 1
     assert 'MISMATCH: 1 output values differ' in completed.stdout
     angle_row = next(line for line in completed.stdout.splitlines() if line.startswith('angle'))
@@ -79,7 +79,7 @@ def test_inputs_take_effect_at_the_step_the_table_says(offline):
 
 def test_what_if_second_order_model_agrees_at_low_inertia_only(offline):
     """The paper's Fig. 1 claim: the degraded model is right at low inertia only."""
-    completed = run_cli('eha_ros.replay', offline['mcap'], '--model', 'second_order')
+    completed = run_cli('eha_ros.cli.replay', offline['mcap'], '--model', 'second_order')
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'what-if: second_order model' in completed.stdout
     run = read_run(offline['mcap'])
@@ -92,10 +92,10 @@ def test_what_if_second_order_model_agrees_at_low_inertia_only(offline):
 
 def test_what_if_inertia_changes_nothing_in_the_first_order_model(offline):
     """The degraded model neglects J: any --set inertia_kg_m2 gives zero residuals."""
-    completed = run_cli('eha_ros.replay', offline['mcap'], '--set', 'inertia_kg_m2=1.0')
+    completed = run_cli('eha_ros.cli.replay', offline['mcap'], '--set', 'inertia_kg_m2=1.0')
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'what-if done: 0 output values differ' in completed.stdout
-    completed = run_cli('eha_ros.replay', offline['mcap'], '--set', 'kp_a_per_rad=0.1')
+    completed = run_cli('eha_ros.cli.replay', offline['mcap'], '--set', 'kp_a_per_rad=0.1')
     assert completed.returncode == 0
     assert 'what-if done: 0 output' not in completed.stdout
 
@@ -104,7 +104,7 @@ def test_a_cut_file_replays_what_it_holds_and_says_so(offline, tmp_path):
     data = offline['mcap'].read_bytes()
     cut = tmp_path / 'cut.mcap'
     cut.write_bytes(data[:len(data) // 2])
-    completed = run_cli('eha_ros.replay', cut)
+    completed = run_cli('eha_ros.cli.replay', cut)
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'cut short' in completed.stdout and 'every output bit-identical' in completed.stdout
     steps = int(completed.stdout.split('steps: ')[1].split()[0])
@@ -119,20 +119,21 @@ def one_line_error(completed):
 
 
 def test_bad_input_is_one_line_and_status_2(offline, tmp_path):
-    assert 'cannot open' in one_line_error(run_cli('eha_ros.replay', tmp_path / 'none.mcap'))
+    assert 'cannot open' in one_line_error(run_cli('eha_ros.cli.replay', tmp_path / 'none.mcap'))
     text = tmp_path / 'text.mcap'
     text.write_text('hello')
-    assert 'not a readable MCAP file' in one_line_error(run_cli('eha_ros.replay', text))
+    assert 'not a readable MCAP file' in one_line_error(run_cli('eha_ros.cli.replay', text))
     plain = tmp_path / 'plain.mcap'
     with BagWriter(plain) as bag:
         bag.write(bag.add_topic('/x', 'std_msgs/msg/Float64'), b'\x00\x01\x00\x00' + bytes(8),
                   1)
-    assert 'not an eha_ros run file' in one_line_error(run_cli('eha_ros.replay', plain))
+    assert 'not an eha_ros run file' in one_line_error(run_cli('eha_ros.cli.replay', plain))
     corrupt = tmp_path / 'corrupt.mcap'
     data = bytearray(offline['mcap'].read_bytes())
     middle = len(data) // 3
     data[middle:middle + 64] = bytes(64)
     corrupt.write_bytes(bytes(data))
-    one_line_error(run_cli('eha_ros.replay', corrupt))
-    one_line_error(run_cli('eha_ros.replay', offline['mcap'], '--set', 'static_friction_nm=0.1'))
-    one_line_error(run_cli('eha_ros.replay', offline['mcap'], '--rate', '2'))
+    one_line_error(run_cli('eha_ros.cli.replay', corrupt))
+    one_line_error(run_cli('eha_ros.cli.replay', offline['mcap'],
+                           '--set', 'static_friction_nm=0.1'))
+    one_line_error(run_cli('eha_ros.cli.replay', offline['mcap'], '--rate', '2'))

@@ -1,4 +1,4 @@
-"""eha_ros.run_recorder and eha_ros.run_file: the run-file format, written and read back.
+"""eha_ros.recording.run_recorder and run_file: the run-file format, written and read back.
 
 The CDR of the step table and the decoders are checked against rclpy's own serialization;
 the files against the three independent readers; failures (an uncreatable file, a full
@@ -11,12 +11,12 @@ import sys
 import time
 
 from eha_ros import preset
-from eha_ros.cdr import encode_bool, encode_float64, encode_joint_state
-from eha_ros.diagnostics import ERROR, OK
-from eha_ros.run_file import (
+from eha_ros.recording.cdr import encode_bool, encode_float64, encode_joint_state
+from eha_ros.recording.run_file import (
     decode_joint_state, decode_parameter_event, decode_step_table, encode_step_table,
     read_run, RunFileError, SOURCE_END, SOURCE_OUTPUTS, STEP_COLUMNS)
-from eha_ros.run_recorder import run_file_path, RunRecorder
+from eha_ros.recording.run_recorder import run_file_path, RunRecorder
+from eha_ros.ros.diagnostics import ERROR, OK
 from mcap.reader import make_reader
 from mcap_readers import read_with_all_readers
 import pytest
@@ -97,7 +97,7 @@ def test_decoders_read_rclpy_serialization():
 def test_offline_run_file_is_what_rosbag2_writes(tmp_path):
     path = tmp_path / 'run.mcap'
     completed = subprocess.run(
-        [sys.executable, '-m', 'eha_ros.sim_cli', '--scenario', 'paper_fig4', '--mcap',
+        [sys.executable, '-m', 'eha_ros.cli.sim', '--scenario', 'paper_fig4', '--mcap',
          str(path)], cwd=REPO, env=node_env(), capture_output=True, text=True, timeout=60)
     assert completed.returncode == 0, completed.stderr
     results = read_with_all_readers(path)

@@ -6,8 +6,8 @@ import os
 import subprocess
 import sys
 
-from eha_ros.profiles import parse_profile
-from eha_ros.simulation import CSV_COLUMNS
+from eha_ros.sim.profiles import parse_profile
+from eha_ros.sim.simulation import CSV_COLUMNS
 import numpy as np
 import pytest
 from sim_cli_process import eha_sim, PACKAGE_ROOT
@@ -136,7 +136,7 @@ def test_bad_scenario_file_is_one_line(tmp_path):
 
 
 def test_library_imports_need_no_matplotlib(tmp_path):
-    code = ('import sys, eha_ros.sim_cli, eha_ros.simulation, eha_ros.figures; '
+    code = ('import sys, eha_ros.cli.sim, eha_ros.sim.simulation, eha_ros.sim.figures; '
             'print("matplotlib" in sys.modules)')
     env = dict(os.environ, PYTHONPATH=PACKAGE_ROOT)
     run = subprocess.run([sys.executable, '-c', code], cwd=tmp_path, env=env,

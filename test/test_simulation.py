@@ -1,12 +1,12 @@
-"""eha_ros.simulation: the time convention, the record, the CSV and the run metrics."""
+"""eha_ros.sim.simulation: the time convention, the record, the CSV and the run metrics."""
 
 import csv
 import math
 
 from eha_ros import make_model
-from eha_ros.profiles import parse_profile
-from eha_ros.simulation import (CSV_COLUMNS, MAX_STEPS, run_metrics, SETTLE_BAND, simulate,
-                                SimulationResult, step_count)
+from eha_ros.sim.profiles import parse_profile
+from eha_ros.sim.simulation import (CSV_COLUMNS, MAX_STEPS, run_metrics, SETTLE_BAND,
+                                    simulate, SimulationResult, step_count)
 import numpy as np
 import pytest
 

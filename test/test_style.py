@@ -16,11 +16,16 @@ def test_flake8_with_the_ament_configuration():
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-def test_physics_modules_never_import_rclpy():
-    ros_layers = ('node', 'ros_', 'record', 'replay', 'scenario_node', 'demo', 'diagnostics')
-    for name in sorted(os.listdir(os.path.join(ROOT, 'eha_ros'))):
-        if not name.endswith('.py') or name.startswith(ros_layers):
-            continue
-        with open(os.path.join(ROOT, 'eha_ros', name), encoding='utf-8') as source:
-            text = source.read()
-        assert 'import rclpy' not in text and 'from rclpy' not in text, name
+def test_the_model_sim_and_recording_layers_never_import_rclpy():
+    # Import every module of those layers in a fresh interpreter: rclpy must not be loaded,
+    # directly or through anything they import.
+    modules = sorted(
+        f'eha_ros.{layer}.{name[:-3]}' for layer in ('model', 'sim', 'recording')
+        for name in os.listdir(os.path.join(ROOT, 'eha_ros', layer)) if name.endswith('.py'))
+    code = ('import importlib, sys\n'
+            f'for name in {modules!r}:\n'
+            '    importlib.import_module(name)\n'
+            '    assert "rclpy" not in sys.modules, name\n')
+    result = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
+                            text=True)
+    assert result.returncode == 0, result.stdout + result.stderr

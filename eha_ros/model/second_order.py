@@ -21,9 +21,9 @@ whole chain, PID included, runs at the sub-step; command and load are held over 
 
 import math
 
+from .actuator import ActuatorModel
 from .end_stops import apply_end_stops
 from .friction import friction_level
-from .model import ActuatorModel
 from .pid import pid_current
 from .servo_valve import flapper_position, SpoolDynamics, valve_pressure
 

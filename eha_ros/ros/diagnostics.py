@@ -2,7 +2,7 @@
 
 Pure functions, no rclpy: each returns ``diagnostic_msgs/DiagnosticStatus`` content as a
 dict (``level``, ``name``, ``message``, ``hardware_id``, ``values``) that
-``eha_ros.cdr.encode_diagnostic_array`` encodes. Three statuses, named
+``eha_ros.recording.cdr.encode_diagnostic_array`` encodes. Three statuses, named
 ``<node>: timing``, ``<node>: inputs`` and ``<node>: actuator`` (plus the recorder's
 ``<node>: logging`` once logging exists). Levels, as a diagnostic aggregator expects:
 

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .model import COMMAND_LIMIT_RAD, InputError, LOAD_LIMIT_NM
+from .actuator import COMMAND_LIMIT_RAD, InputError, LOAD_LIMIT_NM
 from .parameters import EhaParameters, PARAMETER_INFO
 
 __all__ = ['FirstOrderFleet']

@@ -1,10 +1,10 @@
 """The eha_ros run file: one MCAP file per run, what it holds and how to read it back.
 
-A run file is a rosbag2-compatible MCAP file (``eha_ros.mcap_bag``: profile ``ros2``,
+A run file is a rosbag2-compatible MCAP file (``eha_ros.recording.mcap_bag``: profile ``ros2``,
 ``ros2msg`` schemas, ``cdr`` messages, ``offered_qos_profiles`` and ``topic_type_hash``
 on every channel), so ``ros2 bag``, Foxglove, ``rosbags`` and the ``mcap`` readers open
-it. ``eha_node`` writes one per run (``eha_ros.run_recorder``), ``eha_sim --mcap`` writes
-the same format offline, and ``eha_replay`` re-runs it (``eha_ros.replay``). ``NS`` below
+it. ``eha_node`` writes one per run (``eha_ros.recording.run_recorder``), ``eha_sim --mcap`` writes
+the same format offline, and ``eha_replay`` re-runs it (``eha_ros.recording.replay``). ``NS`` below
 is the node's namespace (``/`` by default), ``NODE`` its fully qualified name (``/eha``).
 
 Topics (log time = receive time for inputs, publish time for outputs, both ROS time

@@ -82,13 +82,13 @@ def _plot(path, scenario, record):
 
 
 def _node_command(scenario, record_dir):
-    from .config_files import config_dir
+    from ..sim.config_files import config_dir
     args = ['--ros-args', '--params-file', os.path.join(config_dir(), 'eha.yaml'),
             '-p', f'model:={scenario.model}', '-p', f'preset:={scenario.preset}',
             '-p', f'rate:={1.0 / scenario.dt_s!r}', '-p', f'record_dir:={record_dir}']
     for name, value in scenario.parameters.items():
         args += ['-p', f'{name}:={float(value)!r}']
-    return [sys.executable, '-m', 'eha_ros.node', *args]
+    return [sys.executable, '-m', 'eha_ros.cli.node', *args]
 
 
 def _stop(process, timeout_s=10.0):
@@ -112,7 +112,7 @@ def main(args=None):
     parser.add_argument('--domain-id', type=int, default=os.getpid() % 100 + 101)
     options = parser.parse_args(args)
 
-    from .scenario import load_scenario
+    from ..sim.scenario import load_scenario
     scenario = load_scenario(options.scenario)
     os.environ['ROS_DOMAIN_ID'] = str(options.domain_id)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -149,7 +149,7 @@ def main(args=None):
     try:
         if not spin_until(lambda: len(states) > 100 or emulator.poll() is not None, 30.0):
             raise RuntimeError('eha_node did not start publishing')
-        player = subprocess.Popen([sys.executable, '-m', 'eha_ros.scenario_node',
+        player = subprocess.Popen([sys.executable, '-m', 'eha_ros.cli.scenario',
                                    options.scenario, '--listeners', 'eha', 'eha_demo'])
         spin_until(lambda: player.poll() is not None, scenario.duration_s + 60.0)
         player_status = player.wait(1.0)

@@ -8,7 +8,7 @@ Keys (all optional but ``command``)::
     parameters: {NAME: VALUE, ...}           # EhaParameters overrides, SI
     duration_s: 1.5                          # run length [s]
     dt_s: 0.001                              # model step [s]
-    command: step:20deg@0                    # profile text, see eha_ros.profiles
+    command: step:20deg@0                    # profile text, see eha_ros.sim.profiles
     load: sine:10,2@0.5                      # profile text, N*m; default const:0
 """
 
@@ -19,8 +19,8 @@ import os
 import yaml
 
 from .config_files import scenario_path
-from .parameters import ParameterError, preset as make_preset, PRESETS
 from .profiles import parse_profile, Profile, ProfileError
+from ..model.parameters import ParameterError, preset as make_preset, PRESETS
 
 __all__ = ['Scenario', 'ScenarioError', 'load_scenario']
 

@@ -23,9 +23,9 @@ reported spool position is the one at the step's end; speed, pressure and torque
 the step's.
 """
 
+from .actuator import ActuatorModel
 from .end_stops import apply_end_stops
 from .friction import friction_level
-from .model import ActuatorModel
 from .pid import pid_current
 from .servo_valve import flapper_position, SpoolDynamics, valve_pressure
 

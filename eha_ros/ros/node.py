@@ -37,14 +37,14 @@ catch-up steps carry their own times. ``/diagnostics`` (absolute, by convention)
 published at 1 Hz of the steady clock, also under sim time.
 
 Stepping: a timer at ``rate`` runs, at each tick, exactly the steps that are due from the
-clock (``eha_ros.clock_stepper``): rclpy drops late ticks, the next tick catches up, and
+clock (``eha_ros.ros.clock_stepper``): rclpy drops late ticks, the next tick catches up, and
 model time stays within one step of the clock over any run length. Real time uses the
 steady clock; with ``use_sim_time`` the model advances in lock-step with ``/clock`` from
 its first message (a paused clock pauses the model; a clock that jumps back is counted
 and the model continues from its state). Inputs take effect at the next model step;
 parameter changes are validated with the library's rules and applied between two steps
 (the executor is single-threaded). Outputs are published as exact CDR bytes
-(``eha_ros.cdr``): cheaper than rclpy message conversion, and what a recorder stores.
+(``eha_ros.recording.cdr``): cheaper than rclpy message conversion, and what a recorder stores.
 
 Recorder hook (for MCAP logging): ``EhaNode(recorder=obj)`` or ``attach_recorder(obj)``,
 none by default. ``obj`` provides::
@@ -65,50 +65,42 @@ none by default. ``obj`` provides::
                                                   #   on_input
     close()                                       # at shutdown
     diagnostic_status()                           # optional: a status dict for
-                                                  #   /diagnostics (``eha_ros.diagnostics``)
+                                                  #   /diagnostics (``eha_ros.ros.diagnostics``)
 
 Topics are fully resolved names; times are ROS time [ns] (sim time under ``use_sim_time``).
 Everything is called from the executor thread; a call must be quick (queue and write
 elsewhere).
 
-``main`` records every run with ``eha_ros.run_recorder.RunRecorder`` unless the parameter
+``main`` records every run with ``eha_ros.recording.run_recorder.RunRecorder`` unless the parameter
 ``record`` is false: one MCAP file per run in ``record_dir`` (default ``eha_runs`` in the
 working directory), named ``<namespace>_<node>_<start time>.mcap``; format in
-``eha_ros.run_file``. A recording failure (unwritable directory, full disk) never stops
+``eha_ros.recording.run_file``. A recording failure (unwritable directory, full disk) never stops
 the emulation: ``/diagnostics`` reports ``<node>: logging`` ERROR.
 """
 
 import math
-import os
-import signal
-import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
-from . import __version__, make_model, MODEL_NAMES
-from .cdr import (CdrDecodeError, decode_float64, encode_bool, encode_diagnostic_array,
-                  encode_float64, encode_joint_state)
 from .clock_stepper import ClockStepper
 from .diagnostics import (actuator_status, ActuatorCounters, input_status, InputCounters,
                           timing_status)
-from .parameters import (EhaParameters, PARAMETER_INFO, ParameterError, preset as make_preset,
-                         PRESETS)
-from .ros_parameters import node_descriptors, NODE_PARAMETER_DEFAULTS, physical_descriptor
-from .run_recorder import run_file_path, RunRecorder
+from .parameter_descriptors import node_descriptors, NODE_PARAMETER_DEFAULTS, physical_descriptor
+from .. import __version__, make_model, MODEL_NAMES
+from ..model.parameters import (EhaParameters, PARAMETER_INFO, ParameterError,
+                                preset as make_preset, PRESETS)
+from ..recording.cdr import (CdrDecodeError, decode_float64, encode_bool,
+                             encode_diagnostic_array, encode_float64, encode_joint_state)
 
-__all__ = ['EhaNode', 'INPUT_QOS', 'OUTPUT_QOS', 'main']
+__all__ = ['EhaNode', 'INPUT_QOS', 'OUTPUT_QOS']
 
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE,
@@ -449,59 +441,3 @@ class EhaNode(Node):
 
 _DAMPING = ('motor_damping_nm_s_per_rad', 'pressure_gain_pa_per_m', 'flow_gain_m2_per_s',
             'displacement_m3_per_rad')
-
-
-def _record(node):
-    """Attach a recorder writing this run to a new file in ``record_dir`` (made if missing).
-
-    A directory or file that cannot be created is the recorder's to report (logging ERROR
-    on /diagnostics, and logged here); the emulation runs either way.
-    """
-    directory = node.get_parameter('record_dir').value
-    try:
-        os.makedirs(directory, exist_ok=True)
-    except OSError:
-        pass
-    recorder = RunRecorder(run_file_path(directory, node.get_fully_qualified_name()))
-    node.attach_recorder(recorder)
-    if recorder.error is None:
-        node.get_logger().info(f'recording the run to {recorder.path}')
-    else:
-        node.get_logger().error(f'not recording: {recorder.error}')
-
-
-def main(args=None):
-    """Run the ``eha`` node until SIGINT or SIGTERM; return the exit status.
-
-    rclpy's own signal handlers shut the context down from under a running callback (a
-    publish then fails); instead both signals set a flag that the spin loop checks between
-    two callbacks, so no callback, and no recorder write, is cut in half.
-    """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop_requests = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda received, frame: stop_requests.append(received))
-    node = None
-    try:
-        node = EhaNode()
-        if node.get_parameter('record').value:
-            _record(node)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop_requests and rclpy.ok():
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
-    except (ParameterError, ParameterException) as error:
-        print(f'eha_node: invalid start-up parameter: {error}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close_recorder()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())

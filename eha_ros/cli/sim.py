@@ -22,42 +22,22 @@ import math
 import os
 import sys
 
-from . import make_model, MODEL_NAMES
-from .figures import FIGURE_SCENARIO
-from .parameters import PARAMETER_INFO, PRESETS
-from .profiles import parse_profile, ProfileError
-from .scenario import load_scenario, Scenario, ScenarioError
-from .simulation import run_metrics, simulate, step_count
+from .arguments import (ArgumentParser, number_argument, parameter_argument, print_error,
+                        UsageError)
+from .. import make_model, MODEL_NAMES
+from ..model.parameters import PRESETS
+from ..sim.figures import FIGURE_SCENARIO
+from ..sim.profiles import parse_profile, ProfileError
+from ..sim.scenario import load_scenario, Scenario, ScenarioError
+from ..sim.simulation import run_metrics, simulate, step_count
 
-__all__ = ['build_parser', 'main', 'number_argument', 'parameter_argument']
+__all__ = ['build_parser', 'main']
 
 PROG = 'eha_sim'
 FIGURES = ('inertia_sweep', 'fig4')
 _DEFAULT_CASE = Scenario(name='defaults', command=parse_profile('step:20deg'))
 # Output options: name -> the file suffix it needs ('' for any).
 _OUTPUTS = {'csv': '', 'plot': '.png', 'mcap': '.mcap'}
-
-
-class UsageError(Exception):
-    """A bad command line; the message says what is wrong."""
-
-
-class _Parser(argparse.ArgumentParser):
-    """An argument parser that raises ``UsageError`` instead of printing usage and exiting."""
-
-    def error(self, message):
-        raise UsageError(message)
-
-
-def number_argument(text):
-    """Parse a finite float for argparse."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f'{text!r} is not finite')
-    return value
 
 
 def _profile(text):
@@ -68,26 +48,9 @@ def _profile(text):
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
-def parameter_argument(text):
-    """Parse ``NAME=VALUE`` (VALUE SI, or with ``deg`` for an angle) to ``(name, value)``."""
-    name, sep, value_text = text.partition('=')
-    name, value_text = name.strip(), value_text.strip()
-    if not sep or not name:
-        raise argparse.ArgumentTypeError(f'{text!r}: expected NAME=VALUE')
-    if name not in PARAMETER_INFO:
-        raise argparse.ArgumentTypeError(
-            f'{name!r} is not a parameter; parameters are {", ".join(PARAMETER_INFO)}')
-    scale = 1.0
-    if value_text.endswith('deg'):
-        if PARAMETER_INFO[name][1] != 'rad':
-            raise argparse.ArgumentTypeError(f'{name}: only an angle [rad] may carry deg')
-        value_text, scale = value_text[:-3], math.pi / 180.0
-    return name, number_argument(value_text) * scale
-
-
 def build_parser():
     """Return the argument parser of ``eha_sim``."""
-    parser = _Parser(prog=PROG, allow_abbrev=False, description=(
+    parser = ArgumentParser(prog=PROG, allow_abbrev=False, description=(
         'Run the electro-hydraulic actuator model offline and write a CSV and a plot.'))
     parser.add_argument('--scenario', metavar='NAME|PATH',
                         help='scenario file (config/scenarios/NAME.yaml or a path); '
@@ -197,12 +160,12 @@ def _run(args, case):
         result.write_csv(args.csv)
         print(f'wrote {args.csv}')
     if args.plot:
-        from .figures import plot_run
+        from ..sim.figures import plot_run
         plot_run(result, args.plot,
                  title=f'eha_sim: {case.model}, {case.preset}{_scenario_label(case)}')
         print(f'wrote {args.plot}')
     if args.mcap:
-        from .run_recorder import record_simulation
+        from ..recording.run_recorder import record_simulation
         recorder = record_simulation(args.mcap, result, preset=case.preset,
                                      params=case.params())
         if recorder.error is not None:
@@ -212,7 +175,7 @@ def _run(args, case):
 
 def _figure(args, case):
     """Draw the paper figure ``args.figure`` on the test case ``case``; print its numbers."""
-    from . import figures
+    from ..sim import figures
     if args.figure == 'inertia_sweep':
         for inertia, difference in figures.inertia_sweep(args.plot, case).items():
             print(f'J = {inertia:g} kg*m^2: max |theta2 - theta1| = '
@@ -226,11 +189,6 @@ def _figure(args, case):
     print(f'wrote {args.plot}')
 
 
-def _print_error(error):
-    """Print ``error`` as one line on stderr."""
-    print(f'{PROG}: error: ' + ' '.join(str(error).split()), file=sys.stderr)
-
-
 def main(argv=None):
     """Run ``eha_sim`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
     try:
@@ -239,10 +197,10 @@ def main(argv=None):
         _check_outputs(args)
         (_figure if args.figure else _run)(args, case)
     except UsageError as error:
-        _print_error(error)
+        print_error(PROG, error)
         return 2
     except OSError as error:
-        _print_error(error)
+        print_error(PROG, error)
         return 1
     return 0
 

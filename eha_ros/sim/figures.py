@@ -8,10 +8,10 @@ import math
 
 import numpy as np
 
-from . import make_model
-from .parameters import preset
 from .scenario import load_scenario
 from .simulation import run_metrics, simulate
+from .. import make_model
+from ..model.parameters import preset
 
 __all__ = ['FIGURE_SCENARIO', 'INERTIAS_KG_M2', 'fig4', 'inertia_sweep', 'plot_run',
            'run_models']

@@ -11,23 +11,16 @@ Publishers use the emulator's input QoS (reliable, keep last 10). It does not co
 the emulator: start ``eha_node`` with the scenario's model, preset and parameters.
 """
 
-import argparse
-import math
-import signal
-import sys
 import time
 
-import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Float64
 
 from .node import INPUT_QOS
-from .scenario import load_scenario, ScenarioError
 
-__all__ = ['ScenarioPlayer', 'main']
+__all__ = ['ScenarioPlayer']
 
 
 class ScenarioPlayer(Node):
@@ -62,6 +55,21 @@ class ScenarioPlayer(Node):
                 return False
         return True
 
+    def wait_for_delivery(self, timeout_s):
+        """Wait up to ``timeout_s`` [s] for every subscriber to acknowledge every sample.
+
+        Return the topics whose samples were not all acknowledged (empty when delivered):
+        a reliable sample published just before the publisher is destroyed may otherwise
+        never reach a subscriber that is still catching up.
+        """
+        deadline = time.monotonic() + timeout_s
+        missing = []
+        for publisher in (self._command, self._load):
+            left = max(0.0, deadline - time.monotonic())
+            if not publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                missing.append(publisher.topic_name)
+        return missing
+
     def input_topics(self):
         """Return the resolved command and load topic names."""
         return self._command.topic_name, self._load.topic_name
@@ -83,52 +91,3 @@ class ScenarioPlayer(Node):
         self.samples += 1
         if t >= self.scenario.duration_s:
             self.done = True
-
-
-def main(args=None):
-    """Play a scenario; exit 0 at its end, 2 on a bad scenario, 1 if no emulator listens."""
-    argv = remove_ros_args(sys.argv if args is None else args)[1:]
-    parser = argparse.ArgumentParser(prog='eha_scenario', description=__doc__.split('\n')[0])
-    parser.add_argument('scenario', help='scenario name (config/scenarios) or YAML path')
-    parser.add_argument('--rate', type=float, default=None,
-                        help='samples per second [Hz] (default: 1/dt_s of the scenario)')
-    parser.add_argument('--listeners', nargs='+', default=['eha'], metavar='NODE',
-                        help='nodes that must subscribe before playing (default: eha)')
-    parser.add_argument('--wait', type=float, default=30.0,
-                        help='seconds to wait for the emulator to subscribe (default 30)')
-    options = parser.parse_args(argv)
-    try:
-        scenario = load_scenario(options.scenario)
-    except (ScenarioError, FileNotFoundError) as error:
-        print(f'eha_scenario: {error}', file=sys.stderr)
-        return 2
-    rate_hz = options.rate or 1.0 / scenario.dt_s
-    if not (math.isfinite(rate_hz) and rate_hz > 0.0):
-        print(f'eha_scenario: --rate must be > 0 (got {rate_hz!r})', file=sys.stderr)
-        return 2
-
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop_requests = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda received, frame: stop_requests.append(received))
-    node = ScenarioPlayer(scenario, rate_hz, options.listeners)
-    deadline = time.monotonic() + options.wait
-    status = 0
-    try:
-        while not (node.done or stop_requests):
-            rclpy.spin_once(node, timeout_sec=0.1)
-            if node.start_ns is None and time.monotonic() > deadline:
-                node.get_logger().error('no emulator subscribed to %s and %s within %g s' % (
-                    *node.input_topics(), options.wait))
-                status = 1
-                break
-        if node.done:
-            node.get_logger().info(f'{scenario.name} done: {node.samples} samples')
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return status
-
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -1,8 +1,9 @@
 """The run recorder: the ``eha`` node's recorder hook, writing one run file (MCAP).
 
-:class:`RunRecorder` implements the hook described in ``eha_ros.node`` (``on_start``,
+:class:`RunRecorder` implements the hook described in ``eha_ros.ros.node`` (``on_start``,
 ``on_input``, ``on_output``, ``on_parameters``, ``close``, ``diagnostic_status``) and
-writes the run-file format of ``eha_ros.run_file`` with ``eha_ros.mcap_bag.BagWriter``.
+writes the run-file format of ``eha_ros.recording.run_file`` with
+``eha_ros.recording.mcap_bag.BagWriter``.
 
 Cost and threading. The hook runs in the node's executor thread at 1 kHz, so a call only
 appends ``(channel, bytes, log time)`` to a queue (and a step-table row where one is
@@ -30,14 +31,14 @@ import os
 import threading
 import time
 
-from . import __version__
 from .cdr import encode_bool, encode_float64, encode_joint_state, encode_parameter_event
-from .diagnostics import ERROR, OK
 from .mcap_bag import BagWriter, finish_truncated_bag
 from .run_file import (
     BOOL_OUTPUTS, encode_step_table, FLOAT_OUTPUTS, FORMAT_VERSION, METADATA_NAME, run_topics,
     SOURCE_COMMAND, SOURCE_END, SOURCE_LOAD, SOURCE_MARK, SOURCE_OUTPUTS, SOURCE_PARAMETERS,
     TABLE_PERIOD_S)
+from .. import __version__
+from ..ros.diagnostics import ERROR, OK
 
 __all__ = ['MAX_QUEUED', 'RunRecorder', 'WRITER_PERIOD_S', 'record_simulation', 'run_file_path',
            'run_metadata']
@@ -55,7 +56,7 @@ def run_metadata(info, source):
     """
     Return the run file's metadata records ``{name: {key: text}}`` for ``info``.
 
-    ``eha_ros``: the run's identity (see ``eha_ros.run_file``); ``rosbag2``: the
+    ``eha_ros``: the run's identity (see ``eha_ros.recording.run_file``); ``rosbag2``: the
     ``serialized_metadata`` rosbag2 writes, with the identity as ``custom_data``.
     """
     identity = {'format': str(FORMAT_VERSION), 'source': source, 'version': __version__}
@@ -315,7 +316,7 @@ def record_simulation(path, result, *, preset, params, node='/eha'):
     As the node would have recorded it under sim time from t = 0: each input when it
     changes (receive time = the start of the step that first uses it), every step's
     outputs (published at the end of the step, stamped with that time), the start
-    parameters. ``result`` is an ``eha_ros.simulation.SimulationResult``, ``params``
+    parameters. ``result`` is an ``eha_ros.sim.simulation.SimulationResult``, ``params``
     its ``EhaParameters``.
 
     :returns: the :class:`RunRecorder` (closed); its ``error`` is None on success.

@@ -12,7 +12,7 @@ Node parameters: ``model`` and ``rate`` are read-only (they fix the model and th
 read-only; ``publish_divider`` can be changed at runtime. ``record`` (default true) and
 ``record_dir`` (default ``eha_runs``, relative to the working directory, as rosbag2 writes
 its bags there) are read at start: each run is recorded to one MCAP file in
-``record_dir`` (``eha_ros.run_recorder``).
+``record_dir`` (``eha_ros.recording.run_recorder``).
 """
 
 import math
@@ -20,7 +20,7 @@ import math
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType)
 
-from .parameters import PARAMETER_INFO
+from ..model.parameters import PARAMETER_INFO
 
 __all__ = ['NODE_PARAMETER_DEFAULTS', 'node_descriptors', 'physical_descriptor']
 

@@ -1,0 +1,54 @@
+"""What the command-line programs share: one usage-error type and argument parsers."""
+
+import argparse
+import math
+import sys
+
+from ..model.parameters import PARAMETER_INFO
+
+__all__ = ['ArgumentParser', 'number_argument', 'parameter_argument', 'print_error',
+           'UsageError']
+
+
+class UsageError(Exception):
+    """A bad command line or input file; the message says what is wrong."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """An argument parser that raises ``UsageError`` instead of printing usage and exiting."""
+
+    def error(self, message):
+        raise UsageError(message)
+
+
+def number_argument(text):
+    """Parse a finite float for argparse."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f'{text!r} is not finite')
+    return value
+
+
+def parameter_argument(text):
+    """Parse ``NAME=VALUE`` (VALUE SI, or with ``deg`` for an angle) to ``(name, value)``."""
+    name, sep, value_text = text.partition('=')
+    name, value_text = name.strip(), value_text.strip()
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f'{text!r}: expected NAME=VALUE')
+    if name not in PARAMETER_INFO:
+        raise argparse.ArgumentTypeError(
+            f'{name!r} is not a parameter; parameters are {", ".join(PARAMETER_INFO)}')
+    scale = 1.0
+    if value_text.endswith('deg'):
+        if PARAMETER_INFO[name][1] != 'rad':
+            raise argparse.ArgumentTypeError(f'{name}: only an angle [rad] may carry deg')
+        value_text, scale = value_text[:-3], math.pi / 180.0
+    return name, number_argument(value_text) * scale
+
+
+def print_error(prog, error):
+    """Print ``error`` as one line ``PROG: error: ...`` on stderr."""
+    print(f'{prog}: error: ' + ' '.join(str(error).split()), file=sys.stderr)

@@ -1,0 +1,176 @@
+"""``eha_replay``: re-run a recorded run exactly, as a what-if, or play it into ROS.
+
+Usage::
+
+    eha_replay FILE [--csv OUT.csv] [--plot OUT.png]
+    eha_replay FILE --model second_order [--set NAME=VALUE ...] [--csv ...] [--plot ...]
+    eha_replay FILE --publish [--rate FACTOR] [--clock]
+
+Default (verify): the recorded inputs go through the recorded model (name, preset
+parameters, dt, sub-steps) step by step: every parameter change and every input from the
+step the step table says it took effect, rejected (non-finite, undecodable) inputs
+ignored as the node ignores them. Every recorded output is compared with the replayed
+step it belongs to; the report gives the steps and, per quantity, the largest deviation
+and the number of outputs that differ. Exit 0 when every output is bit-identical (node
+and replay run the same library code), 1 on any mismatch.
+
+What-if (``--model`` and/or ``--set``): the same inputs through another model or
+parameters (``--set`` on top of the recorded parameters, winning over recorded changes of
+the same name); the report gives the residuals against the recording. Exit 0.
+
+``--publish``: play the recorded ``command`` and ``load_torque`` messages (raw bytes, on
+their recorded topics) into the live ROS graph with their recorded relative timing,
+divided by ``--rate`` (2 = twice as fast), to drive a running ``eha_node``. With
+``--clock`` it also drives ``/clock`` for a node run with ``use_sim_time``, in lock-step
+with the node's ``joint_states`` (it needs every step published: ``publish_divider`` 1),
+so the new node takes every input at its recorded step and reproduces the run exactly.
+
+``--csv``/``--plot`` export the replayed run (in verify mode: identical to the
+recording) as ``eha_sim`` does (``SimulationResult``, ``figures.plot_run``).
+
+A file that is missing, not a run file or corrupt: one line ``eha_replay: error: ...``,
+exit 2. A file cut short or left by a killed recorder is replayed as far as it goes, and
+the report says so.
+"""
+
+import math
+import sys
+
+from .arguments import ArgumentParser, number_argument, parameter_argument, print_error, \
+    UsageError
+from .. import MODEL_NAMES
+from ..model.parameters import ParameterError
+from ..recording.replay import compare, replay_run
+from ..recording.run_file import read_run, RunFileError
+
+__all__ = ['build_parser', 'main']
+
+PROG = 'eha_replay'
+_UNITS = {'angle': 'rad', 'velocity': 'rad/s', 'motor_torque': 'N*m',
+          'friction_torque': 'N*m', 'stuck': '0/1', 'aiding': '0/1', 'current': 'A',
+          'spool_position': 'm', 'pressure': 'Pa'}
+
+
+def _describe(run):
+    info = run.info
+    lines = [f'{run.path}: {info.get("source")} run of {info["node"]}, {info["model"]} '
+             f'model, preset {info["preset"]}, dt {info["dt_s"]:g} s, '
+             f'{info["substeps"]} sub-step(s), '
+             f'{"sim time" if info["sim_time"] else "real time"}, '
+             f'eha_ros {info.get("version")}']
+    if not run.complete:
+        lines.append(f'note: the file is cut short (no index): replaying the {run.steps} '
+                     'steps it holds completely')
+    elif not run.closed:
+        lines.append('note: the recorder did not close the file (killed?): replaying the '
+                     f'{run.steps} steps up to its last mark')
+    return lines
+
+
+def _report(replay, what_if):
+    run = replay.run
+    rows = compare(replay)
+    commands = len(run.inputs['command'].data)
+    loads = len(run.inputs['load_torque'].data)
+    duration = run.steps * replay.dt
+    speed = duration / replay.wall_time_s if replay.wall_time_s > 0 else math.inf
+    lines = _describe(run)
+    if what_if is not None:
+        lines.append(f'what-if: {replay.model_name} model'
+                     + (f' ({replay.substeps} sub-steps)' if replay.substeps > 1 else '')
+                     + ', parameters: ' + (', '.join(f'{k}={v!r}' for k, v in what_if.items())
+                                           or 'as recorded'))
+    lines.append(f'steps: {run.steps} ({duration:.3f} s of model time), outputs compared: '
+                 f'{len(run.output_steps)}, inputs: {commands} command(s) '
+                 f'({replay.rejected["command"]} rejected), {loads} load(s) '
+                 f'({replay.rejected["load_torque"]} rejected), '
+                 f'{len(run.parameter_changes)} parameter change(s)')
+    lines.append(f'replay: {replay.wall_time_s:.3f} s wall, {speed:.1f} x real time')
+    header = 'max |residual|' if what_if is not None else 'max |replay - recorded|'
+    lines.append(f'{"quantity":<24} {header:>24}  outputs that differ')
+    for quantity, (deviation, count) in rows.items():
+        name = f'{quantity} [{_UNITS[quantity]}]'
+        lines.append(f'{name:<24} {deviation:>24.6g}  {count}')
+    mismatches = sum(count for _, count in rows.values())
+    if what_if is not None:
+        lines.append(f'what-if done: {mismatches} output values differ from the recording')
+    elif mismatches:
+        lines.append(f'MISMATCH: {mismatches} output values differ from the recording')
+    else:
+        lines.append('result: every output bit-identical to the recording')
+    return lines, mismatches
+
+
+def build_parser():
+    """Return the argument parser of ``eha_replay``."""
+    parser = ArgumentParser(prog=PROG, allow_abbrev=False, description=(
+        'Replay an eha_ros run file: verify it bit-exactly, run a what-if, or publish '
+        'its inputs into ROS.'))
+    parser.add_argument('file', metavar='FILE', help='the run file (.mcap)')
+    parser.add_argument('--model', choices=MODEL_NAMES, help='what-if: another model')
+    parser.add_argument('--set', type=parameter_argument, action='append', default=[],
+                        metavar='NAME=VALUE', help='what-if: override one parameter')
+    parser.add_argument('--csv', metavar='FILE', help='write the replayed run as CSV')
+    parser.add_argument('--plot', metavar='FILE.png', help='plot the replayed run')
+    parser.add_argument('--publish', action='store_true',
+                        help='publish the recorded inputs into ROS with their timing')
+    parser.add_argument('--rate', type=number_argument, default=1.0, metavar='FACTOR',
+                        help='--publish: speed factor (default 1: recorded timing)')
+    parser.add_argument('--clock', action='store_true',
+                        help='--publish: also drive /clock in lock-step (use_sim_time node)')
+    return parser
+
+
+def _check(args):
+    if args.publish and (args.model or args.set or args.csv or args.plot):
+        raise UsageError('--publish plays the recording; drop --model/--set/--csv/--plot')
+    if not args.publish and (args.clock or args.rate != 1.0):
+        raise UsageError('--rate and --clock go with --publish')
+    if not args.rate > 0.0:
+        raise UsageError(f'--rate: must be > 0 (got {args.rate!r})')
+    if args.plot and not args.plot.lower().endswith('.png'):
+        raise UsageError(f'--plot {args.plot}: the file name must end in .png')
+
+
+def _verify(args, run):
+    try:
+        replay = replay_run(run, args.model, dict(args.set))
+    except ParameterError as error:
+        raise UsageError(str(error)) from None
+    lines, mismatches = _report(replay, dict(args.set) if (args.model or args.set) else None)
+    print('\n'.join(lines))
+    if args.csv:
+        replay.result().write_csv(args.csv)
+        print(f'wrote {args.csv}')
+    if args.plot:
+        from ..sim.figures import plot_run
+        plot_run(replay.result(), args.plot,
+                 title=f'eha_replay: {replay.model_name}, {run.info["preset"]}')
+        print(f'wrote {args.plot}')
+    return 1 if mismatches and not (args.model or args.set) else 0
+
+
+def main(argv=None):
+    """Run ``eha_replay`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        _check(args)
+        run = read_run(args.file)
+        if args.publish:
+            from ..ros.replay_player import NothingToPublish, publish_run
+            try:
+                print(f'{PROG}: ' + publish_run(run, args.rate, args.clock))
+            except NothingToPublish as error:
+                raise UsageError(str(error)) from None
+            return 0
+        return _verify(args, run)
+    except (UsageError, RunFileError) as error:
+        print_error(PROG, error)
+        return 2
+    except OSError as error:
+        print_error(PROG, error)
+        return 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
