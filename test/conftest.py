@@ -1,4 +1,8 @@
-"""Make the source tree importable when pytest runs from a checkout; shared fixtures."""
+"""Make the source tree and the shared test helpers importable; shared fixtures.
+
+The tests mirror the package's layers (test/model, test/sim, test/recording, test/ros,
+test/cli); the helpers they share (ros_helpers, mcap_readers, ...) stay in test/.
+"""
 
 import os
 import subprocess
@@ -6,7 +10,9 @@ import sys
 
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+TEST_DIR = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(TEST_DIR))
+sys.path.insert(0, TEST_DIR)
 
 
 @pytest.fixture

@@ -25,7 +25,7 @@ import rclpy
 from rclpy.node import Node
 import yaml
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 SHARE = Path(sys.prefix) / 'share'
 T0_NS = 1_700_000_000_000_000_000
 TICK_NS = 1_000_000

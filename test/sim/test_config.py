@@ -6,7 +6,7 @@ from eha_ros import EhaParameters, preset
 from eha_ros.model.parameters import PARAMETER_INFO
 import yaml
 
-CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
                       'config', 'eha.yaml')
 
 
