@@ -3,6 +3,8 @@
 import os
 import sys
 
+from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
+
 __all__ = ['config_dir', 'scenario_path']
 
 
@@ -10,12 +12,12 @@ def config_dir():
     """Return the ``config`` directory: ament index, then ``sys.prefix/share``, then source."""
     candidates = []
     try:
-        from ament_index_python.packages import get_package_share_directory
         candidates.append(os.path.join(get_package_share_directory('eha_ros'), 'config'))
-    except Exception:  # not installed in an ament prefix, or no AMENT_PREFIX_PATH
-        pass
+    except (PackageNotFoundError, OSError):
+        pass  # not in an ament prefix (OSError: AMENT_PREFIX_PATH unset): the next places
     candidates.append(os.path.join(sys.prefix, 'share', 'eha_ros', 'config'))
-    candidates.append(os.path.join(os.path.dirname(os.path.dirname(__file__)), 'config'))
+    source_root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    candidates.append(os.path.join(source_root, 'config'))
     for candidate in candidates:
         if os.path.isfile(os.path.join(candidate, 'eha.yaml')):
             return candidate

@@ -1,13 +1,15 @@
-"""config/eha.yaml: ROS params-file layout holding exactly the built-in defaults."""
+"""config/: eha.yaml holds exactly the built-in defaults; the config directory is found."""
 
 import os
+import subprocess
+import sys
 
 from eha_ros import EhaParameters, preset
 from eha_ros.model.parameters import PARAMETER_INFO
 import yaml
 
-CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
-                      'config', 'eha.yaml')
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+CONFIG = os.path.join(REPO, 'config', 'eha.yaml')
 
 
 def load_params_file():
@@ -33,3 +35,16 @@ def test_params_file_node_settings_are_the_documented_defaults():
     assert values['preset'] == 'reversible'
     assert values['rate'] == 1000.0
     assert values['publish_divider'] == 1
+
+
+def test_a_source_checkout_finds_its_own_config_directory():
+    # Neither an ament prefix nor an installed share/: the source tree's config/ is used.
+    code = ('import sys; sys.prefix = "/nonexistent"\n'
+            'from eha_ros.sim.config_files import config_dir, scenario_path\n'
+            'print(config_dir()); print(scenario_path("paper_fig4"))\n')
+    env = {key: value for key, value in os.environ.items() if key != 'AMENT_PREFIX_PATH'}
+    env['PYTHONPATH'] = REPO
+    result = subprocess.run([sys.executable, '-c', code], env=env, cwd='/',
+                            capture_output=True, text=True, check=True)
+    assert result.stdout.split() == [os.path.join(REPO, 'config'),
+                                     os.path.join(REPO, 'config', 'scenarios', 'paper_fig4.yaml')]
