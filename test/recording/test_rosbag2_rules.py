@@ -4,6 +4,8 @@ The rules must accept what rosbag2 Jazzy itself writes and refuse what its decod
 refuses; only then does a file of ours passing them say that ``ros2 bag`` opens it.
 """
 
+from eha_ros.recording.mcap_bag import offered_qos_profiles_yaml, type_description_hash
+from eha_ros.recording.rosbag2_metadata import bag_metadata_yaml, BagTopic, ROOT_KEY
 from mcap.writer import Writer
 import pytest
 from rosbag2_rules import check_file, decode_bag_metadata, decode_qos_vector, Rosbag2RuleError
@@ -155,3 +157,29 @@ def test_a_file_without_statistics_or_with_the_wrapped_layout_is_refused(tmp_pat
     _write_mcap(path, serialized_metadata='rosbag2_bagfile_information:\n  version: 9\n')
     with pytest.raises(Rosbag2RuleError, match='version'):
         check_file(path)
+
+
+def test_our_bag_information_decodes_with_the_rules_in_both_places():
+    topic = BagTopic('/eha/joint_states', 'sensor_msgs/msg/JointState',
+                     offered_qos_profiles_yaml('reliable'),
+                     type_description_hash('sensor_msgs/msg/JointState'), message_count=7)
+    files = [{'path': 'run_0.mcap', 'starting_time_ns': 5, 'duration_ns': 10,
+              'message_count': 4},
+             {'path': 'run_1.mcap', 'starting_time_ns': 15, 'duration_ns': 20,
+              'message_count': 3}]
+    custom = {'eha_ros': '{"node": "/eha", "rate_hz": 1000.0}'}
+    for root_key in (None, ROOT_KEY):
+        metadata = decode_bag_metadata(
+            bag_metadata_yaml(files=files, topics=[topic], custom_data=custom,
+                              root_key=root_key), root_key)
+        assert metadata['version'] == 9 and metadata['ros_distro'] == 'jazzy'
+        assert (metadata['starting_time'], metadata['duration']) == (5, 30)
+        assert metadata['message_count'] == 7
+        assert metadata['relative_file_paths'] == ['run_0.mcap', 'run_1.mcap']
+        assert metadata['custom_data'] == custom
+        decoded_topic = metadata['topics_with_message_count'][0]
+        assert decoded_topic['message_count'] == 7
+        assert decoded_topic['topic_metadata']['offered_qos_profiles'] == decode_qos_vector(
+            topic.offered_qos_profiles, 9)
+    with pytest.raises(TypeError, match='custom_data'):
+        bag_metadata_yaml(files=files, topics=[], custom_data={'eha_ros': {'node': '/eha'}})
