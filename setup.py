@@ -16,7 +16,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
     ],
-    install_requires=['setuptools', 'numpy', 'PyYAML', 'mcap', 'zstandard', 'matplotlib'],
+    install_requires=['setuptools', 'numpy', 'numba', 'PyYAML', 'mcap', 'zstandard', 'matplotlib'],
     zip_safe=True,
     maintainer='eha_ros developers',
     maintainer_email='eha_ros@example.com',

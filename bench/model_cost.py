@@ -12,13 +12,21 @@ A benchmark, not a test: it measures on this machine and prints, in one run,
    with stiff methods, at the loosest tolerance meeting the same 0.1 deg;
 4. ``FirstOrderFleet`` for N = 1, 100, 10 000, 100 000 actuators: actuator-steps per
    second and the ratio to N scalar models stepped in a Python loop;
+   and the time of one ``FirstOrderFleet.step`` for the small fleets a node steps at
+   1 kHz, N = 1, 4, 16, 64;
 5. the real-time factor of ``eha_sim`` on paper_fig4 at dt = 1 ms, with and without CSV;
+6. before/after: the headline figures (scalar steps, fleet rates and small-fleet step
+   times, eha_sim) of the baseline commit ``--baseline`` (default d26d122, the last
+   pure-Python/numpy implementation), measured in the same run: this very script runs
+   them in a subprocess on a temporary ``git worktree`` of that commit, removed after;
 
-then PASS/FAIL for the targets of issue 5, and writes a PNG of accuracy against cost.
+then PASS/FAIL for the targets of issues 5 and 16 (the physics written once), and writes
+a PNG of accuracy against cost.
 
 Usage::
 
     PYTHONPATH=. python bench/model_cost.py [--quick] [--plot out/model_cost.png]
+        [--baseline REV | --baseline none]
 
 ``--quick`` is a smoke run (J = 1e-3 only, a 2 us reference, coarser grids, shorter fleet
 runs, fewer repeats): it finishes in well under a minute and its figures are rougher.
@@ -27,8 +35,10 @@ runs, fewer repeats): it finishes in well under a minute and its figures are rou
 import argparse
 import contextlib
 import io
+import json
 import math
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -44,11 +54,14 @@ SCENARIO = 'paper_fig4'
 TOLERANCE_DEG = 0.1
 INERTIAS_KG_M2 = (1e-4, 1e-3, 1e-2)
 TARGET_INERTIA_KG_M2 = 1e-3
-# Issue 5's targets on this machine.
-TARGET_SCALAR_STEP_US = 10.0
-TARGET_FLEET_STEPS_PER_S = 2e7
+# Targets on this machine: issue 5's, tightened by the physics-written-once issue (the
+# scalar step and the fleet no slower than the pure-Python/numpy implementation was).
+TARGET_SCALAR_STEP_US = 2.0
+TARGET_FLEET_STEPS_PER_S = 2.9e7
 TARGET_FLEET_N = 100_000
 TARGET_COST_RATIO = 10.0
+BASELINE_REV = 'd26d122'  # the last pure-Python (scalar) and numpy (fleet) implementation
+SMALL_FLEET_SIZES = (1, 4, 16, 64)
 # First-order dt grid [s]; the second-order grid is in units of J/Ceq (stable below 2).
 FIRST_ORDER_DTS_S = (1e-4, 1.5e-4, 2e-4, 3e-4, 5e-4, 7e-4, 1e-3, 1.2e-3, 1.5e-3, 1.8e-3,
                      2e-3, 2.5e-3, 3e-3, 4e-3, 5e-3, 7e-3, 1e-2, 1.5e-2, 2e-2)
@@ -464,6 +477,15 @@ def fleet_rates(quick):
     return rows
 
 
+def small_fleet_step_us(steps, repeats, dt=1e-3):
+    """Return {N: us per ``FirstOrderFleet.step`` call} for the small fleets, varied inputs."""
+    out = {}
+    for n in SMALL_FLEET_SIZES:
+        rate = fleet_rate(n, True, steps, repeats, dt)
+        out[n] = n / rate * 1e6
+    return out
+
+
 # 5. eha_sim real-time factor.
 
 def sim_cli_rtf(quick):
@@ -483,6 +505,63 @@ def sim_cli_rtf(quick):
             wall = best_time(run, repeats)
             out[label] = (wall, duration / wall)
     return out
+
+
+# 6. Before/after.
+
+def headline(quick):
+    """Return the figures compared before/after, as {label: value}, on the importable eha_ros."""
+    costs = scalar_step_costs(quick)
+    labels = list(costs)
+    steps = 600 if quick else 1500
+    out = {
+        'scalar first-order step [us]': costs[labels[0]],
+        'scalar second-order 1 ms step [us]': costs[labels[2]],
+    }
+    for varied in (False, True):
+        out[f'fleet N = {TARGET_FLEET_N}, {"varied" if varied else "identical"} '
+            '[actuator-steps/s]'] = fleet_rate(TARGET_FLEET_N, varied, steps, 1 if quick else 2)
+    for n, us in small_fleet_step_us(steps, 1 if quick else 3).items():
+        out[f'fleet N = {n}, one step [us]'] = us
+    for label, (_, rtf) in sim_cli_rtf(quick).items():
+        out[f'eha_sim real-time factor, {label}'] = rtf
+    return out
+
+
+def baseline_headline(rev, quick):
+    """Run ``headline`` on commit ``rev`` in a subprocess; return its figures.
+
+    The commit is checked out in a temporary ``git worktree`` (the working tree of this
+    checkout is not touched) and imported from there; this script's own measuring code
+    runs on it, so both columns are measured alike. The worktree is removed after.
+    """
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    with tempfile.TemporaryDirectory(prefix='eha_baseline_') as parent:
+        tree = os.path.join(parent, 'tree')
+        subprocess.run(['git', '-C', root, 'worktree', 'add', '--detach', '--quiet', tree, rev],
+                       check=True)
+        try:
+            env = dict(os.environ, PYTHONPATH=tree)
+            done = subprocess.run(
+                [sys.executable, os.path.abspath(__file__), '--headline-only']
+                + (['--quick'] if quick else []), cwd=tree, env=env, capture_output=True,
+                text=True, check=False)
+            if done.returncode != 0:
+                raise RuntimeError(f'baseline {rev} failed:\n{done.stderr}')
+            return json.loads(done.stdout.splitlines()[-1])
+        finally:
+            subprocess.run(['git', '-C', root, 'worktree', 'remove', '--force', tree],
+                           check=False)
+
+
+def report_before_after(rev, before, after):
+    """Print section 6: both columns and after/before."""
+    print(f'  {"figure":52s}  {"before " + rev:>16s}  {"after":>12s}  {"after/before":>12s}')
+    for label, value in after.items():
+        old = before.get(label)
+        ratio = f'{value / old:11.3g}x' if old else ''
+        shown = f'{old:16.4g}' if old is not None else f'{"n/a":>16s}'
+        print(f'  {label:52s}  {shown}  {value:12.4g}  {ratio}')
 
 
 # Report.
@@ -613,7 +692,17 @@ def main(argv=None):
     parser.add_argument('--quick', action='store_true', help='fast smoke run (rougher)')
     parser.add_argument('--plot', default=os.path.join('out', 'model_cost.png'),
                         help='PNG of accuracy against cost (default out/model_cost.png)')
+    parser.add_argument('--baseline', default=BASELINE_REV,
+                        help='commit measured alike for section 6, or "none" (default '
+                        f'{BASELINE_REV}, the last pure-Python implementation)')
+    parser.add_argument('--headline-only', action='store_true',
+                        help='print only the figures of section 6, as JSON (used by it)')
     args = parser.parse_args(argv)
+    if args.headline_only:
+        with contextlib.redirect_stdout(io.StringIO()):
+            figures = headline(args.quick)
+        print(json.dumps(figures))
+        return 0
     began = time.perf_counter()
     print(f'model_cost benchmark{" (quick)" if args.quick else ""}: Python '
           f'{sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} CPUs')
@@ -657,25 +746,56 @@ def main(argv=None):
     for n, workload, rate, loop in fleet:
         print(f'  {n:7d}  {workload:9s}  {rate:16.3g}  {loop:12.3g}  {rate / loop:7.2g}x')
     target_rates = [rate for n, _, rate, _ in fleet if n == TARGET_FLEET_N]
+    print('  One FirstOrderFleet.step call for the small fleets of a node at 1 kHz (varied '
+          'workload):')
+    small = small_fleet_step_us(600 if args.quick else 1500, 1 if args.quick else 3)
+    print('  ' + ', '.join(f'N = {n}: {us:.2f} us' for n, us in small.items()))
 
     print(f'\n== 5. eha_sim real-time factor ({SCENARIO}, first order, dt = 1 ms) ==')
     print('  sim_cli.main(argv) called in-process (imports done beforehand; stdout '
           'captured), best of several:')
-    for label, (wall, rtf) in sim_cli_rtf(args.quick).items():
+    rtfs = sim_cli_rtf(args.quick)
+    for label, (wall, rtf) in rtfs.items():
         print(f'  {label:12s}: {wall * 1e3:.1f} ms wall for 1.5 s simulated, real-time '
               f'factor {rtf:.0f}')
 
-    print('\n== Targets (issue 5) ==')
-    print(f'  {verdict(first_step_us < TARGET_SCALAR_STEP_US)}  scalar first-order step '
-          f'{first_step_us:.2f} us < {TARGET_SCALAR_STEP_US:g} us')
+    before = None
+    if args.baseline != 'none':
+        print(f'\n== 6. Before/after: commit {args.baseline} measured alike, in this run ==')
+        print('  after: this checkout (sections 1, 4, 5 above); before: the same measuring '
+              'code on a')
+        print(f'  temporary git worktree of {args.baseline}, in a subprocess (removed '
+              'after).')
+        after = {
+            'scalar first-order step [us]': first_step_us,
+            'scalar second-order 1 ms step [us]': list(costs.values())[2],
+        }
+        for n, workload, rate, _ in fleet:
+            if n == TARGET_FLEET_N:
+                after[f'fleet N = {n}, {workload} [actuator-steps/s]'] = rate
+        for n, us in small.items():
+            after[f'fleet N = {n}, one step [us]'] = us
+        for label, (_, rtf) in rtfs.items():
+            after[f'eha_sim real-time factor, {label}'] = rtf
+        before = baseline_headline(args.baseline, args.quick)
+        report_before_after(args.baseline, before, after)
+
+    print('\n== Targets (issue 5; the physics written once) ==')
+    print(f'  {verdict(first_step_us <= TARGET_SCALAR_STEP_US)}  scalar first-order step '
+          f'{first_step_us:.2f} us <= {TARGET_SCALAR_STEP_US:g} us')
     print(f'  {verdict(min(target_rates) >= TARGET_FLEET_STEPS_PER_S)}  fleet at N = '
           f'{TARGET_FLEET_N}: {min(target_rates):.3g} actuator-steps/s (slower workload) '
-          f'>= {TARGET_FLEET_STEPS_PER_S:.0e}')
+          f'>= {TARGET_FLEET_STEPS_PER_S:.2g}')
     if ratio is None:
         print(f'  FAIL  equal-accuracy cost ratio at J = {TARGET_INERTIA_KG_M2:g}: n/a')
     else:
         print(f'  {verdict(ratio >= TARGET_COST_RATIO)}  equal-accuracy cost ratio at J = '
               f'{TARGET_INERTIA_KG_M2:g}: {ratio:.0f}x >= {TARGET_COST_RATIO:g}x')
+    if before is not None:
+        for label, (_, rtf) in rtfs.items():
+            old = before[f'eha_sim real-time factor, {label}']
+            print(f'  {verdict(rtf >= old)}  eha_sim real-time factor {label}: {rtf:.0f} >= '
+                  f'{old:.0f} ({args.baseline}, same run)')
     plot(results, ivp, args.plot)
     print(f'\nwrote {args.plot}; total {time.perf_counter() - began:.0f} s')
     return 0

@@ -2,10 +2,15 @@
 
 import math
 
+import numpy as np
+
+from ._jit import JIT_ENABLED, njit
+from .layout import (
+    ANGLE, ERROR, INTEGRAL, new_arrays, SPOOL, STATE_TYPES, STUCK, VELOCITY)
 from .parameters import EhaParameters
 from .state import ActuatorState
 
-__all__ = ['ActuatorModel', 'InputError', 'COMMAND_LIMIT_RAD', 'LOAD_LIMIT_NM']
+__all__ = ['ActuatorModel', 'InputError', 'COMMAND_LIMIT_RAD', 'LOAD_LIMIT_NM', 'clip_inputs']
 
 # Finite inputs are clipped to these magnitudes so that every product in a step stays
 # finite. Both are far beyond anything physical (the stops are within one turn, the stall
@@ -18,95 +23,117 @@ class InputError(ValueError):
     """A command or load that the model refuses (NaN or infinite); the state is unchanged."""
 
 
+@njit
+def clip_inputs(command: float, load: float) -> tuple:
+    """Return Com [rad] and TLD [N*m] clipped to +-COMMAND_LIMIT_RAD and +-LOAD_LIMIT_NM."""
+    return (min(max(command, -COMMAND_LIMIT_RAD), COMMAND_LIMIT_RAD),
+            min(max(load, -LOAD_LIMIT_NM), LOAD_LIMIT_NM))
+
+
+def _python_typed(kernel):
+    """Wrap a model's step kernel run as pure Python so that it returns Python scalars."""
+    def typed(*args):
+        status, *fields = kernel(*args)
+        return (int(status), *(kind(value) for kind, value in zip(STATE_TYPES, fields)))
+    return typed
+
+
 class ActuatorModel:
     """One EHA stepped at a fixed ``dt`` [s] by ``step(command_rad, load_torque_nm)``.
 
     ``state`` (an ``ActuatorState``) holds every state and output after the last step;
-    ``steps`` counts steps since ``reset`` and ``time_s = steps*dt``. ``params`` may be
-    replaced between two steps; it takes effect at the next one.
+    ``steps`` counts steps since ``reset`` (a step refused as non-finite counts too, so
+    ``time_s = steps*dt`` follows the caller's clock). ``params`` may be replaced between
+    two steps; it takes effect at the next one.
+
+    The step itself is the model's compiled kernel (``_kernel``, see
+    ``first_order_kernel``) run on one actuator; ``state`` mirrors its arrays (``layout``)
+    after each step.
     """
 
     name = ''
+    _kernel = None
 
-    def __init__(self, params=None, dt=1.0e-3):
+    def __init__(self, params: EhaParameters = None, dt: float = 1.0e-3) -> None:
         """Create the model at rest at angle 0 with ``params`` (defaults) and step ``dt``."""
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0.0 < dt <= 1.0):
             raise ValueError(f'dt: must be in (0, 1] s (got {dt!r})')
         self.dt = float(dt)
+        kernel = type(self)._kernel
+        self._step = kernel if JIT_ENABLED else _python_typed(kernel)
+        self._floats, self._flags = new_arrays(1)
+        self._command, self._load = np.zeros(1), np.zeros(1)
         self.params = EhaParameters() if params is None else params
         self.reset()
 
     @property
-    def params(self):
+    def params(self) -> EhaParameters:
         """The ``EhaParameters`` in use."""
         return self._params
 
     @params.setter
-    def params(self, params):
+    def params(self, params: EhaParameters) -> None:
         if not isinstance(params, EhaParameters):
             raise TypeError(f'params: must be EhaParameters (got {type(params).__name__})')
+        row = np.array([self._parameter_row(params)])
         self._params = params
-        self._configure(params)
+        self._row = row
 
-    def _configure(self, params):
-        """Cache whatever the step needs from ``params``."""
+    def _parameter_row(self, params):
+        """Return the ``layout.parameter_row`` of ``params`` for this model's step."""
+        raise NotImplementedError
 
-    def reset(self, angle=0.0, spool_position=0.0, velocity=0.0, integral=0.0):
+    def reset(self, angle: float = 0.0, spool_position: float = 0.0, velocity: float = 0.0,
+              integral: float = 0.0) -> None:
         """Put the actuator at rest (or moving at ``velocity``) and zero the step count."""
         for name, value in (('angle', angle), ('spool_position', spool_position),
                             ('velocity', velocity), ('integral', integral)):
             if not math.isfinite(value):
                 raise InputError(f'{name}: must be finite (got {value!r})')
         limit = self._params.travel_limit_rad
-        self.state = ActuatorState(min(max(angle, -limit), limit), velocity,
-                                   spool_position, integral)
+        state = ActuatorState(min(max(angle, -limit), limit), velocity, spool_position,
+                              integral)
+        self._floats[:, 0] = 0.0
+        self._flags[:, 0] = 0
+        self._floats[ANGLE, 0] = state.angle
+        self._floats[VELOCITY, 0] = state.velocity
+        self._floats[SPOOL, 0] = state.spool_position
+        self._floats[INTEGRAL, 0] = state.integral
+        self._floats[ERROR, 0] = math.nan  # no previous step
+        self._flags[STUCK, 0] = state.stuck
+        self.state = state
         self.steps = 0
 
     @property
-    def time_s(self):
+    def time_s(self) -> float:
         """Model time [s] since ``reset``: steps*dt, so it never drifts."""
         return self.steps * self.dt
 
-    def step(self, command_rad, load_torque_nm):
+    def step(self, command_rad: float, load_torque_nm: float) -> ActuatorState:
         """Advance one ``dt`` with command Com [rad] and load TLD [N*m]; return ``state``.
 
         TLD > 0 resists positive rotation. NaN or infinite inputs raise ``InputError``
         and leave the state untouched; finite inputs are clipped to
-        +-``COMMAND_LIMIT_RAD`` and +-``LOAD_LIMIT_NM``.
+        +-``COMMAND_LIMIT_RAD`` and +-``LOAD_LIMIT_NM``. A step whose result is not
+        finite raises ``FloatingPointError``, keeps the state and still counts in
+        ``steps``.
         """
-        if not (math.isfinite(command_rad) and math.isfinite(load_torque_nm)):
+        self._command[0] = command_rad
+        self._load[0] = load_torque_nm
+        result = self._step(self._floats, self._flags, self._row, self._command, self._load, 0)
+        if result[0]:
+            self._refuse(result[0], command_rad, load_torque_nm)
+        s = self.state
+        (_, s.angle, s.velocity, s.spool_position, s.integral, s.error, s.motor_torque,
+         s.friction_torque, s.stuck, s.aiding, s.pressure, s.current, s.flapper_position,
+         s.current_saturated, s.spool_on_stop, s.pressure_saturated, s.end_stop) = result
+        self.steps += 1
+        return s
+
+    def _refuse(self, status, command_rad, load_torque_nm):
+        """Raise the error of a refused step (kernel status -1: inputs, 1: result)."""
+        if status < 0:
             raise InputError(
                 f'command {command_rad!r} rad / load {load_torque_nm!r} N*m: must be finite')
-        command = min(max(command_rad, -COMMAND_LIMIT_RAD), COMMAND_LIMIT_RAD)
-        load = min(max(load_torque_nm, -LOAD_LIMIT_NM), LOAD_LIMIT_NM)
-        self._advance(command, load)
         self.steps += 1
-        return self.state
-
-    def _advance(self, command, load):
-        """Integrate one dt; implemented by each model, which ends with ``_commit``."""
-        raise NotImplementedError
-
-    def _commit(self, *, angle, velocity, spool_position, integral, error, current,
-                flapper_position, pressure, friction_torque, stuck, aiding,
-                current_saturated, spool_on_stop, pressure_saturated, end_stop):
-        """Store a step's results in ``state``; a non-finite one is refused, the old kept."""
-        if not math.isfinite(angle + velocity + spool_position + integral + friction_torque):
-            raise FloatingPointError(f'{self.name} step gave a non-finite state; state kept')
-        s = self.state
-        s.angle = angle
-        s.velocity = velocity
-        s.spool_position = spool_position
-        s.integral = integral
-        s.error = error
-        s.current = current
-        s.flapper_position = flapper_position
-        s.pressure = pressure
-        s.motor_torque = self._params.displacement_m3_per_rad * pressure
-        s.friction_torque = friction_torque
-        s.stuck = stuck
-        s.aiding = aiding
-        s.current_saturated = current_saturated
-        s.spool_on_stop = spool_on_stop
-        s.pressure_saturated = pressure_saturated
-        s.end_stop = end_stop
+        raise FloatingPointError(f'{self.name} step gave a non-finite state; state kept')

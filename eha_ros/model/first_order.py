@@ -6,91 +6,122 @@ theta, XS and the PID integrator. A memory of the previous step's speed omega_m 
 paper's Memory block) selects the friction case and breaks the algebraic loop::
 
     T0act = Disp*sat(GP*XS, +-PSR) - TLD          # active torque at standstill
-    if omega_m == 0:
-        s = sign(T0act); Ts = FR(s, TFRs0)
-        if |T0act| <= Ts: omega = 0, TFR = T0act   # stays stuck
-        else: TFR = Ts*s                            # breaks away
-    else: TFR = FR(sign omega_m, TFRd0)*sign omega_m
+    TFR, stuck = friction_case(omega_m, T0act)     # stuck: omega = 0, TFR = T0act
     omega = (Disp*GP*XS - TFR - TLD)/Ceq
     if |GP*(XS - Disp*omega/GQ)| > PSR:             # pressure saturated: exact branch
         omega = (Disp*(+-PSR) - TFR - TLD)/CM
     if omega_m != 0 and omega*omega_m < 0: omega = 0  # must stop
 
 Each step: the PID on theta_k gives Cor, held over the step; the spool moves exactly
-(``SpoolDynamics``); the speed omega comes from the spool's mean over the step, so it is
+(``spool_step``); the speed omega comes from the spool's mean over the step, so it is
 the step's mean speed, and ``theta_k+1 = theta_k + dt*omega``; then the end stops. The
 reported spool position is the one at the step's end; speed, pressure and torques are
 the step's.
+
+The step is written once, from the blocks, in ``first_order_kernel``, a loop over N
+actuators compiled by numba (see ``_jit``): ``FirstOrderFleet`` runs it at N and
+``FirstOrderModel`` at N = 1.
 """
 
-from .actuator import ActuatorModel
-from .end_stops import apply_end_stops
-from .friction import friction_level
-from .pid import pid_current
-from .servo_valve import flapper_position, SpoolDynamics, valve_pressure
+import math
 
-__all__ = ['FirstOrderModel']
+import numpy as np
+
+from ._jit import njit
+from .actuator import ActuatorModel, clip_inputs
+from .end_stops import apply_end_stops
+from .friction import friction_case, must_stop
+from .layout import (
+    all_finite, ANGLE, BAND, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA, ETO, GM, GP, GQ, GSV,
+    INTEGRAL, KD, KERNEL_ARGUMENTS, KF, KFB, KI, KP, MEAN_DECAY, parameter_row, PSR, RATE, SPOOL,
+    state_tuple, STEP, store_state, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
+from .pid import pid_current
+from .servo_valve import flapper_position, spool_step, valve_pressure
+
+__all__ = ['FirstOrderModel', 'first_order_kernel', 'first_order_speed']
+
+
+@njit
+def first_order_speed(spool: float, memory: float, load: float, disp: float, gp: float,
+                      gq: float, psr: float, ceq: float, cm: float, tfrs: float, tfrd: float,
+                      eto: float, eta: float) -> tuple:
+    """Return the step's ``(omega, P12, P12 saturated, TFR, stuck, aiding)``.
+
+    The first-order torque balance for the spool's mean XS [m] over the step, the memory
+    omega_m [rad/s] of the previous step's speed and the load TLD [N*m], then Disp, GP,
+    GQ, PSR, Ceq, CM, TFRs0, TFRd0, EtOJ and EtAJ.
+    """
+    still_pressure, still_saturated = valve_pressure(spool, 0.0, gp, gq, psr)
+    active = disp * still_pressure - load  # T0act
+    friction, stuck, aiding = friction_case(memory, active, load, tfrs, tfrd, eto, eta)
+    if stuck:
+        return 0.0, still_pressure, still_saturated, friction, True, aiding
+    velocity = (disp * gp * spool - friction - load) / ceq
+    pressure, pressure_saturated = valve_pressure(spool, disp * velocity, gp, gq, psr)
+    if pressure_saturated:
+        velocity = (disp * pressure - friction - load) / cm
+    if must_stop(velocity, memory):  # at rest: P12 at zero flow
+        return 0.0, still_pressure, still_saturated, friction, False, aiding
+    return velocity, pressure, pressure_saturated, friction, False, aiding
+
+
+@njit(KERNEL_ARGUMENTS)
+def first_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
+                       commands: np.ndarray, loads: np.ndarray, report: int) -> tuple:
+    """Step N first-order actuators by one step with Com [rad] and TLD [N*m] held.
+
+    ``floats`` and ``flags`` hold the N actuators' states (see ``layout``), ``params``
+    their N rows (or one shared row), ``commands`` and ``loads`` N values each (or one
+    for all). Returns ``state_tuple`` of actuator ``report``, whose status is -1 when an
+    input is NaN or infinite (nothing is stepped), else the number of actuators whose
+    step was not finite (they keep their state; the others are stepped).
+    """
+    if not all_finite(commands, loads):
+        return state_tuple(floats, flags, report, -1)
+    shared, one_command, one_load = params.shape[0] == 1, commands.size == 1, loads.size == 1
+    failed = 0
+    for i in range(floats.shape[1]):
+        p = 0 if shared else i
+        command, load = clip_inputs(commands[0 if one_command else i],
+                                    loads[0 if one_load else i])
+        dt = params[p, STEP]
+        angle = floats[ANGLE, i]
+        spool = floats[SPOOL, i]
+        previous_error = floats[ERROR, i]
+        # Block 1, the PID: Err = Com - theta, Cor = sat(Kp*Err + I + Kd*dErr/dt, +-CorM).
+        error = command - angle
+        current, integral, current_saturated = pid_current(
+            error, error if math.isnan(previous_error) else previous_error,
+            floats[INTEGRAL, i], dt, params[p, KP], params[p, KI], params[p, KD],
+            params[p, CORM])
+        # Blocks 2-4: torque motor and flapper XF, the spool XS over the step.
+        flapper = flapper_position(current, spool, params[p, GM], params[p, KF],
+                                   params[p, KFB], params[p, XFM])
+        spool_end, spool_mean, spool_on_stop = spool_step(
+            spool, current, dt, params[p, GSV], params[p, BAND], params[p, RATE],
+            params[p, TAU], params[p, XSM], params[p, DECAY], params[p, MEAN_DECAY])
+        # Blocks 5-6: valve P12, friction TFR and the speed omega from the memory omega_m.
+        velocity, pressure, pressure_saturated, friction, stuck, aiding = first_order_speed(
+            spool_mean, floats[VELOCITY, i], load, params[p, DISP], params[p, GP],
+            params[p, GQ], params[p, PSR], params[p, CEQ], params[p, CM], params[p, TFRS],
+            params[p, TFRD], params[p, ETO], params[p, ETA])
+        # Block 7: theta_k+1 = theta_k + dt*omega within the end stops.
+        angle, velocity, end_stop = apply_end_stops(angle + dt * velocity, velocity,
+                                                    params[p, THM])
+        if not math.isfinite(angle + velocity + spool_end + integral + friction):
+            failed += 1
+            continue
+        store_state(floats, flags, i, angle, velocity, spool_end, integral, error,
+                    params[p, DISP] * pressure, friction, pressure, current, flapper, stuck,
+                    aiding, current_saturated, spool_on_stop, pressure_saturated, end_stop)
+    return state_tuple(floats, flags, report, failed)
 
 
 class FirstOrderModel(ActuatorModel):
     """The degraded first-order model; ``velocity`` is algebraic (no inertia)."""
 
     name = 'first_order'
+    _kernel = first_order_kernel
 
-    def _configure(self, p):
-        self._ceq = p.equivalent_damping
-        self._spool = SpoolDynamics(p, self.dt)
-
-    def _advance(self, command, load):
-        p = self._params
-        s = self.state
-        dt = self.dt
-        error = command - s.angle
-        current, integral, current_saturated = pid_current(
-            error, error if s.error is None else s.error, s.integral, dt,
-            p.kp_a_per_rad, p.ki_a_per_rad_s, p.kd_a_s_per_rad, p.current_max_a)
-        flapper = flapper_position(
-            current, s.spool_position, p.torque_motor_gain_nm_per_a,
-            p.flapper_stiffness_nm_per_m, p.feedback_stiffness_nm_per_m, p.flapper_max_m)
-        spool_end, spool, spool_on_stop = self._spool.step(s.spool_position, current)
-
-        disp = p.displacement_m3_per_rad
-        gp = p.pressure_gain_pa_per_m
-        gq = p.flow_gain_m2_per_s
-        psr = p.supply_pressure_pa
-        eto = p.opposing_efficiency
-        eta = p.aiding_efficiency
-        memory = s.velocity
-        stuck = False
-        if memory == 0.0:
-            pressure, pressure_saturated = valve_pressure(spool, 0.0, gp, gq, psr)
-            active = disp * pressure - load
-            direction = 1.0 if active > 0.0 else -1.0 if active < 0.0 else 0.0
-            static, aiding = friction_level(direction, p.static_friction_nm, load, eto, eta)
-            if abs(active) <= static:
-                stuck = True
-                velocity = 0.0
-                friction = active
-            else:
-                friction = static * direction
-        else:
-            direction = 1.0 if memory > 0.0 else -1.0
-            dynamic, aiding = friction_level(direction, p.dynamic_friction_nm, load, eto, eta)
-            friction = dynamic * direction
-        if not stuck:
-            velocity = (disp * gp * spool - friction - load) / self._ceq
-            pressure, pressure_saturated = valve_pressure(spool, disp * velocity, gp, gq, psr)
-            if pressure_saturated:
-                velocity = (disp * pressure - friction - load) / p.motor_damping_nm_s_per_rad
-            if memory != 0.0 and velocity * memory < 0.0:
-                velocity = 0.0
-                pressure, pressure_saturated = valve_pressure(spool, 0.0, gp, gq, psr)
-        angle, velocity, end_stop = apply_end_stops(
-            s.angle + dt * velocity, velocity, p.travel_limit_rad)
-
-        self._commit(
-            angle=angle, velocity=velocity, spool_position=spool_end, integral=integral,
-            error=error, current=current, flapper_position=flapper, pressure=pressure,
-            friction_torque=friction, stuck=stuck, aiding=aiding,
-            current_saturated=current_saturated, spool_on_stop=spool_on_stop,
-            pressure_saturated=pressure_saturated, end_stop=end_stop)
+    def _parameter_row(self, params):
+        return parameter_row(params, self.dt)

@@ -1,4 +1,4 @@
-"""Coulomb dry friction with load-dependent level: aiding and opposing efficiencies.
+"""Coulomb dry friction with load-dependent level, and Borello's stick-slip cases (block 6).
 
 Borello & Dalla Vedova's law (eqs. 6-7): for motion, or impending motion, in direction
 ``d = +-1`` with base level T0 (static TFRs0 or dynamic TFRd0) under load TLD (positive
@@ -9,12 +9,28 @@ resists positive rotation)::
 
 With ``EtAJ <= 0`` the friction an aiding load adds is at least ``|TLD|``: the load alone
 can never back-drive the actuator (irreversibility, self-locking).
+
+Both models then take the same friction cases, given the speed omega they hold (the
+second-order model's state, the first-order model's memory of the previous step) and the
+active torque Tact, the torque on the motor shaft without friction::
+
+    if omega == 0:
+        s = sign(Tact); Ts = FR(s, TFRs0)
+        if |Tact| <= Ts: TFR = Tact        # stays stuck
+        else: TFR = Ts*s                    # breaks away
+    else: TFR = FR(sign omega, TFRd0)*sign omega   # keeps moving
+
+and both stop the motion where the new speed would change sign (``must_stop``).
 """
 
-__all__ = ['friction_level']
+from ._jit import njit
+
+__all__ = ['friction_case', 'friction_level', 'must_stop']
 
 
-def friction_level(direction, base_level, load_torque, opposing_efficiency, aiding_efficiency):
+@njit
+def friction_level(direction: float, base_level: float, load_torque: float,
+                   opposing_efficiency: float, aiding_efficiency: float) -> tuple:
     """Return ``(FR(d, T0) [N*m], aiding: bool)`` for direction d and base level T0 [N*m].
 
     ``aiding`` is True when the load acts in the direction of the (impending) motion.
@@ -23,3 +39,33 @@ def friction_level(direction, base_level, load_torque, opposing_efficiency, aidi
         return base_level + (1.0 / opposing_efficiency - 1.0) * abs(load_torque), False
     return (base_level + (1.0 - aiding_efficiency) * abs(load_torque),
             load_torque * direction < 0.0)
+
+
+@njit
+def friction_case(velocity: float, active_torque: float, load_torque: float,
+                  static_friction: float, dynamic_friction: float, opposing_efficiency: float,
+                  aiding_efficiency: float) -> tuple:
+    """Return ``(TFR [N*m], stuck: bool, aiding: bool)``, Borello's stick-slip case.
+
+    ``velocity`` is omega [rad/s] before the step, ``active_torque`` Tact [N*m] (only
+    used at standstill), ``load_torque`` TLD [N*m], then TFRs0, TFRd0, EtOJ and EtAJ.
+    ``stuck`` means friction holds: TFR = Tact, so the shaft stays still.
+    """
+    if velocity == 0.0:
+        direction = (1.0 if active_torque > 0.0 else -1.0 if active_torque < 0.0
+                     else 0.0)
+        static, aiding = friction_level(direction, static_friction, load_torque,
+                                        opposing_efficiency, aiding_efficiency)
+        if abs(active_torque) <= static:
+            return active_torque, True, aiding
+        return static * direction, False, aiding
+    direction = 1.0 if velocity > 0.0 else -1.0
+    dynamic, aiding = friction_level(direction, dynamic_friction, load_torque,
+                                     opposing_efficiency, aiding_efficiency)
+    return dynamic * direction, False, aiding
+
+
+@njit
+def must_stop(new_velocity: float, velocity: float) -> bool:
+    """Return True where omega would change sign over a step: dry friction stops it at 0."""
+    return velocity != 0.0 and new_velocity * velocity < 0.0

@@ -4,10 +4,14 @@ Block 1 of the EHA model: ``Err = Com - theta``,
 ``Cor = sat(Kp*Err + I + Kd*dErr/dt, +-CorM)`` [A], ``I' = Ki*Err``.
 """
 
+from ._jit import njit
+
 __all__ = ['pid_current']
 
 
-def pid_current(error, previous_error, integral, dt, kp, ki, kd, current_max):
+@njit
+def pid_current(error: float, previous_error: float, integral: float, dt: float, kp: float,
+                ki: float, kd: float, current_max: float) -> tuple:
     """Return ``(Cor [A], I after the step [A], saturated: -1, 0 or +1)``.
 
     ``error`` and ``previous_error`` are Err [rad] now and one step ago, ``integral`` is

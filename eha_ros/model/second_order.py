@@ -3,11 +3,7 @@
 Borello's four-case friction algorithm each (sub-)step h::
 
     Tact = T12 - CM*omega - TLD                # active torque, friction excluded
-    if omega == 0:
-        s = sign(Tact); Ts = FR(s, TFRs0)
-        if |Tact| <= Ts: TFR = Tact             # stays stuck, acceleration exactly 0
-        else: TFR = Ts*s                        # breaks away
-    else: TFR = FR(sign omega, TFRd0)*sign omega  # keeps moving
+    TFR, stuck = friction_case(omega, Tact)     # stuck: TFR = Tact, acceleration 0
     omega+ = omega + h*(Tact - TFR)/J
     if omega != 0 and omega+ * omega < 0: omega+ = 0   # must stop at the sign change
 
@@ -17,25 +13,101 @@ only for ``h < 2*J/Ceq``, so a step ``dt`` is split into ``substeps`` equal sub-
 longer than ``max_substep_s`` (default ``J/Ceq``, half the stability limit, where the
 speed's Euler factor ``1 - h*Ceq/J`` stays >= 0 and the response does not ring). The
 whole chain, PID included, runs at the sub-step; command and load are held over the step.
+
+The sub-step loop (``second_order_kernel``, over N actuators like the first-order
+kernel; the model runs it at N = 1) is compiled by numba from the same blocks as the
+first-order step: PID, flapper, spool, valve, friction cases, must-stop, end stops.
 """
 
 import math
 
-from .actuator import ActuatorModel
-from .end_stops import apply_end_stops
-from .friction import friction_level
-from .pid import pid_current
-from .servo_valve import flapper_position, SpoolDynamics, valve_pressure
+import numpy as np
 
-__all__ = ['SecondOrderModel']
+from ._jit import njit
+from .actuator import ActuatorModel, clip_inputs
+from .end_stops import apply_end_stops
+from .friction import friction_case, must_stop
+from .layout import (
+    all_finite, ANGLE, BAND, CM, CORM, DECAY, DISP, ERROR, ETA, ETO, GM, GP, GQ, GSV, INTEGRAL, J,
+    KD, KERNEL_ARGUMENTS, KF, KFB, KI, KP, MEAN_DECAY, parameter_row, PSR, RATE, SPOOL,
+    state_tuple, STEP, store_state, SUBSTEPS, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
+from .parameters import EhaParameters
+from .pid import pid_current
+from .servo_valve import flapper_position, spool_step, valve_pressure
+
+__all__ = ['SecondOrderModel', 'second_order_kernel']
+
+
+@njit(KERNEL_ARGUMENTS)
+def second_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
+                        commands: np.ndarray, loads: np.ndarray, report: int) -> tuple:
+    """Step N second-order actuators by one step (all its sub-steps), inputs held.
+
+    Arguments and result as ``first_order.first_order_kernel``; ``params`` holds the
+    sub-step h [s] and their number.
+    """
+    if not all_finite(commands, loads):
+        return state_tuple(floats, flags, report, -1)
+    shared, one_command, one_load = params.shape[0] == 1, commands.size == 1, loads.size == 1
+    failed = 0
+    for i in range(floats.shape[1]):
+        p = 0 if shared else i
+        command, load = clip_inputs(commands[0 if one_command else i],
+                                    loads[0 if one_load else i])
+        h = params[p, STEP]
+        kp, ki, kd, corm = params[p, KP], params[p, KI], params[p, KD], params[p, CORM]
+        gm, kf, kfb, xfm = params[p, GM], params[p, KF], params[p, KFB], params[p, XFM]
+        gain, band, rate, tau, xsm, decay, mean_decay = (
+            params[p, GSV], params[p, BAND], params[p, RATE], params[p, TAU],
+            params[p, XSM], params[p, DECAY], params[p, MEAN_DECAY])
+        disp, gp, gq, psr = params[p, DISP], params[p, GP], params[p, GQ], params[p, PSR]
+        cm, inertia = params[p, CM], params[p, J]
+        tfrs, tfrd, eto, eta, thm = (params[p, TFRS], params[p, TFRD], params[p, ETO],
+                                     params[p, ETA], params[p, THM])
+
+        angle, velocity = floats[ANGLE, i], floats[VELOCITY, i]
+        spool, integral = floats[SPOOL, i], floats[INTEGRAL, i]
+        previous_error = floats[ERROR, i]
+        current = flapper = pressure = friction = 0.0
+        stuck = aiding = False
+        current_saturated = spool_on_stop = pressure_saturated = end_stop = 0
+        for _ in range(int(params[p, SUBSTEPS])):
+            error = command - angle
+            current, integral, current_saturated = pid_current(
+                error, error if math.isnan(previous_error) else previous_error, integral, h,
+                kp, ki, kd, corm)
+            previous_error = error
+            flapper = flapper_position(current, spool, gm, kf, kfb, xfm)
+            spool, spool_mean, spool_on_stop = spool_step(
+                spool, current, h, gain, band, rate, tau, xsm, decay, mean_decay)
+            pressure, pressure_saturated = valve_pressure(
+                spool_mean, disp * velocity, gp, gq, psr)
+            active = disp * pressure - cm * velocity - load  # Tact
+            friction, stuck, aiding = friction_case(velocity, active, load, tfrs, tfrd,
+                                                    eto, eta)
+            new_velocity = velocity + h * (active - friction) / inertia
+            if must_stop(new_velocity, velocity):
+                new_velocity = 0.0
+            angle, velocity, end_stop = apply_end_stops(
+                angle + h * new_velocity, new_velocity, thm)
+
+        if not math.isfinite(angle + velocity + spool + integral + friction):
+            failed += 1
+            continue
+        store_state(floats, flags, i, angle, velocity, spool, integral, previous_error,
+                    disp * pressure, friction, pressure, current, flapper, stuck, aiding,
+                    current_saturated, spool_on_stop, pressure_saturated, end_stop)
+    return state_tuple(floats, flags, report, failed)
 
 
 class SecondOrderModel(ActuatorModel):
     """The second-order reference model, sub-stepped for stability."""
 
     name = 'second_order'
+    _kernel = second_order_kernel
 
-    def __init__(self, params=None, dt=1.0e-3, max_substep_s=None):
+    def __init__(self, params: EhaParameters = None, dt: float = 1.0e-3,
+                 max_substep_s: float = None) -> None:
         """Create the model; ``max_substep_s`` [s] bounds the sub-step (default J/Ceq)."""
         if max_substep_s is not None and not (
                 math.isfinite(max_substep_s) and max_substep_s > 0.0):
@@ -43,64 +115,10 @@ class SecondOrderModel(ActuatorModel):
         self._max_substep_s = max_substep_s
         super().__init__(params, dt)
 
-    def _configure(self, p):
+    def _parameter_row(self, p):
         limit = self._max_substep_s
         if limit is None:
             limit = p.inertia_kg_m2 / p.equivalent_damping
         self.substeps = max(1, math.ceil(self.dt / limit * (1.0 - 1e-12)))
         self.substep_s = self.dt / self.substeps
-        self._spool = SpoolDynamics(p, self.substep_s)
-
-    def _advance(self, command, load):
-        p = self._params
-        s = self.state
-        h = self.substep_s
-        kp, ki, kd = p.kp_a_per_rad, p.ki_a_per_rad_s, p.kd_a_s_per_rad
-        corm = p.current_max_a
-        gm, kf, kfb, xfm = (p.torque_motor_gain_nm_per_a, p.flapper_stiffness_nm_per_m,
-                            p.feedback_stiffness_nm_per_m, p.flapper_max_m)
-        spool_step = self._spool.step
-        disp, gp, gq, psr = (p.displacement_m3_per_rad, p.pressure_gain_pa_per_m,
-                             p.flow_gain_m2_per_s, p.supply_pressure_pa)
-        cm, inertia = p.motor_damping_nm_s_per_rad, p.inertia_kg_m2
-        tfrs, tfrd = p.static_friction_nm, p.dynamic_friction_nm
-        eto, eta, thm = p.opposing_efficiency, p.aiding_efficiency, p.travel_limit_rad
-
-        angle, velocity, spool, integral = s.angle, s.velocity, s.spool_position, s.integral
-        previous_error = s.error
-        for _ in range(self.substeps):
-            error = command - angle
-            current, integral, current_saturated = pid_current(
-                error, error if previous_error is None else previous_error, integral, h,
-                kp, ki, kd, corm)
-            previous_error = error
-            flapper = flapper_position(current, spool, gm, kf, kfb, xfm)
-            spool, spool_mean, spool_on_stop = spool_step(spool, current)
-            pressure, pressure_saturated = valve_pressure(
-                spool_mean, disp * velocity, gp, gq, psr)
-            active = disp * pressure - cm * velocity - load
-            stuck = False
-            if velocity == 0.0:
-                direction = 1.0 if active > 0.0 else -1.0 if active < 0.0 else 0.0
-                static, aiding = friction_level(direction, tfrs, load, eto, eta)
-                if abs(active) <= static:
-                    stuck = True
-                    friction = active
-                else:
-                    friction = static * direction
-            else:
-                direction = 1.0 if velocity > 0.0 else -1.0
-                dynamic, aiding = friction_level(direction, tfrd, load, eto, eta)
-                friction = dynamic * direction
-            new_velocity = velocity + h * (active - friction) / inertia
-            if velocity != 0.0 and new_velocity * velocity < 0.0:
-                new_velocity = 0.0
-            angle, velocity, end_stop = apply_end_stops(
-                angle + h * new_velocity, new_velocity, thm)
-
-        self._commit(
-            angle=angle, velocity=velocity, spool_position=spool, integral=integral,
-            error=previous_error, current=current, flapper_position=flapper, pressure=pressure,
-            friction_torque=friction, stuck=stuck, aiding=aiding,
-            current_saturated=current_saturated, spool_on_stop=spool_on_stop,
-            pressure_saturated=pressure_saturated, end_stop=end_stop)
+        return parameter_row(p, self.substep_s, self.substeps)

@@ -76,3 +76,26 @@ def test_fleet_rejects_non_finite_inputs_and_bad_sizes():
         fleet.step([0.1, 0.2], 0.0)
     with pytest.raises(ValueError, match='n'):
         FirstOrderFleet(EhaParameters(), n=0)
+
+
+def test_fleet_actuators_whose_step_is_not_finite_keep_their_state_and_the_step_counts():
+    huge = preset('reversible', spool_max_m=1.5e308, current_max_a=1e308)
+    fleet = FirstOrderFleet([EhaParameters(), huge, EhaParameters()], dt=1e-3)
+    fleet.spool_position[1] = 1e308  # XS + I overflows at the first step of actuator 1
+    fleet.integral[1] = 1e308
+    with pytest.raises(FloatingPointError, match='1 of 3'):
+        fleet.step(0.2, 0.0)
+    assert fleet.steps == 1
+    assert fleet.spool_position[1] == 1e308 and fleet.angle[1] == 0.0
+    model = FirstOrderModel(EhaParameters(), 1e-3)
+    model.step(0.2, 0.0)
+    assert fleet.angle[0] == fleet.angle[2] == model.state.angle != 0.0
+
+
+def test_scalar_models_take_int_and_numpy_inputs():
+    model = FirstOrderModel(EhaParameters(), 1e-3)
+    reference = FirstOrderModel(EhaParameters(), 1e-3)
+    for command, load in ((1, 0), (np.float32(0.5), np.int64(2)), (np.float64(-0.25), 3)):
+        state = model.step(command, load)
+        assert state.as_dict() == reference.step(float(command), float(load)).as_dict()
+        assert type(state.angle) is float and type(state.stuck) is bool
