@@ -15,6 +15,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
+        ('share/' + package_name + '/config/acceptance', glob('config/acceptance/*.yaml')),
     ],
     install_requires=['setuptools', 'numpy', 'numba', 'PyYAML', 'mcap', 'zstandard', 'matplotlib'],
     zip_safe=True,
@@ -29,6 +30,7 @@ setup(
             'eha_scenario = eha_ros.cli.scenario:main',
             'eha_demo = eha_ros.cli.demo:main',
             'eha_replay = eha_ros.cli.replay:main',
+            'eha_characterize = eha_ros.cli.characterize:main',
         ],
     },
 )

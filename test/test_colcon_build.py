@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SCRIPTS = ('eha_sim', 'eha_node', 'eha_scenario', 'eha_demo', 'eha_replay')
+SCRIPTS = ('eha_sim', 'eha_node', 'eha_scenario', 'eha_demo', 'eha_replay', 'eha_characterize')
 
 
 def test_colcon_build_installs_executables_config_and_ament_marker(tmp_path):
@@ -30,5 +30,6 @@ def test_colcon_build_installs_executables_config_and_ament_marker(tmp_path):
     assert (share / 'package.xml').is_file()
     assert (share / 'config' / 'eha.yaml').is_file()
     assert (share / 'config' / 'scenarios' / 'paper_fig4.yaml').is_file()
+    assert (share / 'config' / 'acceptance' / 'default.yaml').is_file()
     assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages'
             / 'eha_ros').is_file()

@@ -1,0 +1,181 @@
+"""``eha_characterize``: the actuator acceptance test against a spec, offline or over ROS.
+
+Runs the test sequence (frequency response by sine dwell at several amplitudes, no-load
+rate, stall, threshold and resolution, hysteresis, step response) on the model offline
+or on a live node, prints the report table against the spec and the equivalent JSBSim
+``<actuator>``, and optionally writes the results as JSON and the plots as PNGs.
+Exit status 0 when every limited figure passes, 1 when one fails, 2 on bad input.
+"""
+
+import math
+import os
+import sys
+
+from .arguments import ArgumentParser, parameter_argument, print_error, UsageError
+from .. import MODEL_NAMES
+from ..model.parameters import ParameterError, preset, PRESETS
+from ..sim.characterization_jsbsim import fit_actuator, jsbsim_actuator_xml
+from ..sim.characterization_spec import evaluate, format_report, load_spec, results_json
+from ..sim.characterization_spec import SpecError, unjudged
+from ..sim.characterization_target import ModelTarget
+
+__all__ = ['main']
+
+PROG = 'eha_characterize'
+
+
+def _number_list(text):
+    try:
+        values = [float(item) for item in text.split(',') if item.strip()]
+    except ValueError:
+        raise UsageError(f'{text!r}: expected numbers separated by commas') from None
+    if not values or not all(math.isfinite(v) and v > 0 for v in values):
+        raise UsageError(f'{text!r}: expected positive numbers separated by commas')
+    return values
+
+
+def _parser():
+    parser = ArgumentParser(prog=PROG, description=__doc__.split('\n')[0])
+    parser.add_argument('--spec', default='default',
+                        help='spec file, or a name in config/acceptance (default: default)')
+    parser.add_argument('--target', choices=('model', 'ros'), default='model',
+                        help='the model offline (default) or a live node over ROS')
+    parser.add_argument('--model', choices=MODEL_NAMES, default='first_order',
+                        help='offline: the model (default first_order)')
+    parser.add_argument('--preset', choices=sorted(PRESETS), default='reversible',
+                        help='offline: the parameter preset (default reversible)')
+    parser.add_argument('--set', action='append', type=parameter_argument, default=[],
+                        metavar='NAME=VALUE', help='offline: override one parameter (SI)')
+    parser.add_argument('--dt', type=float, default=1.0e-3,
+                        help="sample period [s] (default 0.001; live: the node's period)")
+    parser.add_argument('--namespace', default='',
+                        help="live: the node's namespace (topics command, load_torque, "
+                        'joint_states in it)')
+    parser.add_argument('--sim-time', action='store_true',
+                        help='live: drive /clock in lock-step (node with use_sim_time:=true)')
+    parser.add_argument('--timeout', type=float, default=10.0,
+                        help='live: seconds to wait for the node and for each answer')
+    parser.add_argument('--joint', default=None, help='live: joint name in JointState')
+    parser.add_argument('--amplitudes', help='sine-dwell amplitudes [deg], e.g. 0.2,1,5,15')
+    parser.add_argument('--frequencies', help='sine-dwell frequencies [Hz], e.g. 0.1,1,10')
+    parser.add_argument('--procedures',
+                        help='comma-separated subset of the procedures to run')
+    parser.add_argument('--json', metavar='FILE', help='write the results as JSON')
+    parser.add_argument('--plots', metavar='DIR',
+                        help='write bode.png, step.png, hysteresis.png there')
+    parser.add_argument('--jsbsim-name', default='eha',
+                        help='name of the fitted JSBSim actuator (default eha)')
+    return parser
+
+
+def _overrides(options):
+    overrides = {}
+    if options.amplitudes:
+        overrides['amplitudes_deg'] = _number_list(options.amplitudes)
+    if options.frequencies:
+        overrides['frequencies_hz'] = _number_list(options.frequencies)
+    if options.procedures:
+        overrides['procedures'] = [p.strip() for p in options.procedures.split(',')
+                                   if p.strip()]
+    return overrides
+
+
+def _check_dt(options):
+    if not (math.isfinite(options.dt) and 0.0 < options.dt <= 0.1):
+        raise UsageError(f'--dt: must be in (0, 0.1] s (got {options.dt!r})')
+    if options.target == 'ros' and abs(options.dt * 1e9 - round(options.dt * 1e9)) > 1e-6:
+        raise UsageError(f'--dt: must be a whole number of nanoseconds (got {options.dt!r})')
+    if not (math.isfinite(options.timeout) and options.timeout > 0.0):
+        raise UsageError(f'--timeout: must be > 0 s (got {options.timeout!r})')
+
+
+def _make_target(options):
+    if options.target == 'model':
+        params = preset(options.preset, **dict(options.set))
+        return ModelTarget(options.model, params, options.dt)
+    if options.set:
+        raise UsageError("--set applies to the offline model; set a live node's parameters "
+                         'with ros2 param set')
+    try:
+        from ..ros.characterization_target import LiveTarget  # rclpy only for a live run
+    except ImportError as error:
+        raise UsageError(f'--target ros needs rclpy: {error}') from None
+    return LiveTarget(options.namespace, options.dt, options.sim_time, options.timeout,
+                      options.joint)
+
+
+def _reference(target, sequence):
+    """Return the linearised model's response for the Bode plot (offline only, else None)."""
+    if not isinstance(target, ModelTarget):
+        return None
+    import numpy as np
+    try:
+        from ..sim.characterization_linear import closed_loop_sampled, frequency_response
+    except ImportError:  # python-control missing: the plot goes without the reference
+        return None
+    frequencies = np.geomspace(min(sequence.frequencies_hz), max(sequence.frequencies_hz), 200)
+    system = closed_loop_sampled(target.params, target.dt)
+    return ('linearised model (no friction)', frequencies,
+            frequency_response(system, frequencies))
+
+
+def run(argv=None) -> int:
+    """Run the program; return the exit status (errors raise)."""
+    options = _parser().parse_args(argv)
+    _check_dt(options)
+    spec = load_spec(options.spec, _overrides(options))
+    target = _make_target(options)
+    try:
+        print(f'{PROG}: {target.description}; spec {spec.path}'
+              + (f' ({spec.description})' if spec.description else ''), flush=True)
+        from ..sim.characterization import run_sequence
+        results = run_sequence(target, spec.sequence,
+                               progress=lambda name: print(f'  running {name} ...',
+                                                           file=sys.stderr, flush=True))
+    finally:
+        close = getattr(target, 'close', None)
+        if close is not None:
+            close()
+    rows = evaluate(spec, results.figures)
+    print(format_report(rows))
+    skipped = unjudged(spec, results.figures)
+    if skipped:
+        print(f'not judged (procedure not run): {", ".join(skipped)}')
+    fit = fit_actuator(results)
+    print('\nequivalent signal-level actuator (JSBSim):')
+    print(jsbsim_actuator_xml(fit, options.jsbsim_name))
+    if results.timing:
+        print('\ntiming: ' + ', '.join(
+            f'{key} {value:.4g}' if isinstance(value, float) else f'{key} {value}'
+            for key, value in results.timing.items()))
+    if options.json:
+        os.makedirs(os.path.dirname(os.path.abspath(options.json)), exist_ok=True)
+        with open(options.json, 'w') as stream:
+            stream.write(results_json(results, spec, rows, {'jsbsim_fit': fit}) + '\n')
+    if options.plots:
+        from ..sim.characterization_plots import write_plots
+        for path in write_plots(results, options.plots, _reference(target, spec.sequence)):
+            print(f'wrote {path}')
+    failed = [row[0] for row in rows if row[4] == 'FAIL']
+    if failed:
+        print(f'{PROG}: FAILED: {", ".join(failed)}')
+        return 1
+    print(f'{PROG}: passed ({sum(1 for row in rows if row[4])} limited figures)')
+    return 0
+
+
+def main(argv=None) -> int:
+    """Console-script entry point: exit 0 all pass, 1 a figure fails, 2 bad input."""
+    try:
+        status = run(argv)
+    except (UsageError, SpecError, ParameterError, OSError) as error:
+        print_error(PROG, error)
+        status = 2
+    except KeyboardInterrupt:
+        print_error(PROG, 'interrupted')
+        status = 2
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,276 @@
+"""The acceptance test's live target: any node speaking the emulator's topics over ROS.
+
+The node takes ``command`` and ``load_torque`` (``std_msgs/Float64``, RELIABLE) and
+publishes ``joint_states`` (``sensor_msgs/JointState``: position, velocity, effort), as
+``eha_node`` or a real actuator's driver does. Two ways to drive it:
+
+- **sim time** (the node runs with ``use_sim_time:=true``): this target owns ``/clock``
+  and advances it in lock-step. Before each run of steps with the same inputs it
+  publishes the inputs, waits until the node acknowledged them, then advances the clock
+  (at most 200 steps at a time) and waits for the ``joint_states`` stamped with the last
+  step. Every sample lands on its step, so the run is deterministic: against
+  ``eha_node`` it reproduces the offline model exactly.
+- **real time**: the inputs are published on this process's clock every ``dt`` and the
+  ``joint_states`` are interpolated at each sample's send time plus ``dt``; the timing
+  achieved (late sends, gaps in ``joint_states``) is reported.
+"""
+
+import math
+import os
+import time
+
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from .clock_stepper import ClockStepper
+from .dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
+from ..sim.characterization_target import Record
+
+__all__ = ['LiveTarget', 'TargetUnavailable']
+
+# Acknowledgements in lock-step: Fast DDS's 3 s heartbeat would make each one slow.
+_HEARTBEAT_NS = 500_000
+_CLOCK_LEAP_STEPS = 200
+_ORIGIN_NS = 1_000_000_000
+
+
+class TargetUnavailable(OSError):
+    """The node is missing or stopped answering; the message says which topic."""
+
+
+def _topic(namespace, name):
+    namespace = namespace.strip('/')
+    return f'/{namespace}/{name}' if namespace else name
+
+
+class LiveTarget:
+    """Drive a node over ROS; ``play`` as ``ModelTarget.play``.
+
+    :param namespace: the node's namespace ('' for relative topics in this one's).
+    :param dt: the sample period [s]; under sim time it must be a whole number of the
+        node's steps and of nanoseconds.
+    :param sim_time: drive ``/clock`` in lock-step (the node runs with use_sim_time).
+    :param timeout_s: how long to wait for the node to appear and for each answer.
+    :param joint: the joint name in ``JointState`` (default: the first joint).
+    :raises TargetUnavailable: if no node subscribes to the inputs or publishes
+        ``joint_states`` within ``timeout_s``.
+    """
+
+    def __init__(self, namespace: str = '', dt: float = 1.0e-3, sim_time: bool = True,
+                 timeout_s: float = 10.0, joint: str = None):
+        """Create the ROS node, wait for the actuator's node, and (sim time) anchor /clock."""
+        self.dt = float(dt)
+        self.dt_ns = round(self.dt * 1e9)
+        self.sim_time = sim_time
+        self.timeout_s = timeout_s
+        self.joint = joint
+        self.topics = {name: _topic(namespace, name)
+                       for name in ('command', 'load_torque', 'joint_states')}
+        self.description = (f'live node on {self.topics["joint_states"]}, '
+                            f'{"sim time, /clock in lock-step" if sim_time else "real time"}'
+                            f', dt = {self.dt:g} s')
+        self._profile = None
+        if PROFILES_VARIABLE not in os.environ:
+            self._profile = write_heartbeat_profile(_HEARTBEAT_NS)
+            os.environ[PROFILES_VARIABLE] = self._profile
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('eha_characterize', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.inputs = {role: self.node.create_publisher(Float64, self.topics[role], qos)
+                       for role in ('command', 'load_torque')}
+        self.clock = self.node.create_publisher(Clock, '/clock', qos) if sim_time else None
+        self.samples = {}
+        self.latest_ns = None
+        self.node.create_subscription(JointState, self.topics['joint_states'],
+                                      self._on_joint_states, QoSProfile(depth=1000))
+        self.held = {'command': None, 'load_torque': None}
+        self.counters = {'samples': 0, 'clock_advances': 0, 'late_sends': 0,
+                         'send_late_max_ms': 0.0, 'joint_states': 0,
+                         'joint_states_gap_max_ms': 0.0}
+        self._started_wall = time.monotonic()
+        try:
+            for role, publisher in self.inputs.items():
+                self._wait(lambda p=publisher: p.get_subscription_count() > 0,
+                           f'a node subscribing to {self.topics[role]} (is it running?)')
+            self._wait(lambda: self.node.count_publishers(self.topics['joint_states']) > 0,
+                       f'a node publishing {self.topics["joint_states"]}')
+            self._publish_inputs(0.0, 0.0)
+            if sim_time:
+                self._wait(lambda: self.clock.get_subscription_count() > 0,
+                           'a /clock subscriber (start the node with use_sim_time:=true)')
+                self._anchor()
+            else:
+                self._wait(lambda: self.latest_ns is not None,
+                           f'a message on {self.topics["joint_states"]}')
+                self._next_send = time.monotonic()
+        except BaseException:
+            self.close()
+            raise
+
+    # -- ROS plumbing -------------------------------------------------------------------
+
+    def _on_joint_states(self, message):
+        stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        index = 0
+        if self.joint is not None:
+            if self.joint not in message.name:
+                return
+            index = list(message.name).index(self.joint)
+        if len(message.position) <= index:
+            return
+        velocity = message.velocity[index] if len(message.velocity) > index else math.nan
+        effort = message.effort[index] if len(message.effort) > index else math.nan
+        if self.latest_ns is not None:
+            gap = (stamp - self.latest_ns) * 1e-6
+            self.counters['joint_states_gap_max_ms'] = max(
+                self.counters['joint_states_gap_max_ms'], gap)
+        self.samples[stamp] = (message.position[index], velocity, effort)
+        self.latest_ns = stamp if self.latest_ns is None else max(self.latest_ns, stamp)
+        self.counters['joint_states'] += 1
+
+    def _wait(self, condition, what, retry=None, timeout_s=None):
+        timeout_s = self.timeout_s if timeout_s is None else timeout_s
+        deadline = time.monotonic() + timeout_s
+        next_retry = time.monotonic() + 0.1
+        while not condition():
+            now = time.monotonic()
+            if now > deadline:
+                raise TargetUnavailable(f'timed out after {timeout_s:g} s waiting for {what}')
+            if retry is not None and now > next_retry:
+                retry()
+                next_retry = now + 0.1
+            self.executor.spin_once(timeout_sec=0.005)
+
+    def _publish_inputs(self, command, load, acknowledge=True):
+        published = []
+        for role, value in (('command', command), ('load_torque', load)):
+            if self.held[role] != value:
+                self.inputs[role].publish(Float64(data=float(value)))
+                self.held[role] = value
+                published.append(self.inputs[role])
+        if acknowledge:
+            for publisher in published:
+                if not publisher.wait_for_all_acked(Duration(seconds=self.timeout_s)):
+                    raise TargetUnavailable(
+                        f'the node did not acknowledge {publisher.topic_name}')
+
+    def _publish_clock(self, time_ns):
+        message = Clock()
+        message.clock.sec, message.clock.nanosec = divmod(time_ns, 1_000_000_000)
+        self.clock.publish(message)
+
+    def _anchor(self):
+        """Advance /clock one step at a time from the origin until the node publishes."""
+        clock_ns = [_ORIGIN_NS]
+        self._publish_clock(clock_ns[0])
+
+        def advance():
+            clock_ns[0] += self.dt_ns
+            self._publish_clock(clock_ns[0])
+
+        self._wait(lambda: self.latest_ns is not None,
+                   f'a message on {self.topics["joint_states"]} as /clock advances',
+                   retry=advance)
+        self._wait(lambda: self.latest_ns >= clock_ns[0], 'the node to catch up with /clock')
+        self.stepper = ClockStepper(1.0 / self.dt)
+        self.stepper.start(self.latest_ns)
+        self.steps = 0
+
+    # -- the target interface -----------------------------------------------------------
+
+    def timing(self) -> dict:
+        """Return what the run achieved: wall time, samples, late sends, gaps."""
+        wall = time.monotonic() - self._started_wall
+        return {**self.counters, 'wall_s': wall, 'mode': 'sim time' if self.sim_time
+                else 'real time',
+                'samples_per_s': self.counters['samples'] / wall if wall > 0 else 0.0}
+
+    def play(self, command_rad: np.ndarray, load_nm: np.ndarray) -> Record:
+        """Play the input samples (one per ``dt``); return the node's state after each."""
+        command_rad = np.asarray(command_rad, dtype=float)
+        load_nm = np.asarray(load_nm, dtype=float)
+        if self.sim_time:
+            record = self._play_lock_step(command_rad, load_nm)
+        else:
+            record = self._play_real_time(command_rad, load_nm)
+        self.counters['samples'] += len(command_rad)
+        return record
+
+    def _play_lock_step(self, command, load):
+        n = len(command)
+        first_step = self.steps
+        change = np.nonzero((np.diff(command) != 0.0) | (np.diff(load) != 0.0))[0] + 1
+        starts = np.concatenate([[0], change, [n]]).astype(int)
+        for begin, end in zip(starts[:-1].tolist(), starts[1:].tolist()):
+            self._publish_inputs(float(command[begin]), float(load[begin]))
+            done = begin
+            while done < end:
+                done = min(end, done + _CLOCK_LEAP_STEPS)
+                target = self.stepper.step_time_ns(first_step + done)
+                self._publish_clock(target)
+                self.counters['clock_advances'] += 1
+                self._wait(lambda t=target: self.latest_ns is not None and self.latest_ns >= t,
+                           f'{self.topics["joint_states"]} of the step at /clock '
+                           f'{target * 1e-9:.6f} s', retry=lambda t=target: self._publish_clock(t))
+        self.steps = first_step + n
+        angle, velocity, effort = np.empty(n), np.empty(n), np.empty(n)
+        for k in range(n):
+            stamp = self.stepper.step_time_ns(first_step + k + 1)
+            sample = self.samples.pop(stamp, None)
+            if sample is None:
+                raise TargetUnavailable(
+                    f'no {self.topics["joint_states"]} stamped {stamp * 1e-9:.6f} s: the node '
+                    'must publish every step (publish_divider 1) at the period dt')
+            angle[k], velocity[k], effort[k] = sample
+        return Record(angle, velocity, effort)
+
+    def _play_real_time(self, command, load):
+        n = len(command)
+        sent_ns = np.empty(n, dtype=np.int64)
+        clock = self.node.get_clock()
+        for k in range(n):
+            while True:
+                delay = self._next_send - time.monotonic()
+                if delay <= 0.0:
+                    break
+                self.executor.spin_once(timeout_sec=min(delay, 0.0005))
+            late_ms = -delay * 1e3
+            if late_ms > 1.0:
+                self.counters['late_sends'] += 1
+            self.counters['send_late_max_ms'] = max(self.counters['send_late_max_ms'], late_ms)
+            self._publish_inputs(float(command[k]), float(load[k]), acknowledge=False)
+            sent_ns[k] = clock.now().nanoseconds
+            self._next_send += self.dt
+        wanted = int(sent_ns[-1]) + 2 * self.dt_ns
+        self._wait(lambda: self.latest_ns is not None and self.latest_ns >= wanted,
+                   f'{self.topics["joint_states"]} after the last sample')
+        stamps = np.array(sorted(self.samples), dtype=np.int64)
+        values = np.array([self.samples[s] for s in stamps])
+        at = sent_ns + self.dt_ns
+        angle = np.interp(at, stamps, values[:, 0])
+        velocity = np.interp(at, stamps, values[:, 1])
+        effort = np.interp(at, stamps, values[:, 2])
+        # Keep only what the next segment can still need.
+        for stamp in stamps[stamps < sent_ns[-1] - 10 * self.dt_ns]:
+            del self.samples[int(stamp)]
+        return Record(angle, velocity, effort)
+
+    def close(self) -> None:
+        """Destroy the ROS node and context."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        if self._profile is not None:
+            os.environ.pop(PROFILES_VARIABLE, None)
+            os.unlink(self._profile)
+            self._profile = None
