@@ -4,8 +4,8 @@ Not a test: it prints figures for the README. Usage::
 
     AMENT_PREFIX_PATH=$VENV PYTHONPATH=. python bench/recording_cost.py [--seconds 20]
 
-1. The hook calls themselves: mean and worst time of one tick's recorder calls (the seven
-   outputs of a step) with the writer thread and with inline writes.
+1. The hook call itself: mean and worst time of one tick's ``on_step`` call (the seven
+   output messages of a step) with the writer thread and with inline writes.
 2. The node at 1 kHz, the same run three times (no recording; recording with the writer
    thread, the default; recording inline), each driven by a 100 Hz sine command for
    ``--seconds``: CPU of the node process (user + system, from /proc) as % of one core
@@ -31,9 +31,10 @@ REPO = os.path.dirname(HERE)
 sys.path[:0] = [REPO, os.path.join(REPO, 'test')]
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from eha_ros.recording.cdr import encode_bool, encode_float64, encode_joint_state  # noqa: E402
+from eha_ros import __version__, make_model  # noqa: E402
+from eha_ros.recording.output_messages import StepEncoder  # noqa: E402
 from eha_ros.recording.replay import replay_run  # noqa: E402
-from eha_ros.recording.run_file import read_run  # noqa: E402
+from eha_ros.recording.run_file import read_run, RunInfo  # noqa: E402
 from eha_ros.recording.run_recorder import RunRecorder  # noqa: E402
 from ros_helpers import diagnostic_values, node_env, RosProbe  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
@@ -43,26 +44,22 @@ _TICKS_NS = 10 ** 6
 
 
 def hook_cost(threaded, ticks=5000):
-    """Return (mean, worst) time [us] of one tick's seven on_output calls, paced at 1 kHz."""
+    """Return (mean, worst) time [us] of one tick's on_step call, paced at 1 kHz."""
     with tempfile.TemporaryDirectory() as directory:
         recorder = RunRecorder(os.path.join(directory, 'run.mcap'), threaded=threaded)
-        recorder.on_start({'node': '/eha', 'model': 'first_order', 'preset': 'reversible',
-                           'rate_hz': 1000.0, 'dt_s': 1e-3, 'substeps': 1, 'sim_time': False,
-                           'time_ns': 1, 'parameters': {'rate': 1000.0}})
-        topics = ['/friction/torque', '/servo/current', '/valve/spool_position',
-                  '/valve/pressure']
+        recorder.on_start(RunInfo(node='/eha', version=__version__, model='first_order',
+                                  preset='reversible', rate_hz=1000.0, dt_s=1e-3,
+                                  substeps=1, sim_time=False, start_time_ns=1,
+                                  parameters={}))
+        encode = StepEncoder(['eha'])
+        state = make_model('first_order').step(0.1, 0.0)
         durations = []
         next_ns = time.monotonic_ns()
         for step in range(1, ticks + 1):
             time_ns = step * _TICKS_NS
-            sec, nanosec = divmod(time_ns, 10 ** 9)
-            joint = encode_joint_state(sec, nanosec, '', ['eha'], (0.1,), (0.2,), (0.3,))
+            payloads = encode(state, time_ns)
             began = time.perf_counter_ns()
-            recorder.on_output('/joint_states', joint, time_ns, step)
-            for topic in topics:
-                recorder.on_output(topic, encode_float64(0.5), time_ns, step)
-            recorder.on_output('/friction/stuck', encode_bool(False), time_ns, step)
-            recorder.on_output('/friction/aiding', encode_bool(True), time_ns, step)
+            recorder.on_step(step, time_ns, payloads)
             durations.append(time.perf_counter_ns() - began)
             next_ns += _TICKS_NS
             time.sleep(max(0, next_ns - time.monotonic_ns()) * 1e-9)
@@ -133,7 +130,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=20.0, help='each node run [s]')
     args = parser.parse_args()
-    print('1. recorder hook, one tick (7 outputs):')
+    print('1. recorder hook, one tick (on_step, 7 output messages):')
     for threaded in (True, False):
         mean_us, worst_us = hook_cost(threaded)
         print(f'   {"writer thread" if threaded else "inline":>13}: mean {mean_us:6.1f} us, '
@@ -156,7 +153,7 @@ def main():
             print(f'   cost of recording ({mode}): {results[mode][0] - base:+.1f} % of a core')
         _, path, size = results['threaded']
         run = read_run(path)
-        minutes = run.steps * run.info['dt_s'] / 60.0
+        minutes = run.steps * run.info.dt_s / 60.0
         print(f'3. run file: {size / 1e6:.2f} MB for {run.steps} steps: '
               f'{size / minutes / 1e6:.2f} MB per minute of run')
         began = time.perf_counter()

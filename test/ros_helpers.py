@@ -8,6 +8,7 @@ condition with a timeout.
 """
 
 import atexit
+import importlib
 import os
 import signal
 import subprocess
@@ -22,7 +23,8 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-__all__ = ['NodeProcess', 'RosProbe', 'REPO', 'diagnostic_values', 'node_env', 'wait_until']
+__all__ = ['NodeProcess', 'RosProbe', 'REPO', 'clock_locked', 'diagnostic_values',
+           'message_class', 'node_env', 'wait_until']
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -182,3 +184,23 @@ def diagnostic_values(array, suffix):
             return (status.level[0] if isinstance(status.level, bytes) else status.level,
                     status.message, {v.key: v.value for v in status.values})
     raise KeyError(suffix)
+
+
+def clock_locked(array, node=''):
+    """Return whether a /diagnostics array says ``node``'s clock lock is anchored.
+
+    Reads the machine-readable ``clock_state`` value of the ``<node>: timing`` status
+    (``eha_ros.ros.diagnostics``), never the message text.
+    """
+    from eha_ros.ros.diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
+    try:
+        _, _, values = diagnostic_values(array, node + ': timing')
+    except KeyError:
+        return False
+    return values.get(CLOCK_STATE_KEY) == CLOCK_LOCKED
+
+
+def message_class(msg_type):
+    """Return the rclpy message class of ``pkg/msg/Type`` (an outputs-table type)."""
+    package, _, name = msg_type.split('/')
+    return getattr(importlib.import_module(package + '.msg'), name)

@@ -19,17 +19,19 @@ from ..ros.node import EhaNode, SPIN_TIMEOUT_S
 __all__ = ['main']
 
 
-def _record(node):
+def _record(node: EhaNode) -> None:
     """Attach a recorder writing this run to a new file in ``record_dir`` (made if missing).
 
-    A directory or file that cannot be created is the recorder's to report (logging ERROR
-    on /diagnostics, and logged here); the emulation runs either way.
+    A directory that cannot be created is logged here with its reason; the file then
+    cannot be created either, which the recorder reports (logging ERROR on
+    /diagnostics, logged here too). The emulation runs either way.
     """
     directory = node.get_parameter('record_dir').value
     try:
         os.makedirs(directory, exist_ok=True)
-    except OSError:
-        pass
+    except OSError as error:
+        node.get_logger().error(f'cannot create record_dir {directory}: '
+                                f'{error.strerror or error}')
     recorder = RunRecorder(run_file_path(directory, node.get_fully_qualified_name()))
     node.attach_recorder(recorder)
     if recorder.error is None:
@@ -38,7 +40,7 @@ def _record(node):
         node.get_logger().error(f'not recording: {recorder.error}')
 
 
-def main(args=None):
+def main(args=None) -> int:
     """Run the ``eha`` node until SIGINT or SIGTERM; return the exit status."""
     stop = StopSignals(args)
     node = None
@@ -54,7 +56,7 @@ def main(args=None):
         print(f'eha_node: invalid start-up parameter: {error}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        pass  # a stop (Ctrl-C before the handlers, or rclpy shut down): exit 0 below
     finally:
         if node is not None:
             node.close_recorder()

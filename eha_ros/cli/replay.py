@@ -40,24 +40,23 @@ from .arguments import ArgumentParser, number_argument, parameter_argument, prin
     UsageError
 from .. import MODEL_NAMES
 from ..model.parameters import ParameterError
+from ..outputs import OUTPUTS
 from ..recording.replay import compare, replay_run
 from ..recording.run_file import read_run, RunFileError
 
 __all__ = ['build_parser', 'main']
 
 PROG = 'eha_replay'
-_UNITS = {'angle': 'rad', 'velocity': 'rad/s', 'motor_torque': 'N*m',
-          'friction_torque': 'N*m', 'stuck': '0/1', 'aiding': '0/1', 'current': 'A',
-          'spool_position': 'm', 'pressure': 'Pa'}
+_UNITS = {row.name: row.unit for row in OUTPUTS}
 
 
 def _describe(run):
     info = run.info
-    lines = [f'{run.path}: {info.get("source")} run of {info["node"]}, {info["model"]} '
-             f'model, preset {info["preset"]}, dt {info["dt_s"]:g} s, '
-             f'{info["substeps"]} sub-step(s), '
-             f'{"sim time" if info["sim_time"] else "real time"}, '
-             f'eha_ros {info.get("version")}']
+    lines = [f'{run.path}: {info.source} run of {info.node}, {info.model} '
+             f'model, preset {info.preset}, dt {info.dt_s:g} s, '
+             f'{info.substeps} sub-step(s), '
+             f'{"sim time" if info.sim_time else "real time"}, '
+             f'eha_ros {info.version}']
     if not run.complete:
         lines.append(f'note: the file is cut short (no index): replaying the {run.steps} '
                      'steps it holds completely')
@@ -145,7 +144,7 @@ def _verify(args, run):
     if args.plot:
         from ..sim.figures import plot_run
         plot_run(replay.result(), args.plot,
-                 title=f'eha_replay: {replay.model_name}, {run.info["preset"]}')
+                 title=f'eha_replay: {replay.model_name}, {run.info.preset}')
         print(f'wrote {args.plot}')
     return 1 if mismatches and not (args.model or args.set) else 0
 

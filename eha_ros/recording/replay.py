@@ -7,17 +7,22 @@ effect, rejected (non-finite, undecodable) inputs ignored as the node ignores th
 """
 
 import time
+from typing import Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 
-from .run_file import QUANTITIES
+from .run_file import Run
 from .. import make_model
 from ..model.parameters import EhaParameters, PARAMETER_INFO
+from ..outputs import OUTPUTS
 from ..sim.simulation import SimulationResult
 
-__all__ = ['BOOL_QUANTITIES', 'compare', 'input_events', 'Replay', 'replay_run']
+__all__ = ['BOOL_QUANTITIES', 'compare', 'input_events', 'QUANTITIES', 'Replay', 'replay_run']
 
-BOOL_QUANTITIES = ('stuck', 'aiding')
+# The quantities replayed and compared, in the outputs table's order.
+QUANTITIES = tuple(row.name for row in OUTPUTS)
+BOOL_QUANTITIES = tuple(row.name for row in OUTPUTS if row.is_bool)
+_ATTRIBUTES = tuple(row.attribute for row in OUTPUTS)
 
 
 def _events(stream):
@@ -52,7 +57,8 @@ class Replay:
             command=self.command, load_torque=self.load, **self.states)
 
 
-def replay_run(run, model_name=None, overrides=None):
+def replay_run(run: Run, model_name: Optional[str] = None,
+               overrides: Optional[Mapping[str, float]] = None) -> 'Replay':
     """
     Re-run ``run`` (a ``run_file.Run``) step by step; return a :class:`Replay`.
 
@@ -65,8 +71,8 @@ def replay_run(run, model_name=None, overrides=None):
     params = EhaParameters(**{name: start[name] for name in PARAMETER_INFO})
     if overrides:
         params = params.replace(**overrides)
-    model_name = model_name or run.info['model']
-    model = make_model(model_name, params, run.info['dt_s'])
+    model_name = model_name or run.info.model
+    model = make_model(model_name, params, run.info.dt_s)
     steps = run.steps
     commands = _events(run.inputs['command'])
     loads = _events(run.inputs['load_torque'])
@@ -103,19 +109,21 @@ def replay_run(run, model_name=None, overrides=None):
             for column in columns:
                 column[k] = np.nan
             continue
-        for column, name in zip(columns, QUANTITIES):
-            column[k] = getattr(s, name)
+        for column, attribute in zip(columns, _ATTRIBUTES):
+            column[k] = getattr(s, attribute)
     wall_time_s = time.perf_counter() - began
     return Replay(run, model_name, model.params, model.dt, getattr(model, 'substeps', 1),
                   wall_time_s, command_used, load_used, states, rejected)
 
 
-def compare(replay):
+def compare(replay: Replay) -> Dict[str, Tuple[float, int]]:
     """Return ``{quantity: (max |replayed - recorded|, outputs that differ)}``."""
     run = replay.run
     index = run.output_steps - 1
     report = {}
     for quantity in QUANTITIES:
+        if quantity not in run.outputs:
+            continue  # an output the recording's table did not have
         recorded = run.outputs[quantity]
         replayed = replay.states[quantity][index]
         if quantity in BOOL_QUANTITIES:
@@ -129,7 +137,7 @@ def compare(replay):
     return report
 
 
-def input_events(run):
+def input_events(run: Run) -> List[tuple]:
     """Return ``[(steps_done, receive_time_ns, role, data)]`` of the inputs, in order."""
     events = [(step, time_ns, role, data) for role, stream in run.inputs.items()
               for step, time_ns, data in zip(

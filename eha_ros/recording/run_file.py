@@ -1,130 +1,65 @@
 """The eha_ros run file: one MCAP file per run, what it holds and how to read it back.
 
-A run file is a rosbag2-compatible MCAP file (``eha_ros.recording.mcap_bag``: profile ``ros2``,
-``ros2msg`` schemas, ``cdr`` messages, ``offered_qos_profiles`` and ``topic_type_hash``
-on every channel), so ``ros2 bag``, Foxglove, ``rosbags`` and the ``mcap`` readers open
-it. ``eha_node`` writes one per run (``eha_ros.recording.run_recorder``), ``eha_sim --mcap`` writes
-the same format offline, and ``eha_replay`` re-runs it (``eha_ros.recording.replay``). ``NS`` below
-is the node's namespace (``/`` by default), ``NODE`` its fully qualified name (``/eha``).
+A run file is a rosbag2-compatible MCAP file (``eha_ros.recording.mcap_bag``). ``eha_node``
+writes one per run (``eha_ros.recording.run_recorder``), ``eha_sim --mcap`` writes the
+same format offline, and ``eha_replay`` re-runs it (``eha_ros.recording.replay``). The
+format, version :data:`FORMAT_VERSION`, is described in ``docs/run_file.md``; in short:
 
-Topics (log time = receive time for inputs, publish time for outputs, both ROS time
-[ns], i.e. sim time under ``use_sim_time``):
+- one topic per input (``command``, ``load_torque``: every message as received), per
+  output topic of the outputs table (``eha_ros.outputs``), ``/diagnostics``,
+  ``/parameter_events`` (one message per applied parameter change) and the step table
+  ``NODE/record/steps``;
+- the run's identity once, as JSON under the key ``run`` of the metadata record
+  ``eha_ros`` (:class:`RunInfo`: node, version, model, preset, rate, dt, sub-steps, sim
+  time, start time, topics, the output topics and the parameters at start);
+- the step table (``std_msgs/msg/UInt64MultiArray``, rows ``source,sequence,step``)
+  says at which step each input and parameter change took effect and, for every output
+  topic separately, which step each of its messages belongs to.
 
-===============================  ====================================  ===================
-topic                            type                                  content
-===============================  ====================================  ===================
-NS/command, NS/load_torque       std_msgs/msg/Float64                  every input exactly
-                                                                       as received (raw
-                                                                       CDR), accepted or
-                                                                       rejected
-NS/joint_states                  sensor_msgs/msg/JointState            every published
-NS/friction/torque,              std_msgs/msg/Float64                  output, as
-NS/servo/current,                                                      published
-NS/valve/spool_position,
-NS/valve/pressure
-NS/friction/stuck,               std_msgs/msg/Bool
-NS/friction/aiding
-/diagnostics                     diagnostic_msgs/msg/DiagnosticArray   as published (1 Hz)
-/parameter_events                rcl_interfaces/msg/ParameterEvent     message 1: every
-                                                                       parameter at start
-                                                                       (``new_parameters``);
-                                                                       then one per applied
-                                                                       change
-                                                                       (``changed_parameters``)
-NODE/record/steps                std_msgs/msg/UInt64MultiArray         the step table below
-===============================  ====================================  ===================
-
-Metadata records: ``eha_ros`` (``format`` = 1, ``source`` = eha_node | eha_sim,
-``version`` of the package, ``node``, ``model``, ``preset``, ``rate_hz``, ``dt_s`` (the
-model step, exact ``repr``), ``substeps``, ``sim_time``, ``topics``: JSON ``{role:
-topic}`` of the names actually used, so remapped topics are found) and ``rosbag2``
-(``serialized_metadata``: the bag information YAML rosbag2 writes, with ``ros_distro``
-and the ``eha_ros`` record as ``custom_data``).
-
-Step table (``NODE/record/steps``): it says at which model step each input and each
-parameter change took effect and which step each output belongs to. Steps are counted
-from 1; step ``n`` takes the model from ``n - 1`` to ``n`` steps (model time ``n*dt``).
-Each message is a table of rows of three ``uint64``: ``layout.dim[0]`` is labelled
-``row`` (size = number of rows), ``layout.dim[1]`` is labelled with the column names
-``source,sequence,step`` (size 3), ``data_offset`` 0, ``data`` the rows one after the
-other. ``sequence`` is the 1-based index of a message on its topic in the file.
-
-======  ====================  ========================================================
-source  meaning               sequence, step
-======  ====================  ========================================================
-0       command received      that ``NS/command`` message; ``step`` = steps done when
-                              it was received: it is first used by step ``step + 1``
-                              (if it is finite; a rejected input changes nothing)
-1       load received         the same for ``NS/load_torque``
-2       parameters applied    that ``/parameter_events`` message; ``step`` = steps done
-                              when applied: step ``step + 1`` is the first to use it
-                              (sequence 1, step 0: the start parameters)
-3       output run            that ``NS/joint_states`` message carries step ``step``,
-                              the following ones consecutive steps until the next
-                              row 3; the k-th message of every other ``NS/...`` output
-                              topic belongs to the step of the k-th ``joint_states``
-4       mark                  sequence 0; every step up to ``step`` is fully described
-                              by the rows so far (a killed recorder's file is replayed
-                              up to its last mark)
-5       end                   as 4, written once when the recorder closed cleanly
-======  ====================  ========================================================
-
-A table is written every ``TABLE_PERIOD_S`` (0.1 s) of wall time or of log time,
-whichever comes first, and at close; each ends with a mark (the last with the end row).
-It is compact: one message per 0.1 s, one row per input and parameter change, and for
-the outputs one row only where the run of consecutive steps breaks (the first output,
-``publish_divider`` > 1, a failed step); catch-up steps (several steps run in one tick,
-their outputs sharing one log time) cost nothing. Standard types only, so Foxglove and
-``ros2 bag`` show it as it is (plot ``/eha/record/steps.data[2]``...).
-
-How ``eha_replay`` uses it: it runs steps 1 to the last mark; before step ``n`` it applies,
-in file order, every parameter change and every accepted input whose row says
-``step = n - 1`` (the last command and the last load win, as in the node), then steps the
-model and compares the step's recorded outputs, if any, with the model state.
-
-:func:`read_run` loads a run file into a :class:`Run` (numpy arrays) for replay.
+:func:`read_run` loads a run file into a :class:`Run` (numpy arrays) for replay; it
+also reads files of format 1 (before the outputs table and the JSON identity). Other
+formats are refused with a :class:`RunFileError` that says so.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 import json
 import math
 import struct
+from typing import Dict, List, Optional, Tuple
 
 from mcap.exceptions import EndOfFile, McapError
 from mcap.records import Channel, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader
 import numpy as np
 
-from .cdr import CdrDecodeError, decode_bool, decode_float64
+from .cdr import CdrDecodeError, decode_float64
+from ..outputs import Output, OUTPUT_TOPICS, OutputTopic
 
 __all__ = [
-    'BOOL_OUTPUTS', 'DIAGNOSTICS_TOPIC', 'FLOAT_OUTPUTS', 'FORMAT_VERSION', 'InputStream',
-    'METADATA_NAME', 'PARAMETER_EVENTS_TOPIC', 'QUANTITIES', 'Run', 'RunFileError',
-    'SOURCE_COMMAND',
-    'SOURCE_END', 'SOURCE_LOAD', 'SOURCE_MARK', 'SOURCE_OUTPUTS', 'SOURCE_PARAMETERS',
-    'STEP_COLUMNS', 'TABLE_PERIOD_S', 'decode_joint_state', 'decode_parameter_event',
-    'decode_step_table', 'encode_step_table', 'read_run', 'run_topics', 'steps_topic',
+    'DIAGNOSTICS_TOPIC', 'FORMAT_VERSION', 'IDENTITY_PARAMETERS', 'InputStream',
+    'METADATA_NAME', 'OUTPUT_SOURCE_BASE', 'PARAMETER_EVENTS_TOPIC', 'Run', 'RunFileError',
+    'RunInfo', 'SOURCE_COMMAND', 'SOURCE_END', 'SOURCE_LOAD', 'SOURCE_MARK',
+    'SOURCE_PARAMETERS', 'STEP_COLUMNS', 'TABLE_PERIOD_S', 'decode_joint_state',
+    'decode_parameter_event', 'decode_step_table', 'encode_step_table', 'read_info', 'read_run',
+    'run_topics', 'steps_topic',
 ]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 METADATA_NAME = 'eha_ros'
+RUN_KEY = 'run'  # the key of the identity JSON in the metadata record
 PARAMETER_EVENTS_TOPIC = '/parameter_events'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 TABLE_PERIOD_S = 0.1
 STEP_COLUMNS = 'source,sequence,step'
-SOURCE_COMMAND, SOURCE_LOAD, SOURCE_PARAMETERS, SOURCE_OUTPUTS, SOURCE_MARK, SOURCE_END = (
-    range(6))
-
-# Relative output topics and the ActuatorState field each carries.
-FLOAT_OUTPUTS = (('friction/torque', 'friction_torque'), ('servo/current', 'current'),
-                 ('valve/spool_position', 'spool_position'), ('valve/pressure', 'pressure'))
-BOOL_OUTPUTS = (('friction/stuck', 'stuck'), ('friction/aiding', 'aiding'))
-# The quantities a run records per output step, in report order.
-QUANTITIES = ('angle', 'velocity', 'motor_torque', 'friction_torque', 'stuck', 'aiding',
-              'current', 'spool_position', 'pressure')
+SOURCE_COMMAND, SOURCE_LOAD, SOURCE_PARAMETERS = 0, 1, 2
+SOURCE_MARK, SOURCE_END = 4, 5  # 3 was format 1's "output run" (aligned by position)
+# Output topic i of ``RunInfo.output_topics`` has its rows under source 16 + i.
+OUTPUT_SOURCE_BASE = 16
+# Node parameters the identity states as its own fields, so ``parameters`` omits them.
+IDENTITY_PARAMETERS = {'model': 'model', 'preset': 'preset', 'rate': 'rate_hz',
+                       'use_sim_time': 'sim_time'}
 
 _FLOAT64 = 'std_msgs/msg/Float64'
-_BOOL = 'std_msgs/msg/Bool'
 
 
 class RunFileError(ValueError):
@@ -135,31 +70,29 @@ def _resolve(namespace, relative):
     return namespace.rstrip('/') + '/' + relative
 
 
-def steps_topic(node):
+def steps_topic(node: str) -> str:
     """Return the step table's topic for the node ``node`` (fully qualified name)."""
     return node.rstrip('/') + '/record/steps'
 
 
-def run_topics(node, names=None):
+def run_topics(node: str, names: Optional[Dict[str, str]] = None,
+               output_topics=OUTPUT_TOPICS) -> Dict[str, Tuple[str, str]]:
     """
     Return ``{role: (topic, type)}`` of every topic of a run of node ``node``.
 
-    Roles: ``command``, ``load_torque``, ``joint_states``, the ActuatorState field of each
-    output of ``FLOAT_OUTPUTS`` and ``BOOL_OUTPUTS`` (``friction_torque`` ...),
-    ``diagnostics``, ``parameter_events`` and ``steps``. Topic names are the node's
-    default names resolved in its namespace, unless ``names`` (``{role: topic}``, the
-    node's actual, possibly remapped, names) says otherwise.
+    Roles: ``command``, ``load_torque``, the role of each output topic (``joint_states``,
+    ``friction_torque`` ...: ``eha_ros.outputs``), ``diagnostics``, ``parameter_events``
+    and ``steps``. Topic names are the node's default names resolved in its namespace,
+    unless ``names`` (``{role: topic}``, the node's actual, possibly remapped, names)
+    says otherwise.
     """
     namespace = node.rsplit('/', 1)[0] or '/'
     topics = {
         'command': (_resolve(namespace, 'command'), _FLOAT64),
         'load_torque': (_resolve(namespace, 'load_torque'), _FLOAT64),
-        'joint_states': (_resolve(namespace, 'joint_states'), 'sensor_msgs/msg/JointState'),
     }
-    for relative, quantity in FLOAT_OUTPUTS:
-        topics[quantity] = (_resolve(namespace, relative), _FLOAT64)
-    for relative, quantity in BOOL_OUTPUTS:
-        topics[quantity] = (_resolve(namespace, relative), _BOOL)
+    for topic in output_topics:
+        topics[topic.role] = (_resolve(namespace, topic.topic), topic.msg_type)
     topics['diagnostics'] = (DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray')
     topics['parameter_events'] = (PARAMETER_EVENTS_TOPIC, 'rcl_interfaces/msg/ParameterEvent')
     topics['steps'] = (steps_topic(node), 'std_msgs/msg/UInt64MultiArray')
@@ -167,6 +100,85 @@ def run_topics(node, names=None):
         if role in topics:
             topics[role] = (topic, topics[role][1])
     return topics
+
+
+def _describe_topics(output_topics):
+    return [{'role': t.role, 'type': t.msg_type,
+             'outputs': [{'name': o.name, 'unit': o.unit, 'attribute': o.attribute,
+                          'field': o.field} for o in t.outputs]} for t in output_topics]
+
+
+@dataclass
+class RunInfo:
+    """What identifies a run, stored once as JSON in the file's ``eha_ros`` metadata.
+
+    ``node`` (fully qualified name), ``version`` (of eha_ros), ``model``, ``preset``,
+    ``rate_hz`` (model steps per second), ``dt_s`` (the model step the model used, as
+    the float it was), ``substeps`` (second-order sub-steps per step), ``sim_time``
+    (the node followed ``/clock``), ``start_time_ns`` (ROS time when recording began; 0
+    under sim time before the first ``/clock``), ``topics`` (``{role: topic}`` of every
+    topic actually used, so remapped names are found), ``output_topics`` (the output
+    topics in step-table order: role, type and the quantities each carries, from
+    ``eha_ros.outputs``), ``parameters`` (every parameter at start except those stated
+    above: ``IDENTITY_PARAMETERS``), ``source`` (``eha_node`` or ``eha_sim``) and
+    ``format`` (:data:`FORMAT_VERSION`).
+    """
+
+    node: str
+    version: str
+    model: str
+    preset: str
+    rate_hz: float
+    dt_s: float
+    substeps: int
+    sim_time: bool
+    parameters: Dict[str, object]
+    start_time_ns: int = 0
+    topics: Dict[str, str] = field(default_factory=dict)
+    output_topics: List[dict] = field(default_factory=lambda: _describe_topics(OUTPUT_TOPICS))
+    source: str = 'eha_node'
+    format: int = FORMAT_VERSION  # noqa: A003  (the JSON key)
+
+    def to_json(self) -> str:
+        """Return the identity as the JSON text the file stores."""
+        return json.dumps(asdict(self), sort_keys=True, allow_nan=False)
+
+    @classmethod
+    def from_json(cls, text: str) -> 'RunInfo':
+        """Read the identity back, checking every field's type.
+
+        :raises ValueError: if the text is not JSON or a field is missing or mistyped.
+        """
+        data = json.loads(text)
+        if not isinstance(data, dict):
+            raise ValueError('the identity is not a JSON object')
+        types = {'node': str, 'version': str, 'model': str, 'preset': str,
+                 'rate_hz': (int, float), 'dt_s': (int, float), 'substeps': int,
+                 'sim_time': bool, 'parameters': dict, 'start_time_ns': int,
+                 'topics': dict, 'output_topics': list, 'source': str, 'format': int}
+        for key, kind in types.items():
+            if not isinstance(data.get(key), kind) or (
+                    kind is int and isinstance(data.get(key), bool)):
+                raise ValueError(f'identity field {key!r}: missing or not a '
+                                 f'{getattr(kind, "__name__", "number")}')
+        known = {key: data[key] for key in types}
+        known['rate_hz'], known['dt_s'] = float(known['rate_hz']), float(known['dt_s'])
+        return cls(**known)
+
+    def all_parameters(self) -> Dict[str, object]:
+        """Return every parameter at start, the identity's own fields included."""
+        return {**{name: getattr(self, key) for name, key in IDENTITY_PARAMETERS.items()},
+                **self.parameters}
+
+    def output_topic_table(self) -> Tuple[OutputTopic, ...]:
+        """Return the file's output topics as ``eha_ros.outputs.OutputTopic`` rows."""
+        rows = []
+        for entry in self.output_topics:
+            topic = self.topics.get(entry['role'], '')
+            outputs = tuple(Output(o['name'], o['unit'], o['attribute'], topic, entry['type'],
+                                   o['field']) for o in entry['outputs'])
+            rows.append(OutputTopic(entry['role'], topic, entry['type'], outputs))
+        return tuple(rows)
 
 
 # -- CDR of the step table, JointState and ParameterEvent ---------------------------------
@@ -322,7 +334,7 @@ class InputStream:
     steps_done: list = field(default_factory=list)
     data: list = field(default_factory=list)
 
-    def values(self):
+    def values(self) -> list:
         """Return (value or None when rejected) per message, decoded as the node does."""
         decoded = []
         for data in self.data:
@@ -338,20 +350,22 @@ class InputStream:
 class Run:
     """A run file loaded for replay.
 
-    ``info``: the ``eha_ros`` metadata (values parsed: numbers, bools); ``parameters``:
-    every parameter at start; ``parameter_changes``: ``(steps_done, time_ns, {name:
+    ``info``: the :class:`RunInfo`; ``parameters``: every parameter at start
+    (``RunInfo.all_parameters``); ``parameter_changes``: ``(steps_done, time_ns, {name:
     value})`` in order, each first used by step ``steps_done + 1``; ``inputs``:
     ``{'command': InputStream, 'load_torque': InputStream}`` (only the messages whose
-    step is known); ``output_steps``: the step of each output (int64 array);
-    ``outputs``: ``{quantity: array}`` for ``QUANTITIES`` (one element per output
-    step), plus ``output_time_ns`` (log time) and ``stamp_ns`` (JointState stamp);
-    ``steps``: the last step the file describes completely; ``complete``: the file had
-    its index (False: read by scanning a cut file); ``closed``: the recorder closed it
-    cleanly (its end row is present); ``topics``: ``{role: topic}`` (``run_topics``).
+    step is known); ``output_steps``: the steps every output topic has a message of
+    (int64 array, increasing); ``outputs``: ``{quantity: array}`` for the quantities of
+    the file's output topics (one element per output step), plus ``output_time_ns``
+    (log time of the first output topic's message) and ``stamp_ns`` (the JointState
+    stamp); ``steps``: the last step the file describes completely; ``complete``: the
+    file had its index (False: read by scanning a cut file); ``closed``: the recorder
+    closed it cleanly (its end row is present); ``topics``: ``{role: topic}``
+    (``run_topics``).
     """
 
     path: str
-    info: dict
+    info: RunInfo
     parameters: dict
     parameter_changes: list
     inputs: dict
@@ -361,10 +375,6 @@ class Run:
     complete: bool
     closed: bool
     topics: dict
-
-
-_INFO_TYPES = {'format': int, 'rate_hz': float, 'dt_s': float, 'substeps': int,
-               'sim_time': lambda text: text == 'True', 'topics': json.loads}
 
 
 def _read_file(path):
@@ -402,45 +412,122 @@ def _read_file(path):
     return metadata, messages, complete
 
 
-def read_run(path):
+def read_info(path, metadata) -> RunInfo:
+    """Return the :class:`RunInfo` of a file's metadata records (format 2).
+
+    :raises RunFileError: if there is none, its format is not one this version reads, or
+        it does not parse.
+    """
+    record = metadata.get(METADATA_NAME)
+    if record is None:
+        raise RunFileError('%s is not an eha_ros run file (no %r metadata record)'
+                           % (path, METADATA_NAME))
+    if RUN_KEY not in record:
+        raise RunFileError('%s: run file format %s is not supported: this eha_ros reads '
+                           'formats %s' % (path, record.get('format', 'unknown'), _READS))
+    try:
+        info = RunInfo.from_json(record[RUN_KEY])
+    except ValueError as error:
+        raise RunFileError('%s: the run identity does not parse: %s' % (path, error)) from None
+    if info.format != FORMAT_VERSION:
+        raise RunFileError('%s: run file format %d is not supported: this eha_ros reads '
+                           'formats %s' % (path, info.format, _READS))
+    return info
+
+
+_READS = '1 and %d' % FORMAT_VERSION
+# Format 1 (eha_ros before the outputs table): the identity as text fields, the start
+# parameters as /parameter_events message 1, one "output run" row (source 3) for
+# joint_states that every other output topic followed by message position.
+_FORMAT_1_OUTPUT_RUN = 3
+
+
+def _format_1(path, record, messages):
+    """Return ``(info, rows)`` of a format-1 file, its rows in format 2's terms."""
+    try:
+        names = json.loads(record['topics'])
+        info = RunInfo(
+            node=record['node'], version=record.get('version', ''), model=record['model'],
+            preset=record['preset'], rate_hz=float(record['rate_hz']),
+            dt_s=float(record['dt_s']), substeps=int(record['substeps']),
+            sim_time=record['sim_time'] == 'True', parameters={}, topics=names,
+            output_topics=_describe_topics(
+                [topic for topic in OUTPUT_TOPICS if topic.role in names]),
+            source=record.get('source', ''), format=1)
+    except (KeyError, ValueError, TypeError) as error:
+        raise RunFileError('%s: the format 1 run identity does not parse: %s'
+                           % (path, error)) from None
+    topics = {role: topic for role, (topic, _) in run_topics(info.node, names).items()}
+    events = messages.get(topics['parameter_events'], [])
+    if not events:
+        raise RunFileError('%s holds no start parameters' % path)
+    start = decode_parameter_event(events[0][1])[2]
+    info.parameters = {name: value for name, value in start.items()
+                       if name not in IDENTITY_PARAMETERS}
+    rows = []
+    for source, sequence, step in (row for _, data in messages.get(topics['steps'], ())
+                                   for row in decode_step_table(data)):
+        if source == _FORMAT_1_OUTPUT_RUN:
+            rows.extend((OUTPUT_SOURCE_BASE + i, sequence, step)
+                        for i in range(len(info.output_topics)))
+        elif not (source == SOURCE_PARAMETERS and sequence == 1):  # the start event
+            rows.append((source, sequence, step))
+    return info, rows
+
+
+def read_run(path) -> Run:
     """
     Load the run file ``path`` into a :class:`Run`.
 
     A file cut short (no index: a copy interrupted, a disk full) is read as far as its
     records are whole; a file whose recorder was killed holds its last committed chunk.
-    Either way the run is the steps up to the last mark of the step table.
+    Either way the run is the steps up to the last mark of the step table. Files of
+    format 1 are read too (their outputs aligned with ``joint_states`` by message
+    position, as that format defined them).
 
     :raises RunFileError: if the file cannot be read, is not MCAP, or is not a run file.
     """
     metadata, messages, complete = _read_file(path)
-    info_text = metadata.get(METADATA_NAME)
-    if info_text is None:
-        raise RunFileError('%s is not an eha_ros run file (no %r metadata record)'
-                           % (path, METADATA_NAME))
-    info = {key: _INFO_TYPES.get(key, str)(value) for key, value in info_text.items()}
-    if info.get('format') != FORMAT_VERSION:
-        raise RunFileError('%s: run file format %r, this eha_ros reads %d'
-                           % (path, info.get('format'), FORMAT_VERSION))
-    topics = {role: topic for role, (topic, _) in run_topics(
-        info['node'], info.get('topics')).items()}
+    record = metadata.get(METADATA_NAME, {})
     try:
-        return _load(path, info, topics, messages, complete)
-    except CdrDecodeError as error:
+        if RUN_KEY not in record and record.get('format') == '1':
+            info, rows = _format_1(path, record, messages)
+        else:
+            info, rows = read_info(path, metadata), None
+        topics = {role: topic
+                  for role, (topic, _) in run_topics(info.node, info.topics).items()}
+        if rows is None:
+            rows = [row for _, data in messages.get(topics['steps'], ())
+                    for row in decode_step_table(data)]
+        return _load(path, info, topics, messages, complete, rows)
+    except (CdrDecodeError, KeyError, ValueError) as error:
+        if isinstance(error, RunFileError):
+            raise
         raise RunFileError('%s: a message does not decode: %s' % (path, error)) from None
 
 
-def _load(path, info, topics, messages, complete):
-    rows = [row for _, data in messages.get(topics['steps'], ())
-            for row in decode_step_table(data)]
+def _message_steps(starts, count):
+    """Return the step of each of ``count`` messages from ``[(sequence, step)]`` run starts."""
+    steps = np.full(count, -1, dtype=np.int64)
+    for (sequence, step), following in zip(starts, starts[1:] + [(None, None)]):
+        end = count if following[0] is None else min(count, following[0] - 1)
+        if sequence <= end:
+            steps[sequence - 1:end] = np.arange(step, step + end - sequence + 1)
+    return steps
+
+
+def _load(path, info, topics, messages, complete, rows):
+    from .output_messages import decode_output  # it imports this module's decoders
     closed = any(row[0] == SOURCE_END for row in rows)
     marks = [row[2] for row in rows if row[0] in (SOURCE_MARK, SOURCE_END)]
     steps = marks[-1] if marks else 0
 
+    output_topics = info.output_topic_table()
     events = messages.get(topics['parameter_events'], [])
-    parameters, changes = None, []
+    changes = []
     inputs = {'command': InputStream(), 'load_torque': InputStream()}
     sources = {SOURCE_COMMAND: 'command', SOURCE_LOAD: 'load_torque'}
-    run_starts = []
+    run_starts = {index: [] for index in range(len(output_topics))}
     for source, sequence, step in rows:
         if source in sources:
             role = sources[source]
@@ -453,47 +540,43 @@ def _load(path, info, topics, messages, complete):
             stream.data.append(received[sequence - 1][1])
         elif source == SOURCE_PARAMETERS and sequence <= len(events) and step < steps:
             time_ns, data = events[sequence - 1]
-            _, _, new, changed, _ = decode_parameter_event(data)
-            if sequence == 1:
-                parameters = new
-            else:
-                changes.append((step, time_ns, changed))
-        elif source == SOURCE_OUTPUTS:
-            run_starts.append((sequence, step))
-    if parameters is None and events:
-        parameters = decode_parameter_event(events[0][1])[2]
-    if parameters is None:
-        raise RunFileError('%s holds no start parameters' % path)
+            changes.append((step, time_ns, decode_parameter_event(data)[3]))
+        elif source - OUTPUT_SOURCE_BASE in run_starts:
+            run_starts[source - OUTPUT_SOURCE_BASE].append((sequence, step))
 
-    joint_states = messages.get(topics['joint_states'], [])
-    output_steps = np.zeros(len(joint_states), dtype=np.int64)
-    for (sequence, step), following in zip(run_starts, run_starts[1:] + [(None, None)]):
-        end = len(joint_states) if following[0] is None else following[0] - 1
-        output_steps[sequence - 1:end] = np.arange(step, step + max(0, end - sequence + 1))
-    channels = [joint_states] + [messages.get(topics[quantity], [])
-                                 for _, quantity in FLOAT_OUTPUTS + BOOL_OUTPUTS]
-    count = min(len(c) for c in channels)
-    if run_starts:
-        count = min(count, int(np.searchsorted(output_steps[:count], steps, side='right')))
-    else:
-        count = 0
-    output_steps = output_steps[:count]
-    decoded = [decode_joint_state(data) for _, data in joint_states[:count]]
-    outputs = {
-        'output_time_ns': np.array([t for t, _ in joint_states[:count]], dtype=np.int64),
-        'stamp_ns': np.array([d[0] for d in decoded], dtype=np.int64),
-        'angle': np.array([d[1] for d in decoded], dtype=float),
-        'velocity': np.array([d[2] for d in decoded], dtype=float),
-        'motor_torque': np.array([d[3] for d in decoded], dtype=float),
-    }
-    for _, quantity in FLOAT_OUTPUTS:
-        outputs[quantity] = np.array(
-            [decode_float64(data) for _, data in messages[topics[quantity]][:count]],
-            dtype=float)
-    for _, quantity in BOOL_OUTPUTS:
-        outputs[quantity] = np.array(
-            [decode_bool(data) for _, data in messages[topics[quantity]][:count]],
-            dtype=bool)
-    return Run(path=path, info=info, parameters=parameters, parameter_changes=changes,
-               inputs=inputs, output_steps=output_steps, outputs=outputs, steps=steps,
-               complete=complete, closed=closed, topics=topics)
+    # Each output topic's messages belong to the steps its own rows say; the run's output
+    # steps are those every topic has, up to the last mark.
+    per_topic = []
+    common = None
+    for index, topic in enumerate(output_topics):
+        received = messages.get(topics[topic.role], [])
+        message_steps = _message_steps(run_starts[index], len(received))
+        valid = (message_steps > 0) & (message_steps <= steps)
+        per_topic.append((topic, received, message_steps))
+        present = set(message_steps[valid].tolist())
+        common = present if common is None else common & present
+    output_steps = np.array(sorted(common or ()), dtype=np.int64)
+    outputs = {}
+    for number, (topic, received, message_steps) in enumerate(per_topic):
+        index = _positions(message_steps, output_steps)
+        decoded = [decode_output(topic, received[i][1]) for i in index]
+        if number == 0:
+            outputs['output_time_ns'] = np.array([received[i][0] for i in index],
+                                                 dtype=np.int64)
+        for row in topic.outputs:
+            outputs[row.name] = np.array([d[row.name] for d in decoded],
+                                         dtype=bool if row.is_bool else float)
+        if 'stamp_ns' not in outputs and decoded and 'stamp_ns' in decoded[0]:
+            outputs['stamp_ns'] = np.array([d['stamp_ns'] for d in decoded], dtype=np.int64)
+    outputs.setdefault('stamp_ns', np.zeros(0, dtype=np.int64))
+    return Run(path=path, info=info, parameters=info.all_parameters(),
+               parameter_changes=changes, inputs=inputs, output_steps=output_steps,
+               outputs=outputs, steps=steps, complete=complete, closed=closed, topics=topics)
+
+
+def _positions(message_steps, wanted):
+    """Return the index of the message of each step of ``wanted`` (first one of a step)."""
+    first = {}
+    for position, step in enumerate(message_steps.tolist()):
+        first.setdefault(step, position)
+    return [first[step] for step in wanted.tolist()]

@@ -1,13 +1,18 @@
 """The run recorder: the ``eha`` node's recorder hook, writing one run file (MCAP).
 
 :class:`RunRecorder` implements the hook described in ``eha_ros.ros.node`` (``on_start``,
-``on_input``, ``on_output``, ``on_parameters``, ``close``, ``diagnostic_status``) and
-writes the run-file format of ``eha_ros.recording.run_file`` with
-``eha_ros.recording.mcap_bag.BagWriter``.
+``on_input``, ``on_step``, ``on_diagnostics``, ``on_parameters``, ``close``,
+``diagnostic_status``) and writes the run-file format of ``eha_ros.recording.run_file``
+(``docs/run_file.md``) with ``eha_ros.recording.mcap_bag.BagWriter``. It never looks at a
+topic name: the node hands every message with its role (``command``, an output topic's
+role from ``eha_ros.outputs``...) and its step.
 
 Cost and threading. The hook runs in the node's executor thread at 1 kHz, so a call only
 appends ``(channel, bytes, log time)`` to a queue (and a step-table row where one is
-due); a writer thread drains the queue every ``WRITER_PERIOD_S`` into the bag. Writing
+due); a writer thread drains the queue every ``WRITER_PERIOD_S`` into the bag. Only the
+thread that writes the bag ever closes it: when the queue overflows (``max_queued``),
+the executor thread stops queueing and flags it, and the writer thread closes the file at
+its next batch; every counter is written by one thread only. Writing
 inline would be cheaper in total CPU but puts the bag's chunk commit (compression and
 write, about 4 ms every 0.5 s, measured) inside a model tick; the thread moves it out
 (``bench/recording_cost.py``). ``eha_sim --mcap`` records offline with
@@ -26,18 +31,22 @@ reports OK with the file, messages written and bytes.
 """
 
 from collections import deque
+import dataclasses
 import json
 import os
 import threading
 import time
+from typing import Dict, Mapping
 
-from .cdr import encode_bool, encode_float64, encode_joint_state, encode_parameter_event
+from .cdr import encode_float64, encode_parameter_event
 from .mcap_bag import BagWriter, finish_truncated_bag
+from .output_messages import StepEncoder
 from .run_file import (
-    BOOL_OUTPUTS, encode_step_table, FLOAT_OUTPUTS, FORMAT_VERSION, METADATA_NAME, run_topics,
-    SOURCE_COMMAND, SOURCE_END, SOURCE_LOAD, SOURCE_MARK, SOURCE_OUTPUTS, SOURCE_PARAMETERS,
+    encode_step_table, METADATA_NAME, OUTPUT_SOURCE_BASE, RUN_KEY, run_topics, RunInfo,
+    SOURCE_COMMAND, SOURCE_END, SOURCE_LOAD, SOURCE_MARK, SOURCE_PARAMETERS,
     TABLE_PERIOD_S)
 from .. import __version__
+from ..outputs import OUTPUT_TOPICS
 from ..ros.diagnostics import ERROR, OK
 
 __all__ = ['MAX_QUEUED', 'RunRecorder', 'WRITER_PERIOD_S', 'record_simulation', 'run_file_path',
@@ -49,23 +58,22 @@ MAX_QUEUED = 200_000
 _WRITE_BATCH = 256
 _NS = 10 ** 9
 _TABLE_PERIOD_NS = int(TABLE_PERIOD_S * _NS)
-_INFO_KEYS = ('node', 'model', 'preset', 'rate_hz', 'dt_s', 'substeps', 'sim_time')
+_BAG_INFO_KEYS = ('format', 'source', 'version', 'node', 'model', 'preset', 'rate_hz',
+                  'dt_s', 'substeps', 'sim_time')
+_INPUT_SOURCES = {'command': SOURCE_COMMAND, 'load_torque': SOURCE_LOAD}
 
 
-def run_metadata(info, source):
+def run_metadata(info: RunInfo) -> Dict[str, Dict[str, str]]:
     """
     Return the run file's metadata records ``{name: {key: text}}`` for ``info``.
 
-    ``eha_ros``: the run's identity (see ``eha_ros.recording.run_file``); ``rosbag2``: the
-    ``serialized_metadata`` rosbag2 writes, with the identity as ``custom_data``.
+    ``eha_ros``: ``format`` and ``run``, the identity as JSON (``RunInfo.to_json``);
+    ``rosbag2``: the ``serialized_metadata`` rosbag2 writes, with a few identity fields as
+    ``custom_data`` for ``ros2 bag info`` (a view for rosbag2 tools; eha_ros reads
+    ``run``).
     """
-    identity = {'format': str(FORMAT_VERSION), 'source': source, 'version': __version__}
-    identity.update((key, repr(info[key]) if isinstance(info[key], float) else str(info[key]))
-                    for key in _INFO_KEYS)
-    identity['topics'] = json.dumps({role: topic for role, (topic, _) in run_topics(
-        info['node'], info.get('topics')).items()})
-    custom = ''.join('\n    %s: %s' % (key, json.dumps(value))
-                     for key, value in identity.items())
+    custom = ''.join('\n    %s: %s' % (key, json.dumps(str(getattr(info, key))))
+                     for key in _BAG_INFO_KEYS)
     bag_info = ('rosbag2_bagfile_information:\n'
                 '  version: 9\n'
                 '  storage_identifier: mcap\n'
@@ -73,7 +81,8 @@ def run_metadata(info, source):
                 '  files: []\n'
                 '  custom_data:' + custom + '\n'
                 '  ros_distro: jazzy\n')
-    return {METADATA_NAME: identity, 'rosbag2': {'serialized_metadata': bag_info}}
+    return {METADATA_NAME: {'format': str(info.format), RUN_KEY: info.to_json()},
+            'rosbag2': {'serialized_metadata': bag_info}}
 
 
 class RunRecorder:
@@ -82,114 +91,131 @@ class RunRecorder:
 
     :param path: the ``.mcap`` file; created at ``on_start``.
     :param threaded: write from a writer thread (the node) or inline (offline runs).
-    :param source: ``eha_node`` or ``eha_sim``, stored in the ``eha_ros`` metadata.
+    :param source: ``eha_node`` or ``eha_sim``, stored in the identity.
     :param chunk_seconds: the bag's chunk length (the SIGKILL loss bound).
+    :param max_queued: messages the writer thread may fall behind by before the
+        recording stops (``MAX_QUEUED``).
     """
 
-    def __init__(self, path, *, threaded=True, source='eha_node', chunk_seconds=0.5):
+    def __init__(self, path, *, threaded: bool = True, source: str = 'eha_node',
+                 chunk_seconds: float = 0.5, max_queued: int = MAX_QUEUED) -> None:
         """Prepare; nothing is opened before ``on_start``."""
         self.path = os.fspath(path)
         self.error = None  # text of the failure that stopped the recording
-        self.written = 0  # messages handed to the bag
-        self.dropped = 0  # messages not recorded because of a failure
+        self.written = 0  # messages handed to the bag (writer side only)
         self._threaded = threaded
         self._source = source
         self._chunk_seconds = chunk_seconds
+        self._max_queued = max_queued
         self._bag = None
         self._node = ''
         self._queue = deque()
         self._thread = None
         self._stop = threading.Event()
+        self._overflow = None  # set by the caller's thread; the writer acts on it
+        # Each counter has one writing thread: the caller's (the node's executor) or the
+        # writer's; ``dropped`` adds them.
+        self._dropped_by_caller = 0
+        self._dropped_by_writer = 0
         self._rows = []
         self._counts = {}
-        self._last_output_step = None
+        self._channels = {}  # role -> channel
+        self._output_sources = {}  # output role -> step-table source
+        self._last_output_step = {}  # output role -> its last step
         self._last_step = 0
         self._last_time_ns = 0
         self._next_table_ns = 0  # steady clock [ns]
-        self._next_table_log_ns = 0  # log time [ns]: set at the start event
-        self._start_event = None
-        self._events_topic = None  # set at on_start, when the file could be created
+        self._next_table_log_ns = None  # log time [ns]: set at the first message
+        self._started = False
         self._closed = False
+        self.notes = []  # problems met after the failure (closing or repairing the file)
+
+    @property
+    def dropped(self) -> int:
+        """Messages not recorded because of a failure."""
+        return self._dropped_by_caller + self._dropped_by_writer
 
     # -- the hook -----------------------------------------------------------------------
 
-    def on_start(self, info):
-        """Create the file, its topics and metadata; record the start parameters."""
-        self._node = info['node']
-        topics = run_topics(self._node, info.get('topics'))
-        self._roles = {}
+    def on_start(self, info: RunInfo) -> None:
+        """Create the file, its topics and the identity metadata."""
+        self._node = info.node
+        topics = run_topics(self._node, info.topics)
+        info = dataclasses.replace(info, source=self._source,
+                                   topics={role: topic for role, (topic, _) in topics.items()})
         try:
             self._bag = BagWriter(self.path, chunk_seconds=self._chunk_seconds,
-                                  metadata=run_metadata(info, self._source))
+                                  metadata=run_metadata(info))
             for role, (topic, msg_type) in topics.items():
                 channel = self._bag.add_topic(topic, msg_type)
-                self._roles[topic] = (role, channel)
+                self._channels[role] = channel
                 self._counts[channel] = 0
         except (OSError, LookupError, ValueError) as error:
             self._fail(error)
             return
-        self._steps_channel = self._roles[topics['steps'][0]][1]
-        self._events_topic = topics['parameter_events'][0]
-        self._events_channel = self._roles[self._events_topic][1]
-        self._joint_states_channel = self._roles[topics['joint_states'][0]][1]
-        self._input_sources = {topics['command'][0]: SOURCE_COMMAND,
-                               topics['load_torque'][0]: SOURCE_LOAD}
-        self._start_event = sorted(info['parameters'].items())
-        if info.get('time_ns'):
-            self._record_start(info['time_ns'])
+        for index, entry in enumerate(info.output_topics):
+            self._output_sources[entry['role']] = OUTPUT_SOURCE_BASE + index
+        self._started = True
         self._next_table_ns = time.monotonic_ns() + _TABLE_PERIOD_NS
         if self._threaded:
             self._thread = threading.Thread(target=self._write_loop, name='eha_recorder',
                                             daemon=True)
             self._thread.start()
 
-    def on_input(self, topic, data, receive_time_ns, step):
-        """Record an input as received; its row says which step first uses it."""
-        channel = self._recording_channel(topic, receive_time_ns)
-        if channel is None:
+    def on_input(self, role: str, data: bytes, receive_time_ns: int, step: int) -> None:
+        """Record an input (``command`` or ``load_torque``) as received; step = steps done."""
+        if not self._recording(1):
             return
-        sequence = self._emit(channel, data, receive_time_ns)
-        self._rows.append((self._input_sources.get(topic, SOURCE_COMMAND), sequence, step))
+        sequence = self._emit(self._channels[role], data, receive_time_ns)
+        self._rows.append((_INPUT_SOURCES[role], sequence, step))
         self._last_step = max(self._last_step, step)
 
-    def on_output(self, topic, data, time_ns, step):
-        """Record a published output; a new run of output steps gets a row."""
-        channel = self._recording_channel(topic, time_ns)
-        if channel is None:
+    def on_step(self, step: int, time_ns: int, payloads: Mapping[str, bytes]) -> None:
+        """Record step ``step``'s published outputs ``{role: cdr bytes}`` at ``time_ns``.
+
+        A topic whose previous message was not of step ``step - 1`` gets a step-table row.
+        """
+        if not self._recording(len(payloads)):
             return
-        sequence = self._emit(channel, data, time_ns)
-        if channel != self._joint_states_channel:
-            return
-        if self._last_output_step is None or step != self._last_output_step + 1:
-            self._rows.append((SOURCE_OUTPUTS, sequence, step))
-        self._last_output_step = step
-        self._last_step = max(self._last_step, step)
+        rows, last = self._rows, self._last_output_step
+        for role, data in payloads.items():
+            sequence = self._emit(self._channels[role], data, time_ns)
+            if last.get(role, -1) != step - 1:
+                rows.append((self._output_sources[role], sequence, step))
+            last[role] = step
+        if step > self._last_step:
+            self._last_step = step
         if time_ns >= self._next_table_log_ns or time.monotonic_ns() >= self._next_table_ns:
             self._write_table(SOURCE_MARK)
 
-    def on_parameters(self, changes, time_ns, step):
+    def on_diagnostics(self, data: bytes, time_ns: int, step: int) -> None:
+        """Record a published ``/diagnostics`` message."""
+        if self._recording(1):
+            self._emit(self._channels['diagnostics'], data, time_ns)
+
+    def on_parameters(self, changes: Mapping[str, object], time_ns: int, step: int) -> None:
         """Record applied parameter changes as a ParameterEvent and its row."""
-        if self._recording_channel(self._events_topic, time_ns) is None:
+        if not self._recording(1):
             return
         sec, nanosec = divmod(time_ns, _NS)
         data = encode_parameter_event(sec, nanosec, self._node,
                                       changed=sorted(changes.items()))
-        sequence = self._emit(self._events_channel, data, time_ns)
+        sequence = self._emit(self._channels['parameter_events'], data, time_ns)
         self._rows.append((SOURCE_PARAMETERS, sequence, step))
         self._last_step = max(self._last_step, step)
 
-    def close(self):
+    def close(self) -> None:
         """Write everything still queued, the end row, the summary and index; close."""
         if self._closed:
             return
         self._closed = True
-        if self._bag is not None and self.error is None:
-            if self._start_event is not None:
-                self._record_start(self._last_time_ns)
+        if self._recording(0):
             self._write_table(SOURCE_END)
         if self._thread is not None:
             self._stop.set()
             self._thread.join()
+        # From here on only this thread touches the bag.
+        self._fail_if_overflowed()
         self._write_queued()
         if self._bag is not None and self.error is None:
             try:
@@ -197,17 +223,22 @@ class RunRecorder:
             except OSError as error:
                 self._fail(error)
 
-    def diagnostic_status(self):
+    def diagnostic_status(self) -> dict:
         """Return the ``<node>: logging`` status: OK with file and counts, or ERROR."""
         try:
             size = os.path.getsize(self.path)
         except OSError:
-            size = 0
+            size = 0  # not created (the failure says why)
         values = [('file', os.path.abspath(self.path)), ('messages_written', self.written),
                   ('bytes', size), ('queued', len(self._queue)),
                   ('messages_dropped', self.dropped)]
-        if self.error is not None:
-            level, message = ERROR, 'not recording to %s: %s' % (self.path, self.error)
+        error = self.error
+        if error is None and self._overflow is not None:
+            error = self._overflow  # the writer stops the recording at its next batch
+        if error is not None:
+            level, message = ERROR, 'not recording to %s: %s' % (self.path, error)
+            if self.notes:
+                message += '; ' + '; '.join(self.notes)
         else:
             level, message = OK, 'recording to ' + self.path
         return {'level': level, 'name': self._node + ': logging', 'message': message,
@@ -216,27 +247,12 @@ class RunRecorder:
 
     # -- writing ------------------------------------------------------------------------
 
-    def _recording_channel(self, topic, time_ns):
-        """Return the channel of ``topic``, or None (the message counted as dropped).
-
-        The first message of the run also writes the start parameters, at its time.
-        """
-        if self._start_event is not None:
-            self._record_start(time_ns)
-        role = self._roles.get(topic)
-        if role is None or self.error is not None:
-            self.dropped += 1
-            return None
-        return role[1]
-
-    def _record_start(self, time_ns):
-        """Write the start parameters as message 1 of /parameter_events (step 0)."""
-        parameters, self._start_event = self._start_event, None
-        self._next_table_log_ns = time_ns + _TABLE_PERIOD_NS
-        sec, nanosec = divmod(time_ns, _NS)
-        data = encode_parameter_event(sec, nanosec, self._node, new=parameters)
-        sequence = self._emit(self._events_channel, data, time_ns)
-        self._rows.append((SOURCE_PARAMETERS, sequence, 0))
+    def _recording(self, messages):
+        """Return whether messages are still recorded; if not, count ``messages`` dropped."""
+        if self._started and self.error is None and self._overflow is None:
+            return True
+        self._dropped_by_caller += messages
+        return False
 
     def _emit(self, channel, data, log_time_ns):
         """Queue (or write) one message; return its 1-based sequence on its channel."""
@@ -244,14 +260,19 @@ class RunRecorder:
         self._counts[channel] = sequence
         if log_time_ns > self._last_time_ns:
             self._last_time_ns = log_time_ns
-        if self._threaded:
-            if len(self._queue) >= MAX_QUEUED:
-                self._fail(OSError('the writer fell %d messages behind' % MAX_QUEUED))
-                self.dropped += 1
-            else:
-                self._queue.append((channel, data, log_time_ns))
-        else:
+        if self._next_table_log_ns is None:
+            self._next_table_log_ns = log_time_ns + _TABLE_PERIOD_NS
+        if not self._threaded:
             self._write(channel, data, log_time_ns)
+        elif self._overflow is not None:
+            self._dropped_by_caller += 1
+        elif len(self._queue) >= self._max_queued:
+            # The caller's thread never touches the bag: it stops queueing and leaves
+            # closing the file to the writer thread.
+            self._overflow = 'the writer fell %d messages behind' % self._max_queued
+            self._dropped_by_caller += 1
+        else:
+            self._queue.append((channel, data, log_time_ns))
         return sequence
 
     def _write_table(self, source):
@@ -260,16 +281,17 @@ class RunRecorder:
         rows, self._rows = self._rows, []
         self._next_table_ns = time.monotonic_ns() + _TABLE_PERIOD_NS
         self._next_table_log_ns = self._last_time_ns + _TABLE_PERIOD_NS
-        self._emit(self._steps_channel, encode_step_table(rows), self._last_time_ns)
+        self._emit(self._channels['steps'], encode_step_table(rows), self._last_time_ns)
 
     def _write(self, channel, data, log_time_ns):
+        """Write one message to the bag (the writer thread, or inline)."""
         if self.error is not None:
-            self.dropped += 1
+            self._dropped_by_writer += 1
             return
         try:
             self._bag.write(channel, data, log_time_ns)
         except OSError as error:
-            self.dropped += 1
+            self._dropped_by_writer += 1
             self._fail(error)
             return
         self.written += 1
@@ -277,59 +299,77 @@ class RunRecorder:
     def _write_queued(self):
         queue, write = self._queue, self._write
         while queue:
+            if self._fail_if_overflowed():
+                return
             for _ in range(_WRITE_BATCH):
                 try:
                     item = queue.popleft()
-                except IndexError:  # empty, or cleared by a failure
+                except IndexError:
                     return
                 write(*item)
             time.sleep(0)  # let the executor thread in between two batches
 
     def _write_loop(self):
         while not self._stop.wait(WRITER_PERIOD_S):
+            self._fail_if_overflowed()
             self._write_queued()
 
+    def _fail_if_overflowed(self):
+        """In the writing thread: stop for good if the caller reported an overflow."""
+        if self._overflow is None or self.error is not None:
+            return self._overflow is not None
+        self._fail(OSError(self._overflow))
+        return True
+
     def _fail(self, error):
-        """Stop recording for good; keep the file as its last complete commit."""
+        """Stop recording for good; keep the file as its last complete commit.
+
+        Runs in the thread that writes the bag (the writer thread, the caller before it
+        started or after it ended): the bag is never closed under a running write.
+        """
         if self.error is not None:
             return
         self.error = str(error)
-        self.dropped += len(self._queue)
-        self._queue.clear()
+        queue = self._queue
+        while queue:
+            try:
+                queue.popleft()
+            except IndexError:
+                break
+            self._dropped_by_writer += 1
         bag, self._bag = self._bag, None
         if bag is None:
             return
         try:
             bag.close()
-        except OSError:
-            pass
+        except OSError as close_error:
+            self.notes.append('closing the file failed: %s' % close_error)
         try:
             finish_truncated_bag(self.path)
-        except (OSError, ValueError):
-            pass
+        except (OSError, ValueError) as repair_error:
+            self.notes.append('the file could not be repaired: %s' % repair_error)
 
 
-def record_simulation(path, result, *, preset, params, node='/eha'):
+def record_simulation(path, result, *, preset: str, params, node: str = '/eha') -> RunRecorder:
     """
     Write an offline run (``eha_sim --mcap``) in the run-file format.
 
     As the node would have recorded it under sim time from t = 0: each input when it
     changes (receive time = the start of the step that first uses it), every step's
-    outputs (published at the end of the step, stamped with that time), the start
-    parameters. ``result`` is an ``eha_ros.sim.simulation.SimulationResult``, ``params``
-    its ``EhaParameters``.
+    outputs (published at the end of the step, stamped with that time). ``result`` is an
+    ``eha_ros.sim.simulation.SimulationResult``, ``params`` its ``EhaParameters``.
 
     :returns: the :class:`RunRecorder` (closed); its ``error`` is None on success.
     """
     dt = result.dt
-    info = {'node': node, 'model': result.model, 'preset': preset, 'rate_hz': 1.0 / dt,
-            'dt_s': dt, 'substeps': result.substeps, 'sim_time': True,
-            'parameters': {'model': result.model, 'preset': preset, 'rate': 1.0 / dt,
-                           'publish_divider': 1, 'joint_name': 'eha', **params.as_dict(),
-                           'use_sim_time': True}}
-    topics = {role: topic for role, (topic, _) in run_topics(node).items()}
-    floats = [(topics[field], getattr(result, field)) for _, field in FLOAT_OUTPUTS]
-    bools = [(topics[field], getattr(result, field)) for _, field in BOOL_OUTPUTS]
+    info = RunInfo(node=node, version=__version__, model=result.model, preset=preset,
+                   rate_hz=1.0 / dt, dt_s=dt, substeps=result.substeps, sim_time=True,
+                   parameters={'publish_divider': 1, 'joint_name': 'eha',
+                               **params.as_dict()})
+    encode = StepEncoder(['eha'], OUTPUT_TOPICS)
+    attributes = sorted({row.attribute for topic in OUTPUT_TOPICS for row in topic.outputs})
+    columns = {name: getattr(result, name) for name in attributes}
+    state = _Row()
     recorder = RunRecorder(path, threaded=False, source='eha_sim')
     recorder.on_start(info)
     previous = {}
@@ -339,20 +379,19 @@ def record_simulation(path, result, *, preset, params, node='/eha'):
             value = float(values[k])
             if previous.get(role) != value:
                 previous[role] = value
-                recorder.on_input(topics[role], encode_float64(value), start_ns, k)
+                recorder.on_input(role, encode_float64(value), start_ns, k)
         end_ns = round((k + 1) * dt * _NS)
-        sec, nanosec = divmod(end_ns, _NS)
-        recorder.on_output(topics['joint_states'], encode_joint_state(
-            sec, nanosec, '', ['eha'], (float(result.angle[k]),),
-            (float(result.velocity[k]),), (float(result.motor_torque[k]),)), end_ns, k + 1)
-        for topic, values in floats:
-            recorder.on_output(topic, encode_float64(float(values[k])), end_ns, k + 1)
-        for topic, values in bools:
-            recorder.on_output(topic, encode_bool(bool(values[k])), end_ns, k + 1)
+        for name, values in columns.items():
+            setattr(state, name, values[k].item())
+        recorder.on_step(k + 1, end_ns, encode(state, end_ns))
         if recorder.error is not None:
             break
     recorder.close()
     return recorder
+
+
+class _Row:
+    """One row of a ``SimulationResult`` seen as a model state (plain Python values)."""
 
 
 def run_file_path(directory, node, start_time_s=None):

@@ -17,11 +17,17 @@ Clock anomalies, counted and handled without touching the model state:
   resumed, a simulator skipping ahead): only ``max_steps_per_tick`` steps run, the rest are
   dropped and counted (``skipped_steps``), and the lock re-anchors at the new reading.
 
+The count of steps done belongs to the caller's model (``model.steps``): ``due(now_ns,
+done)`` takes it, so the lock and the model cannot disagree on how many steps were made
+(a step the model refused still counts as done if the model counts it). Without
+``done`` the stepper counts the steps it handed out itself.
+
 No rclpy: it is pure arithmetic on integers, unit-tested without ROS.
 """
 
 from fractions import Fraction
 import math
+from typing import Optional
 
 __all__ = ['ClockStepper', 'StepperCounters']
 
@@ -101,13 +107,18 @@ class ClockStepper:
         """Return the clock time [ns] at which step ``step`` is due (rounded up to 1 ns)."""
         return self._origin_ns + -((self._origin_step - step) * self._den // self._num)
 
-    def due(self, now_ns):
-        """Return how many steps to run at clock reading ``now_ns`` [ns] and count them."""
+    def due(self, now_ns: int, done: Optional[int] = None) -> int:
+        """Return how many steps to run at clock reading ``now_ns`` [ns] and count them.
+
+        :param done: the steps the model has done (default: the steps handed out so far).
+        """
         if not self.started:
             raise RuntimeError('ClockStepper.due called before start')
         c = self.counters
         c.ticks += 1
-        done = c.steps
+        if done is None:
+            done = c.steps
+        c.steps = done
         if now_ns < self._last_now_ns:
             c.clock_jumps_back += 1
             self._last_now_ns = now_ns

@@ -11,19 +11,31 @@ dict (``level``, ``name``, ``message``, ``hardware_id``, ``values``) that
   ``LATE_TICK_WARN_FRACTION`` of the window's ticks were late, or while a sim-time node
   waits for its first ``/clock``; OK otherwise (late ticks are caught up, so a few are
   normal: see DESIGN.md);
+- timing carries ``clock_state``, the machine-readable state of the clock lock:
+  ``waiting`` until the lock is anchored (a sim-time node before its first ``/clock``; a
+  real-time node before its first tick), then ``locked``. Programs that wait for the
+  anchor (``eha_replay --publish --clock``, the tests) read this value, never the
+  message text. ``worst_steps_behind`` is the largest number of steps the model was
+  behind the clock after a tick had run its steps (0: model time always within one step
+  of the clock); ``steps`` is the model's own count of steps done;
 - inputs: WARN when a command, load or parameter update was rejected in the last window;
 - actuator: WARN while the actuator is on an end stop; saturations are reported as
   values only (they are normal in a full-rate slew).
 """
 
 __all__ = [
-    'OK', 'WARN', 'ERROR', 'STALE', 'LATE_TICK_WARN_FRACTION',
+    'OK', 'WARN', 'ERROR', 'STALE', 'LATE_TICK_WARN_FRACTION', 'CLOCK_LOCKED',
+    'CLOCK_STATE_KEY', 'CLOCK_WAITING',
     'ActuatorCounters', 'InputCounters',
     'actuator_status', 'input_status', 'timing_status',
 ]
 
+from typing import Optional
+
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 LATE_TICK_WARN_FRACTION = 0.10
+CLOCK_STATE_KEY = 'clock_state'
+CLOCK_WAITING, CLOCK_LOCKED = 'waiting', 'locked'
 
 
 class InputCounters:
@@ -67,8 +79,10 @@ def _status(level, name, message, hardware_id, values):
             'values': [(key, str(value)) for key, value in values]}
 
 
-def timing_status(node, timing, previous, window_s, *, model, rate_hz, substeps,
-                  sim_time, started, failed_steps=0, previous_failed_steps=0):
+def timing_status(node: str, timing: dict, previous: Optional[dict], window_s: float, *,
+                  model: str, rate_hz: float, substeps: int, sim_time: bool, started: bool,
+                  failed_steps: int = 0, previous_failed_steps: int = 0,
+                  model_steps: Optional[int] = None, worst_steps_behind: int = 0) -> dict:
     """Return the timing status.
 
     :param node: the node's fully qualified name (status name prefix and hardware id).
@@ -80,7 +94,11 @@ def timing_status(node, timing, previous, window_s, *, model, rate_hz, substeps,
         lock is anchored (a sim-time node waits for its first ``/clock``).
     :param failed_steps: model steps that raised (non-finite state refused) since start,
         ``previous_failed_steps`` one window earlier.
+    :param model_steps: the model's count of steps done (default ``timing['steps']``).
+    :param worst_steps_behind: the most steps the model was behind the clock after a tick.
     """
+    if model_steps is not None:
+        timing = dict(timing, steps=model_steps)
     ticks = _delta(timing, previous, 'ticks')
     late = _delta(timing, previous, 'late_ticks')
     skipped = _delta(timing, previous, 'skipped_steps')
@@ -105,6 +123,7 @@ def timing_status(node, timing, previous, window_s, *, model, rate_hz, substeps,
         level, message = OK, 'running'
     values = [
         ('model', model), ('clock', 'sim time (/clock)' if sim_time else 'steady'),
+        (CLOCK_STATE_KEY, CLOCK_LOCKED if started else CLOCK_WAITING),
         ('rate_hz', rate_hz), ('substeps_per_step', substeps),
         ('tick_rate_hz', f'{tick_rate:.1f}'), ('step_rate_hz', f'{step_rate:.1f}'),
         ('steps', timing['steps']), ('catch_up_steps', timing['catch_up_steps']),
@@ -113,6 +132,7 @@ def timing_status(node, timing, previous, window_s, *, model, rate_hz, substeps,
         ('recent_worst_tick_latency_ms', f'{timing["recent_worst_latency_ns"] * 1e-6:.3f}'),
         ('clock_jumps_back', timing['clock_jumps_back']),
         ('skipped_steps', timing['skipped_steps']), ('failed_steps', failed_steps),
+        ('worst_steps_behind', worst_steps_behind),
     ]
     return _status(level, f'{node}: timing', message, node, values)
 

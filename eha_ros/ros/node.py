@@ -41,43 +41,56 @@ clock (``eha_ros.ros.clock_stepper``): rclpy drops late ticks, the next tick cat
 model time stays within one step of the clock over any run length. Real time uses the
 steady clock; with ``use_sim_time`` the model advances in lock-step with ``/clock`` from
 its first message (a paused clock pauses the model; a clock that jumps back is counted
-and the model continues from its state). Inputs take effect at the next model step;
-parameter changes are validated with the library's rules and applied between two steps
+and the model continues from its state). ``use_sim_time`` is read-only at runtime (a
+set is refused with the reason: the clock is chosen at start). The timing status on
+``/diagnostics`` says whether the clock lock is anchored in its ``clock_state`` value
+(``waiting`` | ``locked``, ``eha_ros.ros.diagnostics``). Inputs take effect at the next
+model step; parameter changes are validated with the library's rules and applied between two steps
 (the executor is single-threaded). Outputs are published as exact CDR bytes
 (``eha_ros.recording.cdr``): cheaper than rclpy message conversion, and what a recorder stores.
+
+Outputs: one publisher per topic of the outputs table (``eha_ros.outputs.OUTPUT_TOPICS``),
+each step's messages encoded from the model state by
+``eha_ros.recording.output_messages.StepEncoder``; a new output is a row of that table.
+
+Step count: ``model.steps`` is the one count of steps done. The clock lock
+(``ClockStepper.due(now, done=model.steps)``) hands out the steps due beyond it, and
+every step number the node publishes, logs or records is derived from it; a step that
+failed (non-finite state refused) is counted by the model as a step done.
 
 Recorder hook (for MCAP logging): ``EhaNode(recorder=obj)`` or ``attach_recorder(obj)``,
 none by default. ``obj`` provides::
 
-    on_start(info)                                # dict: node, version, model, preset,
-                                                  #   rate_hz, dt_s, substeps, sim_time,
-                                                  #   time_ns (ROS time now), topics ({role:
-                                                  #   resolved name}), parameters (every
-                                                  #   parameter's value)
-    on_input(topic, data, receive_time_ns, step)  # every command/load as received (raw CDR
-                                                  #   bytes, accepted or not); it is first
-                                                  #   used by the step that takes the step
-                                                  #   count from ``step`` to ``step + 1``
-    on_output(topic, data, time_ns, step)         # every published message (CDR bytes) at
-                                                  #   ROS time ``time_ns``; ``step`` = steps
-                                                  #   run when it was published
+    on_start(info)                                # RunInfo (eha_ros.recording.run_file):
+                                                  #   the run's identity and parameters
+    on_input(role, data, receive_time_ns, step)   # every input as received, role
+                                                  #   ``command`` or ``load_torque`` (raw
+                                                  #   CDR, accepted or not); it is first
+                                                  #   used by step ``step + 1``
+    on_step(step, time_ns, payloads)              # the messages published for step
+                                                  #   ``step``: {output topic role: CDR
+                                                  #   bytes}, published at ``time_ns``
+    on_diagnostics(data, time_ns, step)           # every /diagnostics message published
     on_parameters(changes, time_ns, step)         # {name: value} applied; effective as for
                                                   #   on_input
     close()                                       # at shutdown
     diagnostic_status()                           # optional: a status dict for
                                                   #   /diagnostics (``eha_ros.ros.diagnostics``)
 
-Topics are fully resolved names; times are ROS time [ns] (sim time under ``use_sim_time``).
-Everything is called from the executor thread; a call must be quick (queue and write
-elsewhere).
+``step`` is always a step count (``model.steps``): steps done for inputs, parameters and
+diagnostics, the step just run for outputs. Times are ROS time [ns] (sim time under
+``use_sim_time``). Everything is called from the executor thread; a call must be quick
+(queue and write elsewhere).
 
 ``main`` records every run with ``eha_ros.recording.run_recorder.RunRecorder`` unless the parameter
 ``record`` is false: one MCAP file per run in ``record_dir`` (default ``eha_runs`` in the
 working directory), named ``<namespace>_<node>_<start time>.mcap``; format in
-``eha_ros.recording.run_file``. A recording failure (unwritable directory, full disk) never stops
-the emulation: ``/diagnostics`` reports ``<node>: logging`` ERROR.
+``docs/run_file.md`` (``eha_ros.recording.run_file``). A recording failure (unwritable
+directory, full disk) never stops the emulation: ``/diagnostics`` reports ``<node>:
+logging`` ERROR.
 """
 
+import importlib
 import math
 import time
 
@@ -87,8 +100,7 @@ from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Float64
 
 from .clock_stepper import ClockStepper
 from .diagnostics import (actuator_status, ActuatorCounters, input_status, InputCounters,
@@ -97,8 +109,10 @@ from .parameter_descriptors import node_descriptors, NODE_PARAMETER_DEFAULTS, ph
 from .. import __version__, make_model, MODEL_NAMES
 from ..model.parameters import (EhaParameters, PARAMETER_INFO, ParameterError,
                                 preset as make_preset, PRESETS)
-from ..recording.cdr import (CdrDecodeError, decode_float64, encode_bool,
-                             encode_diagnostic_array, encode_float64, encode_joint_state)
+from ..outputs import OUTPUT_TOPICS
+from ..recording.cdr import CdrDecodeError, decode_float64, encode_diagnostic_array
+from ..recording.output_messages import StepEncoder
+from ..recording.run_file import IDENTITY_PARAMETERS, RunInfo
 
 __all__ = ['EhaNode', 'INPUT_QOS', 'OUTPUT_QOS']
 
@@ -113,6 +127,15 @@ WARN_THROTTLE_S = 1.0
 SPIN_TIMEOUT_S = 0.1  # the longest a stop request waits when nothing else wakes the node
 _NS = 10 ** 9
 _EFFICIENCIES = ('opposing_efficiency', 'aiding_efficiency')
+USE_SIM_TIME_READ_ONLY = (
+    'use_sim_time is read-only at runtime: the clock (steady or /clock) is chosen at start; '
+    'restart the node with -p use_sim_time:=true|false')
+
+
+def _message_class(msg_type):
+    """Return the rclpy message class of ``pkg/msg/Type``."""
+    package, _, name = msg_type.split('/')
+    return getattr(importlib.import_module(package + '.msg'), name)
 
 
 class EhaNode(Node):
@@ -122,15 +145,23 @@ class EhaNode(Node):
     when the start-up parameters are invalid.
     """
 
-    def __init__(self, recorder=None, **node_kwargs):
+    def __init__(self, recorder=None, **node_kwargs) -> None:
         """Declare and validate the parameters, build the model, wire topics and timers."""
         super().__init__('eha', **node_kwargs)
         self._recorder = None
         self._declare_parameters()
         self._read_node_parameters()
         params = self._read_physical_parameters()
-        self.model = make_model(self._model_name, params, 1.0 / self._rate_hz)
+        try:
+            self.model = make_model(self._model_name, params, 1.0 / self._rate_hz)
+        except ParameterError:
+            raise
+        except ValueError as error:  # the model's rule on its step dt = 1/rate
+            raise ParameterError(
+                'rate', f'a rate whose model step 1/rate the model accepts ({error})',
+                self._rate_hz) from None
         self.stepper = ClockStepper(self._rate_hz)
+        self._worst_steps_behind = 0
         self.inputs = InputCounters()
         self.actuator = ActuatorCounters()
         self._command_rad = 0.0
@@ -140,17 +171,10 @@ class EhaNode(Node):
         self._sim_time = self.get_parameter('use_sim_time').value
         self._log_substeps()
 
-        self._joint_states = self._output(JointState, 'joint_states')
-        self._float_outputs = (
-            (self._output(Float64, 'friction/torque'), 'friction_torque'),
-            (self._output(Float64, 'servo/current'), 'current'),
-            (self._output(Float64, 'valve/spool_position'), 'spool_position'),
-            (self._output(Float64, 'valve/pressure'), 'pressure'),
-        )
-        self._bool_outputs = (
-            (self._output(Bool, 'friction/stuck'), 'stuck'),
-            (self._output(Bool, 'friction/aiding'), 'aiding'),
-        )
+        self._outputs = {topic.role: self.create_publisher(
+            _message_class(topic.msg_type), topic.topic, OUTPUT_QOS) for topic in OUTPUT_TOPICS}
+        self._publish = [(role, publisher.publish) for role, publisher in self._outputs.items()]
+        self._encode = StepEncoder(self._joint_names, OUTPUT_TOPICS)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', OUTPUT_QOS)
         self._command_sub = self.create_subscription(
             Float64, 'command', self._on_command, INPUT_QOS, raw=True)
@@ -219,7 +243,13 @@ class EhaNode(Node):
         return parameters
 
     def _validate_parameters(self, parameters):
-        """On-set: accept only a set the library validates; the reason names the rule."""
+        """On-set: accept only a set the library validates; the reason names the rule.
+
+        ``use_sim_time`` is refused here, before rclpy's own time source would switch the
+        clock under a running clock lock.
+        """
+        if any(p.name == 'use_sim_time' for p in parameters):
+            return SetParametersResult(successful=False, reason=USE_SIM_TIME_READ_ONLY)
         changes = {p.name: p.value for p in parameters if p.name in PARAMETER_INFO}
         if changes:
             try:
@@ -236,7 +266,7 @@ class EhaNode(Node):
             self.model.params = self.model.params.replace(**changes)
             shown = ', '.join(f'{name}={value!r}' for name, value in changes.items())
             self.get_logger().info(
-                f'parameters applied from step {self.stepper.counters.steps + 1}: {shown}')
+                f'parameters applied from step {self.model.steps + 1}: {shown}')
             if any(name == 'inertia_kg_m2' or name in _DAMPING for name in changes):
                 self._log_substeps()
         for p in parameters:
@@ -245,7 +275,7 @@ class EhaNode(Node):
                 changes[p.name] = p.value
         if changes and self._recorder is not None:
             self._recorder.on_parameters(changes, self.get_clock().now().nanoseconds,
-                                         self.stepper.counters.steps)
+                                         self.model.steps)
 
     def _log_substeps(self):
         substeps = getattr(self.model, 'substeps', 1)
@@ -258,12 +288,11 @@ class EhaNode(Node):
 
     # -- inputs -------------------------------------------------------------------------
 
-    def _receive_input(self, data, name, subscription):
+    def _receive_input(self, data, name):
         """Record a raw Float64 input; return its finite value, or None (rejected, warned)."""
         if self._recorder is not None:
-            self._recorder.on_input(subscription.topic_name, data,
-                                    self.get_clock().now().nanoseconds,
-                                    self.stepper.counters.steps)
+            self._recorder.on_input(name, data, self.get_clock().now().nanoseconds,
+                                    self.model.steps)
         try:
             value = decode_float64(data)
         except CdrDecodeError as error:
@@ -278,7 +307,7 @@ class EhaNode(Node):
         return None
 
     def _on_command(self, data):
-        value = self._receive_input(data, 'command', self._command_sub)
+        value = self._receive_input(data, 'command')
         if value is None:
             self.inputs.commands_rejected += 1
         else:
@@ -286,7 +315,7 @@ class EhaNode(Node):
             self._command_rad = value
 
     def _on_load(self, data):
-        value = self._receive_input(data, 'load_torque', self._load_sub)
+        value = self._receive_input(data, 'load_torque')
         if value is None:
             self.inputs.loads_rejected += 1
         else:
@@ -301,8 +330,9 @@ class EhaNode(Node):
         now = time.monotonic_ns()
         if not self.stepper.started:
             self._ros_offset_ns = self.get_clock().now().nanoseconds - now
-            self.stepper.start(now + until_next - self.stepper.period_ns)
-        self._run_steps(self.stepper.due(now))
+            self.stepper.start(now + until_next - self.stepper.period_ns, self.model.steps)
+        self._run_steps(self.stepper.due(now, self.model.steps))
+        self._check_lock(now)
 
     def _on_tick_sim_time(self):
         """Sim-time tick: anchor at the first /clock reading, then follow it."""
@@ -310,33 +340,41 @@ class EhaNode(Node):
         if not self.stepper.started:
             if now <= 0:
                 return
-            self.stepper.start(now)
+            self.stepper.start(now, self.model.steps)
             self.get_logger().info(f'/clock started at {now * 1e-9:.9f} s')
             return
         jumps = self.stepper.counters.clock_jumps_back
-        self._run_steps(self.stepper.due(now))
+        self._run_steps(self.stepper.due(now, self.model.steps))
+        self._check_lock(now)
         if self.stepper.counters.clock_jumps_back != jumps:
             self.get_logger().warning(
                 f'/clock jumped back to {now * 1e-9:.9f} s; the model continues from its '
                 'state at the new time')
 
+    def _check_lock(self, now):
+        """After a tick: how far the model is behind the clock (0 when every step ran)."""
+        behind = self.stepper.steps_at(now) - self.model.steps
+        if behind > self._worst_steps_behind:
+            self._worst_steps_behind = behind
+
     def _run_steps(self, count):
         if not count:
             return
         model = self.model
-        stepper = self.stepper
         actuator = self.actuator
         command, load = self._command_rad, self._load_nm
-        first = stepper.counters.steps - count + 1
         recorder = self._recorder
         publish_time = self.get_clock().now().nanoseconds if recorder is not None else 0
-        for step in range(first, first + count):
+        for _ in range(count):
+            step = model.steps + 1
             try:
                 s = model.step(command, load)
             except FloatingPointError as error:
                 actuator.failed_steps += 1
                 self.get_logger().error(f'step {step}: {error}',
                                         throttle_duration_sec=WARN_THROTTLE_S)
+                if model.steps < step:
+                    break  # a model that does not count a refused step: due at next tick
                 continue
             if s.end_stop:
                 actuator.end_stop_steps += 1
@@ -348,22 +386,11 @@ class EhaNode(Node):
                 actuator.pressure_saturated_steps += 1
             if step % self._publish_divider:
                 continue
-            sec, nanosec = divmod(self._ros_offset_ns + stepper.step_time_ns(step), _NS)
-            data = encode_joint_state(sec, nanosec, '', self._joint_names, (s.angle,),
-                                      (s.velocity,), (s.motor_torque,))
-            self._joint_states.publish(data)
+            payloads = self._encode(s, self._ros_offset_ns + self.stepper.step_time_ns(step))
+            for role, publish in self._publish:
+                publish(payloads[role])
             if recorder is not None:
-                recorder.on_output(self._joint_states.topic_name, data, publish_time, step)
-            for publisher, field in self._float_outputs:
-                data = encode_float64(getattr(s, field))
-                publisher.publish(data)
-                if recorder is not None:
-                    recorder.on_output(publisher.topic_name, data, publish_time, step)
-            for publisher, field in self._bool_outputs:
-                data = encode_bool(getattr(s, field))
-                publisher.publish(data)
-                if recorder is not None:
-                    recorder.on_output(publisher.topic_name, data, publish_time, step)
+                recorder.on_step(step, publish_time, payloads)
 
     # -- diagnostics --------------------------------------------------------------------
 
@@ -383,7 +410,8 @@ class EhaNode(Node):
                 model=self._model_name, rate_hz=self._rate_hz,
                 substeps=getattr(self.model, 'substeps', 1), sim_time=self._sim_time,
                 started=self.stepper.started, failed_steps=self.actuator.failed_steps,
-                previous_failed_steps=previous['failed_steps'] if previous else 0),
+                previous_failed_steps=previous['failed_steps'] if previous else 0,
+                model_steps=self.model.steps, worst_steps_behind=self._worst_steps_behind),
             input_status(node, inputs, previous and previous['inputs']),
             actuator_status(node, self.actuator.as_dict(), end_stop=s.end_stop,
                             current_saturated=s.current_saturated,
@@ -402,41 +430,40 @@ class EhaNode(Node):
         data = encode_diagnostic_array(sec, nanosec, statuses)
         self._diagnostics.publish(data)
         if self._recorder is not None:
-            self._recorder.on_output(self._diagnostics.topic_name, data, now_ros,
-                                     self.stepper.counters.steps)
+            self._recorder.on_diagnostics(data, now_ros, self.model.steps)
 
     # -- recorder -----------------------------------------------------------------------
 
-    def attach_recorder(self, recorder):
+    def attach_recorder(self, recorder) -> None:
         """Hand every input, output and parameter change from now on to ``recorder``."""
         recorder.on_start(self.run_info())
         self._recorder = recorder
 
-    def close_recorder(self):
+    def close_recorder(self) -> None:
         """Detach and close the recorder, if any (called at shutdown)."""
         recorder, self._recorder = self._recorder, None
         if recorder is not None:
             recorder.close()
 
-    def run_info(self):
-        """Return what identifies this run: node, version, model, rate, every parameter."""
-        return {
-            'node': self.get_fully_qualified_name(), 'version': __version__,
-            'model': self._model_name, 'preset': self._preset, 'rate_hz': self._rate_hz,
-            'dt_s': self.model.dt, 'substeps': getattr(self.model, 'substeps', 1),
-            'sim_time': self._sim_time, 'time_ns': self.get_clock().now().nanoseconds,
-            'topics': {
-                'command': self._command_sub.topic_name,
-                'load_torque': self._load_sub.topic_name,
-                'joint_states': self._joint_states.topic_name,
-                **{field: publisher.topic_name
-                   for publisher, field in self._float_outputs + self._bool_outputs}},
-            'parameters': {name: self.get_parameter(name).value for name in (
-                *NODE_PARAMETER_DEFAULTS, *PARAMETER_INFO, 'use_sim_time')},
-        }
+    def run_info(self) -> RunInfo:
+        """Return what identifies this run: node, version, model, rate, topics, parameters.
 
-    def _output(self, msg_type, topic):
-        return self.create_publisher(msg_type, topic, OUTPUT_QOS)
+        ``parameters`` holds every parameter once: those the identity states as fields
+        (model, preset, rate, use_sim_time) are not repeated in it.
+        """
+        names = (*NODE_PARAMETER_DEFAULTS, *PARAMETER_INFO)
+        return RunInfo(
+            node=self.get_fully_qualified_name(), version=__version__,
+            model=self._model_name, preset=self._preset, rate_hz=self._rate_hz,
+            dt_s=self.model.dt, substeps=getattr(self.model, 'substeps', 1),
+            sim_time=self._sim_time, start_time_ns=self.get_clock().now().nanoseconds,
+            topics={'command': self._command_sub.topic_name,
+                    'load_torque': self._load_sub.topic_name,
+                    'diagnostics': self._diagnostics.topic_name,
+                    **{role: publisher.topic_name
+                       for role, publisher in self._outputs.items()}},
+            parameters={name: self.get_parameter(name).value for name in names
+                        if name not in IDENTITY_PARAMETERS})
 
 
 _DAMPING = ('motor_damping_nm_s_per_rad', 'pressure_gain_pa_per_m', 'flow_gain_m2_per_s',

@@ -9,10 +9,12 @@ e.g. strict positivity and ``TFRd0 <= TFRs0``, and gives the reason of a rejecti
 Node parameters: ``model`` and ``rate`` are read-only (they fix the model and the step);
 ``preset`` is read-only too (it only supplies the default efficiencies: change
 ``opposing_efficiency`` and ``aiding_efficiency`` at runtime instead); ``joint_name`` is
-read-only; ``publish_divider`` can be changed at runtime. ``record`` (default true) and
-``record_dir`` (default ``eha_runs``, relative to the working directory, as rosbag2 writes
-its bags there) are read at start: each run is recorded to one MCAP file in
-``record_dir`` (``eha_ros.recording.run_recorder``).
+read-only; ``publish_divider`` can be changed at runtime. rclpy's own ``use_sim_time`` is
+read-only at runtime too (the node refuses a set, giving the reason). ``rate`` must also
+give a model step ``1/rate`` the model accepts (at most 1 s: ``rate`` >= 1 Hz).
+``record`` (default true) and ``record_dir`` (default ``eha_runs``, relative to the
+working directory, as rosbag2 writes its bags there) are read at start: each run is
+recorded to one MCAP file in ``record_dir`` (``eha_ros.recording.run_recorder``).
 """
 
 import math
@@ -76,7 +78,7 @@ def node_descriptors():
         'rate': ParameterDescriptor(
             name='rate', type=ParameterType.PARAMETER_DOUBLE, read_only=True,
             description='model steps per second [Hz]; the model step is 1/rate',
-            additional_constraints='> 0',
+            additional_constraints='> 0, and 1/rate <= 1 s (the model step limit)',
             floating_point_range=[FloatingPointRange(
                 from_value=0.0, to_value=math.inf, step=0.0)]),
         'publish_divider': ParameterDescriptor(

@@ -20,6 +20,7 @@ from std_msgs.msg import Float64
 
 from .clock_stepper import ClockStepper
 from .dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
+from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
 from ..recording.replay import input_events
 from ..recording.run_file import decode_joint_state
 
@@ -50,7 +51,7 @@ class _Player:
         self.clock = self.node.create_publisher(Clock, '/clock', qos) if clock else None
         self.stamp_ns = None
         self.started = False
-        self._timing_status = run.info['node'] + ': timing'
+        self._timing_status = run.info.node + ': timing'
         if clock:
             self.node.create_subscription(JointState, run.topics['joint_states'],
                                           self._on_joint_states, qos, raw=True)
@@ -58,8 +59,11 @@ class _Player:
                                           self._on_diagnostics, qos)
 
     def _on_diagnostics(self, message):
+        """Note the node's clock lock anchored: its ``clock_state`` is ``locked``."""
         for status in message.status:
-            if status.name == self._timing_status and status.message != 'waiting for /clock':
+            if status.name == self._timing_status and any(
+                    value.key == CLOCK_STATE_KEY and value.value == CLOCK_LOCKED
+                    for value in status.values):
                 self.started = True
 
     def _on_joint_states(self, data):
@@ -119,7 +123,7 @@ def _play_timed(player, events, rate):
 
 def _play_lock_step(player, run, events):
     """Drive /clock step by step so that every input reaches the node at its step."""
-    stepper = ClockStepper(run.parameters['rate'])
+    stepper = ClockStepper(run.info.rate_hz)
     stepper.start(0)
     origin = 1_000_000_000
     if len(run.output_steps):

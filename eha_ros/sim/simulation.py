@@ -8,22 +8,25 @@ rest at 0 rad, t = 0) is not a row, so a run of ``duration_s`` has exactly
 ``steps = round(duration_s/dt)`` rows and its last row is at ``t = steps*dt``.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, make_dataclass
 import math
+from operator import attrgetter
 import time
 
 import numpy as np
 
+from ..outputs import OUTPUTS
+
 __all__ = ['CSV_COLUMNS', 'MAX_STEPS', 'RunMetrics', 'SETTLE_BAND', 'SimulationResult',
            'run_metrics', 'simulate', 'step_count']
 
-# The CSV's columns, in order, all SI: s, rad, N*m, rad, rad/s, N*m, N*m, 0/1, m, Pa, A.
-CSV_COLUMNS = ('t', 'command', 'load_torque', 'angle', 'velocity', 'motor_torque',
-               'friction_torque', 'stuck', 'spool_position', 'pressure', 'current')
-# State fields recorded per step: the CSV's state columns plus ``aiding``.
-_STATE_FIELDS = ('angle', 'velocity', 'motor_torque', 'friction_torque', 'stuck', 'aiding',
-                 'spool_position', 'pressure', 'current')
-_BOOL_FIELDS = ('stuck', 'aiding')
+# The CSV's columns, in order, all SI: t [s], command [rad], load_torque [N*m], then the
+# outputs of the outputs table (``eha_ros.outputs``) marked for the CSV, in its order.
+CSV_COLUMNS = ('t', 'command', 'load_torque') + tuple(row.name for row in OUTPUTS if row.csv)
+# The outputs recorded per step (every row of the table) and the state attribute of each.
+_STATE_FIELDS = tuple(row.name for row in OUTPUTS)
+_BOOL_FIELDS = tuple(row.name for row in OUTPUTS if row.is_bool)
+_READ_STATE = attrgetter(*(row.attribute for row in OUTPUTS))
 # A bound on one run's length (ten million steps is about 1 GB of arrays).
 MAX_STEPS = 10_000_000
 # Settling band: a fraction of the step amplitude.
@@ -48,19 +51,8 @@ def step_count(duration_s, dt):
 
 
 @dataclass
-class SimulationResult:
-    """One run's per-step record (numpy arrays, one element per step) and its cost.
-
-    Arrays, SI units: ``t`` [s] (end of the step), ``command`` Com [rad] and
-    ``load_torque`` TLD [N*m] (held over the step), then the state after the step:
-    ``angle`` theta [rad], ``velocity`` omega [rad/s], ``motor_torque`` T12 [N*m],
-    ``friction_torque`` TFR [N*m], ``stuck`` and ``aiding`` (bool), ``spool_position``
-    XS [m], ``pressure`` P12 [Pa], ``current`` Cor [A].
-    Run facts: ``model`` (name), ``dt`` [s], ``steps``, ``substeps`` (second-order
-    sub-steps per step, 1 for the first-order model), ``wall_time_s`` (the stepping loop
-    only) and ``real_time_factor`` (simulated time / wall time; > 1 is faster than real
-    time).
-    """
+class _RunRecord:
+    """The fields of a ``SimulationResult`` before the outputs, and its methods."""
 
     model: str
     dt: float
@@ -69,15 +61,6 @@ class SimulationResult:
     t: np.ndarray
     command: np.ndarray
     load_torque: np.ndarray
-    angle: np.ndarray
-    velocity: np.ndarray
-    motor_torque: np.ndarray
-    friction_torque: np.ndarray
-    stuck: np.ndarray
-    aiding: np.ndarray
-    spool_position: np.ndarray
-    pressure: np.ndarray
-    current: np.ndarray
 
     @property
     def steps(self):
@@ -98,16 +81,35 @@ class SimulationResult:
         """Write the header and one row per step to ``path``.
 
         Floats are written with ``repr`` (shortest text that reads back bit-exactly), so
-        equal runs give byte-identical files; ``stuck`` is written 0/1.
+        equal runs give byte-identical files; flags (``stuck``) are written 0/1.
         """
-        columns = [getattr(self, name).astype(int if name == 'stuck' else float).tolist()
+        columns = [getattr(self, name).astype(int if name in _BOOL_FIELDS else float).tolist()
                    for name in CSV_COLUMNS]
         with open(path, 'w', encoding='ascii', newline='\n') as stream:
             stream.write(','.join(CSV_COLUMNS) + '\n')
             stream.writelines(','.join(map(repr, row)) + '\n' for row in zip(*columns))
 
 
-def simulate(model, command, load, duration_s):
+_RESULT_DOC = """One run's per-step record (numpy arrays, one element per step) and its cost.
+
+    Arrays, SI units: ``t`` [s] (end of the step), ``command`` Com [rad] and
+    ``load_torque`` TLD [N*m] (held over the step), then the state after the step, one
+    array per row of the outputs table (``eha_ros.outputs``): ``angle`` theta [rad],
+    ``velocity`` omega [rad/s], ``motor_torque`` T12 [N*m], ``friction_torque`` TFR
+    [N*m], ``stuck`` and ``aiding`` (bool), ``spool_position`` XS [m], ``pressure`` P12
+    [Pa], ``current`` Cor [A].
+    Run facts: ``model`` (name), ``dt`` [s], ``steps``, ``substeps`` (second-order
+    sub-steps per step, 1 for the first-order model), ``wall_time_s`` (the stepping loop
+    only) and ``real_time_factor`` (simulated time / wall time; > 1 is faster than real
+    time).
+    """
+# The outputs' fields come from the outputs table: a new output needs no change here.
+SimulationResult = make_dataclass(
+    'SimulationResult', [(name, np.ndarray) for name in _STATE_FIELDS], bases=(_RunRecord,),
+    namespace={'__module__': __name__, '__doc__': _RESULT_DOC})
+
+
+def simulate(model, command, load, duration_s: float) -> SimulationResult:
     """Run ``model`` (from ``make_model``) for ``duration_s`` [s] from its current state.
 
     Time t = 0 is the model's state at the call (a fresh or reset model is at rest at 0).
@@ -121,24 +123,13 @@ def simulate(model, command, load, duration_s):
     start_times = [k * dt for k in range(steps)]
     commands = [command.value(t) for t in start_times]
     loads = [load.value(t) for t in start_times]
-    records = {name: np.empty(steps, dtype=bool if name in _BOOL_FIELDS else float)
-               for name in _STATE_FIELDS}
-    angle, velocity, motor_torque, friction_torque, stuck, aiding, spool, pressure, current = (
-        records[name] for name in _STATE_FIELDS)
-    step = model.step
+    step, read = model.step, _READ_STATE
     began = time.perf_counter()
-    for k in range(steps):
-        s = step(commands[k], loads[k])
-        angle[k] = s.angle
-        velocity[k] = s.velocity
-        motor_torque[k] = s.motor_torque
-        friction_torque[k] = s.friction_torque
-        stuck[k] = s.stuck
-        aiding[k] = s.aiding
-        spool[k] = s.spool_position
-        pressure[k] = s.pressure
-        current[k] = s.current
+    rows = [read(step(c, tld)) for c, tld in zip(commands, loads)]
     wall_time_s = time.perf_counter() - began
+    records = {name: np.array([row[i] for row in rows],
+                              dtype=bool if name in _BOOL_FIELDS else float)
+               for i, name in enumerate(_STATE_FIELDS)}
     return SimulationResult(
         model=model.name, dt=dt, substeps=getattr(model, 'substeps', 1),
         wall_time_s=wall_time_s, t=(np.arange(steps) + 1.0) * dt,

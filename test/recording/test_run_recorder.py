@@ -5,16 +5,22 @@ the files against the three independent readers; failures (an uncreatable file, 
 disk) against a real unwritable path and a real full filesystem.
 """
 
+import dataclasses
+import json
 import os
 import subprocess
 import sys
 import time
 
-from eha_ros import preset
-from eha_ros.recording.cdr import encode_bool, encode_float64, encode_joint_state
+from eha_ros import __version__, preset
+from eha_ros.outputs import OUTPUT_TOPICS, OUTPUTS
+from eha_ros.recording.cdr import encode_float64
+from eha_ros.recording.mcap_bag import BagWriter
+from eha_ros.recording.output_messages import StepEncoder
+from eha_ros.recording.replay import compare, replay_run
 from eha_ros.recording.run_file import (
     decode_joint_state, decode_parameter_event, decode_step_table, encode_step_table,
-    read_run, RunFileError, SOURCE_END, SOURCE_OUTPUTS, STEP_COLUMNS)
+    OUTPUT_SOURCE_BASE, read_run, RunFileError, RunInfo, SOURCE_END, STEP_COLUMNS)
 from eha_ros.recording.run_recorder import run_file_path, RunRecorder
 from eha_ros.ros.diagnostics import ERROR, OK
 from mcap.reader import make_reader
@@ -32,24 +38,32 @@ T0_NS = 1_700_000_000_000_000_000
 
 
 def info(**changes):
-    parameters = {'model': 'first_order', 'rate': 1000.0, **preset('reversible').as_dict()}
-    return {'node': NODE, 'model': 'first_order', 'preset': 'reversible', 'rate_hz': 1000.0,
-            'dt_s': 0.001, 'substeps': 1, 'sim_time': False, 'time_ns': T0_NS,
-            'parameters': parameters, **changes}
+    return dataclasses.replace(RunInfo(
+        node=NODE, version=__version__, model='first_order', preset='reversible',
+        rate_hz=1000.0, dt_s=0.001, substeps=1, sim_time=False, start_time_ns=T0_NS,
+        parameters={'publish_divider': 1, **preset('reversible').as_dict()}), **changes)
 
 
-def feed_steps(recorder, first, count):
+class FakeState:
+    """Made-up output values of a step, one attribute per row of the outputs table."""
+
+    def __init__(self, step):
+        for row in OUTPUTS:
+            value = step % 2 == 0 if row.is_bool else step * 1e-3
+            setattr(self, row.attribute, value)
+
+
+ENCODE = StepEncoder(['eha'])
+
+
+def feed_steps(recorder, first, count, roles=None):
     """Hand ``count`` steps of outputs to ``recorder`` as the node does (one per tick)."""
     for step in range(first, first + count):
         time_ns = T0_NS + step * 1_000_000
-        sec, nanosec = divmod(time_ns, 10 ** 9)
-        recorder.on_output('/left_tab/joint_states', encode_joint_state(
-            sec, nanosec, '', ['eha'], (step * 1e-3,), (0.0,), (0.0,)), time_ns, step)
-        for topic in ('friction/torque', 'servo/current', 'valve/spool_position',
-                      'valve/pressure'):
-            recorder.on_output('/left_tab/' + topic, encode_float64(step * 0.5), time_ns, step)
-        for topic in ('friction/stuck', 'friction/aiding'):
-            recorder.on_output('/left_tab/' + topic, encode_bool(step % 2 == 0), time_ns, step)
+        payloads = ENCODE(FakeState(step), time_ns)
+        if roles is not None:
+            payloads = {role: payloads[role] for role in roles}
+        recorder.on_step(step, time_ns, payloads)
 
 
 def test_step_table_is_the_cdr_rclpy_writes():
@@ -109,7 +123,8 @@ def test_offline_run_file_is_what_rosbag2_writes(tmp_path):
         assert counts['/joint_states'] == 1500, name
         assert counts['/command'] == 1, name
         assert counts['/load_torque'] == 1 + 1000 - 1, name
-        assert counts['/parameter_events'] == 1, name
+        # No parameter change: the start parameters are in the identity, not an event.
+        assert '/parameter_events' not in counts, name
     with open(path, 'rb') as stream:
         reader = make_reader(stream)
         summary = reader.get_summary()
@@ -119,9 +134,9 @@ def test_offline_run_file_is_what_rosbag2_writes(tmp_path):
             assert set(channel.metadata) == {'offered_qos_profiles', 'topic_type_hash'}
             assert channel.metadata['topic_type_hash'].startswith('RIHS01_')
         metadata = {record.name: record.metadata for record in reader.iter_metadata()}
-    identity = metadata['eha_ros']
-    assert identity['source'] == 'eha_sim' and identity['model'] == 'first_order'
-    assert float(identity['dt_s']) == 0.001
+    identity = RunInfo.from_json(metadata['eha_ros']['run'])
+    assert identity.source == 'eha_sim' and identity.model == 'first_order'
+    assert identity.dt_s == 0.001 and identity.rate_hz == 1000.0
     bag = yaml.safe_load(metadata['rosbag2']['serialized_metadata'])
     information = bag['rosbag2_bagfile_information']
     assert information['ros_distro'] == 'jazzy'
@@ -132,7 +147,7 @@ def test_clean_close_writes_everything_queued(tmp_path):
     path = tmp_path / 'run.mcap'
     recorder = RunRecorder(path)
     recorder.on_start(info())
-    recorder.on_input('/left_tab/command', encode_float64(0.1), T0_NS, 0)
+    recorder.on_input('command', encode_float64(0.1), T0_NS, 0)
     feed_steps(recorder, 1, 3000)
     recorder.on_parameters({'kp_a_per_rad': 0.1}, T0_NS + 3_000_000_000, 3000)
     feed_steps(recorder, 3001, 7)
@@ -144,6 +159,7 @@ def test_clean_close_writes_everything_queued(tmp_path):
     assert run.parameter_changes == [(3000, T0_NS + 3_000_000_000, {'kp_a_per_rad': 0.1})]
     assert run.inputs['command'].steps_done == [0]
     assert run.outputs['angle'][-1] == 3007 * 1e-3
+    assert run.outputs['stuck'].tolist() == [k % 2 == 0 for k in range(1, 3008)]
     level, message, _, _, values = (recorder.diagnostic_status()[key] for key in (
         'level', 'message', 'name', 'hardware_id', 'values'))
     assert level == OK and dict(values)['messages_written'] == str(recorder.written)
@@ -159,10 +175,117 @@ def test_output_runs_and_end_row_in_the_step_table(tmp_path):
     with open(path, 'rb') as stream:
         rows = [row for _, _, message in make_reader(stream).iter_messages(
             topics=[NODE + '/record/steps']) for row in decode_step_table(message.data)]
-    assert [row for row in rows if row[0] == SOURCE_OUTPUTS] == [
-        (SOURCE_OUTPUTS, 1, 1), (SOURCE_OUTPUTS, 6, 8)]
+    # One row per output topic where its run of consecutive steps breaks.
+    for index in range(len(OUTPUT_TOPICS)):
+        assert [row for row in rows if row[0] == OUTPUT_SOURCE_BASE + index] == [
+            (OUTPUT_SOURCE_BASE + index, 1, 1), (OUTPUT_SOURCE_BASE + index, 6, 8)]
     assert rows[-1] == (SOURCE_END, 0, 9)
     assert read_run(path).output_steps.tolist() == [1, 2, 3, 4, 5, 8, 9]
+
+
+def test_each_output_topic_carries_its_own_steps(tmp_path):
+    """Topics published at different steps are read by their own rows, not by position."""
+    path = tmp_path / 'run.mcap'
+    recorder = RunRecorder(path, threaded=False)
+    recorder.on_start(info())
+    roles = [topic.role for topic in OUTPUT_TOPICS]
+    feed_steps(recorder, 1, 4)
+    feed_steps(recorder, 5, 3, roles=roles[:1])  # joint_states only for steps 5..7
+    feed_steps(recorder, 8, 3, roles=roles[1:])  # every other topic only for 8..10
+    feed_steps(recorder, 11, 2)
+    recorder.close()
+    run = read_run(path)
+    # Aligned by position, message 5 of friction/torque (step 8) would pass for step 5.
+    assert run.output_steps.tolist() == [1, 2, 3, 4, 11, 12]
+    assert run.outputs['angle'].tolist() == [k * 1e-3 for k in (1, 2, 3, 4, 11, 12)]
+    assert run.outputs['friction_torque'].tolist() == run.outputs['angle'].tolist()
+    assert run.outputs['stamp_ns'].tolist() == [T0_NS + k * 10 ** 6 for k in (1, 2, 3, 4, 11, 12)]
+
+
+def test_the_identity_is_stored_once_as_typed_json(tmp_path):
+    path = tmp_path / 'run.mcap'
+    recorder = RunRecorder(path, threaded=False)
+    recorder.on_start(info(rate_hz=3.0, dt_s=1.0 / 3.0))
+    feed_steps(recorder, 1, 2)
+    recorder.close()
+    with open(path, 'rb') as stream:
+        metadata = {r.name: r.metadata for r in make_reader(stream).iter_metadata()}
+    assert set(metadata['eha_ros']) == {'format', 'run'}
+    identity = json.loads(metadata['eha_ros']['run'])
+    assert identity['format'] == 2 and identity['dt_s'] == 1.0 / 3.0  # exact, no repr
+    assert identity['sim_time'] is False and identity['substeps'] == 1
+    assert identity['topics']['joint_states'] == '/left_tab/joint_states'
+    assert [t['role'] for t in identity['output_topics']] == [t.role for t in OUTPUT_TOPICS]
+    # Stored once: model, preset, rate and use_sim_time are identity fields only.
+    assert not {'model', 'preset', 'rate', 'use_sim_time'} & set(identity['parameters'])
+    run = read_run(path)
+    assert run.info.rate_hz == 3.0 and run.parameters['rate'] == 3.0
+    assert run.parameters['kp_a_per_rad'] == preset('reversible').kp_a_per_rad
+    assert run.topics['parameter_events'] == '/parameter_events'
+
+
+FORMAT_1_FILE = os.path.join(os.path.dirname(__file__), 'data', 'format1_offline.mcap')
+
+
+def test_a_format_1_file_is_still_read_and_replays_bit_identically():
+    """A file of the previous format (eha_sim --mcap of eha_ros 0.1.0, before format 2).
+
+    Written by ``eha_sim --duration 0.2 --command step:10deg@0.01 --load sine:20,5@0.05
+    --mcap``: 200 steps, 2 commands, 150 loads, no parameter change.
+    """
+    run = read_run(FORMAT_1_FILE)
+    assert run.info.format == 1 and run.info.source == 'eha_sim'
+    assert run.info.dt_s == 0.001 and run.info.rate_hz == 1000.0 and run.info.sim_time
+    assert run.parameters['rate'] == 1000.0 and run.parameters['model'] == 'first_order'
+    assert run.parameters['kp_a_per_rad'] == preset('reversible').kp_a_per_rad
+    assert run.parameter_changes == []
+    assert run.steps == 200 and run.output_steps.tolist() == list(range(1, 201))
+    assert len(run.inputs['command'].data) == 2 and len(run.inputs['load_torque'].data) == 150
+    assert all(count == 0 for _, count in compare(replay_run(run)).values())
+
+
+@pytest.mark.parametrize('record', [{'format': '3'},
+                                    {'format': '2', 'run': '{"node": "/eha"}'},
+                                    {'format': '1', 'node': NODE}])
+def test_an_unknown_or_broken_identity_is_refused_saying_so(tmp_path, record):
+    path = tmp_path / 'other.mcap'
+    with BagWriter(path, metadata={'eha_ros': record}) as bag:
+        bag.write(bag.add_topic('/x', 'std_msgs/msg/Float64'), encode_float64(0.0), 1)
+    with pytest.raises(RunFileError, match='not supported|does not parse'):
+        read_run(path)
+
+
+def test_a_writer_overflow_stops_the_recording_from_the_writer_thread(tmp_path):
+    """The caller outruns the writer: the file is closed by the writer, readable, counted."""
+    path = tmp_path / 'run.mcap'
+    recorder = RunRecorder(path, max_queued=2000)
+    recorder.on_start(info())
+    recorder.on_input('command', encode_float64(0.1), T0_NS, 0)
+    step = 1
+    deadline = time.monotonic() + 60.0
+    while recorder.written < 1000:  # paced as the node: the writer keeps up
+        assert time.monotonic() < deadline, 'the writer never wrote'
+        feed_steps(recorder, step, 10)
+        step += 10
+        time.sleep(0.01)
+    while recorder.error is None:  # then flooded while the writer is writing
+        assert time.monotonic() < deadline, 'the writer never fell behind'
+        feed_steps(recorder, step, 500)
+        step += 500
+    assert recorder._thread.is_alive()  # the writer closed the file and goes on
+    feed_steps(recorder, step, 100)  # the caller goes on; nothing raises
+    recorder.close()
+    assert 'fell 2000 messages behind' in recorder.error
+    assert recorder.written >= 1000 and recorder.dropped > 0
+    status = recorder.diagnostic_status()
+    assert status['level'] == ERROR and 'fell 2000 messages behind' in status['message']
+    results = read_with_all_readers(path)
+    for name, result in results.items():
+        assert result['errors'] == [] and result['complete'], name
+    run = read_run(path)
+    assert run.steps > 0
+    assert run.output_steps.tolist() == list(range(1, len(run.output_steps) + 1))
+    assert run.outputs['angle'].tolist() == [k * 1e-3 for k in run.output_steps.tolist()]
 
 
 def test_file_that_cannot_be_created_is_reported_not_raised():
@@ -212,3 +335,16 @@ def test_reading_what_is_not_a_run_file_raises_run_file_error(tmp_path):
     for path in (text, tmp_path / 'missing.mcap'):
         with pytest.raises(RunFileError):
             read_run(path)
+
+
+def test_every_output_of_the_table_round_trips_through_its_message():
+    """Encoding and decoding follow the outputs table: a new row needs no other change."""
+    from eha_ros.recording.output_messages import decode_output
+    state = FakeState(3)
+    payloads = ENCODE(state, T0_NS)
+    assert set(payloads) == {topic.role for topic in OUTPUT_TOPICS}
+    decoded = {}
+    for topic in OUTPUT_TOPICS:
+        decoded.update(decode_output(topic, payloads[topic.role]))
+    assert decoded.pop('stamp_ns') == T0_NS
+    assert decoded == {row.name: getattr(state, row.attribute) for row in OUTPUTS}

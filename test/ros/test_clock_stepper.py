@@ -113,3 +113,17 @@ def test_an_impossible_rate_is_refused(rate):
 def test_due_before_start_is_an_error():
     with pytest.raises(RuntimeError):
         ClockStepper(1000.0).due(0)
+
+
+def test_the_steps_done_are_the_callers_count():
+    """``due(now, done)`` hands out what the caller's model lacks: one count of steps."""
+    stepper = ClockStepper(1000.0)
+    stepper.start(0)
+    assert stepper.due(3_000_000, done=0) == 3
+    # The model made only 2 of them (a step it did not count): the third is due again.
+    assert stepper.due(4_000_000, done=2) == 2
+    assert stepper.counters.steps == 4
+    # A model that counts every step, refused ones included, gets exactly the clock's.
+    assert stepper.due(5_500_000, done=4) == 1
+    assert stepper.due(5_900_000, done=5) == 0
+    assert stepper.counters.steps == stepper.steps_at(5_900_000) == 5

@@ -5,19 +5,18 @@ import signal
 
 from diagnostic_msgs.msg import DiagnosticArray
 from eha_ros.model.parameters import EhaParameters, preset
+from eha_ros.outputs import OUTPUT_TOPICS as TABLE_TOPICS
+from eha_ros.ros.diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY, CLOCK_WAITING
 import pytest
 from rclpy.duration import Duration
 from rclpy.serialization import deserialize_message
-from ros_helpers import diagnostic_values, NodeProcess, RosProbe
+from ros_helpers import diagnostic_values, message_class, NodeProcess, RosProbe
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
-OUTPUT_TOPICS = {
-    'joint_states': JointState, 'friction/torque': Float64, 'friction/stuck': Bool,
-    'friction/aiding': Bool, 'servo/current': Float64, 'valve/spool_position': Float64,
-    'valve/pressure': Float64,
-}
+# Every output topic of the outputs table, with its message class.
+OUTPUT_TOPICS = {topic.topic: message_class(topic.msg_type) for topic in TABLE_TOPICS}
 STARTUP_S = 20.0
 
 
@@ -153,9 +152,12 @@ def run_lock_step(probe, schedule, steps, t0_ns=7 * 10 ** 9, dt_ns=10 ** 6):
             return diagnostics and diagnostic_values(diagnostics[-1], 'timing')[2][key]
 
         def anchored():
-            return diagnostics and diagnostic_values(diagnostics[-1], 'timing')[1] != (
-                'waiting for /clock')
+            return diagnostics and diagnostic_values(diagnostics[-1], 'timing')[2][
+                CLOCK_STATE_KEY] == CLOCK_LOCKED
 
+        probe.wait_for(lambda: diagnostics, 10.0, 'the first /diagnostics')
+        assert diagnostic_values(diagnostics[-1], 'timing')[2][CLOCK_STATE_KEY] == (
+            CLOCK_WAITING)
         publish_clock_until(t0_ns, anchored, 'anchored on the first /clock', 1.2)
         for k in range(1, steps + 1):
             for topic, value in schedule.get(k, {}).items():
@@ -242,10 +244,35 @@ def test_the_node_exits_zero_on_signal(probe, sig):
     ('dynamic_friction_nm:=2.0', 'dynamic_friction_nm'),
     ('opposing_efficiency:=1.5', 'opposing_efficiency'),
     ('rate:=-5.0', 'rate'),
+    ('rate:=0.5', 'rate'),  # a 2 s step: beyond the model's dt limit of 1 s
     ('model:=third_order', 'model'),
     ('preset:=sticky', 'preset'),
 ])
-def test_invalid_startup_parameters_exit_non_zero_naming_the_parameter(arg, name):
+def test_invalid_startup_parameters_exit_2_with_one_line_naming_the_parameter(arg, name):
     with NodeProcess('--params-file', 'config/eha.yaml', '-p', arg) as node:
-        assert node.wait() != 0
-        assert name in node.output()
+        assert node.wait() == 2, node.output()
+        output = node.output()
+        errors = [line for line in output.splitlines() if line.strip()]
+        assert 'Traceback' not in output
+        assert errors[-1].startswith('eha_node: invalid start-up parameter:'), output
+        assert name in errors[-1], output
+
+
+@pytest.mark.parametrize('sim_time', [False, True])
+def test_use_sim_time_is_read_only_at_runtime(probe, sim_time):
+    """set_parameters on use_sim_time (as ``ros2 param set``) is refused with the reason."""
+    with NodeProcess('--params-file', 'config/eha.yaml',
+                     '-p', f'use_sim_time:={str(sim_time).lower()}') as node:
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        probe.wait_for(lambda: diagnostics, STARTUP_S, 'the node running')
+        (result,) = probe.set_parameters('/eha', {'use_sim_time': not sim_time})
+        assert result.successful is False
+        assert 'use_sim_time is read-only at runtime' in result.reason
+        assert probe.get_parameters('/eha', ['use_sim_time']) == {'use_sim_time': sim_time}
+        count = len(diagnostics)
+        probe.wait_for(lambda: len(diagnostics) > count, 5.0, 'the next /diagnostics')
+        _, _, timing = diagnostic_values(diagnostics[-1], 'timing')
+        assert timing['clock'] == ('sim time (/clock)' if sim_time else 'steady')
+        _, _, inputs = diagnostic_values(diagnostics[-1], 'inputs')
+        assert inputs['parameters_rejected'] == '1'
+        assert node.stop() == 0

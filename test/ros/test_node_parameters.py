@@ -1,6 +1,7 @@
 """The eha node's parameter declarations: every model parameter described, ranges, read-only."""
 
 from eha_ros.model.parameters import PARAMETER_INFO, ParameterError, preset
+from eha_ros.outputs import OUTPUT_TOPICS
 from eha_ros.ros.node import EhaNode
 import pytest
 import rclpy
@@ -53,7 +54,7 @@ def test_the_second_order_model_substeps_below_its_stability_limit(context):
     node = make_node(context, model='second_order', rate=500.0)
     try:
         assert node.model.substep_s < node.model.params.second_order_dt_limit
-        assert node.run_info()['substeps'] == node.model.substeps > 1
+        assert node.run_info().substeps == node.model.substeps > 1
     finally:
         node.destroy_node()
 
@@ -81,6 +82,7 @@ def test_the_recorder_hook_gets_inputs_as_received_outputs_and_parameter_changes
     from std_msgs.msg import Float64
     from rclpy.executors import SingleThreadedExecutor
     recorder = ListRecorder()
+    node_steps = []
     node = make_node(context)
     node.attach_recorder(recorder)
     sender = rclpy.create_node('sender', context=context)
@@ -98,6 +100,7 @@ def test_the_recorder_hook_gets_inputs_as_received_outputs_and_parameter_changes
         ros_helpers.wait_until(lambda: len(recorder.calls) > received + 100, 10.0,
                                lambda: executor.spin_once(timeout_sec=0.01), 'steps after it')
         node.set_parameters([Parameter('kp_a_per_rad', value=0.07)])
+        node_steps.append(node.model.steps)
         node.close_recorder()
     finally:
         executor.shutdown()
@@ -106,14 +109,18 @@ def test_the_recorder_hook_gets_inputs_as_received_outputs_and_parameter_changes
     names = [name for name, _ in recorder.calls]
     assert names[0] == 'on_start' and names[-1] == 'close'
     info = recorder.calls[0][1][0]
-    assert info['model'] == 'first_order' and info['parameters']['rate'] == 1000.0
-    topic, data, _, step = next(args for name, args in recorder.calls if name == 'on_input')
-    assert topic == '/command' and bytes(data)[:12] == encode_float64(0.25)
+    assert info.model == 'first_order' and info.rate_hz == 1000.0
+    assert 'rate' not in info.parameters  # stored once, as rate_hz
+    assert info.topics['joint_states'] == '/joint_states'
+    role, data, _, step = next(args for name, args in recorder.calls if name == 'on_input')
+    assert role == 'command' and bytes(data)[:12] == encode_float64(0.25)
     assert decode_float64(data) == 0.25
-    outputs = [args for name, args in recorder.calls if name == 'on_output']
-    assert {'/joint_states', '/friction/stuck', '/valve/pressure'} <= {o[0] for o in outputs}
-    steps = [o[3] for o in outputs if o[0] == '/joint_states']
+    outputs = [args for name, args in recorder.calls if name == 'on_step']
+    # Every step's payloads under the roles of the outputs table, no topic names.
+    assert all(set(payloads) == {t.role for t in OUTPUT_TOPICS} for _, _, payloads in outputs)
+    steps = [step_ for step_, _, _ in outputs]
     assert steps == list(range(steps[0], steps[0] + len(steps)))  # one per step, in order
     assert 0 <= step < steps[-1]  # it took effect within the recorded steps
+    assert steps[-1] <= node_steps[0]
     changes, _, _ = next(args for name, args in recorder.calls if name == 'on_parameters')
     assert changes == {'kp_a_per_rad': 0.07}

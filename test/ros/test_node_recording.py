@@ -22,7 +22,8 @@ from eha_ros.recording.run_file import decode_joint_state, read_run
 from mcap_readers import read_with_all_readers, read_with_foxglove
 import pytest
 from rclpy.duration import Duration
-from ros_helpers import diagnostic_values, node_env, NodeProcess, REPO, RosProbe, wait_until
+from ros_helpers import (clock_locked, diagnostic_values, node_env, NodeProcess, REPO, RosProbe,
+                         wait_until)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -233,11 +234,7 @@ def test_sim_time_run_replays_bit_identically_and_publish_clock_reproduces_it(tm
             clock.publish(message)
 
         def started():
-            for array in diagnostics:
-                for status in array.status:
-                    if status.name.endswith(': timing') and 'waiting' not in status.message:
-                        return True
-            return False
+            return any(clock_locked(array, '/eha') for array in diagnostics)
 
         publish_clock(SIM_T0_NS)
         wait_until(started, 20.0, step=lambda: (publish_clock(SIM_T0_NS), probe.spin(0.05)),
@@ -332,6 +329,8 @@ def test_recording_failures_never_stop_the_emulation(small_filesystem, tmp_path)
         assert 'No space left on device' in message
         _, nodir_message, _ = error_status('/nodir/eha')
         assert unwritable in nodir_message
+        # The directory that could not be made is reported with its reason, not ignored.
+        assert f'cannot create record_dir {unwritable}: ' in nodir.output()
         assert int(values['messages_dropped']) > 0
         assert full.stop(signal.SIGTERM) == 0 and nodir.stop(signal.SIGTERM) == 0
     # What the full disk took is a file cut short (its last commit tore): read by scanning

@@ -4,14 +4,15 @@ import csv
 import math
 
 from eha_ros import make_model
+from eha_ros.outputs import OUTPUTS
 from eha_ros.sim.profiles import parse_profile
 from eha_ros.sim.simulation import (CSV_COLUMNS, MAX_STEPS, run_metrics, SETTLE_BAND,
                                     simulate, SimulationResult, step_count)
 import numpy as np
 import pytest
 
-RECORDED = ('angle', 'velocity', 'motor_torque', 'friction_torque', 'stuck', 'aiding',
-            'spool_position', 'pressure', 'current')
+# Every output of the outputs table: (result field, ActuatorState attribute).
+RECORDED = tuple((row.name, row.attribute) for row in OUTPUTS)
 
 
 @pytest.mark.parametrize('model_name', ['first_order', 'second_order'])
@@ -29,8 +30,8 @@ def test_rows_are_the_steps_with_inputs_sampled_at_the_start(model_name):
     reference = make_model(model_name, dt=dt)
     for i in k:
         state = reference.step(command.value(i * dt), load.value(i * dt))
-        assert [getattr(result, name)[i] for name in RECORDED] == [
-            getattr(state, name) for name in RECORDED]
+        assert [getattr(result, name)[i] for name, _ in RECORDED] == [
+            getattr(state, attribute) for _, attribute in RECORDED]
     assert result.stuck.dtype == bool and result.aiding.dtype == bool
 
 
@@ -66,6 +67,13 @@ def test_cost_is_measured():
     second = simulate(make_model('second_order'), parse_profile('step:1deg'),
                       parse_profile('const:0'), 0.01)
     assert second.substeps == make_model('second_order').substeps > 1
+
+
+def test_csv_columns_are_the_inputs_and_the_outputs_table():
+    assert CSV_COLUMNS == ('t', 'command', 'load_torque', 'angle', 'velocity',
+                           'motor_torque', 'friction_torque', 'stuck', 'spool_position',
+                           'pressure', 'current')  # the documented CSV, unchanged
+    assert set(CSV_COLUMNS[3:]) == {row.name for row in OUTPUTS if row.csv}
 
 
 def test_csv_has_the_header_and_reads_back_bit_exactly(tmp_path):
