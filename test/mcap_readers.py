@@ -35,6 +35,7 @@ from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader, NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
+import rosbag2_rules
 from rosbags.highlevel import AnyReader
 from rosbags.serde import SerdeError
 
@@ -185,9 +186,16 @@ def read_with_foxglove(path, stream=False):
 
 
 def read_with_all_readers(path):
-    """Return ``{'mcap': ..., 'rosbags': ..., 'foxglove': ...}`` for one file."""
-    return {
+    """Return ``{'mcap': ..., 'rosbags': ..., 'foxglove': ...}`` for one file.
+
+    A file with a summary must also pass rosbag2's reader rules (``rosbag2_rules``), the
+    strictest reader of all, which cannot run here: a breach raises ``Rosbag2RuleError``.
+    """
+    results = {
         'mcap': read_with_mcap(path),
         'rosbags': read_with_rosbags(path),
         'foxglove': read_with_foxglove(path),
     }
+    if results['mcap']['complete']:
+        rosbag2_rules.check_file(path)
+    return results

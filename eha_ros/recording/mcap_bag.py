@@ -69,6 +69,8 @@ from mcap.records import (
     Channel, ChunkIndex, Header, Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
 import zstandard
 
+from .rosbag2_metadata import bag_metadata_yaml, BagTopic
+
 __all__ = [
     'BagOpenError',
     'BagWriter',
@@ -99,6 +101,7 @@ _FOOTER = struct.Struct('<BQQQI')
 _FOOTER_CRC_START = _FOOTER.size - _UINT32.size
 _DATA_END = _RECORD_PREFIX.pack(Opcode.DATA_END, 4) + _UINT32.pack(0)
 _UINT32_MASK = 0xFFFFFFFF
+_UINT64_MAX = 2 ** 64 - 1
 # Linux's IOV_MAX: the most buffers one pwritev call takes.
 _IOV_MAX = 1024
 
@@ -629,7 +632,8 @@ class BagWriter:
     previous commit's complete file; if that fails too, the ``OSError`` says so.
     """
 
-    def __init__(self, path, *, chunk_seconds=0.5, compression='zstd', metadata=None):
+    def __init__(self, path, *, chunk_seconds=0.5, compression='zstd', metadata=None,
+                 rosbag2_custom_data=None):
         """
         Create (or truncate) ``path`` and write the MCAP header and an empty summary.
 
@@ -641,6 +645,10 @@ class BagWriter:
             ``'none'``.
         :param metadata: optional mapping of metadata record name to a mapping of
             string keys and values, written at once (see :meth:`add_metadata`).
+        :param rosbag2_custom_data: string keys and values for the ``custom_data`` of the
+            ``rosbag2`` record. That record (rosbag2's bag information, which ``ros2 bag``
+            requires) is written at once, with no messages yet, and again at
+            :meth:`close` with the file's topics and counts; readers take the last one.
         :raises BagOpenError: if the file cannot be created or written.
         """
         if chunk_seconds <= 0:
@@ -675,8 +683,24 @@ class BagWriter:
         self._channels = {}
         self._sequences = {}
         self._closed = False
+        self._topics = []  # BagTopic per channel, in channel id order
+        self._first_log_ns = _UINT64_MAX  # the earliest and latest log times written
+        self._last_log_ns = 0
+        self._rosbag2_custom_data = dict(rosbag2_custom_data or {})
         for name, data in (metadata or {}).items():
             self.add_metadata(name, data)
+        self.add_metadata('rosbag2', {'serialized_metadata': self._bag_information()})
+
+    def _bag_information(self):
+        """Return rosbag2's bag information YAML for what has been written so far."""
+        for topic in self._topics:
+            topic.message_count = self._sequences[self._channels[topic.name][0]]
+        first = min(self._first_log_ns, self._last_log_ns)
+        files = [{'path': os.path.basename(self.path), 'starting_time_ns': first,
+                  'duration_ns': self._last_log_ns - first,
+                  'message_count': sum(self._sequences.values())}]
+        return bag_metadata_yaml(files=files, topics=self._topics,
+                                 custom_data=self._rosbag2_custom_data)
 
     def _check_open(self):
         if self._closed:
@@ -706,6 +730,8 @@ class BagWriter:
             'offered_qos_profiles': offered_qos_profiles_yaml(qos),
             'topic_type_hash': type_description_hash(schema_name),
         }
+        self._topics.append(BagTopic(topic, schema_name, metadata['offered_qos_profiles'],
+                                     metadata['topic_type_hash']))
         schema_id = self._schema_ids.get(schema_name)
         if schema_id is None:
             schema_id = len(self._schema_ids) + 1
@@ -749,6 +775,10 @@ class BagWriter:
             raise ValueError('log_time_ns and publish_time_ns must be integers in [0, 2**64) '
                              'ns, not %r and %r' % (log_time_ns, publish_time_ns)) from error
         self._sequences[channel_id] = sequence
+        if log_time_ns < self._first_log_ns:
+            self._first_log_ns = log_time_ns
+        if log_time_ns > self._last_log_ns:
+            self._last_log_ns = log_time_ns
         now_ns = time.monotonic_ns()
         commit = self._flush_due_log_ns is not None and (
             log_time_ns >= self._flush_due_log_ns or now_ns >= self._flush_due_wall_ns)
@@ -793,11 +823,12 @@ class BagWriter:
             self._commit()
 
     def close(self):
-        """Commit the last chunk (the file is then complete and final) and close it."""
+        """Commit the last chunk and the final ``rosbag2`` record, and close the file."""
         if self._closed:
             return
         try:
-            self.flush()
+            self._seal_chunk()
+            self.add_metadata('rosbag2', {'serialized_metadata': self._bag_information()})
         finally:
             self._closed = True
             self._file.close()

@@ -32,7 +32,6 @@ reports OK with the file, messages written and bytes.
 
 from collections import deque
 import dataclasses
-import json
 import os
 import threading
 import time
@@ -50,7 +49,7 @@ from ..outputs import OUTPUT_TOPICS
 from ..ros.diagnostics import ERROR, OK
 
 __all__ = ['MAX_QUEUED', 'RunRecorder', 'WRITER_PERIOD_S', 'record_simulation', 'run_file_path',
-           'run_metadata']
+           'bag_custom_data', 'run_metadata']
 
 WRITER_PERIOD_S = 0.05
 # Messages the writer may fall behind by (about 25 s of a 1 kHz run) before dropping.
@@ -65,24 +64,20 @@ _INPUT_SOURCES = {'command': SOURCE_COMMAND, 'load_torque': SOURCE_LOAD}
 
 def run_metadata(info: RunInfo) -> Dict[str, Dict[str, str]]:
     """
-    Return the run file's metadata records ``{name: {key: text}}`` for ``info``.
+    Return the run file's own metadata record ``{'eha_ros': {key: text}}`` for ``info``.
 
-    ``eha_ros``: ``format`` and ``run``, the identity as JSON (``RunInfo.to_json``);
-    ``rosbag2``: the ``serialized_metadata`` rosbag2 writes, with a few identity fields as
-    ``custom_data`` for ``ros2 bag info`` (a view for rosbag2 tools; eha_ros reads
-    ``run``).
+    ``format`` and ``run``, the identity as JSON (``RunInfo.to_json``). The ``rosbag2``
+    record is the bag writer's (see :func:`bag_custom_data`).
     """
-    custom = ''.join('\n    %s: %s' % (key, json.dumps(str(getattr(info, key))))
-                     for key in _BAG_INFO_KEYS)
-    bag_info = ('rosbag2_bagfile_information:\n'
-                '  version: 9\n'
-                '  storage_identifier: mcap\n'
-                '  relative_file_paths: []\n'
-                '  files: []\n'
-                '  custom_data:' + custom + '\n'
-                '  ros_distro: jazzy\n')
-    return {METADATA_NAME: {'format': str(info.format), RUN_KEY: info.to_json()},
-            'rosbag2': {'serialized_metadata': bag_info}}
+    return {METADATA_NAME: {'format': str(info.format), RUN_KEY: info.to_json()}}
+
+
+def bag_custom_data(info: RunInfo) -> Dict[str, str]:
+    """Return a few identity fields as strings, for ``ros2 bag info``'s ``custom_data``.
+
+    A view for rosbag2's tools; eha_ros itself reads the ``run`` JSON.
+    """
+    return {key: str(getattr(info, key)) for key in _BAG_INFO_KEYS}
 
 
 class RunRecorder:
@@ -145,7 +140,8 @@ class RunRecorder:
                                    topics={role: topic for role, (topic, _) in topics.items()})
         try:
             self._bag = BagWriter(self.path, chunk_seconds=self._chunk_seconds,
-                                  metadata=run_metadata(info))
+                                  metadata=run_metadata(info),
+                                  rosbag2_custom_data=bag_custom_data(info))
             for role, (topic, msg_type) in topics.items():
                 channel = self._bag.add_topic(topic, msg_type)
                 self._channels[role] = channel

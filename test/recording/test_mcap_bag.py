@@ -489,7 +489,10 @@ def write_two_commits(path):
             bag.write(fault, cdr.encode_bool(tick % 2 == 0), time_ns)
         bag.flush()
         second = path.read_bytes()
-    assert path.read_bytes() == second
+    # Closing adds only the final rosbag2 record: the data of both commits stays as it was.
+    closed = path.read_bytes()
+    assert closed[:data_end(second)] == second[:data_end(second)]
+    assert len(closed) > len(second)
     return first, second
 
 

@@ -29,9 +29,9 @@ import pytest
 from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
 from rclpy.serialization import deserialize_message, serialize_message
 from ros_helpers import node_env, REPO
+from rosbag2_rules import check_file
 from sensor_msgs.msg import JointState
 from std_msgs.msg import MultiArrayDimension, MultiArrayLayout, UInt64MultiArray
-import yaml
 
 NODE = '/left_tab/eha'
 T0_NS = 1_700_000_000_000_000_000
@@ -137,10 +137,19 @@ def test_offline_run_file_is_what_rosbag2_writes(tmp_path):
     identity = RunInfo.from_json(metadata['eha_ros']['run'])
     assert identity.source == 'eha_sim' and identity.model == 'first_order'
     assert identity.dt_s == 0.001 and identity.rate_hz == 1000.0
-    bag = yaml.safe_load(metadata['rosbag2']['serialized_metadata'])
-    information = bag['rosbag2_bagfile_information']
-    assert information['ros_distro'] == 'jazzy'
-    assert information['custom_data']['model'] == 'first_order'
+    # rosbag2's reader, by its own rules: a record at the start (no messages yet) and the
+    # final one at the close, which holds the file's topics and counts.
+    opened = check_file(path)
+    start, final = opened['metadata']
+    assert start['message_count'] == 0 and start['topics_with_message_count'] == []
+    assert final['ros_distro'] == 'jazzy' and final['custom_data']['model'] == 'first_order'
+    assert final['relative_file_paths'] == ['run.mcap']
+    assert final['message_count'] == opened['statistics'].message_count
+    topics = {t['topic_metadata']['name']: t['message_count']
+              for t in final['topics_with_message_count']}
+    assert topics == {c.topic: opened['statistics'].channel_message_counts.get(c.id, 0)
+                      for c in summary.channels.values()}
+    assert final['starting_time'] == opened['statistics'].message_start_time
 
 
 def test_clean_close_writes_everything_queued(tmp_path):
