@@ -7,16 +7,11 @@ import numpy as np
 from ._jit import JIT_ENABLED, njit
 from .layout import (
     ANGLE, ERROR, INTEGRAL, new_arrays, SPOOL, STATE_TYPES, STUCK, VELOCITY)
+from .limits import check_row, check_step, COMMAND_LIMIT_RAD, LOAD_LIMIT_NM
 from .parameters import EhaParameters
 from .state import ActuatorState
 
 __all__ = ['ActuatorModel', 'InputError', 'COMMAND_LIMIT_RAD', 'LOAD_LIMIT_NM', 'clip_inputs']
-
-# Finite inputs are clipped to these magnitudes so that every product in a step stays
-# finite. Both are far beyond anything physical (the stops are within one turn, the stall
-# torque is tens of N*m), so the clip never changes a realistic run.
-COMMAND_LIMIT_RAD = 1.0e6
-LOAD_LIMIT_NM = 1.0e9
 
 
 class InputError(ValueError):
@@ -44,7 +39,10 @@ class ActuatorModel:
     ``state`` (an ``ActuatorState``) holds every state and output after the last step;
     ``steps`` counts steps since ``reset`` (a step refused as non-finite counts too, so
     ``time_s = steps*dt`` follows the caller's clock). ``params`` may be replaced between
-    two steps; it takes effect at the next one.
+    two steps; it takes effect at the next one. Construction and every assignment first
+    check that the model can run the set at its ``dt`` (``limits``; ``runnable.
+    check_runnable`` is the same check without a model): a refused set raises
+    ``ParameterError`` and changes nothing.
 
     The step itself is the model's compiled kernel (``_kernel``, see
     ``first_order_kernel``) run on one actuator; ``state`` mirrors its arrays (``layout``)
@@ -55,10 +53,13 @@ class ActuatorModel:
     _kernel = None
 
     def __init__(self, params: EhaParameters = None, dt: float = 1.0e-3) -> None:
-        """Create the model at rest at angle 0 with ``params`` (defaults) and step ``dt``."""
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0.0 < dt <= 1.0):
-            raise ValueError(f'dt: must be in (0, 1] s (got {dt!r})')
-        self.dt = float(dt)
+        """Create the model at rest at angle 0 with ``params`` (defaults) and step ``dt``.
+
+        :raises ParameterError: ``dt`` out of [``MIN_STEP_S``, ``MAX_STEP_S``], or a set
+            the model cannot run (see ``params`` and ``limits``).
+        :raises TypeError: ``params`` is not an ``EhaParameters``.
+        """
+        self.dt = check_step(dt)
         kernel = type(self)._kernel
         self._step = kernel if JIT_ENABLED else _python_typed(kernel)
         self._floats, self._flags = new_arrays(1)
@@ -68,20 +69,46 @@ class ActuatorModel:
 
     @property
     def params(self) -> EhaParameters:
-        """The ``EhaParameters`` in use."""
+        """The ``EhaParameters`` in use.
+
+        Assigning a set checks first that the model can run it at its ``dt`` (``limits``:
+        derived constants, sub-steps, a trial step on a copy of the state); a refused set
+        raises ``ParameterError`` and leaves the model exactly as it was.
+        """
         return self._params
 
     @params.setter
     def params(self, params: EhaParameters) -> None:
+        row, facts = self.checked_row(params, self.dt, **self._row_options())
+        self._row = np.array([row])
+        self._params = params
+        for name, value in facts.items():
+            setattr(self, name, value)
+
+    @classmethod
+    def checked_row(cls, params: EhaParameters, dt: float, **options) -> tuple:
+        """Return ``(row, facts)`` for ``params`` at step ``dt`` [s] once it is runnable.
+
+        ``row`` is the model's ``layout.parameter_row``, ``facts`` the attributes it sets
+        with it (the second-order ``substeps`` and ``substep_s``); ``options`` are the
+        model's own (``max_substep_s`` of the second-order model). Builds nothing.
+
+        :raises ParameterError: naming the parameter (or ``dt``) and the rule it broke.
+        :raises TypeError: ``params`` is not an ``EhaParameters``.
+        """
         if not isinstance(params, EhaParameters):
             raise TypeError(f'params: must be EhaParameters (got {type(params).__name__})')
-        row = np.array([self._parameter_row(params)])
-        self._params = params
-        self._row = row
+        dt = check_step(dt)
+        return check_row(cls._kernel, params, lambda p: cls._row(p, dt, **options))
 
-    def _parameter_row(self, params):
-        """Return the ``layout.parameter_row`` of ``params`` for this model's step."""
+    @classmethod
+    def _row(cls, params: EhaParameters, dt: float, **options) -> tuple:
+        """Return ``(layout.parameter_row, facts)`` of ``params`` for this model's step."""
         raise NotImplementedError
+
+    def _row_options(self) -> dict:
+        """Return the options of ``checked_row`` this model was built with."""
+        return {}
 
     def reset(self, angle: float = 0.0, spool_position: float = 0.0, velocity: float = 0.0,
               integral: float = 0.0) -> None:

@@ -35,6 +35,7 @@ from .layout import (
     all_finite, ANGLE, BAND, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA, ETO, GM, GP, GQ, GSV,
     INTEGRAL, KD, KERNEL_ARGUMENTS, KF, KFB, KI, KP, MEAN_DECAY, parameter_row, PSR, RATE, SPOOL,
     state_tuple, STEP, store_state, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
+from .parameters import EhaParameters
 from .pid import pid_current
 from .servo_valve import flapper_position, spool_step, valve_pressure
 
@@ -123,5 +124,6 @@ class FirstOrderModel(ActuatorModel):
     name = 'first_order'
     _kernel = first_order_kernel
 
-    def _parameter_row(self, params):
-        return parameter_row(params, self.dt)
+    @classmethod
+    def _row(cls, params: EhaParameters, dt: float) -> tuple:
+        return parameter_row(params, dt), {}

@@ -13,12 +13,13 @@ import math
 import numpy as np
 
 from .actuator import InputError
-from .first_order import first_order_kernel
+from .first_order import first_order_kernel, FirstOrderModel
 from .layout import (
     AIDING, ANGLE, CURRENT, CURRENT_SATURATED, END_STOP, ERROR, FLAPPER, FRICTION, INTEGRAL,
-    MOTOR_TORQUE, new_arrays, parameter_row, PRESSURE, PRESSURE_SATURATED, SPOOL,
-    SPOOL_ON_STOP, STUCK, VELOCITY)
-from .parameters import EhaParameters
+    MOTOR_TORQUE, new_arrays, PRESSURE, PRESSURE_SATURATED, SPOOL, SPOOL_ON_STOP, STUCK,
+    VELOCITY)
+from .limits import check_step
+from .parameters import EhaParameters, ParameterError
 
 __all__ = ['FirstOrderFleet']
 
@@ -37,10 +38,14 @@ class FirstOrderFleet:
     name = 'first_order'
 
     def __init__(self, params=None, n: int = None, dt: float = 1.0e-3) -> None:
-        """Create ``n`` actuators at rest at angle 0."""
-        if not (math.isfinite(dt) and 0.0 < dt <= 1.0):
-            raise ValueError(f'dt: must be in (0, 1] s (got {dt!r})')
-        self.dt = float(dt)
+        """Create ``n`` actuators at rest at angle 0.
+
+        Every parameter set is checked as ``FirstOrderModel`` checks its own (``limits``).
+
+        :raises ParameterError: ``dt`` out of its range, or a set the model cannot run
+            (the message says which actuator's, for a sequence).
+        """
+        self.dt = check_step(dt)
         params = EhaParameters() if params is None else params
         if isinstance(params, EhaParameters):
             if n is None or n < 1:
@@ -54,7 +59,8 @@ class FirstOrderFleet:
             if n is not None and n != len(sets):
                 raise ValueError(f'n: {n} does not match {len(sets)} parameter sets')
             self.n = len(sets)
-        self._params = np.array([parameter_row(p, self.dt) for p in sets])
+        self._params = np.array([self._checked_row(p, i, len(sets) > 1)
+                                 for i, p in enumerate(sets)])
         self._floats, self._flags = new_arrays(self.n)
         f, g = self._floats, self._flags
         self.angle, self.velocity, self.spool_position, self.integral = (
@@ -66,6 +72,16 @@ class FirstOrderFleet:
         self.current_saturated, self.spool_on_stop = g[CURRENT_SATURATED], g[SPOOL_ON_STOP]
         self.pressure_saturated, self.end_stop = g[PRESSURE_SATURATED], g[END_STOP]
         self.reset()
+
+    def _checked_row(self, params: EhaParameters, i: int, several: bool) -> list:
+        """Return the parameter row of set ``params`` (actuator ``i``), or refuse it."""
+        try:
+            return FirstOrderModel.checked_row(params, self.dt)[0]
+        except ParameterError as error:
+            if not several:
+                raise
+            raise ParameterError(error.name, f'{error.rule} (actuator {i})',
+                                 error.value) from None
 
     def reset(self) -> None:
         """Put every actuator at rest at angle 0 and zero the step count."""

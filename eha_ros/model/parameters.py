@@ -3,14 +3,18 @@
 Every field carries its SI unit in its name and the paper's symbol in its description
 (Dalla Vedova et al., first-order lumped-parameter EHA model). The defaults are the
 physically consistent trim-tab set of DESIGN.md; the papers give no numbers.
+
+A set is valid when each value keeps its own rule and every derived constant a step
+computes from the set alone is a finite number (so that no value, however extreme, makes
+the step divide by zero or overflow); ``limits`` adds what depends on the model and dt.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 import math
 
 __all__ = [
     'EhaParameters', 'ParameterError', 'PARAMETER_INFO', 'PRESETS',
-    'preset', 'parameter_names',
+    'distance_from_default', 'most_extreme', 'preset', 'parameter_names',
 ]
 
 
@@ -92,7 +96,12 @@ class EhaParameters:
         self.validate()
 
     def validate(self):
-        """Raise ``ParameterError`` naming the first parameter that breaks a rule."""
+        """Raise ``ParameterError`` naming the first parameter that breaks a rule.
+
+        The rules of each parameter, then of the derived constants of a step (finite Ceq,
+        tau_sv, GSV, spool band and rate, stall torque). What depends on the model and its
+        step too (sub-steps, the spool's precision, a trial step) is ``limits``'s.
+        """
         for name in PARAMETER_INFO:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -115,6 +124,50 @@ class EhaParameters:
         if self.travel_limit_rad >= math.pi:
             raise ParameterError('travel_limit_rad', '< pi (THM, a stop within one turn)',
                                  self.travel_limit_rad)
+        self._validate_derived()
+
+    def _validate_derived(self):
+        """Raise ``ParameterError`` when a derived constant of the step is not a usable number.
+
+        Each value passing the rules above can still make a product or quotient of the
+        step overflow to infinity or underflow to zero: Ceq, tau_sv, GSV, the spool's
+        band KF*XFM/KFB and rate GXF*XFM (a divisor) and the stall torque Disp*PSR must be
+        finite, tau_sv and the rate > 0. The parameter named is, of those the quantity is
+        made of, the one farthest from its default (``most_extreme``).
+        """
+        p = self
+        try:
+            ceq = p.equivalent_damping
+        except OverflowError:  # Disp**2
+            ceq = math.inf
+        try:
+            tau = p.servo_time_constant
+        except ZeroDivisionError:  # GXF*KFB underflows to 0
+            tau = math.inf
+        checks = (
+            (ceq, 'Ceq = CM + (GP/GQ)*Disp^2 is finite [N*m*s/rad]', False,
+             ('motor_damping_nm_s_per_rad', 'pressure_gain_pa_per_m', 'flow_gain_m2_per_s',
+              'displacement_m3_per_rad')),
+            (tau, 'tau_sv = KF/(GXF*KFB) is finite and > 0 [s]', True,
+             ('flapper_stiffness_nm_per_m', 'spool_rate_gain_per_s',
+              'feedback_stiffness_nm_per_m')),
+            (p.torque_motor_gain_nm_per_a / p.feedback_stiffness_nm_per_m,
+             'GSV = GM/KFB is finite [m/A]', False,
+             ('torque_motor_gain_nm_per_a', 'feedback_stiffness_nm_per_m')),
+            (p.flapper_stiffness_nm_per_m * p.flapper_max_m / p.feedback_stiffness_nm_per_m,
+             "the spool's band KF*XFM/KFB is finite [m]", False,
+             ('flapper_stiffness_nm_per_m', 'flapper_max_m', 'feedback_stiffness_nm_per_m')),
+            (p.spool_rate_gain_per_s * p.flapper_max_m,
+             "the spool's rate GXF*XFM is finite and > 0 [m/s]", True,
+             ('spool_rate_gain_per_s', 'flapper_max_m')),
+            (p.stall_torque, 'the stall torque Disp*PSR is finite [N*m]', False,
+             ('displacement_m3_per_rad', 'supply_pressure_pa')),
+        )
+        for value, what, positive, names in checks:
+            if not math.isfinite(value) or (positive and value <= 0.0):
+                name = most_extreme(p, names)
+                raise ParameterError(name, f'a value for which {what} (here {value!r})',
+                                     getattr(p, name))
 
     def replace(self, **changes):
         """Return a validated copy with ``changes`` applied."""
@@ -159,6 +212,29 @@ class EhaParameters:
         """2*J/Ceq [s]: explicit integration of the second-order model is stable below it."""
         return 2.0 * self.inertia_kg_m2 / self.equivalent_damping
 
+
+def distance_from_default(params: 'EhaParameters', name: str) -> float:
+    """Return how far parameter ``name`` of ``params`` is from its default value.
+
+    In orders of magnitude, ``|log10(|value|/|default|)|``: infinite where exactly one of
+    the two is 0, 0 where both are.
+    """
+    value, default = abs(getattr(params, name)), abs(_DEFAULTS[name])
+    if value == 0.0 or default == 0.0:
+        return 0.0 if value == default else math.inf
+    return abs(math.log10(value) - math.log10(default))
+
+
+def most_extreme(params: 'EhaParameters', names: tuple) -> str:
+    """Return the one of ``names`` whose value in ``params`` is farthest from its default.
+
+    The distance is ``distance_from_default``; ties go to the first. This names the
+    parameter most likely at fault when a combination of parameters breaks a rule.
+    """
+    return max(names, key=lambda name: distance_from_default(params, name))
+
+
+_DEFAULTS = {f.name: f.default for f in fields(EhaParameters)}
 
 PRESETS = {
     'reversible': {'opposing_efficiency': 0.905, 'aiding_efficiency': 0.896},

@@ -13,6 +13,10 @@ only for ``h < 2*J/Ceq``, so a step ``dt`` is split into ``substeps`` equal sub-
 longer than ``max_substep_s`` (default ``J/Ceq``, half the stability limit, where the
 speed's Euler factor ``1 - h*Ceq/J`` stays >= 0 and the response does not ring). The
 whole chain, PID included, runs at the sub-step; command and load are held over the step.
+The count is bounded (``limits.max_substeps``: at most 10 000 per step and 1e7 per second
+of model time): a J/Ceq too small for the step is refused, naming J (or the term of Ceq
+farthest from its default), when the model is built or its parameters replaced, so a
+step's work is bounded.
 
 The sub-step loop (``second_order_kernel``, over N actuators like the first-order
 kernel; the model runs it at N = 1) is compiled by numba from the same blocks as the
@@ -31,6 +35,7 @@ from .layout import (
     all_finite, ANGLE, BAND, CM, CORM, DECAY, DISP, ERROR, ETA, ETO, GM, GP, GQ, GSV, INTEGRAL, J,
     KD, KERNEL_ARGUMENTS, KF, KFB, KI, KP, MEAN_DECAY, parameter_row, PSR, RATE, SPOOL,
     state_tuple, STEP, store_state, SUBSTEPS, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
+from .limits import substep_count
 from .parameters import EhaParameters
 from .pid import pid_current
 from .servo_valve import flapper_position, spool_step, valve_pressure
@@ -108,17 +113,22 @@ class SecondOrderModel(ActuatorModel):
 
     def __init__(self, params: EhaParameters = None, dt: float = 1.0e-3,
                  max_substep_s: float = None) -> None:
-        """Create the model; ``max_substep_s`` [s] bounds the sub-step (default J/Ceq)."""
-        if max_substep_s is not None and not (
-                math.isfinite(max_substep_s) and max_substep_s > 0.0):
-            raise ValueError(f'max_substep_s: must be > 0 s (got {max_substep_s!r})')
+        """Create the model; ``max_substep_s`` [s] bounds the sub-step (default J/Ceq).
+
+        :raises ParameterError: as ``ActuatorModel``, and when the step needs more
+            sub-steps than ``limits.max_substeps(dt)`` (naming ``inertia_kg_m2`` or a term
+            of Ceq, or ``max_substep_s`` when given) or ``max_substep_s`` is not finite
+            and > 0.
+        """
         self._max_substep_s = max_substep_s
         super().__init__(params, dt)
 
-    def _parameter_row(self, p):
-        limit = self._max_substep_s
-        if limit is None:
-            limit = p.inertia_kg_m2 / p.equivalent_damping
-        self.substeps = max(1, math.ceil(self.dt / limit * (1.0 - 1e-12)))
-        self.substep_s = self.dt / self.substeps
-        return parameter_row(p, self.substep_s, self.substeps)
+    @classmethod
+    def _row(cls, params: EhaParameters, dt: float, max_substep_s: float = None) -> tuple:
+        substeps = substep_count(params, dt, max_substep_s)
+        substep_s = dt / substeps
+        return (parameter_row(params, substep_s, substeps),
+                {'substeps': substeps, 'substep_s': substep_s})
+
+    def _row_options(self) -> dict:
+        return {'max_substep_s': self._max_substep_s}

@@ -109,6 +109,7 @@ from .parameter_descriptors import node_descriptors, NODE_PARAMETER_DEFAULTS, ph
 from .. import __version__, make_model, MODEL_NAMES
 from ..model.parameters import (EhaParameters, PARAMETER_INFO, ParameterError,
                                 preset as make_preset, PRESETS)
+from ..model.runnable import check_runnable
 from ..outputs import OUTPUT_TOPICS
 from ..recording.cdr import CdrDecodeError, decode_float64, encode_diagnostic_array
 from ..recording.output_messages import StepEncoder
@@ -154,12 +155,12 @@ class EhaNode(Node):
         params = self._read_physical_parameters()
         try:
             self.model = make_model(self._model_name, params, 1.0 / self._rate_hz)
-        except ParameterError:
-            raise
-        except ValueError as error:  # the model's rule on its step dt = 1/rate
-            raise ParameterError(
-                'rate', f'a rate whose model step 1/rate the model accepts ({error})',
-                self._rate_hz) from None
+        except ParameterError as error:
+            if error.name != 'dt':
+                raise
+            # The model's rule on its step dt = 1/rate, said of the node's parameter.
+            raise ParameterError('rate', f'a rate whose model step 1/rate is {error.rule}',
+                                 self._rate_hz) from None
         self.stepper = ClockStepper(self._rate_hz)
         self._worst_steps_behind = 0
         self.inputs = InputCounters()
@@ -253,7 +254,8 @@ class EhaNode(Node):
         changes = {p.name: p.value for p in parameters if p.name in PARAMETER_INFO}
         if changes:
             try:
-                self.model.params.replace(**changes)
+                check_runnable(self._model_name, self.model.params.replace(**changes),
+                               self.model.dt)
             except ParameterError as error:
                 return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)

@@ -206,12 +206,16 @@ def test_bad_inputs_and_parameter_updates_are_rejected_counted_and_harmless(prob
             'opposing_efficiency': 1.5,        # EtOJ > 1
             'rate': 2000.0,                    # read-only
             'inertia_kg_m2': 0.0,              # must be > 0
+            'spool_rate_gain_per_s': 1.0e308,  # within its range, but no step can run
+            'feedback_stiffness_nm_per_m': 1.0e308,  # likewise (GSV = GM/KFB underflows)
             'kp_a_per_rad': 0.06,              # valid
         })
-        assert [r.successful for r in results] == [False, False, False, False, True]
+        assert [r.successful for r in results] == [False] * 6 + [True]
         assert 'static_friction_nm' in results[0].reason
         assert 'rate' in results[2].reason
         assert 'inertia_kg_m2' in results[3].reason
+        assert 'spool_rate_gain_per_s' in results[4].reason
+        assert 'feedback_stiffness_nm_per_m' in results[5].reason
         current = probe.get_parameters('/eha', ['dynamic_friction_nm', 'opposing_efficiency',
                                                 'rate', 'kp_a_per_rad'])
         assert current == {'dynamic_friction_nm': 1.0, 'opposing_efficiency': 0.905,
@@ -219,7 +223,7 @@ def test_bad_inputs_and_parameter_updates_are_rejected_counted_and_harmless(prob
 
         diag = latest_diagnostics(
             probe, diagnostics,
-            lambda d: diagnostic_values(d, 'inputs')[2]['parameters_rejected'] == '4'
+            lambda d: diagnostic_values(d, 'inputs')[2]['parameters_rejected'] == '6'
             and diagnostic_values(d, 'inputs')[2]['loads_rejected'] == '3', 5.0)
         level, message, values = diagnostic_values(diag, 'inputs')
         assert values['commands_rejected'] == '3' and values['commands'] == '1'
@@ -245,11 +249,17 @@ def test_the_node_exits_zero_on_signal(probe, sig):
     ('opposing_efficiency:=1.5', 'opposing_efficiency'),
     ('rate:=-5.0', 'rate'),
     ('rate:=0.5', 'rate'),  # a 2 s step: beyond the model's dt limit of 1 s
+    ('rate:=1000000000.0', 'rate'),  # beyond the highest rate a step can keep up with
     ('model:=third_order', 'model'),
     ('preset:=sticky', 'preset'),
+    ('spool_rate_gain_per_s:=1.0e308', 'spool_rate_gain_per_s'),  # accepted, crashed
+    ('displacement_m3_per_rad:=1.0e308', 'displacement_m3_per_rad'),
+    # 27 700 000 sub-steps per step: refused instead of hanging the node
+    ('model:=second_order inertia_kg_m2:=1.0e-9', 'inertia_kg_m2'),
 ])
 def test_invalid_startup_parameters_exit_2_with_one_line_naming_the_parameter(arg, name):
-    with NodeProcess('--params-file', 'config/eha.yaml', '-p', arg) as node:
+    overrides = [word for value in arg.split() for word in ('-p', value)]
+    with NodeProcess('--params-file', 'config/eha.yaml', *overrides) as node:
         assert node.wait() == 2, node.output()
         output = node.output()
         errors = [line for line in output.splitlines() if line.strip()]

@@ -5,7 +5,6 @@ context, with a second node publishing ``/clock`` over real DDS; its recorder is
 ``RunRecorder`` writing a real file, read back by the three independent readers.
 """
 
-import dataclasses
 import math
 import time
 
@@ -52,10 +51,10 @@ def test_a_failed_step_is_one_step_for_the_clock_lock_the_model_and_the_record(
     executor.add_node(source)
     clock = source.create_publisher(Clock, '/clock', 10)
     good = node.model.params
-    # Parameters the library would refuse (a NaN gain) set on the model directly: the
+    # No parameter set the library accepts makes a step non-finite, so the test breaks
+    # the kernel's parameter row itself (a NaN Kp, column 2 of layout.parameter_row): the
     # real model then refuses its step's non-finite state (FloatingPointError).
-    broken = dataclasses.replace(good)
-    object.__setattr__(broken, 'kp_a_per_rad', math.nan)
+    assert node.model._row[0, 2] == good.kp_a_per_rad
 
     def spin():
         executor.spin_once(timeout_sec=0.01)
@@ -77,7 +76,7 @@ def test_a_failed_step_is_one_step_for_the_clock_lock_the_model_and_the_record(
                    lambda: (clock.publish(clock_message(T0_NS)), spin()), 'the clock lock')
         for k in range(1, 31):
             if k == 11:
-                node.model.params = broken
+                node.model._row[0, 2] = math.nan
             tick(T0_NS + k * STEP_NS)
             if k == 11:
                 node.model.params = good

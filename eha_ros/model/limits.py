@@ -1,0 +1,238 @@
+"""What a model runs: the step's range, the sub-step budget, and a trial step before use.
+
+``EhaParameters.validate`` keeps every parameter and every derived constant of a step
+(Ceq, tau_sv, GSV, the spool's band and rate, the stall torque) a finite number; the
+rules here need the model and its step ``dt`` as well. Both models and the fleet apply
+them whenever they are built and whenever their ``params`` is replaced, before anything
+is changed, so nothing can build a model whose step crashes or hangs;
+``runnable.check_runnable`` applies the very same rules without building a model. A
+refusal is a ``ParameterError`` naming the parameter (for a combination, the one most
+likely at fault) and the rule, limits and values included.
+
+The limits and why (costs measured on the development machine, two shared cores, by
+``test/model/test_limits.py::test_a_step_at_the_substep_limit_is_bounded_work``):
+
+- **The step**: ``MIN_STEP_S <= dt <= MAX_STEP_S``, 10 us to 1 s, so a node stepping at
+  ``rate = 1/dt`` runs at 1 Hz to ``MAX_RATE_HZ`` = 100 kHz. A first-order step called
+  from Python costs about 0.8 us (the call; the kernel is a fraction of it), so at
+  100 kHz the model alone takes under a tenth of a core, and a tick catching up on a whole
+  second of model time stays well under a second of CPU. At 1 MHz the calls alone would
+  need the whole core: the node could never keep up, and every catch-up tick would make
+  the next one longer. The upper bound, 1 s, is the models' earlier rule.
+- **The second-order sub-steps**: ``dt`` is split into ``ceil(dt/(J/Ceq))`` sub-steps
+  (see ``second_order``), at most ``MAX_SUBSTEPS`` = 10 000 per step and at most
+  ``MAX_SUBSTEPS_PER_S`` = 1e7 per second of model time (``dt*1e7`` per step: 10 000
+  at 1 kHz, 100 at 100 kHz; ``max_substeps(dt)``). A sub-step costs 0.02 us measured
+  (10 000 in 0.2 ms), up to about 0.05 us on a slower or busier machine, so one step
+  costs at most 0.2 to 0.5 ms of CPU (a step never holds a node for longer) and one second
+  of model time at most 0.2 to 0.5 s of CPU, half a core at worst: the node keeps up in
+  real time with headroom, and a tick catching up on a second of steps ends within half a
+  second. The default J/Ceq = 36 us needs 28 sub-steps at 1 kHz; a J about 360 times
+  smaller (J < 2.77e-6 kg*m^2 with the default Ceq at 1 kHz) is refused, and so is the
+  default J at steps longer than 0.36 s (27 700 sub-steps at 1 Hz).
+- **The spool**: tau_sv at most ``MAX_SPOOL_STEPS`` = 1e8 (sub-)steps. The spool's
+  exact step uses ``exp(-dt/tau_sv)`` and the mean-decay factor
+  ``tau_sv/dt*(1 - exp(-dt/tau_sv))``; their difference from 1 is computed to about
+  1e-16 absolute, so with ``dt/tau_sv`` below 1e-8 the mean-decay factor would lose more
+  than 1e-8 of its precision (and it becomes 0 below 1e-16, which freezes the mean).
+- **The trial**: the parameter row is built (any arithmetic error refuses it) and the
+  model's compiled step run on a copy of the state, from rest, 2 steps each with Com and
+  TLD at zero and at their clip limits ``COMMAND_LIMIT_RAD`` = 1e6 rad and
+  ``LOAD_LIMIT_NM`` = 1e9 N*m, every combination of signs: a step that fails to
+  compute or gives a non-finite state refuses the set, naming the parameter whose
+  default value makes the trial pass.
+"""
+
+import math
+
+import numpy as np
+
+from .layout import new_arrays, STEP
+from .parameters import (distance_from_default, EhaParameters, most_extreme,
+                         PARAMETER_INFO, ParameterError)
+
+__all__ = ['COMMAND_LIMIT_RAD', 'LOAD_LIMIT_NM', 'MAX_RATE_HZ', 'MAX_SPOOL_STEPS', 'MAX_STEP_S',
+           'MAX_SUBSTEPS', 'MAX_SUBSTEPS_PER_S', 'MIN_STEP_S', 'check_row', 'check_spool',
+           'check_step', 'max_substeps', 'substep_count']
+
+MAX_RATE_HZ = 100_000.0
+MIN_STEP_S = 1.0 / MAX_RATE_HZ  # 1e-5, exactly the double 1e-5
+MAX_STEP_S = 1.0
+MAX_SUBSTEPS = 10_000
+MAX_SUBSTEPS_PER_S = 1.0e7
+MAX_SPOOL_STEPS = 1.0e8
+
+# Finite inputs are clipped to these magnitudes (``actuator.clip_inputs``) so that every
+# product in a step stays finite. Both are far beyond anything physical (the stops are
+# within one turn, the stall torque is tens of N*m), so the clip never changes a realistic
+# run.
+COMMAND_LIMIT_RAD = 1.0e6
+LOAD_LIMIT_NM = 1.0e9
+
+# The trial: from rest, TRIAL_STEPS steps with each (Com [rad], TLD [N*m]) in turn.
+TRIAL_INPUTS = ((0.0, 0.0), (COMMAND_LIMIT_RAD, LOAD_LIMIT_NM),
+                (COMMAND_LIMIT_RAD, -LOAD_LIMIT_NM), (-COMMAND_LIMIT_RAD, LOAD_LIMIT_NM),
+                (-COMMAND_LIMIT_RAD, -LOAD_LIMIT_NM), (0.0, 0.0))
+TRIAL_STEPS = 2
+_SPOOL = ('flapper_stiffness_nm_per_m', 'spool_rate_gain_per_s', 'feedback_stiffness_nm_per_m')
+_SUBSTEP = ('inertia_kg_m2', 'motor_damping_nm_s_per_rad', 'pressure_gain_pa_per_m',
+            'flow_gain_m2_per_s', 'displacement_m3_per_rad')
+
+
+def check_step(dt: float) -> float:
+    """Return the model step ``dt`` [s] as a float, or refuse it.
+
+    :raises ParameterError: named ``dt``, when it is not a real number in
+        [``MIN_STEP_S``, ``MAX_STEP_S``] (a node's ``rate`` = 1/dt).
+    """
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)):
+        raise ParameterError('dt', 'a real number [s]', dt)
+    if not (math.isfinite(dt) and MIN_STEP_S <= dt <= MAX_STEP_S):
+        raise ParameterError(
+            'dt', f'in [{MIN_STEP_S:g}, {MAX_STEP_S:g}] s, the model step (a rate 1/dt of '
+            f'{1.0 / MAX_STEP_S:g} to {MAX_RATE_HZ:g} Hz)', dt)
+    return float(dt)
+
+
+def max_substeps(dt: float) -> int:
+    """Return the most second-order sub-steps a step ``dt`` [s] may take (at least 1).
+
+    ``min(MAX_SUBSTEPS, dt*MAX_SUBSTEPS_PER_S)``: a bound on one step's work and on the
+    work of one second of model time.
+    """
+    return max(1, min(MAX_SUBSTEPS, math.floor(dt * MAX_SUBSTEPS_PER_S * (1.0 + 1e-12))))
+
+
+def substep_count(params: EhaParameters, dt: float, max_substep_s: float = None) -> int:
+    """Return the number of second-order sub-steps of a step ``dt`` [s], or refuse it.
+
+    The sub-step is at most ``max_substep_s`` [s], by default J/Ceq (half the explicit
+    integration's stability limit 2*J/Ceq), so the count is ``ceil(dt/(J/Ceq))``, and it
+    may not exceed ``max_substeps(dt)``.
+
+    :raises ParameterError: named ``max_substep_s`` when that is not finite and > 0, or
+        when it is given and too small; else, when J/Ceq is too small, named J
+        (``inertia_kg_m2``) or, if one is farther from its default, CM, GP, GQ or Disp
+        (the terms of Ceq), the message giving Ceq, dt, the count needed and the limit.
+    """
+    if max_substep_s is None:
+        limit = params.inertia_kg_m2 / params.equivalent_damping
+    else:
+        if (isinstance(max_substep_s, bool) or not isinstance(max_substep_s, (int, float))
+                or not (math.isfinite(max_substep_s) and max_substep_s > 0.0)):
+            raise ParameterError('max_substep_s', 'a finite number > 0 [s]', max_substep_s)
+        limit = max_substep_s
+    allowed = max_substeps(dt)
+    needed = dt / limit * (1.0 - 1e-12) if limit > 0.0 else math.inf
+    if not needed <= allowed:  # also refuses an infinite count
+        budget = (f'more than the {allowed} allowed (at most {MAX_SUBSTEPS} per step and '
+                  f'{MAX_SUBSTEPS_PER_S:g} per second of model time)')
+        count = f'{math.ceil(needed)}' if needed < 1e9 else f'{needed:.3g}'
+        if max_substep_s is not None:
+            raise ParameterError(
+                'max_substep_s', f'>= about {dt / allowed:.3g} s at dt = {dt:g} s: it needs '
+                f'{count} sub-steps per step, {budget}', max_substep_s)
+        name = most_extreme(params, _SUBSTEP)
+        ceq = params.equivalent_damping
+        case = (f'with Ceq = {ceq:.3g} N*m*s/rad and dt = {dt:g} s, the sub-step J/Ceq = '
+                f'{limit:.3g} s needs {count} sub-steps per step, {budget}')
+        if name == 'inertia_kg_m2':
+            rule = f'>= about {ceq * dt / allowed:.3g} kg*m^2 here: {case}'
+        else:
+            rule = (f'a value for which J/Ceq >= about {dt / allowed:.3g} s (J = '
+                    f'{params.inertia_kg_m2:g} kg*m^2): {case}')
+        raise ParameterError(name, rule, getattr(params, name))
+    return max(1, math.ceil(dt / limit * (1.0 - 1e-12)))
+
+
+def check_spool(params: EhaParameters, step_s: float) -> None:
+    """Refuse a spool time constant tau_sv longer than ``MAX_SPOOL_STEPS`` steps ``step_s``.
+
+    :raises ParameterError: naming the one of KF, GXF and KFB farthest from its default.
+    """
+    tau = params.servo_time_constant
+    if not tau <= MAX_SPOOL_STEPS * step_s:
+        name = most_extreme(params, _SPOOL)
+        raise ParameterError(
+            name, f'a value for which tau_sv = KF/(GXF*KFB) <= {MAX_SPOOL_STEPS:g} model '
+            f'(sub-)steps (here tau_sv = {tau:.3g} s, step {step_s:.3g} s: exp(-step/tau_sv) '
+            "and the spool's mean-decay factor would lose their precision)",
+            getattr(params, name))
+
+
+def _trial(kernel, row: list) -> str:
+    """Return what went wrong in a trial of ``kernel`` with the parameter ``row``, or ''."""
+    floats, flags = new_arrays(1)
+    rows = np.array([row], dtype=float)
+    for command, load in TRIAL_INPUTS:
+        commands, loads = np.array([command]), np.array([load])
+        for _ in range(TRIAL_STEPS):
+            try:
+                status = kernel(floats, flags, rows, commands, loads, 0)[0]
+            except (ArithmeticError, ValueError) as error:
+                return f'{type(error).__name__} ({error})'
+            if status:
+                return f'a non-finite state with Com = {command:g} rad and TLD = {load:g} N*m'
+    return ''
+
+
+def _failure(kernel, build, params: EhaParameters) -> str:
+    """Return why ``params`` cannot be run (``build`` makes its row and facts), or ''."""
+    try:
+        row, _ = build(params)
+        check_spool(params, row[STEP])
+    except ParameterError as error:
+        return str(error)
+    except ArithmeticError as error:
+        return f'{type(error).__name__} ({error}) in computing the parameter row'
+    if not all(math.isfinite(value) for value in row):
+        return 'a non-finite constant in the parameter row'
+    return _trial(kernel, row)
+
+
+def _culprit(kernel, build, params: EhaParameters) -> str:
+    """Return the parameter whose default value lets ``params`` run (else the farthest).
+
+    Tried from the farthest from its default (in orders of magnitude) on.
+    """
+    defaults = EhaParameters().as_dict()
+    names = sorted(PARAMETER_INFO, key=lambda name: -distance_from_default(params, name))
+    for name in names:
+        if getattr(params, name) == defaults[name]:
+            continue
+        try:
+            candidate = params.replace(**{name: defaults[name]})
+        except ParameterError:
+            continue
+        if not _failure(kernel, build, candidate):
+            return name
+    return names[0]
+
+
+def check_row(kernel, params: EhaParameters, build) -> tuple:
+    """Return ``build(params)``, ``(row, facts)``, once the model can run its ``row``.
+
+    ``kernel`` is the model's compiled step; ``build`` makes the ``layout.parameter_row``
+    and the model's facts (e.g. its sub-steps) from an ``EhaParameters`` and may raise
+    ``ParameterError`` itself. Then come the spool's rule and the trial (see the module
+    docstring). Nothing but local arrays is touched.
+
+    :raises ParameterError: naming the parameter at fault and the rule it broke.
+    """
+    failure = ''
+    try:
+        row, facts = build(params)
+    except ArithmeticError as error:
+        failure = f'{type(error).__name__} ({error}) in computing the parameter row'
+    else:
+        check_spool(params, row[STEP])
+        if not all(math.isfinite(value) for value in row):
+            failure = 'a non-finite constant in the parameter row'
+        else:
+            failure = _trial(kernel, row)
+    if failure:
+        name = _culprit(kernel, build, params)
+        raise ParameterError(
+            name, f'a value with which the model can step (its trial from rest gave '
+            f'{failure}; with {name} at its default it does not)', getattr(params, name))
+    return row, facts

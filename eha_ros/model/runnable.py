@@ -1,0 +1,46 @@
+"""One check for a caller about to build or reconfigure a model: can it run the set.
+
+``check_runnable(model_name, params, dt)`` applies exactly the rules a model applies when
+it is built (``make_model``) or when its ``params`` is replaced: the step's range, the
+derived constants, the second-order sub-step budget, a trial step on a copy (see
+``limits``, whose module docstring gives the limits and why). It builds no model and
+touches none, so a node can call it at start-up and on every parameter request, and
+refuse a set before anything changes.
+"""
+
+from .first_order import FirstOrderModel
+from .limits import (MAX_RATE_HZ, MAX_STEP_S, MAX_SUBSTEPS, max_substeps, MAX_SUBSTEPS_PER_S,
+                     MIN_STEP_S)
+from .parameters import EhaParameters, ParameterError
+from .second_order import SecondOrderModel
+
+__all__ = ['MAX_RATE_HZ', 'MAX_STEP_S', 'MAX_SUBSTEPS', 'MAX_SUBSTEPS_PER_S', 'MIN_STEP_S',
+           'MODELS', 'check_runnable', 'max_substeps']
+
+MODELS = {model.name: model for model in (FirstOrderModel, SecondOrderModel)}
+
+
+def check_runnable(model_name: str, params: EhaParameters, dt: float,
+                   max_substep_s: float = None) -> None:
+    """Refuse what ``make_model(model_name, params, dt)`` would refuse; build nothing.
+
+    Returns None when the model can run ``params`` at the step ``dt`` [s] (a node's
+    ``1/rate``); the model in use, if any, is never involved.
+
+    :param model_name: ``first_order`` or ``second_order``.
+    :param params: the full parameter set to run (already validated, as every
+        ``EhaParameters`` is).
+    :param dt: the model step [s].
+    :param max_substep_s: the second-order model's bound on its sub-step [s] (default
+        J/Ceq); ignored by the first-order model.
+    :raises ParameterError: naming the parameter at fault and the rule: ``model``, ``dt``
+        (out of [``MIN_STEP_S``, ``MAX_STEP_S``]: a rate above ``MAX_RATE_HZ``),
+        ``inertia_kg_m2`` (more sub-steps than ``max_substeps(dt)``), or the parameter of
+        a derived constant, of the spool's precision or of a failed trial step.
+    :raises TypeError: ``params`` is not an ``EhaParameters``.
+    """
+    if model_name not in MODELS:
+        raise ParameterError('model', 'one of ' + ', '.join(MODELS), model_name)
+    model = MODELS[model_name]
+    options = {'max_substep_s': max_substep_s} if model is SecondOrderModel else {}
+    model.checked_row(params, dt, **options)
