@@ -46,6 +46,7 @@ import time
 from eha_ros import FirstOrderModel, SecondOrderModel
 from eha_ros.cli import sim as sim_cli
 from eha_ros.model.fleet import FirstOrderFleet
+from eha_ros.model.limits import MAX_SUBSTEPS
 from eha_ros.sim.scenario import load_scenario
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -147,6 +148,11 @@ def scalar_step_costs(quick):
     first_s = best_time(lambda: run_angles(first, commands, loads), repeats)
     second_s = best_time(lambda: run_angles(second, commands, loads), repeats)
     single_s = best_time(lambda: run_angles(single, single_commands, single_loads), repeats)
+    # The most sub-steps a step may take (eha_ros.model.limits): the bound on one step's work.
+    worst = SecondOrderModel(case.params.replace(
+        inertia_kg_m2=case.params.equivalent_damping * 1e-3 / MAX_SUBSTEPS), 1e-3)
+    worst_s = best_time(lambda: run_angles(worst, commands[:100], loads[:100]), repeats)
+    worst_s *= len(commands) / 100
     return {
         'first_order, one step (dt = 1 ms)': first_s / len(commands) * 1e6,
         'second_order, one internal step (model.step at dt = J/Ceq, 1 sub-step)':
@@ -155,6 +161,8 @@ def scalar_step_costs(quick):
         f'{second.substep_s * 1e6:.1f} us)': second_s / len(commands) * 1e6,
         'second_order, per sub-step within that 1 ms step':
             second_s / len(commands) / second.substeps * 1e6,
+        f'second_order, the worst step allowed at 1 kHz ({worst.substeps} sub-steps, '
+        f'J = {worst.params.inertia_kg_m2:.3g} kg*m^2)': worst_s / len(commands) * 1e6,
     }
 
 

@@ -12,8 +12,10 @@ likely at fault) and the rule, limits and values included.
 The limits and why (costs measured on the development machine, two shared cores, by
 ``test/model/test_limits.py::test_a_step_at_the_substep_limit_is_bounded_work``):
 
-- **The step**: ``MIN_STEP_S <= dt <= MAX_STEP_S``, 10 us to 1 s, so a node stepping at
-  ``rate = 1/dt`` runs at 1 Hz to ``MAX_RATE_HZ`` = 100 kHz. A first-order step called
+- **The step**: ``0 < dt <= MAX_STEP_S`` = 1 s for every model (an offline reference
+  run may take 1 us steps). A node stepping in real time at ``rate = 1/dt`` is held to
+  ``dt >= MIN_STEP_S``, 1 Hz to ``MAX_RATE_HZ`` = 100 kHz (``check_realtime_step``, which
+  ``runnable.check_runnable`` applies). A first-order step called
   from Python costs about 0.8 us (the call; the kernel is a fraction of it), so at
   100 kHz the model alone takes under a tenth of a core, and a tick catching up on a whole
   second of model time stays well under a second of CPU. At 1 MHz the calls alone would
@@ -53,7 +55,7 @@ from .parameters import (distance_from_default, EhaParameters, most_extreme,
 
 __all__ = ['COMMAND_LIMIT_RAD', 'LOAD_LIMIT_NM', 'MAX_RATE_HZ', 'MAX_SPOOL_STEPS', 'MAX_STEP_S',
            'MAX_SUBSTEPS', 'MAX_SUBSTEPS_PER_S', 'MIN_STEP_S', 'check_row', 'check_spool',
-           'check_step', 'max_substeps', 'substep_count']
+           'check_realtime_step', 'check_step', 'max_substeps', 'substep_count']
 
 MAX_RATE_HZ = 100_000.0
 MIN_STEP_S = 1.0 / MAX_RATE_HZ  # 1e-5, exactly the double 1e-5
@@ -83,15 +85,27 @@ def check_step(dt: float) -> float:
     """Return the model step ``dt`` [s] as a float, or refuse it.
 
     :raises ParameterError: named ``dt``, when it is not a real number in
-        [``MIN_STEP_S``, ``MAX_STEP_S``] (a node's ``rate`` = 1/dt).
+        (0, ``MAX_STEP_S``].
     """
     if isinstance(dt, bool) or not isinstance(dt, (int, float)):
         raise ParameterError('dt', 'a real number [s]', dt)
-    if not (math.isfinite(dt) and MIN_STEP_S <= dt <= MAX_STEP_S):
-        raise ParameterError(
-            'dt', f'in [{MIN_STEP_S:g}, {MAX_STEP_S:g}] s, the model step (a rate 1/dt of '
-            f'{1.0 / MAX_STEP_S:g} to {MAX_RATE_HZ:g} Hz)', dt)
+    if not (math.isfinite(dt) and 0.0 < dt <= MAX_STEP_S):
+        raise ParameterError('dt', f'in (0, {MAX_STEP_S:g}] s, the model step', dt)
     return float(dt)
+
+
+def check_realtime_step(dt: float) -> float:
+    """Return the step ``dt`` [s] of a model run in real time, or refuse it.
+
+    :raises ParameterError: named ``dt``, when it is not in [``MIN_STEP_S``,
+        ``MAX_STEP_S``] (a node's ``rate`` = 1/dt of 1 Hz to ``MAX_RATE_HZ``).
+    """
+    dt = check_step(dt)
+    if dt < MIN_STEP_S:
+        raise ParameterError(
+            'dt', f'in [{MIN_STEP_S:g}, {MAX_STEP_S:g}] s, the model step in real time (a '
+            f'rate 1/dt of {1.0 / MAX_STEP_S:g} to {MAX_RATE_HZ:g} Hz)', dt)
+    return dt
 
 
 def max_substeps(dt: float) -> int:

@@ -1,16 +1,16 @@
-"""One check for a caller about to build or reconfigure a model: can it run the set.
+"""One check for a node about to build or reconfigure a model: can it run the set.
 
-``check_runnable(model_name, params, dt)`` applies exactly the rules a model applies when
-it is built (``make_model``) or when its ``params`` is replaced: the step's range, the
-derived constants, the second-order sub-step budget, a trial step on a copy (see
-``limits``, whose module docstring gives the limits and why). It builds no model and
+``check_runnable(model_name, params, dt)`` applies the rules a model applies when it is
+built (``make_model``) or when its ``params`` is replaced (the derived constants, the
+second-order sub-step budget, a trial step on a copy) and the real-time bound on the step
+(see ``limits``, whose module docstring gives the limits and why). It builds no model and
 touches none, so a node can call it at start-up and on every parameter request, and
 refuse a set before anything changes.
 """
 
 from .first_order import FirstOrderModel
-from .limits import (MAX_RATE_HZ, MAX_STEP_S, MAX_SUBSTEPS, max_substeps, MAX_SUBSTEPS_PER_S,
-                     MIN_STEP_S)
+from .limits import (check_realtime_step, MAX_RATE_HZ, MAX_STEP_S, MAX_SUBSTEPS,
+                     max_substeps, MAX_SUBSTEPS_PER_S, MIN_STEP_S)
 from .parameters import EhaParameters, ParameterError
 from .second_order import SecondOrderModel
 
@@ -22,7 +22,7 @@ MODELS = {model.name: model for model in (FirstOrderModel, SecondOrderModel)}
 
 def check_runnable(model_name: str, params: EhaParameters, dt: float,
                    max_substep_s: float = None) -> None:
-    """Refuse what ``make_model(model_name, params, dt)`` would refuse; build nothing.
+    """Refuse what ``make_model`` would refuse, or a step too short for real time.
 
     Returns None when the model can run ``params`` at the step ``dt`` [s] (a node's
     ``1/rate``); the model in use, if any, is never involved.
@@ -41,6 +41,7 @@ def check_runnable(model_name: str, params: EhaParameters, dt: float,
     """
     if model_name not in MODELS:
         raise ParameterError('model', 'one of ' + ', '.join(MODELS), model_name)
+    check_realtime_step(dt)
     model = MODELS[model_name]
     options = {'max_substep_s': max_substep_s} if model is SecondOrderModel else {}
     model.checked_row(params, dt, **options)

@@ -96,6 +96,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.srv import ListParameters
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -105,7 +106,9 @@ from std_msgs.msg import Float64
 from .clock_stepper import ClockStepper
 from .diagnostics import (actuator_status, ActuatorCounters, input_status, InputCounters,
                           timing_status)
-from .parameter_descriptors import node_descriptors, NODE_PARAMETER_DEFAULTS, physical_descriptor
+from .parameter_descriptors import (as_declared_type, close_matches, node_descriptors,
+                                    NODE_PARAMETER_DEFAULTS, physical_descriptor,
+                                    UndeclaredParameterError)
 from .. import __version__, make_model, MODEL_NAMES
 from ..model.parameters import (EhaParameters, PARAMETER_INFO, ParameterError,
                                 preset as make_preset, PRESETS)
@@ -151,9 +154,11 @@ class EhaNode(Node):
         super().__init__('eha', **node_kwargs)
         self._recorder = None
         self._declare_parameters()
+        self._check_overrides()
         self._read_node_parameters()
         params = self._read_physical_parameters()
         try:
+            check_runnable(self._model_name, params, 1.0 / self._rate_hz)
             self.model = make_model(self._model_name, params, 1.0 / self._rate_hz)
         except ParameterError as error:
             if error.name != 'dt':
@@ -214,13 +219,46 @@ class EhaNode(Node):
     def _declare_parameters(self):
         descriptors = node_descriptors()
         for name, default in NODE_PARAMETER_DEFAULTS.items():
-            self.declare_parameter(name, default, descriptors[name])
+            self._declare(name, default, descriptors[name])
         preset_name = self.get_parameter('preset').value
         if preset_name not in PRESETS:
             raise ParameterError('preset', 'one of ' + ', '.join(PRESETS), preset_name)
         defaults = make_preset(preset_name).as_dict()
         for name in PARAMETER_INFO:
-            self.declare_parameter(name, defaults[name], physical_descriptor(name))
+            self._declare(name, defaults[name], physical_descriptor(name))
+
+    def _declare(self, name, default, descriptor):
+        """Declare one parameter; an integer override of a double is the double it means.
+
+        The overrides (``-p``, params files, ``parameter_overrides``) are rclpy's
+        ``_parameter_overrides``; the declaration takes its value from there and checks its
+        type against the default's.
+        """
+        override = self._parameter_overrides.get(name)
+        if override is not None:
+            self._parameter_overrides[name] = as_declared_type(override, descriptor.type)
+        self.declare_parameter(name, default, descriptor)
+
+    def _declared_names(self):
+        return self.list_parameters([], ListParameters.Request.DEPTH_RECURSIVE).names
+
+    def _check_overrides(self):
+        """Name every parameter override aimed at this node that it does not declare.
+
+        An evident misspelling of a declared name raises ``UndeclaredParameterError``
+        saying which name was meant: the actuator would otherwise run with the default the
+        user meant to change. Any other name is logged (WARN) and ignored: a shared ``/**``
+        params file may carry other nodes' parameters.
+        """
+        unknown = [name for name in self._parameter_overrides if not self.has_parameter(name)]
+        meant = close_matches(unknown, self._declared_names())
+        misspelt = {name: match for name, match in meant.items() if match is not None}
+        if misspelt:
+            raise UndeclaredParameterError(self.get_fully_qualified_name(), misspelt)
+        for name in unknown:
+            self.get_logger().warning(
+                f'parameter {name!r} ignored: {self.get_fully_qualified_name()} does not '
+                'declare it (a parameter of another node, in a shared params file?)')
 
     def _read_node_parameters(self):
         value = self.get_parameter

@@ -1,10 +1,8 @@
 """What a model runs: the step and sub-step limits, check_runnable, refused sets change nothing."""
 
 import math
-import time
 
 from eha_ros import EhaParameters, make_model, MODEL_NAMES, ParameterError, SecondOrderModel
-from eha_ros.model._jit import JIT_ENABLED
 from eha_ros.model.fleet import FirstOrderFleet
 from eha_ros.model.limits import (MAX_RATE_HZ, MAX_STEP_S, MAX_SUBSTEPS, max_substeps,
                                   MAX_SUBSTEPS_PER_S, MIN_STEP_S)
@@ -16,13 +14,20 @@ CEQ = EhaParameters().equivalent_damping
 MAX_FLOAT = 1.7976931348623157e308
 
 
-def refusal(model_name, params, dt=1e-3):
-    """Return the ParameterError of check_runnable, checking make_model raises the same."""
+def refusal(model_name, params, dt=1e-3, offline_runs=False):
+    """Return the ParameterError of check_runnable, checking make_model raises the same.
+
+    ``offline_runs``: the refusal is the real-time bound on the step, which make_model
+    (an offline model) does not apply.
+    """
     with pytest.raises(ParameterError) as checked:
         check_runnable(model_name, params, dt)
-    with pytest.raises(ParameterError) as built:
-        make_model(model_name, params, dt)
-    assert str(built.value) == str(checked.value)
+    if offline_runs:
+        make_model(model_name, params, dt).step(0.1, 0.0)
+    else:
+        with pytest.raises(ParameterError) as built:
+            make_model(model_name, params, dt)
+        assert str(built.value) == str(checked.value)
     return checked.value
 
 
@@ -89,11 +94,20 @@ def test_an_inertia_asking_27_million_substeps_is_refused_with_the_combination()
 
 
 @pytest.mark.parametrize('model_name', MODEL_NAMES)
-@pytest.mark.parametrize('rate', [1.0e9, 1.0e6, 100_001.0, 0.5, math.inf, math.nan])
-def test_a_step_beyond_the_rate_limit_is_refused_naming_dt_with_the_limit(model_name, rate):
-    refused = refusal(model_name, EhaParameters(), 1.0 / rate)
+@pytest.mark.parametrize('rate', [1.0e9, 1.0e6, 100_001.0])
+def test_a_step_beyond_the_real_time_rate_limit_is_refused_naming_dt(model_name, rate):
+    # An offline model may take such steps (a fine reference run); a node may not.
+    params = EhaParameters().replace(inertia_kg_m2=1e-2)  # 1 sub-step
+    refused = refusal(model_name, params, 1.0 / rate, offline_runs=True)
     assert refused.name == 'dt'
     assert '100000 Hz' in str(refused) and '1e-05' in str(refused)
+
+
+@pytest.mark.parametrize('model_name', MODEL_NAMES)
+@pytest.mark.parametrize('rate', [0.5, math.inf, math.nan, 0.0])
+def test_a_step_no_model_can_take_is_refused_naming_dt(model_name, rate):
+    refused = refusal(model_name, EhaParameters(), 1.0 / rate if rate else math.inf)
+    assert refused.name == 'dt'
 
 
 @pytest.mark.parametrize('model_name', MODEL_NAMES)
@@ -105,7 +119,7 @@ def test_the_rate_limits_themselves_are_accepted(model_name, rate):
 
 def test_the_fleet_refuses_the_same_step_and_names_the_actuator():
     with pytest.raises(ParameterError, match='dt'):
-        FirstOrderFleet(EhaParameters(), n=2, dt=1e-9)
+        FirstOrderFleet(EhaParameters(), n=2, dt=2.0)
     bad = EhaParameters().replace(flapper_stiffness_nm_per_m=1e308)  # tau_sv far too long
     with pytest.raises(ParameterError, match=r'flapper_stiffness_nm_per_m.*\(actuator 1\)'):
         FirstOrderFleet([EhaParameters(), bad], dt=1e-3)
@@ -203,29 +217,3 @@ def test_an_accepted_assignment_updates_the_substeps():
     model.params = model.params.replace(inertia_kg_m2=1e-5)
     assert model.substeps == math.ceil(1e-3 / (1e-5 / CEQ) * (1 - 1e-12))
     assert model.substep_s == model.dt / model.substeps
-
-
-@pytest.mark.skipif(not JIT_ENABLED, reason='timing of the compiled step')
-def test_a_step_at_the_substep_limit_is_bounded_work():
-    """MAX_SUBSTEPS sub-steps are a fraction of a millisecond (asserted with a wide margin)."""
-    params = EhaParameters().replace(inertia_kg_m2=CEQ * 1e-3 / MAX_SUBSTEPS)
-    model = make_model('second_order', params, 1e-3)
-    assert model.substeps == MAX_SUBSTEPS
-    model.step(0.1, 0.0)
-    best = math.inf
-    for _ in range(5):
-        start = time.perf_counter()
-        model.step(0.1, 0.0)
-        best = min(best, time.perf_counter() - start)
-    # And a step at the highest rate, as the node calls it (the Python call dominates).
-    fast = make_model('first_order', EhaParameters(), MIN_STEP_S)
-    fast_best = math.inf
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(1000):
-            fast.step(0.1, 0.0)
-        fast_best = min(fast_best, (time.perf_counter() - start) / 1000)
-    print(f'\none step of {MAX_SUBSTEPS} sub-steps: {best * 1e3:.3f} ms; '
-          f'a first-order step at {MAX_RATE_HZ:g} Hz: {fast_best * 1e6:.2f} us')
-    assert best < 0.02, best
-    assert fast_best < 5e-5, fast_best

@@ -54,7 +54,7 @@ def test_invalid_model_construction_is_rejected():
     with pytest.raises(ValueError, match='dt'):
         make_model('first_order', dt=math.nan)
     with pytest.raises(ParameterError, match='dt'):
-        make_model('second_order', dt=1e-9)  # a rate of 1 GHz
+        make_model('second_order', dt=2.0)  # beyond the 1 s step
     with pytest.raises(ValueError, match='model'):
         make_model('third_order')
     with pytest.raises(TypeError, match='params'):
