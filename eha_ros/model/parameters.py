@@ -2,7 +2,7 @@
 
 Every field carries its SI unit in its name and the paper's symbol in its description
 (Dalla Vedova et al., first-order lumped-parameter EHA model). The defaults are the
-physically consistent trim-tab set of DESIGN.md; the papers give no numbers.
+physically consistent trim-tab set derived in docs/parameters.md; the papers give no numbers.
 
 A set is valid when each value keeps its own rule and every derived constant a step
 computes from the set alone is a finite number (so that no value, however extreme, makes

@@ -1,12 +1,8 @@
 """The actuator's state and outputs after a model step, shared by both models."""
 
-__all__ = ['ActuatorState', 'OUTPUT_FIELDS']
+from ..outputs import OUTPUTS
 
-# Per-step outputs every model reports, in SI units (rad, rad/s, N*m, m, Pa, A).
-OUTPUT_FIELDS = (
-    'angle', 'velocity', 'motor_torque', 'friction_torque', 'stuck', 'aiding',
-    'spool_position', 'pressure', 'current',
-)
+__all__ = ['ActuatorState']
 
 
 class ActuatorState:
@@ -62,6 +58,6 @@ class ActuatorState:
         return other
 
     def __repr__(self):
-        """Show the main outputs."""
+        """Show the outputs of the table of outputs (``eha_ros.outputs``)."""
         return ('ActuatorState(' + ', '.join(
-            f'{name}={getattr(self, name)!r}' for name in OUTPUT_FIELDS) + ')')
+            f'{o.attribute}={getattr(self, o.attribute)!r}' for o in OUTPUTS) + ')')

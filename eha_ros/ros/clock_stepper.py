@@ -1,7 +1,7 @@
 """How many model steps are due at a clock reading: the emulator's clock lock.
 
-A timer does not fire once per model step: rclpy drops late ticks (about 2 % at 1 kHz,
-DESIGN.md) and a simulator's ``/clock`` may advance several steps at once or pause. So
+A timer does not fire once per model step: rclpy drops late ticks (about 2 % at 1 kHz
+measured here) and a simulator's ``/clock`` may advance several steps at once or pause. So
 each tick asks ``ClockStepper.due(now_ns)`` for the number of steps whose due time has
 passed and runs exactly those. Step ``n`` (after which the model has made ``n`` steps,
 model time ``n/rate``) is due at ``origin + n/rate``; the arithmetic is exact integer

@@ -10,7 +10,7 @@ dict (``level``, ``name``, ``message``, ``hardware_id``, ``values``) that
   model step failed in the last window; WARN when the clock jumped back, when more than
   ``LATE_TICK_WARN_FRACTION`` of the window's ticks were late, or while a sim-time node
   waits for its first ``/clock``; OK otherwise (late ticks are caught up, so a few are
-  normal: see DESIGN.md);
+  normal: see docs/conventions.md);
 - timing carries ``clock_state``, the machine-readable state of the clock lock:
   ``waiting`` until the lock is anchored (a sim-time node before its first ``/clock``; a
   real-time node before its first tick), then ``locked``. Programs that wait for the

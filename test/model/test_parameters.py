@@ -18,7 +18,7 @@ def test_derived_quantities_follow_their_equations():
     ceq = p.motor_damping_nm_s_per_rad + (
         p.pressure_gain_pa_per_m / p.flow_gain_m2_per_s * p.displacement_m3_per_rad ** 2)
     assert p.equivalent_damping == pytest.approx(ceq)
-    assert p.equivalent_damping == pytest.approx(27.7)  # DESIGN.md's Ceq for the defaults
+    assert p.equivalent_damping == pytest.approx(27.7)  # Ceq of the defaults, docs/parameters.md
     assert p.stall_torque == pytest.approx(41.4)
     assert p.second_order_dt_limit == pytest.approx(2e-3 / 27.7)
     assert p.servo_time_constant == pytest.approx(4e-3, rel=1e-3)

@@ -1,6 +1,6 @@
 """Both actuator models against analytic limits and invariants of the EHA physics.
 
-Every expected value below is derived from the equations (DESIGN.md section 2), never
+Every expected value below is derived from the equations (docs/model.md), never
 from the models' own output.
 """
 
