@@ -1,5 +1,6 @@
 """The vectorised first-order path gives bit-identically the scalar model's numbers."""
 
+import bit_reference
 from eha_ros import EhaParameters, FirstOrderModel, InputError, preset
 from eha_ros.model.fleet import FirstOrderFleet
 import numpy as np
@@ -8,22 +9,6 @@ import pytest
 FIELDS = ('angle', 'velocity', 'spool_position', 'integral', 'current', 'pressure',
           'motor_torque', 'friction_torque', 'stuck', 'aiding', 'current_saturated',
           'spool_on_stop', 'pressure_saturated', 'end_stop')
-
-
-def random_parameter_sets(rng, n):
-    sets = []
-    for i in range(n):
-        static = float(rng.uniform(0.5, 3.0))
-        sets.append(preset(
-            'irreversible' if i % 3 == 0 else 'reversible',
-            kp_a_per_rad=float(rng.uniform(0.01, 0.3)),
-            ki_a_per_rad_s=float(rng.uniform(0.0, 0.1)),
-            kd_a_s_per_rad=float(rng.choice([0.0, 1e-3])),
-            static_friction_nm=static,
-            dynamic_friction_nm=static * float(rng.uniform(0.3, 1.0)),
-            torque_motor_gain_nm_per_a=float(rng.uniform(1.0, 8.0)),
-            supply_pressure_pa=float(rng.uniform(5e6, 30e6))))
-    return sets
 
 
 def assert_fleet_equals_models(fleet, models, step):
@@ -35,7 +20,7 @@ def assert_fleet_equals_models(fleet, models, step):
 
 def test_fleet_with_per_actuator_parameters_equals_scalar_models():
     rng = np.random.default_rng(2026)
-    sets = random_parameter_sets(rng, 24)
+    sets = bit_reference.random_parameter_sets(rng, 24)
     fleet = FirstOrderFleet(sets, dt=1e-3)
     models = [FirstOrderModel(p, 1e-3) for p in sets]
     # Commands held for 150 steps (steps, reversals, end stops), loads varying every step.

@@ -5,17 +5,8 @@ from eha_ros.outputs import OUTPUT_TOPICS
 from eha_ros.ros.node import EhaNode
 import pytest
 import rclpy
-from rclpy.context import Context
 from rclpy.parameter import Parameter
 import ros_helpers  # noqa: F401  (isolates the session's ROS domain)
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def make_node(context, **overrides):

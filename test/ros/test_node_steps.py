@@ -15,7 +15,6 @@ from eha_ros.ros.node import EhaNode
 from mcap_readers import read_with_all_readers
 import pytest
 import rclpy
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from ros_helpers import wait_until
@@ -23,14 +22,6 @@ from rosgraph_msgs.msg import Clock
 
 T0_NS = 5 * 10 ** 9
 STEP_NS = 1_000_000
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def clock_message(time_ns):
