@@ -3,6 +3,7 @@
 import argparse
 import math
 import sys
+from typing import NoReturn, Tuple, Union
 
 from ..model.parameters import PARAMETER_INFO
 
@@ -17,11 +18,12 @@ class UsageError(Exception):
 class ArgumentParser(argparse.ArgumentParser):
     """An argument parser that raises ``UsageError`` instead of printing usage and exiting."""
 
-    def error(self, message):
+    def error(self, message: str) -> NoReturn:
+        """Raise ``UsageError`` with ``message`` instead of printing usage and exiting."""
         raise UsageError(message)
 
 
-def number_argument(text):
+def number_argument(text: str) -> float:
     """Parse a finite float for argparse."""
     try:
         value = float(text)
@@ -32,7 +34,7 @@ def number_argument(text):
     return value
 
 
-def parameter_argument(text):
+def parameter_argument(text: str) -> Tuple[str, float]:
     """Parse ``NAME=VALUE`` (VALUE SI, or with ``deg`` for an angle) to ``(name, value)``."""
     name, sep, value_text = text.partition('=')
     name, value_text = name.strip(), value_text.strip()
@@ -49,6 +51,6 @@ def parameter_argument(text):
     return name, number_argument(value_text) * scale
 
 
-def print_error(prog, error):
+def print_error(prog: str, error: Union[str, BaseException]) -> None:
     """Print ``error`` as one line ``PROG: error: ...`` on stderr."""
     print(f'{prog}: error: ' + ' '.join(str(error).split()), file=sys.stderr)

@@ -10,6 +10,7 @@ Exit status 0 when every limited figure passes, 1 when one fails, 2 on bad input
 import math
 import os
 import sys
+from typing import Optional, Sequence
 
 from .arguments import ArgumentParser, parameter_argument, print_error, UsageError
 from .. import MODEL_NAMES
@@ -119,7 +120,7 @@ def _reference(target, sequence):
             frequency_response(system, frequencies))
 
 
-def run(argv=None) -> int:
+def run(argv: Optional[Sequence[str]] = None) -> int:
     """Run the program; return the exit status (errors raise)."""
     options = _parser().parse_args(argv)
     _check_dt(options)
@@ -164,7 +165,7 @@ def run(argv=None) -> int:
     return 0
 
 
-def main(argv=None) -> int:
+def main(argv: Optional[Sequence[str]] = None) -> int:
     """Console-script entry point: exit 0 all pass, 1 a figure fails, 2 bad input."""
     try:
         status = run(argv)

@@ -19,6 +19,10 @@ import signal
 import subprocess
 import sys
 import time
+from typing import Optional, Sequence, Tuple, TYPE_CHECKING
+
+if TYPE_CHECKING:  # the scenario module is imported only when the demo runs
+    from ..sim.scenario import Scenario
 
 __all__ = ['main', 'summarize']
 
@@ -30,7 +34,8 @@ def _stamp_ns(msg):
     return msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
 
 
-def summarize(scenario, times_s, angles_rad):
+def summarize(scenario: 'Scenario', times_s: Sequence[float], angles_rad: Sequence[float]
+              ) -> Tuple[Optional[float], float, float]:
     """Return settle time [s] (None if never), peak error after it [rad] and the band [rad].
 
     ``times_s`` are scenario times of the published angles; the command at each is the
@@ -102,7 +107,7 @@ def _stop(process, timeout_s=10.0):
         return -signal.SIGKILL
 
 
-def main(args=None):
+def main(args: Optional[Sequence[str]] = None) -> int:
     """Run the demo; return 0 when both processes ran and exited cleanly."""
     parser = argparse.ArgumentParser(prog='eha_demo', description=__doc__.split('\n')[0])
     parser.add_argument('--scenario', default='paper_fig4')

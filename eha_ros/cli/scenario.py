@@ -8,6 +8,7 @@ import argparse
 import math
 import sys
 import time
+from typing import List, Optional
 
 import rclpy
 from rclpy.utilities import remove_ros_args
@@ -19,7 +20,7 @@ from ..sim.scenario import load_scenario, ScenarioError
 __all__ = ['main']
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> int:
     """Play a scenario; exit 0 at its end, 2 on a bad scenario, 1 if no emulator listens."""
     argv = remove_ros_args(sys.argv if args is None else args)[1:]
     parser = argparse.ArgumentParser(prog='eha_scenario', description=__doc__.split('\n')[0])

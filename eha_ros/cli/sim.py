@@ -21,6 +21,7 @@ import dataclasses
 import math
 import os
 import sys
+from typing import Optional, Sequence
 
 from .arguments import (ArgumentParser, number_argument, parameter_argument, print_error,
                         UsageError)
@@ -48,7 +49,7 @@ def _profile(text):
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
-def build_parser():
+def build_parser() -> ArgumentParser:
     """Return the argument parser of ``eha_sim``."""
     parser = ArgumentParser(prog=PROG, allow_abbrev=False, description=(
         'Run the electro-hydraulic actuator model offline and write a CSV and a plot.'))
@@ -189,7 +190,7 @@ def _figure(args, case):
     print(f'wrote {args.plot}')
 
 
-def main(argv=None):
+def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run ``eha_sim`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
     try:
         args = build_parser().parse_args(argv)

@@ -15,6 +15,7 @@ import functools
 import glob
 import hashlib
 import os
+from typing import Callable, Union
 
 import numba
 from numba.core import caching
@@ -72,7 +73,7 @@ class _FunctionCache(caching.FunctionCache):
     _impl_class = _CacheImpl
 
 
-def njit(*signatures, inline='always'):
+def njit(*signatures: Union[Callable, tuple], inline: str = 'always') -> Callable:
     """Compile a function with numba: no fast-math, cached on disk with the model's sources.
 
     Used bare (``@njit``) for a block: compiled when first used, inlined into its caller.

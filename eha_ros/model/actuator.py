@@ -1,6 +1,7 @@
 """The interface both actuator models share."""
 
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -52,7 +53,7 @@ class ActuatorModel:
     name = ''
     _kernel = None
 
-    def __init__(self, params: EhaParameters = None, dt: float = 1.0e-3) -> None:
+    def __init__(self, params: Optional[EhaParameters] = None, dt: float = 1.0e-3) -> None:
         """Create the model at rest at angle 0 with ``params`` (defaults) and step ``dt``.
 
         :raises ParameterError: ``dt`` out of [``MIN_STEP_S``, ``MAX_STEP_S``], or a set
@@ -86,7 +87,7 @@ class ActuatorModel:
             setattr(self, name, value)
 
     @classmethod
-    def checked_row(cls, params: EhaParameters, dt: float, **options) -> tuple:
+    def checked_row(cls, params: EhaParameters, dt: float, **options: Optional[float]) -> tuple:
         """Return ``(row, facts)`` for ``params`` at step ``dt`` [s] once it is runnable.
 
         ``row`` is the model's ``layout.parameter_row``, ``facts`` the attributes it sets

@@ -9,6 +9,7 @@ place (copy one to keep a step's values).
 """
 
 import math
+from typing import Optional, Sequence, Union
 
 import numpy as np
 
@@ -37,7 +38,8 @@ class FirstOrderFleet:
 
     name = 'first_order'
 
-    def __init__(self, params=None, n: int = None, dt: float = 1.0e-3) -> None:
+    def __init__(self, params: Union[None, EhaParameters, Sequence[EhaParameters]] = None,
+                 n: Optional[int] = None, dt: float = 1.0e-3) -> None:
         """Create ``n`` actuators at rest at angle 0.
 
         Every parameter set is checked as ``FirstOrderModel`` checks its own (``limits``).
@@ -92,7 +94,7 @@ class FirstOrderFleet:
         self.steps = 0
 
     @property
-    def error(self):
+    def error(self) -> Optional[np.ndarray]:
         """Err [rad] of the last step, shape (n,); None before the first step."""
         return self._floats[ERROR] if self.steps else None
 
@@ -101,7 +103,8 @@ class FirstOrderFleet:
         """Model time [s] since ``reset``."""
         return self.steps * self.dt
 
-    def step(self, commands_rad, loads_nm) -> None:
+    def step(self, commands_rad: Union[float, Sequence[float], np.ndarray],
+             loads_nm: Union[float, Sequence[float], np.ndarray]) -> None:
         """Advance every actuator one ``dt`` with commands Com [rad] and loads TLD [N*m].
 
         :raises InputError: a command or load is NaN or infinite; nothing is stepped.

@@ -46,6 +46,7 @@ The limits and why (costs measured on the development machine, two shared cores,
 """
 
 import math
+from typing import Callable, Optional, Tuple
 
 import numpy as np
 
@@ -117,7 +118,8 @@ def max_substeps(dt: float) -> int:
     return max(1, min(MAX_SUBSTEPS, math.floor(dt * MAX_SUBSTEPS_PER_S * (1.0 + 1e-12))))
 
 
-def substep_count(params: EhaParameters, dt: float, max_substep_s: float = None) -> int:
+def substep_count(params: EhaParameters, dt: float,
+                  max_substep_s: Optional[float] = None) -> int:
     """Return the number of second-order sub-steps of a step ``dt`` [s], or refuse it.
 
     The sub-step is at most ``max_substep_s`` [s], by default J/Ceq (half the explicit
@@ -223,7 +225,8 @@ def _culprit(kernel, build, params: EhaParameters) -> str:
     return names[0]
 
 
-def check_row(kernel, params: EhaParameters, build) -> tuple:
+def check_row(kernel: Callable, params: EhaParameters,
+              build: Callable[[EhaParameters], Tuple[list, dict]]) -> tuple:
     """Return ``build(params)``, ``(row, facts)``, once the model can run its ``row``.
 
     ``kernel`` is the model's compiled step; ``build`` makes the ``layout.parameter_row``

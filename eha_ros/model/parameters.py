@@ -11,17 +11,19 @@ the step divide by zero or overflow); ``limits`` adds what depends on the model 
 
 from dataclasses import dataclass, fields, replace
 import math
+from typing import Dict
 
 __all__ = [
     'EhaParameters', 'ParameterError', 'PARAMETER_INFO', 'PRESETS',
-    'distance_from_default', 'most_extreme', 'preset', 'parameter_names',
+    'distance_from_default', 'most_extreme', 'preset',
 ]
 
 
 class ParameterError(ValueError):
     """An impossible parameter value; ``name`` is the parameter, ``rule`` what it broke."""
 
-    def __init__(self, name, rule, value=None):
+    def __init__(self, name: str, rule: str, value: object = None) -> None:
+        """Say that parameter ``name`` must be ``rule``; ``value``, if not None, is shown."""
         self.name = name
         self.rule = rule
         self.value = value
@@ -91,11 +93,11 @@ class EhaParameters:
     aiding_efficiency: float = 0.896
     travel_limit_rad: float = math.radians(30.0)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Reject impossible sets at construction: an instance is always valid."""
         self.validate()
 
-    def validate(self):
+    def validate(self) -> None:
         """Raise ``ParameterError`` naming the first parameter that breaks a rule.
 
         The rules of each parameter, then of the derived constants of a step (finite Ceq,
@@ -169,31 +171,31 @@ class EhaParameters:
                 raise ParameterError(name, f'a value for which {what} (here {value!r})',
                                      getattr(p, name))
 
-    def replace(self, **changes):
+    def replace(self, **changes: float) -> 'EhaParameters':
         """Return a validated copy with ``changes`` applied."""
         unknown = set(changes) - set(PARAMETER_INFO)
         if unknown:
             raise ParameterError(sorted(unknown)[0], 'a known parameter (see PARAMETER_INFO)')
         return replace(self, **changes)
 
-    def as_dict(self):
+    def as_dict(self) -> Dict[str, float]:
         """Return ``{name: value}`` for every parameter, in block-diagram order."""
         return {name: getattr(self, name) for name in PARAMETER_INFO}
 
     @property
-    def equivalent_damping(self):
+    def equivalent_damping(self) -> float:
         """Ceq = CM + (GP/GQ)*Disp^2 [N*m*s/rad], the motor plus valve damping (eq. 3-4)."""
         return (self.motor_damping_nm_s_per_rad
                 + self.pressure_gain_pa_per_m / self.flow_gain_m2_per_s
                 * self.displacement_m3_per_rad ** 2)
 
     @property
-    def stall_torque(self):
+    def stall_torque(self) -> float:
         """Disp*PSR [N*m]: the largest torque the motor can produce."""
         return self.displacement_m3_per_rad * self.supply_pressure_pa
 
     @property
-    def max_slew_rate(self):
+    def max_slew_rate(self) -> float:
         """(Disp*GP*XSM - TFRd0)/Ceq [rad/s]: no-load speed with the spool on its stop.
 
         Valid while the pressure stays unsaturated there, as with the defaults.
@@ -202,13 +204,13 @@ class EhaParameters:
                  - self.dynamic_friction_nm) / self.equivalent_damping)
 
     @property
-    def servo_time_constant(self):
+    def servo_time_constant(self) -> float:
         """tau_sv = KF/(GXF*KFB) [s], the spool's first-order time constant."""
         return self.flapper_stiffness_nm_per_m / (
             self.spool_rate_gain_per_s * self.feedback_stiffness_nm_per_m)
 
     @property
-    def second_order_dt_limit(self):
+    def second_order_dt_limit(self) -> float:
         """2*J/Ceq [s]: explicit integration of the second-order model is stable below it."""
         return 2.0 * self.inertia_kg_m2 / self.equivalent_damping
 
@@ -242,13 +244,8 @@ PRESETS = {
 }
 
 
-def preset(name, **changes):
+def preset(name: str, **changes: float) -> EhaParameters:
     """Return the default parameters with preset ``name`` and then ``changes`` applied."""
     if name not in PRESETS:
         raise ParameterError('preset', 'one of ' + ', '.join(PRESETS), name)
     return EhaParameters().replace(**{**PRESETS[name], **changes})
-
-
-def parameter_names():
-    """Return the parameter names in block-diagram order."""
-    return list(PARAMETER_INFO)

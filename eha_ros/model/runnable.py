@@ -8,6 +8,8 @@ touches none, so a node can call it at start-up and on every parameter request, 
 refuse a set before anything changes.
 """
 
+from typing import Optional
+
 from .first_order import FirstOrderModel
 from .limits import (check_realtime_step, MAX_RATE_HZ, MAX_STEP_S, MAX_SUBSTEPS,
                      max_substeps, MAX_SUBSTEPS_PER_S, MIN_STEP_S)
@@ -21,7 +23,7 @@ MODELS = {model.name: model for model in (FirstOrderModel, SecondOrderModel)}
 
 
 def check_runnable(model_name: str, params: EhaParameters, dt: float,
-                   max_substep_s: float = None) -> None:
+                   max_substep_s: Optional[float] = None) -> None:
     """Refuse what ``make_model`` would refuse, or a step too short for real time.
 
     Returns None when the model can run ``params`` at the step ``dt`` [s] (a node's

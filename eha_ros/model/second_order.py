@@ -24,6 +24,7 @@ first-order step: PID, flapper, spool, valve, friction cases, must-stop, end sto
 """
 
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -111,8 +112,8 @@ class SecondOrderModel(ActuatorModel):
     name = 'second_order'
     _kernel = second_order_kernel
 
-    def __init__(self, params: EhaParameters = None, dt: float = 1.0e-3,
-                 max_substep_s: float = None) -> None:
+    def __init__(self, params: Optional[EhaParameters] = None, dt: float = 1.0e-3,
+                 max_substep_s: Optional[float] = None) -> None:
         """Create the model; ``max_substep_s`` [s] bounds the sub-step (default J/Ceq).
 
         :raises ParameterError: as ``ActuatorModel``, and when the step needs more
@@ -124,7 +125,8 @@ class SecondOrderModel(ActuatorModel):
         super().__init__(params, dt)
 
     @classmethod
-    def _row(cls, params: EhaParameters, dt: float, max_substep_s: float = None) -> tuple:
+    def _row(cls, params: EhaParameters, dt: float,
+             max_substep_s: Optional[float] = None) -> tuple:
         substeps = substep_count(params, dt, max_substep_s)
         substep_s = dt / substeps
         return (parameter_row(params, substep_s, substeps),

@@ -1,5 +1,7 @@
 """The actuator's state and outputs after a model step, shared by both models."""
 
+from typing import Dict
+
 from ..outputs import OUTPUTS
 
 __all__ = ['ActuatorState']
@@ -27,7 +29,8 @@ class ActuatorState:
         'current_saturated', 'spool_on_stop', 'pressure_saturated', 'end_stop',
     )
 
-    def __init__(self, angle=0.0, velocity=0.0, spool_position=0.0, integral=0.0):
+    def __init__(self, angle: float = 0.0, velocity: float = 0.0, spool_position: float = 0.0,
+                 integral: float = 0.0) -> None:
         """Start at rest at ``angle`` [rad] with spool XS [m] and integrator I [A]."""
         self.angle = float(angle)
         self.velocity = float(velocity)
@@ -46,18 +49,18 @@ class ActuatorState:
         self.pressure_saturated = 0
         self.end_stop = 0
 
-    def as_dict(self):
+    def as_dict(self) -> Dict[str, object]:
         """Return every field as ``{name: value}``."""
         return {name: getattr(self, name) for name in self.__slots__}
 
-    def copy(self):
+    def copy(self) -> 'ActuatorState':
         """Return an independent copy."""
         other = ActuatorState.__new__(ActuatorState)
         for name in self.__slots__:
             setattr(other, name, getattr(self, name))
         return other
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         """Show the outputs of the table of outputs (``eha_ros.outputs``)."""
         return ('ActuatorState(' + ', '.join(
             f'{o.attribute}={getattr(self, o.attribute)!r}' for o in OUTPUTS) + ')')

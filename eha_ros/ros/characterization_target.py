@@ -18,6 +18,7 @@ publishes ``joint_states`` (``sensor_msgs/JointState``: position, velocity, effo
 import math
 import os
 import time
+from typing import Optional
 
 import numpy as np
 import rclpy
@@ -64,7 +65,7 @@ class LiveTarget:
     """
 
     def __init__(self, namespace: str = '', dt: float = 1.0e-3, sim_time: bool = True,
-                 timeout_s: float = 10.0, joint: str = None):
+                 timeout_s: float = 10.0, joint: Optional[str] = None) -> None:
         """Create the ROS node, wait for the actuator's node, and (sim time) anchor /clock."""
         self.dt = float(dt)
         self.dt_ns = round(self.dt * 1e9)

@@ -27,7 +27,7 @@ No rclpy: it is pure arithmetic on integers, unit-tested without ROS.
 
 from fractions import Fraction
 import math
-from typing import Optional
+from typing import Dict, Optional, Union
 
 __all__ = ['ClockStepper', 'StepperCounters']
 
@@ -48,12 +48,12 @@ class StepperCounters:
                  'worst_latency_ns', 'recent_worst_latency_ns', 'clock_jumps_back',
                  'skipped_steps')
 
-    def __init__(self):
+    def __init__(self) -> None:
         """Start with every counter at zero."""
         for name in self.__slots__:
             setattr(self, name, 0)
 
-    def as_dict(self):
+    def as_dict(self) -> Dict[str, int]:
         """Return ``{counter: value}``."""
         return {name: getattr(self, name) for name in self.__slots__}
 
@@ -67,7 +67,8 @@ class ClockStepper:
         second of steps); beyond it steps are skipped and counted.
     """
 
-    def __init__(self, rate_hz, max_steps_per_tick=None):
+    def __init__(self, rate_hz: Union[int, float],
+                 max_steps_per_tick: Optional[int] = None) -> None:
         """Create an unstarted stepper; ``start`` anchors it to a clock reading."""
         if not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0):
             raise ValueError(f'rate_hz: must be a finite number > 0 (got {rate_hz!r})')
@@ -87,11 +88,11 @@ class ClockStepper:
         self._last_now_ns = 0
 
     @property
-    def period_ns(self):
+    def period_ns(self) -> int:
         """The nominal tick period [ns], rounded to the nearest nanosecond."""
         return round(self._den / self._num)
 
-    def start(self, origin_ns, step=0):
+    def start(self, origin_ns: int, step: int = 0) -> None:
         """Anchor the lock: step ``step`` is at ``origin_ns``; steps after it follow the clock."""
         self.started = True
         self._origin_ns = int(origin_ns)
@@ -99,11 +100,11 @@ class ClockStepper:
         self._last_now_ns = int(origin_ns)
         self.counters.steps = int(step)
 
-    def steps_at(self, now_ns):
+    def steps_at(self, now_ns: int) -> int:
         """Return the number of steps whose due time is at or before ``now_ns``."""
         return self._origin_step + (now_ns - self._origin_ns) * self._num // self._den
 
-    def step_time_ns(self, step):
+    def step_time_ns(self, step: int) -> int:
         """Return the clock time [ns] at which step ``step`` is due (rounded up to 1 ns)."""
         return self._origin_ns + -((self._origin_step - step) * self._den // self._num)
 
@@ -147,6 +148,6 @@ class ClockStepper:
         c.steps = done + count
         return count
 
-    def reset_recent(self):
+    def reset_recent(self) -> None:
         """Start a new window for ``recent_worst_latency_ns``."""
         self.counters.recent_worst_latency_ns = 0

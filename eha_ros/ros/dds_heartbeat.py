@@ -22,7 +22,7 @@ _PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def write_heartbeat_profile(period_ns):
+def write_heartbeat_profile(period_ns: int) -> str:
     """Write the profile (heartbeat every ``period_ns`` [ns]) to a temporary file; return it.
 
     The caller sets ``os.environ[PROFILES_VARIABLE]`` to the path before rclpy creates its

@@ -30,7 +30,7 @@ __all__ = [
     'actuator_status', 'input_status', 'timing_status',
 ]
 
-from typing import Optional
+from typing import Dict, Optional
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 LATE_TICK_WARN_FRACTION = 0.10
@@ -44,12 +44,12 @@ class InputCounters:
     __slots__ = ('commands', 'loads', 'commands_rejected', 'loads_rejected',
                  'parameters_rejected', 'parameters_applied')
 
-    def __init__(self):
+    def __init__(self) -> None:
         """Start with every counter at zero."""
         for name in self.__slots__:
             setattr(self, name, 0)
 
-    def as_dict(self):
+    def as_dict(self) -> Dict[str, int]:
         """Return ``{counter: value}``."""
         return {name: getattr(self, name) for name in self.__slots__}
 
@@ -60,12 +60,12 @@ class ActuatorCounters:
     __slots__ = ('end_stop_steps', 'current_saturated_steps', 'spool_on_stop_steps',
                  'pressure_saturated_steps', 'failed_steps')
 
-    def __init__(self):
+    def __init__(self) -> None:
         """Start with every counter at zero."""
         for name in self.__slots__:
             setattr(self, name, 0)
 
-    def as_dict(self):
+    def as_dict(self) -> Dict[str, int]:
         """Return ``{counter: value}``."""
         return {name: getattr(self, name) for name in self.__slots__}
 
@@ -137,7 +137,7 @@ def timing_status(node: str, timing: dict, previous: Optional[dict], window_s: f
     return _status(level, f'{node}: timing', message, node, values)
 
 
-def input_status(node, inputs, previous):
+def input_status(node: str, inputs: dict, previous: Optional[dict]) -> dict:
     """Return the inputs status from ``InputCounters.as_dict()`` now and a window earlier."""
     rejected = {key: _delta(inputs, previous, key)
                 for key in ('commands_rejected', 'loads_rejected', 'parameters_rejected')}
@@ -150,8 +150,9 @@ def input_status(node, inputs, previous):
     return _status(level, f'{node}: inputs', message, node, list(inputs.items()))
 
 
-def actuator_status(node, actuator, *, end_stop, current_saturated, spool_on_stop,
-                    pressure_saturated):
+def actuator_status(node: str, actuator: dict, *, end_stop: int,
+                    current_saturated: int, spool_on_stop: int,
+                    pressure_saturated: int) -> dict:
     """Return the actuator status: the latest step's flags (-1/0/+1) and step counts."""
     if end_stop:
         level, message = WARN, f'on {"+" if end_stop > 0 else "-"} end stop'

@@ -22,7 +22,7 @@ from .clock_stepper import ClockStepper
 from .dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
 from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
 from ..recording.replay import input_events
-from ..recording.run_file import decode_joint_state
+from ..recording.run_file import decode_joint_state, Run
 
 __all__ = ['NothingToPublish', 'publish_run']
 
@@ -165,7 +165,7 @@ class NothingToPublish(ValueError):
     """The run holds no inputs."""
 
 
-def publish_run(run, rate=1.0, clock=False):
+def publish_run(run: Run, rate: float = 1.0, clock: bool = False) -> str:
     """Publish the recorded inputs of ``run`` into ROS; return a one-line summary.
 
     :raises NothingToPublish: if the run holds no inputs.

@@ -12,6 +12,7 @@ the emulator: start ``eha_node`` with the scenario's model, preset and parameter
 """
 
 import time
+from typing import Iterable, List, Tuple, TYPE_CHECKING
 
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -20,13 +21,17 @@ from std_msgs.msg import Float64
 
 from .node import INPUT_QOS
 
+if TYPE_CHECKING:
+    from ..sim.scenario import Scenario
+
 __all__ = ['ScenarioPlayer']
 
 
 class ScenarioPlayer(Node):
     """Publishes a scenario's profiles once the emulator listens; ``done`` when finished."""
 
-    def __init__(self, scenario, rate_hz, listeners=('eha',)):
+    def __init__(self, scenario: 'Scenario', rate_hz: float,
+                 listeners: Iterable[str] = ('eha',)) -> None:
         """Create the publishers and the steady-clock timer at ``rate_hz``.
 
         Playing starts once every node named in ``listeners`` (in this namespace)
@@ -44,7 +49,7 @@ class ScenarioPlayer(Node):
         self._timer = self.create_timer(1.0 / rate_hz, self._on_tick,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def emulator_listening(self):
+    def emulator_listening(self) -> bool:
         """Return True once the listeners subscribe to both inputs and all are matched."""
         for publisher in (self._command, self._load):
             subscribers = [info for info in self.get_subscriptions_info_by_topic(
@@ -55,7 +60,7 @@ class ScenarioPlayer(Node):
                 return False
         return True
 
-    def wait_for_delivery(self, timeout_s):
+    def wait_for_delivery(self, timeout_s: float) -> List[str]:
         """Wait up to ``timeout_s`` [s] for every subscriber to acknowledge every sample.
 
         Return the topics whose samples were not all acknowledged (empty when delivered):
@@ -70,7 +75,7 @@ class ScenarioPlayer(Node):
                 missing.append(publisher.topic_name)
         return missing
 
-    def input_topics(self):
+    def input_topics(self) -> Tuple[str, str]:
         """Return the resolved command and load topic names."""
         return self._command.topic_name, self._load.topic_name
 

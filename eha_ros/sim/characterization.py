@@ -27,11 +27,16 @@ actuator, each one brings it to its starting condition by commanding it.
 
 from dataclasses import dataclass, field, fields
 import math
+from typing import Callable, Optional, TYPE_CHECKING, Union
 
 import numpy as np
 
 from .characterization_analysis import (crossing, fit_sine, hysteresis_width,
                                         max_window_slope, step_figures)
+
+if TYPE_CHECKING:  # the targets are not imported at run time (LiveTarget needs rclpy)
+    from .characterization_target import ModelTarget
+    from ..ros.characterization_target import LiveTarget
 
 __all__ = ['Figure', 'PROCEDURES', 'Results', 'Sequence', 'SequenceError', 'figure_names',
            'run_sequence']
@@ -160,7 +165,7 @@ class Figure:
     beyond the highest frequency tested, a stall load beyond the largest load tried).
     """
 
-    value: float
+    value: Optional[float]
     unit: str
     bound: str = ''
     description: str = ''
@@ -463,7 +468,8 @@ _RUNNERS = {'frequency': _frequency_response, 'rate': _rate, 'stall': _stall,
             'threshold': _threshold, 'hysteresis': _hysteresis, 'step': _step}
 
 
-def run_sequence(target, sequence: Sequence = None, progress: callable = None) -> Results:
+def run_sequence(target: Union['ModelTarget', 'LiveTarget'], sequence: Optional[Sequence] = None,
+                 progress: Optional[Callable[[str], None]] = None) -> Results:
     """Run the procedures of ``sequence`` on ``target`` in order; return the results.
 
     ``target`` is a ``ModelTarget`` (offline) or a ``LiveTarget`` (ROS), or anything

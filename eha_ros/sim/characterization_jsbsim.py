@@ -23,13 +23,17 @@ The fit, from the measured figures:
 """
 
 import math
+from typing import Optional, Sequence
 
 import numpy as np
+
+from .characterization import Results
 
 __all__ = ['fit_actuator', 'fit_lag_per_s', 'jsbsim_actuator_xml']
 
 
-def fit_lag_per_s(frequencies_hz, gain, phase_deg, up_to_hz=None) -> float:
+def fit_lag_per_s(frequencies_hz: Sequence[float], gain: Sequence[float],
+                  phase_deg: Sequence[float], up_to_hz: Optional[float] = None) -> float:
     """Return the C1 [1/s] of the first-order lag that best fits the response."""
     f = np.asarray(frequencies_hz, dtype=float)
     measured = np.asarray(gain) * np.exp(1j * np.radians(phase_deg))
@@ -54,7 +58,7 @@ def fit_lag_per_s(frequencies_hz, gain, phase_deg, up_to_hz=None) -> float:
     return float(0.5 * (low + high))
 
 
-def fit_actuator(results, amplitude_deg: float = None) -> dict:
+def fit_actuator(results: Results, amplitude_deg: Optional[float] = None) -> dict:
     """Return the fitted ``lag_per_s``, ``rate_limit_deg_s``, dead band and hysteresis [deg].
 
     ``amplitude_deg`` picks the frequency-response curve for the lag (default: the
@@ -84,7 +88,8 @@ def fit_actuator(results, amplitude_deg: float = None) -> dict:
     return fit
 
 
-def jsbsim_actuator_xml(fit: dict, name: str = 'eha', input_property: str = None) -> str:
+def jsbsim_actuator_xml(fit: dict, name: str = 'eha',
+                        input_property: Optional[str] = None) -> str:
     """Return the fitted actuator as a JSBSim ``<actuator>`` element (degrees)."""
     input_property = input_property or f'fcs/{name}-cmd-deg'
     lines = [f'<actuator name="fcs/{name}-actuator">',

@@ -1,6 +1,7 @@
 """PNG figures of an acceptance run: Bode plot per amplitude, step response, hysteresis loop."""
 
 import os
+from typing import List, Optional
 
 import matplotlib
 
@@ -8,10 +9,12 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
+from .characterization import Results  # noqa: E402
+
 __all__ = ['plot_bode', 'plot_hysteresis', 'plot_step', 'write_plots']
 
 
-def plot_bode(results, path: str, reference: tuple = None) -> None:
+def plot_bode(results: Results, path: str, reference: Optional[tuple] = None) -> None:
     """Write the Bode plot: gain [dB] and phase [deg] against frequency, one curve per amplitude.
 
     ``reference``: optional ``(label, frequencies_hz, complex response)`` drawn dashed
@@ -46,7 +49,7 @@ def plot_bode(results, path: str, reference: tuple = None) -> None:
     plt.close(figure)
 
 
-def plot_step(results, path: str) -> None:
+def plot_step(results: Results, path: str) -> None:
     """Write the step response: position [deg] against time [s], with the settling band."""
     step = results.step
     figure, axis = plt.subplots(figsize=(8, 4.5))
@@ -72,7 +75,7 @@ def _s(value, unit):
     return '-' if value is None else f'{value:.3g} {unit}'
 
 
-def plot_hysteresis(results, path: str) -> None:
+def plot_hysteresis(results: Results, path: str) -> None:
     """Write the command-position loop of the slow triangle (error against command)."""
     loop = results.hysteresis
     command = np.asarray(loop['command_deg'])
@@ -94,7 +97,8 @@ def plot_hysteresis(results, path: str) -> None:
     plt.close(figure)
 
 
-def write_plots(results, directory: str, reference: tuple = None) -> list:
+def write_plots(results: Results, directory: str,
+                reference: Optional[tuple] = None) -> List[str]:
     """Write ``bode.png``, ``step.png``, ``hysteresis.png`` (those measured); return paths."""
     os.makedirs(directory, exist_ok=True)
     written = []

@@ -20,11 +20,13 @@ from dataclasses import dataclass
 import json
 import math
 import os
+from typing import Optional
 
 import numpy as np
 import yaml
 
-from .characterization import Figure, figure_names, PROCEDURES, Sequence, SequenceError
+from .characterization import (Figure, figure_names, PROCEDURES, Results, Sequence,
+                               SequenceError)
 from .config_files import config_dir
 
 __all__ = ['Limit', 'Spec', 'SpecError', 'evaluate', 'format_report', 'load_spec',
@@ -41,8 +43,8 @@ class SpecError(ValueError):
 class Limit:
     """The acceptance limit of one figure: ``minimum`` and/or ``maximum`` (None if absent)."""
 
-    minimum: float = None
-    maximum: float = None
+    minimum: Optional[float] = None
+    maximum: Optional[float] = None
 
     def text(self, unit: str) -> str:
         """Return the limit as ``>= X unit``, ``<= Y unit`` or ``X..Y unit``."""
@@ -94,7 +96,7 @@ def spec_path(name_or_path: str) -> str:
                     f'{", ".join(sorted(names)) or "(no shipped specs found)"}')
 
 
-def load_spec(name_or_path: str, sequence_overrides: dict = None) -> Spec:
+def load_spec(name_or_path: str, sequence_overrides: Optional[dict] = None) -> Spec:
     """Read and check a spec; ``sequence_overrides`` apply on top of its ``sequence``.
 
     :raises SpecError: naming the file and the unknown key, bad value or unmeasured
@@ -207,7 +209,8 @@ def _plain(value):
     return value
 
 
-def results_json(results, spec: Spec, rows: list, extra: dict = None) -> str:
+def results_json(results: Results, spec: Spec, rows: list,
+                 extra: Optional[dict] = None) -> str:
     """Return the results as JSON: figures, verdicts, curves (no raw time series)."""
     verdicts = {row[0]: {'limit': row[1], 'margin': row[3], 'result': row[4]}
                 for row in rows if row[4]}

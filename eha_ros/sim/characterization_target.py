@@ -10,6 +10,7 @@ never reset. ``ModelTarget`` (here) runs the package's model offline;
 """
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -35,8 +36,8 @@ class Record:
 class ModelTarget:
     """The emulator's model stepped offline: the whole acceptance sequence in seconds."""
 
-    def __init__(self, model_name: str = 'first_order', params: EhaParameters = None,
-                 dt: float = 1.0e-3):
+    def __init__(self, model_name: str = 'first_order',
+                 params: Optional[EhaParameters] = None, dt: float = 1.0e-3) -> None:
         """Create the model (``make_model``) at rest at angle 0."""
         self.model = make_model(model_name, params, dt)
         self.dt = self.model.dt

@@ -8,7 +8,7 @@ from ament_index_python.packages import get_package_share_directory, PackageNotF
 __all__ = ['config_dir', 'scenario_path']
 
 
-def config_dir():
+def config_dir() -> str:
     """Return the ``config`` directory: ament index, then ``sys.prefix/share``, then source."""
     candidates = []
     try:
@@ -25,7 +25,7 @@ def config_dir():
                             + ', '.join(candidates))
 
 
-def scenario_path(name_or_path):
+def scenario_path(name_or_path: str) -> str:
     """Return the path of a scenario given as a file path or a name in config/scenarios."""
     if os.path.isfile(name_or_path):
         return name_or_path

@@ -5,13 +5,14 @@ with the Agg canvas (no pyplot, no display, no global backend change).
 """
 
 import math
+from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .scenario import load_scenario
-from .simulation import run_metrics, simulate
+from .scenario import load_scenario, Scenario
+from .simulation import run_metrics, simulate, SimulationResult
 from .. import make_model
-from ..model.parameters import preset
+from ..model.parameters import EhaParameters, preset
 
 __all__ = ['FIGURE_SCENARIO', 'INERTIAS_KG_M2', 'fig4', 'inertia_sweep', 'plot_run',
            'run_models']
@@ -40,7 +41,7 @@ def _legend(ax):
     ax.legend(fontsize=9, loc='center left', bbox_to_anchor=(1.01, 0.5), frameon=False)
 
 
-def plot_run(result, path, title='eha_sim run'):
+def plot_run(result: SimulationResult, path: str, title: str = 'eha_sim run') -> None:
     """Write a PNG of one ``SimulationResult``: angle, velocity, torques, pressure.
 
     Panels: angle theta and command Com [deg]; velocity omega [deg/s]; torques T12, TFR
@@ -71,7 +72,9 @@ def plot_run(result, path, title='eha_sim run'):
     figure.savefig(path, dpi=_DPI)
 
 
-def run_models(case, params, models=('first_order', 'second_order')):
+def run_models(case: Scenario, params: EhaParameters,
+               models: Sequence[str] = ('first_order', 'second_order')
+               ) -> Dict[str, SimulationResult]:
     """Run ``case`` (a ``Scenario``) with ``params`` on each model: {name: result}."""
     return {name: simulate(make_model(name, params, case.dt_s), case.command, case.load,
                            case.duration_s) for name in models}
@@ -82,7 +85,8 @@ def _draw_inputs(ax, result):
     ax.set_ylabel('load TLD [N·m]')
 
 
-def inertia_sweep(path, case=None, inertias_kg_m2=INERTIAS_KG_M2):
+def inertia_sweep(path: str, case: Optional[Scenario] = None,
+                  inertias_kg_m2: Sequence[float] = INERTIAS_KG_M2) -> Dict[float, float]:
     """Write the Fig. 1 claim: first vs second order over inertias; return max |dtheta|.
 
     ``case`` is the test ``Scenario`` (default paper_fig4, the 20 deg step with the 2 Hz
@@ -125,7 +129,8 @@ def _colors(n):
     return colormaps['viridis'](np.linspace(0.0, 0.85, n))
 
 
-def fig4(path, case=None):
+def fig4(path: str, case: Optional[Scenario] = None
+         ) -> Dict[Tuple[str, str], SimulationResult]:
     """Write the Fig. 4 claim: the test case, first vs second order, both presets.
 
     ``case`` is the test ``Scenario`` (default paper_fig4); its parameters apply on top of

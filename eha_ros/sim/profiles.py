@@ -14,6 +14,7 @@ converted to rad (``step:20deg``, ``ramp:5deg``). Example, the paper's load:
 """
 
 import math
+from typing import Iterable, Tuple, Union
 
 __all__ = ['Profile', 'ProfileError', 'parse_profile']
 
@@ -43,11 +44,11 @@ def _number(text, spec, allow_deg):
 class Profile:
     """A sum of profile terms; call ``value(t)`` for the signal at time t [s]."""
 
-    def __init__(self, terms):
+    def __init__(self, terms: Iterable[Tuple[str, Tuple[float, ...], float]]) -> None:
         """Build from ``terms``: tuples ``(kind, arguments, start_s)``."""
         self.terms = tuple(terms)
 
-    def value(self, t):
+    def value(self, t: float) -> float:
         """Return the signal at time ``t`` [s]."""
         total = 0.0
         for kind, args, start in self.terms:
@@ -61,22 +62,22 @@ class Profile:
                 total += args[0]
         return total
 
-    def __str__(self):
+    def __str__(self) -> str:
         """Return the canonical text, SI values (rad), that ``parse_profile`` reads back."""
         return '+'.join(
             f'{kind}:{",".join(repr(a) for a in args)}@{start!r}'
             for kind, args, start in self.terms) or 'const:0.0@0.0'
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         """Show the canonical text."""
         return f'Profile({str(self)!r})'
 
-    def __eq__(self, other):
+    def __eq__(self, other: object) -> bool:
         """Profiles are equal when their terms are."""
         return isinstance(other, Profile) and self.terms == other.terms
 
 
-def parse_profile(spec):
+def parse_profile(spec: Union[str, int, float]) -> Profile:
     """Return the ``Profile`` that text ``spec`` describes; raise ``ProfileError``."""
     if isinstance(spec, (int, float)) and not isinstance(spec, bool):
         spec = f'const:{spec}'

@@ -20,7 +20,7 @@ import yaml
 
 from .config_files import scenario_path
 from .profiles import parse_profile, Profile, ProfileError
-from ..model.parameters import ParameterError, preset as make_preset, PRESETS
+from ..model.parameters import EhaParameters, ParameterError, preset as make_preset, PRESETS
 
 __all__ = ['Scenario', 'ScenarioError', 'load_scenario']
 
@@ -47,12 +47,12 @@ class Scenario:
     dt_s: float = 1.0e-3
     description: str = ''
 
-    def params(self):
+    def params(self) -> EhaParameters:
         """Return the ``EhaParameters`` of this scenario (preset, then overrides)."""
         return make_preset(self.preset, **self.parameters)
 
 
-def load_scenario(name_or_path):
+def load_scenario(name_or_path: str) -> Scenario:
     """Read a scenario file (a path, or a name in config/scenarios); validate it whole."""
     path = scenario_path(name_or_path)
     name = os.path.splitext(os.path.basename(path))[0]

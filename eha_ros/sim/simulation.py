@@ -12,10 +12,15 @@ from dataclasses import dataclass, make_dataclass
 import math
 from operator import attrgetter
 import time
+from typing import Optional, TYPE_CHECKING
 
 import numpy as np
 
+from .profiles import Profile
 from ..outputs import OUTPUTS
+
+if TYPE_CHECKING:  # the model is not imported here: it is handed in
+    from ..model.actuator import ActuatorModel
 
 __all__ = ['CSV_COLUMNS', 'MAX_STEPS', 'RunMetrics', 'SETTLE_BAND', 'SimulationResult',
            'run_metrics', 'simulate', 'step_count']
@@ -33,7 +38,7 @@ MAX_STEPS = 10_000_000
 SETTLE_BAND = 0.02
 
 
-def step_count(duration_s, dt):
+def step_count(duration_s: float, dt: float) -> int:
     """Return the number of steps (CSV rows) of a run: round(duration_s/dt), at least 1.
 
     Raise ``ValueError`` when the duration is not finite and positive, when it is shorter
@@ -63,21 +68,21 @@ class _RunRecord:
     load_torque: np.ndarray
 
     @property
-    def steps(self):
+    def steps(self) -> int:
         """Return the number of rows, one per model step."""
         return len(self.t)
 
     @property
-    def duration_s(self):
+    def duration_s(self) -> float:
         """Simulated time [s]: steps*dt."""
         return self.steps * self.dt
 
     @property
-    def real_time_factor(self):
+    def real_time_factor(self) -> float:
         """Simulated time over wall time (inf if the clock did not advance)."""
         return self.duration_s / self.wall_time_s if self.wall_time_s > 0.0 else math.inf
 
-    def write_csv(self, path):
+    def write_csv(self, path: str) -> None:
         """Write the header and one row per step to ``path``.
 
         Floats are written with ``repr`` (shortest text that reads back bit-exactly), so
@@ -109,7 +114,8 @@ SimulationResult = make_dataclass(
     namespace={'__module__': __name__, '__doc__': _RESULT_DOC})
 
 
-def simulate(model, command, load, duration_s: float) -> SimulationResult:
+def simulate(model: 'ActuatorModel', command: Profile, load: Profile,
+             duration_s: float) -> SimulationResult:
     """Run ``model`` (from ``make_model``) for ``duration_s`` [s] from its current state.
 
     Time t = 0 is the model's state at the call (a fresh or reset model is at rest at 0).
@@ -158,8 +164,8 @@ class RunMetrics:
     real_time_factor: float
     final_angle_rad: float
     peak_error_rad: float
-    settle_time_s: object = None
-    overshoot_rad: object = None
+    settle_time_s: Optional[float] = None
+    overshoot_rad: Optional[float] = None
 
 
 def _first_change(values, after):
@@ -168,7 +174,7 @@ def _first_change(values, after):
     return after + 1 + int(changed[0]) if changed.size else len(values)
 
 
-def run_metrics(result, initial_angle_rad=0.0):
+def run_metrics(result: SimulationResult, initial_angle_rad: float = 0.0) -> RunMetrics:
     """Return the ``RunMetrics`` of ``result``; the run started at ``initial_angle_rad``."""
     command = result.command
     if command[0] != initial_angle_rad:
