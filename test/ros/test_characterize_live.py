@@ -89,3 +89,33 @@ def test_missing_node_exits_2_with_one_line(spec_file):
     assert result.stderr.strip().splitlines() == [
         'eha_characterize: error: timed out after 1 s waiting for a node subscribing to '
         '/nobody/command (is it running?)']
+
+
+REAL_TIME_SPEC = """description: real-time live run
+limits:
+  no_load_rate_deg_s: {min: 250}
+sequence:
+  procedures: [step, rate]
+  step_hold_s: 0.3
+  rate_hold_s: 0.25
+"""
+
+
+def test_live_run_in_real_time_measures_and_reports_its_timing(tmp_path):
+    # In real time the figures depend on the machine's timing, so this checks that the
+    # procedure runs against a node on its own clock, measures every figure and reports
+    # the timing it achieved; the figures' values are checked under sim time above.
+    spec = tmp_path / 'real_time.yaml'
+    spec.write_text(REAL_TIME_SPEC)
+    with NodeProcess('-r', '__ns:=/char_rt', '-p', 'record:=false') as node:
+        live = _characterize('--spec', str(spec), '--target', 'ros', '--namespace',
+                             '/char_rt', '--json', str(tmp_path / 'rt.json'))
+        assert node.process.poll() is None, node.output()
+    assert live.returncode in (0, 1), live.stdout + live.stderr
+    timing = [line for line in live.stdout.splitlines() if line.startswith('timing: ')]
+    assert len(timing) == 1 and 'mode real time' in timing[0], live.stdout
+    assert 'late_sends' in timing[0] and 'joint_states_gap_max_ms' in timing[0]
+    figures = json.loads((tmp_path / 'rt.json').read_text())['figures']
+    for name in ('no_load_rate_deg_s', 'rate_positive_deg_s', 'rate_negative_deg_s',
+                 'step_rise_time_s', 'step_settling_time_s'):
+        assert figures[name]['value'] > 0.0, name
