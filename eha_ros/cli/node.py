@@ -2,21 +2,47 @@
 
 Run as ``eha_node --ros-args --params-file config/eha.yaml`` (``ros2 run eha_ros eha_node``).
 Topics, parameters and QoS: the README; the node itself: ``eha_ros.ros.node``.
+
+A bad start-up exits with status 2 and one line on stderr naming what is wrong, never a
+traceback: ROS arguments and params files rcl cannot parse (rcl's message, without its
+source locations; rcl's own log lines about it are dropped), a node name or namespace
+that a ``-r __node:=`` / ``-r __ns:=`` rule makes invalid (the rule it breaks, from
+rclpy's validators), and every invalid parameter value, type or misspelt name
+(``eha_ros.ros.node``).
 """
 
+import contextlib
 import os
+import re
 import sys
+import tempfile
+from typing import Iterator, List, Optional
 
 import rclpy
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.validate_namespace import validate_namespace
+from rclpy.validate_node_name import validate_node_name
 
 from .stop_signals import StopSignals
 from ..model.parameters import ParameterError
 from ..recording.run_recorder import run_file_path, RunRecorder
 from ..ros.node import EhaNode, SPIN_TIMEOUT_S
 
-__all__ = ['main']
+__all__ = ['check_remapped_names', 'main', 'startup_error', 'STARTUP_ERRORS']
+
+# What a bad start-up raises: rclpy.init for the ROS arguments and params files (rcl's
+# errors; RCLInvalidROSArgsError is an RCLError), the name checks and the node's creation
+# for its name and namespace, its declarations and checks for the parameters.
+STARTUP_ERRORS = (_rclpy.RCLError, _rclpy.UnknownROSArgsError, NameValidationException,
+                  ParameterError, ParameterException)
+
+_RCL_LOCATION = re.compile(r', at \S+:\d+')
+# rcl's lexer detail ('Expected lexeme type (1) not found, search ended at index 8') says
+# nothing a user can act on; the rule it quotes before it does.
+_RCL_LEXER_DETAIL = re.compile(r'\. Error: (Expected lexeme type|error not set).*$')
+_NAME_ERROR = re.compile(r'Invalid (?P<kind>[^:]+): (?P<rule>.*):$')
 
 
 def _record(node: EhaNode) -> None:
@@ -40,21 +66,118 @@ def _record(node: EhaNode) -> None:
         node.get_logger().error(f'not recording: {recorder.error}')
 
 
+def check_remapped_names(args: Optional[List[str]] = None) -> None:
+    """Validate every node name and namespace a ``-r __node:=`` or ``-r __ns:=`` rule gives.
+
+    rcl refuses most such rules with a lexer error that does not say what is wrong, and
+    takes some (``__ns:=/a/``) only to fail at the node's creation with the wrong reason;
+    rclpy's validators name the rule the name breaks.
+
+    :param args: the command line (default ``sys.argv``); only its ``--ros-args`` are read.
+    :raises InvalidNodeNameException: for a ``__node`` (or ``__name``) value.
+    :raises InvalidNamespaceException: for a ``__ns`` value.
+    """
+    for rule in _remap_rules(sys.argv if args is None else args):
+        target, sep, value = rule.partition(':=')
+        target = target.rpartition(':')[2]  # after a node prefix, as in eha:__ns:=/left
+        if sep and target == '__ns':
+            validate_namespace(value)
+        elif sep and target in ('__node', '__name'):
+            validate_node_name(value)
+
+
+def _remap_rules(words: List[str]) -> Iterator[str]:
+    """Yield the rule after every ``-r`` / ``--remap`` within ``--ros-args ... [--]``."""
+    ros_args = False
+    for word, following in zip(words, [*words[1:], None]):
+        if word == '--ros-args':
+            ros_args = True
+        elif word == '--':
+            ros_args = False
+        elif ros_args and word in ('-r', '--remap') and following is not None:
+            yield following
+
+
+@contextlib.contextmanager
+def _stderr_held(dropped_on):
+    """Hold what goes to file descriptor 2 in the block; drop it if ``dropped_on`` is raised.
+
+    rcl logs its own lines (``[WARN] [rcl]: ...``, ``[ERROR] [rcl]: Failed to parse global
+    arguments``) before rclpy raises, and rclpy warns on a node it could not create; the
+    one line printed for a bad start-up says what they say. Otherwise (success, or any
+    other exception) the held output is written out when the block ends.
+    """
+    if sys.stderr is not None:
+        sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no stderr at all: nothing to hold
+        yield
+        return
+    dropped = False
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            yield
+        except dropped_on:
+            dropped = True
+            raise
+        finally:
+            if sys.stderr is not None:
+                sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            if not dropped:
+                held.seek(0)
+                data = held.read()
+                while data:
+                    data = data[os.write(2, data):]
+
+
+def startup_error(error: Exception) -> str:
+    """Return one line saying what is wrong with a start-up that raised ``error``."""
+    text = ' '.join(str(error).split())
+    if isinstance(error, (ParameterError, ParameterException)):
+        return 'invalid start-up parameter: ' + text
+    if isinstance(error, NameValidationException):
+        # rclpy's text: 'Invalid <kind>: <rule>:', the name quoted, a caret under it
+        lines = str(error).splitlines()
+        match = _NAME_ERROR.match(lines[0])
+        if match and len(lines) > 1:
+            return f'invalid {match["kind"]} {lines[1].strip()}: {match["rule"]}'
+        return text
+    if isinstance(error, _rclpy.UnknownROSArgsError):
+        return 'unknown ROS arguments: ' + text.strip('[]')  # rclpy gives a list
+    text = _RCL_LEXER_DETAIL.sub('', _RCL_LOCATION.sub('', text)).replace('. Error: ', ': ')
+    if text.endswith(":='"):
+        text += ': no value'  # '-p record_dir:=' (rcl: 'error not set')
+    if text.startswith('error creating node: '):
+        return 'cannot create the node: ' + text[len('error creating node: '):]
+    return 'invalid ROS arguments: ' + text.replace('failed to initialize rcl: ', '', 1)
+
+
 def main(args=None) -> int:
-    """Run the ``eha`` node until SIGINT or SIGTERM; return the exit status."""
-    stop = StopSignals(args)
+    """Run the ``eha`` node until SIGINT or SIGTERM; return the exit status.
+
+    A bad start-up (ROS arguments, params file, node name or namespace, parameter value or
+    name) prints one line naming what is wrong and returns 2.
+    """
     node = None
     try:
-        node = EhaNode()
+        try:
+            check_remapped_names(args)
+            with _stderr_held(STARTUP_ERRORS):
+                stop = StopSignals(args)
+                node = EhaNode()
+        except STARTUP_ERRORS as error:
+            print(f'eha_node: {startup_error(error)}', file=sys.stderr)
+            return 2
         if node.get_parameter('record').value:
             _record(node)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
-    except (ParameterError, ParameterException) as error:
-        print(f'eha_node: invalid start-up parameter: {error}', file=sys.stderr)
-        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # a stop (Ctrl-C before the handlers, or rclpy shut down): exit 0 below
     finally:

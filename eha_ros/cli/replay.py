@@ -10,9 +10,17 @@ Default (verify): the recorded inputs go through the recorded model (name, prese
 parameters, dt, sub-steps) step by step: every parameter change and every input from the
 step the step table says it took effect, rejected (non-finite, undecodable) inputs
 ignored as the node ignores them. Every recorded output is compared with the replayed
-step it belongs to; the report gives the steps and, per quantity, the largest deviation
-and the number of outputs that differ. Exit 0 when every output is bit-identical (node
-and replay run the same library code), 1 on any mismatch.
+step it belongs to; the report gives the steps the file covers (1 to its last mark), the
+steps the node ran (the file's end row), the steps whose outputs were compared, the
+failed steps, the inputs (rejected ones, and those recorded on an ``undecodable``
+channel) and, per quantity, the largest deviation and the number of outputs that differ.
+Exit 0 only when the run is reproduced: every output bit-identical (node and replay run
+the same library code), no step failed, at least one output compared, and the file
+closed by its recorder with the node's own step count (format 3) equal to the steps it
+describes. Exit 1 otherwise, saying why: a mismatch, failed steps, a file that ends
+before the node did (not closed: killed, disk full...), or nothing to compare. A file of
+format 1 or 2 does not record the node's step count: the report says so, and a closed
+one passes on its outputs.
 
 What-if (``--model`` and/or ``--set``): the same inputs through another model or
 parameters (``--set`` on top of the recorded parameters, winning over recorded changes of
@@ -29,8 +37,8 @@ so the new node takes every input at its recorded step and reproduces the run ex
 recording) as ``eha_sim`` does (``SimulationResult``, ``figures.plot_run``).
 
 A file that is missing, not a run file or corrupt: one line ``eha_replay: error: ...``,
-exit 2. A file cut short or left by a killed recorder is replayed as far as it goes, and
-the report says so.
+exit 2. A file cut short or left by a killed recorder is replayed as far as it goes, the
+report says so, and the exit status is 1 (the run is not all there).
 """
 
 import math
@@ -63,7 +71,53 @@ def _describe(run):
     elif not run.closed:
         lines.append('note: the recorder did not close the file (killed?): replaying the '
                      f'{run.steps} steps up to its last mark')
+    if run.relocated:
+        moved = run.relocated
+        lines.append(f'note: the recorder moved the run to this file at step '
+                     f'{moved.get("step", "?")}: {moved.get("previous_path", "?")} '
+                     f'{moved.get("reason", "left its path")}; this file holds the run from '
+                     'its start')
     return lines
+
+
+def _ranges(steps, limit=4):
+    """Return increasing step numbers as ``1-1990, 2001-2010`` (the first ``limit`` runs)."""
+    runs = []
+    for step in steps:
+        if runs and step == runs[-1][1] + 1:
+            runs[-1][1] = step
+        else:
+            runs.append([step, step])
+    text = ', '.join(f'{a}-{b}' if b > a else f'{a}' for a, b in runs[:limit])
+    if len(runs) > limit:
+        text += f', ... ({len(runs)} runs of consecutive steps, the last ending at {runs[-1][1]})'
+    return text or 'none'
+
+
+def _coverage(run):
+    """Return (report lines, reasons the file does not reproduce the whole run)."""
+    lines, problems = [], []
+    steps, compared, failed = run.steps, run.output_steps.tolist(), run.failed_steps.tolist()
+    covered = f'steps 1-{steps}' if steps else 'no step'
+    if run.node_steps is not None:
+        ran = f'the node ran {run.node_steps} step(s) (the end row)'
+    elif run.closed:
+        ran = (f'format {run.info.format} does not record how many steps the node ran '
+               '(its last mark is the last step with an input, output or change)')
+    else:
+        ran = 'the node ran on past the last mark: the file is not all of the run'
+    lines.append(f'covered: {covered}; {ran}')
+    lines.append(f'outputs compared at {len(compared)} step(s): {_ranges(compared)}')
+    lines.append(f'failed steps (refused by the model of the node, no outputs): {len(failed)}'
+                 + (f': {_ranges(failed)}' if failed else ''))
+    if not run.closed:
+        problems.append(f'the file describes steps 1-{steps} only: the recorder did not close '
+                        'it, and the node ran on')
+    if failed:
+        problems.append(f'{len(failed)} step(s) failed in the node')
+    if not compared:
+        problems.append(f'no output of the {steps} step(s) is in the file: nothing to compare')
+    return lines, problems
 
 
 def _report(replay, what_if):
@@ -79,11 +133,15 @@ def _report(replay, what_if):
                      + (f' ({replay.substeps} sub-steps)' if replay.substeps > 1 else '')
                      + ', parameters: ' + (', '.join(f'{k}={v!r}' for k, v in what_if.items())
                                            or 'as recorded'))
+    undecodable = replay.undecodable
     lines.append(f'steps: {run.steps} ({duration:.3f} s of model time), outputs compared: '
                  f'{len(run.output_steps)}, inputs: {commands} command(s) '
-                 f'({replay.rejected["command"]} rejected), {loads} load(s) '
-                 f'({replay.rejected["load_torque"]} rejected), '
+                 f'({replay.rejected["command"]} rejected, {undecodable["command"]} '
+                 f'undecodable), {loads} load(s) ({replay.rejected["load_torque"]} rejected, '
+                 f'{undecodable["load_torque"]} undecodable), '
                  f'{len(run.parameter_changes)} parameter change(s)')
+    coverage, problems = _coverage(run)
+    lines.extend(coverage)
     lines.append(f'replay: {replay.wall_time_s:.3f} s wall, {speed:.1f} x real time')
     header = 'max |residual|' if what_if is not None else 'max |replay - recorded|'
     lines.append(f'{"quantity":<24} {header:>24}  outputs that differ')
@@ -93,11 +151,19 @@ def _report(replay, what_if):
     mismatches = sum(count for _, count in rows.values())
     if what_if is not None:
         lines.append(f'what-if done: {mismatches} output values differ from the recording')
-    elif mismatches:
+        return lines, 0
+    if mismatches:
         lines.append(f'MISMATCH: {mismatches} output values differ from the recording')
+        problems.insert(0, f'{mismatches} output values differ')
+    elif problems:
+        if run.output_steps.size:
+            lines.append('outputs: every output bit-identical to the recording')
     else:
-        lines.append('result: every output bit-identical to the recording')
-    return lines, mismatches
+        lines.append('result: every output bit-identical to the recording: the run is '
+                     f'reproduced (steps 1-{run.steps})')
+    if problems:
+        lines.append('result: NOT REPRODUCED: ' + '; '.join(problems))
+    return lines, len(problems)
 
 
 def build_parser():
@@ -136,7 +202,7 @@ def _verify(args, run):
         replay = replay_run(run, args.model, dict(args.set))
     except ParameterError as error:
         raise UsageError(str(error)) from None
-    lines, mismatches = _report(replay, dict(args.set) if (args.model or args.set) else None)
+    lines, problems = _report(replay, dict(args.set) if (args.model or args.set) else None)
     print('\n'.join(lines))
     if args.csv:
         replay.result().write_csv(args.csv)
@@ -146,7 +212,7 @@ def _verify(args, run):
         plot_run(replay.result(), args.plot,
                  title=f'eha_replay: {replay.model_name}, {run.info.preset}')
         print(f'wrote {args.plot}')
-    return 1 if mismatches and not (args.model or args.set) else 0
+    return 1 if problems else 0
 
 
 def main(argv=None):

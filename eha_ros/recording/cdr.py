@@ -34,6 +34,8 @@ __all__ = [
     'encode_float64',
     'encode_joint_state',
     'encode_parameter_event',
+    'encode_uint8_multi_array',
+    'is_plain_float64',
     'parameter_type',
 ]
 
@@ -137,6 +139,20 @@ def _put_header(body, sec, nanosec, frame_id):
 def encode_float64(value):
     """Encode ``std_msgs/msg/Float64`` (12 bytes)."""
     return _FLOAT64_MESSAGE.pack(_HEADER_LE, value)
+
+
+def is_plain_float64(data: bytes) -> bool:
+    """Return whether ``data`` is exactly a little-endian ``std_msgs/msg/Float64`` payload.
+
+    The 4-byte XCDR1 header ``00 01 00 00`` and 8 bytes: what every reader, strict or
+    not, decodes. Anything else (another length, encapsulation or options) is not.
+    """
+    return len(data) == 12 and bytes(data[:4]) == _HEADER_LE
+
+
+def encode_uint8_multi_array(data: bytes) -> bytes:
+    """Encode ``std_msgs/msg/UInt8MultiArray`` with no dimensions and ``data`` as its bytes."""
+    return _HEADER_LE + _U32.pack(0) + _U32.pack(0) + _U32.pack(len(data)) + bytes(data)
 
 
 def encode_bool(value):

@@ -38,6 +38,11 @@ rewrites it whole: at 1 kHz on 8 topics, 1.1 MB after 1 h and 9 MB after 8 h of 
 measured 0.14 ms and 1.0 ms per commit (every 0.5 s: 0.03 % and 0.2 % of a core), and
 that is also the window in which a kill tears the file.
 
+A file that leaves its path while the bag writes it (deleted, moved away, or replaced
+by another file: ``st_nlink`` 0 or another inode at the path) is noticed at the next
+commit, which raises :class:`BagFileGoneError` before writing; :meth:`BagWriter.relocate`
+then copies the open file to a new path and the bag goes on there, nothing lost.
+
 A commit whose write fails (``ENOSPC``, ``EFBIG``) may have written part of its bytes over
 the previous tail. Before the ``OSError`` reaches the caller, the file is cut back to the
 previous data end and the previous tail (kept in memory) is written there again, into
@@ -59,7 +64,7 @@ import re
 import struct
 import sys
 import time
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 import zlib
 
 from mcap.data_stream import ReadDataStream, RecordBuilder
@@ -72,6 +77,7 @@ import zstandard
 from .rosbag2_metadata import bag_metadata_yaml, BagTopic
 
 __all__ = [
+    'BagFileGoneError',
     'BagOpenError',
     'BagWriter',
     'MessageDefinitionNotFoundError',
@@ -139,6 +145,21 @@ _QOS_DURATIONS = ('deadline', 'lifespan', 'liveliness_lease_duration')
 
 class BagOpenError(OSError):
     """The bag file could not be created."""
+
+
+class BagFileGoneError(OSError):
+    """The bag's file is no longer at its path: deleted, moved away or replaced.
+
+    Raised by a commit before it writes anything: the records it would have written stay
+    in memory. :meth:`BagWriter.relocate` copies the file (still open) to a new path and
+    the next commit writes them there. ``reason`` says what happened to the file.
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        """Say that the file ``path`` ``reason`` (e.g. 'was deleted')."""
+        super().__init__('the MCAP bag %s %s' % (path, reason))
+        self.path = path
+        self.reason = reason
 
 
 class MessageDefinitionNotFoundError(LookupError):
@@ -312,6 +333,20 @@ def _write_at(fd, buffers, offset):
         if written:
             buffers[0] = bytes(memoryview(buffers[0])[written:])
     return end
+
+
+def _copy_file(source, destination):
+    """Copy every byte of the open file ``source`` to the open file ``destination``."""
+    size, offset = os.fstat(source).st_size, 0
+    while offset < size:
+        try:
+            copied = os.copy_file_range(source, destination, size - offset, offset, offset)
+        except (AttributeError, OSError):
+            data = os.pread(source, min(size - offset, 1 << 20), offset)
+            copied = os.pwrite(destination, data, offset) if data else 0
+        if copied == 0:
+            raise OSError('copying the bag stopped at byte %d of %d' % (offset, size))
+        offset += copied
 
 
 def _message_indexes(pairs):
@@ -661,7 +696,7 @@ class BagWriter:
         header = _MCAP_MAGIC + _serialized(Header(profile='ros2', library=LIBRARY))
         self._summary = _Summary(len(header))
         try:
-            self._file = open(self.path, 'wb', buffering=0)
+            self._file = open(self.path, 'w+b', buffering=0)  # readable: relocate() copies it
         except OSError as error:
             raise BagOpenError(error.errno, 'cannot create MCAP bag %r: %s'
                                % (self.path, error.strerror), self.path) from error
@@ -823,15 +858,84 @@ class BagWriter:
             self._commit()
 
     def close(self):
-        """Commit the last chunk and the final ``rosbag2`` record, and close the file."""
+        """Commit the last chunk and the final ``rosbag2`` record, and close the file.
+
+        :raises BagFileGoneError: if the file is no longer at its path; the bag stays
+            open, so that :meth:`relocate` and a new :meth:`close` keep everything.
+        """
         if self._closed:
             return
+        self._seal_chunk()
+        pending = len(self._pending)
         try:
-            self._seal_chunk()
             self.add_metadata('rosbag2', {'serialized_metadata': self._bag_information()})
-        finally:
+        except BagFileGoneError:
+            del self._pending[pending:]  # written again, with its new file name, next time
+            raise
+        except BaseException:
             self._closed = True
             self._file.close()
+            raise
+        self._closed = True
+        self._file.close()
+
+    def abandon(self) -> None:
+        """Close the file as it is, writing nothing more (after a failed :meth:`close`)."""
+        if not self._closed:
+            self._closed = True
+            self._file.close()
+
+    def file_gone(self) -> Optional[str]:
+        """Return what happened to the file if it is no longer at its path, else None.
+
+        'was replaced by another file' (the path names another inode), 'was deleted'
+        (nothing at the path, no link left) or 'is no longer at its path (moved or
+        deleted)' (nothing at the path, a link elsewhere).
+        """
+        try:
+            opened = os.fstat(self._file.fileno())
+        except OSError:
+            return None  # the write itself will say what is wrong
+        try:
+            named = os.stat(self.path)
+        except FileNotFoundError:
+            if opened.st_nlink == 0:
+                return 'was deleted'
+            return 'is no longer at its path (moved or deleted)'
+        except OSError:
+            return None
+        if (named.st_dev, named.st_ino) != (opened.st_dev, opened.st_ino):
+            return 'was replaced by another file'
+        return None
+
+    def relocate(self, path) -> None:
+        """
+        Copy the file, still open, to the new file ``path`` and go on writing there.
+
+        The copy is the last commit's complete file, byte for byte, so every offset the
+        summary holds stays valid; records not committed yet are written there by the
+        next commit. ``path`` must not exist (it is never overwritten).
+
+        :raises BagOpenError: if ``path`` cannot be created or the copy fails (the bag
+            goes on with its old file).
+        """
+        self._check_open()
+        path = os.fspath(path)
+        try:
+            new = open(path, 'x+b', buffering=0)
+        except OSError as error:
+            raise BagOpenError(error.errno, 'cannot create MCAP bag %r: %s'
+                               % (path, error.strerror), path) from error
+        try:
+            _copy_file(self._file.fileno(), new.fileno())
+        except OSError as error:
+            new.close()
+            with contextlib.suppress(OSError):
+                os.unlink(path)
+            raise BagOpenError(error.errno, 'cannot copy MCAP bag %r to %r: %s'
+                               % (self.path, path, error.strerror or error), path) from error
+        old, self._file, self.path = self._file, new, path
+        old.close()
 
     def _seal_chunk(self):
         self._flush_due_log_ns = None
@@ -844,7 +948,13 @@ class BagWriter:
         self._chunk_pairs = {}
 
     def _commit(self):
-        """Write the pending records and a new tail over the old one, in one pwritev."""
+        """Write the pending records and a new tail over the old one, in one pwritev.
+
+        :raises BagFileGoneError: before writing, if the file is no longer at its path.
+        """
+        gone = self.file_gone()
+        if gone is not None:
+            raise BagFileGoneError(self.path, gone)
         summary = self._summary
         saved = summary.save()
         buffers = []

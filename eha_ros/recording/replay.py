@@ -2,8 +2,10 @@
 
 The recorded inputs go through the recorded model (name, parameters, dt, sub-steps) step
 by step: every parameter change and every input from the step the step table says it took
-effect, rejected (non-finite, undecodable) inputs ignored as the node ignores them.
-``compare`` sets every recorded output beside the replayed step it belongs to.
+effect, rejected (non-finite, undecodable) inputs ignored as the node ignores them. A
+step the node's model refused (a failed step of the step table) is not run: the node kept
+its state there, and so does the replay (the step has no state: NaN). ``compare`` sets
+every recorded output beside the replayed step it belongs to.
 """
 
 import time
@@ -35,8 +37,12 @@ class Replay:
     """A replayed run: per step (1..steps) the inputs used and the state after it."""
 
     def __init__(self, run, model_name, params, dt, substeps, wall_time_s, command,
-                 load, states, rejected):
-        """Keep the arrays; ``states`` is ``{quantity: array}``."""
+                 load, states, rejected, undecodable=None):
+        """Keep the arrays; ``states`` is ``{quantity: array}``.
+
+        ``rejected`` and ``undecodable`` are ``{input role: count}``: inputs the node
+        rejected, and inputs recorded on their ``undecodable`` channel.
+        """
         self.run = run
         self.model_name = model_name
         self.params = params
@@ -47,6 +53,7 @@ class Replay:
         self.load = load
         self.states = states
         self.rejected = rejected
+        self.undecodable = undecodable or {'command': 0, 'load_torque': 0}
 
     def result(self):
         """Return the replay as an ``eha_ros.sim.simulation.SimulationResult``."""
@@ -81,6 +88,8 @@ def replay_run(run: Run, model_name: Optional[str] = None,
                for step, _, changed in run.parameter_changes]
     rejected = {name: len(run.inputs[name].data) - len(events)
                 for name, events in (('command', commands), ('load_torque', loads))}
+    undecodable = {name: sum(run.inputs[name].undecodable) for name in rejected}
+    failed = set(run.failed_steps.tolist())
     command_used = np.empty(steps)
     load_used = np.empty(steps)
     states = {q: np.zeros(steps, dtype=bool if q in BOOL_QUANTITIES else float)
@@ -103,6 +112,10 @@ def replay_run(run: Run, model_name: Optional[str] = None,
             pi += 1
         command_used[k] = command
         load_used[k] = load
+        if failed and k + 1 in failed:
+            for column in columns:
+                column[k] = np.nan
+            continue
         try:
             s = step_model(command, load)
         except FloatingPointError:
@@ -113,7 +126,7 @@ def replay_run(run: Run, model_name: Optional[str] = None,
             column[k] = getattr(s, attribute)
     wall_time_s = time.perf_counter() - began
     return Replay(run, model_name, model.params, model.dt, getattr(model, 'substeps', 1),
-                  wall_time_s, command_used, load_used, states, rejected)
+                  wall_time_s, command_used, load_used, states, rejected, undecodable)
 
 
 def compare(replay: Replay) -> Dict[str, Tuple[float, int]]:

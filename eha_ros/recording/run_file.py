@@ -5,7 +5,9 @@ writes one per run (``eha_ros.recording.run_recorder``), ``eha_sim --mcap`` writ
 same format offline, and ``eha_replay`` re-runs it (``eha_ros.recording.replay``). The
 format, version :data:`FORMAT_VERSION`, is described in ``docs/run_file.md``; in short:
 
-- one topic per input (``command``, ``load_torque``: every message as received), per
+- one topic per input (``command``, ``load_torque``: every message as received that is
+  a plain ``Float64`` payload), and beside each ``<input>/undecodable``
+  (``std_msgs/msg/UInt8MultiArray``: every other payload, its bytes as received), per
   output topic of the outputs table (``eha_ros.outputs``), ``/diagnostics``,
   ``/parameter_events`` (one message per applied parameter change) and the step table
   ``NODE/record/steps``;
@@ -13,11 +15,13 @@ format, version :data:`FORMAT_VERSION`, is described in ``docs/run_file.md``; in
   ``eha_ros`` (:class:`RunInfo`: node, version, model, preset, rate, dt, sub-steps, sim
   time, start time, topics, the output topics and the parameters at start);
 - the step table (``std_msgs/msg/UInt64MultiArray``, rows ``source,sequence,step``)
-  says at which step each input and parameter change took effect and, for every output
-  topic separately, which step each of its messages belongs to.
+  says at which step each input and parameter change took effect, for every output
+  topic separately which step each of its messages belongs to, which steps failed, and
+  (in every mark) how many steps the node had run.
 
 :func:`read_run` loads a run file into a :class:`Run` (numpy arrays) for replay; it
-also reads files of format 1 (before the outputs table and the JSON identity). Other
+also reads files of format 2 (marks without the node's step count, no failed steps, no
+undecodable channels) and format 1 (before the outputs table and the JSON identity). Other
 formats are refused with a :class:`RunFileError` that says so.
 """
 
@@ -37,15 +41,19 @@ from ..outputs import Output, OUTPUT_TOPICS, OutputTopic
 
 __all__ = [
     'DIAGNOSTICS_TOPIC', 'FORMAT_VERSION', 'IDENTITY_PARAMETERS', 'InputStream',
-    'METADATA_NAME', 'OUTPUT_SOURCE_BASE', 'PARAMETER_EVENTS_TOPIC', 'Run', 'RunFileError',
-    'RunInfo', 'SOURCE_COMMAND', 'SOURCE_END', 'SOURCE_LOAD', 'SOURCE_MARK',
-    'SOURCE_PARAMETERS', 'STEP_COLUMNS', 'TABLE_PERIOD_S', 'decode_joint_state',
-    'decode_parameter_event', 'decode_step_table', 'encode_step_table', 'read_info', 'read_run',
-    'run_topics', 'steps_topic',
+    'METADATA_NAME', 'OUTPUT_SOURCE_BASE', 'PARAMETER_EVENTS_TOPIC', 'RELOCATED_NAME', 'Run',
+    'RunFileError', 'RunInfo', 'SOURCE_COMMAND', 'SOURCE_COMMAND_UNDECODABLE', 'SOURCE_END',
+    'SOURCE_FAILED', 'SOURCE_LOAD', 'SOURCE_LOAD_UNDECODABLE', 'SOURCE_MARK',
+    'SOURCE_PARAMETERS', 'STEP_COLUMNS', 'TABLE_PERIOD_S', 'UNDECODABLE_ROLES',
+    'decode_joint_state', 'decode_parameter_event', 'decode_step_table',
+    'decode_uint8_multi_array', 'encode_step_table', 'read_info', 'read_run', 'run_topics',
+    'steps_topic',
 ]
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 METADATA_NAME = 'eha_ros'
+# Written when the recorder moved the run to a new file (the old one left its path).
+RELOCATED_NAME = 'eha_ros_relocated'
 RUN_KEY = 'run'  # the key of the identity JSON in the metadata record
 PARAMETER_EVENTS_TOPIC = '/parameter_events'
 DIAGNOSTICS_TOPIC = '/diagnostics'
@@ -53,6 +61,13 @@ TABLE_PERIOD_S = 0.1
 STEP_COLUMNS = 'source,sequence,step'
 SOURCE_COMMAND, SOURCE_LOAD, SOURCE_PARAMETERS = 0, 1, 2
 SOURCE_MARK, SOURCE_END = 4, 5  # 3 was format 1's "output run" (aligned by position)
+# Format 3: ``(6, count, first)``: steps first .. first + count - 1 failed (no state).
+SOURCE_FAILED = 6
+# Format 3: an input recorded on its ``undecodable`` channel (not a plain Float64 payload).
+SOURCE_COMMAND_UNDECODABLE, SOURCE_LOAD_UNDECODABLE = 7, 8
+# The raw channel of each input role.
+UNDECODABLE_ROLES = {'command': 'command_undecodable',
+                     'load_torque': 'load_torque_undecodable'}
 # Output topic i of ``RunInfo.output_topics`` has its rows under source 16 + i.
 OUTPUT_SOURCE_BASE = 16
 # Node parameters the identity states as its own fields, so ``parameters`` omits them.
@@ -60,6 +75,7 @@ IDENTITY_PARAMETERS = {'model': 'model', 'preset': 'preset', 'rate': 'rate_hz',
                        'use_sim_time': 'sim_time'}
 
 _FLOAT64 = 'std_msgs/msg/Float64'
+_UINT8_ARRAY = 'std_msgs/msg/UInt8MultiArray'
 
 
 class RunFileError(ValueError):
@@ -80,11 +96,12 @@ def run_topics(node: str, names: Optional[Dict[str, str]] = None,
     """
     Return ``{role: (topic, type)}`` of every topic of a run of node ``node``.
 
-    Roles: ``command``, ``load_torque``, the role of each output topic (``joint_states``,
-    ``friction_torque`` ...: ``eha_ros.outputs``), ``diagnostics``, ``parameter_events``
-    and ``steps``. Topic names are the node's default names resolved in its namespace,
-    unless ``names`` (``{role: topic}``, the node's actual, possibly remapped, names)
-    says otherwise.
+    Roles: ``command``, ``load_torque``, their raw channels ``command_undecodable`` and
+    ``load_torque_undecodable`` (the input's topic + ``/undecodable``), the role of each
+    output topic (``joint_states``, ``friction_torque`` ...: ``eha_ros.outputs``),
+    ``diagnostics``, ``parameter_events`` and ``steps``. Topic names are the node's
+    default names resolved in its namespace, unless ``names`` (``{role: topic}``, the
+    node's actual, possibly remapped, names) says otherwise.
     """
     namespace = node.rsplit('/', 1)[0] or '/'
     topics = {
@@ -96,9 +113,13 @@ def run_topics(node: str, names: Optional[Dict[str, str]] = None,
     topics['diagnostics'] = (DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray')
     topics['parameter_events'] = (PARAMETER_EVENTS_TOPIC, 'rcl_interfaces/msg/ParameterEvent')
     topics['steps'] = (steps_topic(node), 'std_msgs/msg/UInt64MultiArray')
-    for role, topic in (names or {}).items():
+    names = names or {}
+    for role, topic in names.items():
         if role in topics:
             topics[role] = (topic, topics[role][1])
+    for role, raw_role in UNDECODABLE_ROLES.items():
+        topics[raw_role] = (names.get(raw_role, topics[role][0] + '/undecodable'),
+                            _UINT8_ARRAY)
     return topics
 
 
@@ -284,6 +305,17 @@ def decode_step_table(data):
     return [tuple(values[i:i + 3]) for i in range(0, len(values), 3)]
 
 
+def decode_uint8_multi_array(data: bytes) -> bytes:
+    """Return the ``data`` bytes of a ``std_msgs/msg/UInt8MultiArray`` payload."""
+    reader = _CdrReader(data)
+    for _ in range(reader.u32()):
+        reader.string()
+        reader.u32()
+        reader.u32()
+    reader.u32()  # data_offset
+    return reader.octets()
+
+
 def decode_joint_state(data):
     """Return ``(stamp_ns, position, velocity, effort)`` of a one-joint JointState."""
     reader = _CdrReader(data)
@@ -328,11 +360,18 @@ def decode_parameter_event(data):
 
 @dataclass
 class InputStream:
-    """One input topic: per message its receive time [ns], steps done then, raw CDR."""
+    """One input role: per message its receive time [ns], steps done then, raw CDR.
+
+    ``data`` is the payload exactly as the node received it; ``undecodable`` says, per
+    message, that it was recorded on the role's ``undecodable`` channel (not a plain
+    ``Float64`` payload; the node decoded it as it decodes any payload, and most such
+    payloads are rejected).
+    """
 
     receive_time_ns: list = field(default_factory=list)
     steps_done: list = field(default_factory=list)
     data: list = field(default_factory=list)
+    undecodable: list = field(default_factory=list)
 
     def values(self) -> list:
         """Return (value or None when rejected) per message, decoded as the node does."""
@@ -361,7 +400,11 @@ class Run:
     stamp); ``steps``: the last step the file describes completely; ``complete``: the
     file had its index (False: read by scanning a cut file); ``closed``: the recorder
     closed it cleanly (its end row is present); ``topics``: ``{role: topic}``
-    (``run_topics``).
+    (``run_topics``); ``failed_steps``: the steps the node's model refused (int64 array,
+    up to ``steps``); ``node_steps``: the steps the node ran in all, when the file knows
+    it (format 3, closed), else None; ``relocated``: the ``eha_ros_relocated`` record
+    (``previous_path``, ``reason``, ``step``) when the recorder moved the run to this
+    file, else None.
     """
 
     path: str
@@ -375,6 +418,9 @@ class Run:
     complete: bool
     closed: bool
     topics: dict
+    failed_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    node_steps: Optional[int] = None
+    relocated: Optional[dict] = None
 
 
 def _read_file(path):
@@ -413,7 +459,7 @@ def _read_file(path):
 
 
 def read_info(path, metadata) -> RunInfo:
-    """Return the :class:`RunInfo` of a file's metadata records (format 2).
+    """Return the :class:`RunInfo` of a file's metadata records (format 2 or 3).
 
     :raises RunFileError: if there is none, its format is not one this version reads, or
         it does not parse.
@@ -423,19 +469,23 @@ def read_info(path, metadata) -> RunInfo:
         raise RunFileError('%s is not an eha_ros run file (no %r metadata record)'
                            % (path, METADATA_NAME))
     if RUN_KEY not in record:
+        if record.get('format') in _JSON_FORMATS:
+            raise RunFileError('%s: the run identity does not parse: no %r key'
+                               % (path, RUN_KEY))
         raise RunFileError('%s: run file format %s is not supported: this eha_ros reads '
                            'formats %s' % (path, record.get('format', 'unknown'), _READS))
     try:
         info = RunInfo.from_json(record[RUN_KEY])
     except ValueError as error:
         raise RunFileError('%s: the run identity does not parse: %s' % (path, error)) from None
-    if info.format != FORMAT_VERSION:
+    if str(info.format) not in _JSON_FORMATS:
         raise RunFileError('%s: run file format %d is not supported: this eha_ros reads '
                            'formats %s' % (path, info.format, _READS))
     return info
 
 
-_READS = '1 and %d' % FORMAT_VERSION
+_READS = '1, 2 and %d' % FORMAT_VERSION
+_JSON_FORMATS = ('2', str(FORMAT_VERSION))  # the identity as JSON under ``run``
 # Format 1 (eha_ros before the outputs table): the identity as text fields, the start
 # parameters as /parameter_events message 1, one "output run" row (source 3) for
 # joint_states that every other output topic followed by message position.
@@ -499,7 +549,9 @@ def read_run(path) -> Run:
         if rows is None:
             rows = [row for _, data in messages.get(topics['steps'], ())
                     for row in decode_step_table(data)]
-        return _load(path, info, topics, messages, complete, rows)
+        run = _load(path, info, topics, messages, complete, rows)
+        run.relocated = metadata.get(RELOCATED_NAME)
+        return run
     except (CdrDecodeError, KeyError, ValueError) as error:
         if isinstance(error, RunFileError):
             raise
@@ -521,23 +573,34 @@ def _load(path, info, topics, messages, complete, rows):
     closed = any(row[0] == SOURCE_END for row in rows)
     marks = [row[2] for row in rows if row[0] in (SOURCE_MARK, SOURCE_END)]
     steps = marks[-1] if marks else 0
+    # From format 3 on every mark holds the node's own step count (published or not,
+    # failed or not), so the end row is the number of steps the node ran.
+    node_steps = steps if closed and info.format >= 3 else None
 
     output_topics = info.output_topic_table()
     events = messages.get(topics['parameter_events'], [])
     changes = []
     inputs = {'command': InputStream(), 'load_torque': InputStream()}
-    sources = {SOURCE_COMMAND: 'command', SOURCE_LOAD: 'load_torque'}
+    sources = {SOURCE_COMMAND: ('command', False), SOURCE_LOAD: ('load_torque', False),
+               SOURCE_COMMAND_UNDECODABLE: ('command', True),
+               SOURCE_LOAD_UNDECODABLE: ('load_torque', True)}
     run_starts = {index: [] for index in range(len(output_topics))}
+    failed = []
     for source, sequence, step in rows:
         if source in sources:
-            role = sources[source]
-            received = messages.get(topics[role], [])
+            role, undecodable = sources[source]
+            channel = UNDECODABLE_ROLES[role] if undecodable else role
+            received = messages.get(topics[channel], [])
             if sequence > len(received) or step >= steps:
                 continue  # not in the file, or used only by steps after the last mark
             stream = inputs[role]
+            data = received[sequence - 1][1]
             stream.receive_time_ns.append(received[sequence - 1][0])
             stream.steps_done.append(step)
-            stream.data.append(received[sequence - 1][1])
+            stream.data.append(decode_uint8_multi_array(data) if undecodable else data)
+            stream.undecodable.append(undecodable)
+        elif source == SOURCE_FAILED and info.format >= 3:
+            failed.extend(range(step, min(step + sequence, steps + 1)))
         elif source == SOURCE_PARAMETERS and sequence <= len(events) and step < steps:
             time_ns, data = events[sequence - 1]
             changes.append((step, time_ns, decode_parameter_event(data)[3]))
@@ -571,7 +634,9 @@ def _load(path, info, topics, messages, complete, rows):
     outputs.setdefault('stamp_ns', np.zeros(0, dtype=np.int64))
     return Run(path=path, info=info, parameters=info.all_parameters(),
                parameter_changes=changes, inputs=inputs, output_steps=output_steps,
-               outputs=outputs, steps=steps, complete=complete, closed=closed, topics=topics)
+               outputs=outputs, steps=steps, complete=complete, closed=closed, topics=topics,
+               failed_steps=np.array(sorted(set(failed)), dtype=np.int64),
+               node_steps=node_steps)
 
 
 def _positions(message_steps, wanted):

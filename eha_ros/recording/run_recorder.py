@@ -1,11 +1,12 @@
 """The run recorder: the ``eha`` node's recorder hook, writing one run file (MCAP).
 
 :class:`RunRecorder` implements the hook described in ``eha_ros.ros.node`` (``on_start``,
-``on_input``, ``on_step``, ``on_diagnostics``, ``on_parameters``, ``close``,
-``diagnostic_status``) and writes the run-file format of ``eha_ros.recording.run_file``
-(``docs/run_file.md``) with ``eha_ros.recording.mcap_bag.BagWriter``. It never looks at a
-topic name: the node hands every message with its role (``command``, an output topic's
-role from ``eha_ros.outputs``...) and its step.
+``on_input``, ``on_step``, ``on_step_failed``, ``on_steps_done``, ``on_diagnostics``,
+``on_parameters``, ``close``, ``diagnostic_status``) and writes the run-file format of
+``eha_ros.recording.run_file`` (``docs/run_file.md``) with
+``eha_ros.recording.mcap_bag.BagWriter``. It never looks at a topic name: the node hands
+every message with its role (``command``, an output topic's role from
+``eha_ros.outputs``...) and its step.
 
 Cost and threading. The hook runs in the node's executor thread at 1 kHz, so a call only
 appends ``(channel, bytes, log time)`` to a queue (and a step-table row where one is
@@ -28,6 +29,20 @@ or a write that fails (a full disk, ENOSPC) stops the recording, keeps the file 
 last complete commit (repaired with ``finish_truncated_bag`` if the failed write tore
 it), and ``diagnostic_status`` reports level ERROR naming the problem; while healthy it
 reports OK with the file, messages written and bytes.
+
+A run file that leaves its path while the node runs (deleted, moved away, or replaced by
+another file) is noticed at the next chunk commit (``BagFileGoneError``, at most
+``chunk_seconds`` later): the recorder copies the open file, which still holds
+everything committed, to a new file beside it (``<name>_2.mcap``, ``_3``...) and goes on
+recording there, so the new file is the whole run, complete and readable on its own; an
+``eha_ros_relocated`` metadata record in it names the old path, what happened and the
+step. ``diagnostic_status`` reports ERROR from then on, naming the problem and the new
+file; if no new file can be made, the recording stops as for any failure.
+
+Inputs: a payload that is a plain ``Float64`` (``cdr.is_plain_float64``) goes on the
+input's channel; any other (a wrong length, another encapsulation) on the input's
+``undecodable`` channel, wrapped as the bytes of a ``std_msgs/msg/UInt8MultiArray``, so
+that strict readers decode every message of the file and the bytes are kept as received.
 """
 
 from collections import deque
@@ -37,13 +52,15 @@ import threading
 import time
 from typing import Dict, Mapping
 
-from .cdr import encode_float64, encode_parameter_event
-from .mcap_bag import BagWriter, finish_truncated_bag
+from .cdr import (encode_float64, encode_parameter_event, encode_uint8_multi_array,
+                  is_plain_float64)
+from .mcap_bag import BagFileGoneError, BagWriter, finish_truncated_bag
 from .output_messages import StepEncoder
 from .run_file import (
-    encode_step_table, METADATA_NAME, OUTPUT_SOURCE_BASE, RUN_KEY, run_topics, RunInfo,
-    SOURCE_COMMAND, SOURCE_END, SOURCE_LOAD, SOURCE_MARK, SOURCE_PARAMETERS,
-    TABLE_PERIOD_S)
+    encode_step_table, METADATA_NAME, OUTPUT_SOURCE_BASE, RELOCATED_NAME, RUN_KEY, run_topics,
+    RunInfo, SOURCE_COMMAND, SOURCE_COMMAND_UNDECODABLE, SOURCE_END, SOURCE_FAILED,
+    SOURCE_LOAD, SOURCE_LOAD_UNDECODABLE, SOURCE_MARK, SOURCE_PARAMETERS, TABLE_PERIOD_S,
+    UNDECODABLE_ROLES)
 from .. import __version__
 from ..outputs import OUTPUT_TOPICS
 from ..ros.diagnostics import ERROR, OK
@@ -60,6 +77,10 @@ _TABLE_PERIOD_NS = int(TABLE_PERIOD_S * _NS)
 _BAG_INFO_KEYS = ('format', 'source', 'version', 'node', 'model', 'preset', 'rate_hz',
                   'dt_s', 'substeps', 'sim_time')
 _INPUT_SOURCES = {'command': SOURCE_COMMAND, 'load_torque': SOURCE_LOAD}
+_UNDECODABLE_SOURCES = {'command': SOURCE_COMMAND_UNDECODABLE,
+                        'load_torque': SOURCE_LOAD_UNDECODABLE}
+# Attempts at moving the run to a new file in a row before giving up (each one a new name).
+_RELOCATE_ATTEMPTS = 3
 
 
 def run_metadata(info: RunInfo) -> Dict[str, Dict[str, str]]:
@@ -121,9 +142,12 @@ class RunRecorder:
         self._last_time_ns = 0
         self._next_table_ns = 0  # steady clock [ns]
         self._next_table_log_ns = None  # log time [ns]: set at the first message
+        self._failed_row = None  # the open run of failed steps in ``_rows``: [6, count, first]
         self._started = False
         self._closed = False
         self.notes = []  # problems met after the failure (closing or repairing the file)
+        # (old path, new path, what happened, step) per move to a new file (writer side).
+        self.relocations = []
 
     @property
     def dropped(self) -> int:
@@ -159,12 +183,54 @@ class RunRecorder:
             self._thread.start()
 
     def on_input(self, role: str, data: bytes, receive_time_ns: int, step: int) -> None:
-        """Record an input (``command`` or ``load_torque``) as received; step = steps done."""
+        """Record an input (``command`` or ``load_torque``) as received; step = steps done.
+
+        A payload that is not a plain ``Float64`` goes, as its bytes, on the role's
+        ``undecodable`` channel.
+        """
         if not self._recording(1):
             return
-        sequence = self._emit(self._channels[role], data, receive_time_ns)
-        self._rows.append((_INPUT_SOURCES[role], sequence, step))
+        if is_plain_float64(data):
+            sequence = self._emit(self._channels[role], data, receive_time_ns)
+            self._rows.append((_INPUT_SOURCES[role], sequence, step))
+        else:
+            sequence = self._emit(self._channels[UNDECODABLE_ROLES[role]],
+                                  encode_uint8_multi_array(data), receive_time_ns)
+            self._rows.append((_UNDECODABLE_SOURCES[role], sequence, step))
         self._last_step = max(self._last_step, step)
+
+    def on_step_failed(self, step: int, time_ns: int) -> None:
+        """Record that the model refused step ``step`` (it counts as done, without state).
+
+        Consecutive failed steps share one row ``(6, count, first)``.
+        """
+        if not self._recording(0):
+            return
+        run = self._failed_row
+        if run is not None and run[1] + run[2] == step:
+            run[1] += 1
+        else:
+            self._failed_row = [SOURCE_FAILED, 1, step]
+            self._rows.append(self._failed_row)
+        if step > self._last_step:
+            self._last_step = step
+
+    def on_steps_done(self, steps: int, time_ns: int) -> None:
+        """Take the node's step count after a tick: every mark says how many steps ran.
+
+        Published or not, failed or not: a run with nothing published still has its
+        marks, and the end row is the number of steps the node ran.
+        """
+        if not self._recording(0):
+            return
+        if steps > self._last_step:
+            self._last_step = steps
+        if time_ns > self._last_time_ns:
+            self._last_time_ns = time_ns
+        due_log = self._next_table_log_ns
+        if (due_log is not None and time_ns >= due_log) or \
+                time.monotonic_ns() >= self._next_table_ns:
+            self._write_table(SOURCE_MARK)
 
     def on_step(self, step: int, time_ns: int, payloads: Mapping[str, bytes]) -> None:
         """Record step ``step``'s published outputs ``{role: cdr bytes}`` at ``time_ns``.
@@ -213,9 +279,14 @@ class RunRecorder:
         # From here on only this thread touches the bag.
         self._fail_if_overflowed()
         self._write_queued()
-        if self._bag is not None and self.error is None:
+        for _ in range(_RELOCATE_ATTEMPTS):
+            if self._bag is None or self.error is not None:
+                break
             try:
                 self._bag.close()
+                break
+            except BagFileGoneError as gone:
+                self._relocate(gone.reason)  # then close the new file
             except OSError as error:
                 self._fail(error)
 
@@ -231,10 +302,18 @@ class RunRecorder:
         error = self.error
         if error is None and self._overflow is not None:
             error = self._overflow  # the writer stops the recording at its next batch
+        relocations = list(self.relocations)
+        if relocations:
+            values.append(('file_lost', os.path.abspath(relocations[0][0])))
         if error is not None:
             level, message = ERROR, 'not recording to %s: %s' % (self.path, error)
             if self.notes:
                 message += '; ' + '; '.join(self.notes)
+        elif relocations:
+            old, new, what, step = relocations[-1]
+            level, message = ERROR, (
+                f'the run file {old} {what} (noticed at step {step}); recording continues '
+                f'in {new}, which holds the whole run')
         else:
             level, message = OK, 'recording to ' + self.path
         return {'level': level, 'name': self._node + ': logging', 'message': message,
@@ -275,6 +354,7 @@ class RunRecorder:
         """Queue the rows so far and a mark (or end) row as one step-table message."""
         self._rows.append((source, 0, self._last_step))
         rows, self._rows = self._rows, []
+        self._failed_row = None
         self._next_table_ns = time.monotonic_ns() + _TABLE_PERIOD_NS
         self._next_table_log_ns = self._last_time_ns + _TABLE_PERIOD_NS
         self._emit(self._channels['steps'], encode_step_table(rows), self._last_time_ns)
@@ -286,11 +366,57 @@ class RunRecorder:
             return
         try:
             self._bag.write(channel, data, log_time_ns)
+        except BagFileGoneError as gone:
+            self.written += 1  # it is in the bag: the next commit writes it
+            if self._relocate(gone.reason):
+                self._flush()
+            return
         except OSError as error:
             self._dropped_by_writer += 1
             self._fail(error)
             return
         self.written += 1
+
+    def _flush(self):
+        """Commit what the bag holds (after a move to a new file)."""
+        for _ in range(_RELOCATE_ATTEMPTS):
+            try:
+                self._bag.flush()
+                return
+            except BagFileGoneError as gone:
+                if not self._relocate(gone.reason):
+                    return
+            except OSError as error:
+                self._fail(error)
+                return
+
+    def _relocate(self, what):
+        """Go on in a new file, a copy of the one that ``what`` ('was deleted'...).
+
+        Runs in the thread that writes the bag. Returns False (the recording stopped,
+        the reason in ``error``) if no new file can be made.
+        """
+        old = self.path
+        try:
+            os.makedirs(os.path.dirname(os.path.abspath(old)), exist_ok=True)
+            new = _free_path(old)
+            self._bag.relocate(new)
+        except OSError as error:
+            self._fail(OSError(f'the run file {old} {what}, and no new file could be made: '
+                               f'{error}'))
+            return False
+        self.path = new
+        self.relocations.append((old, new, what, self._last_step))
+        try:
+            self._bag.add_metadata(RELOCATED_NAME, {
+                'previous_path': os.path.abspath(old), 'reason': what,
+                'step': self._last_step})
+        except BagFileGoneError:
+            pass  # gone again already: the next commit moves it once more
+        except OSError as error:
+            self._fail(error)
+            return False
+        return True
 
     def _write_queued(self):
         queue, write = self._queue, self._write
@@ -339,6 +465,7 @@ class RunRecorder:
         try:
             bag.close()
         except OSError as close_error:
+            bag.abandon()
             self.notes.append('closing the file failed: %s' % close_error)
         try:
             finish_truncated_bag(self.path)
@@ -388,6 +515,15 @@ def record_simulation(path, result, *, preset: str, params, node: str = '/eha') 
 
 class _Row:
     """One row of a ``SimulationResult`` seen as a model state (plain Python values)."""
+
+
+def _free_path(path):
+    """Return ``<path without .mcap>_2.mcap`` (``_3``...), the first that does not exist."""
+    base = path[:-len('.mcap')] if path.endswith('.mcap') else path
+    number = 2
+    while os.path.lexists('%s_%d.mcap' % (base, number)):
+        number += 1
+    return '%s_%d.mcap' % (base, number)
 
 
 def run_file_path(directory, node, start_time_s=None):

@@ -70,12 +70,17 @@ none by default. ``obj`` provides::
     on_step(step, time_ns, payloads)              # the messages published for step
                                                   #   ``step``: {output topic role: CDR
                                                   #   bytes}, published at ``time_ns``
+    on_step_failed(step, time_ns)                 # step ``step`` was refused (counted,
+                                                  #   no state, nothing published)
+    on_steps_done(steps, time_ns)                 # after each tick's steps: the count
+                                                  #   of steps done (``model.steps``)
     on_diagnostics(data, time_ns, step)           # every /diagnostics message published
     on_parameters(changes, time_ns, step)         # {name: value} applied; effective as for
                                                   #   on_input
     close()                                       # at shutdown
     diagnostic_status()                           # optional: a status dict for
-                                                  #   /diagnostics (``eha_ros.ros.diagnostics``)
+                                                  #   /diagnostics (``eha_ros.ros.diagnostics``);
+                                                  #   the node logs it when not OK
 
 ``step`` is always a step count (``model.steps``): steps done for inputs, parameters and
 diagnostics, the step just run for outputs. Times are ROS time [ns] (sim time under
@@ -271,15 +276,30 @@ class EhaNode(Node):
         self._publish_divider = value('publish_divider').value
         self._preset = value('preset').value
         self._joint_names = [value('joint_name').value]
+        if not value('record_dir').value.strip():
+            raise ParameterError('record_dir', 'a directory, not empty',
+                                 value('record_dir').value)
 
     def _read_physical_parameters(self):
         return EhaParameters(**{name: self.get_parameter(name).value
                                 for name in PARAMETER_INFO})
 
     def _on_parameter_request(self, parameters):
-        """Count every set request (pre-set): requests minus applied sets = rejected ones."""
+        """Pre-set: count every request, refuse undeclared names, take integers as doubles.
+
+        Requests minus applied sets = rejected ones. A name the node does not declare, the
+        empty name included (rclpy's own check lets ``''`` through and would set it),
+        raises ``UndeclaredParameterError``: a ``ParameterNotDeclaredException``, as rclpy
+        raises for undeclared names, which the parameter services answer as a failed set
+        with its reason. An integer for a double parameter (``ros2 param set /eha
+        kp_a_per_rad 1``) is set as the double it means.
+        """
         self._parameter_requests += 1
-        return parameters
+        undeclared = [p.name for p in parameters if not self.has_parameter(p.name)]
+        if undeclared:
+            raise UndeclaredParameterError(self.get_fully_qualified_name(),
+                                           close_matches(undeclared, self._declared_names()))
+        return [as_declared_type(p, self.describe_parameter(p.name).type) for p in parameters]
 
     def _validate_parameters(self, parameters):
         """On-set: accept only a set the library validates; the reason names the rule.
@@ -415,6 +435,8 @@ class EhaNode(Node):
                                         throttle_duration_sec=WARN_THROTTLE_S)
                 if model.steps < step:
                     break  # a model that does not count a refused step: due at next tick
+                if recorder is not None:
+                    recorder.on_step_failed(step, publish_time)
                 continue
             if s.end_stop:
                 actuator.end_stop_steps += 1
@@ -431,6 +453,8 @@ class EhaNode(Node):
                 publish(payloads[role])
             if recorder is not None:
                 recorder.on_step(step, publish_time, payloads)
+        if recorder is not None:
+            recorder.on_steps_done(model.steps, publish_time)
 
     # -- diagnostics --------------------------------------------------------------------
 
@@ -462,6 +486,7 @@ class EhaNode(Node):
             status = self._recorder.diagnostic_status()
             if status is not None:
                 statuses.append(status)
+                self._log_recorder_problem(status)
         self.stepper.reset_recent()
         self._previous_report = {'steady_ns': now_steady, 'timing': timing, 'inputs': inputs,
                                  'failed_steps': self.actuator.failed_steps}
@@ -480,10 +505,29 @@ class EhaNode(Node):
         self._recorder = recorder
 
     def close_recorder(self) -> None:
-        """Detach and close the recorder, if any (called at shutdown)."""
+        """Detach and close the recorder, if any (called at shutdown).
+
+        A problem the recorder met up to its close (its status not OK) is logged, and
+        where the run file is.
+        """
         recorder, self._recorder = self._recorder, None
-        if recorder is not None:
-            recorder.close()
+        if recorder is None:
+            return
+        recorder.close()
+        if hasattr(recorder, 'diagnostic_status'):
+            status = recorder.diagnostic_status()
+            if status is not None:
+                self._log_recorder_problem(status)
+                path = getattr(recorder, 'path', None)
+                if path is not None and getattr(recorder, 'error', None) is None:
+                    self.get_logger().info(f'run file closed: {path}')
+
+    def _log_recorder_problem(self, status) -> None:
+        """Log the recorder's status when it is not OK and says something new."""
+        if status['level'] != 0 and status['message'] != getattr(
+                self, '_logged_recorder_problem', None):
+            self._logged_recorder_problem = status['message']
+            self.get_logger().error(status['message'])
 
     def run_info(self) -> RunInfo:
         """Return what identifies this run: node, version, model, rate, topics, parameters.

@@ -14,17 +14,37 @@ read-only at runtime too (the node refuses a set, giving the reason). ``rate`` m
 give a model step ``1/rate`` the model accepts (at most 1 s: ``rate`` >= 1 Hz).
 ``record`` (default true) and ``record_dir`` (default ``eha_runs``, relative to the
 working directory, as rosbag2 writes its bags there) are read at start: each run is
-recorded to one MCAP file in ``record_dir`` (``eha_ros.recording.run_recorder``).
+recorded to one MCAP file in ``record_dir`` (``eha_ros.recording.run_recorder``);
+``record_dir`` must not be empty.
+
+Names: the node has exactly the parameters it declares. A name it does not declare is an
+``UndeclaredParameterError`` (a ``ParameterNotDeclaredException``), which says which
+declared name it evidently misspells (``close_matches``). Types: an integer given for a
+double parameter (``-p rate:=2000``, ``kp_a_per_rad: 1`` in a params file, ``ros2 param
+set /eha kp_a_per_rad 1``) is the double it means (``as_declared_type``); any other type
+mismatch is refused by rclpy, naming the parameter.
 """
 
+import difflib
 import math
+from typing import Dict, Iterable, Optional
 
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType)
+from rclpy.exceptions import ParameterNotDeclaredException
+from rclpy.parameter import Parameter
 
 from ..model.parameters import PARAMETER_INFO
 
-__all__ = ['NODE_PARAMETER_DEFAULTS', 'node_descriptors', 'physical_descriptor']
+__all__ = ['as_declared_type', 'close_matches', 'MISSPELLING_CUTOFF',
+           'NODE_PARAMETER_DEFAULTS', 'node_descriptors', 'physical_descriptor',
+           'UndeclaredParameterError']
+
+# difflib's similarity ratio from which an unknown name is taken as a misspelling of a
+# declared one: 'kp_a_per_radd' -> 'kp_a_per_rad' (0.96), 'static_friction' ->
+# 'static_friction_nm' (0.91), 'modle' -> 'model' (0.8); 'kp' (0.29 to 'kp_a_per_rad')
+# or another node's 'frame_id' are not.
+MISSPELLING_CUTOFF = 0.8
 
 NODE_PARAMETER_DEFAULTS = {
     'model': 'first_order',
@@ -97,5 +117,55 @@ def node_descriptors():
             name='record_dir', type=ParameterType.PARAMETER_STRING, read_only=True,
             description='directory of the run files (created if missing; relative to the '
                         'working directory); a file per run, '
-                        '<namespace>_<node>_<start time>.mcap'),
+                        '<namespace>_<node>_<start time>.mcap',
+            additional_constraints='not empty'),
     }
+
+
+class UndeclaredParameterError(ParameterNotDeclaredException):
+    """Parameter names the node does not declare, each with the declared name it misspells.
+
+    A ``ParameterNotDeclaredException``, so rclpy's parameter services answer a set with
+    it as a failed result whose reason is this message.
+    """
+
+    def __init__(self, node: str, names: Dict[str, Optional[str]]) -> None:
+        """Hold ``{name: declared name it evidently misspells, or None}`` of ``node``."""
+        super().__init__(list(names))
+        self.node = node
+        self.names = dict(names)
+
+    def __str__(self) -> str:
+        """Return one line naming every undeclared name and what it likely meant."""
+        return '; '.join(
+            f'{name!r} is not a parameter of {self.node}'
+            + (f' (did you mean {meant!r}?)' if meant else '')
+            for name, meant in self.names.items())
+
+
+def close_matches(names: Iterable[str], declared: Iterable[str],
+                  cutoff: float = MISSPELLING_CUTOFF) -> Dict[str, Optional[str]]:
+    """Return ``{name: the declared name it evidently misspells, or None}``.
+
+    Case is ignored in the comparison (``Rate`` means ``rate``); the empty name matches
+    nothing.
+    """
+    by_lower = {}
+    for name in declared:
+        by_lower.setdefault(name.lower(), name)
+    matches = {}
+    for name in names:
+        found = difflib.get_close_matches(name.lower(), by_lower, n=1, cutoff=cutoff)
+        matches[name] = by_lower[found[0]] if found else None
+    return matches
+
+
+def as_declared_type(parameter: Parameter, declared_type: int) -> Parameter:
+    """Return ``parameter`` as the double it means if it is an integer for a double.
+
+    :param declared_type: the ``ParameterType`` the parameter is declared with.
+    """
+    if (declared_type == ParameterType.PARAMETER_DOUBLE
+            and parameter.type_ == Parameter.Type.INTEGER):
+        return Parameter(parameter.name, Parameter.Type.DOUBLE, float(parameter.value))
+    return parameter

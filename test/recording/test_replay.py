@@ -7,6 +7,7 @@ same format, so every replay feature is checked quickly and deterministically.
 
 import dataclasses
 import math
+import os
 import subprocess
 import sys
 
@@ -45,6 +46,9 @@ def test_offline_run_replays_bit_identically_and_exports_the_same_csv(offline):
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'every output bit-identical' in completed.stdout
     assert 'steps: 1500 ' in completed.stdout
+    assert 'covered: steps 1-1500; the node ran 1500 step(s)' in completed.stdout
+    assert 'outputs compared at 1500 step(s): 1-1500' in completed.stdout
+    assert 'the run is reproduced' in completed.stdout
     # The replay is the run itself: its CSV is byte for byte the one eha_sim wrote.
     assert csv.read_bytes() == offline['csv'].read_bytes()
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
@@ -100,15 +104,48 @@ def test_what_if_inertia_changes_nothing_in_the_first_order_model(offline):
     assert 'what-if done: 0 output' not in completed.stdout
 
 
-def test_a_cut_file_replays_what_it_holds_and_says_so(offline, tmp_path):
+def test_a_cut_file_replays_what_it_holds_and_fails_saying_so(offline, tmp_path):
+    """Half a file: its steps replay bit-identically, but it is not the run: exit 1."""
     data = offline['mcap'].read_bytes()
     cut = tmp_path / 'cut.mcap'
     cut.write_bytes(data[:len(data) // 2])
     completed = run_cli('eha_ros.cli.replay', cut)
-    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert completed.returncode == 1, completed.stdout + completed.stderr
     assert 'cut short' in completed.stdout and 'every output bit-identical' in completed.stdout
     steps = int(completed.stdout.split('steps: ')[1].split()[0])
     assert 0 < steps < 1500
+    assert f'NOT REPRODUCED: the file describes steps 1-{steps} only' in completed.stdout
+
+
+def test_a_run_without_outputs_replays_its_steps_and_fails_with_nothing_compared(tmp_path):
+    """publish_divider beyond the run: the file knows its 1000 steps, nothing to verify."""
+    from eha_ros import __version__, preset
+    from eha_ros.recording.cdr import encode_float64
+    from eha_ros.recording.run_file import RunInfo
+    from eha_ros.recording.run_recorder import RunRecorder
+    path = tmp_path / 'silent.mcap'
+    recorder = RunRecorder(path, threaded=False)
+    recorder.on_start(RunInfo(node='/eha', version=__version__, model='first_order',
+                              preset='reversible', rate_hz=1000.0, dt_s=0.001, substeps=1,
+                              sim_time=True, parameters={'publish_divider': 2 ** 31 - 1,
+                                                         **preset('reversible').as_dict()}))
+    recorder.on_input('command', encode_float64(0.2), 0, 0)
+    for steps in range(1, 1001):
+        recorder.on_steps_done(steps, steps * 1_000_000)
+    recorder.close()
+    completed = run_cli('eha_ros.cli.replay', path)
+    assert completed.returncode == 1, completed.stdout + completed.stderr
+    assert 'steps: 1000 ' in completed.stdout
+    assert 'covered: steps 1-1000; the node ran 1000 step(s)' in completed.stdout
+    assert 'no output of the 1000 step(s) is in the file' in completed.stdout
+
+
+def test_a_format_1_file_replays_and_says_it_has_no_step_count():
+    fixture = os.path.join(os.path.dirname(__file__), 'data', 'format1_offline.mcap')
+    completed = run_cli('eha_ros.cli.replay', fixture)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'format 1 does not record how many steps the node ran' in completed.stdout
+    assert 'the run is reproduced' in completed.stdout
 
 
 def one_line_error(completed):

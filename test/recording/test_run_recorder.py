@@ -8,6 +8,8 @@ disk) against a real unwritable path and a real full filesystem.
 import dataclasses
 import json
 import os
+import shutil
+import struct
 import subprocess
 import sys
 import time
@@ -20,7 +22,8 @@ from eha_ros.recording.output_messages import StepEncoder
 from eha_ros.recording.replay import compare, replay_run
 from eha_ros.recording.run_file import (
     decode_joint_state, decode_parameter_event, decode_step_table, encode_step_table,
-    OUTPUT_SOURCE_BASE, read_run, RunFileError, RunInfo, SOURCE_END, STEP_COLUMNS)
+    FORMAT_VERSION, OUTPUT_SOURCE_BASE, read_run, RunFileError, RunInfo, SOURCE_END,
+    SOURCE_FAILED, SOURCE_MARK, STEP_COLUMNS)
 from eha_ros.recording.run_recorder import run_file_path, RunRecorder
 from eha_ros.ros.diagnostics import ERROR, OK
 from mcap.reader import make_reader
@@ -221,7 +224,8 @@ def test_the_identity_is_stored_once_as_typed_json(tmp_path):
         metadata = {r.name: r.metadata for r in make_reader(stream).iter_metadata()}
     assert set(metadata['eha_ros']) == {'format', 'run'}
     identity = json.loads(metadata['eha_ros']['run'])
-    assert identity['format'] == 2 and identity['dt_s'] == 1.0 / 3.0  # exact, no repr
+    assert identity['format'] == FORMAT_VERSION == 3
+    assert identity['dt_s'] == 1.0 / 3.0  # exact, no repr
     assert identity['sim_time'] is False and identity['substeps'] == 1
     assert identity['topics']['joint_states'] == '/left_tab/joint_states'
     assert [t['role'] for t in identity['output_topics']] == [t.role for t in OUTPUT_TOPICS]
@@ -253,7 +257,7 @@ def test_a_format_1_file_is_still_read_and_replays_bit_identically():
     assert all(count == 0 for _, count in compare(replay_run(run)).values())
 
 
-@pytest.mark.parametrize('record', [{'format': '3'},
+@pytest.mark.parametrize('record', [{'format': '4'}, {'format': '3'},
                                     {'format': '2', 'run': '{"node": "/eha"}'},
                                     {'format': '1', 'node': NODE}])
 def test_an_unknown_or_broken_identity_is_refused_saying_so(tmp_path, record):
@@ -357,3 +361,179 @@ def test_every_output_of_the_table_round_trips_through_its_message():
         decoded.update(decode_output(topic, payloads[topic.role]))
     assert decoded.pop('stamp_ns') == T0_NS
     assert decoded == {row.name: getattr(state, row.attribute) for row in OUTPUTS}
+
+
+def step_table_rows(path):
+    with open(path, 'rb') as stream:
+        return [row for _, _, message in make_reader(stream).iter_messages(
+            topics=[NODE + '/record/steps']) for row in decode_step_table(message.data)]
+
+
+def test_marks_hold_the_node_step_count_and_failed_steps_have_rows(tmp_path):
+    """Steps without outputs (failed, unpublished, the last ones) are in the file's count."""
+    path = tmp_path / 'run.mcap'
+    recorder = RunRecorder(path, threaded=False)
+    recorder.on_start(info())
+    feed_steps(recorder, 1, 5)
+    recorder.on_steps_done(5, T0_NS + 5_000_000)
+    for step in (6, 7, 8):  # refused by the model: counted, nothing published
+        recorder.on_step_failed(step, T0_NS + step * 1_000_000)
+    recorder.on_steps_done(10, T0_NS + 10_000_000)  # 9, 10 not published (publish_divider)
+    feed_steps(recorder, 11, 2)
+    recorder.on_step_failed(13, T0_NS + 13_000_000)
+    recorder.on_steps_done(20, T0_NS + 20_000_000)  # the last 7 steps publish nothing
+    recorder.close()
+    rows = step_table_rows(path)
+    assert [row for row in rows if row[0] == SOURCE_FAILED] == [
+        (SOURCE_FAILED, 3, 6), (SOURCE_FAILED, 1, 13)]  # (source, count, first step)
+    assert rows[-1] == (SOURCE_END, 0, 20)
+    run = read_run(path)
+    assert run.closed and run.steps == run.node_steps == 20
+    assert run.failed_steps.tolist() == [6, 7, 8, 13]
+    assert run.output_steps.tolist() == [1, 2, 3, 4, 5, 11, 12]
+
+
+def test_a_run_that_publishes_nothing_still_has_marks_with_its_steps(tmp_path):
+    """publish_divider beyond the run: no output at all, yet every mark counts the steps."""
+    path = tmp_path / 'run.mcap'
+    recorder = RunRecorder(path, threaded=False)
+    recorder.on_start(info())
+    recorder.on_input('command', encode_float64(0.1), T0_NS, 0)
+    for steps in range(1, 1001):  # 1 s of ticks at 1 kHz, one step each
+        recorder.on_steps_done(steps, T0_NS + steps * 1_000_000)
+    recorder.close()
+    marks = [row[2] for row in step_table_rows(path) if row[0] == SOURCE_MARK]
+    assert len(marks) >= 9 and marks == sorted(marks) and marks[-1] >= 900  # every 0.1 s
+    run = read_run(path)
+    assert run.steps == run.node_steps == 1000 and run.output_steps.size == 0
+    assert run.inputs['command'].steps_done == [0]
+
+
+def test_an_undecodable_input_is_kept_raw_where_strict_readers_decode_it(tmp_path):
+    """An 11-byte 'Float64' on the command topic: every reader decodes every message."""
+    path = tmp_path / 'run.mcap'
+    short = b'\x00\x01\x00\x00' + bytes(range(1, 8))  # 11 bytes: not a Float64
+    padded = encode_float64(2.5) + bytes(4)  # a value the node accepts, 4 bytes too long
+    big_endian = b'\x00\x00\x00\x00' + struct.pack('>d', -1.0)
+    recorder = RunRecorder(path, threaded=False)
+    recorder.on_start(info())
+    recorder.on_input('command', encode_float64(0.1), T0_NS, 0)
+    recorder.on_input('command', short, T0_NS + 1, 0)
+    recorder.on_input('load_torque', padded, T0_NS + 2, 0)
+    recorder.on_input('load_torque', big_endian, T0_NS + 3, 0)
+    feed_steps(recorder, 1, 3)
+    recorder.close()
+    results = read_with_all_readers(path)
+    for name, result in results.items():
+        assert result['errors'] == [] and result['complete'], name
+        topics = result['topics']
+        assert topics['/left_tab/command']['count'] == 1, name
+        assert topics['/left_tab/command/undecodable']['count'] == 1, name
+        assert topics['/left_tab/load_torque/undecodable']['count'] == 2, name
+        assert topics['/left_tab/command/undecodable']['schema'] in (
+            'std_msgs/msg/UInt8MultiArray', 'std_msgs/UInt8MultiArray'), name
+        # The wrapped bytes are the payload as received.
+        assert topics['/left_tab/command/undecodable']['first']['data'] == list(short), name
+    run = read_run(path)
+    command, load = run.inputs['command'], run.inputs['load_torque']
+    assert command.data == [encode_float64(0.1), short]
+    assert command.undecodable == [False, True] and command.values() == [0.1, None]
+    assert load.data == [padded, big_endian] and load.values() == [2.5, -1.0]
+    report = replay_run(run)
+    assert report.rejected == {'command': 1, 'load_torque': 0}
+    assert report.undecodable == {'command': 1, 'load_torque': 2}
+
+
+FOREIGN = b"someone else's file"
+
+
+def gone_deleted(path):
+    os.unlink(path)
+
+
+def gone_replaced(path):
+    other = path.with_name('other.mcap')
+    other.write_bytes(FOREIGN)
+    os.replace(other, path)
+
+
+def gone_moved(path):
+    os.rename(path, path.with_name('moved_away.mcap'))
+
+
+@pytest.mark.parametrize('threaded', [False, True])
+@pytest.mark.parametrize('make_gone', [gone_deleted, gone_replaced, gone_moved])
+def test_a_run_file_that_leaves_its_path_goes_on_in_a_complete_copy(
+        tmp_path, make_gone, threaded):
+    """Deleted, replaced or moved mid-run: ERROR names it; the new file is the whole run."""
+    path = tmp_path / 'run.mcap'
+    recorder = RunRecorder(path, threaded=threaded, chunk_seconds=0.05)
+    recorder.on_start(info())
+    recorder.on_input('command', encode_float64(0.1), T0_NS, 0)
+    feed_steps(recorder, 1, 200)
+    recorder.on_parameters({'kp_a_per_rad': 0.1}, T0_NS + 200_000_000, 200)
+    deadline = time.monotonic() + 20.0
+    while recorder.written < 200 * 7:  # on disk, committed
+        assert time.monotonic() < deadline, 'the writer never wrote'
+        time.sleep(0.01)
+    make_gone(path)
+    step = 201
+    while not recorder.relocations:  # noticed at the next chunk commit
+        assert time.monotonic() < deadline, 'the recorder never noticed'
+        feed_steps(recorder, step, 10)
+        step += 10
+        time.sleep(0.002)
+    feed_steps(recorder, step, 100)
+    recorder.on_steps_done(step + 99, T0_NS + (step + 99) * 1_000_000)
+    new = tmp_path / 'run_2.mcap'
+    status = recorder.diagnostic_status()
+    assert status['level'] == ERROR
+    assert str(path) in status['message'] and str(new) in status['message']
+    what = {gone_deleted: 'was deleted', gone_replaced: 'was replaced by another file',
+            gone_moved: 'is no longer at its path'}[make_gone]
+    assert what in status['message']
+    assert dict(status['values'])['file'] == str(new)
+    recorder.close()
+    assert recorder.error is None and recorder.dropped == 0
+    if make_gone is gone_replaced:
+        assert path.read_bytes() == FOREIGN  # never overwritten
+    for name, result in read_with_all_readers(new).items():
+        assert result['errors'] == [] and result['complete'], name
+    run = read_run(new)
+    assert run.closed and run.steps == run.node_steps == step + 99
+    assert run.output_steps.tolist() == list(range(1, step + 100))  # from the very start
+    assert run.outputs['angle'].tolist() == [k * 1e-3 for k in range(1, step + 100)]
+    assert run.inputs['command'].steps_done == [0]
+    assert run.parameter_changes == [(200, T0_NS + 200_000_000, {'kp_a_per_rad': 0.1})]
+    assert run.relocated['previous_path'] == str(path) and what in run.relocated['reason']
+
+
+def test_a_run_file_deleted_just_before_close_is_closed_as_a_copy(tmp_path):
+    """No commit between the deletion and the close: the close itself notices it."""
+    path = tmp_path / 'run.mcap'
+    recorder = RunRecorder(path, threaded=False)  # chunks of 0.5 s: all still open
+    recorder.on_start(info())
+    feed_steps(recorder, 1, 100)
+    os.unlink(path)
+    recorder.close()
+    new = tmp_path / 'run_2.mcap'
+    assert not path.exists() and recorder.path == str(new) and recorder.error is None
+    for name, result in read_with_all_readers(new).items():
+        assert result['errors'] == [] and result['complete'], name
+    assert read_run(new).output_steps.tolist() == list(range(1, 101))
+
+
+def test_a_removed_record_dir_is_made_again_for_the_copy(tmp_path):
+    """The whole record_dir removed: the copy goes where the file was, in a new directory."""
+    directory = tmp_path / 'eha_runs'
+    directory.mkdir()
+    path = directory / 'run.mcap'
+    recorder = RunRecorder(path, threaded=False, chunk_seconds=0.05)
+    recorder.on_start(info())
+    feed_steps(recorder, 1, 100)
+    shutil.rmtree(directory)
+    feed_steps(recorder, 101, 100)
+    recorder.close()
+    new = directory / 'run_2.mcap'
+    assert recorder.error is None and recorder.relocations[0][1] == str(new)
+    assert read_run(new).output_steps.tolist() == list(range(1, 201))

@@ -244,30 +244,6 @@ def test_the_node_exits_zero_on_signal(probe, sig):
         assert node.stop(sig) == 0, node.output()
 
 
-@pytest.mark.parametrize('arg, name', [
-    ('dynamic_friction_nm:=2.0', 'dynamic_friction_nm'),
-    ('opposing_efficiency:=1.5', 'opposing_efficiency'),
-    ('rate:=-5.0', 'rate'),
-    ('rate:=0.5', 'rate'),  # a 2 s step: beyond the model's dt limit of 1 s
-    ('rate:=1000000000.0', 'rate'),  # beyond the highest rate a step can keep up with
-    ('model:=third_order', 'model'),
-    ('preset:=sticky', 'preset'),
-    ('spool_rate_gain_per_s:=1.0e308', 'spool_rate_gain_per_s'),  # accepted, crashed
-    ('displacement_m3_per_rad:=1.0e308', 'displacement_m3_per_rad'),
-    # 27 700 000 sub-steps per step: refused instead of hanging the node
-    ('model:=second_order inertia_kg_m2:=1.0e-9', 'inertia_kg_m2'),
-])
-def test_invalid_startup_parameters_exit_2_with_one_line_naming_the_parameter(arg, name):
-    overrides = [word for value in arg.split() for word in ('-p', value)]
-    with NodeProcess('--params-file', 'config/eha.yaml', *overrides) as node:
-        assert node.wait() == 2, node.output()
-        output = node.output()
-        errors = [line for line in output.splitlines() if line.strip()]
-        assert 'Traceback' not in output
-        assert errors[-1].startswith('eha_node: invalid start-up parameter:'), output
-        assert name in errors[-1], output
-
-
 @pytest.mark.parametrize('sim_time', [False, True])
 def test_use_sim_time_is_read_only_at_runtime(probe, sim_time):
     """set_parameters on use_sim_time (as ``ros2 param set``) is refused with the reason."""

@@ -18,6 +18,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from eha_ros.model.parameters import preset
+from eha_ros.recording.cdr import encode_float64
 from eha_ros.recording.run_file import decode_joint_state, read_run
 from mcap_readers import read_with_all_readers, read_with_foxglove
 import pytest
@@ -168,7 +169,7 @@ def test_real_time_run_replays_bit_identically(real_time_run):
     completed = replay(real_time_run['path'])
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'every output bit-identical' in completed.stdout
-    assert '(1 rejected)' in completed.stdout
+    assert '(1 rejected, 0 undecodable)' in completed.stdout
     assert '3 parameter change(s)' in completed.stdout
 
 
@@ -297,8 +298,11 @@ def test_sigkill_leaves_a_readable_file_missing_at_most_one_second(tmp_path):
     lost_s = (last_received_ns - run.outputs['stamp_ns'][-1]) * 1e-9
     assert lost_s <= 1.0, f'{lost_s:.3f} s of outputs lost'
     completed = replay(path)
-    assert completed.returncode == 0, completed.stdout + completed.stderr
+    # What the file holds replays exactly, but it is not the whole run: exit 1.
+    assert completed.returncode == 1, completed.stdout + completed.stderr
     assert 'did not close' in completed.stdout
+    assert 'every output bit-identical' in completed.stdout
+    assert f'NOT REPRODUCED: the file describes steps 1-{run.steps} only' in completed.stdout
 
 
 def test_recording_failures_never_stop_the_emulation(small_filesystem, tmp_path):
@@ -339,5 +343,170 @@ def test_recording_failures_never_stop_the_emulation(small_filesystem, tmp_path)
     result = read_with_foxglove(path, stream=True)
     assert result['errors'] == [] and result['topics']['/full/joint_states']['count'] > 0
     completed = replay(path)
-    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert completed.returncode == 1, completed.stdout + completed.stderr
     assert 'cut short' in completed.stdout or 'did not close' in completed.stdout
+    assert 'the recorder did not close it, and the node ran on' in completed.stdout
+
+
+def timing_steps(diagnostics, node='/eha'):
+    """Return the node's step count in its latest timing status, or None."""
+    for array in reversed(diagnostics):
+        try:
+            return int(diagnostic_values(array, node + ': timing')[2]['steps'])
+        except KeyError:
+            continue
+    return None
+
+
+def test_a_run_that_publishes_nothing_replays_all_its_steps_and_fails(tmp_path):
+    """publish_divider:=2147483647: the file still knows every step the node ran."""
+    with start_node(tmp_path, '-p', 'publish_divider:=2147483647') as node, \
+            RosProbe() as probe:
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        command = probe.publisher(Float64, 'command')
+        command.publish(Float64(data=0.1))
+        probe.wait_for(lambda: (timing_steps(diagnostics) or 0) >= 2000, 30.0,
+                       '2000 steps run')
+        reported = timing_steps(diagnostics)
+        assert node.stop(signal.SIGINT) == 0, node.output()
+    path = run_file_in(tmp_path)
+    assert_readers_decode_everything(path)
+    run = read_run(path)
+    assert run.closed and run.output_steps.size == 0
+    assert run.node_steps == run.steps >= reported
+    completed = replay(path)
+    assert completed.returncode == 1, completed.stdout + completed.stderr
+    assert f'steps: {run.steps} ' in completed.stdout
+    assert f'covered: steps 1-{run.steps}; the node ran {run.steps} step(s)' in completed.stdout
+    assert f'no output of the {run.steps} step(s) is in the file' in completed.stdout
+
+
+def test_failed_steps_are_in_the_file_and_replay_fails_naming_them(tmp_path):
+    """Every step fails from some point (a corrupted parameter row): counted, not hidden.
+
+    The node runs in this process (to reach its model) in real time, with the real
+    threaded recorder; ``eha_replay`` is a real process on the file it leaves.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from eha_ros.recording.run_recorder import RunRecorder
+    from eha_ros.ros.node import EhaNode
+    context = Context()
+    rclpy.init(context=context)
+    path = tmp_path / 'run.mcap'
+    node = EhaNode(context=context)
+    node.attach_recorder(RunRecorder(path))
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        def spin():
+            executor.spin_once(timeout_sec=0.01)
+
+        wait_until(lambda: node.model.steps >= 300, 20.0, spin, '300 steps')
+        node.model._row[0, 2] = math.nan  # a NaN Kp: every step from here is refused
+        first_failed = node.model.steps + 1
+        wait_until(lambda: node.actuator.failed_steps >= 1000, 20.0, spin, '1000 failed steps')
+        node.close_recorder()
+        steps, failed = node.model.steps, node.actuator.failed_steps
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert_readers_decode_everything(path)
+    run = read_run(path)
+    assert run.closed and run.steps == run.node_steps == steps
+    assert run.failed_steps.tolist() == list(range(first_failed, steps + 1))
+    assert len(run.failed_steps) == failed
+    assert run.output_steps.tolist() == list(range(1, first_failed))
+    completed = replay(path)
+    assert completed.returncode == 1, completed.stdout + completed.stderr
+    assert f'covered: steps 1-{steps}; the node ran {steps} step(s)' in completed.stdout
+    assert (f'failed steps (refused by the model of the node, no outputs): {failed}: '
+            f'{first_failed}-{steps}') in completed.stdout
+    assert f'NOT REPRODUCED: {failed} step(s) failed in the node' in completed.stdout
+    # What was published before is still reproduced bit for bit.
+    assert 'every output bit-identical' in completed.stdout
+
+
+def test_undecodable_inputs_are_recorded_raw_and_every_reader_decodes_the_file(tmp_path):
+    """Payloads that are no Float64, on command and on load_torque: kept, counted, readable.
+
+    Sizes that are multiples of 4, which DDS delivers as they are (it pads an 11-byte
+    payload to 12, which then decodes as a Float64): a payload too short, and one with
+    an encapsulation that is no CDR.
+    """
+    short = b'\x00\x01\x00\x00' + bytes(range(1, 5))
+    foreign = b'\x00\x07\x00\x00' + bytes(range(1, 9))
+    with start_node(tmp_path) as node, RosProbe() as probe:
+        received = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
+        command = probe.publisher(Float64, 'command')
+        load = probe.publisher(Float64, 'load_torque')
+        probe.wait_for(lambda: len(received) > 0, 20.0, 'the first joint_states')
+        command.publish(Float64(data=0.1))
+        command.publish(short)  # raw bytes, as any publisher on the domain may send
+        load.publish(foreign)
+        load.publish(Float64(data=1.5))
+        for publisher in (command, load):
+            assert publisher.wait_for_all_acked(Duration(seconds=10))
+        wait_steps(probe, received, 300)
+        assert node.stop(signal.SIGINT) == 0, node.output()
+        # One warning a second from the input callback: the first of the two rejections.
+        assert ' rejected: ' in node.output()
+    path = run_file_in(tmp_path)
+    counts = assert_readers_decode_everything(path)
+    assert counts['/command'] == 1 and counts['/command/undecodable'] == 1
+    assert counts['/load_torque'] == 1 and counts['/load_torque/undecodable'] == 1
+    run = read_run(path)
+    assert run.inputs['command'].data == [encode_float64(0.1), short]
+    assert run.inputs['load_torque'].data == [foreign, encode_float64(1.5)]
+    assert run.inputs['command'].values() == [0.1, None]
+    completed = replay(path)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert ('2 command(s) (1 rejected, 1 undecodable), 2 load(s) (1 rejected, 1 undecodable)'
+            in completed.stdout)
+    assert 'the run is reproduced' in completed.stdout
+
+
+def test_a_deleted_run_file_is_reported_and_the_run_goes_on_in_a_complete_file(tmp_path):
+    """The open run file removed: logging ERROR names it and the new file; nothing lost."""
+    with start_node(tmp_path) as node, RosProbe() as probe:
+        received = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        command = probe.publisher(Float64, 'command')
+        command.publish(Float64(data=0.1))
+        # A second of run: at least one chunk (0.5 s) committed to the file.
+        probe.wait_for(lambda: len(received) > 1000, 20.0, '1000 joint_states')
+        path = run_file_in(tmp_path)
+        os.unlink(path)
+
+        def error_status():
+            status = logging_status(diagnostics)
+            return status if status and status[0] == 2 else None
+
+        probe.wait_for(error_status, 10.0, 'logging ERROR')
+        level, message, values = error_status()
+        new = values['file']
+        assert f'the run file {path} was deleted' in message and new in message
+        assert os.path.dirname(new) == os.path.dirname(os.path.abspath(path))
+        command.publish(Float64(data=-0.1))
+        wait_steps(probe, received, 500)
+        assert node.stop(signal.SIGINT) == 0, node.output()
+        output = node.output()
+        received = list(received)
+    assert f'the run file {path} was deleted' in output and f'continues in {new}' in output
+    assert f'run file closed: {new}' in output
+    assert glob.glob(os.path.join(tmp_path, '*.mcap')) == [new]
+    assert_readers_decode_everything(new)
+    run = read_run(new)
+    assert run.closed and run.output_steps[0] == 1 and run.relocated['reason'] == 'was deleted'
+    assert run.inputs['command'].values() == [0.1, -0.1]
+    from mcap.reader import make_reader
+    with open(new, 'rb') as stream:
+        recorded = [m.data for _, c, m in make_reader(stream).iter_messages(
+            topics=['/joint_states'], log_time_order=False)]
+    assert is_subsequence(received, recorded)  # every output published, before and after
+    completed = replay(new)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert f'moved the run to this file at step {run.relocated["step"]}' in completed.stdout
+    assert 'the run is reproduced' in completed.stdout
