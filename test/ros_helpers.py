@@ -113,6 +113,7 @@ class RosProbe:
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._clients = {}
 
     def spin(self, timeout_s=0.01):
         """Process whatever is ready, waiting at most ``timeout_s``."""
@@ -140,12 +141,37 @@ class RosProbe:
         self.wait_for(lambda: self.node.count_publishers(topic) > 0, timeout_s,
                       f'a publisher on {topic}')
 
-    def _call(self, srv_type, service, request, timeout_s):
+    def client(self, srv_type, service, timeout_s=10.0):
+        """Return this probe's client of ``service``, once its responses are known to arrive.
+
+        ``service_is_ready()`` says only that this client found the server; the server may
+        not have discovered the client's response reader yet, and a response it sends
+        then is lost for good (rmw_fastrtps waits for that match only briefly). So a new
+        client first sends an empty request, which changes nothing on any parameter
+        service, again each second until one is answered; the client is then kept.
+        """
+        client = self._clients.get(service)
+        if client is not None:
+            return client
         client = self.node.create_client(srv_type, service)
         self.wait_for(client.service_is_ready, timeout_s, f'service {service}')
-        future = client.call_async(request)
+        deadline = time.monotonic() + timeout_s
+        while True:
+            future = client.call_async(srv_type.Request())
+            try:
+                self.wait_for(future.done, min(1.0, max(0.0, deadline - time.monotonic())),
+                              f'a response from {service}')
+                break
+            except AssertionError:
+                if time.monotonic() >= deadline:
+                    raise
+        self._clients[service] = client
+        return client
+
+    def call(self, srv_type, service, request, timeout_s=10.0):
+        """Call ``service`` with ``request`` through :meth:`client`; return the response."""
+        future = self.client(srv_type, service, timeout_s).call_async(request)
         self.wait_for(future.done, timeout_s, f'a response from {service}')
-        self.node.destroy_client(client)
         return future.result()
 
     def set_parameters(self, node, values, timeout_s=10.0):
@@ -153,12 +179,12 @@ class RosProbe:
         request = SetParameters.Request()
         request.parameters = [Parameter(name, value=value).to_parameter_msg()
                               for name, value in values.items()]
-        return self._call(SetParameters, f'{node}/set_parameters', request, timeout_s).results
+        return self.call(SetParameters, f'{node}/set_parameters', request, timeout_s).results
 
     def get_parameters(self, node, names, timeout_s=10.0):
         """Return ``{name: value}`` of ``names`` on ``node``."""
         request = GetParameters.Request(names=list(names))
-        response = self._call(GetParameters, f'{node}/get_parameters', request, timeout_s)
+        response = self.call(GetParameters, f'{node}/get_parameters', request, timeout_s)
         return {name: parameter_value_to_python(value)
                 for name, value in zip(names, response.values)}
 

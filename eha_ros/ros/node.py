@@ -292,9 +292,12 @@ class EhaNode(Node):
         raises ``UndeclaredParameterError``: a ``ParameterNotDeclaredException``, as rclpy
         raises for undeclared names, which the parameter services answer as a failed set
         with its reason. An integer for a double parameter (``ros2 param set /eha
-        kp_a_per_rad 1``) is set as the double it means.
+        kp_a_per_rad 1``) is set as the double it means. An empty set (no parameter at all,
+        what a client may send to check the service answers) changes nothing and is not
+        counted.
         """
-        self._parameter_requests += 1
+        if parameters:
+            self._parameter_requests += 1
         undeclared = [p.name for p in parameters if not self.has_parameter(p.name)]
         if undeclared:
             raise UndeclaredParameterError(self.get_fully_qualified_name(),
@@ -320,6 +323,8 @@ class EhaNode(Node):
 
     def _apply_parameters(self, parameters):
         """Post-set: swap the validated parameter set in; the next step uses it."""
+        if not parameters:
+            return
         self.inputs.parameters_applied += 1
         changes = {p.name: p.value for p in parameters if p.name in PARAMETER_INFO}
         if changes:

@@ -48,33 +48,21 @@ def one_error_line(node):
     return lines[0]
 
 
-def call(probe, srv_type, service, request, timeout_s=STARTUP_S):
-    """Call ``service`` from the probe once it is ready; return the response."""
-    client = probe.node.create_client(srv_type, service)
-    try:
-        probe.wait_for(client.service_is_ready, timeout_s, f'service {service}')
-        future = client.call_async(request)
-        probe.wait_for(future.done, timeout_s, f'a response from {service}')
-        return future.result()
-    finally:
-        probe.node.destroy_client(client)
-
-
 def set_parameters(probe, parameters, atomically=False):
     """Set ``[(name, value)]`` on /eha through its service; return the result(s)."""
     messages = [Parameter(name, value=value).to_parameter_msg() for name, value in parameters]
     if atomically:
-        return call(probe, SetParametersAtomically, '/eha/set_parameters_atomically',
-                    SetParametersAtomically.Request(parameters=messages)).result
-    return call(probe, SetParameters, '/eha/set_parameters',
-                SetParameters.Request(parameters=messages)).results
+        return probe.call(SetParametersAtomically, '/eha/set_parameters_atomically',
+                          SetParametersAtomically.Request(parameters=messages),
+                          STARTUP_S).result
+    return probe.call(SetParameters, '/eha/set_parameters',
+                      SetParameters.Request(parameters=messages), STARTUP_S).results
 
 
 def listed(probe):
     """Return every parameter name /eha lists."""
-    return call(probe, ListParameters, '/eha/list_parameters',
-                ListParameters.Request(depth=ListParameters.Request.DEPTH_RECURSIVE)
-                ).result.names
+    request = ListParameters.Request(depth=ListParameters.Request.DEPTH_RECURSIVE)
+    return probe.call(ListParameters, '/eha/list_parameters', request, STARTUP_S).result.names
 
 
 @pytest.mark.parametrize('arg, name', [
