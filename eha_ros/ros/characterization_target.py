@@ -32,6 +32,7 @@ from std_msgs.msg import Float64
 
 from .clock_stepper import ClockStepper
 from .dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
+from .spin_until import spin_until
 from ..sim.characterization_target import Record
 
 __all__ = ['LiveTarget', 'TargetUnavailable']
@@ -140,17 +141,8 @@ class LiveTarget:
         self.counters['joint_states'] += 1
 
     def _wait(self, condition, what, retry=None, timeout_s=None):
-        timeout_s = self.timeout_s if timeout_s is None else timeout_s
-        deadline = time.monotonic() + timeout_s
-        next_retry = time.monotonic() + 0.1
-        while not condition():
-            now = time.monotonic()
-            if now > deadline:
-                raise TargetUnavailable(f'timed out after {timeout_s:g} s waiting for {what}')
-            if retry is not None and now > next_retry:
-                retry()
-                next_retry = now + 0.1
-            self.executor.spin_once(timeout_sec=0.005)
+        spin_until(self.executor, condition, self.timeout_s if timeout_s is None else timeout_s,
+                   what, retry=retry, error=TargetUnavailable)
 
     def _publish_inputs(self, command, load, acknowledge=True):
         published = []

@@ -21,6 +21,7 @@ from std_msgs.msg import Float64
 from .clock_stepper import ClockStepper
 from .dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
 from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
+from .spin_until import spin_until
 from ..recording.replay import input_events
 from ..recording.run_file import decode_joint_state, Run
 
@@ -70,17 +71,12 @@ class _Player:
         self.stamp_ns = decode_joint_state(data)[0]
 
     def wait(self, condition, timeout_s, what, retry=None):
-        """Spin until ``condition()``; call ``retry()`` every 0.1 s; fail after timeout."""
-        deadline = time.monotonic() + timeout_s
-        next_retry = time.monotonic() + 0.1
-        while not condition():
-            now = time.monotonic()
-            if now > deadline:
-                raise OSError(f'timed out after {timeout_s:g} s waiting for {what}')
-            if retry is not None and now > next_retry:
-                retry()
-                next_retry = now + 0.1
-            self.executor.spin_once(timeout_sec=0.01)
+        """Spin until ``condition()``; call ``retry()`` every 0.1 s; fail after timeout.
+
+        :raises OSError: past ``timeout_s``.
+        """
+        spin_until(self.executor, condition, timeout_s, what, retry=retry, spin_s=0.01,
+                   error=OSError)
 
     def publish_clock(self, time_ns):
         sec, nanosec = divmod(time_ns, 1_000_000_000)
