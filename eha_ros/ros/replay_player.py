@@ -152,8 +152,7 @@ def _play_lock_step(player, run, events):
         for _, _, role, data in groups.pop(step, ()):
             player.inputs[role].publish(data)
         for publisher in player.inputs.values():
-            if not publisher.wait_for_all_acked(
-                    _ack_timeout()):
+            if not publisher.wait_for_all_acked(_ack_timeout()):
                 raise OSError('the node did not acknowledge the inputs of step %d' % step)
 
 
@@ -180,9 +179,11 @@ def publish_run(run: Run, rate: float = 1.0, clock: bool = False) -> str:
             _play_lock_step(player, run, events)
         else:
             _play_timed(player, events, rate)
-            for publisher in player.inputs.values():
-                publisher.wait_for_all_acked(
-                    _ack_timeout())
+            unacknowledged = [publisher.topic_name for publisher in player.inputs.values()
+                              if not publisher.wait_for_all_acked(_ack_timeout())]
+            if unacknowledged:
+                raise OSError('the last inputs on %s were not acknowledged within %g s'
+                              % (', '.join(unacknowledged), _STEP_TIMEOUT_S))
         return (f'published {len(events)} input(s) from {run.path} in '
                 f'{time.monotonic() - began:.3f} s'
                 + (f', /clock in lock-step up to step {run.steps}' if clock else ''))

@@ -2,10 +2,12 @@
 
 import math
 import signal
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from eha_ros.model.parameters import EhaParameters, preset
 from eha_ros.outputs import OUTPUT_TOPICS as TABLE_TOPICS
+from eha_ros.recording.run_file import read_run
 from eha_ros.ros.diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY, CLOCK_WAITING
 import pytest
 from rclpy.duration import Duration
@@ -242,6 +244,26 @@ def test_the_node_exits_zero_on_signal(probe, sig):
         states = probe.collect(JointState, '/joint_states', qos=100)
         wait_running(probe, states)
         assert node.stop(sig) == 0, node.output()
+
+
+def test_a_stop_request_ends_the_heaviest_allowed_node_promptly_with_its_file_closed(
+        probe, tmp_path):
+    # The most work a step may take: the second-order model at nearly the sub-step limit
+    # (9 893 of 10 000 sub-steps per 1 ms step), recording on. A stop request is checked
+    # between two callbacks, and a tick runs at most 1 s of catch-up steps of bounded
+    # work, so the node must end within 1 s of CPU; 5 s of wall time allows for a loaded
+    # shared machine without letting a hang (the old behaviour: SIGKILL needed) pass.
+    with NodeProcess('-p', 'model:=second_order', '-p', 'inertia_kg_m2:=2.8e-6',
+                     '-p', f'record_dir:={tmp_path}') as node:
+        states = probe.collect(JointState, '/joint_states', qos=100)
+        wait_running(probe, states)
+        began = time.monotonic()
+        assert node.stop(signal.SIGINT, timeout_s=5.0) == 0, node.output()
+        stopped_s = time.monotonic() - began
+    assert stopped_s < 5.0
+    (path,) = tmp_path.glob('*.mcap')
+    run = read_run(path)
+    assert run.closed and run.steps > 0
 
 
 @pytest.mark.parametrize('sim_time', [False, True])
