@@ -16,23 +16,18 @@ publishes ``joint_states`` (``sensor_msgs/JointState``: position, velocity, effo
 """
 
 import math
-import os
 import time
 from typing import Optional
 
 import numpy as np
-import rclpy
-from rclpy.context import Context
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from .clock_stepper import ClockStepper
-from .dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
-from .spin_until import spin_until
+from .private_node import PrivateNode
 from ..sim.characterization_target import Record
 
 __all__ = ['LiveTarget', 'TargetUnavailable']
@@ -78,15 +73,8 @@ class LiveTarget:
         self.description = (f'live node on {self.topics["joint_states"]}, '
                             f'{"sim time, /clock in lock-step" if sim_time else "real time"}'
                             f', dt = {self.dt:g} s')
-        self._profile = None
-        if PROFILES_VARIABLE not in os.environ:
-            self._profile = write_heartbeat_profile(_HEARTBEAT_NS)
-            os.environ[PROFILES_VARIABLE] = self._profile
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('eha_characterize', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        self._ros = PrivateNode('eha_characterize', _HEARTBEAT_NS)
+        self.node, self.executor = self._ros.node, self._ros.executor
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.inputs = {role: self.node.create_publisher(Float64, self.topics[role], qos)
                        for role in ('command', 'load_torque')}
@@ -141,8 +129,8 @@ class LiveTarget:
         self.counters['joint_states'] += 1
 
     def _wait(self, condition, what, retry=None, timeout_s=None):
-        spin_until(self.executor, condition, self.timeout_s if timeout_s is None else timeout_s,
-                   what, retry=retry, error=TargetUnavailable)
+        self._ros.spin_until(condition, self.timeout_s if timeout_s is None else timeout_s,
+                             what, retry=retry, error=TargetUnavailable)
 
     def _publish_inputs(self, command, load, acknowledge=True):
         published = []
@@ -260,10 +248,4 @@ class LiveTarget:
 
     def close(self) -> None:
         """Destroy the ROS node and context."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        if self._profile is not None:
-            os.environ.pop(PROFILES_VARIABLE, None)
-            os.unlink(self._profile)
-            self._profile = None
+        self._ros.close()

@@ -5,23 +5,18 @@ with the node's ``joint_states`` so that a ``use_sim_time`` node takes every inp
 recorded step and reproduces the run exactly.
 """
 
-import os
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-import rclpy
-from rclpy.context import Context
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from .clock_stepper import ClockStepper
-from .dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
 from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
-from .spin_until import spin_until
+from .private_node import PrivateNode
 from ..recording.replay import input_events
 from ..recording.run_file import decode_joint_state, Run
 
@@ -37,15 +32,8 @@ class _Player:
     """The ROS side of ``--publish``: a node with the input (and /clock) publishers."""
 
     def __init__(self, run, clock):
-        self._profile = None
-        if clock and PROFILES_VARIABLE not in os.environ:
-            self._profile = write_heartbeat_profile(_HEARTBEAT_NS)
-            os.environ[PROFILES_VARIABLE] = self._profile
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('eha_replay', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        self._ros = PrivateNode('eha_replay', _HEARTBEAT_NS if clock else None)
+        self.node = self._ros.node
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.inputs = {role: self.node.create_publisher(Float64, run.topics[role], qos)
                        for role in run.inputs}
@@ -75,8 +63,8 @@ class _Player:
 
         :raises OSError: past ``timeout_s``.
         """
-        spin_until(self.executor, condition, timeout_s, what, retry=retry, spin_s=0.01,
-                   error=OSError)
+        self._ros.spin_until(condition, timeout_s, what, retry=retry, spin_s=0.01,
+                             error=OSError)
 
     def publish_clock(self, time_ns):
         sec, nanosec = divmod(time_ns, 1_000_000_000)
@@ -85,11 +73,7 @@ class _Player:
         self.clock.publish(message)
 
     def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        if self._profile is not None:
-            os.unlink(self._profile)
+        self._ros.close()
 
 
 _MATCH_TIMEOUT_S = 30.0
