@@ -23,10 +23,12 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-__all__ = ['NodeProcess', 'RosProbe', 'REPO', 'clock_locked', 'diagnostic_values',
-           'message_class', 'node_env', 'wait_until']
+__all__ = ['NodeProcess', 'RosProbe', 'REPO', 'STALLING_SUBSCRIBER', 'clock_locked',
+           'diagnostic_values', 'message_class', 'node_env', 'wait_until']
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# A node that subscribes to command and load_torque and hangs at its first command.
+STALLING_SUBSCRIBER = os.path.join(REPO, 'test', 'stalling_subscriber.py')
 
 os.environ['ROS_DOMAIN_ID'] = str(os.getpid() % 100 + 1)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -63,10 +65,13 @@ def wait_until(condition, timeout_s, step=None, what='condition'):
 class NodeProcess:
     """A node run as ``sys.executable -m MODULE --ros-args ARGS`` with its output captured."""
 
-    def __init__(self, *ros_args, module='eha_ros.cli.node', args=()):
-        """Start the process; ``ros_args`` go after ``--ros-args``."""
+    def __init__(self, *ros_args, module='eha_ros.cli.node', args=(), script=None):
+        """Start the process (``script``, a path, instead of ``-m module`` if given).
+
+        ``ros_args`` go after ``--ros-args``.
+        """
         self._log = tempfile.TemporaryFile(mode='w+')
-        command = [sys.executable, '-m', module, *args]
+        command = [sys.executable, *((script,) if script else ('-m', module)), *args]
         if module == 'eha_ros.cli.node' and not any(
                 str(a).startswith(('record:=', 'record_dir:=')) for a in ros_args):
             # Record only where a test asks: users get record:=true, tests a clean tree.

@@ -4,7 +4,7 @@ Usage::
 
     eha_replay FILE [--csv OUT.csv] [--plot OUT.png]
     eha_replay FILE --model second_order [--set NAME=VALUE ...] [--csv ...] [--plot ...]
-    eha_replay FILE --publish [--rate FACTOR] [--clock]
+    eha_replay FILE --publish [--rate FACTOR] [--clock] [--ack-timeout S]
 
 Default (verify): the recorded inputs go through the recorded model (name, preset
 parameters, dt, sub-steps) step by step: every parameter change and every input from the
@@ -32,6 +32,9 @@ divided by ``--rate`` (2 = twice as fast), to drive a running ``eha_node``. With
 ``--clock`` it also drives ``/clock`` for a node run with ``use_sim_time``, in lock-step
 with the node's ``joint_states`` (it needs every step published: ``publish_divider`` 1),
 so the new node takes every input at its recorded step and reproduces the run exactly.
+Every subscriber must acknowledge the inputs within ``--ack-timeout`` seconds (default
+10): after the last one, or (``--clock``) after each step's; if one never does (a node
+that hangs), exit 1 naming the topics.
 
 ``--csv``/``--plot`` export the replayed run (in verify mode: identical to the
 recording) as ``eha_sim`` does (``SimulationResult``, ``figures.plot_run``).
@@ -55,6 +58,7 @@ from ..recording.run_file import read_run, RunFileError
 __all__ = ['build_parser', 'main']
 
 PROG = 'eha_replay'
+ACK_TIMEOUT_S = 10.0  # --publish: the default wait for the inputs to be acknowledged
 _UNITS = {row.name: row.unit for row in OUTPUTS}
 
 
@@ -183,16 +187,22 @@ def build_parser():
                         help='--publish: speed factor (default 1: recorded timing)')
     parser.add_argument('--clock', action='store_true',
                         help='--publish: also drive /clock in lock-step (use_sim_time node)')
+    parser.add_argument('--ack-timeout', type=number_argument, default=ACK_TIMEOUT_S,
+                        metavar='S', help='--publish: seconds to wait for every subscriber '
+                        f'to acknowledge the inputs (default {ACK_TIMEOUT_S:g})')
     return parser
 
 
 def _check(args):
     if args.publish and (args.model or args.set or args.csv or args.plot):
         raise UsageError('--publish plays the recording; drop --model/--set/--csv/--plot')
-    if not args.publish and (args.clock or args.rate != 1.0):
-        raise UsageError('--rate and --clock go with --publish')
+    if not args.publish and (args.clock or args.rate != 1.0
+                             or args.ack_timeout != ACK_TIMEOUT_S):
+        raise UsageError('--rate, --clock and --ack-timeout go with --publish')
     if not args.rate > 0.0:
         raise UsageError(f'--rate: must be > 0 (got {args.rate!r})')
+    if not args.ack_timeout >= 0.0:
+        raise UsageError(f'--ack-timeout: must be >= 0 (got {args.ack_timeout!r})')
     if args.plot and not args.plot.lower().endswith('.png'):
         raise UsageError(f'--plot {args.plot}: the file name must end in .png')
 
@@ -224,7 +234,8 @@ def main(argv=None):
         if args.publish:
             from ..ros.replay_player import NothingToPublish, publish_run
             try:
-                print(f'{PROG}: ' + publish_run(run, args.rate, args.clock))
+                print(f'{PROG}: ' + publish_run(run, args.rate, args.clock,
+                                                args.ack_timeout))
             except NothingToPublish as error:
                 raise UsageError(str(error)) from None
             return 0

@@ -82,10 +82,6 @@ _STEP_TIMEOUT_S = 10.0
 _CLOCK_LEAP_STEPS = 200
 
 
-def _ack_timeout():
-    return Duration(seconds=_STEP_TIMEOUT_S)
-
-
 def _play_timed(player, events, rate):
     """Publish each input at its recorded receive time, relative to the first, / rate."""
     events = sorted(events, key=lambda event: event[1])
@@ -101,7 +97,7 @@ def _play_timed(player, events, rate):
         player.inputs[role].publish(data)
 
 
-def _play_lock_step(player, run, events):
+def _play_lock_step(player, run, events, ack_timeout):
     """Drive /clock step by step so that every input reaches the node at its step."""
     stepper = ClockStepper(run.info.rate_hz)
     stepper.start(0)
@@ -136,7 +132,7 @@ def _play_lock_step(player, run, events):
         for _, _, role, data in groups.pop(step, ()):
             player.inputs[role].publish(data)
         for publisher in player.inputs.values():
-            if not publisher.wait_for_all_acked(_ack_timeout()):
+            if not publisher.wait_for_all_acked(ack_timeout):
                 raise OSError('the node did not acknowledge the inputs of step %d' % step)
 
 
@@ -144,30 +140,36 @@ class NothingToPublish(ValueError):
     """The run holds no inputs."""
 
 
-def publish_run(run: Run, rate: float = 1.0, clock: bool = False) -> str:
+def publish_run(run: Run, rate: float = 1.0, clock: bool = False,
+                ack_timeout_s: float = _STEP_TIMEOUT_S) -> str:
     """Publish the recorded inputs of ``run`` into ROS; return a one-line summary.
 
+    Every subscriber must acknowledge the inputs within ``ack_timeout_s`` [s]: after the
+    last one (recorded timing), or after each step's (lock-step).
+
     :raises NothingToPublish: if the run holds no inputs.
-    :raises OSError: if no subscriber matches or the node stops answering in lock-step.
+    :raises OSError: if no subscriber matches, the node stops answering in lock-step, or
+        a subscriber never acknowledges the inputs (the topics are named).
     """
     events = input_events(run)
     if not events:
         raise NothingToPublish(f'{run.path} holds no inputs to publish')
     player = _Player(run, clock)
+    ack_timeout = Duration(nanoseconds=int(ack_timeout_s * 1e9))
     try:
         for publisher in player.inputs.values():
             player.wait(lambda: publisher.get_subscription_count() > 0, _MATCH_TIMEOUT_S,
                         f'a subscriber on {publisher.topic_name}')
         began = time.monotonic()
         if clock:
-            _play_lock_step(player, run, events)
+            _play_lock_step(player, run, events, ack_timeout)
         else:
             _play_timed(player, events, rate)
             unacknowledged = [publisher.topic_name for publisher in player.inputs.values()
-                              if not publisher.wait_for_all_acked(_ack_timeout())]
+                              if not publisher.wait_for_all_acked(ack_timeout)]
             if unacknowledged:
                 raise OSError('the last inputs on %s were not acknowledged within %g s'
-                              % (', '.join(unacknowledged), _STEP_TIMEOUT_S))
+                              % (', '.join(unacknowledged), ack_timeout_s))
         return (f'published {len(events)} input(s) from {run.path} in '
                 f'{time.monotonic() - began:.3f} s'
                 + (f', /clock in lock-step up to step {run.steps}' if clock else ''))

@@ -174,3 +174,7 @@ def test_bad_input_is_one_line_and_status_2(offline, tmp_path):
     one_line_error(run_cli('eha_ros.cli.replay', offline['mcap'],
                            '--set', 'static_friction_nm=0.1'))
     one_line_error(run_cli('eha_ros.cli.replay', offline['mcap'], '--rate', '2'))
+    assert 'go with --publish' in one_line_error(
+        run_cli('eha_ros.cli.replay', offline['mcap'], '--ack-timeout', '1'))
+    assert '--ack-timeout: must be >= 0' in one_line_error(
+        run_cli('eha_ros.cli.replay', offline['mcap'], '--publish', '--ack-timeout', '-1'))

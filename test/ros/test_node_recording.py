@@ -24,7 +24,7 @@ from mcap_readers import read_with_all_readers, read_with_foxglove
 import pytest
 from rclpy.duration import Duration
 from ros_helpers import (clock_locked, diagnostic_values, node_env, NodeProcess, REPO, RosProbe,
-                         wait_until)
+                         STALLING_SUBSCRIBER, wait_until)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -208,6 +208,17 @@ def test_publish_drives_a_fresh_node_with_the_recorded_timing(real_time_run, tmp
             angles.append(run.outputs['angle'][run.output_steps <= end][-1])
         assert all(abs(angle - value) <= tolerance for angle in angles), (value, angles)
         assert abs(angles[0] - angles[1]) <= 2 * tolerance
+
+
+def test_publish_exits_1_naming_the_topics_when_the_node_never_acknowledges(real_time_run):
+    """A node that hangs after its first command never acknowledges the later inputs."""
+    with NodeProcess(script=STALLING_SUBSCRIBER, args=['eha']) as listener:
+        completed = replay(real_time_run['path'], '--publish', '--rate', '2',
+                           '--ack-timeout', '0.5')
+        assert listener.process.poll() is None  # stopped, not ended
+    assert completed.returncode == 1, completed.stdout + completed.stderr
+    assert 'were not acknowledged within 0.5 s' in completed.stderr
+    assert '/command' in completed.stderr and '/load_torque' in completed.stderr
 
 
 def _sim_time_session(directory, drive):

@@ -5,7 +5,7 @@ import subprocess
 import sys
 
 from eha_ros.sim.scenario import load_scenario
-from ros_helpers import node_env, NodeProcess, REPO, RosProbe
+from ros_helpers import node_env, NodeProcess, REPO, RosProbe, STALLING_SUBSCRIBER
 from std_msgs.msg import Float64
 
 SCENARIO = """description: a short ramp with a constant load
@@ -39,6 +39,20 @@ def test_the_player_gives_up_without_an_emulator():
     with NodeProcess(module='eha_ros.cli.scenario', args=['paper_fig4', '--wait', '0.5']) as p:
         assert p.wait() == 1
         assert 'no emulator subscribed' in p.output()
+
+
+def test_the_player_exits_1_naming_the_topics_when_a_subscriber_never_acknowledges(tmp_path):
+    """A listener that hangs after its first sample: the last samples are never acked."""
+    path = tmp_path / 'long.yaml'
+    path.write_text(SCENARIO.replace('duration_s: 0.4', 'duration_s: 1.0'))
+    with NodeProcess(script=STALLING_SUBSCRIBER, args=['eha']) as listener, \
+            NodeProcess(module='eha_ros.cli.scenario',
+                        args=[str(path), '--ack-timeout', '0.5']) as player:
+        assert player.wait() == 1, player.output()
+        assert listener.process.poll() is None  # stopped, not ended
+        message = player.output()
+    assert 'not acknowledged within 0.5 s' in message
+    assert '/command' in message and '/load_torque' in message
 
 
 def test_the_demo_runs_node_and_player_over_dds_and_exits_zero(tmp_path):
