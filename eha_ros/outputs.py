@@ -10,9 +10,15 @@ output is one new row here.
 
 Several quantities may share a topic (``joint_states`` carries angle, velocity and motor
 torque in ``position``, ``velocity`` and ``effort``); :data:`OUTPUT_TOPICS` groups the rows
-by topic, in the order of their first row. A topic's *role*, the key the recorder and the
-run file use for it, is the name of its only quantity, or its relative topic name when it
-carries several (``joint_states``).
+by topic, in the order of their first row: the topics of one actuator. A topic's *role*,
+the key the recorder and the run file use for it, is the name of its only quantity, or
+its relative topic name when it carries several (``joint_states``).
+
+A node with several actuators publishes every actuator in two messages per step: the
+rows on ``joint_states`` in one ``JointState`` (a joint per actuator), and every other
+row on ``actuator_states`` (:data:`ACTUATOR_STATES`: a ``JointState`` whose names are
+``<actuator>/<quantity>`` and whose positions are the values, flags 0/1). Which rows
+go there follows from the table (:data:`INTERNAL_OUTPUTS`).
 
 Pure data: no rclpy, no numpy.
 """
@@ -20,10 +26,13 @@ Pure data: no rclpy, no numpy.
 from dataclasses import dataclass
 from typing import Dict, Tuple
 
-__all__ = ['BOOL', 'FLOAT64', 'JOINT_STATE', 'Output', 'OUTPUT_NAMES', 'OUTPUT_TOPICS',
-           'OUTPUTS', 'OutputTopic', 'output']
+__all__ = ['ACTUATOR_STATES', 'BOOL', 'FLOAT64', 'INTERNAL_OUTPUTS', 'JOINT_OUTPUTS',
+           'JOINT_STATE', 'JOINT_STATES', 'Output', 'OUTPUT_NAMES', 'OUTPUT_TOPICS', 'OUTPUTS',
+           'OutputTopic', 'output', 'output_key']
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
+JOINT_STATES = 'joint_states'  # the topic of every actuator's position, velocity, effort
+ACTUATOR_STATES = 'actuator_states'  # the topic of every actuator's other outputs
 FLOAT64 = 'std_msgs/msg/Float64'
 BOOL = 'std_msgs/msg/Bool'
 
@@ -66,16 +75,25 @@ OUTPUTS: Tuple[Output, ...] = (
 )
 
 OUTPUT_NAMES: Tuple[str, ...] = tuple(o.name for o in OUTPUTS)
+# The rows on joint_states, and the others (on actuator_states for all actuators).
+JOINT_OUTPUTS: Tuple[Output, ...] = tuple(o for o in OUTPUTS if o.topic == JOINT_STATES)
+INTERNAL_OUTPUTS: Tuple[Output, ...] = tuple(o for o in OUTPUTS if o.topic != JOINT_STATES)
 
 
 @dataclass(frozen=True)
 class OutputTopic:
-    """One output topic: its role, relative name, message type and the quantities on it."""
+    """One output topic: its role, relative name, message type and the quantities on it.
+
+    ``actuator``: the actuator a topic of one actuator's quantities belongs to in a node
+    of several (its name); empty for a node's only actuator and for the topics of all
+    actuators (``joint_states``, ``actuator_states``), whose messages name the actuators.
+    """
 
     role: str
     topic: str
     msg_type: str
     outputs: Tuple[Output, ...]
+    actuator: str = ''
 
 
 def _group(outputs):
@@ -92,6 +110,15 @@ def _group(outputs):
 
 
 OUTPUT_TOPICS: Tuple[OutputTopic, ...] = _group(OUTPUTS)
+
+
+def output_key(actuator: str, quantity: str) -> str:
+    """Return the key of one actuator's quantity: ``quantity``, or ``actuator/quantity``.
+
+    A node's only actuator has no prefix (``actuator`` empty), so a one-actuator run's
+    outputs keep the table's names.
+    """
+    return f'{actuator}/{quantity}' if actuator else quantity
 
 
 def output(name: str) -> Output:

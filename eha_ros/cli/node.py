@@ -168,12 +168,13 @@ def main(args=None) -> int:
             check_remapped_names(args)
             with _stderr_held(STARTUP_ERRORS):
                 stop = StopSignals(args)
-                node = EhaNode()
+                node = EhaNode(autostart=False)
         except STARTUP_ERRORS as error:
             print(f'eha_node: {startup_error(error)}', file=sys.stderr)
             return 2
         if node.get_parameter('record').value:
             _record(node)
+        node.start()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.requested and rclpy.ok():

@@ -52,6 +52,7 @@ from .arguments import ArgumentParser, number_argument, parameter_argument, prin
 from .. import MODEL_NAMES
 from ..model.parameters import ParameterError
 from ..outputs import OUTPUTS
+from ..recording.input_messages import COMMAND, LOAD
 from ..recording.replay import compare, replay_run
 from ..recording.run_file import read_run, RunFileError
 
@@ -124,26 +125,44 @@ def _coverage(run):
     return lines, problems
 
 
+def _by_quantity(rows):
+    """Return ``{quantity: (max deviation, outputs that differ)}`` over the actuators."""
+    grouped = {}
+    for key, (deviation, count) in rows.items():
+        quantity = key.rpartition('/')[2]
+        worst, total = grouped.get(quantity, (0.0, 0))
+        grouped[quantity] = (max(worst, deviation), total + count)
+    return grouped
+
+
+def _input_counts(replay, quantity):
+    """Return ``(messages, rejected, undecodable)`` of the inputs of ``quantity``."""
+    roles = [topic.role for topic in replay.run.info.input_topic_table()
+             if topic.quantity == quantity]
+    return (sum(len(replay.run.inputs[role].data) for role in roles),
+            sum(replay.rejected[role] for role in roles),
+            sum(replay.undecodable[role] for role in roles))
+
+
 def _report(replay, what_if):
     run = replay.run
-    rows = compare(replay)
-    commands = len(run.inputs['command'].data)
-    loads = len(run.inputs['load_torque'].data)
+    rows = _by_quantity(compare(replay))
+    commands, commands_rejected, commands_undecodable = _input_counts(replay, COMMAND)
+    loads, loads_rejected, loads_undecodable = _input_counts(replay, LOAD)
     duration = run.steps * replay.dt
     speed = duration / replay.wall_time_s if replay.wall_time_s > 0 else math.inf
     lines = _describe(run)
+    substeps = max(replay.substeps)
     if what_if is not None:
         lines.append(f'what-if: {replay.model_name} model'
-                     + (f' ({replay.substeps} sub-steps)' if replay.substeps > 1 else '')
+                     + (f' ({substeps} sub-steps)' if substeps > 1 else '')
                      + ', parameters: ' + (', '.join(f'{k}={v!r}' for k, v in what_if.items())
                                            or 'as recorded'))
-    undecodable = replay.undecodable
     lines.append(f'steps: {run.steps} ({duration:.3f} s of model time), outputs compared: '
                  f'{len(run.output_steps)}, inputs: {commands} command(s) '
-                 f'({replay.rejected["command"]} rejected, {undecodable["command"]} '
-                 f'undecodable), {loads} load(s) ({replay.rejected["load_torque"]} rejected, '
-                 f'{undecodable["load_torque"]} undecodable), '
-                 f'{len(run.parameter_changes)} parameter change(s)')
+                 f'({commands_rejected} rejected, {commands_undecodable} undecodable), '
+                 f'{loads} load(s) ({loads_rejected} rejected, {loads_undecodable} '
+                 f'undecodable), {len(run.parameter_changes)} parameter change(s)')
     coverage, problems = _coverage(run)
     lines.extend(coverage)
     lines.append(f'replay: {replay.wall_time_s:.3f} s wall, {speed:.1f} x real time')
@@ -153,6 +172,11 @@ def _report(replay, what_if):
         name = f'{quantity} [{_UNITS[quantity]}]'
         lines.append(f'{name:<24} {deviation:>24.6g}  {count}')
     mismatches = sum(count for _, count in rows.values())
+    if run.disagreements and any(run.disagreements.values()):
+        disagreeing = sum(run.disagreements.values())
+        problems.append(f'{disagreeing} recorded output values disagree between two topics '
+                        'of the same step (' + ', '.join(
+                            key for key, count in run.disagreements.items() if count) + ')')
     if what_if is not None:
         lines.append(f'what-if done: {mismatches} output values differ from the recording')
         return lines, 0
@@ -181,6 +205,8 @@ def build_parser():
                         metavar='NAME=VALUE', help='what-if: override one parameter')
     parser.add_argument('--csv', metavar='FILE', help='write the replayed run as CSV')
     parser.add_argument('--plot', metavar='FILE.png', help='plot the replayed run')
+    parser.add_argument('--actuator', metavar='NAME',
+                        help='--csv/--plot: the actuator to export (a run of several)')
     parser.add_argument('--publish', action='store_true',
                         help='publish the recorded inputs into ROS with their timing')
     parser.add_argument('--rate', type=number_argument, default=1.0, metavar='FACTOR',
@@ -214,12 +240,20 @@ def _verify(args, run):
         raise UsageError(str(error)) from None
     lines, problems = _report(replay, dict(args.set) if (args.model or args.set) else None)
     print('\n'.join(lines))
+    actuators = run.info.actuator_set()
+    if (args.csv or args.plot) and args.actuator is None and actuators.prefixed:
+        raise UsageError('--csv/--plot export one actuator: add --actuator NAME (one of '
+                         + ', '.join(actuators.names) + ')')
+    if args.actuator is not None and args.actuator not in actuators.index:
+        raise UsageError(f'--actuator {args.actuator}: not an actuator of the run (one of '
+                         + ', '.join(actuators.names) + ')')
+    actuator = actuators.index.get(args.actuator, 0)
     if args.csv:
-        replay.result().write_csv(args.csv)
+        replay.result(actuator).write_csv(args.csv)
         print(f'wrote {args.csv}')
     if args.plot:
         from ..sim.figures import plot_run
-        plot_run(replay.result(), args.plot,
+        plot_run(replay.result(actuator), args.plot,
                  title=f'eha_replay: {replay.model_name}, {run.info.preset}')
         print(f'wrote {args.plot}')
     return 1 if problems else 0

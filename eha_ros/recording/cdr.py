@@ -17,6 +17,7 @@ import struct
 
 __all__ = [
     'CdrDecodeError',
+    'CdrReader',
     'PARAMETER_NOT_SET',
     'PARAMETER_BOOL',
     'PARAMETER_INTEGER',
@@ -29,9 +30,12 @@ __all__ = [
     'PARAMETER_STRING_ARRAY',
     'decode_bool',
     'decode_float64',
+    'decode_float64_multi_array',
+    'decode_joint_state_fields',
     'encode_bool',
     'encode_diagnostic_array',
     'encode_float64',
+    'encode_float64_multi_array',
     'encode_joint_state',
     'encode_parameter_event',
     'encode_uint8_multi_array',
@@ -343,6 +347,125 @@ def _body_unpacker(data, little_endian, big_endian, type_name):
     if len(data) < 4 + unpacker.size:
         raise CdrDecodeError('%s: %d bytes is too short' % (type_name, len(data)))
     return unpacker
+
+
+class CdrReader:
+    """Read CDR fields in order from a little-endian payload (alignment from the body)."""
+
+    def __init__(self, data):
+        """Start after the 4-byte encapsulation header; big-endian CDR is refused."""
+        if bytes(data[:2]) != b'\x00\x01':
+            raise CdrDecodeError('unsupported CDR encapsulation %s' % bytes(data[:4]).hex())
+        self.data = data
+        self.offset = 4
+
+    def _take(self, fmt, size):
+        self.offset += -(self.offset - 4) % size
+        try:
+            value = struct.unpack_from(fmt, self.data, self.offset)
+        except struct.error:
+            raise CdrDecodeError('payload too short') from None
+        self.offset += struct.calcsize(fmt)
+        return value
+
+    def u8(self):
+        """Read an uint8."""
+        return self._take('<B', 1)[0]
+
+    def u32(self):
+        """Read an uint32."""
+        return self._take('<I', 4)[0]
+
+    def i32(self):
+        """Read an int32."""
+        return self._take('<i', 4)[0]
+
+    def i64(self):
+        """Read an int64."""
+        return self._take('<q', 8)[0]
+
+    def f64(self):
+        """Read a float64."""
+        return self._take('<d', 8)[0]
+
+    def string(self):
+        """Read a CDR string: uint32 length (NUL included), the bytes, the NUL."""
+        size = self.u32()
+        end = self.offset + size
+        if size < 1 or end > len(self.data):
+            raise CdrDecodeError('bad string length %d' % size)
+        text = bytes(self.data[self.offset:end - 1]).decode()
+        self.offset = end
+        return text
+
+    def sequence(self, fmt, size):
+        """Read a sequence of ``struct`` format ``fmt`` elements of ``size`` bytes each."""
+        count = self.u32()
+        if not count:
+            return ()
+        return self._take('<%d%s' % (count, fmt), size)
+
+    def strings(self):
+        """Read a sequence of strings."""
+        return [self.string() for _ in range(self.u32())]
+
+    def check_end(self):
+        """Refuse a payload with more than its alignment padding (3 bytes) left."""
+        if len(self.data) - self.offset > 3:
+            raise CdrDecodeError('%d bytes after the message' % (len(self.data) - self.offset))
+
+    def octets(self):
+        """Read a sequence of octets as bytes."""
+        count = self.u32()
+        end = self.offset + count
+        if end > len(self.data):
+            raise CdrDecodeError('bad octet sequence length %d' % count)
+        value = bytes(self.data[self.offset:end])
+        self.offset = end
+        return value
+
+
+def decode_joint_state_fields(data, strict=False):
+    """Return ``(stamp_ns, names, positions, velocities, efforts)`` of a ``JointState``.
+
+    Any number of joints; the last four are tuples (a field left empty is empty).
+
+    :param strict: also refuse a payload with more than its alignment padding after it.
+    :raises CdrDecodeError: if the payload is not such a message.
+    """
+    reader = CdrReader(data)
+    sec, nanosec = reader.i32(), reader.u32()
+    reader.string()
+    names = tuple(reader.strings())
+    values = tuple(tuple(reader.sequence('d', 8)) for _ in range(3))
+    if strict:
+        reader.check_end()
+    return (sec * 1_000_000_000 + nanosec, names) + values
+
+
+def decode_float64_multi_array(data, strict=False):
+    """Return the ``data`` of a ``std_msgs/msg/Float64MultiArray`` payload (a tuple).
+
+    :param strict: also refuse a payload with more than its alignment padding after it.
+    :raises CdrDecodeError: if the payload is not such a message.
+    """
+    reader = CdrReader(data)
+    for _ in range(reader.u32()):
+        reader.string()
+        reader.u32()
+        reader.u32()
+    reader.u32()  # data_offset
+    values = tuple(reader.sequence('d', 8))
+    if strict:
+        reader.check_end()
+    return values
+
+
+def encode_float64_multi_array(values):
+    """Encode ``std_msgs/msg/Float64MultiArray`` with no dimensions and ``values`` as data."""
+    body = bytearray(_U32.pack(0) + _U32.pack(0))
+    _put_doubles(body, values)
+    return _HEADER_LE + body
 
 
 def decode_float64(data):

@@ -1,19 +1,27 @@
 """Encode and decode a step's output messages from the outputs table (``eha_ros.outputs``).
 
 The node publishes, and the recorder stores, one message per output topic per published
-step; :class:`StepEncoder` builds those CDR payloads from the model state as
-``{role: bytes}``, and :func:`decode_output` turns one payload back into ``{quantity:
-value}``. Which quantity goes into which message field comes from the table only; a
-message type is handled here once (``JointState``, ``Float64``, ``Bool``). No rclpy.
+step. :func:`node_output_topics` lists a node's output topics: ``joint_states`` and
+``actuator_states`` for all its actuators, then (``per_actuator_topics``) each
+actuator's own topics of the table. :class:`FleetEncoder` builds their CDR payloads
+from the actuators' state arrays, :class:`StepEncoder` the one-actuator topics from one
+model state (``eha_sim --mcap``), both as ``{role: bytes}``; :func:`decode_output` turns
+one payload back into ``{output key: value}`` (``outputs.output_key``). Which quantity
+goes into which message field comes from the table only; a message type is handled here
+once (``JointState``, ``Float64``, ``Bool``). No rclpy.
 """
 
-from typing import Callable, Dict, Sequence
+from typing import Callable, Dict, Sequence, Tuple
 
-from .cdr import decode_bool, decode_float64, encode_bool, encode_float64, encode_joint_state
-from .run_file import decode_joint_state
-from ..outputs import BOOL, FLOAT64, JOINT_STATE, OUTPUT_TOPICS, OutputTopic
+import numpy as np
 
-__all__ = ['decode_output', 'StepEncoder']
+from .cdr import (CdrDecodeError, decode_bool, decode_float64, decode_joint_state_fields,
+                  encode_bool, encode_float64, encode_joint_state)
+from ..actuators import Actuators
+from ..outputs import (ACTUATOR_STATES, BOOL, FLOAT64, INTERNAL_OUTPUTS, JOINT_OUTPUTS,
+                       JOINT_STATE, JOINT_STATES, output_key, OUTPUT_TOPICS, OutputTopic)
+
+__all__ = ['decode_output', 'FleetEncoder', 'node_output_topics', 'StepEncoder']
 
 _JOINT_FIELDS = ('position', 'velocity', 'effort')
 
@@ -60,18 +68,100 @@ class StepEncoder:
         return {role: encode(state, sec, nanosec) for role, encode in self._encoders}
 
 
-def decode_output(topic: OutputTopic, data: bytes) -> Dict[str, object]:
-    """Return ``{quantity: value}`` of one payload of ``topic``; a JointState adds ``stamp_ns``.
+def node_output_topics(actuators: Actuators, per_actuator: bool) -> Tuple[OutputTopic, ...]:
+    """Return the output topics of a node of ``actuators``, in step-table order.
 
+    ``joint_states`` and ``actuator_states`` (every actuator), then, if ``per_actuator``,
+    each actuator's topics of the table (named as ``Actuators.topic`` says; a node's only
+    actuator has its ``joint_states`` in the first topic already).
+    """
+    topics = [OutputTopic(JOINT_STATES, JOINT_STATES, JOINT_STATE, JOINT_OUTPUTS),
+              OutputTopic(ACTUATOR_STATES, ACTUATOR_STATES, JOINT_STATE, INTERNAL_OUTPUTS)]
+    if per_actuator:
+        for i in range(len(actuators)):
+            for topic in OUTPUT_TOPICS:
+                if topic.topic == JOINT_STATES and not actuators.prefixed:
+                    continue
+                topics.append(OutputTopic(actuators.topic(i, topic.role),
+                                          actuators.topic(i, topic.topic), topic.msg_type,
+                                          topic.outputs, actuators.label(i)))
+    return tuple(topics)
+
+
+class FleetEncoder:
+    """Encode a step's outputs of every actuator: ``encoder(fleet, stamp_ns) -> {role: cdr}``.
+
+    ``fleet`` is anything with the state arrays of ``model.fleet`` (one element per
+    actuator, named as ``ActuatorState``'s attributes).
+    """
+
+    def __init__(self, actuators: Actuators, topics: Sequence[OutputTopic]) -> None:
+        """Build one encoder per topic of ``topics`` (``node_output_topics``)."""
+        self.topics = tuple(topics)
+        self._names = list(actuators.names)
+        self._internal_names = [f'{name}/{row.name}' for name in actuators.names
+                                for row in INTERNAL_OUTPUTS]
+        self._encoders = [(topic.role, self._encoder(topic, actuators)) for topic in topics]
+
+    def _encoder(self, topic, actuators):
+        if topic.role == ACTUATOR_STATES:
+            attributes = [row.attribute for row in topic.outputs]
+            names = self._internal_names
+
+            def encode(fleet, sec, nanosec):
+                values = np.array([getattr(fleet, a) for a in attributes], dtype=float)
+                return encode_joint_state(sec, nanosec, '', names, values.T.ravel().tolist(),
+                                          (), ())
+            return encode
+        i = actuators.index.get(topic.actuator, 0) if topic.actuator else None
+        if topic.msg_type == JOINT_STATE:
+            by_field = {row.field: row.attribute for row in topic.outputs}
+            attributes = [by_field.get(name) for name in _JOINT_FIELDS]
+            names = self._names if i is None else [actuators.names[i]]
+            pick = slice(None) if i is None else slice(i, i + 1)
+
+            def encode(fleet, sec, nanosec):
+                values = [getattr(fleet, a)[pick].tolist() if a else () for a in attributes]
+                return encode_joint_state(sec, nanosec, '', names, *values)
+            return encode
+        (row,) = topic.outputs
+        attribute, i = row.attribute, i or 0
+        if topic.msg_type == FLOAT64:
+            return lambda fleet, sec, nanosec: encode_float64(getattr(fleet, attribute)[i])
+        return lambda fleet, sec, nanosec: encode_bool(bool(getattr(fleet, attribute)[i]))
+
+    def __call__(self, fleet, stamp_ns: int) -> Dict[str, bytes]:
+        """Return every topic's payload for the state of ``fleet``, stamped ``stamp_ns``."""
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        return {role: encode(fleet, sec, nanosec) for role, encode in self._encoders}
+
+
+def decode_output(topic: OutputTopic, data: bytes, prefixed: bool = False) -> Dict[str, object]:
+    """Return ``{output key: value}`` of one payload of ``topic``; a JointState adds ``stamp_ns``.
+
+    :param prefixed: the run has several actuators: keys carry the actuator's name
+        (``outputs.output_key``), as the messages' names say.
     :raises CdrDecodeError: if the payload is not such a message.
     """
     if topic.msg_type == JOINT_STATE:
-        stamp_ns, *values = decode_joint_state(data)
-        fields = dict(zip(_JOINT_FIELDS, values))
-        decoded = {row.name: fields[row.field] for row in topic.outputs}
+        stamp_ns, names, *values = decode_joint_state_fields(data)
+        decoded = {}
+        if topic.role == ACTUATOR_STATES:
+            for name, value in zip(names, values[0]):
+                actuator, _, quantity = name.rpartition('/')
+                decoded[output_key(actuator if prefixed else '', quantity)] = value
+        else:
+            fields = dict(zip(_JOINT_FIELDS, values))
+            for row in topic.outputs:
+                if len(fields[row.field]) != len(names):
+                    raise CdrDecodeError(f'JointState: {len(names)} names but '
+                                         f'{len(fields[row.field])} {row.field} values')
+                for name, value in zip(names, fields[row.field]):
+                    decoded[output_key(name if prefixed else '', row.name)] = value
         decoded['stamp_ns'] = stamp_ns
         return decoded
     (row,) = topic.outputs
+    key = output_key(topic.actuator, row.name)
     if topic.msg_type == FLOAT64:
-        return {row.name: decode_float64(data)}
-    return {row.name: decode_bool(data)}
+        return {key: decode_float64(data)}
+    return {key: decode_bool(data)}

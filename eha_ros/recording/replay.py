@@ -1,11 +1,14 @@
 """Re-run a recorded run through the model, exactly or as a what-if.
 
-The recorded inputs go through the recorded model (name, parameters, dt, sub-steps) step
-by step: every parameter change and every input from the step the step table says it took
-effect, rejected (non-finite, undecodable) inputs ignored as the node ignores them. A
-step the node's model refused (a failed step of the step table) is not run: the node kept
-its state there, and so does the replay (the step has no state: NaN). ``compare`` sets
-every recorded output beside the replayed step it belongs to.
+The recorded inputs go through the recorded model (name, every actuator's parameters,
+dt) step by step, all actuators stepped together as the node stepped them
+(``model.fleet.ActuatorFleet``): every parameter change and every input from the step
+the step table says it took effect, each input message applied by the function the node
+applied it with (``input_messages.apply_input``: rejected values ignored as the node
+ignored them). A step in which the node's model refused every actuator (a failed step of
+the step table) is not run: the node kept its state there, and so does the replay (the
+step has no state: NaN). ``compare`` sets every recorded output beside the replayed step
+it belongs to.
 """
 
 import time
@@ -13,9 +16,11 @@ from typing import Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 
+from .input_messages import apply_input, COMMAND
 from .run_file import Run
-from .. import make_model
-from ..model.parameters import EhaParameters, PARAMETER_INFO
+from ..model.fleet import ActuatorFleet
+from ..model.parameters import PARAMETER_INFO, ParameterError
+from ..model.runnable import substep_count
 from ..outputs import OUTPUTS
 from ..sim.simulation import SimulationResult
 
@@ -24,44 +29,65 @@ __all__ = ['BOOL_QUANTITIES', 'compare', 'input_events', 'QUANTITIES', 'Replay',
 # The quantities replayed and compared, in the outputs table's order.
 QUANTITIES = tuple(row.name for row in OUTPUTS)
 BOOL_QUANTITIES = tuple(row.name for row in OUTPUTS if row.is_bool)
-_ATTRIBUTES = tuple(row.attribute for row in OUTPUTS)
-
-
-def _events(stream):
-    """Return ``[(steps_done, value)]`` of the accepted messages of an input stream."""
-    return [(step, value) for step, value in zip(stream.steps_done, stream.values())
-            if value is not None]
+_ATTRIBUTES = {row.name: row.attribute for row in OUTPUTS}
 
 
 class Replay:
-    """A replayed run: per step (1..steps) the inputs used and the state after it."""
+    """A replayed run: per step (1..steps) and actuator the inputs used and the state after.
 
-    def __init__(self, run, model_name, params, dt, substeps, wall_time_s, command,
-                 load, states, rejected, undecodable=None):
-        """Keep the arrays; ``states`` is ``{quantity: array}``.
+    ``command``, ``load`` and ``states[quantity]`` are arrays of shape (steps, actuators);
+    ``rejected`` and ``undecodable`` are ``{input role: messages}``: inputs with a value
+    the node rejected, and inputs recorded on their ``undecodable`` channel.
+    """
 
-        ``rejected`` and ``undecodable`` are ``{input role: count}``: inputs the node
-        rejected, and inputs recorded on their ``undecodable`` channel.
-        """
+    def __init__(self, run, model_name, fleet, wall_time_s, command, load, states,
+                 rejected, undecodable):
+        """Keep the arrays and the replayed ``fleet`` (its final state and parameters)."""
         self.run = run
         self.model_name = model_name
-        self.params = params
-        self.dt = dt
-        self.substeps = substeps
+        self.fleet = fleet
+        self.params = fleet.params
+        self.dt = fleet.dt
+        self.substeps = [substep_count(model_name, p, fleet.dt) for p in fleet.params]
         self.wall_time_s = wall_time_s
         self.command = command
         self.load = load
         self.states = states
         self.rejected = rejected
-        self.undecodable = undecodable or {'command': 0, 'load_torque': 0}
+        self.undecodable = undecodable
 
-    def result(self):
-        """Return the replay as an ``eha_ros.sim.simulation.SimulationResult``."""
+    def result(self, actuator: int = 0):
+        """Return actuator ``actuator``'s replay as a ``sim.simulation.SimulationResult``."""
         steps = len(self.command)
         return SimulationResult(
-            model=self.model_name, dt=self.dt, substeps=self.substeps,
+            model=self.model_name, dt=self.dt, substeps=int(self.substeps[actuator]),
             wall_time_s=self.wall_time_s, t=(np.arange(steps) + 1.0) * self.dt,
-            command=self.command, load_torque=self.load, **self.states)
+            command=self.command[:, actuator], load_torque=self.load[:, actuator],
+            **{q: values[:, actuator] for q, values in self.states.items()})
+
+
+def _overridden(run, sets, overrides):
+    """Return ``{actuator index: {parameter: value}}`` of ``--set``-style overrides.
+
+    A physical parameter's own name applies to every actuator; ``<actuator>.<name>`` to
+    one (a one-actuator run knows only the plain names).
+
+    :raises ParameterError: naming an override that is no parameter of the run.
+    """
+    actuators = run.info.actuator_set()
+    per_actuator = {i: {} for i in range(len(sets))}
+    for name, value in overrides.items():
+        i, physical = actuators.split_parameter(name)
+        if i >= 0:
+            per_actuator[i][physical] = value
+        elif name in PARAMETER_INFO:
+            for named in per_actuator.values():
+                named[name] = value
+        else:
+            raise ParameterError(name, 'a physical parameter of the run, or '
+                                 '<actuator>.<parameter> with an actuator of '
+                                 + ', '.join(actuators.names), None)
+    return per_actuator
 
 
 def replay_run(run: Run, model_name: Optional[str] = None,
@@ -70,88 +96,105 @@ def replay_run(run: Run, model_name: Optional[str] = None,
     Re-run ``run`` (a ``run_file.Run``) step by step; return a :class:`Replay`.
 
     :param model_name: another model (what-if); default the recorded one.
-    :param overrides: ``{parameter: value}`` on top of the recorded parameters.
-    :raises ParameterError: if the overrides make an invalid parameter set.
+    :param overrides: ``{parameter: value}`` on top of the recorded parameters (and
+        winning over recorded changes of the same name): ``static_friction_nm`` for every
+        actuator, ``left_aileron.static_friction_nm`` for one.
+    :raises ParameterError: if the overrides name no parameter of the run or make an
+        invalid parameter set.
     """
-    overrides = dict(overrides or {})
-    start = run.parameters
-    params = EhaParameters(**{name: start[name] for name in PARAMETER_INFO})
-    if overrides:
-        params = params.replace(**overrides)
+    actuators = run.info.actuator_set()
+    sets = list(actuators.parameter_sets(run.parameters))
+    forced = _overridden(run, sets, dict(overrides or {}))
+    sets = [params.replace(**forced[i]) if forced[i] else params
+            for i, params in enumerate(sets)]
     model_name = model_name or run.info.model
-    model = make_model(model_name, params, run.info.dt_s)
-    steps = run.steps
-    commands = _events(run.inputs['command'])
-    loads = _events(run.inputs['load_torque'])
-    changes = [(step, {name: value for name, value in changed.items()
-                       if name in PARAMETER_INFO})
-               for step, _, changed in run.parameter_changes]
-    rejected = {name: len(run.inputs[name].data) - len(events)
-                for name, events in (('command', commands), ('load_torque', loads))}
-    undecodable = {name: sum(run.inputs[name].undecodable) for name in rejected}
+    fleet = ActuatorFleet(model_name, sets, dt=run.info.dt_s)
+    n, steps = len(sets), run.steps
+    table = {topic.role: topic for topic in run.info.input_topic_table()}
+    events = input_events(run)
+    changes = []
+    for step, _, changed in run.parameter_changes:
+        named = {}
+        for name, value in changed.items():
+            i, physical = actuators.split_parameter(name)
+            if i >= 0:
+                named.setdefault(i, {})[physical] = value
+        changes.append((step, named))
+    rejected = dict.fromkeys(run.inputs, 0)
+    undecodable = {role: sum(stream.undecodable) for role, stream in run.inputs.items()}
     failed = set(run.failed_steps.tolist())
-    command_used = np.empty(steps)
-    load_used = np.empty(steps)
-    states = {q: np.zeros(steps, dtype=bool if q in BOOL_QUANTITIES else float)
+    commands, loads = np.zeros(n), np.zeros(n)
+    command_used, load_used = np.empty((steps, n)), np.empty((steps, n))
+    states = {q: np.zeros((steps, n), dtype=bool if q in BOOL_QUANTITIES else float)
               for q in QUANTITIES}
-    columns = [states[q] for q in QUANTITIES]
-    command = load = 0.0
-    ci = li = pi = 0
-    step_model = model.step
+    columns = [(states[q], getattr(fleet, _ATTRIBUTES[q])) for q in QUANTITIES]
+    index = actuators.index
+    ei = pi = 0
     began = time.perf_counter()
     for k in range(steps):  # model step k + 1, after k steps done
-        while ci < len(commands) and commands[ci][0] <= k:
-            command = commands[ci][1]
-            ci += 1
-        while li < len(loads) and loads[li][0] <= k:
-            load = loads[li][1]
-            li += 1
+        while ei < len(events) and events[ei][0] <= k:
+            _, _, role, data = events[ei]
+            topic = table[role]
+            result = apply_input(topic, data, index,
+                                 commands if topic.quantity == COMMAND else loads)
+            if result.rejected:
+                rejected[role] += 1
+            ei += 1
         while pi < len(changes) and changes[pi][0] <= k:
-            if changes[pi][1]:
-                model.params = model.params.replace(**{**changes[pi][1], **overrides})
+            for i, named in changes[pi][1].items():
+                fleet.set_params(i, fleet.params[i].replace(**{**named, **forced[i]}))
             pi += 1
-        command_used[k] = command
-        load_used[k] = load
+        command_used[k] = commands
+        load_used[k] = loads
         if failed and k + 1 in failed:
-            for column in columns:
+            for column, _ in columns:
                 column[k] = np.nan
+            fleet.steps += 1
             continue
         try:
-            s = step_model(command, load)
+            fleet.step(commands, loads)
         except FloatingPointError:
-            for column in columns:
-                column[k] = np.nan
-            continue
-        for column, attribute in zip(columns, _ATTRIBUTES):
-            column[k] = getattr(s, attribute)
+            if fleet.failed.all():
+                for column, _ in columns:
+                    column[k] = np.nan
+                continue
+        for column, values in columns:
+            column[k] = values
     wall_time_s = time.perf_counter() - began
-    return Replay(run, model_name, model.params, model.dt, getattr(model, 'substeps', 1),
-                  wall_time_s, command_used, load_used, states, rejected, undecodable)
+    return Replay(run, model_name, fleet, wall_time_s, command_used, load_used, states,
+                  rejected, undecodable)
 
 
 def compare(replay: Replay) -> Dict[str, Tuple[float, int]]:
-    """Return ``{quantity: (max |replayed - recorded|, outputs that differ)}``."""
+    """Return ``{output key: (max |replayed - recorded|, outputs that differ)}``."""
     run = replay.run
+    actuators = run.info.actuator_set()
     index = run.output_steps - 1
     report = {}
-    for quantity in QUANTITIES:
-        if quantity not in run.outputs:
-            continue  # an output the recording's table did not have
-        recorded = run.outputs[quantity]
-        replayed = replay.states[quantity][index]
-        if quantity in BOOL_QUANTITIES:
-            differ = recorded != replayed
-            deviation = float(np.count_nonzero(differ) > 0)
-        else:
-            same = (recorded == replayed) | (np.isnan(recorded) & np.isnan(replayed))
-            differ = ~same
-            deviation = float(np.max(np.abs(recorded - replayed), initial=0.0))
-        report[quantity] = (deviation, int(np.count_nonzero(differ)))
+    for i in range(len(actuators)):
+        for quantity in QUANTITIES:
+            key = actuators.key(i, quantity)
+            if key not in run.outputs:
+                continue  # an output the recording's table did not have
+            recorded = run.outputs[key]
+            replayed = replay.states[quantity][index, i]
+            if quantity in BOOL_QUANTITIES:
+                differ = recorded != replayed
+                deviation = float(np.count_nonzero(differ) > 0)
+            else:
+                same = (recorded == replayed) | (np.isnan(recorded) & np.isnan(replayed))
+                differ = ~same
+                deviation = float(np.max(np.abs(recorded - replayed), initial=0.0))
+            report[key] = (deviation, int(np.count_nonzero(differ)))
     return report
 
 
 def input_events(run: Run) -> List[tuple]:
-    """Return ``[(steps_done, receive_time_ns, role, data)]`` of the inputs, in order."""
+    """Return ``[(steps_done, receive_time_ns, role, data)]`` of the inputs, in order.
+
+    In the order the node took them: by step, then receive time (the node stamps each
+    message as it takes it), then the input table's order.
+    """
     events = [(step, time_ns, role, data) for role, stream in run.inputs.items()
               for step, time_ns, data in zip(
                   stream.steps_done, stream.receive_time_ns, stream.data)]

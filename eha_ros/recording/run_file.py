@@ -5,23 +5,26 @@ writes one per run (``eha_ros.recording.run_recorder``), ``eha_sim --mcap`` writ
 same format offline, and ``eha_replay`` re-runs it (``eha_ros.recording.replay``). The
 format, version :data:`FORMAT_VERSION`, is described in ``docs/run_file.md``; in short:
 
-- one topic per input (``command``, ``load_torque``: every message as received that is
-  a plain ``Float64`` payload), and beside each ``<input>/undecodable``
-  (``std_msgs/msg/UInt8MultiArray``: every other payload, its bytes as received), per
-  output topic of the outputs table (``eha_ros.outputs``), ``/diagnostics``,
-  ``/parameter_events`` (one message per applied parameter change) and the step table
-  ``NODE/record/steps``;
+- one topic per input topic of the node (``eha_ros.recording.input_messages``:
+  ``joint_commands``, ``commands``, ``joint_loads``, ``load_torques``, each actuator's
+  ``command`` and ``load_torque``: every message as received that decodes strictly as
+  its type), and beside each ``<input>/undecodable`` (``std_msgs/msg/UInt8MultiArray``:
+  every other payload, its bytes as received), per output topic of the node
+  (``output_messages.node_output_topics``), ``/diagnostics``, ``/parameter_events`` (one
+  message per applied parameter change) and the step table ``NODE/record/steps``;
 - the run's identity once, as JSON under the key ``run`` of the metadata record
   ``eha_ros`` (:class:`RunInfo`: node, version, model, preset, rate, dt, sub-steps, sim
-  time, start time, topics, the output topics and the parameters at start);
+  time, start time, the actuators, topics, the output topics and the parameters at
+  start);
 - the step table (``std_msgs/msg/UInt64MultiArray``, rows ``source,sequence,step``)
   says at which step each input and parameter change took effect, for every output
   topic separately which step each of its messages belongs to, which steps failed, and
   (in every mark) how many steps the node had run.
 
 :func:`read_run` loads a run file into a :class:`Run` (numpy arrays) for replay; it
-also reads files of format 2 (marks without the node's step count, no failed steps, no
-undecodable channels) and format 1 (before the outputs table and the JSON identity). Other
+also reads files of format 3 (one actuator, inputs ``command`` and ``load_torque`` only),
+format 2 (marks without the node's step count, no failed steps, no undecodable channels)
+and format 1 (before the outputs table and the JSON identity). Other
 formats are refused with a :class:`RunFileError` that says so.
 """
 
@@ -35,22 +38,26 @@ from mcap.exceptions import EndOfFile, McapError
 from mcap.records import Channel, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader
 import numpy as np
+import zstandard
 
-from .cdr import CdrDecodeError, decode_float64
-from ..outputs import Output, OUTPUT_TOPICS, OutputTopic
+from .cdr import CdrDecodeError, CdrReader, decode_float64
+from .input_messages import input_topics, InputTopic
+from ..actuators import Actuators
+from ..outputs import Output, output_key, OUTPUT_TOPICS, OutputTopic
 
 __all__ = [
-    'DIAGNOSTICS_TOPIC', 'FORMAT_VERSION', 'IDENTITY_PARAMETERS', 'InputStream',
+    'DIAGNOSTICS_TOPIC', 'FORMAT_VERSION', 'IDENTITY_PARAMETERS', 'INPUT_SOURCE_BASE',
+    'InputStream',
     'METADATA_NAME', 'OUTPUT_SOURCE_BASE', 'PARAMETER_EVENTS_TOPIC', 'RELOCATED_NAME', 'Run',
     'RunFileError', 'RunInfo', 'SOURCE_COMMAND', 'SOURCE_COMMAND_UNDECODABLE', 'SOURCE_END',
     'SOURCE_FAILED', 'SOURCE_LOAD', 'SOURCE_LOAD_UNDECODABLE', 'SOURCE_MARK',
-    'SOURCE_PARAMETERS', 'STEP_COLUMNS', 'TABLE_PERIOD_S', 'UNDECODABLE_ROLES',
+    'SOURCE_PARAMETERS', 'STEP_COLUMNS', 'TABLE_PERIOD_S',
     'decode_joint_state', 'decode_parameter_event', 'decode_step_table',
-    'decode_uint8_multi_array', 'encode_step_table', 'read_info', 'read_run', 'run_topics',
-    'steps_topic',
+    'decode_uint8_multi_array', 'describe_topics', 'encode_step_table', 'output_keys',
+    'read_info', 'read_run', 'run_topics', 'steps_topic', 'undecodable_role',
 ]
 
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 METADATA_NAME = 'eha_ros'
 # Written when the recorder moved the run to a new file (the old one left its path).
 RELOCATED_NAME = 'eha_ros_relocated'
@@ -65,17 +72,23 @@ SOURCE_MARK, SOURCE_END = 4, 5  # 3 was format 1's "output run" (aligned by posi
 SOURCE_FAILED = 6
 # Format 3: an input recorded on its ``undecodable`` channel (not a plain Float64 payload).
 SOURCE_COMMAND_UNDECODABLE, SOURCE_LOAD_UNDECODABLE = 7, 8
-# The raw channel of each input role.
-UNDECODABLE_ROLES = {'command': 'command_undecodable',
-                     'load_torque': 'load_torque_undecodable'}
+# Format 4: input topic i of ``RunInfo.input_topic_table()`` has its rows under source
+# INPUT_SOURCE_BASE + 2*i, and INPUT_SOURCE_BASE + 2*i + 1 for its undecodable channel.
+INPUT_SOURCE_BASE = 1 << 20
+# Format 3 and before: the two inputs of the one actuator, and their raw channels.
+_FORMAT_3_INPUT_SOURCES = {
+    SOURCE_COMMAND: ('command', False), SOURCE_LOAD: ('load_torque', False),
+    SOURCE_COMMAND_UNDECODABLE: ('command', True), SOURCE_LOAD_UNDECODABLE: ('load_torque', True)}
+_FORMAT_3_INPUTS = (InputTopic('command', 'command', 'std_msgs/msg/Float64', 'command', 0),
+                    InputTopic('load_torque', 'load_torque', 'std_msgs/msg/Float64', 'load', 0))
 # Output topic i of ``RunInfo.output_topics`` has its rows under source 16 + i.
 OUTPUT_SOURCE_BASE = 16
 # Node parameters the identity states as its own fields, so ``parameters`` omits them.
 IDENTITY_PARAMETERS = {'model': 'model', 'preset': 'preset', 'rate': 'rate_hz',
                        'use_sim_time': 'sim_time'}
 
-_FLOAT64 = 'std_msgs/msg/Float64'
 _UINT8_ARRAY = 'std_msgs/msg/UInt8MultiArray'
+_JOINT_STATE = 'sensor_msgs/msg/JointState'
 
 
 class RunFileError(ValueError):
@@ -91,23 +104,28 @@ def steps_topic(node: str) -> str:
     return node.rstrip('/') + '/record/steps'
 
 
+def undecodable_role(role: str) -> str:
+    """Return the role of the raw channel of input ``role`` (its undecodable payloads)."""
+    return role + '_undecodable'
+
+
 def run_topics(node: str, names: Optional[Dict[str, str]] = None,
-               output_topics=OUTPUT_TOPICS) -> Dict[str, Tuple[str, str]]:
+               output_topics=OUTPUT_TOPICS,
+               inputs: Tuple[InputTopic, ...] = ()) -> Dict[str, Tuple[str, str]]:
     """
     Return ``{role: (topic, type)}`` of every topic of a run of node ``node``.
 
-    Roles: ``command``, ``load_torque``, their raw channels ``command_undecodable`` and
-    ``load_torque_undecodable`` (the input's topic + ``/undecodable``), the role of each
-    output topic (``joint_states``, ``friction_torque`` ...: ``eha_ros.outputs``),
-    ``diagnostics``, ``parameter_events`` and ``steps``. Topic names are the node's
-    default names resolved in its namespace, unless ``names`` (``{role: topic}``, the
-    node's actual, possibly remapped, names) says otherwise.
+    Roles: each input topic's of ``inputs`` (default ``command`` and ``load_torque``),
+    their raw channels (``undecodable_role``: the input's topic + ``/undecodable``), the
+    role of each output topic (``joint_states``, ``friction_torque`` ...), ``diagnostics``,
+    ``parameter_events`` and ``steps``. Topic names are the node's default names resolved
+    in its namespace, unless ``names`` (``{role: topic}``, the node's actual, possibly
+    remapped, names) says otherwise.
     """
     namespace = node.rsplit('/', 1)[0] or '/'
-    topics = {
-        'command': (_resolve(namespace, 'command'), _FLOAT64),
-        'load_torque': (_resolve(namespace, 'load_torque'), _FLOAT64),
-    }
+    inputs = inputs or _FORMAT_3_INPUTS
+    topics = {topic.role: (_resolve(namespace, topic.topic), topic.msg_type)
+              for topic in inputs}
     for topic in output_topics:
         topics[topic.role] = (_resolve(namespace, topic.topic), topic.msg_type)
     topics['diagnostics'] = (DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray')
@@ -117,14 +135,16 @@ def run_topics(node: str, names: Optional[Dict[str, str]] = None,
     for role, topic in names.items():
         if role in topics:
             topics[role] = (topic, topics[role][1])
-    for role, raw_role in UNDECODABLE_ROLES.items():
-        topics[raw_role] = (names.get(raw_role, topics[role][0] + '/undecodable'),
+    for topic in inputs:
+        raw_role = undecodable_role(topic.role)
+        topics[raw_role] = (names.get(raw_role, topics[topic.role][0] + '/undecodable'),
                             _UINT8_ARRAY)
     return topics
 
 
-def _describe_topics(output_topics):
-    return [{'role': t.role, 'type': t.msg_type,
+def describe_topics(output_topics) -> List[dict]:
+    """Return the ``RunInfo.output_topics`` entries of ``outputs.OutputTopic`` rows."""
+    return [{'role': t.role, 'topic': t.topic, 'type': t.msg_type, 'actuator': t.actuator,
              'outputs': [{'name': o.name, 'unit': o.unit, 'attribute': o.attribute,
                           'field': o.field} for o in t.outputs]} for t in output_topics]
 
@@ -139,10 +159,11 @@ class RunInfo:
     (the node followed ``/clock``), ``start_time_ns`` (ROS time when recording began; 0
     under sim time before the first ``/clock``), ``topics`` (``{role: topic}`` of every
     topic actually used, so remapped names are found), ``output_topics`` (the output
-    topics in step-table order: role, type and the quantities each carries, from
-    ``eha_ros.outputs``), ``parameters`` (every parameter at start except those stated
-    above: ``IDENTITY_PARAMETERS``), ``source`` (``eha_node`` or ``eha_sim``) and
-    ``format`` (:data:`FORMAT_VERSION`).
+    topics in step-table order: role, type, actuator and the quantities each carries,
+    from ``eha_ros.outputs``), ``parameters`` (every parameter at start except those
+    stated above: ``IDENTITY_PARAMETERS``), ``actuators`` (the node's actuator names in
+    order; empty before format 4: one actuator, ``joint_name``), ``source`` (``eha_node``
+    or ``eha_sim``) and ``format`` (:data:`FORMAT_VERSION`).
     """
 
     node: str
@@ -156,7 +177,8 @@ class RunInfo:
     parameters: Dict[str, object]
     start_time_ns: int = 0
     topics: Dict[str, str] = field(default_factory=dict)
-    output_topics: List[dict] = field(default_factory=lambda: _describe_topics(OUTPUT_TOPICS))
+    output_topics: List[dict] = field(default_factory=lambda: describe_topics(OUTPUT_TOPICS))
+    actuators: List[str] = field(default_factory=list)
     source: str = 'eha_node'
     format: int = FORMAT_VERSION  # noqa: A003  (the JSON key)
 
@@ -183,6 +205,10 @@ class RunInfo:
                 raise ValueError(f'identity field {key!r}: missing or not a '
                                  f'{getattr(kind, "__name__", "number")}')
         known = {key: data[key] for key in types}
+        actuators = data.get('actuators', [])
+        if not (isinstance(actuators, list) and all(isinstance(a, str) for a in actuators)):
+            raise ValueError("identity field 'actuators': not a list of names")
+        known['actuators'] = actuators
         known['rate_hz'], known['dt_s'] = float(known['rate_hz']), float(known['dt_s'])
         return cls(**known)
 
@@ -191,14 +217,29 @@ class RunInfo:
         return {**{name: getattr(self, key) for name, key in IDENTITY_PARAMETERS.items()},
                 **self.parameters}
 
+    def actuator_set(self) -> Actuators:
+        """Return the run's ``Actuators`` (before format 4: the one ``joint_name``)."""
+        return Actuators(self.actuators or [self.parameters.get('joint_name', 'eha')])
+
+    def input_topic_table(self) -> Tuple[InputTopic, ...]:
+        """Return the run's input topics (before format 4: ``command``, ``load_torque``)."""
+        if self.format < 4:
+            return _FORMAT_3_INPUTS
+        return input_topics(self.actuator_set())
+
     def output_topic_table(self) -> Tuple[OutputTopic, ...]:
-        """Return the file's output topics as ``eha_ros.outputs.OutputTopic`` rows."""
+        """Return the file's output topics as ``eha_ros.outputs.OutputTopic`` rows.
+
+        ``topic`` is the node's relative name (``topics`` holds the names it used).
+        """
+        defaults = {topic.role: topic.topic for topic in OUTPUT_TOPICS}  # before format 4
         rows = []
         for entry in self.output_topics:
-            topic = self.topics.get(entry['role'], '')
+            topic = entry.get('topic', defaults.get(entry['role'], entry['role']))
             outputs = tuple(Output(o['name'], o['unit'], o['attribute'], topic, entry['type'],
                                    o['field']) for o in entry['outputs'])
-            rows.append(OutputTopic(entry['role'], topic, entry['type'], outputs))
+            rows.append(OutputTopic(entry['role'], topic, entry['type'], outputs,
+                                    entry.get('actuator', '')))
         return tuple(rows)
 
 
@@ -233,70 +274,9 @@ def encode_step_table(rows):
     return _HEADER_LE + bytes(body)
 
 
-class _CdrReader:
-    """Read CDR fields in order from a little-endian payload (alignment from the body)."""
-
-    def __init__(self, data):
-        if bytes(data[:2]) != b'\x00\x01':
-            raise CdrDecodeError('unsupported CDR encapsulation %s' % bytes(data[:4]).hex())
-        self.data = data
-        self.offset = 4
-
-    def _take(self, fmt, size):
-        self.offset += -(self.offset - 4) % size
-        try:
-            value = struct.unpack_from(fmt, self.data, self.offset)
-        except struct.error:
-            raise CdrDecodeError('payload too short') from None
-        self.offset += struct.calcsize(fmt)
-        return value
-
-    def u8(self):
-        return self._take('<B', 1)[0]
-
-    def u32(self):
-        return self._take('<I', 4)[0]
-
-    def i32(self):
-        return self._take('<i', 4)[0]
-
-    def i64(self):
-        return self._take('<q', 8)[0]
-
-    def f64(self):
-        return self._take('<d', 8)[0]
-
-    def string(self):
-        size = self.u32()
-        end = self.offset + size
-        if size < 1 or end > len(self.data):
-            raise CdrDecodeError('bad string length %d' % size)
-        text = bytes(self.data[self.offset:end - 1]).decode()
-        self.offset = end
-        return text
-
-    def sequence(self, fmt, size):
-        count = self.u32()
-        if not count:
-            return ()
-        return self._take('<%d%s' % (count, fmt), size)
-
-    def strings(self):
-        return [self.string() for _ in range(self.u32())]
-
-    def octets(self):
-        count = self.u32()
-        end = self.offset + count
-        if end > len(self.data):
-            raise CdrDecodeError('bad octet sequence length %d' % count)
-        value = bytes(self.data[self.offset:end])
-        self.offset = end
-        return value
-
-
 def decode_step_table(data):
     """Decode a step table to a list of ``(source, sequence, step)`` rows."""
-    reader = _CdrReader(data)
+    reader = CdrReader(data)
     dims = [(reader.string(), reader.u32(), reader.u32()) for _ in range(reader.u32())]
     reader.u32()  # data_offset
     values = reader.sequence('Q', 8)
@@ -307,7 +287,7 @@ def decode_step_table(data):
 
 def decode_uint8_multi_array(data: bytes) -> bytes:
     """Return the ``data`` bytes of a ``std_msgs/msg/UInt8MultiArray`` payload."""
-    reader = _CdrReader(data)
+    reader = CdrReader(data)
     for _ in range(reader.u32()):
         reader.string()
         reader.u32()
@@ -318,7 +298,7 @@ def decode_uint8_multi_array(data: bytes) -> bytes:
 
 def decode_joint_state(data):
     """Return ``(stamp_ns, position, velocity, effort)`` of a one-joint JointState."""
-    reader = _CdrReader(data)
+    reader = CdrReader(data)
     sec, nanosec = reader.i32(), reader.u32()
     reader.string()
     reader.strings()
@@ -349,7 +329,7 @@ def _parameters(reader):
 
 def decode_parameter_event(data):
     """Return ``(stamp_ns, node, new, changed, deleted)``, the last three ``{name: value}``."""
-    reader = _CdrReader(data)
+    reader = CdrReader(data)
     sec, nanosec = reader.i32(), reader.u32()
     node = reader.string()
     new, changed, deleted = _parameters(reader), _parameters(reader), _parameters(reader)
@@ -374,7 +354,7 @@ class InputStream:
     undecodable: list = field(default_factory=list)
 
     def values(self) -> list:
-        """Return (value or None when rejected) per message, decoded as the node does."""
+        """Return (value or None when rejected) per message of a ``Float64`` input."""
         decoded = []
         for data in self.data:
             try:
@@ -404,7 +384,12 @@ class Run:
     up to ``steps``); ``node_steps``: the steps the node ran in all, when the file knows
     it (format 3, closed), else None; ``relocated``: the ``eha_ros_relocated`` record
     (``previous_path``, ``reason``, ``step``) when the recorder moved the run to this
-    file, else None.
+    file, else None; ``disagreements``: ``{output key: outputs}`` where two topics carrying
+    the same quantity of the same step differ (none in a sound file).
+
+    Output keys are the quantities' names in a one-actuator run, ``<actuator>/<quantity>``
+    in a run of several (``outputs.output_key``); ``inputs`` has a stream per input topic
+    of the run (``RunInfo.input_topic_table``).
     """
 
     path: str
@@ -421,6 +406,7 @@ class Run:
     failed_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     node_steps: Optional[int] = None
     relocated: Optional[dict] = None
+    disagreements: Dict[str, int] = field(default_factory=dict)
 
 
 def _read_file(path):
@@ -451,7 +437,8 @@ def _read_file(path):
                     complete = True
         except (EndOfFile, struct.error):
             pass  # cut short: a record, or the length of one, ends before the file does
-        except (McapError, KeyError, ValueError, OSError) as error:
+        except (McapError, KeyError, ValueError, OSError, zstandard.ZstdError) as error:
+            # A corrupt chunk: its CRC, or its compressed data before the CRC is checked.
             raise RunFileError('%s is not a readable MCAP file: %s'
                                % (path, ' '.join(str(error).split()) or type(error).__name__)
                                ) from None
@@ -484,8 +471,9 @@ def read_info(path, metadata) -> RunInfo:
     return info
 
 
-_READS = '1, 2 and %d' % FORMAT_VERSION
-_JSON_FORMATS = ('2', str(FORMAT_VERSION))  # the identity as JSON under ``run``
+_READS = '1 to %d' % FORMAT_VERSION
+# The formats with the identity as JSON under ``run``.
+_JSON_FORMATS = tuple(str(n) for n in range(2, FORMAT_VERSION + 1))
 # Format 1 (eha_ros before the outputs table): the identity as text fields, the start
 # parameters as /parameter_events message 1, one "output run" row (source 3) for
 # joint_states that every other output topic followed by message position.
@@ -501,7 +489,7 @@ def _format_1(path, record, messages):
             preset=record['preset'], rate_hz=float(record['rate_hz']),
             dt_s=float(record['dt_s']), substeps=int(record['substeps']),
             sim_time=record['sim_time'] == 'True', parameters={}, topics=names,
-            output_topics=_describe_topics(
+            output_topics=describe_topics(
                 [topic for topic in OUTPUT_TOPICS if topic.role in names]),
             source=record.get('source', ''), format=1)
     except (KeyError, ValueError, TypeError) as error:
@@ -545,7 +533,9 @@ def read_run(path) -> Run:
         else:
             info, rows = read_info(path, metadata), None
         topics = {role: topic
-                  for role, (topic, _) in run_topics(info.node, info.topics).items()}
+                  for role, (topic, _) in run_topics(
+                      info.node, info.topics, info.output_topic_table(),
+                      info.input_topic_table()).items()}
         if rows is None:
             rows = [row for _, data in messages.get(topics['steps'], ())
                     for row in decode_step_table(data)]
@@ -580,16 +570,19 @@ def _load(path, info, topics, messages, complete, rows):
     output_topics = info.output_topic_table()
     events = messages.get(topics['parameter_events'], [])
     changes = []
-    inputs = {'command': InputStream(), 'load_torque': InputStream()}
-    sources = {SOURCE_COMMAND: ('command', False), SOURCE_LOAD: ('load_torque', False),
-               SOURCE_COMMAND_UNDECODABLE: ('command', True),
-               SOURCE_LOAD_UNDECODABLE: ('load_torque', True)}
+    input_table = info.input_topic_table()
+    inputs = {topic.role: InputStream() for topic in input_table}
+    if info.format < 4:
+        sources = _FORMAT_3_INPUT_SOURCES
+    else:
+        sources = {INPUT_SOURCE_BASE + 2 * i + raw: (topic.role, bool(raw))
+                   for i, topic in enumerate(input_table) for raw in (0, 1)}
     run_starts = {index: [] for index in range(len(output_topics))}
     failed = []
     for source, sequence, step in rows:
         if source in sources:
             role, undecodable = sources[source]
-            channel = UNDECODABLE_ROLES[role] if undecodable else role
+            channel = undecodable_role(role) if undecodable else role
             received = messages.get(topics[channel], [])
             if sequence > len(received) or step >= steps:
                 continue  # not in the file, or used only by steps after the last mark
@@ -619,24 +612,40 @@ def _load(path, info, topics, messages, complete, rows):
         present = set(message_steps[valid].tolist())
         common = present if common is None else common & present
     output_steps = np.array(sorted(common or ()), dtype=np.int64)
-    outputs = {}
+    outputs, disagreements = {}, {}
+    prefixed = info.actuator_set().prefixed
+    flags = {row.name for topic in output_topics for row in topic.outputs if row.is_bool}
     for number, (topic, received, message_steps) in enumerate(per_topic):
         index = _positions(message_steps, output_steps)
-        decoded = [decode_output(topic, received[i][1]) for i in index]
+        decoded = [decode_output(topic, received[i][1], prefixed) for i in index]
         if number == 0:
             outputs['output_time_ns'] = np.array([received[i][0] for i in index],
                                                  dtype=np.int64)
-        for row in topic.outputs:
-            outputs[row.name] = np.array([d[row.name] for d in decoded],
-                                         dtype=bool if row.is_bool else float)
-        if 'stamp_ns' not in outputs and decoded and 'stamp_ns' in decoded[0]:
-            outputs['stamp_ns'] = np.array([d['stamp_ns'] for d in decoded], dtype=np.int64)
+        keys = decoded[0].keys() if decoded else output_keys(topic, info.actuator_set())
+        for key in keys:
+            values = np.array([d[key] for d in decoded], dtype=np.int64 if key == 'stamp_ns'
+                              else bool if key.rpartition('/')[2] in flags else float)
+            if key not in outputs:
+                outputs[key] = values
+            elif key != 'stamp_ns':
+                # The same quantity on two topics (actuator_states and friction/torque):
+                # both were encoded from one state, so they must agree bit for bit.
+                same = (values == outputs[key]) | (values != values) & (
+                    outputs[key] != outputs[key])
+                disagreements[key] = disagreements.get(key, 0) + int(np.count_nonzero(~same))
     outputs.setdefault('stamp_ns', np.zeros(0, dtype=np.int64))
     return Run(path=path, info=info, parameters=info.all_parameters(),
                parameter_changes=changes, inputs=inputs, output_steps=output_steps,
                outputs=outputs, steps=steps, complete=complete, closed=closed, topics=topics,
                failed_steps=np.array(sorted(set(failed)), dtype=np.int64),
-               node_steps=node_steps)
+               node_steps=node_steps, disagreements=disagreements)
+
+
+def output_keys(topic: OutputTopic, actuators: Actuators) -> List[str]:
+    """Return the output keys the messages of ``topic`` carry in a run of ``actuators``."""
+    if topic.actuator or topic.msg_type != _JOINT_STATE:
+        return [output_key(topic.actuator, row.name) for row in topic.outputs]
+    return [actuators.key(i, row.name) for i in range(len(actuators)) for row in topic.outputs]
 
 
 def _positions(message_steps, wanted):

@@ -39,10 +39,12 @@ recording there, so the new file is the whole run, complete and readable on its 
 step. ``diagnostic_status`` reports ERROR from then on, naming the problem and the new
 file; if no new file can be made, the recording stops as for any failure.
 
-Inputs: a payload that is a plain ``Float64`` (``cdr.is_plain_float64``) goes on the
-input's channel; any other (a wrong length, another encapsulation) on the input's
-``undecodable`` channel, wrapped as the bytes of a ``std_msgs/msg/UInt8MultiArray``, so
-that strict readers decode every message of the file and the bytes are kept as received.
+Inputs: a payload that a strict reader decodes as the input's type
+(``input_messages.is_clean``: a plain ``Float64``, or a ``JointState`` or
+``Float64MultiArray`` with at most its alignment padding after it) goes on the input's
+channel; any other (a wrong length, another encapsulation) on the input's ``undecodable``
+channel, wrapped as the bytes of a ``std_msgs/msg/UInt8MultiArray``, so that strict
+readers decode every message of the file and the bytes are kept as received.
 """
 
 from collections import deque
@@ -52,15 +54,14 @@ import threading
 import time
 from typing import Dict, Mapping
 
-from .cdr import (encode_float64, encode_parameter_event, encode_uint8_multi_array,
-                  is_plain_float64)
+from .cdr import encode_float64, encode_parameter_event, encode_uint8_multi_array
+from .input_messages import is_clean
 from .mcap_bag import BagFileGoneError, BagWriter, finish_truncated_bag
 from .output_messages import StepEncoder
 from .run_file import (
-    encode_step_table, METADATA_NAME, OUTPUT_SOURCE_BASE, RELOCATED_NAME, RUN_KEY, run_topics,
-    RunInfo, SOURCE_COMMAND, SOURCE_COMMAND_UNDECODABLE, SOURCE_END, SOURCE_FAILED,
-    SOURCE_LOAD, SOURCE_LOAD_UNDECODABLE, SOURCE_MARK, SOURCE_PARAMETERS, TABLE_PERIOD_S,
-    UNDECODABLE_ROLES)
+    encode_step_table, INPUT_SOURCE_BASE, METADATA_NAME, OUTPUT_SOURCE_BASE, RELOCATED_NAME,
+    RUN_KEY, run_topics, RunInfo, SOURCE_END, SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS,
+    TABLE_PERIOD_S, undecodable_role)
 from .. import __version__
 from ..outputs import OUTPUT_TOPICS
 from ..ros.diagnostics import ERROR, OK
@@ -76,9 +77,6 @@ _NS = 10 ** 9
 _TABLE_PERIOD_NS = int(TABLE_PERIOD_S * _NS)
 _BAG_INFO_KEYS = ('format', 'source', 'version', 'node', 'model', 'preset', 'rate_hz',
                   'dt_s', 'substeps', 'sim_time')
-_INPUT_SOURCES = {'command': SOURCE_COMMAND, 'load_torque': SOURCE_LOAD}
-_UNDECODABLE_SOURCES = {'command': SOURCE_COMMAND_UNDECODABLE,
-                        'load_torque': SOURCE_LOAD_UNDECODABLE}
 # Attempts at moving the run to a new file in a row before giving up (each one a new name).
 _RELOCATE_ATTEMPTS = 3
 
@@ -137,6 +135,7 @@ class RunRecorder:
         self._counts = {}
         self._channels = {}  # role -> channel
         self._output_sources = {}  # output role -> step-table source
+        self._inputs = {}  # input role -> (message type, step-table source)
         self._last_output_step = {}  # output role -> its last step
         self._last_step = 0
         self._last_time_ns = 0
@@ -159,7 +158,8 @@ class RunRecorder:
     def on_start(self, info: RunInfo) -> None:
         """Create the file, its topics and the identity metadata."""
         self._node = info.node
-        topics = run_topics(self._node, info.topics)
+        inputs = info.input_topic_table()
+        topics = run_topics(self._node, info.topics, info.output_topic_table(), inputs)
         info = dataclasses.replace(info, source=self._source,
                                    topics={role: topic for role, (topic, _) in topics.items()})
         try:
@@ -175,6 +175,8 @@ class RunRecorder:
             return
         for index, entry in enumerate(info.output_topics):
             self._output_sources[entry['role']] = OUTPUT_SOURCE_BASE + index
+        for index, topic in enumerate(inputs):
+            self._inputs[topic.role] = (topic.msg_type, INPUT_SOURCE_BASE + 2 * index)
         self._started = True
         self._next_table_ns = time.monotonic_ns() + _TABLE_PERIOD_NS
         if self._threaded:
@@ -183,20 +185,21 @@ class RunRecorder:
             self._thread.start()
 
     def on_input(self, role: str, data: bytes, receive_time_ns: int, step: int) -> None:
-        """Record an input (``command`` or ``load_torque``) as received; step = steps done.
+        """Record an input as received (``role``: its input topic's); step = steps done.
 
-        A payload that is not a plain ``Float64`` goes, as its bytes, on the role's
-        ``undecodable`` channel.
+        A payload that a strict reader would not decode as the input's type goes, as its
+        bytes, on the role's ``undecodable`` channel.
         """
         if not self._recording(1):
             return
-        if is_plain_float64(data):
+        msg_type, source = self._inputs[role]
+        if is_clean(msg_type, data):
             sequence = self._emit(self._channels[role], data, receive_time_ns)
-            self._rows.append((_INPUT_SOURCES[role], sequence, step))
+            self._rows.append((source, sequence, step))
         else:
-            sequence = self._emit(self._channels[UNDECODABLE_ROLES[role]],
+            sequence = self._emit(self._channels[undecodable_role(role)],
                                   encode_uint8_multi_array(data), receive_time_ns)
-            self._rows.append((_UNDECODABLE_SOURCES[role], sequence, step))
+            self._rows.append((source + 1, sequence, step))
         self._last_step = max(self._last_step, step)
 
     def on_step_failed(self, step: int, time_ns: int) -> None:

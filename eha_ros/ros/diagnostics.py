@@ -3,8 +3,9 @@
 Pure functions, no rclpy: each returns ``diagnostic_msgs/DiagnosticStatus`` content as a
 dict (``level``, ``name``, ``message``, ``hardware_id``, ``values``) that
 ``eha_ros.recording.cdr.encode_diagnostic_array`` encodes. Three statuses, named
-``<node>: timing``, ``<node>: inputs`` and ``<node>: actuator`` (plus the recorder's
-``<node>: logging`` once logging exists). Levels, as a diagnostic aggregator expects:
+``<node>: timing``, ``<node>: inputs`` and ``<node>: actuator`` (``<node>: actuator
+<name>`` per actuator of a node of several; plus the recorder's ``<node>: logging`` once
+logging exists). Levels, as a diagnostic aggregator expects:
 
 - timing: ERROR when steps were skipped (a clock leap beyond the catch-up limit) or a
   model step failed in the last window; WARN when the clock jumped back, when more than
@@ -18,7 +19,8 @@ dict (``level``, ``name``, ``message``, ``hardware_id``, ``values``) that
   message text. ``worst_steps_behind`` is the largest number of steps the model was
   behind the clock after a tick had run its steps (0: model time always within one step
   of the clock); ``steps`` is the model's own count of steps done;
-- inputs: WARN when a command, load or parameter update was rejected in the last window;
+- inputs: WARN when a command, load or parameter update was rejected in the last window,
+  or while a publisher on an input topic cannot connect (QoS: ``unmatched_publishers``);
 - actuator: WARN while the actuator is on an end stop; saturations are reported as
   values only (they are normal in a full-rate slew).
 """
@@ -30,7 +32,7 @@ __all__ = [
     'actuator_status', 'input_status', 'timing_status',
 ]
 
-from typing import Dict, Optional
+from typing import Dict, Optional, Sequence
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 LATE_TICK_WARN_FRACTION = 0.10
@@ -137,28 +139,40 @@ def timing_status(node: str, timing: dict, previous: Optional[dict], window_s: f
     return _status(level, f'{node}: timing', message, node, values)
 
 
-def input_status(node: str, inputs: dict, previous: Optional[dict]) -> dict:
-    """Return the inputs status from ``InputCounters.as_dict()`` now and a window earlier."""
+def input_status(node: str, inputs: dict, previous: Optional[dict],
+                 unmatched: Sequence[str] = ()) -> dict:
+    """Return the inputs status from ``InputCounters.as_dict()`` now and a window earlier.
+
+    ``unmatched``: the input publishers whose QoS the subscriptions cannot match (WARN).
+    """
     rejected = {key: _delta(inputs, previous, key)
                 for key in ('commands_rejected', 'loads_rejected', 'parameters_rejected')}
+    level, problems = OK, []
     if any(rejected.values()):
         level = WARN
-        message = 'rejected: ' + ', '.join(
-            f'{count} {key.split("_")[0]}' for key, count in rejected.items() if count)
-    else:
-        level, message = OK, 'ok'
-    return _status(level, f'{node}: inputs', message, node, list(inputs.items()))
+        problems.append('rejected: ' + ', '.join(
+            f'{count} {key.split("_")[0]}' for key, count in rejected.items() if count))
+    if unmatched:
+        level = WARN
+        problems.append(f'{len(unmatched)} publisher(s) cannot connect (QoS)')
+    values = list(inputs.items()) + [('unmatched_publishers', '; '.join(unmatched))]
+    return _status(level, f'{node}: inputs', '; '.join(problems) or 'ok', node, values)
 
 
-def actuator_status(node: str, actuator: dict, *, end_stop: int,
+def actuator_status(node: str, counters: dict, *, end_stop: int,
                     current_saturated: int, spool_on_stop: int,
-                    pressure_saturated: int) -> dict:
-    """Return the actuator status: the latest step's flags (-1/0/+1) and step counts."""
+                    pressure_saturated: int, actuator: str = '') -> dict:
+    """Return an actuator's status: the latest step's flags (-1/0/+1) and step counts.
+
+    Named ``<node>: actuator``, or ``<node>: actuator <name>`` for ``actuator`` ``<name>``
+    of a node of several.
+    """
     if end_stop:
         level, message = WARN, f'on {"+" if end_stop > 0 else "-"} end stop'
     else:
         level, message = OK, 'ok'
     values = [('end_stop', end_stop), ('current_saturated', current_saturated),
               ('spool_on_stop', spool_on_stop), ('pressure_saturated', pressure_saturated)]
-    values += [(key, value) for key, value in actuator.items() if key != 'failed_steps']
-    return _status(level, f'{node}: actuator', message, node, values)
+    values += [(key, value) for key, value in counters.items()]
+    name = f'{node}: actuator' + (f' {actuator}' if actuator else '')
+    return _status(level, name, message, node, values)

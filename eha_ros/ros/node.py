@@ -1,236 +1,322 @@
-"""The ``eha`` node: the actuator model run in real time (or sim time) over ROS topics.
+"""The ``eha`` node: actuator models run in real time (or sim time) over ROS topics.
 
-Run as ``eha_node --ros-args --params-file config/eha.yaml`` (``ros2 run eha_ros eha_node``).
-Every topic is relative, so ``--ros-args -r __ns:=/left_tab`` moves a whole actuator.
+Run as ``eha_node --ros-args --params-file config/eha.yaml`` (``ros2 run eha_ros eha_node``),
+or ``config/aircraft.yaml`` for an aircraft's actuators in one node. Every topic is
+relative, so ``--ros-args -r __ns:=/left_tab`` moves a whole node.
 
-Topics and QoS (every one KEEP_LAST, VOLATILE: a late joiner wants the live stream, not
-history):
+Actuators. The ``actuators`` parameter names them (default: one, named ``joint_name``);
+``eha_ros.actuators`` gives every per-actuator name: with one actuator the parameters
+and topics are the plain names below, with several each actuator's carry its name
+(``left_aileron.static_friction_nm``, ``left_aileron/command``). All actuators run the
+one ``model`` at the one ``rate``, stepped together by one compiled kernel
+(``eha_ros.model.fleet.ActuatorFleet``); actuator i of the node gives bit for bit what a
+one-actuator node with its parameters and inputs gives.
 
-====================  =====================  ===========  =====  ==========================
-topic                 type                   reliability  depth  why
-====================  =====================  ===========  =====  ==========================
-command (in)          std_msgs/Float64 [rad]  RELIABLE     10     a command sent once (a
-                                                                 step) must not be lost;
-                                                                 matches the default
-                                                                 publisher QoS; the latest
-                                                                 value wins
-load_torque (in)      std_msgs/Float64 [N*m]  RELIABLE     10     as command
-joint_states          sensor_msgs/JointState  RELIABLE     10     the ROS default: matches
-                                                                 both reliable and
-                                                                 best-effort subscribers;
-                                                                 KEEP_LAST never blocks the
-                                                                 model on a slow reader
-friction/torque,      std_msgs/Float64        RELIABLE     10     as joint_states
-servo/current,
-valve/spool_position,
-valve/pressure
-friction/stuck,       std_msgs/Bool           RELIABLE     10     as joint_states
-friction/aiding
-/diagnostics          diagnostic_msgs/        RELIABLE     10     what diagnostic_aggregator
-                      DiagnosticArray                            and rqt_robot_monitor use
-====================  =====================  ===========  =====  ==========================
+Topics (every one KEEP_LAST 10, VOLATILE: a late joiner wants the live stream):
 
-Positive ``load_torque`` resists positive rotation. ``joint_states`` carries position =
-angle theta [rad], velocity omega [rad/s], effort = hydraulic motor torque T12 [N*m];
-its stamp is the model time of the step expressed in ROS time (start time + n/rate), so
-catch-up steps carry their own times. ``/diagnostics`` (absolute, by convention) is
-published at 1 Hz of the steady clock, also under sim time.
+======================  ===========================  ======================================
+topic                   type                         content
+======================  ===========================  ======================================
+joint_commands (in)     sensor_msgs/JointState       position = Com [rad] by name, any
+                                                     subset of the actuators
+commands (in)           std_msgs/Float64MultiArray   Com [rad] of every actuator, in
+                                                     ``actuators`` order
+joint_loads (in)        sensor_msgs/JointState       effort = TLD [N*m] by name
+load_torques (in)       std_msgs/Float64MultiArray   TLD [N*m] of every actuator
+[A/]command (in)        std_msgs/Float64             Com [rad] of one actuator
+[A/]load_torque (in)    std_msgs/Float64             TLD [N*m] of one actuator
+joint_states            sensor_msgs/JointState       every actuator: position theta [rad],
+                                                     velocity omega [rad/s], effort T12
+                                                     [N*m]
+actuator_states         sensor_msgs/JointState       every actuator's other outputs: names
+                                                     ``<actuator>/<quantity>``, values in
+                                                     position (``eha_ros.outputs``)
+[A/]friction/torque,    std_msgs/Float64, Bool       one actuator's outputs, with
+... (the outputs                                     ``per_actuator_topics`` (default: on
+table)                                               for one actuator, off for several)
+/diagnostics            diagnostic_msgs/             1 Hz steady clock
+                        DiagnosticArray
+======================  ===========================  ======================================
 
-Stepping: a timer at ``rate`` runs, at each tick, exactly the steps that are due from the
-clock (``eha_ros.ros.clock_stepper``): rclpy drops late ticks, the next tick catches up, and
-model time stays within one step of the clock over any run length. Real time uses the
-steady clock; with ``use_sim_time`` the model advances in lock-step with ``/clock`` from
-its first message (a paused clock pauses the model; a clock that jumps back is counted
-and the model continues from its state). ``use_sim_time`` is read-only at runtime (a
-set is refused with the reason: the clock is chosen at start). The timing status on
-``/diagnostics`` says whether the clock lock is anchored in its ``clock_state`` value
-(``waiting`` | ``locked``, ``eha_ros.ros.diagnostics``). Inputs take effect at the next
-model step; parameter changes are validated with the library's rules and applied between two steps
-(the executor is single-threaded). Outputs are published as exact CDR bytes
-(``eha_ros.recording.cdr``): cheaper than rclpy message conversion, and what a recorder stores.
+Input QoS, ``input_reliability``: ``reliable`` (the default, the ROS default) delivers
+and acknowledges every input of a reliable publisher, the first one included (a sample
+sent as soon as the publisher matched, as ``ros2 topic pub --once`` does, is re-sent until
+the node's reader has it), which a lock-step driver needs to know an input is in before
+it advances ``/clock``; best-effort publishers (PX4's uXRCE-DDS topics, the sensor-data
+profile) cannot connect to it. ``best_effort`` matches every publisher, best effort and
+reliable alike; a reliable publisher then gets no retransmission (a sample published
+before the node's reader has matched it, or lost on the way, is gone) and no
+acknowledgement (``wait_for_all_acked`` returns at once). Either way a publisher that
+cannot connect is not silent: once a second the node looks for publishers on its input
+topics whose QoS its subscriptions do not match, logs them and reports them on
+``/diagnostics`` (inputs WARN, ``unmatched_publishers``). Outputs are RELIABLE (matching
+both kinds of subscriber; KEEP_LAST never blocks the model on a slow reader), without
+rclpy's default QoS event handlers (they cost a wait-set entry each). Inputs take effect
+at the next model step; rejected ones (``input_messages``) are counted and warned about
+(throttled).
 
-Outputs: one publisher per topic of the outputs table (``eha_ros.outputs.OUTPUT_TOPICS``),
-each step's messages encoded from the model state by
-``eha_ros.recording.output_messages.StepEncoder``; a new output is a row of that table.
+Stepping. In real time a dedicated thread sleeps to the absolute due time of the next
+step and runs a tick there: take every input received (``input_subscription``), apply
+the parameter sets accepted since the last tick, run exactly the steps the clock lock
+says are due (``clock_stepper``: a late tick catches up, model time stays within one step
+of the clock), publish, and once a second of the steady clock ``/diagnostics``. The
+executor wakes only for parameter requests. Under ``use_sim_time`` the same tick runs
+in the executor at every ``/clock`` update, in lock-step (a paused clock pauses the
+model; a clock that jumps back is counted and the model continues from its state).
+``use_sim_time`` is read-only at runtime. The timing status on ``/diagnostics`` says
+whether the clock lock is anchored in ``clock_state`` (``waiting`` | ``locked``).
 
-Step count: ``model.steps`` is the one count of steps done. The clock lock
-(``ClockStepper.due(now, done=model.steps)``) hands out the steps due beyond it, and
-every step number the node publishes, logs or records is derived from it; a step that
-failed (non-finite state refused) is counted by the model as a step done.
+Parameters are validated with the library's rules in the executor's parameter callback
+(a refusal names the rule) and applied by the next tick, between two steps; in a node of
+several actuators the node-level physical parameters are the defaults the actuators
+start from, read-only at runtime (set ``<actuator>.<name>``). Outputs are published as
+exact CDR bytes (``eha_ros.recording.output_messages.FleetEncoder``).
 
-Recorder hook (for MCAP logging): ``EhaNode(recorder=obj)`` or ``attach_recorder(obj)``,
-none by default. ``obj`` provides::
+Step count: ``fleet.steps`` is the one count of steps done; the clock lock hands out the
+steps due beyond it, and every step number the node publishes, logs or records derives
+from it. A step in which every actuator's state was refused as non-finite is a failed
+step: counted, nothing published. One in which only some were refused is published with
+their state as it was.
 
-    on_start(info)                                # RunInfo (eha_ros.recording.run_file):
-                                                  #   the run's identity and parameters
-    on_input(role, data, receive_time_ns, step)   # every input as received, role
-                                                  #   ``command`` or ``load_torque`` (raw
-                                                  #   CDR, accepted or not); it is first
+Recorder hook (for MCAP logging): ``EhaNode(recorder=obj)`` or ``attach_recorder(obj)``
+before ``start``. ``obj`` provides::
+
+    on_start(info)                                # RunInfo (eha_ros.recording.run_file)
+    on_input(role, data, receive_time_ns, step)   # every input as received (raw CDR,
+                                                  #   role: its input topic's); first
                                                   #   used by step ``step + 1``
-    on_step(step, time_ns, payloads)              # the messages published for step
-                                                  #   ``step``: {output topic role: CDR
-                                                  #   bytes}, published at ``time_ns``
-    on_step_failed(step, time_ns)                 # step ``step`` was refused (counted,
-                                                  #   no state, nothing published)
-    on_steps_done(steps, time_ns)                 # after each tick's steps: the count
-                                                  #   of steps done (``model.steps``)
-    on_diagnostics(data, time_ns, step)           # every /diagnostics message published
-    on_parameters(changes, time_ns, step)         # {name: value} applied; effective as for
+    on_step(step, time_ns, payloads)              # step ``step``'s messages {role: CDR}
+    on_step_failed(step, time_ns)                 # step ``step`` failed (no state)
+    on_steps_done(steps, time_ns)                 # after each tick's steps
+    on_diagnostics(data, time_ns, step)           # every /diagnostics message
+    on_parameters(changes, time_ns, step)         # {name: value} applied; effective as
                                                   #   on_input
     close()                                       # at shutdown
-    diagnostic_status()                           # optional: a status dict for
-                                                  #   /diagnostics (``eha_ros.ros.diagnostics``);
-                                                  #   the node logs it when not OK
+    diagnostic_status()                           # optional: a status dict, logged when
+                                                  #   not OK
 
-``step`` is always a step count (``model.steps``): steps done for inputs, parameters and
-diagnostics, the step just run for outputs. Times are ROS time [ns] (sim time under
-``use_sim_time``). Everything is called from the executor thread; a call must be quick
-(queue and write elsewhere).
+``step`` is always a step count (steps done for inputs, parameters and diagnostics, the
+step just run for outputs); times are ROS time [ns]. Every call comes from the thread
+that runs the ticks; a call must be quick (queue and write elsewhere).
 
-``main`` records every run with ``eha_ros.recording.run_recorder.RunRecorder`` unless the parameter
-``record`` is false: one MCAP file per run in ``record_dir`` (default ``eha_runs`` in the
-working directory), named ``<namespace>_<node>_<start time>.mcap``; format in
-``docs/run_file.md`` (``eha_ros.recording.run_file``). A recording failure (unwritable
-directory, full disk) never stops the emulation: ``/diagnostics`` reports ``<node>:
-logging`` ERROR.
+``eha_ros.cli.node`` records every run with ``RunRecorder`` unless ``record`` is false
+(format in ``docs/run_file.md``). A recording failure never stops the emulation:
+``/diagnostics`` reports ``<node>: logging`` ERROR.
 """
 
+import collections
 import importlib
 import math
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rcl_interfaces.srv import ListParameters
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Float64
 
 from .clock_stepper import ClockStepper
 from .diagnostics import (actuator_status, ActuatorCounters, input_status, InputCounters,
                           timing_status)
+from .input_subscription import TakenSubscription
 from .parameter_descriptors import (as_declared_type, close_matches, node_descriptors,
                                     NODE_PARAMETER_DEFAULTS, physical_descriptor,
-                                    UndeclaredParameterError)
-from .. import __version__, make_model, MODEL_NAMES
-from ..model.parameters import (EhaParameters, PARAMETER_INFO, ParameterError,
-                                preset as make_preset, PRESETS)
-from ..model.runnable import check_runnable
-from ..outputs import OUTPUT_TOPICS
-from ..recording.cdr import CdrDecodeError, decode_float64, encode_diagnostic_array
-from ..recording.output_messages import StepEncoder
-from ..recording.run_file import IDENTITY_PARAMETERS, RunInfo
+                                    preset_descriptor, UndeclaredParameterError)
+from .. import __version__, MODEL_NAMES
+from ..actuators import Actuators
+from ..model.fleet import ActuatorFleet
+from ..model.parameters import (PARAMETER_INFO, ParameterError, preset as make_preset,
+                                PRESETS)
+from ..model.runnable import check_runnable, MODELS, substep_count
+from ..recording.cdr import encode_diagnostic_array
+from ..recording.input_messages import apply_input, COMMAND, input_topics
+from ..recording.output_messages import FleetEncoder, node_output_topics
+from ..recording.run_file import describe_topics, IDENTITY_PARAMETERS, RunInfo
 
-__all__ = ['EhaNode', 'INPUT_QOS', 'OUTPUT_QOS']
+__all__ = ['EhaNode', 'INPUT_QOS', 'message_class', 'OUTPUT_QOS']
 
+# What a sender of inputs uses: reliable, the ROS default (eha_scenario, the tests).
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+_INPUT_RELIABILITY = {'best_effort': ReliabilityPolicy.BEST_EFFORT,
+                      'reliable': ReliabilityPolicy.RELIABLE}
 DIAGNOSTICS_PERIOD_S = 1.0
 WARN_THROTTLE_S = 1.0
 SPIN_TIMEOUT_S = 0.1  # the longest a stop request waits when nothing else wakes the node
 _NS = 10 ** 9
-_EFFICIENCIES = ('opposing_efficiency', 'aiding_efficiency')
+_FLAG_COUNTERS = (('end_stop', 'end_stop_steps'),
+                  ('current_saturated', 'current_saturated_steps'),
+                  ('spool_on_stop', 'spool_on_stop_steps'),
+                  ('pressure_saturated', 'pressure_saturated_steps'))
 USE_SIM_TIME_READ_ONLY = (
     'use_sim_time is read-only at runtime: the clock (steady or /clock) is chosen at start; '
     'restart the node with -p use_sim_time:=true|false')
 
 
-def _message_class(msg_type):
+def message_class(msg_type):
     """Return the rclpy message class of ``pkg/msg/Type``."""
     package, _, name = msg_type.split('/')
     return getattr(importlib.import_module(package + '.msg'), name)
 
 
 class EhaNode(Node):
-    """One emulated EHA: parameters, input subscriptions, clock-locked stepping, outputs.
+    """Emulated EHAs: parameters, inputs, clock-locked stepping of all actuators, outputs.
 
     Raises ``ParameterError`` (naming the parameter) or an rclpy ``ParameterException``
-    when the start-up parameters are invalid.
+    when the start-up parameters are invalid. In real time the stepping thread starts
+    with ``start`` (at construction unless ``autostart`` is False, so that a recorder can
+    be attached first); ``stop`` or ``destroy_node`` ends it.
     """
 
-    def __init__(self, recorder=None, **node_kwargs) -> None:
-        """Declare and validate the parameters, build the model, wire topics and timers."""
+    def __init__(self, recorder=None, autostart: bool = True, **node_kwargs) -> None:
+        """Declare and validate the parameters, build the actuators, wire topics."""
         super().__init__('eha', **node_kwargs)
         self._recorder = None
+        self._thread = None
+        self._stopping = threading.Event()
         self._declare_parameters()
         self._check_overrides()
         self._read_node_parameters()
-        params = self._read_physical_parameters()
-        try:
-            check_runnable(self._model_name, params, 1.0 / self._rate_hz)
-            self.model = make_model(self._model_name, params, 1.0 / self._rate_hz)
-        except ParameterError as error:
-            if error.name != 'dt':
-                raise
-            # The model's rule on its step dt = 1/rate, said of the node's parameter.
-            raise ParameterError('rate', f'a rate whose model step 1/rate is {error.rule}',
-                                 self._rate_hz) from None
+        self._pending = collections.deque()  # accepted parameter sets, for the next tick
+        sets = self.actuators.parameter_sets(self._values())
+        dt = 1.0 / self._rate_hz
+        for i, params in enumerate(sets):
+            self._check_runnable(i, params, dt)
+        self._accepted = list(sets)  # the sets in use once the pending ones are applied
+        self.fleet = ActuatorFleet(self._model_name, sets, dt=dt)
+        n = len(self.actuators)
+        self._commands = np.zeros(n)
+        self._loads = np.zeros(n)
         self.stepper = ClockStepper(self._rate_hz)
         self._worst_steps_behind = 0
         self.inputs = InputCounters()
-        self.actuator = ActuatorCounters()
-        self._command_rad = 0.0
-        self._load_nm = 0.0
+        self.actuator_counters = [ActuatorCounters() for _ in range(n)]
+        self._flag_steps = {counter: np.zeros(n, dtype=np.int64)
+                            for _, counter in _FLAG_COUNTERS}
+        self._failed_steps = np.zeros(n, dtype=np.int64)
+        self.failed_steps = 0  # steps in which every actuator failed
         self._parameter_requests = 0
         self._ros_offset_ns = 0
         self._sim_time = self.get_parameter('use_sim_time').value
-        self._log_substeps()
+        self._log_substeps(range(n))
 
+        self._output_topics = node_output_topics(self.actuators, self._per_actuator_topics)
+        no_events = PublisherEventCallbacks(use_default_callbacks=False)
         self._outputs = {topic.role: self.create_publisher(
-            _message_class(topic.msg_type), topic.topic, OUTPUT_QOS) for topic in OUTPUT_TOPICS}
-        self._publish = [(role, publisher.publish) for role, publisher in self._outputs.items()]
-        self._encode = StepEncoder(self._joint_names, OUTPUT_TOPICS)
-        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', OUTPUT_QOS)
-        self._command_sub = self.create_subscription(
-            Float64, 'command', self._on_command, INPUT_QOS, raw=True)
-        self._load_sub = self.create_subscription(
-            Float64, 'load_torque', self._on_load, INPUT_QOS, raw=True)
+            message_class(topic.msg_type), topic.topic, OUTPUT_QOS,
+            event_callbacks=no_events) for topic in self._output_topics}
+        self._publish = [publisher.publish for publisher in self._outputs.values()]
+        self._encode = FleetEncoder(self.actuators, self._output_topics)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', OUTPUT_QOS,
+                                                  event_callbacks=no_events)
+        reliability = self.get_parameter('input_reliability').value
+        self._input_reliability = reliability
+        input_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                               reliability=_INPUT_RELIABILITY[reliability],
+                               durability=DurabilityPolicy.VOLATILE)
+        self._input_topics = input_topics(self.actuators)
+        self._takers = [(topic, TakenSubscription(self, message_class(topic.msg_type),
+                                                  topic.topic, input_qos))
+                        for topic in self._input_topics]
 
         self.add_pre_set_parameters_callback(self._on_parameter_request)
         self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.add_post_set_parameters_callback(self._accept_parameters)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._unmatched = []
+        self._publisher_check = self.create_timer(DIAGNOSTICS_PERIOD_S,
+                                                  self._check_input_publishers, clock=steady)
         if self._sim_time:
-            # Every /clock update wakes a guard condition: its callback runs after the
-            # callbacks already ready (inputs received before that /clock), as a timer would,
-            # and sees the very first /clock (an rcl ROS-time timer misses it).
+            # Every /clock update wakes a guard condition: its callback runs the tick, and
+            # sees the very first /clock (an rcl ROS-time timer misses it).
             self._sim_wake = self.create_guard_condition(self._on_tick_sim_time)
             self._clock_jumps = self.get_clock().create_jump_callback(
                 JumpThreshold(min_forward=Duration(nanoseconds=1),
                               min_backward=Duration(nanoseconds=-1), on_clock_change=True),
                 post_callback=lambda jump: self._sim_wake.trigger())
-        else:
-            self._tick_timer = self.create_timer(1.0 / self._rate_hz, self._on_tick,
-                                                 clock=steady)
-        self._diagnostics_timer = self.create_timer(
-            DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=steady)
+            self._diagnostics_timer = self.create_timer(
+                DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=steady)
+        self._next_diagnostics_ns = 0
         self._previous_report = None
         if recorder is not None:
             self.attach_recorder(recorder)
+        names = ', '.join(self.actuators.names)
         self.get_logger().info(
-            f'{self._model_name} model at {self._rate_hz:g} Hz, preset {self._preset}, '
+            f'{self._model_name} model at {self._rate_hz:g} Hz, {n} actuator(s) ({names}), '
             f'{"sim time (/clock)" if self._sim_time else "steady clock"}, '
-            f'publishing every {self._publish_divider} step(s)')
+            f'inputs {reliability}, publishing every {self._publish_divider} step(s)')
+        if autostart:
+            self.start()
+
+    # -- start and stop -----------------------------------------------------------------
+
+    def start(self) -> None:
+        """Start stepping: the real-time thread (under sim time the /clock does it)."""
+        if self._sim_time or self._thread is not None:
+            return
+        self._thread = threading.Thread(target=self._run_real_time, name='eha_steps',
+                                        daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the stepping thread (within one step period) and wait for it."""
+        self._stopping.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join()
+
+    def destroy_node(self) -> None:
+        """Stop stepping, destroy the input subscriptions, then the node."""
+        self.stop()
+        for _, taker in self._takers:
+            taker.destroy()
+        self._takers = []
+        super().destroy_node()
 
     # -- parameters ---------------------------------------------------------------------
 
     def _declare_parameters(self):
+        self._own_names = []
         descriptors = node_descriptors()
         for name, default in NODE_PARAMETER_DEFAULTS.items():
+            if name == 'actuators':
+                default = [self.get_parameter('joint_name').value]
+            elif name == 'per_actuator_topics':
+                default = len(self.get_parameter('actuators').value) == 1
             self._declare(name, default, descriptors[name])
-        preset_name = self.get_parameter('preset').value
-        if preset_name not in PRESETS:
-            raise ParameterError('preset', 'one of ' + ', '.join(PRESETS), preset_name)
+        self.actuators = Actuators(self.get_parameter('actuators').value)
+        preset_name = self._checked_preset('preset')
         defaults = make_preset(preset_name).as_dict()
         for name in PARAMETER_INFO:
             self._declare(name, defaults[name], physical_descriptor(name))
+        if not self.actuators.prefixed:
+            return
+        given = {name for name in PARAMETER_INFO if name in self._parameter_overrides}
+        for i, actuator in enumerate(self.actuators.names):
+            name = f'{actuator}.preset'
+            self._declare(name, preset_name, preset_descriptor(name))
+            own = make_preset(self._checked_preset(name)).as_dict()
+            for physical in PARAMETER_INFO:
+                # The node-level value when it was given, else the actuator's preset's.
+                default = (self.get_parameter(physical).value if physical in given
+                           else own[physical])
+                full = self.actuators.parameter(i, physical)
+                self._declare(full, default, physical_descriptor(physical, full))
+
+    def _checked_preset(self, name):
+        value = self.get_parameter(name).value
+        if value not in PRESETS:
+            raise ParameterError(name, 'one of ' + ', '.join(PRESETS), value)
+        return value
 
     def _declare(self, name, default, descriptor):
         """Declare one parameter; an integer override of a double is the double it means.
@@ -243,9 +329,18 @@ class EhaNode(Node):
         if override is not None:
             self._parameter_overrides[name] = as_declared_type(override, descriptor.type)
         self.declare_parameter(name, default, descriptor)
+        self._own_names.append(name)
 
     def _declared_names(self):
         return self.list_parameters([], ListParameters.Request.DEPTH_RECURSIVE).names
+
+    def _values(self):
+        """Return ``{name: value}`` of every parameter the node declares itself."""
+        return {name: self.get_parameter(name).value for name in self._own_names}
+
+    def _substeps(self):
+        """Return the most sub-steps per step of any actuator (1: first order)."""
+        return max(substep_count(self._model_name, p, self.fleet.dt) for p in self.fleet.params)
 
     def _check_overrides(self):
         """Name every parameter override aimed at this node that it does not declare.
@@ -274,15 +369,28 @@ class EhaNode(Node):
         if not (math.isfinite(self._rate_hz) and self._rate_hz > 0.0):
             raise ParameterError('rate', 'a finite number > 0 [Hz]', self._rate_hz)
         self._publish_divider = value('publish_divider').value
+        self._per_actuator_topics = value('per_actuator_topics').value
         self._preset = value('preset').value
-        self._joint_names = [value('joint_name').value]
+        if value('input_reliability').value not in _INPUT_RELIABILITY:
+            raise ParameterError('input_reliability', 'reliable or best_effort',
+                                 value('input_reliability').value)
         if not value('record_dir').value.strip():
             raise ParameterError('record_dir', 'a directory, not empty',
                                  value('record_dir').value)
 
-    def _read_physical_parameters(self):
-        return EhaParameters(**{name: self.get_parameter(name).value
-                                for name in PARAMETER_INFO})
+    def _check_runnable(self, i, params, dt):
+        """Refuse actuator ``i``'s set as the model would, naming the ROS parameter."""
+        try:
+            check_runnable(self._model_name, params, dt)
+        except ParameterError as error:
+            if error.name == 'dt':
+                # The model's rule on its step dt = 1/rate, said of the node's parameter.
+                raise ParameterError('rate', f'a rate whose model step 1/rate is {error.rule}',
+                                     self._rate_hz) from None
+            if error.name in PARAMETER_INFO:
+                raise ParameterError(self.actuators.parameter(i, error.name), error.rule,
+                                     error.value) from None
+            raise
 
     def _on_parameter_request(self, parameters):
         """Pre-set: count every request, refuse undeclared names, take integers as doubles.
@@ -292,9 +400,8 @@ class EhaNode(Node):
         raises ``UndeclaredParameterError``: a ``ParameterNotDeclaredException``, as rclpy
         raises for undeclared names, which the parameter services answer as a failed set
         with its reason. An integer for a double parameter (``ros2 param set /eha
-        kp_a_per_rad 1``) is set as the double it means. An empty set (no parameter at all,
-        what a client may send to check the service answers) changes nothing and is not
-        counted.
+        kp_a_per_rad 1``) is set as the double it means. An empty set (what a client may
+        send to check the service answers) changes nothing and is not counted.
         """
         if parameters:
             self._parameter_requests += 1
@@ -304,100 +411,137 @@ class EhaNode(Node):
                                            close_matches(undeclared, self._declared_names()))
         return [as_declared_type(p, self.describe_parameter(p.name).type) for p in parameters]
 
+    def _changed_sets(self, parameters):
+        """Return ``{actuator index: new EhaParameters}`` of a request (unchecked)."""
+        changes = {}
+        for p in parameters:
+            i, name = self.actuators.split_parameter(p.name)
+            if i >= 0:
+                changes.setdefault(i, {})[name] = p.value
+        return {i: self._accepted[i].replace(**named) for i, named in changes.items()}
+
     def _validate_parameters(self, parameters):
         """On-set: accept only a set the library validates; the reason names the rule.
 
         ``use_sim_time`` is refused here, before rclpy's own time source would switch the
-        clock under a running clock lock.
+        clock under a running clock lock; so are the node-level physical parameters of a
+        node of several actuators (they were the actuators' defaults at start).
         """
-        if any(p.name == 'use_sim_time' for p in parameters):
-            return SetParametersResult(successful=False, reason=USE_SIM_TIME_READ_ONLY)
-        changes = {p.name: p.value for p in parameters if p.name in PARAMETER_INFO}
-        if changes:
-            try:
-                check_runnable(self._model_name, self.model.params.replace(**changes),
-                               self.model.dt)
-            except ParameterError as error:
-                return SetParametersResult(successful=False, reason=str(error))
+        for p in parameters:
+            if p.name == 'use_sim_time':
+                return SetParametersResult(successful=False, reason=USE_SIM_TIME_READ_ONLY)
+            if self.actuators.prefixed and p.name in PARAMETER_INFO:
+                return SetParametersResult(successful=False, reason=(
+                    f"{p.name} is the actuators' default at start, read-only at runtime: "
+                    f'set <actuator>.{p.name} ({", ".join(self.actuators.names)})'))
+        try:
+            for i, params in self._changed_sets(parameters).items():
+                self._check_runnable(i, params, self.fleet.dt)
+        except ParameterError as error:
+            return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
-    def _apply_parameters(self, parameters):
-        """Post-set: swap the validated parameter set in; the next step uses it."""
+    def _accept_parameters(self, parameters):
+        """Post-set: queue the validated set; the next tick applies it between two steps."""
         if not parameters:
             return
         self.inputs.parameters_applied += 1
-        changes = {p.name: p.value for p in parameters if p.name in PARAMETER_INFO}
+        sets = self._changed_sets(parameters)
+        for i, params in sets.items():
+            self._accepted[i] = params
+        changes = {p.name: p.value for p in parameters if p.name == 'publish_divider'
+                   or self.actuators.split_parameter(p.name)[0] >= 0}
         if changes:
-            self.model.params = self.model.params.replace(**changes)
+            self._pending.append((changes, sets))
+
+    def _apply_pending(self):
+        """Apply the parameter sets accepted since the last tick (before its steps)."""
+        while self._pending:
+            changes, sets = self._pending.popleft()
+            for i, params in sets.items():
+                self.fleet.set_params(i, params)
+            if 'publish_divider' in changes:
+                self._publish_divider = changes['publish_divider']
             shown = ', '.join(f'{name}={value!r}' for name, value in changes.items())
             self.get_logger().info(
-                f'parameters applied from step {self.model.steps + 1}: {shown}')
-            if any(name == 'inertia_kg_m2' or name in _DAMPING for name in changes):
-                self._log_substeps()
-        for p in parameters:
-            if p.name == 'publish_divider':
-                self._publish_divider = p.value
-                changes[p.name] = p.value
-        if changes and self._recorder is not None:
-            self._recorder.on_parameters(changes, self.get_clock().now().nanoseconds,
-                                         self.model.steps)
+                f'parameters applied from step {self.fleet.steps + 1}: {shown}')
+            self._log_substeps(sets)
+            if self._recorder is not None:
+                self._recorder.on_parameters(changes, self.get_clock().now().nanoseconds,
+                                             self.fleet.steps)
 
-    def _log_substeps(self):
-        substeps = getattr(self.model, 'substeps', 1)
-        if self._model_name == 'second_order':
+    def _log_substeps(self, actuators):
+        """Log the second-order sub-steps of ``actuators`` (indices)."""
+        if self._model_name != 'second_order':
+            return
+        for i in actuators:
+            params = self.fleet.params[i]
+            facts = MODELS[self._model_name].checked_row(params, self.fleet.dt)[1]
             self.get_logger().info(
-                f'second_order model: {substeps} sub-step(s) of '
-                f'{self.model.substep_s * 1e6:.2f} us per {1e3 / self._rate_hz:g} ms step '
-                f'(stability limit 2*J/Ceq = '
-                f'{self.model.params.second_order_dt_limit * 1e6:.2f} us)')
+                f'{self.actuators.names[i]}: second_order model: {facts["substeps"]} '
+                f'sub-step(s) of {facts["substep_s"] * 1e6:.2f} us per '
+                f'{1e3 / self._rate_hz:g} ms step (stability limit 2*J/Ceq = '
+                f'{params.second_order_dt_limit * 1e6:.2f} us)')
 
     # -- inputs -------------------------------------------------------------------------
 
-    def _receive_input(self, data, name):
-        """Record a raw Float64 input; return its finite value, or None (rejected, warned)."""
-        if self._recorder is not None:
-            self._recorder.on_input(name, data, self.get_clock().now().nanoseconds,
-                                    self.model.steps)
-        try:
-            value = decode_float64(data)
-        except CdrDecodeError as error:
-            reason = str(error)
-        else:
-            if math.isfinite(value):
-                return value
-            reason = f'{value!r} is not finite'
-        self.get_logger().warning(
-            f'{name} rejected: {reason}; keeping the last good value',
-            throttle_duration_sec=WARN_THROTTLE_S)
-        return None
+    def _take_inputs(self):
+        """Take every input received since the last tick, record it and apply it."""
+        recorder = self._recorder
+        steps = self.fleet.steps
+        index = self.actuators.index
+        counters = self.inputs
+        for topic, taker in self._takers:
+            for data in taker.take_all():
+                if recorder is not None:
+                    recorder.on_input(topic.role, data, self.get_clock().now().nanoseconds,
+                                      steps)
+                command = topic.quantity == COMMAND
+                result = apply_input(topic, data, index,
+                                     self._commands if command else self._loads)
+                if command:
+                    counters.commands += result.accepted
+                    counters.commands_rejected += result.rejected
+                else:
+                    counters.loads += result.accepted
+                    counters.loads_rejected += result.rejected
+                if result.rejected:
+                    self.get_logger().warning(
+                        f'{topic.topic}: {result.rejected} value(s) rejected: {result.reason}; '
+                        'keeping the last good value', throttle_duration_sec=WARN_THROTTLE_S)
 
-    def _on_command(self, data):
-        value = self._receive_input(data, 'command')
-        if value is None:
-            self.inputs.commands_rejected += 1
-        else:
-            self.inputs.commands += 1
-            self._command_rad = value
-
-    def _on_load(self, data):
-        value = self._receive_input(data, 'load_torque')
-        if value is None:
-            self.inputs.loads_rejected += 1
-        else:
-            self.inputs.loads += 1
-            self._load_nm = value
+    def _check_input_publishers(self):
+        """Find the input publishers the subscriptions cannot match (best effort, reliable)."""
+        unmatched = []
+        for _, taker in self._takers:
+            for info in self.get_publishers_info_by_topic(taker.topic_name):
+                if (self._input_reliability == 'reliable' and info.qos_profile.reliability
+                        == ReliabilityPolicy.BEST_EFFORT):
+                    unmatched.append(f'{taker.topic_name} from {info.node_namespace.rstrip("/")}'
+                                     f'/{info.node_name} (best effort)')
+        if unmatched and unmatched != self._unmatched:
+            self.get_logger().warning(
+                'publishers that cannot connect to the reliable inputs: '
+                + ', '.join(unmatched) + '; restart with -p input_reliability:=best_effort')
+        self._unmatched = unmatched
 
     # -- stepping -----------------------------------------------------------------------
 
-    def _on_tick(self):
-        """Steady-clock tick: anchor on the timer's grid at the first one, then step."""
-        until_next = self._tick_timer.time_until_next_call()
+    def _run_real_time(self):
+        """Tick at the due time of each step until ``stop`` (the stepping thread)."""
         now = time.monotonic_ns()
-        if not self.stepper.started:
-            self._ros_offset_ns = self.get_clock().now().nanoseconds - now
-            self.stepper.start(now + until_next - self.stepper.period_ns, self.model.steps)
-        self._run_steps(self.stepper.due(now, self.model.steps))
-        self._check_lock(now)
+        self._ros_offset_ns = self.get_clock().now().nanoseconds - now
+        self.stepper.start(now, self.fleet.steps)
+        self._next_diagnostics_ns = now + int(DIAGNOSTICS_PERIOD_S * _NS)
+        while not self._stopping.is_set():
+            delay = self.stepper.step_time_ns(self.fleet.steps + 1) - time.monotonic_ns()
+            if delay > 0:
+                time.sleep(delay * 1e-9)
+            now = time.monotonic_ns()
+            self._tick(now)
+            if now >= self._next_diagnostics_ns:
+                self._next_diagnostics_ns = now + int(DIAGNOSTICS_PERIOD_S * _NS)
+                self._publish_diagnostics()
 
     def _on_tick_sim_time(self):
         """Sim-time tick: anchor at the first /clock reading, then follow it."""
@@ -405,61 +549,57 @@ class EhaNode(Node):
         if not self.stepper.started:
             if now <= 0:
                 return
-            self.stepper.start(now, self.model.steps)
+            self.stepper.start(now, self.fleet.steps)
             self.get_logger().info(f'/clock started at {now * 1e-9:.9f} s')
             return
         jumps = self.stepper.counters.clock_jumps_back
-        self._run_steps(self.stepper.due(now, self.model.steps))
-        self._check_lock(now)
+        self._tick(now)
         if self.stepper.counters.clock_jumps_back != jumps:
             self.get_logger().warning(
                 f'/clock jumped back to {now * 1e-9:.9f} s; the model continues from its '
                 'state at the new time')
 
-    def _check_lock(self, now):
-        """After a tick: how far the model is behind the clock (0 when every step ran)."""
-        behind = self.stepper.steps_at(now) - self.model.steps
+    def _tick(self, now):
+        """One tick, its effects in order: inputs, parameters, the due steps, the lock."""
+        self._take_inputs()
+        self._apply_pending()
+        self._run_steps(self.stepper.due(now, self.fleet.steps))
+        behind = self.stepper.steps_at(now) - self.fleet.steps
         if behind > self._worst_steps_behind:
             self._worst_steps_behind = behind
 
     def _run_steps(self, count):
         if not count:
             return
-        model = self.model
-        actuator = self.actuator
-        command, load = self._command_rad, self._load_nm
+        fleet = self.fleet
         recorder = self._recorder
         publish_time = self.get_clock().now().nanoseconds if recorder is not None else 0
+        flag_steps = [(getattr(fleet, flag), self._flag_steps[counter])
+                      for flag, counter in _FLAG_COUNTERS]
         for _ in range(count):
-            step = model.steps + 1
+            step = fleet.steps + 1
             try:
-                s = model.step(command, load)
+                fleet.step(self._commands, self._loads)
             except FloatingPointError as error:
-                actuator.failed_steps += 1
+                self._failed_steps += fleet.failed
                 self.get_logger().error(f'step {step}: {error}',
                                         throttle_duration_sec=WARN_THROTTLE_S)
-                if model.steps < step:
-                    break  # a model that does not count a refused step: due at next tick
-                if recorder is not None:
-                    recorder.on_step_failed(step, publish_time)
-                continue
-            if s.end_stop:
-                actuator.end_stop_steps += 1
-            if s.current_saturated:
-                actuator.current_saturated_steps += 1
-            if s.spool_on_stop:
-                actuator.spool_on_stop_steps += 1
-            if s.pressure_saturated:
-                actuator.pressure_saturated_steps += 1
+                if fleet.failed.all():
+                    self.failed_steps += 1
+                    if recorder is not None:
+                        recorder.on_step_failed(step, publish_time)
+                    continue
+            for flags, steps in flag_steps:
+                steps += flags != 0
             if step % self._publish_divider:
                 continue
-            payloads = self._encode(s, self._ros_offset_ns + self.stepper.step_time_ns(step))
-            for role, publish in self._publish:
-                publish(payloads[role])
+            payloads = self._encode(fleet, self._ros_offset_ns + self.stepper.step_time_ns(step))
+            for publish, data in zip(self._publish, payloads.values()):
+                publish(data)
             if recorder is not None:
                 recorder.on_step(step, publish_time, payloads)
         if recorder is not None:
-            recorder.on_steps_done(model.steps, publish_time)
+            recorder.on_steps_done(fleet.steps, publish_time)
 
     # -- diagnostics --------------------------------------------------------------------
 
@@ -472,21 +612,27 @@ class EhaNode(Node):
         window_s = ((now_steady - previous['steady_ns']) * 1e-9 if previous
                     else DIAGNOSTICS_PERIOD_S)
         node = self.get_fully_qualified_name()
-        s = self.model.state
+        fleet = self.fleet
         statuses = [
             timing_status(
                 node, timing, previous and previous['timing'], window_s,
-                model=self._model_name, rate_hz=self._rate_hz,
-                substeps=getattr(self.model, 'substeps', 1), sim_time=self._sim_time,
-                started=self.stepper.started, failed_steps=self.actuator.failed_steps,
+                model=self._model_name, rate_hz=self._rate_hz, substeps=self._substeps(),
+                sim_time=self._sim_time, started=self.stepper.started,
+                failed_steps=self.failed_steps,
                 previous_failed_steps=previous['failed_steps'] if previous else 0,
-                model_steps=self.model.steps, worst_steps_behind=self._worst_steps_behind),
-            input_status(node, inputs, previous and previous['inputs']),
-            actuator_status(node, self.actuator.as_dict(), end_stop=s.end_stop,
-                            current_saturated=s.current_saturated,
-                            spool_on_stop=s.spool_on_stop,
-                            pressure_saturated=s.pressure_saturated),
+                model_steps=fleet.steps, worst_steps_behind=self._worst_steps_behind),
+            input_status(node, inputs, previous and previous['inputs'], self._unmatched),
         ]
+        for i, counters in enumerate(self.actuator_counters):
+            for _, counter in _FLAG_COUNTERS:
+                setattr(counters, counter, int(self._flag_steps[counter][i]))
+            counters.failed_steps = int(self._failed_steps[i])
+            statuses.append(actuator_status(
+                node, counters.as_dict(), end_stop=int(fleet.end_stop[i]),
+                current_saturated=int(fleet.current_saturated[i]),
+                spool_on_stop=int(fleet.spool_on_stop[i]),
+                pressure_saturated=int(fleet.pressure_saturated[i]),
+                actuator=self.actuators.label(i)))
         if self._recorder is not None and hasattr(self._recorder, 'diagnostic_status'):
             status = self._recorder.diagnostic_status()
             if status is not None:
@@ -494,13 +640,13 @@ class EhaNode(Node):
                 self._log_recorder_problem(status)
         self.stepper.reset_recent()
         self._previous_report = {'steady_ns': now_steady, 'timing': timing, 'inputs': inputs,
-                                 'failed_steps': self.actuator.failed_steps}
+                                 'failed_steps': self.failed_steps}
         now_ros = self.get_clock().now().nanoseconds
         sec, nanosec = divmod(now_ros, _NS)
         data = encode_diagnostic_array(sec, nanosec, statuses)
         self._diagnostics.publish(data)
         if self._recorder is not None:
-            self._recorder.on_diagnostics(data, now_ros, self.model.steps)
+            self._recorder.on_diagnostics(data, now_ros, fleet.steps)
 
     # -- recorder -----------------------------------------------------------------------
 
@@ -510,11 +656,12 @@ class EhaNode(Node):
         self._recorder = recorder
 
     def close_recorder(self) -> None:
-        """Detach and close the recorder, if any (called at shutdown).
+        """Stop stepping, then detach and close the recorder, if any (at shutdown).
 
         A problem the recorder met up to its close (its status not OK) is logged, and
         where the run file is.
         """
+        self.stop()
         recorder, self._recorder = self._recorder, None
         if recorder is None:
             return
@@ -540,20 +687,15 @@ class EhaNode(Node):
         ``parameters`` holds every parameter once: those the identity states as fields
         (model, preset, rate, use_sim_time) are not repeated in it.
         """
-        names = (*NODE_PARAMETER_DEFAULTS, *PARAMETER_INFO)
+        topics = {topic.role: taker.topic_name for topic, taker in self._takers}
+        topics.update({role: publisher.topic_name for role, publisher in self._outputs.items()})
+        topics['diagnostics'] = self._diagnostics.topic_name
         return RunInfo(
             node=self.get_fully_qualified_name(), version=__version__,
             model=self._model_name, preset=self._preset, rate_hz=self._rate_hz,
-            dt_s=self.model.dt, substeps=getattr(self.model, 'substeps', 1),
-            sim_time=self._sim_time, start_time_ns=self.get_clock().now().nanoseconds,
-            topics={'command': self._command_sub.topic_name,
-                    'load_torque': self._load_sub.topic_name,
-                    'diagnostics': self._diagnostics.topic_name,
-                    **{role: publisher.topic_name
-                       for role, publisher in self._outputs.items()}},
-            parameters={name: self.get_parameter(name).value for name in names
+            dt_s=self.fleet.dt, substeps=self._substeps(), sim_time=self._sim_time,
+            start_time_ns=self.get_clock().now().nanoseconds, topics=topics,
+            output_topics=describe_topics(self._output_topics),
+            actuators=list(self.actuators.names),
+            parameters={name: value for name, value in self._values().items()
                         if name not in IDENTITY_PARAMETERS})
-
-
-_DAMPING = ('motor_damping_nm_s_per_rad', 'pressure_gain_pa_per_m', 'flow_gain_m2_per_s',
-            'displacement_m3_per_rad')

@@ -8,8 +8,11 @@ e.g. strict positivity and ``TFRd0 <= TFRs0``, and gives the reason of a rejecti
 
 Node parameters: ``model`` and ``rate`` are read-only (they fix the model and the step);
 ``preset`` is read-only too (it only supplies the default efficiencies: change
-``opposing_efficiency`` and ``aiding_efficiency`` at runtime instead); ``joint_name`` is
-read-only; ``publish_divider`` can be changed at runtime. rclpy's own ``use_sim_time`` is
+``opposing_efficiency`` and ``aiding_efficiency`` at runtime instead); ``joint_name``,
+``actuators`` (the actuator names; default ``[joint_name]``), ``per_actuator_topics`` and
+``input_reliability`` are read-only; ``publish_divider`` can be changed at runtime. In a
+node of several actuators each has ``<actuator>.preset`` (read-only) and
+``<actuator>.<physical parameter>``. rclpy's own ``use_sim_time`` is
 read-only at runtime too (the node refuses a set, giving the reason). ``rate`` must also
 give a model step ``1/rate`` the model accepts (at most 1 s: ``rate`` >= 1 Hz).
 ``record`` (default true) and ``record_dir`` (default ``eha_runs``, relative to the
@@ -38,7 +41,7 @@ from ..model.parameters import PARAMETER_INFO
 
 __all__ = ['as_declared_type', 'close_matches', 'MISSPELLING_CUTOFF',
            'NODE_PARAMETER_DEFAULTS', 'node_descriptors', 'physical_descriptor',
-           'UndeclaredParameterError']
+           'preset_descriptor', 'UndeclaredParameterError']
 
 # difflib's similarity ratio from which an unknown name is taken as a misspelling of a
 # declared one: 'kp_a_per_radd' -> 'kp_a_per_rad' (0.96), 'static_friction' ->
@@ -46,12 +49,17 @@ __all__ = ['as_declared_type', 'close_matches', 'MISSPELLING_CUTOFF',
 # or another node's 'frame_id' are not.
 MISSPELLING_CUTOFF = 0.8
 
+# In declaration order; the defaults of actuators ([joint_name]) and per_actuator_topics
+# (true for one actuator) follow from the parameters before them.
 NODE_PARAMETER_DEFAULTS = {
     'model': 'first_order',
     'preset': 'reversible',
     'rate': 1000.0,
     'publish_divider': 1,
     'joint_name': 'eha',
+    'actuators': None,
+    'per_actuator_topics': None,
+    'input_reliability': 'reliable',
     'record': True,
     'record_dir': 'eha_runs',
 }
@@ -70,16 +78,28 @@ _RULES = {
 _POSITIVE = (0.0, math.inf, '> 0')
 
 
-def physical_descriptor(name):
-    """Return the ``ParameterDescriptor`` of physical parameter ``name``."""
+def physical_descriptor(name, full_name=None):
+    """Return the ``ParameterDescriptor`` of physical parameter ``name``.
+
+    ``full_name``: the ROS name when it is one actuator's (``left_aileron.<name>``).
+    """
     symbol, unit, description = PARAMETER_INFO[name]
     low, high, rule = _RULES.get(name, _POSITIVE)
     return ParameterDescriptor(
-        name=name, type=ParameterType.PARAMETER_DOUBLE,
+        name=full_name or name, type=ParameterType.PARAMETER_DOUBLE,
         description=f'{description} [{unit}], paper symbol {symbol}',
         additional_constraints=f'{rule}; validated with the model rules, applied '
                                'between two model steps',
         floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+
+
+def preset_descriptor(name='preset'):
+    """Return the descriptor of a ``preset`` parameter (the node's or an actuator's)."""
+    return ParameterDescriptor(
+        name=name, type=ParameterType.PARAMETER_STRING, read_only=True,
+        description='reversible | irreversible: supplies the default parameters (the '
+                    'efficiencies EtOJ and EtAJ)',
+        additional_constraints='reversible | irreversible')
 
 
 def node_descriptors():
@@ -90,11 +110,7 @@ def node_descriptors():
             description='actuator model: first_order (degraded, inertia neglected) or '
                         'second_order (reference, sub-stepped)',
             additional_constraints='first_order | second_order'),
-        'preset': ParameterDescriptor(
-            name='preset', type=ParameterType.PARAMETER_STRING, read_only=True,
-            description='reversible | irreversible: supplies the default efficiencies '
-                        'EtOJ and EtAJ',
-            additional_constraints='reversible | irreversible'),
+        'preset': preset_descriptor(),
         'rate': ParameterDescriptor(
             name='rate', type=ParameterType.PARAMETER_DOUBLE, read_only=True,
             description='model steps per second [Hz]; the model step is 1/rate',
@@ -109,6 +125,25 @@ def node_descriptors():
         'joint_name': ParameterDescriptor(
             name='joint_name', type=ParameterType.PARAMETER_STRING, read_only=True,
             description='joint name in the published sensor_msgs/JointState'),
+        'actuators': ParameterDescriptor(
+            name='actuators', type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
+            description='the actuator names, in the order of the Float64MultiArray inputs; '
+                        'default [joint_name]; several: parameters <name>.<parameter>, '
+                        'topics <name>/<topic>',
+            additional_constraints='unique names of a letter, then letters, digits or '
+                                   'underscores'),
+        'per_actuator_topics': ParameterDescriptor(
+            name='per_actuator_topics', type=ParameterType.PARAMETER_BOOL, read_only=True,
+            description="also publish each actuator's outputs on its own topics "
+                        '(friction/torque, ...); default true for one actuator, false for '
+                        'several (joint_states and actuator_states carry them all)'),
+        'input_reliability': ParameterDescriptor(
+            name='input_reliability', type=ParameterType.PARAMETER_STRING, read_only=True,
+            description='QoS of the input subscriptions: reliable (delivers and '
+                        'acknowledges every input of a reliable publisher; best-effort '
+                        'publishers cannot connect) or best_effort (matches every publisher, '
+                        'no retransmission)',
+            additional_constraints='reliable | best_effort'),
         'record': ParameterDescriptor(
             name='record', type=ParameterType.PARAMETER_BOOL, read_only=True,
             description='record the run (inputs, outputs, parameters) to an MCAP file in '

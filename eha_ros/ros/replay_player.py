@@ -12,10 +12,10 @@ from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
 
 from .clock_stepper import ClockStepper
 from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
+from .node import message_class
 from .private_node import PrivateNode
 from ..recording.replay import input_events
 from ..recording.run_file import decode_joint_state, Run
@@ -35,8 +35,10 @@ class _Player:
         self._ros = PrivateNode('eha_replay', _HEARTBEAT_NS if clock else None)
         self.node = self._ros.node
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.inputs = {role: self.node.create_publisher(Float64, run.topics[role], qos)
-                       for role in run.inputs}
+        types = {topic.role: topic.msg_type for topic in run.info.input_topic_table()}
+        self.inputs = {role: self.node.create_publisher(
+            message_class(types[role]), run.topics[role], qos)
+            for role, stream in run.inputs.items() if stream.data}
         self.clock = self.node.create_publisher(Clock, '/clock', qos) if clock else None
         self.stamp_ns = None
         self.started = False

@@ -224,7 +224,7 @@ def test_the_identity_is_stored_once_as_typed_json(tmp_path):
         metadata = {r.name: r.metadata for r in make_reader(stream).iter_metadata()}
     assert set(metadata['eha_ros']) == {'format', 'run'}
     identity = json.loads(metadata['eha_ros']['run'])
-    assert identity['format'] == FORMAT_VERSION == 3
+    assert identity['format'] == FORMAT_VERSION == 4
     assert identity['dt_s'] == 1.0 / 3.0  # exact, no repr
     assert identity['sim_time'] is False and identity['substeps'] == 1
     assert identity['topics']['joint_states'] == '/left_tab/joint_states'
@@ -257,7 +257,25 @@ def test_a_format_1_file_is_still_read_and_replays_bit_identically():
     assert all(count == 0 for _, count in compare(replay_run(run)).values())
 
 
-@pytest.mark.parametrize('record', [{'format': '4'}, {'format': '3'},
+FORMAT_3_FILE = os.path.join(os.path.dirname(__file__), 'data', 'format3_offline.mcap')
+
+
+def test_a_format_3_file_is_still_read_and_replays_bit_identically():
+    """A file of the previous format (one actuator, inputs on sources 0/1), from eha_sim.
+
+    Written by the previous release's ``eha_sim --duration 0.2 --command step:10deg@0.01
+    --load sine:20,5@0.05 --mcap``: 200 steps, 2 commands, 150 loads.
+    """
+    run = read_run(FORMAT_3_FILE)
+    assert run.info.format == 3 and run.info.actuators == []
+    assert run.info.actuator_set().names == ('eha',)
+    assert set(run.inputs) == {'command', 'load_torque'}
+    assert len(run.inputs['command'].data) == 2 and len(run.inputs['load_torque'].data) == 150
+    assert run.steps == 200 and run.output_steps.tolist() == list(range(1, 201))
+    assert all(count == 0 for _, count in compare(replay_run(run)).values())
+
+
+@pytest.mark.parametrize('record', [{'format': '5'}, {'format': '3'},
                                     {'format': '2', 'run': '{"node": "/eha"}'},
                                     {'format': '1', 'node': NODE}])
 def test_an_unknown_or_broken_identity_is_refused_saying_so(tmp_path, record):
@@ -440,8 +458,9 @@ def test_an_undecodable_input_is_kept_raw_where_strict_readers_decode_it(tmp_pat
     assert command.undecodable == [False, True] and command.values() == [0.1, None]
     assert load.data == [padded, big_endian] and load.values() == [2.5, -1.0]
     report = replay_run(run)
-    assert report.rejected == {'command': 1, 'load_torque': 0}
-    assert report.undecodable == {'command': 1, 'load_torque': 2}
+    assert {role: count for role, count in report.rejected.items() if count} == {'command': 1}
+    undecodable = {role: count for role, count in report.undecodable.items() if count}
+    assert undecodable == {'command': 1, 'load_torque': 2}
 
 
 FOREIGN = b"someone else's file"

@@ -1,7 +1,8 @@
 """The eha node's parameter declarations: every model parameter described, ranges, read-only."""
 
 from eha_ros.model.parameters import PARAMETER_INFO, ParameterError, preset
-from eha_ros.outputs import OUTPUT_TOPICS
+from eha_ros.model.second_order import SecondOrderModel
+from eha_ros.outputs import ACTUATOR_STATES, OUTPUT_TOPICS
 from eha_ros.ros.node import EhaNode
 import pytest
 import rclpy
@@ -35,8 +36,9 @@ def test_every_model_parameter_is_declared_with_its_unit_symbol_and_default(cont
 def test_the_preset_supplies_the_efficiencies_unless_given(context):
     node = make_node(context, preset='irreversible', aiding_efficiency=-0.2)
     try:
-        assert node.model.params.opposing_efficiency == preset('irreversible').opposing_efficiency
-        assert node.model.params.aiding_efficiency == -0.2
+        params = node.fleet.params[0]
+        assert params.opposing_efficiency == preset('irreversible').opposing_efficiency
+        assert params.aiding_efficiency == -0.2
     finally:
         node.destroy_node()
 
@@ -44,8 +46,9 @@ def test_the_preset_supplies_the_efficiencies_unless_given(context):
 def test_the_second_order_model_substeps_below_its_stability_limit(context):
     node = make_node(context, model='second_order', rate=500.0)
     try:
-        assert node.model.substep_s < node.model.params.second_order_dt_limit
-        assert node.run_info().substeps == node.model.substeps > 1
+        model = SecondOrderModel(node.fleet.params[0], node.fleet.dt)
+        assert model.substep_s < model.params.second_order_dt_limit
+        assert node.run_info().substeps == model.substeps > 1
     finally:
         node.destroy_node()
 
@@ -91,8 +94,12 @@ def test_the_recorder_hook_gets_inputs_as_received_outputs_and_parameter_changes
         ros_helpers.wait_until(lambda: len(recorder.calls) > received + 100, 10.0,
                                lambda: executor.spin_once(timeout_sec=0.01), 'steps after it')
         node.set_parameters([Parameter('kp_a_per_rad', value=0.07)])
-        node_steps.append(node.model.steps)
+        # Accepted now, applied by the next tick (between two steps), recorded then.
+        ros_helpers.wait_until(lambda: any(c[0] == 'on_parameters' for c in recorder.calls),
+                               10.0, lambda: executor.spin_once(timeout_sec=0.01),
+                               'the change applied')
         node.close_recorder()
+        node_steps.append(node.fleet.steps)
     finally:
         executor.shutdown()
         sender.destroy_node()
@@ -107,8 +114,10 @@ def test_the_recorder_hook_gets_inputs_as_received_outputs_and_parameter_changes
     assert role == 'command' and bytes(data)[:12] == encode_float64(0.25)
     assert decode_float64(data) == 0.25
     outputs = [args for name, args in recorder.calls if name == 'on_step']
-    # Every step's payloads under the roles of the outputs table, no topic names.
-    assert all(set(payloads) == {t.role for t in OUTPUT_TOPICS} for _, _, payloads in outputs)
+    # Every step's payloads under the roles of the outputs table (and actuator_states, the
+    # one actuator's other outputs in one message), no topic names.
+    roles = {t.role for t in OUTPUT_TOPICS} | {ACTUATOR_STATES}
+    assert all(set(payloads) == roles for _, _, payloads in outputs)
     steps = [step_ for step_, _, _ in outputs]
     assert steps == list(range(steps[0], steps[0] + len(steps)))  # one per step, in order
     assert 0 <= step < steps[-1]  # it took effect within the recorded steps

@@ -17,6 +17,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from eha_ros.model.layout import KP
 from eha_ros.model.parameters import preset
 from eha_ros.recording.cdr import encode_float64
 from eha_ros.recording.run_file import decode_joint_state, read_run
@@ -406,7 +407,7 @@ def test_failed_steps_are_in_the_file_and_replay_fails_naming_them(tmp_path):
     context = Context()
     rclpy.init(context=context)
     path = tmp_path / 'run.mcap'
-    node = EhaNode(context=context)
+    node = EhaNode(context=context, autostart=False)
     node.attach_recorder(RunRecorder(path))
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -414,12 +415,22 @@ def test_failed_steps_are_in_the_file_and_replay_fails_naming_them(tmp_path):
         def spin():
             executor.spin_once(timeout_sec=0.01)
 
-        wait_until(lambda: node.model.steps >= 300, 20.0, spin, '300 steps')
-        node.model._row[0, 2] = math.nan  # a NaN Kp: every step from here is refused
-        first_failed = node.model.steps + 1
-        wait_until(lambda: node.actuator.failed_steps >= 1000, 20.0, spin, '1000 failed steps')
+        node.start()
+        wait_until(lambda: node.fleet.steps >= 300, 20.0, spin, '300 steps')
+        # A NaN Kp in the kernel's parameter row: every step from the next is refused.
+        # Set between two steps: read the step count inside the stepping thread's tick.
+        first_failed = []
+        original_tick = node._tick
+
+        def tick(now):
+            if not first_failed:
+                node.fleet._params[0, KP] = math.nan
+                first_failed.append(node.fleet.steps + 1)
+            original_tick(now)
+        node._tick = tick
+        wait_until(lambda: node.failed_steps >= 1000, 20.0, spin, '1000 failed steps')
         node.close_recorder()
-        steps, failed = node.model.steps, node.actuator.failed_steps
+        steps, failed, first_failed = node.fleet.steps, node.failed_steps, first_failed[0]
     finally:
         executor.shutdown()
         node.destroy_node()

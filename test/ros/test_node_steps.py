@@ -8,6 +8,7 @@ context, with a second node publishing ``/clock`` over real DDS; its recorder is
 import math
 import time
 
+from eha_ros.model.layout import KP
 from eha_ros.recording.run_file import read_run
 from eha_ros.recording.run_recorder import RunRecorder
 from eha_ros.ros.diagnostics import ERROR
@@ -41,11 +42,11 @@ def test_a_failed_step_is_one_step_for_the_clock_lock_the_model_and_the_record(
     executor.add_node(node)
     executor.add_node(source)
     clock = source.create_publisher(Clock, '/clock', 10)
-    good = node.model.params
+    good = node.fleet._params[0, KP]
     # No parameter set the library accepts makes a step non-finite, so the test breaks
-    # the kernel's parameter row itself (a NaN Kp, column 2 of layout.parameter_row): the
+    # the kernel's parameter row itself (a NaN Kp, column KP of layout.parameter_row): the
     # real model then refuses its step's non-finite state (FloatingPointError).
-    assert node.model._row[0, 2] == good.kp_a_per_rad
+    assert good == node.fleet.params[0].kp_a_per_rad
 
     def spin():
         executor.spin_once(timeout_sec=0.01)
@@ -67,15 +68,15 @@ def test_a_failed_step_is_one_step_for_the_clock_lock_the_model_and_the_record(
                    lambda: (clock.publish(clock_message(T0_NS)), spin()), 'the clock lock')
         for k in range(1, 31):
             if k == 11:
-                node.model._row[0, 2] = math.nan
+                node.fleet._params[0, KP] = math.nan
             tick(T0_NS + k * STEP_NS)
             if k == 11:
-                node.model.params = good
-        assert node.actuator.failed_steps == 1
+                node.fleet._params[0, KP] = good
+        assert node.failed_steps == 1
         # One count: the clock lock, the model and the diagnostics agree on 30 steps.
-        assert node.model.steps == 30
+        assert node.fleet.steps == 30
         assert node.stepper.counters.steps == 30
-        assert node.model.steps * node.model.dt == pytest.approx(30 * STEP_NS * 1e-9)
+        assert node.fleet.steps * node.fleet.dt == pytest.approx(30 * STEP_NS * 1e-9)
         node.close_recorder()
     finally:
         executor.shutdown()
@@ -92,15 +93,16 @@ def test_a_recorder_overflow_stops_the_recording_not_the_node(context, tmp_path)
     """The writer falls behind: the node keeps stepping, the file stays readable."""
     path = tmp_path / 'run.mcap'
     recorder = RunRecorder(path, max_queued=100)  # 14 steps of outputs at 1 kHz
-    node = EhaNode(context=context)
+    node = EhaNode(context=context, autostart=False)
     node.attach_recorder(recorder)
+    node.start()
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:
         wait_until(lambda: recorder.error is not None, 10.0,
                    lambda: executor.spin_once(timeout_sec=0.01), 'the overflow')
-        failed_at = node.model.steps
-        wait_until(lambda: node.model.steps > failed_at + 500, 10.0,
+        failed_at = node.fleet.steps
+        wait_until(lambda: node.fleet.steps > failed_at + 500, 10.0,
                    lambda: executor.spin_once(timeout_sec=0.01), '500 steps after it')
         status = recorder.diagnostic_status()
         assert status['level'] == ERROR and 'fell 100 messages behind' in status['message']

@@ -1,0 +1,109 @@
+"""The actuators of one node: their names, parameter names and topic names.
+
+A node runs one actuator or several, named by its ``actuators`` parameter (default: one,
+named by ``joint_name``). With one actuator every name is today's: parameters
+``static_friction_nm``, topics ``command``, ``friction/torque``. With several, each
+actuator's own parameters and topics carry its name: parameter
+``left_aileron.static_friction_nm`` (nested under ``left_aileron:`` in a params file),
+topics ``left_aileron/command``, ``left_aileron/friction/torque``. The node-level
+parameters are then the defaults every actuator starts from.
+
+An actuator name is a ROS name token (a letter, then letters, digits and underscores),
+so that it is valid in both a parameter name and a topic name, and names are unique.
+
+Pure data: no rclpy, no numpy.
+"""
+
+import re
+from typing import Dict, Iterable, Mapping, Tuple
+
+from .model.parameters import EhaParameters, PARAMETER_INFO, ParameterError
+from .outputs import output_key
+
+__all__ = ['Actuators', 'check_actuator_names']
+
+_TOKEN = re.compile(r'[A-Za-z][A-Za-z0-9_]*\Z')
+
+
+def check_actuator_names(names: Iterable[str]) -> Tuple[str, ...]:
+    """Return ``names`` as a tuple once they are valid actuator names.
+
+    :raises ParameterError: (``actuators``) if there is none, one is not a ROS name token,
+        or one repeats.
+    """
+    names = tuple(names)
+    if not names:
+        raise ParameterError('actuators', 'at least one actuator name', list(names))
+    for name in names:
+        if not isinstance(name, str) or not _TOKEN.match(name):
+            raise ParameterError('actuators', 'names of a letter then letters, digits or '
+                                 'underscores (usable in topic and parameter names)', name)
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise ParameterError('actuators', 'names that do not repeat', repeated)
+    return names
+
+
+class Actuators:
+    """The ordered actuator names of a node and the names derived from them.
+
+    ``names``: the actuators in ``actuators`` order (the order of every array and of the
+    ``Float64MultiArray`` inputs); ``prefixed``: whether per-actuator names carry the
+    actuator's name (a node of several actuators).
+    """
+
+    def __init__(self, names: Iterable[str]) -> None:
+        """Check and keep ``names`` (``check_actuator_names``)."""
+        self.names = check_actuator_names(names)
+        self.prefixed = len(self.names) > 1
+        self.index: Dict[str, int] = {name: i for i, name in enumerate(self.names)}
+
+    def __len__(self) -> int:
+        """Return the number of actuators."""
+        return len(self.names)
+
+    def parameter(self, i: int, name: str) -> str:
+        """Return the ROS name of actuator ``i``'s parameter ``name``."""
+        return f'{self.names[i]}.{name}' if self.prefixed else name
+
+    def topic(self, i: int, relative: str) -> str:
+        """Return the relative topic name of actuator ``i``'s topic ``relative``."""
+        return f'{self.names[i]}/{relative}' if self.prefixed else relative
+
+    def label(self, i: int) -> str:
+        """Return actuator ``i``'s prefix in output keys: its name, empty when alone."""
+        return self.names[i] if self.prefixed else ''
+
+    def key(self, i: int, quantity: str) -> str:
+        """Return the output key of actuator ``i``'s ``quantity`` (``outputs.output_key``)."""
+        return output_key(self.label(i), quantity)
+
+    def split_parameter(self, name: str) -> Tuple[int, str]:
+        """Return ``(actuator index, physical parameter)`` of a parameter name, or (-1, name).
+
+        ``left_aileron.static_friction_nm`` gives (its index, ``static_friction_nm``); in a
+        one-actuator node a physical parameter's own name gives (0, name).
+        """
+        if self.prefixed:
+            actuator, dot, rest = name.partition('.')
+            if dot and actuator in self.index and rest in PARAMETER_INFO:
+                return self.index[actuator], rest
+        elif name in PARAMETER_INFO:
+            return 0, name
+        return -1, name
+
+    def parameter_sets(self, values: Mapping[str, object]) -> Tuple[EhaParameters, ...]:
+        """Return each actuator's ``EhaParameters`` from ``{parameter name: value}``.
+
+        :raises ParameterError: if a set breaks the library's rules (named as the ROS
+            parameter, e.g. ``left_aileron.static_friction_nm``).
+        """
+        sets = []
+        for i in range(len(self.names)):
+            try:
+                sets.append(EhaParameters(**{name: values[self.parameter(i, name)]
+                                             for name in PARAMETER_INFO}))
+            except ParameterError as error:
+                raise ParameterError(self.parameter(i, error.name), error.rule,
+                                     error.value) from None
+        return tuple(sets)

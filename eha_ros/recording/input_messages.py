@@ -1,0 +1,152 @@
+"""The node's input topics and how one input message sets the actuators' commands and loads.
+
+One table, :func:`input_topics`, lists every input topic of a node's actuators, and one
+function, :func:`apply_input`, turns a message of one of them (raw CDR, as received)
+into new commands Com [rad] or loads TLD [N*m]. The node applies every message it takes
+with it, and replay applies every recorded message with it, so a run replays exactly.
+
+==============  ==========================  =========================================
+topic           type                        sets
+==============  ==========================  =========================================
+joint_commands  sensor_msgs/JointState      ``position`` of the actuators it names
+                                            (any subset; topic_based_ros2_control)
+commands        std_msgs/Float64MultiArray  every actuator's command, in ``actuators``
+                                            order (forward_command_controller)
+joint_loads     sensor_msgs/JointState      ``effort`` = load of the actuators it names
+load_torques    std_msgs/Float64MultiArray  every actuator's load, in ``actuators``
+                                            order
+command,        std_msgs/Float64            one actuator's command or load
+load_torque                                 (``<actuator>/command`` in a node of
+                                            several)
+==============  ==========================  =========================================
+
+What is rejected, and counted: an undecodable payload, a ``Float64MultiArray`` of the wrong
+length, a ``JointState`` whose ``position`` (``effort``) does not give one value per name
+(empty: the message carries no command), wholly; an unknown name and a NaN or infinite
+value, alone: the other names and values of the same message still apply. No rclpy.
+"""
+
+import math
+from typing import Dict, NamedTuple, Tuple
+
+from .cdr import (CdrDecodeError, decode_float64, decode_float64_multi_array,
+                  decode_joint_state_fields, is_plain_float64)
+from ..actuators import Actuators
+
+__all__ = ['apply_input', 'COMMAND', 'InputResult', 'InputTopic', 'input_topics', 'is_clean',
+           'LOAD']
+
+COMMAND, LOAD = 'command', 'load'
+FLOAT64 = 'std_msgs/msg/Float64'
+FLOAT64_ARRAY = 'std_msgs/msg/Float64MultiArray'
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+
+
+class InputTopic(NamedTuple):
+    """One input topic.
+
+    ``role``: its key in the recorder and the run file (the relative topic name);
+    ``topic``: relative name; ``msg_type``; ``quantity``: ``command`` or ``load``;
+    ``actuator``: the actuator index of a one-actuator topic, -1 for the topics of all.
+    """
+
+    role: str
+    topic: str
+    msg_type: str
+    quantity: str
+    actuator: int = -1
+
+
+class InputResult(NamedTuple):
+    """What a message did: ``accepted`` and ``rejected`` values, ``reason`` of a rejection."""
+
+    accepted: int
+    rejected: int
+    reason: str = ''
+
+
+def input_topics(actuators: Actuators) -> Tuple[InputTopic, ...]:
+    """Return every input topic of a node of ``actuators``, the topics of all first."""
+    topics = [InputTopic('joint_commands', 'joint_commands', JOINT_STATE, COMMAND),
+              InputTopic('commands', 'commands', FLOAT64_ARRAY, COMMAND),
+              InputTopic('joint_loads', 'joint_loads', JOINT_STATE, LOAD),
+              InputTopic('load_torques', 'load_torques', FLOAT64_ARRAY, LOAD)]
+    for i in range(len(actuators)):
+        for relative, quantity in (('command', COMMAND), ('load_torque', LOAD)):
+            name = actuators.topic(i, relative)
+            topics.append(InputTopic(name, name, FLOAT64, quantity, i))
+    return tuple(topics)
+
+
+def is_clean(msg_type: str, data: bytes) -> bool:
+    """Return whether a strict reader decodes ``data`` as a ``msg_type`` message.
+
+    A plain little-endian ``Float64`` (``cdr.is_plain_float64``); a ``JointState`` or
+    ``Float64MultiArray`` that decodes with at most its alignment padding (3 bytes) left.
+    """
+    if msg_type == FLOAT64:
+        return is_plain_float64(data)
+    decode = decode_float64_multi_array if msg_type == FLOAT64_ARRAY else \
+        decode_joint_state_fields
+    try:
+        decode(data, strict=True)
+    except CdrDecodeError:
+        return False
+    return True
+
+
+def _not_finite(value):
+    return f'{value!r} is not finite'
+
+
+def apply_input(topic: InputTopic, data: bytes, index: Dict[str, int],
+                values) -> InputResult:
+    """Apply one message of ``topic`` to ``values`` (the commands or the loads, in place).
+
+    :param index: ``{actuator name: index}`` (``Actuators.index``).
+    :param values: the array (or list) of the quantity ``topic.quantity``, one per
+        actuator; only accepted values are written.
+    """
+    try:
+        if topic.msg_type == FLOAT64:
+            value = decode_float64(data)
+            if not math.isfinite(value):
+                return InputResult(0, 1, _not_finite(value))
+            values[topic.actuator] = value
+            return InputResult(1, 0)
+        if topic.msg_type == FLOAT64_ARRAY:
+            array = decode_float64_multi_array(data)
+            if len(array) != len(values):
+                return InputResult(0, 1, f'{len(array)} values for {len(values)} actuators')
+            pairs = list(enumerate(array))
+        else:
+            _, names, position, _, effort = decode_joint_state_fields(data)
+            given = position if topic.quantity == COMMAND else effort
+            field = 'position' if topic.quantity == COMMAND else 'effort'
+            if len(given) != len(names) or not names:
+                return InputResult(0, 1, f'{len(given)} {field} values for '
+                                   f'{len(names)} names')
+            unknown = [name for name in names if name not in index]
+            pairs = [(index[name], value) for name, value in zip(names, given)
+                     if name in index]
+            if unknown:
+                accepted = _write(pairs, values)
+                return InputResult(accepted, len(names) - accepted,
+                                   f'unknown actuator(s) {", ".join(map(repr, unknown))}')
+    except CdrDecodeError as error:
+        return InputResult(0, 1, str(error))
+    accepted = _write(pairs, values)
+    if accepted < len(pairs):
+        bad = next(value for _, value in pairs if not math.isfinite(value))
+        return InputResult(accepted, len(pairs) - accepted, _not_finite(bad))
+    return InputResult(accepted, 0)
+
+
+def _write(pairs, values):
+    """Write the finite ``(index, value)`` pairs into ``values``; return how many."""
+    accepted = 0
+    for i, value in pairs:
+        if math.isfinite(value):
+            values[i] = value
+            accepted += 1
+    return accepted

@@ -1,0 +1,47 @@
+"""A subscription whose messages the stepping loop takes itself, outside any executor.
+
+The node's inputs are taken at the start of each tick, by the thread that then runs the
+tick's steps, so an input takes effect at a well-defined step (the next one) and the
+executor never wakes for it. rclpy's ``Node.create_subscription`` would hand the
+subscription to the executor, which takes its messages and calls back at its own time:
+the cost the stepping loop is rid of (building and scanning the wait set each message).
+So :class:`TakenSubscription` creates the rcl subscription as ``create_subscription``
+does (``_rclpy.Subscription`` on the node's handle, which puts it in the ROS graph as the
+node's own) without registering it with the node, and takes raw messages from it.
+"""
+
+from typing import Iterator
+
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.type_support import check_is_valid_msg_type
+
+__all__ = ['TakenSubscription']
+
+
+class TakenSubscription:
+    """A subscription of ``node`` to ``topic`` whose raw messages ``take_all`` returns."""
+
+    def __init__(self, node: Node, msg_type, topic: str, qos: QoSProfile) -> None:
+        """Create the subscription (``topic`` relative to the node's namespace)."""
+        check_is_valid_msg_type(msg_type)  # imports the type support
+        self._msg_type = msg_type
+        with node.handle:
+            self._handle = _rclpy.Subscription(node.handle, msg_type,
+                                               node.resolve_topic_name(topic),
+                                               qos.get_c_qos_profile())
+        self.topic_name = self._handle.get_topic_name()
+
+    def take_all(self) -> Iterator[bytes]:
+        """Yield every message received since the last call, as raw CDR, oldest first."""
+        take = self._handle.take_message
+        while True:
+            taken = take(self._msg_type, True)
+            if taken is None:
+                return
+            yield taken[0]
+
+    def destroy(self) -> None:
+        """Destroy the subscription."""
+        self._handle.destroy_when_not_in_use()
