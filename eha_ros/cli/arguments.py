@@ -7,8 +7,8 @@ from typing import NoReturn, Tuple, Union
 
 from ..model.parameters import PARAMETER_INFO
 
-__all__ = ['ArgumentParser', 'number_argument', 'parameter_argument', 'print_error',
-           'UsageError']
+__all__ = ['actuator_parameter_argument', 'ArgumentParser', 'number_argument',
+           'parameter_argument', 'print_error', 'UsageError']
 
 
 class UsageError(Exception):
@@ -49,6 +49,21 @@ def parameter_argument(text: str) -> Tuple[str, float]:
             raise argparse.ArgumentTypeError(f'{name}: only an angle [rad] may carry deg')
         value_text, scale = value_text[:-3], math.pi / 180.0
     return name, number_argument(value_text) * scale
+
+
+def actuator_parameter_argument(text: str) -> Tuple[str, float]:
+    """Parse ``NAME=VALUE`` as ``parameter_argument``, ``NAME`` maybe ``<actuator>.<name>``.
+
+    For a run of several actuators; whether the actuator exists is the run's to say.
+    """
+    name, sep, value_text = text.partition('=')
+    actuator, dot, physical = name.strip().rpartition('.')
+    if not dot:
+        return parameter_argument(text)
+    if not actuator:
+        raise argparse.ArgumentTypeError(f'{text!r}: expected [ACTUATOR.]NAME=VALUE')
+    physical, value = parameter_argument(physical + sep + value_text)
+    return f'{actuator}.{physical}', value
 
 
 def print_error(prog: str, error: Union[str, BaseException]) -> None:

@@ -47,8 +47,8 @@ report says so, and the exit status is 1 (the run is not all there).
 import math
 import sys
 
-from .arguments import ArgumentParser, number_argument, parameter_argument, print_error, \
-    UsageError
+from .arguments import actuator_parameter_argument, ArgumentParser, number_argument, \
+    print_error, UsageError
 from .. import MODEL_NAMES
 from ..model.parameters import ParameterError
 from ..outputs import OUTPUTS
@@ -201,8 +201,9 @@ def build_parser():
         'its inputs into ROS.'))
     parser.add_argument('file', metavar='FILE', help='the run file (.mcap)')
     parser.add_argument('--model', choices=MODEL_NAMES, help='what-if: another model')
-    parser.add_argument('--set', type=parameter_argument, action='append', default=[],
-                        metavar='NAME=VALUE', help='what-if: override one parameter')
+    parser.add_argument('--set', type=actuator_parameter_argument, action='append', default=[],
+                        metavar='[ACTUATOR.]NAME=VALUE',
+                        help='what-if: override one parameter (of every actuator, or of one)')
     parser.add_argument('--csv', metavar='FILE', help='write the replayed run as CSV')
     parser.add_argument('--plot', metavar='FILE.png', help='plot the replayed run')
     parser.add_argument('--actuator', metavar='NAME',

@@ -17,8 +17,9 @@ from .clock_stepper import ClockStepper
 from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
 from .node import message_class
 from .private_node import PrivateNode
+from ..recording.cdr import decode_joint_state_fields
 from ..recording.replay import input_events
-from ..recording.run_file import decode_joint_state, Run
+from ..recording.run_file import Run
 
 __all__ = ['NothingToPublish', 'publish_run']
 
@@ -58,7 +59,7 @@ class _Player:
                 self.started = True
 
     def _on_joint_states(self, data):
-        self.stamp_ns = decode_joint_state(data)[0]
+        self.stamp_ns = decode_joint_state_fields(data)[0]
 
     def wait(self, condition, timeout_s, what, retry=None):
         """Spin until ``condition()``; call ``retry()`` every 0.1 s; fail after timeout.

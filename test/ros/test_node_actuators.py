@@ -20,6 +20,7 @@ from eha_ros.model.fleet import ActuatorFleet
 from eha_ros.model.parameters import preset
 from eha_ros.recording.replay import QUANTITIES, replay_run
 from eha_ros.recording.run_file import read_run
+import pytest
 from rclpy.qos import qos_profile_sensor_data
 from ros_helpers import diagnostic_values, node_env, NodeProcess, REPO, RosProbe
 from sensor_msgs.msg import JointState
@@ -28,9 +29,10 @@ from std_msgs.msg import Float64, Float64MultiArray
 NAMES = ('left_aileron', 'right_aileron', 'elevator', 'rudder')
 
 
-def replay(path):
-    return subprocess.run([sys.executable, '-m', 'eha_ros.cli.replay', str(path)], cwd=REPO,
-                          env=node_env(), capture_output=True, text=True, timeout=120)
+def replay(*args):
+    return subprocess.run([sys.executable, '-m', 'eha_ros.cli.replay', *map(str, args)],
+                          cwd=REPO, env=node_env(), capture_output=True, text=True,
+                          timeout=120)
 
 
 def start_node(record_dir, *ros_args):
@@ -66,7 +68,10 @@ def statuses(diagnostics, suffix):
     return diagnostic_values(diagnostics[-1], suffix) if diagnostics else None
 
 
-def test_four_actuators_follow_their_own_commands_and_replay_bit_identically(tmp_path):
+@pytest.fixture(scope='module')
+def four_actuator_run(tmp_path_factory):
+    """Record a real-time run of four actuators: every input path, bad inputs, changes."""
+    tmp_path = tmp_path_factory.mktemp('four')
     reversible = preset('reversible')
     tolerances = {name: tolerance(reversible) for name in NAMES}
     with start_node(tmp_path) as node, RosProbe() as probe:
@@ -130,6 +135,12 @@ def test_four_actuators_follow_their_own_commands_and_replay_bit_identically(tmp
             assert statuses(diagnostics, f': actuator {name}')[1] == 'ok'
         assert node.stop(signal.SIGINT) == 0, node.output()
     (path,) = glob.glob(os.path.join(tmp_path, '*.mcap'))
+    return path
+
+
+def test_four_actuators_replay_bit_identically_and_each_alone_gives_the_same(
+        four_actuator_run):
+    path = four_actuator_run
     completed = replay(path)
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'the run is reproduced' in completed.stdout
@@ -159,6 +170,39 @@ def test_four_actuators_follow_their_own_commands_and_replay_bit_identically(tmp
             assert (recorded[q] == [states_alone[q][s] for s in steps]).all(), (name, q)
         assert alone.params[0] == params
     assert together.fleet.end_stop[NAMES.index('rudder')] == 1
+    # A what-if on one actuator changes that actuator only.
+    completed = replay(path, '--set', 'rudder.static_friction_nm=3')
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'rudder.static_friction_nm=3.0' in completed.stdout
+    what_if = replay_run(run, overrides={'rudder.static_friction_nm': 3.0})
+    rudder = NAMES.index('rudder')
+    for q in QUANTITIES:
+        for i, name in enumerate(NAMES):
+            if i != rudder:
+                assert (what_if.states[q][:, i] == together.states[q][:, i]).all(), (name, q)
+    assert (what_if.states['friction_torque'][:, rudder]
+            != together.states['friction_torque'][:, rudder]).any()
+
+
+def test_publish_clock_drives_a_sim_time_node_to_the_same_outputs(four_actuator_run, tmp_path):
+    """The real-time run's inputs, in lock-step, into a sim-time node: identical outputs."""
+    path = four_actuator_run
+    with start_node(tmp_path, '-p', 'use_sim_time:=true') as node:
+        completed = replay(path, '--publish', '--clock')
+        assert completed.returncode == 0, completed.stdout + completed.stderr
+        assert node.stop(signal.SIGINT) == 0, node.output()
+    (played,) = glob.glob(os.path.join(tmp_path, '*.mcap'))
+    a, b = read_run(path), read_run(played)
+    assert b.info.sim_time and b.info.actuators == list(NAMES)
+    for role, stream in a.inputs.items():
+        assert b.inputs[role].data == stream.data, role
+        assert b.inputs[role].steps_done == stream.steps_done, role
+    # --publish plays the inputs, not the parameter changes: equal up to the first one.
+    common = min(a.parameter_changes[0][0], b.steps)
+    for key, values in a.outputs.items():
+        if key not in ('stamp_ns', 'output_time_ns'):
+            assert (values[a.output_steps <= common].tolist()
+                    == b.outputs[key][b.output_steps <= common].tolist()), key
 
 
 def test_a_best_effort_publisher_is_reported_and_connects_with_best_effort_inputs(tmp_path):
