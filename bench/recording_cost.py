@@ -14,6 +14,14 @@ Not a test: it prints figures for the README. Usage::
 3. The run file of the default configuration: bytes per minute of run.
 4. ``eha_replay`` of that file: replay speed as a multiple of real time (model steps
    only, and including reading the file).
+
+``--sizes`` prints instead the size of one minute of a 1 kHz run with every output
+recorded (``eha_sim --mcap``: the seven output topics, a command that changes at every
+step, the step table) written again with each chunk length and zstd level, and the part
+of it that is message indexes. ``--commit-cost`` prints the CPU time of one commit (a
+chunk of 0.5 s of 1 kHz messages on 8 topics, made with synthetic messages as fast as
+they can be written) in the first minute and after 1 h of log time, for one file and
+for a bag directory split every ``--part-minutes``.
 """
 
 import argparse
@@ -21,6 +29,7 @@ import glob
 import math
 import os
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -32,9 +41,12 @@ sys.path[:0] = [REPO, os.path.join(REPO, 'test')]
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from eha_ros import __version__, make_model  # noqa: E402
+from eha_ros.recording import cdr  # noqa: E402
+from eha_ros.recording.bag_directory import BagDirectoryWriter  # noqa: E402
+from eha_ros.recording.mcap_bag import BagWriter  # noqa: E402
 from eha_ros.recording.output_messages import StepEncoder  # noqa: E402
 from eha_ros.recording.replay import replay_run  # noqa: E402
-from eha_ros.recording.run_file import read_run, RunInfo  # noqa: E402
+from eha_ros.recording.run_file import encode_step_table, read_run, RunInfo  # noqa: E402
 from eha_ros.recording.run_recorder import RunRecorder  # noqa: E402
 from ros_helpers import diagnostic_values, node_env, RosProbe  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
@@ -125,11 +137,171 @@ def node_run(mode, seconds, directory):
     return cpu, timing, files[0] if files else None
 
 
+SIZE_OPTIONS = (  # (chunk_seconds, zstd level); the first is the default
+    (0.5, 3), (0.5, 9), (1.0, 3), (1.0, 9), (2.0, 3), (2.0, 9), (5.0, 3), (0.5, 19))
+
+
+def _run_messages(path):
+    """Return the metadata records and every message (topic, type, data, log time)."""
+    from mcap.reader import make_reader
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        metadata = {record.name: record.metadata for record in reader.iter_metadata()
+                    if record.name != 'rosbag2'}
+        messages = [(channel.topic, summary.schemas[channel.schema_id].name, message.data,
+                     message.log_time)
+                    for _, channel, message in reader.iter_messages(log_time_order=False)]
+    return metadata, messages
+
+
+def _message_index_bytes(path):
+    from mcap.reader import make_reader
+    with open(path, 'rb') as stream:
+        chunks = make_reader(stream).get_summary().chunk_indexes
+    return sum(chunk.message_index_length for chunk in chunks)
+
+
+def sizes():
+    """Print the size of one minute of run for each chunk length and zstd level."""
+    with tempfile.TemporaryDirectory() as directory:
+        source = os.path.join(directory, 'run.mcap')
+        subprocess.run([sys.executable, '-m', 'eha_ros.cli.sim', '--duration', '60',
+                        '--command', 'sine:5deg,1', '--mcap', source], cwd=REPO,
+                       check=True, stdout=subprocess.DEVNULL)
+        metadata, messages = _run_messages(source)
+        minutes = (messages[-1][3] - messages[0][3]) / 60e9
+        print(f'{len(messages)} messages in {minutes:.3f} min of run ({source} as written by '
+              f'eha_sim: {os.path.getsize(source) / minutes / 1e6:.2f} MB/min)')
+        print('| chunk [s] | zstd level | MB per minute | of which message indexes | '
+              'without them | CPU [s] per minute |')
+        print('|---|---|---|---|---|---|')
+        for chunk_seconds, level in SIZE_OPTIONS:
+            path = os.path.join(directory, 'repacked.mcap')
+            began = time.process_time()
+            with BagWriter(path, chunk_seconds=chunk_seconds, zstd_level=level,
+                           metadata=metadata) as bag:
+                channels = {}
+                for topic, msg_type, data, log_time in messages:
+                    channel = channels.get(topic)
+                    if channel is None:
+                        channel = channels[topic] = bag.add_topic(topic, msg_type)
+                    bag.write(channel, data, log_time)
+            cpu = time.process_time() - began
+            size, indexes = os.path.getsize(path), _message_index_bytes(path)
+            print(f'| {chunk_seconds:g} | {level} | {size / minutes / 1e6:.2f} | '
+                  f'{indexes / minutes / 1e6:.2f} | {(size - indexes) / minutes / 1e6:.2f} | '
+                  f'{cpu / minutes:.2f} |')
+
+
+_COMMIT_TOPICS = (('/joint_states', 'sensor_msgs/msg/JointState'),
+                  ('/friction/torque', 'std_msgs/msg/Float64'),
+                  ('/friction/stuck', 'std_msgs/msg/Bool'),
+                  ('/friction/aiding', 'std_msgs/msg/Bool'),
+                  ('/valve/spool_position', 'std_msgs/msg/Float64'),
+                  ('/valve/pressure', 'std_msgs/msg/Float64'),
+                  ('/servo/current', 'std_msgs/msg/Float64'),
+                  ('/eha/record/steps', 'std_msgs/msg/UInt64MultiArray'))
+_COMMIT_TICKS = 500  # a commit every 0.5 s of 1 kHz log time, as the recorder's chunks
+
+
+def _commit_payloads():
+    """Return 0.5 s of messages per tick (one per topic), from a varying state."""
+    ticks = []
+    for tick in range(_COMMIT_TICKS):
+        angle = 0.1 * math.sin(tick * 1e-2)
+        time_ns = tick * _TICKS_NS
+        payloads = [cdr.encode_joint_state(time_ns // 10**9, time_ns % 10**9, '', ['eha'],
+                                           [angle], [math.cos(tick * 1e-2)], [3.5 * angle])]
+        payloads += [cdr.encode_float64(angle * k) for k in (1.5, 2.5)]
+        payloads += [cdr.encode_bool(angle > 0), cdr.encode_bool(angle < 0)]
+        payloads += [cdr.encode_float64(angle * k) for k in (7e-4, 2e7, 0.03)]
+        payloads.append(encode_step_table([(16, tick, tick)]) if tick % 100 == 0 else None)
+        ticks.append(payloads)
+    return ticks
+
+
+def _summary_bytes(path):
+    """Return the bytes from the summary start to the end of the file at ``path``."""
+    with open(path, 'rb') as stream:
+        stream.seek(-_FOOTER_TO_END, os.SEEK_END)
+        summary_start = int.from_bytes(stream.read(8), 'little')
+        return stream.seek(0, os.SEEK_END) - summary_start
+
+
+# From the footer's summary_start field to the end: it, summary_offset_start, the CRC and
+# the 8-byte magic.
+_FOOTER_TO_END = 8 + 8 + 4 + 8
+
+
+def commit_times(bag, minutes):
+    """
+    Write ``minutes`` of 1 kHz log time to ``bag``; return each commit's cost.
+
+    :returns: (CPU time [s] of each commit, the summary bytes each rewrote). CPU time of
+        this thread (user and system, the write to the page cache included), not wall
+        time, so that what else the two cores run matters less.
+    """
+    channels = [bag.add_topic(topic, msg_type) for topic, msg_type in _COMMIT_TOPICS]
+    payloads = _commit_payloads()
+    times, summaries = [], []
+    for commit in range(int(minutes * 60e3) // _COMMIT_TICKS):
+        base_ns = 1_000_000_000 + commit * _COMMIT_TICKS * _TICKS_NS
+        for tick, messages in enumerate(payloads):
+            time_ns = base_ns + tick * _TICKS_NS
+            for channel, data in zip(channels, messages):
+                if data is not None:
+                    bag.write(channel, data, time_ns)
+        began = time.thread_time()
+        bag.flush()
+        times.append(time.thread_time() - began)
+        summaries.append(_summary_bytes(getattr(bag, 'part_path', bag.path)))
+    bag.close()
+    return times, summaries
+
+
+def commit_cost(minutes, part_minutes):
+    """Print the commit time in the first minute and after ``minutes`` of log time."""
+    per_minute = int(60e3) // _COMMIT_TICKS
+    print(f'CPU time of a commit of 0.5 s of 1 kHz messages on {len(_COMMIT_TOPICS)} topics '
+          f'(median of the {per_minute} commits of a minute of log time) and the summary '
+          'it rewrites:')
+    with tempfile.TemporaryDirectory() as directory:
+        for name, bag in (
+                ('one file', BagWriter(os.path.join(directory, 'run.mcap'),
+                                       chunk_seconds=3600)),
+                (f'parts of {part_minutes:g} min', BagDirectoryWriter(
+                    os.path.join(directory, 'run'), chunk_seconds=3600,
+                    max_duration_ns=int(part_minutes * 60e9)))):
+            times, summaries = commit_times(bag, minutes + 1)
+            minute_medians = [statistics.median(times[i:i + per_minute])
+                              for i in range(0, len(times) - per_minute + 1, per_minute)]
+            first, after, worst = minute_medians[0], minute_medians[-1], max(minute_medians)
+            print(f'   {name:>16}: first minute {first * 1e3:.3f} ms, after {minutes:g} min '
+                  f'{after * 1e3:.3f} ms ({after / first - 1:+.0%}), worst minute '
+                  f'{worst * 1e3:.3f} ms ({worst / first - 1:+.0%}); summary '
+                  f'{summaries[0] / 1e3:.1f} kB at the first commit, '
+                  f'{summaries[-1] / 1e3:.1f} kB at the last, {max(summaries) / 1e3:.1f} kB '
+                  'at most')
+
+
 def main():
-    """Measure and print the four figures."""
+    """Measure and print the four figures (or the sizes, or the commit cost)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=20.0, help='each node run [s]')
+    parser.add_argument('--sizes', action='store_true',
+                        help='only the size of a minute of run per chunk length and level')
+    parser.add_argument('--commit-cost', action='store_true',
+                        help='only the commit time in the first minute and after 1 h')
+    parser.add_argument('--part-minutes', type=float, default=10.0,
+                        help='the split of the bag directory for --commit-cost [min]')
     args = parser.parse_args()
+    if args.sizes:
+        sizes()
+        return
+    if args.commit_cost:
+        commit_cost(60.0, args.part_minutes)
+        return
     print('1. recorder hook, one tick (on_step, 7 output messages):')
     for threaded in (True, False):
         mean_us, worst_us = hook_cost(threaded)

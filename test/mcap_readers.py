@@ -20,7 +20,9 @@ valid footer and was read by scanning (a writer killed mid-run).
   from the schemas in the file, strict CDR size checks; it needs a footer.
 - :func:`read_with_foxglove`: ``test/js/read_mcap.mjs`` under Node (``@mcap/core``
   indexed reader, or ``McapStreamReader`` without a footer or with ``stream=True``, and
-  ``@foxglove/rosmsg2-serialization``). Needs ``npm ci --prefix test/js``.
+  ``@foxglove/rosmsg2-serialization``); a file with a footer that the indexed reader
+  refuses is an error (e.g. chunk indexes without message indexes). Needs
+  ``npm ci --prefix test/js``.
 """
 
 import array
@@ -169,6 +171,10 @@ def read_with_foxglove(path, stream=False):
         raise RuntimeError('%s failed (%d): %s'
                            % (_JS_READER.name, completed.returncode, completed.stderr))
     output = json.loads(completed.stdout, object_hook=_exact_bigint)
+    if not stream and output.get('indexedError') and output.get('complete'):
+        # The file has a footer, so the indexed reader had to read it: falling back to
+        # the stream reader would hide a file Foxglove's app cannot seek in.
+        output['errors'].append('indexed reader: ' + output['indexedError'])
     result = {
         'reader': 'foxglove_' + output.get('reader', 'none'),
         'complete': output.get('complete', False),

@@ -14,6 +14,10 @@ branch ``jazzy``) does, in this order:
    if present, is decoded by ``to_rclcpp_qos_vector(text, version)``
    (rosbag2_storage/src/rosbag2_storage/qos.cpp) with the version from step 1.
 
+A bag directory is opened by ``SequentialReader::open``
+(rosbag2_cpp/src/rosbag2_cpp/readers/sequential_reader.cpp): see
+:func:`check_bag_directory`.
+
 yaml-cpp's conversions are strict in ways PyYAML and the Python MCAP readers are not:
 ``node["key"].as<T>()`` throws on a missing key, a string is any scalar (or ``null``),
 an integer must be the whole scalar, an unsigned one has no sign, a sequence must be a
@@ -21,12 +25,14 @@ sequence. This module applies exactly those rules to composed YAML nodes (no imp
 typing), so a file that passes here is one rosbag2's decoder accepts.
 """
 
+import os
 import re
 
 from mcap.reader import make_reader
 import yaml
 
-__all__ = ['Rosbag2RuleError', 'check_file', 'decode_bag_metadata', 'decode_qos_vector']
+__all__ = ['Rosbag2RuleError', 'check_bag_directory', 'check_file', 'decode_bag_metadata',
+           'decode_qos_vector']
 
 
 class Rosbag2RuleError(ValueError):
@@ -267,3 +273,39 @@ def check_file(path):
             qos[channel.topic] = decode_qos_vector(channel.metadata['offered_qos_profiles'],
                                                    version)
     return {'metadata': decoded, 'statistics': summary.statistics, 'qos': qos}
+
+
+def check_bag_directory(path):
+    """Open the bag directory ``path`` as ``SequentialReader::open`` does, every file.
+
+    ``MetadataIo::read_metadata`` decodes ``metadata.yaml`` under
+    ``rosbag2_bagfile_information``; an empty ``relative_file_paths`` or
+    ``topics_with_message_count`` makes ``open`` return with a warning and nothing to
+    play (an error here); the paths are resolved against the directory (version >= 4);
+    every topic must have the first one's serialization format; each file is then
+    opened by the storage plugin (:func:`check_file`) when the reader reaches it.
+
+    :returns: ``{'metadata': the decoded metadata.yaml, 'files': {path: check_file()}}``.
+    :raises Rosbag2RuleError: naming the first rule the bag breaks.
+    """
+    where = os.path.join(path, 'metadata.yaml')
+    if not os.path.isfile(where):
+        raise Rosbag2RuleError(f'{path}: no metadata.yaml')
+    with open(where, encoding='utf-8') as stream:
+        metadata = decode_bag_metadata(stream.read(), root_key='rosbag2_bagfile_information')
+    if not metadata['relative_file_paths']:
+        raise Rosbag2RuleError(f'{where}: no relative_file_paths: nothing to play')
+    topics = metadata['topics_with_message_count']
+    if not topics:
+        raise Rosbag2RuleError(f'{where}: no topics_with_message_count: nothing to play')
+    formats = {topic['topic_metadata']['serialization_format'] for topic in topics}
+    if len(formats) != 1:
+        raise Rosbag2RuleError(f'{where}: topics of several serialization formats {formats}')
+    base = path if metadata['version'] >= 4 else os.path.dirname(path)
+    files = {}
+    for relative in metadata['relative_file_paths']:
+        file = relative if os.path.isabs(relative) else os.path.join(base, relative)
+        if not os.path.isfile(file):
+            raise Rosbag2RuleError(f'{where}: the file {relative} does not exist')
+        files[file] = check_file(file)
+    return {'metadata': metadata, 'files': files}

@@ -36,7 +36,8 @@ short (it checks for a fatal signal before each page it copies): the file is the
 grows by one chunk index (77 bytes + 10 per topic in the chunk) per chunk, so a commit
 rewrites it whole: at 1 kHz on 8 topics, 1.1 MB after 1 h and 9 MB after 8 h of run,
 measured 0.14 ms and 1.0 ms per commit (every 0.5 s: 0.03 % and 0.2 % of a core), and
-that is also the window in which a kill tears the file.
+that is also the window in which a kill tears the file. A bag directory of split parts
+(``bag_directory.BagDirectoryWriter``) bounds it by the part's length.
 
 A file that leaves its path while the bag writes it (deleted, moved away, or replaced
 by another file: ``st_nlink`` 0 or another inode at the path) is noticed at the next
@@ -112,6 +113,7 @@ _UINT64_MAX = 2 ** 64 - 1
 _IOV_MAX = 1024
 
 _COMPRESSIONS = ('zstd', 'lz4', 'none', None)
+ZSTD_LEVEL = 3  # zstd's own default
 
 # rosbag2 (rosbag2_cpp LocalMessageDefinitionSource) finds nested types with this
 # expression, keeps them in a sorted set and appends each one once, depth first.
@@ -298,10 +300,10 @@ def _serialized(record):
     return builder.end()
 
 
-def _compressor(compression):
+def _compressor(compression, level):
     """Return the chunk record's compression name and a function compressing bytes."""
     if compression == 'zstd':
-        return 'zstd', zstandard.ZstdCompressor().compress
+        return 'zstd', zstandard.ZstdCompressor(level=level).compress
     if compression == 'lz4':
         import lz4.frame  # optional, as for the mcap package
         return 'lz4', lz4.frame.compress
@@ -668,7 +670,7 @@ class BagWriter:
     """
 
     def __init__(self, path, *, chunk_seconds=0.5, compression='zstd', metadata=None,
-                 rosbag2_custom_data=None):
+                 rosbag2_custom_data=None, zstd_level=ZSTD_LEVEL, overwrite=True):
         """
         Create (or truncate) ``path`` and write the MCAP header and an empty summary.
 
@@ -678,6 +680,9 @@ class BagWriter:
             a SIGKILL loses at most the open chunk.
         :param compression: chunk compression, ``'zstd'`` (default), ``'lz4'`` or
             ``'none'``.
+        :param zstd_level: the zstd compression level of the chunks.
+        :param overwrite: False to refuse an existing ``path`` (``BagOpenError`` with
+            ``errno.EEXIST``) instead of truncating it.
         :param metadata: optional mapping of metadata record name to a mapping of
             string keys and values, written at once (see :meth:`add_metadata`).
         :param rosbag2_custom_data: string keys and values for the ``custom_data`` of the
@@ -692,11 +697,12 @@ class BagWriter:
             raise ValueError("compression must be 'zstd', 'lz4' or 'none', not %r"
                              % (compression,))
         self.path = os.fspath(path)
-        self._compression, self._compress = _compressor(compression)
+        self._compression, self._compress = _compressor(compression, zstd_level)
         header = _MCAP_MAGIC + _serialized(Header(profile='ros2', library=LIBRARY))
         self._summary = _Summary(len(header))
         try:
-            self._file = open(self.path, 'w+b', buffering=0)  # readable: relocate() copies it
+            # Readable: relocate() copies it.
+            self._file = open(self.path, 'w+b' if overwrite else 'x+b', buffering=0)
         except OSError as error:
             raise BagOpenError(error.errno, 'cannot create MCAP bag %r: %s'
                                % (self.path, error.strerror), self.path) from error
@@ -722,9 +728,14 @@ class BagWriter:
         self._first_log_ns = _UINT64_MAX  # the earliest and latest log times written
         self._last_log_ns = 0
         self._rosbag2_custom_data = dict(rosbag2_custom_data or {})
-        for name, data in (metadata or {}).items():
-            self.add_metadata(name, data)
-        self.add_metadata('rosbag2', {'serialized_metadata': self._bag_information()})
+        try:
+            for name, data in (metadata or {}).items():
+                self.add_metadata(name, data)
+            self.add_metadata('rosbag2', {'serialized_metadata': self._bag_information()})
+        except OSError as error:
+            self.abandon()
+            raise BagOpenError(error.errno, 'cannot write MCAP bag %r: %s'
+                               % (self.path, error.strerror or error), self.path) from error
 
     def _bag_information(self):
         """Return rosbag2's bag information YAML for what has been written so far."""
@@ -736,6 +747,11 @@ class BagWriter:
                   'message_count': sum(self._sequences.values())}]
         return bag_metadata_yaml(files=files, topics=self._topics,
                                  custom_data=self._rosbag2_custom_data)
+
+    @property
+    def committed_size(self) -> int:
+        """Return the size of the file as the last commit left it, in bytes."""
+        return self._summary.data_end + sum(len(buffer) for buffer in self._tail)
 
     def _check_open(self):
         if self._closed:
@@ -783,6 +799,12 @@ class BagWriter:
         self._channels[topic] = (channel_id, schema_name)
         self._sequences[channel_id] = 0
         return channel_id
+
+    def topic(self, topic) -> BagTopic:
+        """Return a new :class:`BagTopic` (message count 0) of a topic added before."""
+        known = self._topics[self._channels[topic][0] - 1]
+        return BagTopic(known.name, known.type, known.offered_qos_profiles,
+                        known.type_description_hash)
 
     def write(self, topic_or_channel, data, log_time_ns, publish_time_ns=None):
         """
@@ -860,8 +882,13 @@ class BagWriter:
     def close(self):
         """Commit the last chunk and the final ``rosbag2`` record, and close the file.
 
-        :raises BagFileGoneError: if the file is no longer at its path; the bag stays
-            open, so that :meth:`relocate` and a new :meth:`close` keep everything.
+        Both are written by one commit. If it fails the bag stays open with everything
+        in memory, as after a failed :meth:`flush`: a new :meth:`close` writes it all,
+        :meth:`abandon` gives up (the file stays the last commit's).
+
+        :raises BagFileGoneError: if the file is no longer at its path (then
+            :meth:`relocate` and a new :meth:`close` keep everything).
+        :raises OSError: if the commit failed (``ENOSPC``...).
         """
         if self._closed:
             return
@@ -869,12 +896,8 @@ class BagWriter:
         pending = len(self._pending)
         try:
             self.add_metadata('rosbag2', {'serialized_metadata': self._bag_information()})
-        except BagFileGoneError:
-            del self._pending[pending:]  # written again, with its new file name, next time
-            raise
-        except BaseException:
-            self._closed = True
-            self._file.close()
+        except OSError:
+            del self._pending[pending:]  # made again, with the counts and name of then
             raise
         self._closed = True
         self._file.close()
@@ -1007,5 +1030,9 @@ class BagWriter:
         return self
 
     def __exit__(self, exc_type, exc_value, traceback):
-        """Close the bag, also when the block raised."""
-        self.close()
+        """Close the bag, also when the block raised; abandon it if closing fails."""
+        try:
+            self.close()
+        except BaseException:
+            self.abandon()
+            raise

@@ -49,7 +49,8 @@ def bag_metadata_yaml(*, files: Sequence[Mapping], topics: Sequence[BagTopic],
     """Return the version 9 bag information YAML of a bag made of ``files``.
 
     :param files: one mapping per file, in order: ``path`` (relative to the bag),
-        ``starting_time_ns``, ``duration_ns``, ``message_count``.
+        ``starting_time_ns``, ``duration_ns``, ``message_count``. The bag's starting
+        time and duration span the files that hold messages.
     :param topics: the bag's topics; ``offered_qos_profiles`` texts are embedded as the
         sequence of QoS maps version 9 stores.
     :param custom_data: string keys and string values (anything else is refused, as
@@ -60,8 +61,9 @@ def bag_metadata_yaml(*, files: Sequence[Mapping], topics: Sequence[BagTopic],
     for key, value in custom.items():
         if not (isinstance(key, str) and isinstance(value, str)):
             raise TypeError(f'custom_data: keys and values must be strings ({key!r})')
-    start = min((f['starting_time_ns'] for f in files), default=0)
-    end = max((f['starting_time_ns'] + f['duration_ns'] for f in files), default=0)
+    timed = [f for f in files if f['message_count']]  # an empty file has no times
+    start = min((f['starting_time_ns'] for f in timed), default=0)
+    end = max((f['starting_time_ns'] + f['duration_ns'] for f in timed), default=0)
     document = {
         'version': BAG_METADATA_VERSION,
         'storage_identifier': 'mcap',

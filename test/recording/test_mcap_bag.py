@@ -14,12 +14,13 @@ import subprocess
 import sys
 import time
 
-from eha_ros.recording import cdr
+from eha_ros.recording import cdr, mcap_bag
 from eha_ros.recording.mcap_bag import (
     BagOpenError, BagWriter, finish_truncated_bag, message_definition,
     MessageDefinitionNotFoundError, type_description_hash)
 from mcap.reader import make_reader
-from mcap_readers import read_with_all_readers, read_with_foxglove, read_with_mcap
+from mcap_readers import (
+    read_with_all_readers, read_with_foxglove, read_with_mcap, read_with_rosbags)
 import pytest
 import rclpy
 from rclpy.node import Node
@@ -714,3 +715,52 @@ def wait_until(condition, timeout_s, what):
     while not condition():
         assert time.monotonic() < deadline, f'timed out after {timeout_s} s waiting for {what}'
         time.sleep(0.01)
+
+
+def test_a_failed_close_keeps_the_bag_open_and_a_new_close_writes_everything(
+        small_filesystem):
+    directory = small_filesystem('256k')
+    ballast = directory / 'ballast'
+    path = directory / 'close.mcap'
+    bag = BagWriter(path, chunk_seconds=3600)
+    channel = bag.add_topic('/x', 'std_msgs/msg/Float64')
+    bag.flush()
+    assert bag.committed_size == os.path.getsize(path)
+    last_commit = path.read_bytes()
+    with open(ballast, 'wb', buffering=0) as stream:  # fill the filesystem
+        with pytest.raises(OSError) as raised:
+            while True:
+                stream.write(bytes(4096))
+    assert raised.value.errno == errno.ENOSPC
+    for tick in range(5000):
+        bag.write(channel, cdr.encode_float64(tick), T0_NS + tick * TICK_NS)
+    with pytest.raises(OSError) as raised:
+        bag.close()
+    assert raised.value.errno == errno.ENOSPC
+    assert path.read_bytes() == last_commit
+    ballast.unlink()
+    wait_until(lambda: free_bytes(directory) >= 150_000, 5.0, 'the ballast freed')
+    bag.close()
+    assert_holds_the_first_n(path, 5000)
+    with pytest.raises(BagOpenError) as raised:
+        BagWriter(path, overwrite=False)
+    assert raised.value.errno == errno.EEXIST
+    assert_holds_the_first_n(path, 5000)
+
+
+def test_message_indexes_are_needed_by_rosbags_and_foxglove(tmp_path, monkeypatch):
+    # Why every chunk keeps its message indexes (7.7 of the 13.2 MB of a minute at 1 kHz):
+    # the MCAP specification allows chunk indexes without them, but two readers fail.
+    indexes = mcap_bag._message_indexes
+    monkeypatch.setattr(mcap_bag, '_message_indexes',
+                        lambda pairs: (b'', {}, indexes(pairs)[2]))
+    path = tmp_path / 'no_message_indexes.mcap'
+    with BagWriter(path) as bag:
+        channel = bag.add_topic('/x', 'std_msgs/msg/Float64')
+        for tick in range(1000):
+            bag.write(channel, cdr.encode_float64(tick), T0_NS + tick * TICK_NS)
+    assert read_with_mcap(path)['topics']['/x']['count'] == 1000
+    assert read_with_rosbags(path)['topics']['/x']['count'] == 0
+    assert read_with_foxglove(path)['errors'] == [
+        'indexed reader: Encountered a chunk index without message indexes and non-zero '
+        'start and end times']
