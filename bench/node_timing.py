@@ -1,37 +1,71 @@
-"""Timing of the eha node at 1 kHz and 2 kHz against two baselines, in one run.
+"""The eha node's per-tick cost beside a bare rclpy timer node and a bare sleep loop (issue 9).
 
-Usage: ``python bench/node_timing.py [--duration 60] [--rates 1000 2000]``
+Usage: ``python bench/node_timing.py [--duration 20 | --quick] [--variants] [--json FILE]``
 
-For each rate, three workers run one after the other, each in its own process (so the CPU
-figures are per process, DDS threads included), for ``--duration`` seconds after a 1 s
-warm-up:
+Every worker runs in its own process, one after the other, in ROS domain ``--domain-id``
+with discovery on localhost only, and is measured over ``--duration`` seconds after a
+``WARMUP_S`` warm-up. CPU is the process's CPU time over the window's wall time (every
+thread: DDS's too), in % of one core.
 
-- ``node``: the real ``EhaNode`` (first-order model, default parameters, 8 topics
-  published per step, /diagnostics at 1 Hz) spun as ``eha_node`` spins it;
-- ``rclpy``: a minimal rclpy node whose steady-clock timer publishes the same 8 messages
-  (the same CDR bytes, same QoS) per tick, with no model and no catch-up;
-- ``sleep``: a bare ``clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`` loop.
+- ``sleep``: a bare ``clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`` loop at 1 kHz;
+- ``rclpy``: a bare rclpy node whose 1 kHz steady-clock timer publishes, per tick, the
+  messages a one-actuator eha node publishes per step (``joint_states``,
+  ``actuator_states`` and the 6 per-actuator scalar topics: the same CDR bytes, encoded
+  each tick by the node's own encoder, with the same QoS), spun by a
+  ``SingleThreadedExecutor``. Its publishers keep rclpy's default QoS event handlers, as a
+  user's node has them (the eha node turns them off);
+- ``node``: the real ``EhaNode`` (first-order model, default parameters, no recorder,
+  /diagnostics at 1 Hz) with its executor spun as ``eha_node`` spins it, for each of
+  ``NODE_CASES`` (actuators x rate), once idle and once with inputs: a separate process
+  publishes ``commands`` and ``load_torques`` (``Float64MultiArray``, one value per
+  actuator) at ``INPUT_RATE_HZ`` each from default (reliable, KEEP_LAST 10) rclpy
+  publishers, from ``INPUT_SETTLE_S`` after both matched the node until the node's window
+  has closed (so its traffic covers the warm-up and the window); with ``--variants``
+  also one actuator at 1 kHz with ``per_actuator_topics`` false (2 topics published).
 
-Reported: model-time drift (model steps x dt minus the steady-clock time since the lock
-was anchored, read as each tick begins: at the last tick and the worst over the run;
-between ticks the model waits, by design, for the next tick), steps executed against steps
-expected from the clock at the last tick,
-tick period p50/p99/max, callback time p50/p99 and CPU use (process CPU time / wall time).
-Targets (issue 3): |drift| within one step, every step executed, node CPU <= 1.5x the
-rclpy baseline. No subscriber is attached in any worker: the figures are the emulator's
-own cost.
+No subscriber is attached to any output.
+
+A node worker subclasses ``EhaNode`` and wraps ``_tick`` (node.py is unchanged) to record
+each tick's clock reading (the ``now`` it is given), its wall duration and its thread CPU
+time (the wrapper adds about 1 us a tick); the tick period is the difference of successive
+readings. The window opens and closes at a tick, in the
+stepping thread, where the node's counters are read: late ticks (more than one step due)
+over ticks, catch-up and skipped steps (``stepper.counters``), the worst steps behind the
+clock after a tick (the node's figure, reset as the window opens), steps executed against
+those the clock had made due by the window's last tick, and inputs taken in the window
+(``node.inputs``, values / actuators = messages). Inputs taken over the whole run are
+compared with those the publisher sent. The CPU is also split by thread (``/proc``, read
+by the main thread at the window's ends): the stepping thread (and its CPU and wall time
+inside ``_tick``; the rest is its sleeping and /diagnostics), the executor thread, and
+the others (DDS, logging).
+
+Targets (issue 9, item 4), each idle and with inputs: one actuator at 1 kHz costs <= 0.25x
+the rclpy node's CPU; 16 actuators <= 1.3x one actuator; 64 actuators at 1 kHz have late
+ticks < 1 % and every step executed; one actuator at 4 kHz has every step executed. The
+exit status is 1 when one is missed.
 """
 
 import argparse
 import ctypes
+import hashlib
 import json
+import math
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 WARMUP_S = 1.0
+QUICK_S = 2.0
+BASE_RATE_HZ = 1000.0
+NODE_CASES = ((1, 1000.0), (16, 1000.0), (64, 1000.0), (1, 4000.0))  # (actuators, Hz)
+INPUT_RATE_HZ = 500.0
+INPUT_SETTLE_S = 0.5  # after matching, before the first input: the node matches too
+MATCH_TIMEOUT_S = 15.0
+_NS = 10 ** 9
 
 
 def _percentile(values, fraction):
@@ -41,226 +75,452 @@ def _percentile(values, fraction):
     return ordered[min(len(ordered) - 1, int(fraction * len(ordered)))]
 
 
-def _tick_stats(starts_ns, durations_ns):
-    periods = [b - a for a, b in zip(starts_ns, starts_ns[1:])]
-    return {
-        'ticks': len(starts_ns),
-        'period_p50_ms': _percentile(periods, 0.50) * 1e-6,
-        'period_p99_ms': _percentile(periods, 0.99) * 1e-6,
-        'period_max_ms': max(periods, default=float('nan')) * 1e-6,
-        'callback_p50_us': _percentile(durations_ns, 0.50) * 1e-3,
-        'callback_p99_us': _percentile(durations_ns, 0.99) * 1e-3,
-    }
+class _Timespec(ctypes.Structure):
+    _fields_ = [('tv_sec', ctypes.c_long), ('tv_nsec', ctypes.c_long)]
 
 
-def _run_window(spin_once, duration_s):
-    """Spin through the warm-up, then measure CPU and wall time over ``duration_s``."""
-    end_warmup = time.monotonic() + WARMUP_S
-    while time.monotonic() < end_warmup:
-        spin_once()
-    cpu0, wall0 = time.process_time(), time.monotonic()
-    while time.monotonic() < wall0 + duration_s:
-        spin_once()
-    return wall0, (time.process_time() - cpu0) / (time.monotonic() - wall0)
+class _AbsoluteSleep:
+    """``until(ns)``: ``clock_nanosleep`` to an absolute ``CLOCK_MONOTONIC`` time [ns]."""
+
+    _CLOCK_MONOTONIC = _TIMER_ABSTIME = 1
+
+    def __init__(self):
+        self._sleep = ctypes.CDLL(None, use_errno=True).clock_nanosleep
+        self._wake = _Timespec()
+        self._wake_ref = ctypes.byref(self._wake)
+
+    def until(self, deadline_ns):
+        self._wake.tv_sec, self._wake.tv_nsec = divmod(deadline_ns, _NS)
+        self._sleep(self._CLOCK_MONOTONIC, self._TIMER_ABSTIME, self._wake_ref, None)
 
 
-def worker_node(rate_hz, duration_s):
-    """Run the real EhaNode with its tick callback timed; return the figures."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
-
-    from eha_ros.ros.node import EhaNode, SPIN_TIMEOUT_S
-
-    starts, durations, steps_after = [], [], []
-    recording = [False]
-
-    class TimedNode(EhaNode):
-        def _on_tick(self):
-            start = time.monotonic_ns()
-            super()._on_tick()
-            if recording[0]:
-                starts.append(start)
-                durations.append(time.monotonic_ns() - start)
-                steps_after.append(self.model.steps)
-
-    rclpy.init()
-    node = TimedNode(parameter_overrides=[Parameter('rate', value=float(rate_hz))])
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-
-    def spin_once():
-        executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
-
-    end_warmup = time.monotonic() + WARMUP_S
-    while time.monotonic() < end_warmup:
-        spin_once()
-    recording[0] = True
-    steps0 = node.model.steps
-    cpu0, wall0 = time.process_time(), time.monotonic()
-    while time.monotonic() < wall0 + duration_s:
-        spin_once()
-    cpu = (time.process_time() - cpu0) / (time.monotonic() - wall0)
-    # drift at each tick: the model's own step count x dt against the steady clock read
-    # when the tick began, since the lock was anchored (the first tick's grid time)
-    origin_ns = node.stepper.step_time_ns(0)
-    dt = node.model.dt
-    drifts = [n * dt - (t - origin_ns) * 1e-9 for t, n in zip(starts, steps_after)]
-    expected = (starts[-1] - origin_ns) * rate_hz // 1e9
-    counters = node.stepper.counters
-    result = _tick_stats(starts, durations)
-    result.update({
-        'cpu': cpu, 'drift_steps': drifts[-1] * rate_hz,
-        'drift_worst_steps': max(drifts, key=abs) * rate_hz,
-        'steps': steps_after[-1], 'steps_expected': int(expected),
-        'steps_in_window': steps_after[-1] - steps0,
-        'catch_up_steps': counters.catch_up_steps, 'late_ticks': counters.late_ticks,
-        'skipped_steps': counters.skipped_steps,
-    })
-    node.destroy_node()
-    rclpy.try_shutdown()
-    return result
+def _thread_cpu_s():
+    """Return ``{thread id: CPU time [s]}`` of every thread of this process (``/proc``)."""
+    tick_s = 1.0 / os.sysconf('SC_CLK_TCK')
+    cpu = {}
+    for tid in os.listdir('/proc/self/task'):
+        try:
+            with open(f'/proc/self/task/{tid}/stat') as stat:
+                fields = stat.read().rsplit(')', 1)[1].split()
+        except OSError:
+            continue  # the thread ended
+        cpu[int(tid)] = (int(fields[11]) + int(fields[12])) * tick_s  # utime + stime
+    return cpu
 
 
-def worker_rclpy(rate_hz, duration_s):
-    """Run a model-free rclpy node publishing the same 8 messages per tick."""
+class _Window:
+    """The measurement window on the steady clock, opened and closed by the ticking thread.
+
+    ``tick(now_ns)``, called as each tick begins, says whether that tick is in the window.
+    The first tick at or after ``start_ns`` opens it (``first = snapshot()``), the first
+    at or after ``end_ns`` closes it (``last = snapshot()``, not in the window); ``cpu``
+    is the process's CPU time over the wall time between the two.
+    """
+
+    def __init__(self, snapshot=lambda: None):
+        self.snapshot = snapshot
+        self.start_ns = self.end_ns = None
+        self.starts, self.durations = [], []
+        self.tick_cpu_ns = 0
+        self.first = self.last = None
+        self.cpu = float('nan')
+        self.closed = threading.Event()
+        self._cpu0_ns = self._wall0_ns = None
+
+    def schedule(self, duration_s):
+        """Open after the warm-up from now, for ``duration_s``."""
+        self.start_ns = time.monotonic_ns() + int(WARMUP_S * _NS)
+        self.end_ns = self.start_ns + int(duration_s * _NS)
+
+    def tick(self, now_ns):
+        if self.start_ns is None or now_ns < self.start_ns or self.closed.is_set():
+            return False
+        if now_ns >= self.end_ns:
+            self.last = self.snapshot()
+            self.cpu = (time.process_time_ns() - self._cpu0_ns) / (now_ns - self._wall0_ns)
+            self.closed.set()
+            return False
+        if self._wall0_ns is None:
+            self.first = self.snapshot()
+            self._cpu0_ns, self._wall0_ns = time.process_time_ns(), now_ns
+        return True
+
+    def add(self, start_ns, duration_ns=None, cpu_ns=0):
+        """Count a tick of the window: its start, wall duration and thread CPU time [ns]."""
+        self.starts.append(start_ns)
+        if duration_ns is not None:
+            self.durations.append(duration_ns)
+        self.tick_cpu_ns += cpu_ns
+
+    def stats(self):
+        """Return the CPU, the tick period and the tick duration percentiles."""
+        periods = [b - a for a, b in zip(self.starts, self.starts[1:])]
+        return {'cpu': self.cpu, 'ticks': len(self.starts),
+                'period_p50_ms': _percentile(periods, 0.50) * 1e-6,
+                'period_p99_ms': _percentile(periods, 0.99) * 1e-6,
+                'period_max_ms': max(periods, default=float('nan')) * 1e-6,
+                'tick_p50_us': _percentile(self.durations, 0.50) * 1e-3,
+                'tick_p99_us': _percentile(self.durations, 0.99) * 1e-3}
+
+
+def _spin_until(executor, deadline_ns):
+    """Spin ``executor`` as ``eha_node`` does until the steady clock reaches ``deadline_ns``."""
+    from eha_ros.ros.node import SPIN_TIMEOUT_S
+
+    while True:
+        remaining_s = (deadline_ns - time.monotonic_ns()) * 1e-9
+        if remaining_s <= 0:
+            return
+        executor.spin_once(timeout_sec=min(SPIN_TIMEOUT_S, remaining_s))
+
+
+def worker_sleep(spec):
+    """Run a bare absolute clock_nanosleep loop."""
+    sleep = _AbsoluteSleep()
+    period_ns = round(_NS / spec['rate_hz'])
+    window = _Window()
+    window.schedule(spec['duration_s'])
+    deadline_ns = time.monotonic_ns() + period_ns
+    while not window.closed.is_set():
+        sleep.until(deadline_ns)
+        now = time.monotonic_ns()
+        if window.tick(now):
+            window.add(now)
+        deadline_ns += period_ns
+    return window.stats()
+
+
+def worker_rclpy(spec):
+    """Run a bare rclpy timer node publishing a one-actuator node's messages per tick."""
     import rclpy
     from rclpy.clock import Clock, ClockType
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool, Float64
 
-    from eha_ros.recording.cdr import encode_bool, encode_float64, encode_joint_state
+    from eha_ros.actuators import Actuators
+    from eha_ros.model.fleet import ActuatorFleet
+    from eha_ros.recording.output_messages import FleetEncoder, node_output_topics
     from eha_ros.ros.node import OUTPUT_QOS, SPIN_TIMEOUT_S
 
+    classes = {'sensor_msgs/msg/JointState': JointState, 'std_msgs/msg/Float64': Float64,
+               'std_msgs/msg/Bool': Bool}
     rclpy.init()
     node = rclpy.create_node('eha_baseline')
-    joint = node.create_publisher(JointState, 'joint_states', OUTPUT_QOS)
-    floats = [node.create_publisher(Float64, t, OUTPUT_QOS) for t in (
-        'friction/torque', 'servo/current', 'valve/spool_position', 'valve/pressure')]
-    bools = [node.create_publisher(Bool, t, OUTPUT_QOS)
-             for t in ('friction/stuck', 'friction/aiding')]
-    starts, durations = [], []
-    recording = [False]
-    names = ['eha']
+    actuators = Actuators(['eha'])
+    topics = node_output_topics(actuators, per_actuator=True)
+    publishers = [node.create_publisher(classes[t.msg_type], t.topic, OUTPUT_QOS).publish
+                  for t in topics]
+    encode = FleetEncoder(actuators, topics)
+    fleet = ActuatorFleet('first_order', n=1, dt=1.0 / spec['rate_hz'])
+    window = _Window()
 
     def on_tick():
-        start = time.monotonic_ns()
-        sec, nanosec = divmod(time.time_ns(), 10 ** 9)
-        joint.publish(encode_joint_state(sec, nanosec, '', names, (0.1,), (0.0,), (1.0,)))
-        for publisher in floats:
-            publisher.publish(encode_float64(0.5))
-        for publisher in bools:
-            publisher.publish(encode_bool(True))
-        if recording[0]:
-            starts.append(start)
-            durations.append(time.monotonic_ns() - start)
+        now = time.monotonic_ns()
+        timed = window.tick(now)
+        for publish, data in zip(publishers, encode(fleet, time.time_ns()).values()):
+            publish(data)
+        if timed:
+            window.add(now, time.monotonic_ns() - now)
 
-    node.create_timer(1.0 / rate_hz, on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    node.create_timer(1.0 / spec['rate_hz'], on_tick,
+                      clock=Clock(clock_type=ClockType.STEADY_TIME))
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-
-    def spin_once():
-        recording[0] = time.monotonic() >= start_s + WARMUP_S
+    window.schedule(spec['duration_s'])
+    while not window.closed.is_set():
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    result = window.stats()
+    result['publishers'] = len(publishers)
+    return result
 
-    start_s = time.monotonic()
-    _, cpu = _run_window(spin_once, duration_s)
-    result = _tick_stats(starts, durations)
-    result['cpu'] = cpu
+
+def worker_inputs(spec):
+    """Publish ``commands`` and ``load_torques`` at ``INPUT_RATE_HZ`` until SIGTERM.
+
+    Prints ``matched`` once both publishers have matched the node and ``INPUT_SETTLE_S``
+    has passed, then, at the end, the result (messages sent per topic, CPU).
+    """
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import Float64MultiArray
+
+    stop = threading.Event()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    node = rclpy.create_node('eha_bench_inputs')
+    publishers = [node.create_publisher(Float64MultiArray, topic, 10)
+                  for topic in ('commands', 'load_torques')]
+    give_up = time.monotonic() + MATCH_TIMEOUT_S
+    while any(p.get_subscription_count() < 1 for p in publishers):
+        if time.monotonic() > give_up:
+            raise SystemExit('inputs: the node did not match commands and load_torques')
+        time.sleep(0.01)
+    time.sleep(INPUT_SETTLE_S)
+    print('matched', flush=True)
+    commands, loads = publishers
+    n = spec['actuators']
+    sleep = _AbsoluteSleep()
+    period_ns = round(_NS / INPUT_RATE_HZ)
+    sent = 0
+    cpu0, wall0 = time.process_time(), time.monotonic()
+    deadline_ns = time.monotonic_ns() + period_ns
+    while not stop.is_set():
+        sleep.until(deadline_ns)
+        angle = 0.1 * math.sin(2.0 * math.pi * deadline_ns * 1e-9)
+        commands.publish(Float64MultiArray(data=[angle] * n))
+        loads.publish(Float64MultiArray(data=[10.0 * angle] * n))
+        sent += 1
+        deadline_ns += period_ns
+    cpu = (time.process_time() - cpu0) / (time.monotonic() - wall0)
+    for publisher in publishers:  # the last inputs reach the node before the process ends
+        publisher.wait_for_all_acked(Duration(seconds=1))
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return {'sent': sent, 'cpu': cpu}
+
+
+def _start_inputs(n):
+    """Start the input publisher process for ``n`` actuators; return it once matched."""
+    spec = {'kind': 'inputs', 'actuators': n}
+    process = subprocess.Popen([sys.executable, __file__, '--worker', json.dumps(spec)],
+                               stdout=subprocess.PIPE, text=True)
+    line = process.stdout.readline().strip()
+    if line != 'matched':
+        process.kill()
+        raise RuntimeError(f'input publisher: {line or "exited"}')
+    return process
+
+
+def _stop_inputs(process):
+    """Stop the input publisher; return its result."""
+    process.send_signal(signal.SIGTERM)
+    output, _ = process.communicate(timeout=10)
+    return json.loads(output.strip().splitlines()[-1])
+
+
+def worker_node(spec):
+    """Run the real EhaNode with ``_tick`` timed; return the figures."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from eha_ros.ros.node import EhaNode
+
+    n, rate_hz = spec['actuators'], spec['rate_hz']
+    overrides = [Parameter('rate', value=rate_hz)]
+    if n > 1:
+        overrides.append(Parameter('actuators', value=[f'a{i:02d}' for i in range(n)]))
+    if 'per_actuator_topics' in spec:
+        overrides.append(Parameter('per_actuator_topics', value=spec['per_actuator_topics']))
+
+    window = _Window(lambda: {'steps': node.fleet.steps,
+                              'timing': node.stepper.counters.as_dict(),
+                              'inputs': node.inputs.as_dict()})
+
+    class TimedNode(EhaNode):
+        def _tick(self, now):
+            if not window.tick(now):
+                super()._tick(now)
+                return
+            if not window.starts:
+                self._worst_steps_behind = 0  # the worst over the window
+            begin, cpu = time.monotonic_ns(), time.thread_time_ns()
+            super()._tick(now)
+            window.add(now, time.monotonic_ns() - begin, time.thread_time_ns() - cpu)
+
+    rclpy.init()
+    node = TimedNode(parameter_overrides=overrides)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    inputs = _start_inputs(n) if spec['inputs'] else None
+    window.schedule(spec['duration_s'])
+    _spin_until(executor, window.start_ns)
+    cpu0, wall0 = _thread_cpu_s(), time.monotonic()
+    _spin_until(executor, window.end_ns)
+    cpu1, wall = _thread_cpu_s(), time.monotonic() - wall0
+    if not window.closed.wait(10.0):
+        raise RuntimeError('the stepping thread did not close the window')
+    sent = _stop_inputs(inputs) if inputs else None
+    _spin_until(executor, time.monotonic_ns() + _NS // 5)  # the inputs still on the way
+    node.stop()
+
+    first, last = window.first, window.last
+    timing = {k: last['timing'][k] - first['timing'][k] for k in first['timing']}
+    window_s = (window.starts[-1] - window.starts[0]) * 1e-9
+    threads = {tid: cpu1[tid] - cpu0.get(tid, 0.0) for tid in cpu1}
+    stepping = threads.pop(node._thread.native_id, 0.0)
+    executor_cpu = threads.pop(threading.get_native_id(), 0.0)
+    result = window.stats()
+    result.update({
+        'actuators': n, 'rate_hz': rate_hz,
+        'cpu_stepping': stepping / wall, 'cpu_executor': executor_cpu / wall,
+        'cpu_other': sum(threads.values()) / wall,
+        'cpu_in_tick': window.tick_cpu_ns * 1e-9 / window_s,
+        'wall_in_tick': sum(window.durations) * 1e-9 / window_s,
+        'steps': last['steps'] - first['steps'],
+        'steps_due': node.stepper.steps_at(window.starts[-1]) - first['steps'],
+        'ticks_counted': timing['ticks'], 'late_ticks': timing['late_ticks'],
+        'catch_up_steps': timing['catch_up_steps'], 'skipped_steps': timing['skipped_steps'],
+        'worst_steps_behind': node._worst_steps_behind,
+    })
+    if sent:
+        taken = node.inputs
+        result.update({
+            'inputs_sent': 2 * sent['sent'],
+            'inputs_taken': (taken.commands + taken.loads) // n,
+            'inputs_rejected': taken.commands_rejected + taken.loads_rejected,
+            'inputs_per_s': (last['inputs']['commands'] + last['inputs']['loads']
+                             - first['inputs']['commands'] - first['inputs']['loads'])
+            / n / window_s,
+            'cpu_publisher': sent['cpu'],
+        })
     node.destroy_node()
     rclpy.try_shutdown()
     return result
 
 
-class _Timespec(ctypes.Structure):
-    _fields_ = [('tv_sec', ctypes.c_long), ('tv_nsec', ctypes.c_long)]
+WORKERS = {'inputs': worker_inputs, 'node': worker_node, 'rclpy': worker_rclpy,
+           'sleep': worker_sleep}
 
 
-def worker_sleep(rate_hz, duration_s):
-    """Run a bare absolute clock_nanosleep loop at ``rate_hz``."""
-    libc = ctypes.CDLL(None, use_errno=True)
-    clock_monotonic, timer_abstime = 1, 1
-    period = int(round(1e9 / rate_hz))
-    wake = _Timespec()
-    starts = []
-    next_ns = time.monotonic_ns() + period
-    end_warmup = time.monotonic_ns() + int(WARMUP_S * 1e9)
-    while time.monotonic_ns() < end_warmup:
-        wake.tv_sec, wake.tv_nsec = divmod(next_ns, 10 ** 9)
-        libc.clock_nanosleep(clock_monotonic, timer_abstime, ctypes.byref(wake), None)
-        next_ns += period
-    cpu0, wall0 = time.process_time(), time.monotonic()
-    end = time.monotonic_ns() + int(duration_s * 1e9)
-    while next_ns < end:
-        wake.tv_sec, wake.tv_nsec = divmod(next_ns, 10 ** 9)
-        libc.clock_nanosleep(clock_monotonic, timer_abstime, ctypes.byref(wake), None)
-        starts.append(time.monotonic_ns())
-        next_ns += period
-    result = _tick_stats(starts, [])
-    result['cpu'] = (time.process_time() - cpu0) / (time.monotonic() - wall0)
-    return result
+def _label(spec):
+    if spec['kind'] != 'node':
+        return f'{spec["kind"]} {spec["rate_hz"] / 1000:g} kHz'
+    label = (f'node {spec["actuators"]} x {spec["rate_hz"] / 1000:g} kHz '
+             f'{"inputs" if spec["inputs"] else "idle"}')
+    if spec.get('per_actuator_topics') is False:
+        label += ', 2 topics'
+    return label
 
 
-WORKERS = {'node': worker_node, 'rclpy': worker_rclpy, 'sleep': worker_sleep}
+def _specs(duration_s, variants):
+    """Return every worker's spec; ``variants``: 1 actuator without per-actuator topics too."""
+    specs = [{'kind': kind, 'rate_hz': BASE_RATE_HZ} for kind in ('sleep', 'rclpy')]
+    specs += [{'kind': 'node', 'actuators': n, 'rate_hz': rate_hz, 'inputs': inputs}
+              for n, rate_hz in NODE_CASES for inputs in (False, True)]
+    if variants:
+        specs += [{'kind': 'node', 'actuators': 1, 'rate_hz': BASE_RATE_HZ, 'inputs': inputs,
+                   'per_actuator_topics': False} for inputs in (False, True)]
+    for spec in specs:
+        spec['duration_s'] = duration_s
+    return specs
 
 
-def _run_worker(kind, rate_hz, duration_s):
+def _run_worker(spec, domain_id):
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(p for p in (ROOT, env.get('PYTHONPATH')) if p)
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 101))
-    output = subprocess.run(
-        [sys.executable, __file__, '--worker', kind, '--rates', str(rate_hz),
-         '--duration', str(duration_s)],
-        env=env, check=True, capture_output=True, text=True).stdout
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    output = subprocess.run([sys.executable, __file__, '--worker', json.dumps(spec)],
+                            env=env, check=True, capture_output=True, text=True).stdout
     return json.loads(output.strip().splitlines()[-1])
 
 
-def _print_table(rate_hz, results):
-    node, rclpy_, sleep = results['node'], results['rclpy'], results['sleep']
-    print(f'\n== {rate_hz:g} Hz ==')
-    print(f'{"":24}{"eha node":>12}{"rclpy base":>12}{"nanosleep":>12}')
-    for key, label, fmt in (
-            ('period_p50_ms', 'tick period p50 [ms]', '{:.3f}'),
-            ('period_p99_ms', 'tick period p99 [ms]', '{:.3f}'),
-            ('period_max_ms', 'tick period max [ms]', '{:.3f}'),
-            ('callback_p50_us', 'callback p50 [us]', '{:.1f}'),
-            ('callback_p99_us', 'callback p99 [us]', '{:.1f}'),
-            ('cpu', 'CPU [% of a core]', '{:.1%}')):
-        cells = [fmt.format(r[key]) if key in r and r[key] == r[key] else '-'
-                 for r in (node, rclpy_, sleep)]
-        print(f'{label:24}' + ''.join(f'{c:>12}' for c in cells))
-    ratio = node['cpu'] / rclpy_['cpu']
-    print(f'model-time drift at the last tick {node["drift_steps"]:+.3f} steps, worst over '
-          f'{node["ticks"]} ticks {node["drift_worst_steps"]:+.3f} steps (target: within 1)')
-    print(f'steps executed {node["steps"]} / expected {node["steps_expected"]} at the last '
-          f'tick ({node["steps_in_window"]} in the window); catch-up '
-          f'{node["catch_up_steps"]}, late ticks {node["late_ticks"]}, skipped '
-          f'{node["skipped_steps"]}')
-    print(f'CPU node / rclpy baseline: {ratio:.2f}x (target <= 1.5x)')
-    met = (abs(node['drift_worst_steps']) <= 1.0 and node['skipped_steps'] == 0
-           and abs(node['steps'] - node['steps_expected']) <= 1 and ratio <= 1.5)
-    print('targets met' if met else 'TARGETS NOT MET')
+def _cell(value, fmt):
+    return '-' if value is None or value != value else fmt.format(value)
+
+
+def _print_tables(results):
+    nodes = {label: r for label, r in results.items() if 'steps' in r}
+    print(f'\n{"timing":32}{"CPU":>7}{"period p50/p99/max ms":>22}{"late":>7}{"catch-up":>9}'
+          f'{"skip":>5}{"behind":>7}{"steps/due":>14}')
+    for label, r in results.items():
+        period = '/'.join(_cell(r[k], '{:.3f}') for k in
+                          ('period_p50_ms', 'period_p99_ms', 'period_max_ms'))
+        row = f'{label:32}{r["cpu"]:>7.1%}{period:>22}'
+        if label in nodes:
+            late = r['late_ticks'] / r['ticks_counted']
+            row += (f'{late:>7.2%}{r["catch_up_steps"]:>9}{r["skipped_steps"]:>5}'
+                    f'{r["worst_steps_behind"]:>7}{r["steps"]:>8}/{r["steps_due"]:<5}')
+        print(row)
+    print(f'\n{"CPU by thread":32}{"total":>7}{"stepping":>9}{"_tick CPU":>10}{"wall":>6}'
+          f'{"_tick p50/p99 us":>17}{"executor":>9}{"other":>7}')
+    for label, r in nodes.items():
+        tick = '/'.join(_cell(r[k], '{:.0f}') for k in ('tick_p50_us', 'tick_p99_us'))
+        print(f'{label:32}{r["cpu"]:>7.1%}{r["cpu_stepping"]:>9.1%}{r["cpu_in_tick"]:>10.1%}'
+              f'{r["wall_in_tick"]:>6.1%}{tick:>17}{r["cpu_executor"]:>9.1%}'
+              f'{r["cpu_other"]:>7.1%}')
+    print(f'\n{"inputs":32}{"taken/sent":>13}{"per s":>7}{"rejected":>9}{"sender CPU":>11}')
+    for label, r in nodes.items():
+        if 'inputs_sent' in r:
+            taken = f'{r["inputs_taken"]}/{r["inputs_sent"]}'
+            print(f'{label:32}{taken:>13}{r["inputs_per_s"]:>7.0f}{r["inputs_rejected"]:>9}'
+                  f'{r["cpu_publisher"]:>11.1%}')
+
+
+def _checks(results):
+    """Return the issue's targets as ``(statement, met)`` pairs."""
+    base = results['rclpy 1 kHz']
+    checks = []
+    for mode in ('idle', 'inputs'):
+        one = results[f'node 1 x 1 kHz {mode}']
+        ratio = one['cpu'] / base['cpu']
+        checks.append((f'{mode}: 1 actuator 1 kHz CPU / rclpy node CPU = {ratio:.2f}x '
+                       f'(target <= 0.25x); tick period p99 {one["period_p99_ms"]:.3f} ms '
+                       f'(rclpy node {base["period_p99_ms"]:.3f} ms)', ratio <= 0.25))
+        ratio = results[f'node 16 x 1 kHz {mode}']['cpu'] / one['cpu']
+        checks.append((f'{mode}: 16 actuators / 1 actuator CPU = {ratio:.2f}x '
+                       '(target <= 1.3x)', ratio <= 1.3))
+        for n, rate_hz, late_limit in ((64, 1000.0, 0.01), (1, 4000.0, None)):
+            r = results[f'node {n} x {rate_hz / 1000:g} kHz {mode}']
+            late = r['late_ticks'] / r['ticks_counted']
+            every = r['steps'] == r['steps_due'] and not r['skipped_steps']
+            text = (f'{mode}: {n} actuator(s) {rate_hz / 1000:g} kHz: every step executed '
+                    f'({r["steps"]}/{r["steps_due"]}, {r["skipped_steps"]} skipped)')
+            if late_limit is not None:
+                text += f', late ticks {late:.2%} (target < {late_limit:.0%})'
+                every = every and late < late_limit
+            checks.append((text, every))
+    return checks
 
 
 def main():
-    """Run every worker at every rate and print the side-by-side tables."""
+    """Run every worker, print the tables and the targets; optionally save as JSON."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--duration', type=float, default=60.0, help='seconds per worker')
-    parser.add_argument('--rates', type=float, nargs='+', default=[1000.0, 2000.0])
-    parser.add_argument('--worker', choices=sorted(WORKERS), help=argparse.SUPPRESS)
+    parser.add_argument('--duration', type=float, default=20.0,
+                        help='seconds measured per worker (default 20)')
+    parser.add_argument('--quick', action='store_true', help=f'{QUICK_S:g} s per worker')
+    parser.add_argument('--json', metavar='FILE', help='save the results to FILE')
+    parser.add_argument('--domain-id', type=int, default=77,
+                        help='ROS_DOMAIN_ID of the workers (default 77)')
+    parser.add_argument('--variants', action='store_true',
+                        help='also 1 actuator without its per-actuator topics')
+    parser.add_argument('--worker', help=argparse.SUPPRESS)
     options = parser.parse_args()
     if options.worker:
-        print(json.dumps(WORKERS[options.worker](options.rates[0], options.duration)))
+        spec = json.loads(options.worker)
+        print(json.dumps(WORKERS[spec['kind']](spec)))
         return 0
-    print(f'{os.cpu_count()} CPUs; {options.duration:g} s per worker after a '
-          f'{WARMUP_S:g} s warm-up')
-    for rate_hz in options.rates:
-        results = {kind: _run_worker(kind, rate_hz, options.duration) for kind in WORKERS}
-        _print_table(rate_hz, results)
-    return 0
+    duration_s = QUICK_S if options.quick else options.duration
+    load_before = os.getloadavg()
+    with open(os.path.join(ROOT, 'eha_ros', 'ros', 'node.py'), 'rb') as source:
+        node_sha = hashlib.sha256(source.read()).hexdigest()[:12]
+    print(f'{os.cpu_count()} CPUs, load {load_before[0]:.2f}; {duration_s:g} s per worker '
+          f'after a {WARMUP_S:g} s warm-up; ROS domain {options.domain_id}; node.py sha256 '
+          f'{node_sha}')
+    results = {_label(spec): _run_worker(spec, options.domain_id)
+               for spec in _specs(duration_s, options.variants)}
+    _print_tables(results)
+    checks = _checks(results)
+    print()
+    for text, met in checks:
+        print(f'{"ok  " if met else "MISS"} {text}')
+    load_after = os.getloadavg()
+    print(f'load average (1 min) before {load_before[0]:.2f}, after {load_after[0]:.2f}')
+    if options.json:
+        with open(options.json, 'w') as file:
+            json.dump({'command': sys.argv, 'node_py_sha256': node_sha, 'duration_s': duration_s,
+                       'warmup_s': WARMUP_S, 'cpus': os.cpu_count(),
+                       'load_before': load_before, 'load_after': load_after,
+                       'results': results,
+                       'checks': [{'target': text, 'met': met} for text, met in checks]},
+                      file, indent=1)
+    return 0 if all(met for _, met in checks) else 1
 
 
 if __name__ == '__main__':

@@ -18,6 +18,7 @@ import struct
 __all__ = [
     'CdrDecodeError',
     'CdrReader',
+    'JointStateTemplate',
     'PARAMETER_NOT_SET',
     'PARAMETER_BOOL',
     'PARAMETER_INTEGER',
@@ -111,13 +112,17 @@ def _put_strings(body, texts):
 
 
 def _put_doubles(body, values):
-    """Append a float64 sequence; the alignment pad only precedes actual elements."""
+    """Append a float64 sequence; the alignment pad only precedes actual elements.
+
+    Return the offset in ``body`` of the first element.
+    """
     count = len(values)
     body += _ZEROS[:-len(body) % 4]
     body += _U32.pack(count)
     if count:
         body += _ZEROS[:-len(body) % 8]
         body += _double_run(count).pack(*values)
+    return len(body) - 8 * count
 
 
 def _put_int64s(body, values):
@@ -177,13 +182,41 @@ def encode_joint_state(sec, nanosec, frame_id, names, positions, velocities, eff
     :param efforts: joint efforts (sequence of float, may be empty).
     :returns: the CDR payload, encapsulation header included.
     """
+    return _HEADER_LE + _joint_state_body(sec, nanosec, frame_id, names, positions,
+                                          velocities, efforts)[0]
+
+
+def _joint_state_body(sec, nanosec, frame_id, names, positions, velocities, efforts):
+    """Return a JointState's CDR body and the body offsets of its three double runs."""
     body = bytearray()
     _put_header(body, sec, nanosec, frame_id)
     _put_strings(body, names)
-    _put_doubles(body, positions)
-    _put_doubles(body, velocities)
-    _put_doubles(body, efforts)
-    return _HEADER_LE + body
+    offsets = tuple(_put_doubles(body, values) for values in (positions, velocities, efforts))
+    return body, offsets
+
+
+class JointStateTemplate:
+    """Encode ``JointState`` messages whose names and field sizes never change.
+
+    ``names`` and ``sizes`` (elements of position, velocity, effort: each 0 or more) are
+    encoded once; ``encode(sec, nanosec, position, velocity, effort)`` then writes only
+    the stamp and the values (float64 arrays of those sizes, or None for an empty field)
+    into a copy: the same bytes as ``encode_joint_state``, at a fraction of its cost.
+    """
+
+    def __init__(self, names, sizes):
+        """Encode the template with zero stamp and values; keep the value offsets."""
+        body, offsets = _joint_state_body(0, 0, '', names, *[(0.0,) * n for n in sizes])
+        self._template = _HEADER_LE + body
+        self._fields = [(4 + offset, n) for offset, n in zip(offsets, sizes) if n]
+
+    def encode(self, sec, nanosec, *values):
+        """Return the payload with stamp ``sec``/``nanosec`` and the non-empty ``values``."""
+        data = bytearray(self._template)
+        _TIME.pack_into(data, 4, sec, nanosec)
+        for (offset, count), array in zip(self._fields, (v for v in values if v is not None)):
+            data[offset:offset + 8 * count] = array.astype('<f8', copy=False).tobytes()
+        return bytes(data)
 
 
 def _status_fields(status):

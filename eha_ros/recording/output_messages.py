@@ -16,7 +16,7 @@ from typing import Callable, Dict, Sequence, Tuple
 import numpy as np
 
 from .cdr import (CdrDecodeError, decode_bool, decode_float64, decode_joint_state_fields,
-                  encode_bool, encode_float64, encode_joint_state)
+                  encode_bool, encode_float64, encode_joint_state, JointStateTemplate)
 from ..actuators import Actuators
 from ..outputs import (ACTUATOR_STATES, BOOL, FLOAT64, INTERNAL_OUTPUTS, JOINT_OUTPUTS,
                        JOINT_STATE, JOINT_STATES, output_key, OUTPUT_TOPICS, OutputTopic)
@@ -104,14 +104,16 @@ class FleetEncoder:
         self._encoders = [(topic.role, self._encoder(topic, actuators)) for topic in topics]
 
     def _encoder(self, topic, actuators):
+        n = len(actuators)
         if topic.role == ACTUATOR_STATES:
             attributes = [row.attribute for row in topic.outputs]
-            names = self._internal_names
+            template = JointStateTemplate(self._internal_names, (n * len(attributes), 0, 0))
+            values = np.empty((n, len(attributes)))  # actuator by actuator, as named
 
             def encode(fleet, sec, nanosec):
-                values = np.array([getattr(fleet, a) for a in attributes], dtype=float)
-                return encode_joint_state(sec, nanosec, '', names, values.T.ravel().tolist(),
-                                          (), ())
+                for column, attribute in enumerate(attributes):
+                    values[:, column] = getattr(fleet, attribute)
+                return template.encode(sec, nanosec, values.ravel(), None, None)
             return encode
         i = actuators.index.get(topic.actuator, 0) if topic.actuator else None
         if topic.msg_type == JOINT_STATE:
@@ -119,10 +121,11 @@ class FleetEncoder:
             attributes = [by_field.get(name) for name in _JOINT_FIELDS]
             names = self._names if i is None else [actuators.names[i]]
             pick = slice(None) if i is None else slice(i, i + 1)
+            template = JointStateTemplate(names, [len(names) if a else 0 for a in attributes])
 
             def encode(fleet, sec, nanosec):
-                values = [getattr(fleet, a)[pick].tolist() if a else () for a in attributes]
-                return encode_joint_state(sec, nanosec, '', names, *values)
+                return template.encode(sec, nanosec, *(
+                    getattr(fleet, a)[pick] if a else None for a in attributes))
             return encode
         (row,) = topic.outputs
         attribute, i = row.attribute, i or 0

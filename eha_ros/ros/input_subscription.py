@@ -42,6 +42,10 @@ class TakenSubscription:
                 return
             yield taken[0]
 
+    def publisher_count(self) -> int:
+        """Return the number of publishers matched with the subscription."""
+        return self._handle.get_publisher_count()
+
     def destroy(self) -> None:
         """Destroy the subscription."""
         self._handle.destroy_when_not_in_use()

@@ -60,7 +60,10 @@ step and runs a tick there: take every input received (``input_subscription``), 
 the parameter sets accepted since the last tick, run exactly the steps the clock lock
 says are due (``clock_stepper``: a late tick catches up, model time stays within one step
 of the clock), publish, and once a second of the steady clock ``/diagnostics``. The
-executor wakes only for parameter requests. Under ``use_sim_time`` the same tick runs
+executor wakes only for parameter requests and two timers: every 0.1 s it notes which
+input topics have a publisher (a tick polls only those: a new publisher's first inputs
+wait at most that long, kept meanwhile in the subscription's 1000-deep queue), and once
+a second it looks for publishers that cannot connect. Under ``use_sim_time`` the same tick runs
 in the executor at every ``/clock`` update, in lock-step (a paused clock pauses the
 model; a clock that jumps back is counted and the model continues from its state).
 ``use_sim_time`` is read-only at runtime. The timing status on ``/diagnostics`` says
@@ -150,6 +153,10 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 _INPUT_RELIABILITY = {'best_effort': ReliabilityPolicy.BEST_EFFORT,
                       'reliable': ReliabilityPolicy.RELIABLE}
 DIAGNOSTICS_PERIOD_S = 1.0
+# Inputs kept until a tick takes them: 1 s of a 1 kHz sender, so that a stall of the
+# stepping thread (or a new publisher not yet polled) loses nothing.
+INPUT_DEPTH = 1000
+INPUT_REFRESH_S = 0.1  # how often the real-time node looks for input topics in use
 WARN_THROTTLE_S = 1.0
 SPIN_TIMEOUT_S = 0.1  # the longest a stop request waits when nothing else wakes the node
 _NS = 10 ** 9
@@ -220,13 +227,17 @@ class EhaNode(Node):
                                                   event_callbacks=no_events)
         reliability = self.get_parameter('input_reliability').value
         self._input_reliability = reliability
-        input_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+        input_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=INPUT_DEPTH,
                                reliability=_INPUT_RELIABILITY[reliability],
                                durability=DurabilityPolicy.VOLATILE)
         self._input_topics = input_topics(self.actuators)
         self._takers = [(topic, TakenSubscription(self, message_class(topic.msg_type),
                                                   topic.topic, input_qos))
                         for topic in self._input_topics]
+        # The inputs a tick takes from: in real time those with a publisher (refreshed
+        # every INPUT_REFRESH_S), so that a node of many actuators polls only the topics
+        # in use; under sim time all, every tick (an input must be taken at its step).
+        self._live_takers = list(self._takers)
 
         self.add_pre_set_parameters_callback(self._on_parameter_request)
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -236,6 +247,10 @@ class EhaNode(Node):
         self._unmatched = []
         self._publisher_check = self.create_timer(DIAGNOSTICS_PERIOD_S,
                                                   self._check_input_publishers, clock=steady)
+        if not self._sim_time:
+            self._refresh_live_takers()
+            self._live_check = self.create_timer(INPUT_REFRESH_S, self._refresh_live_takers,
+                                                 clock=steady)
         if self._sim_time:
             # Every /clock update wakes a guard condition: its callback runs the tick, and
             # sees the very first /clock (an rcl ROS-time timer misses it).
@@ -279,7 +294,7 @@ class EhaNode(Node):
         self.stop()
         for _, taker in self._takers:
             taker.destroy()
-        self._takers = []
+        self._takers = self._live_takers = []
         super().destroy_node()
 
     # -- parameters ---------------------------------------------------------------------
@@ -491,7 +506,7 @@ class EhaNode(Node):
         steps = self.fleet.steps
         index = self.actuators.index
         counters = self.inputs
-        for topic, taker in self._takers:
+        for topic, taker in self._live_takers:
             for data in taker.take_all():
                 if recorder is not None:
                     recorder.on_input(topic.role, data, self.get_clock().now().nanoseconds,
@@ -509,6 +524,11 @@ class EhaNode(Node):
                     self.get_logger().warning(
                         f'{topic.topic}: {result.rejected} value(s) rejected: {result.reason}; '
                         'keeping the last good value', throttle_duration_sec=WARN_THROTTLE_S)
+
+    def _refresh_live_takers(self):
+        """Keep the input subscriptions that have a publisher (one list, swapped whole)."""
+        self._live_takers = [(topic, taker) for topic, taker in self._takers
+                             if taker.publisher_count()]
 
     def _check_input_publishers(self):
         """Find the input publishers the subscriptions cannot match (best effort, reliable)."""
