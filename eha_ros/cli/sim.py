@@ -5,14 +5,18 @@ Usage::
     eha_sim [--scenario NAME|PATH] [--model {first_order,second_order}] [--duration S]
             [--dt S] [--command PROFILE] [--load PROFILE]
             [--preset {reversible,irreversible}] [--set NAME=VALUE ...]
+            [--fault NAME=VALUE[@TIME_S][~RAMP_S] ...]
             [--csv FILE] [--plot FILE.png] [--mcap FILE.mcap]
-    eha_sim --figure {inertia_sweep,fig4} --plot FILE.png [run options as above]
+    eha_sim --figure {inertia_sweep,fig4,faults} --plot FILE.png [run options as above]
 
 A scenario provides the defaults and explicit options override it; without one the
 defaults are first_order, reversible, 1.5 s, dt 1e-3 s, ``step:20deg``, ``const:0``.
 ``--set`` overrides one parameter (SI; ``deg`` allowed for angles), on top of the preset
-and the scenario's parameters. In ``--figure`` mode the run options give the base test
-case (default: the scenario paper_fig4) and the figure sweeps model, preset or inertia.
+and the scenario's parameters. ``--fault`` injects a fault at a time, a magnitude
+ramping over ``~RAMP_S`` (``eha_ros.sim.fault_schedule``), after the scenario's
+``faults:``. In ``--figure`` mode the run options give the base test case (default: the
+scenario paper_fig4) and the figure sweeps model, preset or inertia, or (``faults``)
+shows each fault of the catalogue beside the healthy run.
 Bad arguments print one line ``eha_sim: error: ...`` and exit with status 2.
 """
 
@@ -27,6 +31,7 @@ from .arguments import (ArgumentParser, number_argument, parameter_argument, pri
                         UsageError)
 from .. import make_model, MODEL_NAMES
 from ..model.parameters import PRESETS
+from ..sim.fault_schedule import FaultSchedule, FaultScheduleError, parse_fault_spec
 from ..sim.figures import FIGURE_SCENARIO
 from ..sim.profiles import parse_profile, ProfileError
 from ..sim.scenario import load_scenario, Scenario, ScenarioError
@@ -35,7 +40,7 @@ from ..sim.simulation import run_metrics, simulate, step_count
 __all__ = ['build_parser', 'main']
 
 PROG = 'eha_sim'
-FIGURES = ('inertia_sweep', 'fig4')
+FIGURES = ('inertia_sweep', 'fig4', 'faults')
 _DEFAULT_CASE = Scenario(name='defaults', command=parse_profile('step:20deg'))
 # Output options: name -> the file suffix it needs ('' for any).
 _OUTPUTS = {'csv': '', 'plot': '.png', 'mcap': '.mcap'}
@@ -46,6 +51,14 @@ def _profile(text):
     try:
         return parse_profile(text)
     except ProfileError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _fault(text):
+    """Parse a fault spec for argparse."""
+    try:
+        return parse_fault_spec(text)
+    except FaultScheduleError as error:
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
@@ -70,6 +83,11 @@ def build_parser() -> ArgumentParser:
     parser.add_argument('--preset', choices=tuple(PRESETS), help='default reversible')
     parser.add_argument('--set', type=parameter_argument, action='append', default=[],
                         metavar='NAME=VALUE', help='override one parameter (repeatable)')
+    parser.add_argument('--fault', type=_fault, action='append', default=[],
+                        metavar='NAME=VALUE[@TIME_S][~RAMP_S]',
+                        help='inject a fault from TIME_S (default 0), a magnitude ramping '
+                             'over RAMP_S, e.g. friction_factor=3@2.0~5, jam=true@0.8 '
+                             '(repeatable)')
     parser.add_argument('--csv', metavar='FILE', help='write one row per step to FILE')
     parser.add_argument('--plot', metavar='FILE.png', help='write a plot of the run')
     parser.add_argument('--mcap', metavar='FILE.mcap',
@@ -94,13 +112,14 @@ def _case(args):
         ('command', args.command), ('load', args.load), ('preset', args.preset))
         if value is not None}
     case = dataclasses.replace(base, parameters={**base.parameters, **dict(args.set)},
+                               faults=FaultSchedule(base.faults.events + tuple(args.fault)),
                                **overrides)
     if not 0.0 < case.dt_s <= 1.0:
         raise UsageError(f'dt: must be in (0, 1] s (got {case.dt_s!r})')
     try:
         step_count(case.duration_s, case.dt_s)
-        case.params()
-    except ValueError as error:  # ParameterError included
+        case.faults.check(case.model, case.params(), case.dt_s)
+    except ValueError as error:  # ParameterError and FaultScheduleError included
         raise UsageError(str(error)) from None
     return case
 
@@ -111,7 +130,10 @@ def _check_outputs(args):
         raise UsageError('--figure needs --plot FILE.png')
     if args.figure and (args.csv or args.mcap):
         raise UsageError('--figure writes only the --plot file; drop --csv/--mcap')
-    if args.figure and (args.model or (args.figure == 'fig4' and args.preset)):
+    if args.figure == 'faults' and args.fault:
+        raise UsageError('--figure faults injects each fault itself; drop --fault')
+    if args.figure in ('inertia_sweep', 'fig4') and (
+            args.model or (args.figure == 'fig4' and args.preset)):
         raise UsageError(f'--figure {args.figure} runs every model'
                          + (' and preset' if args.figure == 'fig4' else '')
                          + '; drop --model/--preset')
@@ -154,9 +176,15 @@ def _print_run(case, result, metrics):
 
 def _run(args, case):
     """Simulate ``case``, print the summary and write the requested outputs."""
+    if args.mcap and case.faults:
+        raise UsageError('--mcap: a run file does not record fault schedules yet; drop '
+                         '--mcap or the faults')
     model = make_model(case.model, case.params(), case.dt_s)
-    result = simulate(model, case.command, case.load, case.duration_s)
+    result = simulate(model, case.command, case.load, case.duration_s, case.faults)
     _print_run(case, result, run_metrics(result))
+    for event in case.faults.events:
+        ramp = f' over {event.ramp_s:g} s' if event.ramp_s else ''
+        print(f'fault: {event.name} = {event.value!r} from {event.time_s:g} s{ramp}')
     if args.csv:
         result.write_csv(args.csv)
         print(f'wrote {args.csv}')
@@ -177,7 +205,10 @@ def _run(args, case):
 def _figure(args, case):
     """Draw the paper figure ``args.figure`` on the test case ``case``; print its numbers."""
     from ..sim import figures
-    if args.figure == 'inertia_sweep':
+    if args.figure == 'faults':
+        for label, difference in figures.fault_effects(args.plot, case).items():
+            print(f'{label}: max |theta - theta_healthy| = {math.degrees(difference):.4g} deg')
+    elif args.figure == 'inertia_sweep':
         for inertia, difference in figures.inertia_sweep(args.plot, case).items():
             print(f'J = {inertia:g} kg*m^2: max |theta2 - theta1| = '
                   f'{math.degrees(difference):.4g} deg')

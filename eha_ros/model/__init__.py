@@ -1,4 +1,4 @@
-"""The actuator physics: parameters, the blocks, the first- and second-order models, the fleet.
+"""The actuator physics: parameters, blocks, first- and second-order models, fleet, faults.
 
 ``runnable.check_runnable(model_name, params, dt)`` tells a caller whether a model can run
 a parameter set at a step, by the rules (``limits``) every model applies when built or

@@ -6,9 +6,11 @@ from typing import Optional
 import numpy as np
 
 from ._jit import JIT_ENABLED, njit
+from .faults import Faults, HEALTHY
 from .layout import (
-    ANGLE, ERROR, INTEGRAL, new_arrays, SPOOL, STATE_TYPES, STUCK, VELOCITY)
-from .limits import check_row, check_step, COMMAND_LIMIT_RAD, LOAD_LIMIT_NM
+    ANGLE, ERROR, INTEGRAL, new_arrays, place_faults, SPOOL, STATE_TYPES,
+    STUCK, VELOCITY)
+from .limits import check_faults, check_row, check_step, COMMAND_LIMIT_RAD, LOAD_LIMIT_NM
 from .parameters import EhaParameters
 from .state import ActuatorState
 
@@ -43,7 +45,9 @@ class ActuatorModel:
     two steps; it takes effect at the next one. Construction and every assignment first
     check that the model can run the set at its ``dt`` (``limits``; ``runnable.
     check_runnable`` is the same check without a model): a refused set raises
-    ``ParameterError`` and changes nothing.
+    ``ParameterError`` and changes nothing. ``faults`` (a ``faults.Faults``, healthy by
+    default) may be replaced the same way; the faults take effect, and their ramps start,
+    at the next step.
 
     The step itself is the model's compiled kernel (``_kernel``, see
     ``first_order_kernel``) run on one actuator; ``state`` mirrors its arrays (``layout``)
@@ -65,6 +69,7 @@ class ActuatorModel:
         self._step = kernel if JIT_ENABLED else _python_typed(kernel)
         self._floats, self._flags = new_arrays(1)
         self._command, self._load = np.zeros(1), np.zeros(1)
+        self._faults = HEALTHY
         self.params = EhaParameters() if params is None else params
         self.reset()
 
@@ -81,10 +86,30 @@ class ActuatorModel:
     @params.setter
     def params(self, params: EhaParameters) -> None:
         row, facts = self.checked_row(params, self.dt, **self._row_options())
+        check_faults(self.name, self._faults, params, self.dt, row)
         self._row = np.array([row])
         self._params = params
         for name, value in facts.items():
             setattr(self, name, value)
+
+    @property
+    def faults(self) -> Faults:
+        """The ``faults.Faults`` injected (healthy by default).
+
+        Assigning a set checks it against the model's parameters and step first
+        (``limits.check_faults``: a refused set raises ``ParameterError`` and changes
+        nothing); it takes effect at the next step, where its magnitudes start their
+        ramps from their present values (over ``ramp_s``; at once when 0).
+        """
+        return self._faults
+
+    @faults.setter
+    def faults(self, faults: Faults) -> None:
+        if not isinstance(faults, Faults):
+            raise TypeError(f'faults: must be Faults (got {type(faults).__name__})')
+        check_faults(self.name, faults, self._params, self.dt, self._row[0])
+        place_faults(self._floats, self._flags, 0, faults, self.dt)
+        self._faults = faults
 
     @classmethod
     def checked_row(cls, params: EhaParameters, dt: float, **options: Optional[float]) -> tuple:
@@ -113,7 +138,10 @@ class ActuatorModel:
 
     def reset(self, angle: float = 0.0, spool_position: float = 0.0, velocity: float = 0.0,
               integral: float = 0.0) -> None:
-        """Put the actuator at rest (or moving at ``velocity``) and zero the step count."""
+        """Put the actuator at rest (or moving at ``velocity``) and zero the step count.
+
+        The faults stay injected, at their full magnitudes (no ramp under way).
+        """
         for name, value in (('angle', angle), ('spool_position', spool_position),
                             ('velocity', velocity), ('integral', integral)):
             if not math.isfinite(value):
@@ -129,6 +157,7 @@ class ActuatorModel:
         self._floats[INTEGRAL, 0] = state.integral
         self._floats[ERROR, 0] = math.nan  # no previous step
         self._flags[STUCK, 0] = state.stuck
+        place_faults(self._floats, self._flags, 0, self._faults, self.dt, restart=True)
         self.state = state
         self.steps = 0
 
@@ -154,7 +183,8 @@ class ActuatorModel:
         s = self.state
         (_, s.angle, s.velocity, s.spool_position, s.integral, s.error, s.motor_torque,
          s.friction_torque, s.stuck, s.aiding, s.pressure, s.current, s.flapper_position,
-         s.current_saturated, s.spool_on_stop, s.pressure_saturated, s.end_stop) = result
+         s.current_saturated, s.spool_on_stop, s.pressure_saturated, s.end_stop,
+         s.measured_angle) = result
         self.steps += 1
         return s
 

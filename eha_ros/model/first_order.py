@@ -30,11 +30,15 @@ import numpy as np
 from ._jit import njit
 from .actuator import ActuatorModel, clip_inputs
 from .end_stops import apply_end_stops
+from .fault_step import (
+    bypass_speed, current_offset, fault_inputs, forced_current, jammed, NO_FAULT_VALUES,
+    scaled_constants, sensed_angle, spool_contact, store_faults)
 from .friction import friction_case, must_stop
 from .layout import (
-    all_finite, ANGLE, BAND, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA, ETO, GM, GP, GQ, GSV,
-    INTEGRAL, KD, KERNEL_ARGUMENTS, KF, KFB, KI, KP, MEAN_DECAY, parameter_row, PSR, RATE, SPOOL,
-    state_tuple, STEP, store_state, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
+    all_finite, ANGLE, BAND, BYPASS, BYPASS_DAMPING, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA,
+    ETO, FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, JAM, KD, KERNEL_ARGUMENTS, KF, KFB, KI, KP,
+    MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, SENSOR_MODE, SENSOR_OFFSET, SPOOL,
+    SPOOL_STUCK, state_tuple, STEP, store_state, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
 from .parameters import EhaParameters
 from .pid import pid_current
 from .servo_valve import flapper_position, spool_step, valve_pressure
@@ -75,7 +79,9 @@ def first_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray
     their N rows (or one shared row), ``commands`` and ``loads`` N values each (or one
     for all). Returns ``state_tuple`` of actuator ``report``, whose status is -1 when an
     input is NaN or infinite (nothing is stepped), else the number of actuators whose
-    step was not finite (they keep their state; the others are stepped).
+    step was not finite (they keep their state and their ``FAILED`` flag is set; the
+    others are stepped). An actuator with faults (``FAULTED``) takes the faults' blocks
+    (``fault_step``); a healthy one the blocks' arithmetic alone.
     """
     if not all_finite(commands, loads):
         return state_tuple(floats, flags, report, -1)
@@ -89,32 +95,73 @@ def first_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray
         angle = floats[ANGLE, i]
         spool = floats[SPOOL, i]
         previous_error = floats[ERROR, i]
-        # Block 1, the PID: Err = Com - theta, Cor = sat(Kp*Err + I + Kd*dErr/dt, +-CorM).
-        error = command - angle
+        tfrs, tfrd, gm, gain, psr = (params[p, TFRS], params[p, TFRD], params[p, GM],
+                                     params[p, GSV], params[p, PSR])
+        gp, ceq = params[p, GP], params[p, CEQ]
+        faulted = flags[FAULTED, i] != 0
+        measured, offset = angle, 0.0
+        values = NO_FAULT_VALUES
+        if faulted:
+            values = fault_inputs(floats, i)
+            tfrs, tfrd, gm, gain, psr, gp, ceq = scaled_constants(
+                values, tfrs, tfrd, gm, gain, psr, gp, params[p, GQ], ceq, params[p, CM],
+                params[p, DISP])
+            measured = sensed_angle(angle, floats[MEASURED, i], floats[SENSOR_OFFSET, i],
+                                    flags[SENSOR_MODE, i])
+            offset = current_offset(values, floats, i)
+        # Block 1, the PID on the measured angle: Err = Com - theta,
+        # Cor = sat(Kp*Err + I + Kd*dErr/dt, +-CorM).
+        error = command - measured
         current, integral, current_saturated = pid_current(
             error, error if math.isnan(previous_error) else previous_error,
             floats[INTEGRAL, i], dt, params[p, KP], params[p, KI], params[p, KD],
-            params[p, CORM])
+            params[p, CORM], offset)
+        drive = current
+        if faulted:
+            forced, forced_value, forced_saturated, forced_drive = forced_current(
+                values, floats, i, params[p, CORM], params[p, XSM], params[p, BAND], gain)
+            if forced:
+                current, current_saturated, drive = forced_value, forced_saturated, forced_drive
         # Blocks 2-4: torque motor and flapper XF, the spool XS over the step.
-        flapper = flapper_position(current, spool, params[p, GM], params[p, KF],
-                                   params[p, KFB], params[p, XFM])
-        spool_end, spool_mean, spool_on_stop = spool_step(
-            spool, current, dt, params[p, GSV], params[p, BAND], params[p, RATE],
-            params[p, TAU], params[p, XSM], params[p, DECAY], params[p, MEAN_DECAY])
+        flapper = flapper_position(drive, spool, gm, params[p, KF], params[p, KFB],
+                                   params[p, XFM])
+        if faulted and floats[SPOOL_STUCK, i] != 0.0:
+            spool_end = spool_mean = spool
+            spool_on_stop = spool_contact(spool, params[p, XSM])
+        else:
+            spool_end, spool_mean, spool_on_stop = spool_step(
+                spool, drive, dt, gain, params[p, BAND], params[p, RATE], params[p, TAU],
+                params[p, XSM], params[p, DECAY], params[p, MEAN_DECAY])
         # Blocks 5-6: valve P12, friction TFR and the speed omega from the memory omega_m.
-        velocity, pressure, pressure_saturated, friction, stuck, aiding = first_order_speed(
-            spool_mean, floats[VELOCITY, i], load, params[p, DISP], params[p, GP],
-            params[p, GQ], params[p, PSR], params[p, CEQ], params[p, CM], params[p, TFRS],
-            params[p, TFRD], params[p, ETO], params[p, ETA])
-        # Block 7: theta_k+1 = theta_k + dt*omega within the end stops.
-        angle, velocity, end_stop = apply_end_stops(angle + dt * velocity, velocity,
-                                                    params[p, THM])
+        jam = faulted and floats[JAM, i] != 0.0
+        if jam:
+            velocity, pressure, pressure_saturated, friction, stuck, aiding = jammed(
+                spool_mean, load, params[p, DISP], gp, params[p, GQ], psr, tfrs, tfrd,
+                params[p, ETO], params[p, ETA])
+        elif faulted and floats[BYPASS, i] != 0.0:
+            velocity, pressure, pressure_saturated, friction, stuck, aiding = bypass_speed(
+                floats[VELOCITY, i], load, floats[BYPASS_DAMPING, i], tfrs, tfrd,
+                params[p, ETO], params[p, ETA])
+        else:
+            velocity, pressure, pressure_saturated, friction, stuck, aiding = \
+                first_order_speed(spool_mean, floats[VELOCITY, i], load, params[p, DISP],
+                                  gp, params[p, GQ], psr, ceq, params[p, CM], tfrs, tfrd,
+                                  params[p, ETO], params[p, ETA])
+        # Block 7: theta_k+1 = theta_k + dt*omega within the end stops (held if jammed).
+        if jam:
+            angle, velocity, end_stop = apply_end_stops(angle, 0.0, params[p, THM])
+        else:
+            angle, velocity, end_stop = apply_end_stops(angle + dt * velocity, velocity,
+                                                        params[p, THM])
         if not math.isfinite(angle + velocity + spool_end + integral + friction):
             failed += 1
+            flags[FAILED, i] = 1
             continue
         store_state(floats, flags, i, angle, velocity, spool_end, integral, error,
                     params[p, DISP] * pressure, friction, pressure, current, flapper, stuck,
                     aiding, current_saturated, spool_on_stop, pressure_saturated, end_stop)
+        if faulted:
+            store_faults(floats, flags, i, angle, values)
     return state_tuple(floats, flags, report, failed)
 
 

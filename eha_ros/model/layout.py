@@ -4,15 +4,29 @@ A model step works on three arrays, one column (state) or row (parameters) per a
 
 - ``floats`` (``FLOAT_ROWS``, N) float64: theta, omega, XS, I, Err, T12, TFR, P12, Cor,
   XF (rows ``ANGLE`` .. ``FLAPPER``). Err is NaN before the first step (no previous
-  error: the derivative term is then 0);
+  error: the derivative term is then 0). Then the faults' state: the measured angle
+  (what the loop and the published position see), the sensor's offset from the true
+  angle, the accumulated sensor drift [rad], the oscillation's phase [rad], the count
+  of faulted steps since reset (the index of the seeded noise), the present value of
+  each ramped fault magnitude (``faults.RAMPED``, rows ``PRESENT`` on), then the faults
+  injected (``fault_column``): the model step, the booleans and choices, the noise
+  seed, and the target and per-step increment of each ramped magnitude (rows
+  ``FAULT_DT`` on). The measured angle is kept only while the actuator is faulted;
+  healthy, it is theta;
 - ``flags`` (``FLAG_ROWS``, N) int8: stuck, aiding (0/1), then the saturations -1/0/+1
-  of Cor, XS, P12 and theta (rows ``STUCK`` .. ``END_STOP``);
+  of Cor, XS, P12 and theta (rows ``STUCK`` .. ``END_STOP``), then ``FAILED`` (set to 1
+  by a step refused as non-finite; its caller clears it), ``SENSOR_MODE`` (0: the loop
+  sees theta; 1: theta plus the sensor offset; 2: the measured angle held) and
+  ``FAULTED`` (1 from a set of faults with a fault or a ramp under way until a set with
+  neither: the step takes the faults' blocks, which with healthy values give the
+  healthy step's numbers);
 - ``params`` (N or 1, ``PARAMETER_COLUMNS``) float64: everything a step needs from an
   ``EhaParameters`` and the step, derived constants included (``parameter_row``); a
   single row is shared by every actuator.
 
-A row of ``floats`` or ``flags`` is contiguous, so ``FirstOrderFleet`` publishes each as
-an array of shape (N,) with no copy.
+A row of ``floats`` or ``flags`` is contiguous, so ``ActuatorFleet`` publishes each as
+an array of shape (N,) with no copy, and a healthy step never reads the faults' rows
+(they cost it no memory traffic).
 """
 
 import math
@@ -21,25 +35,39 @@ from numba import types
 import numpy as np
 
 from ._jit import njit
+from .faults import Faults, HEALTHY, RAMPED
 from .parameters import EhaParameters
 from .servo_valve import spool_constants
 
 __all__ = ['FLAG_ROWS', 'FLOAT_ROWS', 'KERNEL_ARGUMENTS', 'PARAMETER_COLUMNS', 'STATE_TYPES',
-           'all_finite', 'new_arrays', 'parameter_row', 'state_tuple', 'store_state']
+           'all_finite', 'fault_column', 'measured_angle', 'new_arrays', 'parameter_row',
+           'place_faults', 'state_tuple', 'store_state']
 
 # Rows of ``floats``.
 ANGLE, VELOCITY, SPOOL, INTEGRAL, ERROR, MOTOR_TORQUE, FRICTION, PRESSURE, CURRENT, \
-    FLAPPER = range(10)
-FLOAT_ROWS = 10
+    FLAPPER, MEASURED, SENSOR_OFFSET, DRIFT, PHASE, SAMPLE = range(15)
+PRESENT = 15  # the present values of ``faults.RAMPED``, one row each
+# The faults injected: the model step dt [s], runaway (-1/0/+1), jam, spool stuck,
+# bypass (0/1), the bypass damping CB [N*m*s/rad], sensor frozen, oscillation solid
+# (0/1: liquid), at the sensor (0/1: at the current), the noise seed; then the target of
+# each ``faults.RAMPED`` magnitude and its increment per step.
+FAULT_DT, RUNAWAY, JAM, SPOOL_STUCK, BYPASS, BYPASS_DAMPING, SENSOR_FROZEN, \
+    OSCILLATION_SOLID, OSCILLATION_AT_SENSOR, SEED = range(
+        PRESENT + len(RAMPED), PRESENT + len(RAMPED) + 10)
+TARGET = SEED + 1
+DELTA = TARGET + len(RAMPED)
+FLOAT_ROWS = DELTA + len(RAMPED)
 # Rows of ``flags``.
-STUCK, AIDING, CURRENT_SATURATED, SPOOL_ON_STOP, PRESSURE_SATURATED, END_STOP = range(6)
-FLAG_ROWS = 6
+STUCK, AIDING, CURRENT_SATURATED, SPOOL_ON_STOP, PRESSURE_SATURATED, END_STOP, FAILED, \
+    SENSOR_MODE, FAULTED = range(9)
+FLAG_ROWS = 9
 # Columns of ``params``: the step [s] and the number of sub-steps in it, the PID, the
 # torque motor and flapper, the spool's constants (``spool_constants``), the valve, the
 # motor and load, friction, the stops.
 STEP, SUBSTEPS, KP, KI, KD, CORM, GM, KF, KFB, XFM, GSV, BAND, RATE, TAU, XSM, DECAY, \
     MEAN_DECAY, GP, GQ, PSR, DISP, CM, J, CEQ, TFRS, TFRD, ETO, ETA, THM = range(29)
 PARAMETER_COLUMNS = 29
+_HEALTHY_PRESENT = tuple(float(getattr(HEALTHY, name)) for name in RAMPED)
 
 
 def parameter_row(params: EhaParameters, step_s: float, substeps: int = 1) -> list:
@@ -59,10 +87,63 @@ def parameter_row(params: EhaParameters, step_s: float, substeps: int = 1) -> li
             p.opposing_efficiency, p.aiding_efficiency, p.travel_limit_rad]
 
 
+def fault_column(faults: Faults, present: tuple, dt: float) -> tuple:
+    """Return ``(faulted, rows)``: ``FAULTED`` and the rows ``FAULT_DT`` on for ``faults``.
+
+    ``present`` holds the present values of the ``RAMPED`` magnitudes, from which each
+    ramps to its target in ``faults`` over ``faults.ramp_s`` at step ``dt`` [s]: its
+    increment per step is ``|target - present|*dt/ramp_s`` (0 with no ramp: the caller
+    then sets the present value to the target, see ``place_faults``).
+    """
+    targets = [float(getattr(faults, name)) for name in RAMPED]
+    if faults.ramp_s > 0.0:
+        deltas = [abs(t - v) * dt / faults.ramp_s for t, v in zip(targets, present)]
+    else:
+        deltas = [0.0] * len(RAMPED)
+    faulted = bool(faults.active()) or tuple(present) != _HEALTHY_PRESENT
+    return faulted, [dt, float(faults.runaway), float(faults.jam),
+                     float(faults.spool_stuck), float(faults.bypass),
+                     faults.bypass_damping_nm_s_per_rad, float(faults.sensor_frozen),
+                     float(faults.oscillation_mode == 'solid'),
+                     float(faults.oscillation_at == 'sensor'), float(faults.seed),
+                     *targets, *deltas]
+
+
+def place_faults(floats: np.ndarray, flags: np.ndarray, i: int, faults: Faults, dt: float,
+                 restart: bool = False) -> None:
+    """Put ``faults`` in actuator ``i``'s fault rows of ``floats`` and ``flags``, in place.
+
+    A ramp starts from the present values (at once when ``faults.ramp_s`` is 0, or at
+    ``restart``, a reset: then the sample count and the phase restart at 0 too). A
+    sensor drift of 0 clears the accumulated drift; an actuator left with no fault and
+    no ramp under way gets its healthy sensor back (measured angle = theta).
+    """
+    if restart or faults.ramp_s == 0.0:
+        for j, name in enumerate(RAMPED):
+            floats[PRESENT + j, i] = float(getattr(faults, name))
+    if restart:
+        floats[SAMPLE, i] = floats[PHASE, i] = floats[DRIFT, i] = 0.0
+        floats[SENSOR_OFFSET, i] = 0.0
+        floats[MEASURED, i] = floats[ANGLE, i]
+        flags[SENSOR_MODE, i] = 0
+    present = tuple(float(v) for v in floats[PRESENT:PRESENT + len(RAMPED), i])
+    faulted, rows = fault_column(faults, present, dt)
+    floats[FAULT_DT:, i] = rows
+    if faults.sensor_drift_rad_per_s == 0.0:
+        floats[DRIFT, i] = 0.0
+    if not flags[FAULTED, i]:  # from healthy: the sensor starts from theta
+        floats[SENSOR_OFFSET, i] = 0.0
+        floats[MEASURED, i] = floats[ANGLE, i]
+        flags[SENSOR_MODE, i] = 0
+    flags[FAULTED, i] = faulted
+
+
 def new_arrays(n: int) -> tuple:
-    """Return zeroed ``(floats, flags)`` for ``n`` actuators, Err NaN (no step yet)."""
+    """Return ``(floats, flags)`` for ``n`` healthy actuators at rest, Err NaN (no step yet)."""
     floats = np.zeros((FLOAT_ROWS, n))
     floats[ERROR] = np.nan
+    for j, value in enumerate(_HEALTHY_PRESENT):
+        floats[PRESENT + j] = value
     return floats, np.zeros((FLAG_ROWS, n), dtype=np.int8)
 
 
@@ -72,7 +153,7 @@ _MATRIX = types.float64[:, ::1]
 KERNEL_ARGUMENTS = (_MATRIX, types.int8[:, ::1], _MATRIX, types.float64[::1],
                     types.float64[::1], types.int64)
 # The Python type of each field of ``state_tuple`` after its status.
-STATE_TYPES = (float,) * 7 + (bool, bool) + (float,) * 3 + (int,) * 4
+STATE_TYPES = (float,) * 7 + (bool, bool) + (float,) * 3 + (int,) * 4 + (float,)
 
 
 @njit
@@ -83,7 +164,14 @@ def state_tuple(floats: np.ndarray, flags: np.ndarray, i: int, status: int) -> t
             floats[FRICTION, i], flags[STUCK, i] != 0, flags[AIDING, i] != 0,
             floats[PRESSURE, i], floats[CURRENT, i], floats[FLAPPER, i],
             int(flags[CURRENT_SATURATED, i]), int(flags[SPOOL_ON_STOP, i]),
-            int(flags[PRESSURE_SATURATED, i]), int(flags[END_STOP, i]))
+            int(flags[PRESSURE_SATURATED, i]), int(flags[END_STOP, i]),
+            measured_angle(floats, flags, i))
+
+
+@njit
+def measured_angle(floats: np.ndarray, flags: np.ndarray, i: int) -> float:
+    """Return actuator ``i``'s measured angle [rad]: theta itself while it is healthy."""
+    return floats[MEASURED, i] if flags[FAULTED, i] else floats[ANGLE, i]
 
 
 @njit
@@ -104,7 +192,10 @@ def store_state(floats: np.ndarray, flags: np.ndarray, i: int, angle: float, vel
                 friction_torque: float, pressure: float, current: float,
                 flapper_position: float, stuck: bool, aiding: bool, current_saturated: int,
                 spool_on_stop: int, pressure_saturated: int, end_stop: int) -> None:
-    """Store actuator ``i``'s state after a step in its column of ``floats`` and ``flags``."""
+    """Store actuator ``i``'s state after a step in its column of ``floats`` and ``flags``.
+
+    The fault state (measured angle and the rest) is the caller's: ``store_faults``.
+    """
     floats[ANGLE, i] = angle
     floats[VELOCITY, i] = velocity
     floats[SPOOL, i] = spool_position

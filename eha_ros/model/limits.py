@@ -50,12 +50,14 @@ from typing import Callable, Optional, Tuple
 
 import numpy as np
 
+from .faults import Faults
 from .layout import new_arrays, STEP
 from .parameters import (distance_from_default, EhaParameters, most_extreme,
                          PARAMETER_INFO, ParameterError)
 
 __all__ = ['COMMAND_LIMIT_RAD', 'LOAD_LIMIT_NM', 'MAX_RATE_HZ', 'MAX_SPOOL_STEPS', 'MAX_STEP_S',
-           'MAX_SUBSTEPS', 'MAX_SUBSTEPS_PER_S', 'MIN_STEP_S', 'check_row', 'check_spool',
+           'MAX_SUBSTEPS', 'MAX_SUBSTEPS_PER_S', 'MIN_STEP_S', 'check_faults', 'check_row',
+           'check_spool',
            'check_realtime_step', 'check_step', 'max_substeps', 'substep_count']
 
 MAX_RATE_HZ = 100_000.0
@@ -159,6 +161,32 @@ def substep_count(params: EhaParameters, dt: float,
                     f'{params.inertia_kg_m2:g} kg*m^2): {case}')
         raise ParameterError(name, rule, getattr(params, name))
     return max(1, math.ceil(dt / limit * (1.0 - 1e-12)))
+
+
+def check_faults(model_name: str, faults: Faults, params: EhaParameters, dt: float,
+                 row) -> None:
+    """Refuse ``faults`` that model ``model_name`` cannot run with ``params`` at ``dt``.
+
+    ``row`` is the model's parameter row for ``params`` (its sub-step h). The rules
+    beyond each fault's own range: the oscillation at most at the Nyquist frequency of
+    the step, ``oscillation_hz <= 1/(2*dt)``; in bypass in the second-order model the
+    bypass damping CB at most J/h, so that the explicit speed update
+    ``omega*(1 - h*CB/J)`` stays stable and does not ring (as J/Ceq keeps it healthy).
+
+    :raises ParameterError: named ``fault.<name>``, with the rule and the limit.
+    """
+    nyquist = 0.5 / dt
+    if faults.oscillation_hz > nyquist:
+        raise ParameterError('fault.oscillation_hz', f'<= {nyquist:g} Hz, half the model '
+                             f'rate 1/dt at dt = {dt:g} s', faults.oscillation_hz)
+    if model_name == 'second_order' and faults.bypass:
+        limit = params.inertia_kg_m2 / row[STEP]
+        if faults.bypass_damping_nm_s_per_rad > limit:
+            raise ParameterError(
+                'fault.bypass_damping_nm_s_per_rad', f'<= J/h = {limit:.6g} N*m*s/rad in '
+                f'the second-order model (J = {params.inertia_kg_m2:g} kg*m^2, sub-step '
+                f'h = {row[STEP]:.3g} s): the bypass speed update must stay stable',
+                faults.bypass_damping_nm_s_per_rad)
 
 
 def check_spool(params: EhaParameters, step_s: float) -> None:

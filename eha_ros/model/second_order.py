@@ -31,11 +31,16 @@ import numpy as np
 from ._jit import njit
 from .actuator import ActuatorModel, clip_inputs
 from .end_stops import apply_end_stops
+from .fault_step import (
+    current_offset, fault_inputs, forced_current, NO_FAULT_VALUES, scaled_constants,
+    sensed_angle, spool_contact, store_faults)
 from .friction import friction_case, must_stop
 from .layout import (
-    all_finite, ANGLE, BAND, CM, CORM, DECAY, DISP, ERROR, ETA, ETO, GM, GP, GQ, GSV, INTEGRAL, J,
-    KD, KERNEL_ARGUMENTS, KF, KFB, KI, KP, MEAN_DECAY, parameter_row, PSR, RATE, SPOOL,
-    state_tuple, STEP, store_state, SUBSTEPS, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
+    all_finite, ANGLE, BAND, BYPASS, BYPASS_DAMPING, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA,
+    ETO, FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, J, JAM, KD, KERNEL_ARGUMENTS, KF, KFB, KI,
+    KP, MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, SENSOR_MODE, SENSOR_OFFSET, SPOOL,
+    SPOOL_STUCK, state_tuple, STEP, store_state, SUBSTEPS, TAU, TFRD, TFRS, THM, VELOCITY,
+    XFM, XSM)
 from .limits import substep_count
 from .parameters import EhaParameters
 from .pid import pid_current
@@ -50,7 +55,10 @@ def second_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarra
     """Step N second-order actuators by one step (all its sub-steps), inputs held.
 
     Arguments and result as ``first_order.first_order_kernel``; ``params`` holds the
-    sub-step h [s] and their number.
+    sub-step h [s] and their number. The faults' magnitudes, the oscillation's value and
+    the sensor's offset are held over the step; the loop sees the measured angle at each
+    sub-step. In bypass the active torque is ``-CB*omega - TLD`` (no T12, no CM: CB
+    includes it); jammed, omega = 0 and theta is held.
     """
     if not all_finite(commands, loads):
         return state_tuple(floats, flags, report, -1)
@@ -70,6 +78,26 @@ def second_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarra
         cm, inertia = params[p, CM], params[p, J]
         tfrs, tfrd, eto, eta, thm = (params[p, TFRS], params[p, TFRD], params[p, ETO],
                                      params[p, ETA], params[p, THM])
+        faulted = flags[FAULTED, i] != 0
+        values = NO_FAULT_VALUES
+        offset = sensor_offset = held = 0.0
+        sensor_mode = 0
+        jam = spool_stuck = bypass = forced = False
+        bypass_damping = forced_value = forced_drive = 0.0
+        forced_saturated = 0
+        if faulted:
+            values = fault_inputs(floats, i)
+            tfrs, tfrd, gm, gain, psr, gp, _ = scaled_constants(
+                values, tfrs, tfrd, gm, gain, psr, gp, gq, params[p, CEQ], cm, disp)
+            offset = current_offset(values, floats, i)
+            sensor_mode = flags[SENSOR_MODE, i]
+            sensor_offset, held = floats[SENSOR_OFFSET, i], floats[MEASURED, i]
+            jam = floats[JAM, i] != 0.0
+            spool_stuck = floats[SPOOL_STUCK, i] != 0.0
+            bypass = floats[BYPASS, i] != 0.0
+            bypass_damping = floats[BYPASS_DAMPING, i]
+            forced, forced_value, forced_saturated, forced_drive = forced_current(
+                values, floats, i, corm, xsm, band, gain)
 
         angle, velocity = floats[ANGLE, i], floats[VELOCITY, i]
         spool, integral = floats[SPOOL, i], floats[INTEGRAL, i]
@@ -78,19 +106,36 @@ def second_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarra
         stuck = aiding = False
         current_saturated = spool_on_stop = pressure_saturated = end_stop = 0
         for _ in range(int(params[p, SUBSTEPS])):
-            error = command - angle
+            measured = angle
+            if sensor_mode:
+                measured = sensed_angle(angle, held, sensor_offset, sensor_mode)
+            error = command - measured
             current, integral, current_saturated = pid_current(
                 error, error if math.isnan(previous_error) else previous_error, integral, h,
-                kp, ki, kd, corm)
+                kp, ki, kd, corm, offset)
             previous_error = error
-            flapper = flapper_position(current, spool, gm, kf, kfb, xfm)
-            spool, spool_mean, spool_on_stop = spool_step(
-                spool, current, h, gain, band, rate, tau, xsm, decay, mean_decay)
-            pressure, pressure_saturated = valve_pressure(
-                spool_mean, disp * velocity, gp, gq, psr)
-            active = disp * pressure - cm * velocity - load  # Tact
+            drive = current
+            if forced:
+                current, current_saturated, drive = forced_value, forced_saturated, forced_drive
+            flapper = flapper_position(drive, spool, gm, kf, kfb, xfm)
+            if spool_stuck:
+                spool_mean, spool_on_stop = spool, spool_contact(spool, xsm)
+            else:
+                spool, spool_mean, spool_on_stop = spool_step(
+                    spool, drive, h, gain, band, rate, tau, xsm, decay, mean_decay)
+            if bypass:
+                pressure, pressure_saturated = 0.0, 0
+                active = -bypass_damping * velocity - load
+            else:
+                pressure, pressure_saturated = valve_pressure(
+                    spool_mean, disp * velocity, gp, gq, psr)
+                active = disp * pressure - cm * velocity - load  # Tact
             friction, stuck, aiding = friction_case(velocity, active, load, tfrs, tfrd,
                                                     eto, eta)
+            if jam:
+                stuck = True
+                angle, velocity, end_stop = apply_end_stops(angle, 0.0, thm)
+                continue
             new_velocity = velocity + h * (active - friction) / inertia
             if must_stop(new_velocity, velocity):
                 new_velocity = 0.0
@@ -99,10 +144,13 @@ def second_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarra
 
         if not math.isfinite(angle + velocity + spool + integral + friction):
             failed += 1
+            flags[FAILED, i] = 1
             continue
         store_state(floats, flags, i, angle, velocity, spool, integral, previous_error,
                     disp * pressure, friction, pressure, current, flapper, stuck, aiding,
                     current_saturated, spool_on_stop, pressure_saturated, end_stop)
+        if faulted:
+            store_faults(floats, flags, i, angle, values)
     return state_tuple(floats, flags, report, failed)
 
 

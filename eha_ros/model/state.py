@@ -20,13 +20,17 @@ class ActuatorState:
     rotation), ``stuck`` (friction holds the actuator), ``aiding`` (the load aids the
     motion or impending motion), ``pressure`` P12 [Pa], ``current`` Cor [A],
     ``flapper_position`` XF [m]; saturations as -1/0/+1: ``current_saturated``,
-    ``spool_on_stop``, ``pressure_saturated``, ``end_stop`` (contact with -THM or +THM).
+    ``spool_on_stop``, ``pressure_saturated``, ``end_stop`` (contact with -THM or +THM);
+    ``measured_angle`` [rad], the position sensor's sample of theta after the step, which
+    the loop sees at the next step (theta itself unless a sensor fault or an OFC at the
+    sensor is injected, see ``faults``).
     """
 
     __slots__ = (
         'angle', 'velocity', 'spool_position', 'integral', 'error', 'motor_torque',
         'friction_torque', 'stuck', 'aiding', 'pressure', 'current', 'flapper_position',
         'current_saturated', 'spool_on_stop', 'pressure_saturated', 'end_stop',
+        'measured_angle',
     )
 
     def __init__(self, angle: float = 0.0, velocity: float = 0.0, spool_position: float = 0.0,
@@ -48,6 +52,7 @@ class ActuatorState:
         self.spool_on_stop = 0
         self.pressure_saturated = 0
         self.end_stop = 0
+        self.measured_angle = self.angle
 
     def as_dict(self) -> Dict[str, object]:
         """Return every field as ``{name: value}``."""

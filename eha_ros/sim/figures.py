@@ -1,4 +1,4 @@
-"""PNG figures: a single run, and the paper's Fig. 1 (inertia sweep) and Fig. 4 claims.
+"""PNG figures: a single run, the paper's Fig. 1 (inertia sweep) and Fig. 4 claims, faults.
 
 matplotlib is imported only when a figure is drawn, and through its object-oriented API
 with the Agg canvas (no pyplot, no display, no global backend change).
@@ -9,17 +9,42 @@ from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .fault_schedule import FaultSchedule
 from .scenario import load_scenario, Scenario
 from .simulation import run_metrics, simulate, SimulationResult
 from .. import make_model
 from ..model.parameters import EhaParameters, preset
 
-__all__ = ['FIGURE_SCENARIO', 'INERTIAS_KG_M2', 'fig4', 'inertia_sweep', 'plot_run',
-           'run_models']
+__all__ = ['FAULT_CASES', 'FAULT_ONSET_S', 'FIGURE_SCENARIO', 'INERTIAS_KG_M2', 'fault_effects',
+           'fig4', 'inertia_sweep', 'plot_run', 'run_models']
 
 FIGURE_SCENARIO = 'paper_fig4'
 # The inertias J [kg*m^2] of the paper's Fig. 1 claim.
 INERTIAS_KG_M2 = (1e-4, 1e-3, 1e-2, 1e-1, 1.0)
+# The faults of the catalogue as the faults figure injects them, from FAULT_ONSET_S [s]
+# (after the step has settled, before the load): label -> fault specs
+# (``fault_schedule``).
+FAULT_ONSET_S = 0.3
+_AT = f'@{FAULT_ONSET_S:g}'
+FAULT_CASES = {
+    'friction ×5 (ramp 0.3 s)': (f'friction_factor=5{_AT}~0.3',),
+    'jam': (f'jam=true{_AT}',),
+    'runaway +1': (f'runaway=1{_AT}',),
+    'spool stuck': (f'spool_stuck=true{_AT}',),
+    'valve bias 2 mA': (f'valve_bias_a=0.002{_AT}',),
+    'torque motor ×0.2': (f'torque_motor_factor=0.2{_AT}',),
+    'supply ×0.15': (f'supply_factor=0.15{_AT}',),
+    'leakage (GP halved)': (f'leakage_m3_per_s_pa=1.45e-13{_AT}',),
+    'OFC liquid, current 3 mA 5 Hz': ('oscillation_hz=5', f'oscillation_amplitude=0.003{_AT}'),
+    'OFC solid, sensor 2° 3 Hz': ('oscillation_hz=3', 'oscillation_at=sensor',
+                                  'oscillation_mode=solid',
+                                  f'oscillation_amplitude=0.035{_AT}'),
+    'sensor bias 2°': (f'sensor_bias_rad=0.035{_AT}',),
+    'sensor drift 5°/s': (f'sensor_drift_rad_per_s=0.087{_AT}',),
+    'sensor noise 0.3°': (f'sensor_noise_rad=0.005{_AT}',),
+    'sensor frozen': (f'sensor_frozen=true{_AT}',),
+    'bypass': (f'bypass=true{_AT}',),
+}
 _PRESET_COLORS = {'reversible': 'tab:blue', 'irreversible': 'tab:red'}
 _DPI = 120
 
@@ -176,3 +201,60 @@ def _zoom_limits(results):
     low, high = float(np.min(errors)), float(np.max(errors))
     margin = max(0.15 * (high - low), 0.05)
     return low - margin, high + margin
+
+
+def fault_effects(path: str, case: Optional[Scenario] = None) -> Dict[str, float]:
+    """Write each fault of ``FAULT_CASES`` on the test case beside the healthy run.
+
+    ``case`` is the test ``Scenario`` (default paper_fig4: the 20 deg step, then the
+    2 Hz 10 N*m load from 0.5 s), run on its model with each fault injected at
+    ``FAULT_ONSET_S`` on top of the case's own faults. One panel per fault: the command,
+    the healthy angle and the faulted one [deg]; for a sensor fault the measured angle
+    too. Return ``{label: max |theta - theta_healthy| [rad]}``.
+    """
+    case = case or load_scenario(FIGURE_SCENARIO)
+    params = case.params()
+
+    def run(schedule):
+        return simulate(make_model(case.model, params, case.dt_s), case.command, case.load,
+                        case.duration_s, schedule)
+    healthy = run(case.faults)
+    from matplotlib.figure import Figure
+    columns = 3
+    rows = math.ceil(len(FAULT_CASES) / columns)
+    figure = Figure(figsize=(15, 2.5 * rows + 0.8), layout='constrained')
+    axes = figure.subplots(rows, columns, sharex=True, squeeze=False).ravel()
+    figure.suptitle(f'The fault catalogue on {case.name} ({case.model}, {case.preset}): each '
+                    f'fault injected at {FAULT_ONSET_S:g} s beside the healthy run',
+                    fontsize=13)
+    differences = {}
+    for ax, (label, specs) in zip(axes, FAULT_CASES.items()):
+        result = run(FaultSchedule(case.faults.events + FaultSchedule.parse(specs).events))
+        differences[label] = float(np.max(np.abs(result.angle - healthy.angle)))
+        ax.plot(result.t, np.degrees(result.command), color='0.6', ls=':', lw=1.0,
+                label='command')
+        ax.plot(healthy.t, np.degrees(healthy.angle), color='black', ls='--', lw=1.0,
+                label='healthy θ')
+        ax.plot(result.t, np.degrees(result.angle), color='tab:red', lw=1.4,
+                label='faulted θ (true)')
+        measured = getattr(result, 'measured_angle', None)  # once an output of the table
+        if measured is not None and np.any(measured != result.angle):
+            ax.plot(result.t, np.degrees(measured), color='tab:blue', lw=0.8, alpha=0.7,
+                    label='faulted, measured')
+        ax.axvline(FAULT_ONSET_S, color='tab:orange', lw=0.8)
+        ax.set_title(label, fontsize=10)
+        ax.grid(True, alpha=0.3)
+    for ax in axes[len(FAULT_CASES):]:
+        ax.set_visible(False)
+    for ax in axes[::columns]:
+        ax.set_ylabel('angle [deg]')
+    for ax in axes[-columns:]:
+        ax.set_xlabel('time t [s]')
+    handles = {}
+    for ax in axes[:len(FAULT_CASES)]:
+        for handle, name in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(name, handle)
+    figure.legend(list(handles.values()), list(handles), loc='outside lower center',
+                  ncol=len(handles), frameon=False)
+    figure.savefig(path, dpi=_DPI)
+    return differences

@@ -10,6 +10,7 @@ Keys (all optional but ``command``)::
     dt_s: 0.001                              # model step [s]
     command: step:20deg@0                    # profile text, see eha_ros.sim.profiles
     load: sine:10,2@0.5                      # profile text, N*m; default const:0
+    faults: [jam=true@0.8, friction_factor=3@0.2~0.5]   # fault specs, see fault_schedule
 """
 
 from dataclasses import dataclass, field
@@ -19,13 +20,14 @@ import os
 import yaml
 
 from .config_files import scenario_path
+from .fault_schedule import FaultSchedule, FaultScheduleError
 from .profiles import parse_profile, Profile, ProfileError
 from ..model.parameters import EhaParameters, ParameterError, preset as make_preset, PRESETS
 
 __all__ = ['Scenario', 'ScenarioError', 'load_scenario']
 
 _KEYS = ('description', 'model', 'preset', 'parameters', 'duration_s', 'dt_s', 'command',
-         'load')
+         'load', 'faults')
 MODELS = ('first_order', 'second_order')
 
 
@@ -35,7 +37,7 @@ class ScenarioError(ValueError):
 
 @dataclass
 class Scenario:
-    """One repeatable run: model, parameters, duration, step and input profiles."""
+    """One repeatable run: model, parameters, duration, step, input profiles and faults."""
 
     name: str
     command: Profile
@@ -46,6 +48,7 @@ class Scenario:
     duration_s: float = 1.5
     dt_s: float = 1.0e-3
     description: str = ''
+    faults: FaultSchedule = field(default_factory=FaultSchedule)
 
     def params(self) -> EhaParameters:
         """Return the ``EhaParameters`` of this scenario (preset, then overrides)."""
@@ -75,7 +78,8 @@ def load_scenario(name_or_path: str) -> Scenario:
             model=data.get('model', 'first_order'), preset=data.get('preset', 'reversible'),
             parameters=dict(data.get('parameters') or {}),
             duration_s=float(data.get('duration_s', 1.5)), dt_s=float(data.get('dt_s', 1e-3)),
-            description=str(data.get('description', '')))
+            description=str(data.get('description', '')),
+            faults=_faults(data.get('faults')))
     except (ProfileError, TypeError, ValueError) as error:
         raise ScenarioError(f'{path}: {error}') from None
     if scenario.model not in MODELS:
@@ -87,7 +91,16 @@ def load_scenario(name_or_path: str) -> Scenario:
     if not (math.isfinite(scenario.dt_s) and 0.0 < scenario.dt_s <= 1.0):
         raise ScenarioError(f'{path}: dt_s must be in (0, 1] s')
     try:
-        scenario.params()
-    except ParameterError as error:
+        scenario.faults.check(scenario.model, scenario.params(), scenario.dt_s)
+    except (ParameterError, FaultScheduleError) as error:
         raise ScenarioError(f'{path}: {error}') from None
     return scenario
+
+
+def _faults(specs) -> FaultSchedule:
+    """Return the ``FaultSchedule`` of a scenario's ``faults:`` list (None: no fault)."""
+    if specs is None:
+        return FaultSchedule()
+    if not isinstance(specs, list):
+        raise FaultScheduleError('faults: must be a list of NAME=VALUE[@TIME_S][~RAMP_S]')
+    return FaultSchedule.parse(specs)

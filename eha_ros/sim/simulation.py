@@ -20,6 +20,7 @@ from .profiles import Profile
 from ..outputs import OUTPUTS
 
 if TYPE_CHECKING:  # the model is not imported here: it is handed in
+    from .fault_schedule import FaultSchedule
     from ..model.actuator import ActuatorModel
 
 __all__ = ['CSV_COLUMNS', 'MAX_STEPS', 'RunMetrics', 'SETTLE_BAND', 'SimulationResult',
@@ -114,15 +115,17 @@ SimulationResult = make_dataclass(
     namespace={'__module__': __name__, '__doc__': _RESULT_DOC})
 
 
-def simulate(model: 'ActuatorModel', command: Profile, load: Profile,
-             duration_s: float) -> SimulationResult:
+def simulate(model: 'ActuatorModel', command: Profile, load: Profile, duration_s: float,
+             faults: Optional['FaultSchedule'] = None) -> SimulationResult:
     """Run ``model`` (from ``make_model``) for ``duration_s`` [s] from its current state.
 
     Time t = 0 is the model's state at the call (a fresh or reset model is at rest at 0).
 
     ``command`` (rad) and ``load`` (N*m, > 0 resists positive rotation) are ``Profile``
     objects (anything with ``value(t)``), sampled at the start of each step; see the module
-    docstring for the time convention. Return a ``SimulationResult``.
+    docstring for the time convention. ``faults`` (a ``fault_schedule.FaultSchedule``)
+    sets ``model.faults`` at the start of the step of each event's time (events past
+    the run's end are ignored). Return a ``SimulationResult``.
     """
     dt = model.dt
     steps = step_count(duration_s, dt)
@@ -130,8 +133,14 @@ def simulate(model: 'ActuatorModel', command: Profile, load: Profile,
     commands = [command.value(t) for t in start_times]
     loads = [load.value(t) for t in start_times]
     step, read = model.step, _READ_STATE
+    due = faults.by_step(dt) if faults else {}
     began = time.perf_counter()
-    rows = [read(step(c, tld)) for c, tld in zip(commands, loads)]
+    rows, done = [], 0
+    for k in sorted(k for k in due if k < steps) + [steps]:
+        rows.extend(read(step(c, tld)) for c, tld in zip(commands[done:k], loads[done:k]))
+        if k < steps:
+            model.faults = faults.apply(model.faults, due[k])
+        done = k
     wall_time_s = time.perf_counter() - began
     records = {name: np.array([row[i] for row in rows],
                               dtype=bool if name in _BOOL_FIELDS else float)

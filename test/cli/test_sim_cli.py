@@ -108,6 +108,11 @@ BAD_ARGUMENTS = [
     (['--figure', 'fig9', '--plot', 'f.png'], 'fig9'),
     (['--figure', 'fig4', '--plot', 'f.png', '--preset', 'irreversible'], '--preset'),
     (['--figure', 'inertia_sweep', '--plot', 'f.png', '--model', 'first_order'], '--model'),
+    (['--fault', 'friction_factor=-1'], 'fault.friction_factor'),
+    (['--fault', 'jam=true@later'], 'time'),
+    (['--fault', 'oscillation_hz=900'], 'oscillation_hz'),
+    (['--fault', 'jam=true', '--mcap', 'run.mcap'], '--mcap'),
+    (['--figure', 'faults', '--plot', 'f.png', '--fault', 'jam=true'], '--fault'),
 ]
 
 
@@ -126,6 +131,17 @@ def test_bad_arguments_give_one_line_and_status_2(tmp_path, arguments, named):
     # Nothing was written or clobbered.
     assert (tmp_path / 'kept.csv').read_text() == 'precious\n'
     assert sorted(p.name for p in tmp_path.iterdir()) == ['kept.csv']
+
+
+def test_faults_change_the_run_and_are_printed(tmp_path):
+    run = eha_sim('--fault', 'sensor_bias_rad=0.01@0.2', '--fault', 'friction_factor=0',
+                  '--set', 'ki_a_per_rad_s=0.5', '--duration', '6', '--csv', 'f.csv',
+                  cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert 'fault: sensor_bias_rad = 0.01 from 0.2 s' in run.stdout
+    _, rows = read_csv(tmp_path / 'f.csv')
+    # The loop holds the measured angle at the command: the true one settles 0.01 rad low.
+    assert column(rows, 'angle')[-1] == pytest.approx(math.radians(20.0) - 0.01, abs=1e-6)
 
 
 def test_bad_scenario_file_is_one_line(tmp_path):

@@ -4,7 +4,7 @@ import math
 import os
 
 from eha_ros import make_model
-from eha_ros.sim.figures import fig4, INERTIAS_KG_M2, plot_run
+from eha_ros.sim.figures import FAULT_CASES, fault_effects, fig4, INERTIAS_KG_M2, plot_run
 from eha_ros.sim.profiles import parse_profile
 from eha_ros.sim.scenario import load_scenario
 from eha_ros.sim.simulation import simulate
@@ -72,3 +72,12 @@ def test_figure_takes_the_case_from_the_options(tmp_path, figure):
     run = eha_sim('--figure', figure, '--duration', 0.1, '--plot', 'short.png', cwd=tmp_path)
     assert run.returncode == 0, run.stderr
     assert_drawn_png(tmp_path / 'short.png')
+
+
+def test_faults_figure_shows_every_fault_beside_the_healthy_run(tmp_path):
+    differences = fault_effects(str(tmp_path / 'faults.png'))
+    assert_drawn_png(tmp_path / 'faults.png', min_width=1500)
+    assert list(differences) == list(FAULT_CASES)
+    # Every fault changes the paper case's angle (the sensor noise least: 0.3 deg rms).
+    assert all(value > math.radians(0.05) for value in differences.values()), differences
+    assert differences['runaway +1'] == pytest.approx(math.radians(10.0), rel=0.1)
