@@ -17,7 +17,8 @@ Pure data: no rclpy, no numpy.
 import re
 from typing import Dict, Iterable, Mapping, Tuple
 
-from .model.parameters import EhaParameters, PARAMETER_INFO, ParameterError
+from .model.parameters import (EhaParameters, PARAMETER_INFO, ParameterError,
+                               preset as make_preset, PRESETS)
 from .outputs import output_key
 
 __all__ = ['Actuators', 'check_actuator_names']
@@ -91,6 +92,40 @@ class Actuators:
         elif name in PARAMETER_INFO:
             return 0, name
         return -1, name
+
+    def parameter_values(self, given: Mapping[str, object]) -> Dict[str, object]:
+        """Return the preset and every physical parameter of the node and each actuator.
+
+        ``given``: the values set explicitly (a params file, ``-p``) by ROS name: ``preset``
+        and the physical parameters at node level, ``<actuator>.preset`` and
+        ``<actuator>.<parameter>``. The rule: the node's preset is ``preset`` (default
+        ``reversible``); a node-level parameter is its given value, else its preset's; an
+        actuator's is its own given value, else the node-level value if that was given,
+        else its own preset's (``<actuator>.preset``, default the node's).
+
+        :raises ParameterError: naming a preset that does not exist.
+        """
+        node_preset = self._preset(given, 'preset', 'reversible')
+        values = {'preset': node_preset}
+        defaults = make_preset(node_preset).as_dict()
+        for name in PARAMETER_INFO:
+            values[name] = given.get(name, defaults[name])
+        if self.prefixed:
+            for i, actuator in enumerate(self.names):
+                own_preset = self._preset(given, f'{actuator}.preset', node_preset)
+                values[f'{actuator}.preset'] = own_preset
+                own = make_preset(own_preset).as_dict()
+                for name in PARAMETER_INFO:
+                    full = self.parameter(i, name)
+                    values[full] = given.get(full, given.get(name, own[name]))
+        return values
+
+    @staticmethod
+    def _preset(given, name, default):
+        value = given.get(name, default)
+        if value not in PRESETS:
+            raise ParameterError(name, 'one of ' + ', '.join(PRESETS), value)
+        return value
 
     def parameter_sets(self, values: Mapping[str, object]) -> Tuple[EhaParameters, ...]:
         """Return each actuator's ``EhaParameters`` from ``{parameter name: value}``.

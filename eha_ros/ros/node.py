@@ -115,7 +115,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import ListParameters
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
@@ -133,8 +133,7 @@ from .parameter_descriptors import (as_declared_type, close_matches, node_descri
 from .. import __version__, MODEL_NAMES
 from ..actuators import Actuators
 from ..model.fleet import ActuatorFleet
-from ..model.parameters import (PARAMETER_INFO, ParameterError, preset as make_preset,
-                                PRESETS)
+from ..model.parameters import PARAMETER_INFO, ParameterError
 from ..model.runnable import check_runnable, MODELS, substep_count
 from ..recording.cdr import encode_diagnostic_array
 from ..recording.input_messages import apply_input, COMMAND, input_topics
@@ -167,6 +166,13 @@ _FLAG_COUNTERS = (('end_stop', 'end_stop_steps'),
 USE_SIM_TIME_READ_ONLY = (
     'use_sim_time is read-only at runtime: the clock (steady or /clock) is chosen at start; '
     'restart the node with -p use_sim_time:=true|false')
+
+
+def _type_of(name):
+    """Return the type a physical parameter is declared with (others: left to rclpy)."""
+    if name.rpartition('.')[2] in PARAMETER_INFO:
+        return ParameterType.PARAMETER_DOUBLE
+    return ParameterType.PARAMETER_NOT_SET
 
 
 def message_class(msg_type):
@@ -309,29 +315,19 @@ class EhaNode(Node):
                 default = len(self.get_parameter('actuators').value) == 1
             self._declare(name, default, descriptors[name])
         self.actuators = Actuators(self.get_parameter('actuators').value)
-        preset_name = self._checked_preset('preset')
-        defaults = make_preset(preset_name).as_dict()
+        # Every physical parameter's default follows from the values given (the rule of
+        # Actuators.parameter_values, which eha_sim applies to a params file too).
+        given = {name: as_declared_type(override, _type_of(name)).value
+                 for name, override in self._parameter_overrides.items()}
+        defaults = self.actuators.parameter_values(given)
         for name in PARAMETER_INFO:
             self._declare(name, defaults[name], physical_descriptor(name))
-        if not self.actuators.prefixed:
-            return
-        given = {name for name in PARAMETER_INFO if name in self._parameter_overrides}
-        for i, actuator in enumerate(self.actuators.names):
+        for i, actuator in enumerate(self.actuators.names if self.actuators.prefixed else ()):
             name = f'{actuator}.preset'
-            self._declare(name, preset_name, preset_descriptor(name))
-            own = make_preset(self._checked_preset(name)).as_dict()
+            self._declare(name, defaults[name], preset_descriptor(name))
             for physical in PARAMETER_INFO:
-                # The node-level value when it was given, else the actuator's preset's.
-                default = (self.get_parameter(physical).value if physical in given
-                           else own[physical])
                 full = self.actuators.parameter(i, physical)
-                self._declare(full, default, physical_descriptor(physical, full))
-
-    def _checked_preset(self, name):
-        value = self.get_parameter(name).value
-        if value not in PRESETS:
-            raise ParameterError(name, 'one of ' + ', '.join(PRESETS), value)
-        return value
+                self._declare(full, defaults[full], physical_descriptor(physical, full))
 
     def _declare(self, name, default, descriptor):
         """Declare one parameter; an integer override of a double is the double it means.

@@ -2,13 +2,17 @@
 
 The test-bench driver of a flight-control computer: ``eha_scenario paper_fig4`` (a name in
 config/scenarios or a path) waits until the emulator (node ``eha`` in the same namespace,
-or the nodes given with ``--listeners``) subscribes to ``command`` and ``load_torque`` and
-every subscriber is matched, then publishes ``command`` [rad] = the scenario's command profile and
-``load_torque`` [N*m] = its load profile at ``--rate`` (default 1/dt_s of the scenario),
-with t [s] counted on the steady clock from the first sample, until t reaches
-``duration_s``; then it exits 0. Topics are relative (``--ros-args -r __ns:=/left_tab``).
-Publishers use the emulator's input QoS (reliable, keep last 10). It does not configure
-the emulator: start ``eha_node`` with the scenario's model, preset and parameters.
+or the nodes given with ``--listeners``) subscribes to its input topics and every
+subscriber is matched, then publishes the scenario's profiles at ``--rate`` (default
+1/dt_s of the scenario), with t [s] counted on the steady clock from the first sample,
+until t reaches ``duration_s``; then it exits 0. A one-actuator scenario plays
+``command`` [rad] = its command profile and ``load_torque`` [N*m] = its load profile; a
+scenario of several actuators plays ``joint_commands`` (position = each actuator's
+command) and ``joint_loads`` (effort = each one's load), one message each per sample,
+as a flight-control computer commands its surfaces. Topics are relative (``--ros-args
+-r __ns:=/left_tab``). Publishers are reliable, keep last 10 (the ROS default). It does
+not configure the emulator: start ``eha_node`` with the scenario's model, preset and
+parameters (``config/aircraft.yaml`` for ``aircraft_manoeuvre``).
 """
 
 import time
@@ -17,6 +21,7 @@ from typing import Iterable, List, Tuple, TYPE_CHECKING
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from .node import INPUT_QOS
@@ -43,9 +48,15 @@ class ScenarioPlayer(Node):
         self.done = False
         self.start_ns = None
         self.samples = 0
-        self._command = self.create_publisher(Float64, 'command', INPUT_QOS)
-        self._load = self.create_publisher(Float64, 'load_torque', INPUT_QOS)
-        self._message = Float64()
+        self._actuators = scenario.actuators
+        if self._actuators:
+            self._names = [actuator.name for actuator in self._actuators]
+            self._command = self.create_publisher(JointState, 'joint_commands', INPUT_QOS)
+            self._load = self.create_publisher(JointState, 'joint_loads', INPUT_QOS)
+        else:
+            self._command = self.create_publisher(Float64, 'command', INPUT_QOS)
+            self._load = self.create_publisher(Float64, 'load_torque', INPUT_QOS)
+            self._message = Float64()
         self._timer = self.create_timer(1.0 / rate_hz, self._on_tick,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -76,7 +87,7 @@ class ScenarioPlayer(Node):
         return missing
 
     def input_topics(self) -> Tuple[str, str]:
-        """Return the resolved command and load topic names."""
+        """Return the resolved command and load topic names (``joint_commands`` ...)."""
         return self._command.topic_name, self._load.topic_name
 
     def _on_tick(self):
@@ -89,10 +100,16 @@ class ScenarioPlayer(Node):
                 f'playing {self.scenario.name}: command {self.scenario.command}, '
                 f'load {self.scenario.load}, {self.scenario.duration_s:g} s')
         t = min((now - self.start_ns) * 1e-9, self.scenario.duration_s)
-        self._message.data = self.scenario.command.value(t)
-        self._command.publish(self._message)
-        self._message.data = self.scenario.load.value(t)
-        self._load.publish(self._message)
+        if self._actuators:
+            self._command.publish(JointState(name=self._names, position=[
+                actuator.command.value(t) for actuator in self._actuators]))
+            self._load.publish(JointState(name=self._names, effort=[
+                actuator.load.value(t) for actuator in self._actuators]))
+        else:
+            self._message.data = self.scenario.command.value(t)
+            self._command.publish(self._message)
+            self._message.data = self.scenario.load.value(t)
+            self._load.publish(self._message)
         self.samples += 1
         if t >= self.scenario.duration_s:
             self.done = True
