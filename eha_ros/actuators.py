@@ -6,7 +6,9 @@ named by ``joint_name``). With one actuator every name is today's: parameters
 actuator's own parameters and topics carry its name: parameter
 ``left_aileron.static_friction_nm`` (nested under ``left_aileron:`` in a params file),
 topics ``left_aileron/command``, ``left_aileron/friction/torque``. The node-level
-parameters are then the defaults every actuator starts from.
+parameters are then the defaults every actuator starts from. Faults are per actuator:
+``fault.jam``, or ``left_aileron.fault.jam`` (``model.faults.FAULT_INFO``), healthy by
+default.
 
 An actuator name is a ROS name token (a letter, then letters, digits and underscores),
 so that it is valid in both a parameter name and a topic name, and names are unique.
@@ -17,11 +19,14 @@ Pure data: no rclpy, no numpy.
 import re
 from typing import Dict, Iterable, Mapping, Tuple
 
+from .model.faults import FAULT_INFO, Faults, HEALTHY
 from .model.parameters import (EhaParameters, PARAMETER_INFO, ParameterError,
                                preset as make_preset, PRESETS)
 from .outputs import output_key
 
-__all__ = ['Actuators', 'check_actuator_names']
+__all__ = ['Actuators', 'check_actuator_names', 'FAULT_PREFIX']
+
+FAULT_PREFIX = 'fault.'  # a fault's parameters: fault.jam, <actuator>.fault.jam
 
 _TOKEN = re.compile(r'[A-Za-z][A-Za-z0-9_]*\Z')
 
@@ -78,6 +83,37 @@ class Actuators:
     def key(self, i: int, quantity: str) -> str:
         """Return the output key of actuator ``i``'s ``quantity`` (``outputs.output_key``)."""
         return output_key(self.label(i), quantity)
+
+    def fault_parameter(self, i: int, name: str) -> str:
+        """Return the ROS name of actuator ``i``'s fault ``name`` (``[<actuator>.]fault.x``)."""
+        return self.parameter(i, FAULT_PREFIX + name)
+
+    def split_fault(self, name: str) -> Tuple[int, str]:
+        """Return ``(actuator index, fault)`` of a fault parameter's name, or (-1, name)."""
+        actuator, dot, rest = name.partition('.') if self.prefixed else ('', '.', name)
+        if dot and (actuator in self.index or not self.prefixed) and \
+                rest.startswith(FAULT_PREFIX) and rest[len(FAULT_PREFIX):] in FAULT_INFO:
+            return self.index.get(actuator, 0), rest[len(FAULT_PREFIX):]
+        return -1, name
+
+    def fault_sets(self, values: Mapping[str, object]) -> Tuple[Faults, ...]:
+        """Return each actuator's ``Faults`` from ``{parameter name: value}`` (healthy if absent).
+
+        :raises ParameterError: named as the ROS parameter (``rudder.fault.jam``).
+        """
+        sets = []
+        for i in range(len(self.names)):
+            given = {name: values[self.fault_parameter(i, name)] for name in FAULT_INFO
+                     if self.fault_parameter(i, name) in values}
+            try:
+                sets.append(HEALTHY.replace(**given))
+            except ParameterError as error:
+                raise self.renamed(i, error) from None
+        return tuple(sets)
+
+    def renamed(self, i: int, error: ParameterError) -> ParameterError:
+        """Return ``error`` (of a physical parameter or ``fault.<name>``) named for actuator i."""
+        return ParameterError(self.parameter(i, error.name), error.rule, error.value)
 
     def split_parameter(self, name: str) -> Tuple[int, str]:
         """Return ``(actuator index, physical parameter)`` of a parameter name, or (-1, name).
@@ -139,6 +175,5 @@ class Actuators:
                 sets.append(EhaParameters(**{name: values[self.parameter(i, name)]
                                              for name in PARAMETER_INFO}))
             except ParameterError as error:
-                raise ParameterError(self.parameter(i, error.name), error.rule,
-                                     error.value) from None
+                raise self.renamed(i, error) from None
         return tuple(sets)

@@ -8,9 +8,10 @@ encoding), the run recorder and the run-file reader (``eha_ros.recording``), rep
 its report, ``eha_sim``'s ``SimulationResult`` and CSV columns, and the tests. A new
 output is one new row here.
 
-Several quantities may share a topic (``joint_states`` carries angle, velocity and motor
-torque in ``position``, ``velocity`` and ``effort``); :data:`OUTPUT_TOPICS` groups the rows
-by topic, in the order of their first row: the topics of one actuator. A topic's *role*,
+Several quantities may share a topic (``joint_states`` carries the measured angle,
+velocity and motor torque in ``position``, ``velocity`` and ``effort``);
+:data:`OUTPUT_TOPICS` groups the rows by topic, in the order of their first row: the
+topics of one actuator. A topic's *role*,
 the key the recorder and the run file use for it, is the name of its only quantity, or
 its relative topic name when it carries several (``joint_states``).
 
@@ -63,7 +64,9 @@ class Output:
 
 
 OUTPUTS: Tuple[Output, ...] = (
-    Output('angle', 'rad', 'angle', 'joint_states', JOINT_STATE, 'position'),
+    # What the position sensor reads (the loop's feedback; theta unless a sensor fault).
+    Output('measured_angle', 'rad', 'measured_angle', 'joint_states', JOINT_STATE,
+           'position'),
     Output('velocity', 'rad/s', 'velocity', 'joint_states', JOINT_STATE, 'velocity'),
     Output('motor_torque', 'N*m', 'motor_torque', 'joint_states', JOINT_STATE, 'effort'),
     Output('friction_torque', 'N*m', 'friction_torque', 'friction/torque', FLOAT64, 'data'),
@@ -72,6 +75,8 @@ OUTPUTS: Tuple[Output, ...] = (
     Output('spool_position', 'm', 'spool_position', 'valve/spool_position', FLOAT64, 'data'),
     Output('pressure', 'Pa', 'pressure', 'valve/pressure', FLOAT64, 'data'),
     Output('current', 'A', 'current', 'servo/current', FLOAT64, 'data'),
+    # The true output angle theta, apart from what the sensor reads.
+    Output('angle', 'rad', 'angle', 'truth/angle', FLOAT64, 'data'),
 )
 
 OUTPUT_NAMES: Tuple[str, ...] = tuple(o.name for o in OUTPUTS)

@@ -58,11 +58,15 @@ class InputTopic(NamedTuple):
 
 
 class InputResult(NamedTuple):
-    """What a message did: ``accepted`` and ``rejected`` values, ``reason`` of a rejection."""
+    """What a message did: ``accepted`` and ``rejected`` values, ``reason`` of a rejection.
+
+    ``actuators``: the indices of the actuators whose value it set.
+    """
 
     accepted: int
     rejected: int
     reason: str = ''
+    actuators: Tuple[int, ...] = ()
 
 
 def input_topics(actuators: Actuators) -> Tuple[InputTopic, ...]:
@@ -113,7 +117,7 @@ def apply_input(topic: InputTopic, data: bytes, index: Dict[str, int],
             if not math.isfinite(value):
                 return InputResult(0, 1, _not_finite(value))
             values[topic.actuator] = value
-            return InputResult(1, 0)
+            return InputResult(1, 0, '', (topic.actuator,))
         if topic.msg_type == FLOAT64_ARRAY:
             array = decode_float64_multi_array(data)
             if len(array) != len(values):
@@ -130,23 +134,24 @@ def apply_input(topic: InputTopic, data: bytes, index: Dict[str, int],
             pairs = [(index[name], value) for name, value in zip(names, given)
                      if name in index]
             if unknown:
-                accepted = _write(pairs, values)
-                return InputResult(accepted, len(names) - accepted,
-                                   f'unknown actuator(s) {", ".join(map(repr, unknown))}')
+                written = _write(pairs, values)
+                return InputResult(len(written), len(names) - len(written),
+                                   f'unknown actuator(s) {", ".join(map(repr, unknown))}',
+                                   written)
     except CdrDecodeError as error:
         return InputResult(0, 1, str(error))
-    accepted = _write(pairs, values)
-    if accepted < len(pairs):
+    written = _write(pairs, values)
+    if len(written) < len(pairs):
         bad = next(value for _, value in pairs if not math.isfinite(value))
-        return InputResult(accepted, len(pairs) - accepted, _not_finite(bad))
-    return InputResult(accepted, 0)
+        return InputResult(len(written), len(pairs) - len(written), _not_finite(bad), written)
+    return InputResult(len(written), 0, '', written)
 
 
 def _write(pairs, values):
-    """Write the finite ``(index, value)`` pairs into ``values``; return how many."""
-    accepted = 0
+    """Write the finite ``(index, value)`` pairs into ``values``; return their indices."""
+    written = []
     for i, value in pairs:
         if math.isfinite(value):
             values[i] = value
-            accepted += 1
-    return accepted
+            written.append(i)
+    return tuple(written)

@@ -18,6 +18,8 @@ import numpy as np
 
 from .input_messages import apply_input, COMMAND
 from .run_file import Run
+from ..command_watchdog import CommandWatchdog
+from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet
 from ..model.parameters import PARAMETER_INFO, ParameterError
 from ..model.runnable import substep_count
@@ -109,17 +111,27 @@ def replay_run(run: Run, model_name: Optional[str] = None,
             for i, params in enumerate(sets)]
     model_name = model_name or run.info.model
     fleet = ActuatorFleet(model_name, sets, dt=run.info.dt_s)
+    for i, injected in enumerate(actuators.fault_sets(run.parameters)):
+        if injected != HEALTHY:
+            fleet.set_faults(i, injected)
+    watchdog = CommandWatchdog(len(sets), fleet.dt,
+                               float(run.parameters.get('command_timeout_s', 0.0)),
+                               run.parameters.get('on_command_loss', 'hold'))
+    watchdog_config = (watchdog.timeout_s, watchdog.action)
     n, steps = len(sets), run.steps
     table = {topic.role: topic for topic in run.info.input_topic_table()}
     events = input_events(run)
-    changes = []
+    changes = []  # (steps done, {i: physical changes}, {i: fault changes}, node changes)
     for step, _, changed in run.parameter_changes:
-        named = {}
+        physical, injected = {}, {}
         for name, value in changed.items():
-            i, physical = actuators.split_parameter(name)
+            i, parameter = actuators.split_parameter(name)
             if i >= 0:
-                named.setdefault(i, {})[physical] = value
-        changes.append((step, named))
+                physical.setdefault(i, {})[parameter] = value
+            i, fault = actuators.split_fault(name)
+            if i >= 0:
+                injected.setdefault(i, {})[fault] = value
+        changes.append((step, physical, injected, changed))
     rejected = dict.fromkeys(run.inputs, 0)
     undecodable = {role: sum(stream.undecodable) for role, stream in run.inputs.items()}
     failed = set(run.failed_steps.tolist())
@@ -127,8 +139,15 @@ def replay_run(run: Run, model_name: Optional[str] = None,
     command_used, load_used = np.empty((steps, n)), np.empty((steps, n))
     states = {q: np.zeros((steps, n), dtype=bool if q in BOOL_QUANTITIES else float)
               for q in QUANTITIES}
-    columns = [(states[q], getattr(fleet, _ATTRIBUTES[q])) for q in QUANTITIES]
+    # The state arrays the fleet updates in place, read once; a computed one (the measured
+    # angle) each step.
+    arrays = [(states[q], getattr(fleet, _ATTRIBUTES[q])) for q in QUANTITIES
+              if not isinstance(getattr(type(fleet), _ATTRIBUTES[q], None), property)]
+    computed = [(states[q], _ATTRIBUTES[q]) for q in QUANTITIES
+                if isinstance(getattr(type(fleet), _ATTRIBUTES[q], None), property)]
+    columns = arrays + [(column, None) for column, _ in computed]
     index = actuators.index
+    faults = list(fleet.faults)
     ei = pi = 0
     began = time.perf_counter()
     for k in range(steps):  # model step k + 1, after k steps done
@@ -139,11 +158,22 @@ def replay_run(run: Run, model_name: Optional[str] = None,
                                  commands if topic.quantity == COMMAND else loads)
             if result.rejected:
                 rejected[role] += 1
+            if topic.quantity == COMMAND and result.actuators:
+                watchdog.commanded(result.actuators, k, fleet)
             ei += 1
         while pi < len(changes) and changes[pi][0] <= k:
-            for i, named in changes[pi][1].items():
+            _, physical, injected, changed = changes[pi]
+            for i, named in physical.items():
                 fleet.set_params(i, fleet.params[i].replace(**{**named, **forced[i]}))
+            for i, named in injected.items():
+                faults[i] = faults[i].replace(**named)
+                watchdog.set_faults(fleet, i, faults[i])
+            if 'command_timeout_s' in changed or 'on_command_loss' in changed:
+                watchdog_config = (changed.get('command_timeout_s', watchdog_config[0]),
+                                   changed.get('on_command_loss', watchdog_config[1]))
+                watchdog.configure(*watchdog_config)
             pi += 1
+        watchdog.before_step(k, commands, fleet)
         command_used[k] = commands
         load_used[k] = loads
         if failed and k + 1 in failed:
@@ -158,8 +188,10 @@ def replay_run(run: Run, model_name: Optional[str] = None,
                 for column, _ in columns:
                     column[k] = np.nan
                 continue
-        for column, values in columns:
+        for column, values in arrays:
             column[k] = values
+        for column, attribute in computed:
+            column[k] = getattr(fleet, attribute)
     wall_time_s = time.perf_counter() - began
     return Replay(run, model_name, fleet, wall_time_s, command_used, load_used, states,
                   rejected, undecodable)

@@ -161,18 +161,26 @@ def input_status(node: str, inputs: dict, previous: Optional[dict],
 
 def actuator_status(node: str, counters: dict, *, end_stop: int,
                     current_saturated: int, spool_on_stop: int,
-                    pressure_saturated: int, actuator: str = '') -> dict:
+                    pressure_saturated: int, actuator: str = '',
+                    faults: Sequence[str] = (), command_lost: str = '') -> dict:
     """Return an actuator's status: the latest step's flags (-1/0/+1) and step counts.
 
     Named ``<node>: actuator``, or ``<node>: actuator <name>`` for ``actuator`` ``<name>``
-    of a node of several.
+    of a node of several. WARN while on a stop, while faults are injected (``faults``:
+    their names, listed) or while the command watchdog holds it in its safe state
+    (``command_lost``: the action).
     """
+    problems = []
+    if faults:
+        problems.append('faults injected: ' + ', '.join(faults))
+    if command_lost:
+        problems.append(f'command lost: {command_lost}')
     if end_stop:
-        level, message = WARN, f'on {"+" if end_stop > 0 else "-"} end stop'
-    else:
-        level, message = OK, 'ok'
+        problems.append(f'on {"+" if end_stop > 0 else "-"} end stop')
+    level, message = (WARN, '; '.join(problems)) if problems else (OK, 'ok')
     values = [('end_stop', end_stop), ('current_saturated', current_saturated),
-              ('spool_on_stop', spool_on_stop), ('pressure_saturated', pressure_saturated)]
+              ('spool_on_stop', spool_on_stop), ('pressure_saturated', pressure_saturated),
+              ('active_faults', ', '.join(faults)), ('command_lost', command_lost)]
     values += [(key, value) for key, value in counters.items()]
     name = f'{node}: actuator' + (f' {actuator}' if actuator else '')
     return _status(level, name, message, node, values)

@@ -127,11 +127,14 @@ from .clock_stepper import ClockStepper
 from .diagnostics import (actuator_status, ActuatorCounters, input_status, InputCounters,
                           timing_status)
 from .input_subscription import TakenSubscription
-from .parameter_descriptors import (as_declared_type, close_matches, node_descriptors,
-                                    NODE_PARAMETER_DEFAULTS, physical_descriptor,
-                                    preset_descriptor, UndeclaredParameterError)
+from .parameter_descriptors import (as_declared_type, close_matches, fault_descriptor,
+                                    node_descriptors, NODE_PARAMETER_DEFAULTS,
+                                    physical_descriptor, preset_descriptor,
+                                    UndeclaredParameterError)
 from .. import __version__, MODEL_NAMES
-from ..actuators import Actuators
+from ..actuators import Actuators, FAULT_PREFIX
+from ..command_watchdog import check_watchdog, CommandWatchdog
+from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet
 from ..model.parameters import PARAMETER_INFO, ParameterError
 from ..model.runnable import check_runnable, MODELS, substep_count
@@ -159,6 +162,8 @@ INPUT_REFRESH_S = 0.1  # how often the real-time node looks for input topics in 
 WARN_THROTTLE_S = 1.0
 SPIN_TIMEOUT_S = 0.1  # the longest a stop request waits when nothing else wakes the node
 _NS = 10 ** 9
+# Node parameters a tick applies (recorded as changes; replay applies them too).
+_RUNTIME_NODE_PARAMETERS = ('publish_divider', 'command_timeout_s', 'on_command_loss')
 _FLAG_COUNTERS = (('end_stop', 'end_stop_steps'),
                   ('current_saturated', 'current_saturated_steps'),
                   ('spool_on_stop', 'spool_on_stop_steps'),
@@ -200,13 +205,22 @@ class EhaNode(Node):
         self._check_overrides()
         self._read_node_parameters()
         self._pending = collections.deque()  # accepted parameter sets, for the next tick
-        sets = self.actuators.parameter_sets(self._values())
+        values = self._values()
+        sets = self.actuators.parameter_sets(values)
+        faults = self.actuators.fault_sets(values)
         dt = 1.0 / self._rate_hz
         for i, params in enumerate(sets):
-            self._check_runnable(i, params, dt)
-        self._accepted = list(sets)  # the sets in use once the pending ones are applied
+            self._check_runnable(i, params, dt, faults[i])
+        # The sets in use once the pending ones are applied.
+        self._accepted, self._accepted_faults = list(sets), list(faults)
         self.fleet = ActuatorFleet(self._model_name, sets, dt=dt)
         n = len(self.actuators)
+        self._watchdog_config = (values['command_timeout_s'], values['on_command_loss'])
+        check_watchdog(*self._watchdog_config)
+        self.watchdog = CommandWatchdog(n, dt, *self._watchdog_config)
+        for i, injected in enumerate(faults):
+            if injected != HEALTHY:
+                self.fleet.set_faults(i, injected)
         self._commands = np.zeros(n)
         self._loads = np.zeros(n)
         self.stepper = ClockStepper(self._rate_hz)
@@ -328,6 +342,10 @@ class EhaNode(Node):
             for physical in PARAMETER_INFO:
                 full = self.actuators.parameter(i, physical)
                 self._declare(full, defaults[full], physical_descriptor(physical, full))
+        for i in range(len(self.actuators)):
+            for name, healthy in HEALTHY.as_dict().items():
+                full = self.actuators.fault_parameter(i, name)
+                self._declare(full, healthy, fault_descriptor(name, full))
 
     def _declare(self, name, default, descriptor):
         """Declare one parameter; an integer override of a double is the double it means.
@@ -389,18 +407,17 @@ class EhaNode(Node):
             raise ParameterError('record_dir', 'a directory, not empty',
                                  value('record_dir').value)
 
-    def _check_runnable(self, i, params, dt):
-        """Refuse actuator ``i``'s set as the model would, naming the ROS parameter."""
+    def _check_runnable(self, i, params, dt, faults):
+        """Refuse actuator ``i``'s set and faults as the model would, naming the parameter."""
         try:
-            check_runnable(self._model_name, params, dt)
+            check_runnable(self._model_name, params, dt, faults=faults)
         except ParameterError as error:
             if error.name == 'dt':
                 # The model's rule on its step dt = 1/rate, said of the node's parameter.
                 raise ParameterError('rate', f'a rate whose model step 1/rate is {error.rule}',
                                      self._rate_hz) from None
-            if error.name in PARAMETER_INFO:
-                raise ParameterError(self.actuators.parameter(i, error.name), error.rule,
-                                     error.value) from None
+            if error.name in PARAMETER_INFO or error.name.startswith(FAULT_PREFIX):
+                raise self.actuators.renamed(i, error) from None
             raise
 
     def _on_parameter_request(self, parameters):
@@ -422,14 +439,36 @@ class EhaNode(Node):
                                            close_matches(undeclared, self._declared_names()))
         return [as_declared_type(p, self.describe_parameter(p.name).type) for p in parameters]
 
-    def _changed_sets(self, parameters):
-        """Return ``{actuator index: new EhaParameters}`` of a request (unchecked)."""
-        changes = {}
+    def _changes(self, parameters):
+        """Return what a request changes: ``({i: params}, {i: faults}, watchdog or None)``.
+
+        Each value is checked against its own rule here (``ParameterError`` named as the
+        ROS parameter); whether the model can run the result is ``_validate_parameters``'s.
+        """
+        physical, injected = {}, {}
         for p in parameters:
             i, name = self.actuators.split_parameter(p.name)
             if i >= 0:
-                changes.setdefault(i, {})[name] = p.value
-        return {i: self._accepted[i].replace(**named) for i, named in changes.items()}
+                physical.setdefault(i, {})[name] = p.value
+                continue
+            i, name = self.actuators.split_fault(p.name)
+            if i >= 0:
+                injected.setdefault(i, {})[name] = p.value
+        sets, faults = {}, {}
+        for changes, accepted, into in ((physical, self._accepted, sets),
+                                        (injected, self._accepted_faults, faults)):
+            for i, named in changes.items():
+                try:
+                    into[i] = accepted[i].replace(**named)
+                except ParameterError as error:
+                    raise self.actuators.renamed(i, error) from None
+        named = {p.name: p.value for p in parameters}
+        watchdog = None
+        if 'command_timeout_s' in named or 'on_command_loss' in named:
+            watchdog = (named.get('command_timeout_s', self._watchdog_config[0]),
+                        named.get('on_command_loss', self._watchdog_config[1]))
+            check_watchdog(*watchdog)
+        return sets, faults, watchdog
 
     def _validate_parameters(self, parameters):
         """On-set: accept only a set the library validates; the reason names the rule.
@@ -446,8 +485,10 @@ class EhaNode(Node):
                     f"{p.name} is the actuators' default at start, read-only at runtime: "
                     f'set <actuator>.{p.name} ({", ".join(self.actuators.names)})'))
         try:
-            for i, params in self._changed_sets(parameters).items():
-                self._check_runnable(i, params, self.fleet.dt)
+            sets, faults, _ = self._changes(parameters)
+            for i in set(sets) | set(faults):
+                self._check_runnable(i, sets.get(i, self._accepted[i]), self.fleet.dt,
+                                     faults.get(i, self._accepted_faults[i]))
         except ParameterError as error:
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
@@ -457,20 +498,29 @@ class EhaNode(Node):
         if not parameters:
             return
         self.inputs.parameters_applied += 1
-        sets = self._changed_sets(parameters)
+        sets, faults, watchdog = self._changes(parameters)
         for i, params in sets.items():
             self._accepted[i] = params
-        changes = {p.name: p.value for p in parameters if p.name == 'publish_divider'
-                   or self.actuators.split_parameter(p.name)[0] >= 0}
+        for i, injected in faults.items():
+            self._accepted_faults[i] = injected
+        if watchdog is not None:
+            self._watchdog_config = watchdog
+        changes = {p.name: p.value for p in parameters if p.name in _RUNTIME_NODE_PARAMETERS
+                   or self.actuators.split_parameter(p.name)[0] >= 0
+                   or self.actuators.split_fault(p.name)[0] >= 0}
         if changes:
-            self._pending.append((changes, sets))
+            self._pending.append((changes, sets, faults, watchdog))
 
     def _apply_pending(self):
         """Apply the parameter sets accepted since the last tick (before its steps)."""
         while self._pending:
-            changes, sets = self._pending.popleft()
+            changes, sets, faults, watchdog = self._pending.popleft()
             for i, params in sets.items():
                 self.fleet.set_params(i, params)
+            for i, injected in faults.items():
+                self.watchdog.set_faults(self.fleet, i, injected)
+            if watchdog is not None:
+                self.watchdog.configure(*watchdog)
             if 'publish_divider' in changes:
                 self._publish_divider = changes['publish_divider']
             shown = ', '.join(f'{name}={value!r}' for name, value in changes.items())
@@ -511,6 +561,8 @@ class EhaNode(Node):
                 result = apply_input(topic, data, index,
                                      self._commands if command else self._loads)
                 if command:
+                    if result.actuators:
+                        self.watchdog.commanded(result.actuators, steps, self.fleet)
                     counters.commands += result.accepted
                     counters.commands_rejected += result.rejected
                 else:
@@ -592,8 +644,15 @@ class EhaNode(Node):
         publish_time = self.get_clock().now().nanoseconds if recorder is not None else 0
         flag_steps = [(getattr(fleet, flag), self._flag_steps[counter])
                       for flag, counter in _FLAG_COUNTERS]
+        watchdog = self.watchdog
         for _ in range(count):
             step = fleet.steps + 1
+            engaged = watchdog.before_step(step - 1, self._commands, fleet)
+            if engaged:
+                self.get_logger().warning(
+                    f'step {step}: no command for {watchdog.timeout_s:g} s: '
+                    + ', '.join(self.actuators.names[i] for i in engaged)
+                    + f' to the safe state ({watchdog.action}) until the next command')
             try:
                 fleet.step(self._commands, self._loads)
             except FloatingPointError as error:
@@ -648,7 +707,8 @@ class EhaNode(Node):
                 current_saturated=int(fleet.current_saturated[i]),
                 spool_on_stop=int(fleet.spool_on_stop[i]),
                 pressure_saturated=int(fleet.pressure_saturated[i]),
-                actuator=self.actuators.label(i)))
+                actuator=self.actuators.label(i), faults=fleet.faults[i].active(),
+                command_lost=self.watchdog.action if self.watchdog.engaged[i] else ''))
         if self._recorder is not None and hasattr(self._recorder, 'diagnostic_status'):
             status = self._recorder.diagnostic_status()
             if status is not None:

@@ -37,11 +37,12 @@ from rcl_interfaces.msg import (
 from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 
+from ..model.faults import FAULT_BOOLEANS, FAULT_CHOICES, FAULT_INFO, FAULT_RANGES, SEED_MAX
 from ..model.parameters import PARAMETER_INFO
 
 __all__ = ['as_declared_type', 'close_matches', 'MISSPELLING_CUTOFF',
-           'NODE_PARAMETER_DEFAULTS', 'node_descriptors', 'physical_descriptor',
-           'preset_descriptor', 'UndeclaredParameterError']
+           'NODE_PARAMETER_DEFAULTS', 'fault_descriptor', 'node_descriptors',
+           'physical_descriptor', 'preset_descriptor', 'UndeclaredParameterError']
 
 # difflib's similarity ratio from which an unknown name is taken as a misspelling of a
 # declared one: 'kp_a_per_radd' -> 'kp_a_per_rad' (0.96), 'static_friction' ->
@@ -60,6 +61,8 @@ NODE_PARAMETER_DEFAULTS = {
     'actuators': None,
     'per_actuator_topics': None,
     'input_reliability': 'reliable',
+    'command_timeout_s': 0.0,
+    'on_command_loss': 'hold',
     'record': True,
     'record_dir': 'eha_runs',
 }
@@ -91,6 +94,33 @@ def physical_descriptor(name, full_name=None):
         additional_constraints=f'{rule}; validated with the model rules, applied '
                                'between two model steps',
         floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+
+
+def fault_descriptor(name, full_name):
+    """Return the descriptor of fault ``name`` (``model.faults``) as parameter ``full_name``.
+
+    Booleans and ``oscillation_mode``/``oscillation_at`` act at once; ``runaway`` and
+    ``seed`` are integers; the magnitudes ramp over ``fault.ramp_s``. The range is the
+    fault's own; ``runnable.check_runnable`` adds what the model and the step allow.
+    """
+    unit, rule, description = FAULT_INFO[name]
+    shown = f'fault: {description}' + (f' [{unit}]' if unit not in ('', '1', 'bool') else '')
+    fields = {'name': full_name, 'description': shown,
+              'additional_constraints': f'{rule}; validated, applied between two steps'}
+    if name in FAULT_BOOLEANS:
+        return ParameterDescriptor(type=ParameterType.PARAMETER_BOOL, **fields)
+    if name in FAULT_CHOICES:
+        return ParameterDescriptor(type=ParameterType.PARAMETER_STRING, **fields)
+    if name in ('runaway', 'seed'):
+        low, high = (-1, 1) if name == 'runaway' else (0, SEED_MAX)
+        return ParameterDescriptor(
+            type=ParameterType.PARAMETER_INTEGER,
+            integer_range=[IntegerRange(from_value=low, to_value=high, step=1)], **fields)
+    low, high = FAULT_RANGES[name][:2]
+    return ParameterDescriptor(
+        type=ParameterType.PARAMETER_DOUBLE,
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
+        **fields)
 
 
 def preset_descriptor(name='preset'):
@@ -144,6 +174,18 @@ def node_descriptors():
                         'publishers cannot connect) or best_effort (matches every publisher, '
                         'no retransmission)',
             additional_constraints='reliable | best_effort'),
+        'command_timeout_s': ParameterDescriptor(
+            name='command_timeout_s', type=ParameterType.PARAMETER_DOUBLE,
+            description='command watchdog [s]: an actuator with no accepted command for '
+                        'this long goes to on_command_loss until the next command; 0: off',
+            additional_constraints='>= 0 [s]; counted in model steps',
+            floating_point_range=[FloatingPointRange(
+                from_value=0.0, to_value=math.inf, step=0.0)]),
+        'on_command_loss': ParameterDescriptor(
+            name='on_command_loss', type=ParameterType.PARAMETER_STRING,
+            description='the safe state on command loss: hold (command = measured angle), '
+                        'bypass (mode valve open: the surface floats), center (command 0)',
+            additional_constraints='hold | bypass | center'),
         'record': ParameterDescriptor(
             name='record', type=ParameterType.PARAMETER_BOOL, read_only=True,
             description='record the run (inputs, outputs, parameters) to an MCAP file in '

@@ -1,0 +1,99 @@
+"""The command watchdog: an actuator whose commands stop goes to a safe state.
+
+The failure of the commanding computer, not of the actuator. ``command_timeout_s``
+(0 = off) and ``on_command_loss``: ``hold`` | ``bypass`` | ``center``. It counts model
+steps, so that a replay reproduces it exactly: actuator i's timer is the number of steps
+done since its last accepted command (or since the start). Before a step runs, an
+actuator whose timer has reached ``timeout_steps`` = round(``command_timeout_s``/dt)
+(at least 1) enters the safe state:
+
+- ``hold``: its command Com becomes its measured angle at that step (it stays where it is,
+  under the loop);
+- ``center``: its command becomes 0 rad;
+- ``bypass``: its faults get ``bypass`` (the mode valve opens, the surface floats under
+  the load against the bypass damping, as a standby actuator does).
+
+The next accepted command for that actuator leaves the safe state (``bypass``: its faults
+as they were). The node (``eha_ros.ros.node``) and replay (``eha_ros.recording.replay``)
+both step the same :class:`CommandWatchdog`. No rclpy.
+"""
+
+from typing import Iterable, List
+
+import numpy as np
+
+from .model.faults import Faults
+from .model.parameters import ParameterError
+
+__all__ = ['ACTIONS', 'CommandWatchdog', 'check_watchdog']
+
+ACTIONS = ('hold', 'bypass', 'center')
+
+
+def check_watchdog(timeout_s: float, action: str) -> None:
+    """Refuse a timeout that is not finite and >= 0 [s], or an unknown action.
+
+    :raises ParameterError: naming ``command_timeout_s`` or ``on_command_loss``.
+    """
+    if not (isinstance(timeout_s, float) and timeout_s >= 0.0 and timeout_s < float('inf')):
+        raise ParameterError('command_timeout_s', 'a finite time >= 0 [s] (0: off)',
+                             timeout_s)
+    if action not in ACTIONS:
+        raise ParameterError('on_command_loss', ' | '.join(ACTIONS), action)
+
+
+class CommandWatchdog:
+    """The safe state of ``n`` actuators stepped at ``dt`` [s] (see the module)."""
+
+    def __init__(self, n: int, dt: float, timeout_s: float = 0.0, action: str = 'hold') -> None:
+        """Start with every actuator commanded at step 0 and none in the safe state."""
+        self._dt = dt
+        self.last_command = np.zeros(n, dtype=np.int64)  # steps done at each last command
+        self.engaged = np.zeros(n, dtype=bool)
+        self._faults = [None] * n  # an actuator's own faults while the watchdog bypasses it
+        self.configure(timeout_s, action)
+
+    def configure(self, timeout_s: float, action: str) -> None:
+        """Set the timeout [s] and the action (from the next step on)."""
+        check_watchdog(timeout_s, action)
+        self.timeout_s, self.action = timeout_s, action
+        self.timeout_steps = max(1, round(timeout_s / self._dt)) if timeout_s > 0.0 else 0
+
+    def commanded(self, actuators: Iterable[int], steps_done: int, fleet) -> None:
+        """Note accepted commands for ``actuators``; leave the safe state where engaged."""
+        for i in actuators:
+            self.last_command[i] = steps_done
+            if self.engaged[i]:
+                self.engaged[i] = False
+                if self._faults[i] is not None:
+                    fleet.set_faults(i, self._faults[i])
+                    self._faults[i] = None
+
+    def before_step(self, steps_done: int, commands: np.ndarray, fleet) -> List[int]:
+        """Engage the actuators whose timer ran out before step ``steps_done + 1``.
+
+        Return the actuators engaged now (empty when none: the usual case, cheap).
+        """
+        if not self.timeout_steps:
+            return []
+        due = (steps_done - self.last_command >= self.timeout_steps) & ~self.engaged
+        if not due.any():
+            return []
+        engaged = np.flatnonzero(due).tolist()
+        for i in engaged:
+            self.engaged[i] = True
+            if self.action == 'hold':
+                commands[i] = fleet.measured_angle[i]
+            elif self.action == 'center':
+                commands[i] = 0.0
+            else:
+                self._faults[i] = fleet.faults[i]
+                fleet.set_faults(i, self._faults[i].replace(bypass=True))
+        return engaged
+
+    def set_faults(self, fleet, i: int, faults: Faults) -> None:
+        """Inject ``faults`` in actuator ``i``, keeping the watchdog's bypass while engaged."""
+        if self._faults[i] is not None:
+            self._faults[i] = faults
+            faults = faults.replace(bypass=True)
+        fleet.set_faults(i, faults)
