@@ -28,7 +28,10 @@ from .parameters import EhaParameters, ParameterError
 from .second_order import SecondOrderModel
 from .state import ActuatorState
 
-__all__ = ['ActuatorFleet', 'FirstOrderFleet']
+__all__ = ['ActuatorFleet', 'FirstOrderFleet', 'SATURATION_FLAGS']
+
+# The rows of ``ActuatorFleet.saturation_flags``.
+SATURATION_FLAGS = ('current_saturated', 'spool_on_stop', 'pressure_saturated', 'end_stop')
 
 _MODELS = {model.name: model for model in (FirstOrderModel, SecondOrderModel)}
 
@@ -44,7 +47,8 @@ class ActuatorFleet:
     ``friction_torque``, ``flapper_position`` (float), ``stuck``,
     ``aiding``, ``failed`` (bool: the actuator's last step was refused as non-finite, its
     state kept), ``current_saturated``, ``spool_on_stop``, ``pressure_saturated``,
-    ``end_stop`` (int8). ``measured_angle`` is a new array each time it is read.
+    ``end_stop`` (int8), the last four also as one (4, n) view ``saturation_flags``
+    (rows ``SATURATION_FLAGS``). ``measured_angle`` is a new array each time it is read.
     ``params`` and ``faults`` are tuples of the n sets in use.
     """
 
@@ -99,6 +103,8 @@ class ActuatorFleet:
         self.failed = g[FAILED].view(bool)
         self.current_saturated, self.spool_on_stop = g[CURRENT_SATURATED], g[SPOOL_ON_STOP]
         self.pressure_saturated, self.end_stop = g[PRESSURE_SATURATED], g[END_STOP]
+        # The four saturation flags as one (4, n) view, rows in ``SATURATION_FLAGS`` order.
+        self.saturation_flags = g[CURRENT_SATURATED:END_STOP + 1]
         self.reset()
 
     def _checked_row(self, params: EhaParameters, i: int, several: bool) -> list:

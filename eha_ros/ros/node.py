@@ -135,7 +135,7 @@ from .. import __version__, MODEL_NAMES
 from ..actuators import Actuators, FAULT_PREFIX
 from ..command_watchdog import check_watchdog, CommandWatchdog
 from ..model.faults import HEALTHY
-from ..model.fleet import ActuatorFleet
+from ..model.fleet import ActuatorFleet, SATURATION_FLAGS
 from ..model.parameters import PARAMETER_INFO, ParameterError
 from ..model.runnable import check_runnable, MODELS, substep_count
 from ..recording.cdr import encode_diagnostic_array
@@ -164,10 +164,8 @@ SPIN_TIMEOUT_S = 0.1  # the longest a stop request waits when nothing else wakes
 _NS = 10 ** 9
 # Node parameters a tick applies (recorded as changes; replay applies them too).
 _RUNTIME_NODE_PARAMETERS = ('publish_divider', 'command_timeout_s', 'on_command_loss')
-_FLAG_COUNTERS = (('end_stop', 'end_stop_steps'),
-                  ('current_saturated', 'current_saturated_steps'),
-                  ('spool_on_stop', 'spool_on_stop_steps'),
-                  ('pressure_saturated', 'pressure_saturated_steps'))
+# The step counter of each row of ActuatorFleet.saturation_flags.
+_FLAG_COUNTERS = tuple(flag + '_steps' for flag in SATURATION_FLAGS)
 USE_SIM_TIME_READ_ONLY = (
     'use_sim_time is read-only at runtime: the clock (steady or /clock) is chosen at start; '
     'restart the node with -p use_sim_time:=true|false')
@@ -227,8 +225,7 @@ class EhaNode(Node):
         self._worst_steps_behind = 0
         self.inputs = InputCounters()
         self.actuator_counters = [ActuatorCounters() for _ in range(n)]
-        self._flag_steps = {counter: np.zeros(n, dtype=np.int64)
-                            for _, counter in _FLAG_COUNTERS}
+        self._flag_steps = np.zeros((len(_FLAG_COUNTERS), n), dtype=np.int64)
         self._failed_steps = np.zeros(n, dtype=np.int64)
         self.failed_steps = 0  # steps in which every actuator failed
         self._parameter_requests = 0
@@ -642,8 +639,7 @@ class EhaNode(Node):
         fleet = self.fleet
         recorder = self._recorder
         publish_time = self.get_clock().now().nanoseconds if recorder is not None else 0
-        flag_steps = [(getattr(fleet, flag), self._flag_steps[counter])
-                      for flag, counter in _FLAG_COUNTERS]
+        flags, flag_steps = fleet.saturation_flags, self._flag_steps
         watchdog = self.watchdog
         for _ in range(count):
             step = fleet.steps + 1
@@ -664,8 +660,7 @@ class EhaNode(Node):
                     if recorder is not None:
                         recorder.on_step_failed(step, publish_time)
                     continue
-            for flags, steps in flag_steps:
-                steps += flags != 0
+            flag_steps += flags != 0
             if step % self._publish_divider:
                 continue
             payloads = self._encode(fleet, self._ros_offset_ns + self.stepper.step_time_ns(step))
@@ -699,8 +694,8 @@ class EhaNode(Node):
             input_status(node, inputs, previous and previous['inputs'], self._unmatched),
         ]
         for i, counters in enumerate(self.actuator_counters):
-            for _, counter in _FLAG_COUNTERS:
-                setattr(counters, counter, int(self._flag_steps[counter][i]))
+            for row, counter in enumerate(_FLAG_COUNTERS):
+                setattr(counters, counter, int(self._flag_steps[row, i]))
             counters.failed_steps = int(self._failed_steps[i])
             statuses.append(actuator_status(
                 node, counters.as_dict(), end_stop=int(fleet.end_stop[i]),
