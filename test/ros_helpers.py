@@ -24,7 +24,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 
 __all__ = ['COMMAND_SENDER', 'NodeProcess', 'RosProbe', 'REPO', 'STALLING_SUBSCRIBER',
-           'clock_locked', 'diagnostic_values', 'message_class', 'node_env', 'wait_until']
+           'clock_locked', 'diagnostic_values', 'message_class', 'node_env', 'run_bag_in',
+           'wait_until']
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # A node that subscribes to command and load_torque and hangs at its first command.
@@ -50,6 +51,13 @@ def node_env():
     env['PYTHONPATH'] = os.pathsep.join(p for p in (REPO, env.get('PYTHONPATH')) if p)
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+def run_bag_in(directory, timeout_s=10.0):
+    """Wait for the one run (a bag directory, or a file) in ``directory``; return its path."""
+    wait_until(lambda: len(os.listdir(directory)) == 1, timeout_s,
+               what=f'one run in {directory}')
+    return os.path.join(directory, os.listdir(directory)[0])
 
 
 def wait_until(condition, timeout_s, step=None, what='condition'):

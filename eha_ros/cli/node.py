@@ -46,7 +46,10 @@ _NAME_ERROR = re.compile(r'Invalid (?P<kind>[^:]+): (?P<rule>.*):$')
 
 
 def _record(node: EhaNode) -> None:
-    """Attach a recorder writing this run to a new file in ``record_dir`` (made if missing).
+    """Attach a recorder writing this run to a new bag directory in ``record_dir``.
+
+    ``record_dir`` is made if missing; the run's parts split at ``record_max_duration_s``
+    and ``record_max_size_mb``.
 
     A directory that cannot be created is logged here with its reason; the file then
     cannot be created either, which the recorder reports (logging ERROR on
@@ -58,7 +61,11 @@ def _record(node: EhaNode) -> None:
     except OSError as error:
         node.get_logger().error(f'cannot create record_dir {directory}: '
                                 f'{error.strerror or error}')
-    recorder = RunRecorder(run_file_path(directory, node.get_fully_qualified_name()))
+    value = node.get_parameter
+    recorder = RunRecorder(run_file_path(directory, node.get_fully_qualified_name(),
+                                         extension=''),
+                           max_duration_s=value('record_max_duration_s').value,
+                           max_size_mb=value('record_max_size_mb').value)
     node.attach_recorder(recorder)
     if recorder.error is None:
         node.get_logger().info(f'recording the run to {recorder.path}')

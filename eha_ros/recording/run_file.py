@@ -31,6 +31,7 @@ formats are refused with a :class:`RunFileError` that says so.
 from dataclasses import asdict, dataclass, field
 import json
 import math
+import os
 import struct
 from typing import Dict, List, Optional, Tuple
 
@@ -40,6 +41,7 @@ from mcap.stream_reader import StreamReader
 import numpy as np
 import zstandard
 
+from .bag_directory import bag_parts, BagDirectoryError, METADATA_FILE
 from .cdr import CdrDecodeError, CdrReader, decode_float64
 from .input_messages import input_topics, InputTopic
 from ..actuators import Actuators
@@ -54,7 +56,7 @@ __all__ = [
     'SOURCE_PARAMETERS', 'STEP_COLUMNS', 'TABLE_PERIOD_S',
     'decode_joint_state', 'decode_parameter_event', 'decode_step_table',
     'decode_uint8_multi_array', 'describe_topics', 'encode_step_table', 'output_keys',
-    'read_info', 'read_run', 'run_topics', 'steps_topic', 'undecodable_role',
+    'read_info', 'read_run', 'run_parts', 'run_topics', 'steps_topic', 'undecodable_role',
 ]
 
 FORMAT_VERSION = 4
@@ -513,9 +515,50 @@ def _format_1(path, record, messages):
     return info, rows
 
 
+def run_parts(path) -> List[str]:
+    """Return the files that hold the run at ``path``, in order.
+
+    A bag directory: its parts (``bag_directory.bag_parts``). One part of a bag directory:
+    the parts up to it (the run as far as that part goes; a part alone does not say
+    which step its messages belong to without the messages before it). Any other file:
+    itself.
+
+    :raises RunFileError: if the path does not exist or the bag directory is not sound.
+    """
+    try:
+        if os.path.isdir(path):
+            return bag_parts(path)
+        directory = os.path.dirname(os.path.abspath(path))
+        if os.path.exists(os.path.join(directory, METADATA_FILE)):
+            parts = bag_parts(directory)
+            names = [os.path.basename(part) for part in parts]
+            if os.path.basename(path) in names:
+                return parts[:names.index(os.path.basename(path)) + 1]
+        return [os.fspath(path)]
+    except FileNotFoundError as error:
+        raise RunFileError('cannot open %s: %s' % (path, error.strerror)) from None
+    except (BagDirectoryError, OSError) as error:
+        raise RunFileError('%s: %s' % (path, error)) from None
+
+
+def _read_parts(path):
+    """Return ``_read_file``'s (metadata, messages, complete) of every part of a run."""
+    metadata, messages, complete = {}, {}, True
+    for part in run_parts(path):
+        part_metadata, part_messages, part_complete = _read_file(part)
+        for name, record in part_metadata.items():
+            metadata.setdefault(name, record)  # every part repeats the identity
+            if name == RELOCATED_NAME:
+                metadata[name] = record  # the latest move
+        for topic, received in part_messages.items():
+            messages.setdefault(topic, []).extend(received)
+        complete = complete and part_complete
+    return metadata, messages, complete
+
+
 def read_run(path) -> Run:
     """
-    Load the run file ``path`` into a :class:`Run`.
+    Load the run at ``path`` (a bag directory, one of its parts, or a file) into a :class:`Run`.
 
     A file cut short (no index: a copy interrupted, a disk full) is read as far as its
     records are whole; a file whose recorder was killed holds its last committed chunk.
@@ -525,7 +568,7 @@ def read_run(path) -> Run:
 
     :raises RunFileError: if the file cannot be read, is not MCAP, or is not a run file.
     """
-    metadata, messages, complete = _read_file(path)
+    metadata, messages, complete = _read_parts(path)
     record = metadata.get(METADATA_NAME, {})
     try:
         if RUN_KEY not in record and record.get('format') == '1':

@@ -54,6 +54,7 @@ import threading
 import time
 from typing import Dict, Mapping
 
+from .bag_directory import bag_parts, BagDirectoryWriter
 from .cdr import encode_float64, encode_parameter_event, encode_uint8_multi_array
 from .input_messages import is_clean
 from .mcap_bag import BagFileGoneError, BagWriter, finish_truncated_bag
@@ -101,9 +102,13 @@ def bag_custom_data(info: RunInfo) -> Dict[str, str]:
 
 class RunRecorder:
     """
-    Record one run to the MCAP file ``path`` (see the module documentation).
+    Record one run to ``path`` (see the module documentation).
 
-    :param path: the ``.mcap`` file; created at ``on_start``.
+    :param path: a bag directory (``eha_node``: split parts as ``ros2 bag record``
+        writes them, ``bag_directory.BagDirectoryWriter``) or, ending in ``.mcap``, one
+        file (``eha_sim --mcap``); created at ``on_start``.
+    :param max_duration_s: a bag directory's part length [s] of log time (0: no limit).
+    :param max_size_mb: a bag directory's part size [MB] (0: no limit).
     :param threaded: write from a writer thread (the node) or inline (offline runs).
     :param source: ``eha_node`` or ``eha_sim``, stored in the identity.
     :param chunk_seconds: the bag's chunk length (the SIGKILL loss bound).
@@ -112,9 +117,13 @@ class RunRecorder:
     """
 
     def __init__(self, path, *, threaded: bool = True, source: str = 'eha_node',
-                 chunk_seconds: float = 0.5, max_queued: int = MAX_QUEUED) -> None:
+                 chunk_seconds: float = 0.5, max_queued: int = MAX_QUEUED,
+                 max_duration_s: float = 0.0, max_size_mb: float = 0.0) -> None:
         """Prepare; nothing is opened before ``on_start``."""
         self.path = os.fspath(path)
+        self._directory = not self.path.endswith('.mcap')
+        self._limits = {'max_duration_ns': int(max_duration_s * 1e9),
+                        'max_size_bytes': int(max_size_mb * 1e6)}
         self.error = None  # text of the failure that stopped the recording
         self.written = 0  # messages handed to the bag (writer side only)
         self._threaded = threaded
@@ -163,9 +172,12 @@ class RunRecorder:
         info = dataclasses.replace(info, source=self._source,
                                    topics={role: topic for role, (topic, _) in topics.items()})
         try:
-            self._bag = BagWriter(self.path, chunk_seconds=self._chunk_seconds,
-                                  metadata=run_metadata(info),
-                                  rosbag2_custom_data=bag_custom_data(info))
+            options = {'chunk_seconds': self._chunk_seconds, 'metadata': run_metadata(info),
+                       'rosbag2_custom_data': bag_custom_data(info)}
+            if self._directory:
+                self._bag = BagDirectoryWriter(self.path, **options, **self._limits)
+            else:
+                self._bag = BagWriter(self.path, **options)
             for role, (topic, msg_type) in topics.items():
                 channel = self._bag.add_topic(topic, msg_type)
                 self._channels[role] = channel
@@ -296,15 +308,17 @@ class RunRecorder:
     def diagnostic_status(self) -> dict:
         """Return the ``<node>: logging`` status: OK with file and counts, or ERROR."""
         try:
-            size = os.path.getsize(self.path)
-        except OSError:
+            size = sum(os.path.getsize(part) for part in bag_parts(self.path))
+        except (OSError, ValueError):
             size = 0  # not created (the failure says why)
-        values = [('file', os.path.abspath(self.path)), ('messages_written', self.written),
+        values = [('file', os.path.abspath(self._file())), ('messages_written', self.written),
                   ('bytes', size), ('queued', len(self._queue)),
                   ('messages_dropped', self.dropped)]
         error = self.error
         if error is None and self._overflow is not None:
             error = self._overflow  # the writer stops the recording at its next batch
+        if self._directory:
+            values.append(('bag', os.path.abspath(self.path)))
         relocations = list(self.relocations)
         if relocations:
             values.append(('file_lost', os.path.abspath(relocations[0][0])))
@@ -399,16 +413,19 @@ class RunRecorder:
         Runs in the thread that writes the bag. Returns False (the recording stopped,
         the reason in ``error``) if no new file can be made.
         """
-        old = self.path
+        old = self._file()
         try:
-            os.makedirs(os.path.dirname(os.path.abspath(old)), exist_ok=True)
-            new = _free_path(old)
-            self._bag.relocate(new)
+            if self._directory:
+                new = self._bag.relocate()  # the next part, its directory made again
+            else:
+                os.makedirs(os.path.dirname(os.path.abspath(old)), exist_ok=True)
+                new = _free_path(old)
+                self._bag.relocate(new)
+                self.path = new
         except OSError as error:
             self._fail(OSError(f'the run file {old} {what}, and no new file could be made: '
                                f'{error}'))
             return False
-        self.path = new
         self.relocations.append((old, new, what, self._last_step))
         try:
             self._bag.add_metadata(RELOCATED_NAME, {
@@ -420,6 +437,12 @@ class RunRecorder:
             self._fail(error)
             return False
         return True
+
+    def _file(self):
+        """Return the file being written: the bag's open part, or the single file."""
+        if self._directory and self._bag is not None:
+            return self._bag.part_path
+        return self.path
 
     def _write_queued(self):
         queue, write = self._queue, self._write
@@ -471,29 +494,57 @@ class RunRecorder:
             bag.abandon()
             self.notes.append('closing the file failed: %s' % close_error)
         try:
-            finish_truncated_bag(self.path)
+            finish_truncated_bag(bag.part_path if self._directory else self.path)
         except (OSError, ValueError) as repair_error:
             self.notes.append('the file could not be repaired: %s' % repair_error)
 
 
-def record_simulation(path, result, *, preset: str, params, node: str = '/eha') -> RunRecorder:
+def record_simulation(path, result, *, preset: str, params=None, node: str = '/eha',
+                      parameters=None) -> RunRecorder:
     """
     Write an offline run (``eha_sim --mcap``) in the run-file format.
 
     As the node would have recorded it under sim time from t = 0: each input when it
     changes (receive time = the start of the step that first uses it), every step's
     outputs (published at the end of the step, stamped with that time). ``result`` is an
-    ``eha_ros.sim.simulation.SimulationResult``, ``params`` its ``EhaParameters``.
+    ``eha_ros.sim.simulation.SimulationResult``, ``params`` its ``EhaParameters``; or a
+    run of several actuators, ``eha_ros.sim.fleet_simulation.FleetResult`` (it has
+    ``names``), with ``parameters`` the node's full flat values
+    (``Actuators.parameter_values``: ``preset`` and every ``<actuator>.<parameter>``):
+    then each actuator's ``<actuator>/command`` and ``<actuator>/load_torque`` inputs and
+    the outputs of a node of those actuators (``joint_states``, ``actuator_states``).
 
     :returns: the :class:`RunRecorder` (closed); its ``error`` is None on success.
     """
     dt = result.dt
-    info = RunInfo(node=node, version=__version__, model=result.model, preset=preset,
-                   rate_hz=1.0 / dt, dt_s=dt, substeps=result.substeps, sim_time=True,
-                   parameters={'publish_divider': 1, 'joint_name': 'eha',
-                               **params.as_dict()})
-    encode = StepEncoder(['eha'], OUTPUT_TOPICS)
-    attributes = sorted({row.attribute for topic in OUTPUT_TOPICS for row in topic.outputs})
+    names = getattr(result, 'names', None)
+    if names is None:
+        info = RunInfo(node=node, version=__version__, model=result.model, preset=preset,
+                       rate_hz=1.0 / dt, dt_s=dt, substeps=result.substeps, sim_time=True,
+                       parameters={'publish_divider': 1, 'joint_name': 'eha',
+                                   **params.as_dict()})
+        encode = StepEncoder(['eha'], OUTPUT_TOPICS)
+        attributes = sorted({row.attribute for topic in OUTPUT_TOPICS
+                             for row in topic.outputs})
+        inputs = [('command', result.command), ('load_torque', result.load_torque)]
+    else:
+        from .output_messages import FleetEncoder, node_output_topics
+        from .run_file import describe_topics, IDENTITY_PARAMETERS
+        from ..actuators import Actuators
+        actuators = Actuators(names)
+        topics = node_output_topics(actuators, False)
+        info = RunInfo(node=node, version=__version__, model=result.model, preset=preset,
+                       rate_hz=1.0 / dt, dt_s=dt, substeps=result.substeps, sim_time=True,
+                       parameters={'publish_divider': 1, 'actuators': list(names),
+                                   **{name: value for name, value in parameters.items()
+                                      if name not in IDENTITY_PARAMETERS}},
+                       output_topics=describe_topics(topics), actuators=list(names))
+        encode = FleetEncoder(actuators, topics)
+        attributes = sorted({row.attribute for topic in topics for row in topic.outputs})
+        inputs = [(actuators.topic(i, relative), values[:, i])
+                  for i in range(len(actuators))
+                  for relative, values in (('command', result.command),
+                                           ('load_torque', result.load_torque))]
     columns = {name: getattr(result, name) for name in attributes}
     state = _Row()
     recorder = RunRecorder(path, threaded=False, source='eha_sim')
@@ -501,14 +552,14 @@ def record_simulation(path, result, *, preset: str, params, node: str = '/eha') 
     previous = {}
     for k in range(result.steps):  # row k: step k + 1, from k*dt to (k+1)*dt
         start_ns = round(k * dt * _NS)
-        for role, values in (('command', result.command), ('load_torque', result.load_torque)):
+        for role, values in inputs:
             value = float(values[k])
             if previous.get(role) != value:
                 previous[role] = value
                 recorder.on_input(role, encode_float64(value), start_ns, k)
         end_ns = round((k + 1) * dt * _NS)
         for name, values in columns.items():
-            setattr(state, name, values[k].item())
+            setattr(state, name, values[k] if names else values[k].item())
         recorder.on_step(k + 1, end_ns, encode(state, end_ns))
         if recorder.error is not None:
             break
@@ -529,19 +580,19 @@ def _free_path(path):
     return '%s_%d.mcap' % (base, number)
 
 
-def run_file_path(directory, node, start_time_s=None):
+def run_file_path(directory, node, start_time_s=None, extension='.mcap'):
     """
-    Return a new file name in ``directory`` for a run of ``node`` starting now.
+    Return a new name in ``directory`` for a run of ``node`` starting now.
 
-    ``<node>_<YYYY_MM_DD-HH_MM_SS>.mcap`` in local time, as rosbag2 names its bags, the
-    node's fully qualified name with ``/`` as ``_`` (``left_tab_eha_...``), so two
-    actuators recording to one directory never collide; ``_2``, ``_3``... if a file of
-    that name exists (two runs in one second).
+    ``<node>_<YYYY_MM_DD-HH_MM_SS><extension>`` in local time, as rosbag2 names its bags,
+    the node's fully qualified name with ``/`` as ``_`` (``left_tab_eha_...``), so two
+    actuators recording to one directory never collide; ``_2``, ``_3``... if that name
+    exists (two runs in one second). ``extension`` ``''`` names a bag directory.
     """
     stamp = time.strftime('%Y_%m_%d-%H_%M_%S', time.localtime(start_time_s))
     base = os.path.join(directory, node.strip('/').replace('/', '_') + '_' + stamp)
-    path, number = base + '.mcap', 1
-    while os.path.exists(path):
+    path, number = base + extension, 1
+    while os.path.lexists(path):
         number += 1
-        path = '%s_%d.mcap' % (base, number)
+        path = '%s_%d%s' % (base, number, extension)
     return path

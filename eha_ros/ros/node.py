@@ -400,6 +400,10 @@ class EhaNode(Node):
         if value('input_reliability').value not in _INPUT_RELIABILITY:
             raise ParameterError('input_reliability', 'reliable or best_effort',
                                  value('input_reliability').value)
+        for name in ('record_max_duration_s', 'record_max_size_mb'):
+            if not (math.isfinite(value(name).value) and value(name).value >= 0.0):
+                raise ParameterError(name, 'a finite number >= 0 (0: no limit)',
+                                     value(name).value)
         if not value('record_dir').value.strip():
             raise ParameterError('record_dir', 'a directory, not empty',
                                  value('record_dir').value)

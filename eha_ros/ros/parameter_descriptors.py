@@ -65,6 +65,8 @@ NODE_PARAMETER_DEFAULTS = {
     'on_command_loss': 'hold',
     'record': True,
     'record_dir': 'eha_runs',
+    'record_max_duration_s': 600.0,
+    'record_max_size_mb': 0.0,
 }
 
 # name -> (lower bound, upper bound, rule text); the rule text is the library's.
@@ -192,10 +194,24 @@ def node_descriptors():
                         'record_dir; eha_replay re-runs it'),
         'record_dir': ParameterDescriptor(
             name='record_dir', type=ParameterType.PARAMETER_STRING, read_only=True,
-            description='directory of the run files (created if missing; relative to the '
-                        'working directory); a file per run, '
-                        '<namespace>_<node>_<start time>.mcap',
+            description='directory of the runs (created if missing; relative to the '
+                        'working directory); a bag directory per run, '
+                        '<namespace>_<node>_<start time>/',
             additional_constraints='not empty'),
+        'record_max_duration_s': ParameterDescriptor(
+            name='record_max_duration_s', type=ParameterType.PARAMETER_DOUBLE, read_only=True,
+            description="a new part of the run's bag directory every this many seconds of "
+                        "log time [s] (rosbag2's max_bagfile_duration); 0: no limit",
+            additional_constraints='>= 0 [s]',
+            floating_point_range=[FloatingPointRange(
+                from_value=0.0, to_value=math.inf, step=0.0)]),
+        'record_max_size_mb': ParameterDescriptor(
+            name='record_max_size_mb', type=ParameterType.PARAMETER_DOUBLE, read_only=True,
+            description='a new part when the open one reaches this size [MB] '
+                        "(rosbag2's max_bagfile_size); 0: no limit",
+            additional_constraints='>= 0 [MB]',
+            floating_point_range=[FloatingPointRange(
+                from_value=0.0, to_value=math.inf, step=0.0)]),
     }
 
 

@@ -261,7 +261,7 @@ def test_a_stop_request_ends_the_heaviest_allowed_node_promptly_with_its_file_cl
         assert node.stop(signal.SIGINT, timeout_s=5.0) == 0, node.output()
         stopped_s = time.monotonic() - began
     assert stopped_s < 5.0
-    (path,) = tmp_path.glob('*.mcap')
+    (path,) = tmp_path.iterdir()  # the run's bag directory
     run = read_run(path)
     assert run.closed and run.steps > 0
 

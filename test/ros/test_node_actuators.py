@@ -8,9 +8,7 @@ for bit, and each actuator, run alone on the inputs it received, gives bit for b
 the node published for it: the actuators do not disturb one another.
 """
 
-import glob
 import math
-import os
 import signal
 import subprocess
 import sys
@@ -22,7 +20,7 @@ from eha_ros.recording.replay import QUANTITIES, replay_run
 from eha_ros.recording.run_file import read_run
 import pytest
 from rclpy.qos import qos_profile_sensor_data
-from ros_helpers import diagnostic_values, node_env, NodeProcess, REPO, RosProbe
+from ros_helpers import diagnostic_values, node_env, NodeProcess, REPO, RosProbe, run_bag_in
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
@@ -134,7 +132,7 @@ def four_actuator_run(tmp_path_factory):
         for name in NAMES[:3]:
             assert statuses(diagnostics, f': actuator {name}')[1] == 'ok'
         assert node.stop(signal.SIGINT) == 0, node.output()
-    (path,) = glob.glob(os.path.join(tmp_path, '*.mcap'))
+    path = run_bag_in(tmp_path)
     return path
 
 
@@ -191,7 +189,7 @@ def test_publish_clock_drives_a_sim_time_node_to_the_same_outputs(four_actuator_
         completed = replay(path, '--publish', '--clock')
         assert completed.returncode == 0, completed.stdout + completed.stderr
         assert node.stop(signal.SIGINT) == 0, node.output()
-    (played,) = glob.glob(os.path.join(tmp_path, '*.mcap'))
+    played = run_bag_in(tmp_path)
     a, b = read_run(path), read_run(played)
     assert b.info.sim_time and b.info.actuators == list(NAMES)
     for role, stream in a.inputs.items():

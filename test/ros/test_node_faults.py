@@ -6,8 +6,6 @@ recorded, so ``eha_replay`` reproduces the faulted run bit for bit, seeded senso
 included. The watchdog is tested by stopping the commanding node (SIGSTOP).
 """
 
-import glob
-import os
 import signal
 import subprocess
 import sys
@@ -15,7 +13,7 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from eha_ros.model.parameters import preset
 from ros_helpers import (COMMAND_SENDER, diagnostic_values, node_env, NodeProcess, REPO,
-                         RosProbe)
+                         RosProbe, run_bag_in)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -77,7 +75,7 @@ def test_faults_at_runtime_are_validated_reported_and_replay_bit_for_bit(tmp_pat
         probe.wait_for(lambda: 'sensor_bias_rad' in actuator(diagnostics)[2]['active_faults'],
                        10.0, 'the bias on /diagnostics')
         assert node.stop(signal.SIGINT) == 0, node.output()
-    (path,) = glob.glob(os.path.join(tmp_path, '*.mcap'))
+    path = run_bag_in(tmp_path)
     completed = replay(path)
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'the run is reproduced' in completed.stdout
@@ -120,6 +118,6 @@ def test_the_command_watchdog_centers_on_command_loss_and_resumes(tmp_path):
         probe.wait_for(lambda: actuator(diagnostics)[2].get('command_lost') == '', 10.0,
                        'normal operation on /diagnostics')
         assert node.stop(signal.SIGINT) == 0, node.output()
-    (path,) = glob.glob(os.path.join(tmp_path, '*.mcap'))
+    path = run_bag_in(tmp_path)
     completed = replay(path)
     assert completed.returncode == 0, completed.stdout + completed.stderr

@@ -8,7 +8,6 @@ are the bytes that were sent, the outputs the bytes the probe received, and
 steps) and under sim time. ``eha_replay --publish`` drives a fresh node from a recording.
 """
 
-import glob
 import math
 import os
 import signal
@@ -19,13 +18,14 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from eha_ros.model.layout import KP
 from eha_ros.model.parameters import preset
+from eha_ros.recording.bag_directory import bag_parts, METADATA_FILE
 from eha_ros.recording.cdr import encode_float64
 from eha_ros.recording.run_file import decode_joint_state, read_run
 from mcap_readers import read_with_all_readers, read_with_foxglove
 import pytest
 from rclpy.duration import Duration
 from ros_helpers import (clock_locked, diagnostic_values, node_env, NodeProcess, REPO, RosProbe,
-                         STALLING_SUBSCRIBER, wait_until)
+                         run_bag_in, STALLING_SUBSCRIBER, wait_until)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -43,9 +43,11 @@ def start_node(record_dir, *ros_args):
 
 
 def run_file_in(directory, timeout_s=10.0):
-    wait_until(lambda: len(glob.glob(os.path.join(directory, '*.mcap'))) == 1, timeout_s,
-               what=f'one run file in {directory}')
-    return glob.glob(os.path.join(directory, '*.mcap'))[0]
+    """Return the run's bag directory in ``directory``, once it is there."""
+    path = run_bag_in(directory, timeout_s)
+    wait_until(lambda: os.path.exists(os.path.join(path, METADATA_FILE)), timeout_s,
+               what=f'{path}/{METADATA_FILE}')
+    return path
 
 
 def replay(*args, timeout_s=120):
@@ -69,15 +71,19 @@ def wait_steps(probe, received, count):
 
 
 def assert_readers_decode_everything(path):
-    results = read_with_all_readers(path)
-    counts = None
-    for name, result in results.items():
-        assert result['errors'] == [], name
-        assert result['complete'], name
-        topic_counts = {topic: entry['count'] for topic, entry in result['topics'].items()
-                        if entry['count']}
-        counts = counts or topic_counts
-        assert topic_counts == counts, name
+    """Read every part of the run at ``path`` with every reader; return the topic counts."""
+    counts = {}
+    for part in bag_parts(path):
+        part_counts = None
+        for name, result in read_with_all_readers(part).items():
+            assert result['errors'] == [], (part, name)
+            assert result['complete'], (part, name)
+            topic_counts = {topic: entry['count'] for topic, entry in result['topics'].items()
+                            if entry['count']}
+            part_counts = part_counts or topic_counts
+            assert topic_counts == part_counts, (part, name)
+        for topic, count in part_counts.items():
+            counts[topic] = counts.get(topic, 0) + count
     return counts
 
 
@@ -352,7 +358,7 @@ def test_recording_failures_never_stop_the_emulation(small_filesystem, tmp_path)
     # What the full disk took is a file cut short (its last commit tore): read by scanning
     # (Foxglove's stream reader; eha_replay) up to its last whole record.
     path = run_file_in(directory)
-    result = read_with_foxglove(path, stream=True)
+    result = read_with_foxglove(bag_parts(path)[-1], stream=True)
     assert result['errors'] == [] and result['topics']['/full/joint_states']['count'] > 0
     completed = replay(path)
     assert completed.returncode == 1, completed.stdout + completed.stderr
@@ -499,7 +505,8 @@ def test_a_deleted_run_file_is_reported_and_the_run_goes_on_in_a_complete_file(t
         command.publish(Float64(data=0.1))
         # A second of run: at least one chunk (0.5 s) committed to the file.
         probe.wait_for(lambda: len(received) > 1000, 20.0, '1000 joint_states')
-        path = run_file_in(tmp_path)
+        bag = run_file_in(tmp_path)
+        (path,) = bag_parts(bag)
         os.unlink(path)
 
         def error_status():
@@ -517,10 +524,10 @@ def test_a_deleted_run_file_is_reported_and_the_run_goes_on_in_a_complete_file(t
         output = node.output()
         received = list(received)
     assert f'the run file {path} was deleted' in output and f'continues in {new}' in output
-    assert f'run file closed: {new}' in output
-    assert glob.glob(os.path.join(tmp_path, '*.mcap')) == [new]
-    assert_readers_decode_everything(new)
-    run = read_run(new)
+    assert f'run file closed: {bag}' in output
+    assert bag_parts(bag) == [new]  # metadata.yaml lists the copy in place of the lost part
+    assert_readers_decode_everything(bag)
+    run = read_run(bag)
     assert run.closed and run.output_steps[0] == 1 and run.relocated['reason'] == 'was deleted'
     assert run.inputs['command'].values() == [0.1, -0.1]
     from mcap.reader import make_reader
@@ -528,7 +535,7 @@ def test_a_deleted_run_file_is_reported_and_the_run_goes_on_in_a_complete_file(t
         recorded = [m.data for _, c, m in make_reader(stream).iter_messages(
             topics=['/joint_states'], log_time_order=False)]
     assert is_subsequence(received, recorded)  # every output published, before and after
-    completed = replay(new)
+    completed = replay(bag)
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert f'moved the run to this file at step {run.relocated["step"]}' in completed.stdout
     assert 'the run is reproduced' in completed.stdout
