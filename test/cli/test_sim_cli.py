@@ -6,7 +6,10 @@ import os
 import subprocess
 import sys
 
+from eha_ros.recording.run_file import read_run
+from eha_ros.sim.fleet_simulation import csv_columns
 from eha_ros.sim.profiles import parse_profile
+from eha_ros.sim.scenario import load_scenario
 from eha_ros.sim.simulation import CSV_COLUMNS
 import numpy as np
 import pytest
@@ -113,6 +116,15 @@ BAD_ARGUMENTS = [
     (['--fault', 'oscillation_hz=900'], 'oscillation_hz'),
     (['--fault', 'jam=true', '--mcap', 'run.mcap'], '--mcap'),
     (['--figure', 'faults', '--plot', 'f.png', '--fault', 'jam=true'], '--fault'),
+    (['--set', 'rudder.kp_a_per_rad=0.1'], 'rudder.kp_a_per_rad'),
+    (['--scenario', 'aircraft_manoeuvre', '--command', 'step:1'], '--command'),
+    (['--scenario', 'aircraft_manoeuvre', '--fault', 'jam=true'], '--fault'),
+    (['--scenario', 'aircraft_manoeuvre', '--set', 'nose_wheel.kp_a_per_rad=0.1'],
+     'nose_wheel.kp_a_per_rad'),
+    (['--scenario', 'aircraft_manoeuvre', '--set', 'rudder.static_friction_nm=0.1'],
+     'rudder.dynamic_friction_nm'),
+    (['--scenario', 'aircraft_manoeuvre', '--figure', 'fig4', '--plot', 'f.png'],
+     'several actuators'),
 ]
 
 
@@ -159,3 +171,47 @@ def test_library_imports_need_no_matplotlib(tmp_path):
                          capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == 'False'
+
+
+AIRCRAFT = ('left_aileron', 'right_aileron', 'left_elevator', 'right_elevator', 'rudder',
+            'left_spoiler', 'right_spoiler')
+
+
+def eha_replay(*args, cwd):
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join(filter(None, [PACKAGE_ROOT, env.get('PYTHONPATH')]))
+    return subprocess.run([sys.executable, '-m', 'eha_ros.cli.replay', *map(str, args)],
+                          cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+
+
+def test_a_scenario_of_several_actuators_writes_one_csv_a_plot_and_a_run_file(tmp_path):
+    run = eha_sim('--scenario', 'aircraft_manoeuvre', '--duration', 1.2, '--set',
+                  'right_aileron.static_friction_nm=2.0', '--csv', 'run.csv', '--plot',
+                  'run.png', '--mcap', 'run.mcap', cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert '7 actuators' in run.stdout
+    for name in AIRCRAFT:
+        assert f'{name}: settle time' in run.stdout
+    header, rows = read_csv(tmp_path / 'run.csv')
+    assert header == csv_columns(AIRCRAFT)
+    assert rows.shape == (1200, len(header))
+    scenario = load_scenario('aircraft_manoeuvre')
+    for i, name in enumerate(AIRCRAFT):
+        command, load = scenario.profiles()[i]
+        start = rows[:, 0] - 1e-3
+        assert np.allclose(rows[:, header.index(f'{name}/command')],
+                           [command.value(t) for t in start], rtol=0.0, atol=1e-12)
+        assert np.allclose(rows[:, header.index(f'{name}/load_torque')],
+                           [load.value(t) for t in start], rtol=0.0, atol=1e-12)
+    assert os.path.getsize(tmp_path / 'run.png') > 10_000
+    # The run file is a node's of seven actuators: eha_replay reproduces it bit for bit.
+    info = read_run(str(tmp_path / 'run.mcap')).info
+    assert info.actuators == list(AIRCRAFT) and info.format == 4
+    assert info.parameters['right_aileron.static_friction_nm'] == 2.0
+    assert info.parameters['rudder.inertia_kg_m2'] == 0.002
+    replay = eha_replay('run.mcap', cwd=tmp_path)
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    assert 'the run is reproduced' in replay.stdout
+    what_if = eha_replay('run.mcap', '--set', 'rudder.static_friction_nm=3', cwd=tmp_path)
+    assert what_if.returncode == 0, what_if.stdout + what_if.stderr
+    assert 'rudder.static_friction_nm=3.0' in what_if.stdout

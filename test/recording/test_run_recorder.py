@@ -328,7 +328,7 @@ def test_file_that_cannot_be_created_is_reported_not_raised():
     status = recorder.diagnostic_status()
     assert status['level'] == ERROR and path in status['message']
     assert status['name'] == NODE + ': logging'
-    assert recorder.dropped == 70
+    assert recorder.dropped == 10 * len(OUTPUT_TOPICS)  # every output of the 10 steps
 
 
 @pytest.mark.parametrize('threaded', [False, True])

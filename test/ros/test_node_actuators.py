@@ -16,6 +16,7 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from eha_ros.model.fleet import ActuatorFleet
 from eha_ros.model.parameters import preset
+from eha_ros.outputs import INTERNAL_OUTPUTS
 from eha_ros.recording.replay import QUANTITIES, replay_run
 from eha_ros.recording.run_file import read_run
 import pytest
@@ -83,7 +84,7 @@ def four_actuator_run(tmp_path_factory):
         rudder_command = probe.publisher(Float64, 'rudder/command')
         probe.wait_for(lambda: states and internal, 20.0, 'the first joint_states')
         assert tuple(states[-1].name) == NAMES
-        assert len(internal[-1].name) == 6 * len(NAMES)
+        assert len(internal[-1].name) == len(INTERNAL_OUTPUTS) * len(NAMES)
         assert internal[-1].name[0] == 'left_aileron/friction_torque'
 
         # Four surfaces to four angles in one message.

@@ -152,9 +152,11 @@ def test_real_time_run_file_holds_every_message_for_all_three_readers(real_time_
     # Every joint_states the probe received is in the file, in order, byte for byte,
     # including the last one before SIGINT: nothing is lost at a clean shutdown.
     from mcap.reader import make_reader
-    with open(path, 'rb') as stream:
-        recorded = [m.data for _, c, m in make_reader(stream).iter_messages(
-            topics=['/joint_states'], log_time_order=False)]
+    recorded = []
+    for part in bag_parts(path):
+        with open(part, 'rb') as stream:
+            recorded += [m.data for _, c, m in make_reader(stream).iter_messages(
+                topics=['/joint_states'], log_time_order=False)]
     assert is_subsequence(real_time_run['received'], recorded)
     assert real_time_run['received'][-1] in recorded[-400:]
     # The forced stall shows as catch-up: several steps published with one log time.
@@ -168,7 +170,8 @@ def test_real_time_run_file_holds_every_message_for_all_three_readers(real_time_
         {'kp_a_per_rad': 0.08}, {'publish_divider': 3}, {'publish_divider': 1}]
     level, message, values = real_time_run['status']
     assert level == 0, message
-    assert values['file'] == os.path.abspath(path)
+    assert values['bag'] == os.path.abspath(path)
+    assert values['file'] == os.path.abspath(bag_parts(path)[-1])  # the part being written
     assert int(values['messages_written']) > 0 and int(values['bytes']) > 0
 
 

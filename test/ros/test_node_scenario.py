@@ -1,11 +1,18 @@
-"""eha_scenario plays a scenario onto command and load_torque; make demo's two processes."""
+"""eha_scenario plays a scenario onto command and load_torque; make demo's two processes.
+
+A scenario of several actuators drives a node of them through joint_commands and
+joint_loads; the demo runs the aircraft manoeuvre of config/aircraft.yaml end to end.
+"""
 
 import os
+import signal
 import subprocess
 import sys
+import time
 
 from eha_ros.sim.scenario import load_scenario
 from ros_helpers import node_env, NodeProcess, REPO, RosProbe, STALLING_SUBSCRIBER
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 SCENARIO = """description: a short ramp with a constant load
@@ -68,3 +75,83 @@ def test_the_demo_runs_node_and_player_over_dds_and_exits_zero(tmp_path):
     # the node recorded the run, and replaying it reproduced every output exactly
     assert len(os.listdir(tmp_path / 'runs')) == 1
     assert 'result: every output bit-identical to the recording' in result.stdout
+
+
+# The seven surfaces of config/aircraft.yaml to a final angle each, under opposing loads.
+AIRCRAFT_STEPS = """description: every surface of the aircraft to its own angle
+params_file: aircraft.yaml
+duration_s: 0.8
+dt_s: 0.001
+load: const:0
+actuators:
+  left_aileron: {command: step:6deg@0.1, load: const:1.5}
+  right_aileron: {command: step:-6deg@0.1, load: const:-1.5}
+  left_elevator: {command: step:-4deg@0.2, load: const:-2}
+  right_elevator: {command: step:-4deg@0.2, load: const:-2}
+  rudder: {command: step:3deg@0.1+step:-8deg@0.4, load: const:-1}
+  left_spoiler: {command: step:20deg@0.3, load: const:3}
+  right_spoiler: {command: step:20deg@0.3}
+"""
+
+
+def tolerance(params, load_nm=0.0):
+    """Return the largest |Com - theta| [rad] at rest: (|TLD| + friction) / stiffness.
+
+    As in test_node_actuators: the static stiffness G = Disp*GP*GM*Kp/KFB [N*m/rad] holds
+    the load against the static friction, whatever the history.
+    """
+    stiffness = (params.displacement_m3_per_rad * params.pressure_gain_pa_per_m
+                 * params.torque_motor_gain_nm_per_a * params.kp_a_per_rad
+                 / params.feedback_stiffness_nm_per_m)
+    friction = params.static_friction_nm + (1.0 / params.opposing_efficiency - 1.0) * abs(
+        load_nm)
+    return (abs(load_nm) + friction) / stiffness
+
+
+def test_a_scenario_of_several_actuators_drives_a_node_of_them_through_joint_commands(
+        tmp_path):
+    path = tmp_path / 'aircraft_steps.yaml'
+    path.write_text(AIRCRAFT_STEPS)
+    scenario = load_scenario(str(path))
+    end = scenario.duration_s
+    finals = {a.name: (a.command.value(end), a.load.value(end)) for a in scenario.actuators}
+    tolerances = {a.name: tolerance(params, finals[a.name][1])
+                  for a, params in zip(scenario.actuators, scenario.parameter_sets())}
+    with NodeProcess('--params-file', f'{REPO}/config/aircraft.yaml') as node, \
+            RosProbe() as probe:
+        states = probe.collect(JointState, 'joint_states', qos=1000)
+        commands = probe.collect(JointState, 'joint_commands', qos=1000)
+        probe.wait_for(lambda: states, 20.0, 'joint_states')
+        with NodeProcess(module='eha_ros.cli.scenario', args=[str(path)]) as player:
+            probe.wait_for(lambda: player.process.poll() is not None, 30.0, 'the player')
+            assert player.wait() == 0, player.output()
+
+        def errors():
+            latest = dict(zip(states[-1].name, states[-1].position))
+            return {name: abs(latest[name] - command) for name, (command, _) in finals.items()}
+
+        started = time.monotonic()
+        probe.wait_for(lambda: all(errors()[n] <= tolerances[n] for n in finals), 10.0,
+                       'every actuator at its final command')
+        assert time.monotonic() - started < 10.0
+        assert commands and list(commands[-1].name) == list(finals)
+        assert node.stop(signal.SIGINT) == 0, node.output()
+    # The node and the scenario agree on every actuator's parameters (the rudder's own).
+    assert scenario.parameter_sets()[4].kp_a_per_rad == 0.04
+
+
+def test_the_demo_runs_the_aircraft_manoeuvre_and_replays_it(tmp_path):
+    plot = tmp_path / 'aircraft.png'
+    began = time.monotonic()
+    result = subprocess.run(
+        [sys.executable, '-m', 'eha_ros.cli.demo', '--scenario', 'aircraft_manoeuvre',
+         '--plot', str(plot), '--record-dir', str(tmp_path / 'runs')], cwd=REPO,
+        env=node_env(), capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert time.monotonic() - began < 40.0
+    assert 'eha_scenario exit 0, eha_node exit 0' in result.stdout
+    for name in ('left_aileron', 'right_elevator', 'rudder', 'right_spoiler'):
+        assert f'  {name}: settle time' in result.stdout
+    assert os.path.getsize(plot) > 10_000
+    assert len(os.listdir(tmp_path / 'runs')) == 1
+    assert 'the run is reproduced' in result.stdout

@@ -70,9 +70,10 @@ def test_cost_is_measured():
 
 
 def test_csv_columns_are_the_inputs_and_the_outputs_table():
-    assert CSV_COLUMNS == ('t', 'command', 'load_torque', 'angle', 'velocity',
-                           'motor_torque', 'friction_torque', 'stuck', 'spool_position',
-                           'pressure', 'current')  # the documented CSV, unchanged
+    assert CSV_COLUMNS[:11] == ('t', 'command', 'load_torque', 'angle', 'velocity',
+                                'motor_torque', 'friction_torque', 'stuck', 'spool_position',
+                                'pressure', 'current')  # the documented CSV's columns kept
+    assert CSV_COLUMNS[11:] == ('measured_angle',)  # then what the table added since
     assert set(CSV_COLUMNS[3:]) == {row.name for row in OUTPUTS if row.csv}
 
 
@@ -104,7 +105,8 @@ def synthetic(angle, command, load=None, dt=1e-3):
         command=np.asarray(command, dtype=float),
         load_torque=zeros if load is None else np.asarray(load, dtype=float), angle=angle,
         velocity=zeros, motor_torque=zeros, friction_torque=zeros, stuck=zeros > 0,
-        aiding=zeros > 0, spool_position=zeros, pressure=zeros, current=zeros)
+        aiding=zeros > 0, spool_position=zeros, pressure=zeros, current=zeros,
+        measured_angle=angle)
 
 
 def test_metrics_of_a_first_order_lag():
