@@ -53,7 +53,7 @@ from .. import MODEL_NAMES
 from ..model.parameters import ParameterError
 from ..outputs import OUTPUTS
 from ..recording.input_messages import COMMAND, LOAD
-from ..recording.replay import compare, replay_run
+from ..recording.replay import compare, fault_history, replay_run
 from ..recording.run_file import read_run, RunFileError
 
 __all__ = ['build_parser', 'main']
@@ -165,6 +165,12 @@ def _report(replay, what_if):
                  f'undecodable), {len(run.parameter_changes)} parameter change(s)')
     coverage, problems = _coverage(run)
     lines.extend(coverage)
+    faults = fault_history(run)
+    lines.append('faults: ' + ('; '.join(
+        f'{"at start" if step == 0 else f"from step {step + 1}"}'
+        f'{" " + actuator if actuator else ""}: '
+        + ', '.join(f'{name}={value!r}' for name, value in changed.items())
+        for step, actuator, changed in faults) if faults else 'none'))
     lines.append(f'replay: {replay.wall_time_s:.3f} s wall, {speed:.1f} x real time')
     header = 'max |residual|' if what_if is not None else 'max |replay - recorded|'
     lines.append(f'{"quantity":<24} {header:>24}  outputs that differ')

@@ -26,7 +26,8 @@ from ..model.runnable import substep_count
 from ..outputs import OUTPUTS
 from ..sim.simulation import SimulationResult
 
-__all__ = ['BOOL_QUANTITIES', 'compare', 'input_events', 'QUANTITIES', 'Replay', 'replay_run']
+__all__ = ['BOOL_QUANTITIES', 'compare', 'fault_history', 'input_events', 'QUANTITIES',
+           'Replay', 'replay_run']
 
 # The quantities replayed and compared, in the outputs table's order.
 QUANTITIES = tuple(row.name for row in OUTPUTS)
@@ -219,6 +220,29 @@ def compare(replay: Replay) -> Dict[str, Tuple[float, int]]:
                 deviation = float(np.max(np.abs(recorded - replayed), initial=0.0))
             report[key] = (deviation, int(np.count_nonzero(differ)))
     return report
+
+
+def fault_history(run: Run) -> List[Tuple[int, str, Dict[str, object]]]:
+    """Return the faults a run had: ``[(steps done, actuator, {fault: value})]``.
+
+    The faults injected at the start (steps done 0; healthy actuators left out), then
+    every recorded change of a fault parameter, at the step count it took effect after
+    (the actuator's name; empty for a node's only actuator).
+    """
+    actuators = run.info.actuator_set()
+    history = []
+    for i, injected in enumerate(actuators.fault_sets(run.parameters)):
+        active = {name: getattr(injected, name) for name in injected.active()}
+        if active:
+            history.append((0, actuators.label(i), active))
+    for step, _, changed in run.parameter_changes:
+        named = {}
+        for name, value in changed.items():
+            i, fault = actuators.split_fault(name)
+            if i >= 0:
+                named.setdefault(actuators.label(i), {})[fault] = value
+        history.extend((step, label, faults) for label, faults in named.items())
+    return history
 
 
 def input_events(run: Run) -> List[tuple]:

@@ -79,6 +79,9 @@ def test_faults_at_runtime_are_validated_reported_and_replay_bit_for_bit(tmp_pat
     completed = replay(path)
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'the run is reproduced' in completed.stdout
+    # The report says which faults the run had, and from which step.
+    (faults,) = [line for line in completed.stdout.splitlines() if line.startswith('faults:')]
+    assert 'jam=True' in faults and 'jam=False' in faults and 'sensor_bias_rad=0.02' in faults
 
 
 def test_one_actuator_fault_leaves_the_others_healthy(tmp_path):
