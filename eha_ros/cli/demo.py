@@ -1,18 +1,24 @@
 """``make demo``: the emulator and a scenario driver as two processes over DDS.
 
-Starts ``eha_node`` configured as the scenario says (model, preset, parameter overrides)
-and ``eha_scenario`` playing it, records in this process what the node publishes, then
-stops the node (SIGINT) and prints a summary: settle time (2 % band of the final command,
-before the load starts), peak tracking error after settling, steps run, catch-up steps
-and late ticks (from ``/diagnostics``). Writes a plot of what was published. It runs on a
-private ROS domain (``--domain-id``, default from the pid) with localhost discovery, so it
-neither sees nor disturbs other nodes; it exits 0 only if both processes did, and leaves
-no process behind. The node records the run to MCAP (``--record-dir``); the demo ends by
-replaying that file through the model (``eha_replay``), which must reproduce every
-published output bit for bit.
+Starts ``eha_node`` configured as the scenario says (model, preset, parameter overrides;
+a scenario with a ``params_file`` starts it with ``--params-file FILE``, one of several
+actuators with their names) and ``eha_scenario`` playing it, records in this process what
+the node publishes, then stops the node (SIGINT) and prints a summary: settle time (2 %
+band of the final command, before the load starts), peak tracking error after settling,
+steps run, catch-up steps and late ticks (from ``/diagnostics``); for a scenario of
+several actuators (which the player drives through ``joint_commands``) the settle time
+and peak error of each actuator, against its own profiles. Writes a plot of what was
+published (every actuator's angle against its command, and its motor torque).
+``--aircraft`` is ``--scenario aircraft_manoeuvre``: the seven surfaces of
+``config/aircraft.yaml``. It runs on a private ROS domain (``--domain-id``, default from
+the pid) with localhost discovery, so it neither sees nor disturbs other nodes; it exits
+0 only if both processes did, and leaves no process behind. The node records the run
+(``--record-dir``: a bag directory of MCAP parts); the demo ends by replaying it through
+the model (``eha_replay``), which must reproduce every published output bit for bit.
 """
 
 import argparse
+import dataclasses
 import math
 import os
 import signal
@@ -88,12 +94,57 @@ def _plot(path, scenario, record):
 
 def _node_command(scenario, record_dir):
     from ..sim.config_files import config_dir
-    args = ['--ros-args', '--params-file', os.path.join(config_dir(), 'eha.yaml'),
+    params_file = scenario.params_file or os.path.join(config_dir(), 'eha.yaml')
+    args = ['--ros-args', '--params-file', params_file,
             '-p', f'model:={scenario.model}', '-p', f'preset:={scenario.preset}',
             '-p', f'rate:={1.0 / scenario.dt_s!r}', '-p', f'record_dir:={record_dir}']
+    if scenario.actuators and not scenario.params_file:
+        args += ['-p', f'actuators:=[{", ".join(scenario.names())}]']
     for name, value in scenario.parameters.items():
-        args += ['-p', f'{name}:={float(value)!r}']
+        text = value if isinstance(value, str) else repr(float(value))
+        args += ['-p', f'{name}:={text}']
     return [sys.executable, '-m', 'eha_ros.cli.node', *args]
+
+
+def _plot_actuators(path, scenario, record):
+    """Plot every actuator: angle against its command, and motor torque."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    deg = 180.0 / math.pi
+    t = record['t']
+    figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(10, 7))
+    for i, actuator in enumerate(scenario.actuators):
+        color = f'C{i % 10}'
+        top.plot(t, [actuator.command.value(x) * deg for x in t], '--', color=color, lw=0.9)
+        top.plot(t, [a * deg for a in record['angle'][actuator.name]], color=color, lw=1.5,
+                 label=actuator.name)
+        bottom.plot(t, record['effort'][actuator.name], color=color, lw=1.2,
+                    label=actuator.name)
+    top.set_ylabel('angle (published, —), command (--) [deg]')
+    bottom.set_ylabel('motor torque (published) [N*m]')
+    bottom.set_xlabel('time [s]')
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc='center left', bbox_to_anchor=(1.01, 0.5), fontsize=8, frameon=False)
+    top.set_title(f'eha_node over DDS: scenario {scenario.name} ({scenario.model}, '
+                  f'{len(scenario.actuators)} actuators)')
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+def _summarize_actuators(scenario, record):
+    """Print each actuator's settle time and peak error, against its own profiles."""
+    deg = 180.0 / math.pi
+    for actuator in scenario.actuators:
+        alone = dataclasses.replace(scenario, command=actuator.command, load=actuator.load,
+                                    actuators=())
+        settle, peak, band = summarize(alone, record['t'], record['angle'][actuator.name])
+        print('  %s: settle time (2 %% band, %.3f deg): %s, peak error after settling: '
+              '%.3f deg' % (actuator.name, band * deg,
+                            'not settled' if settle is None else f'{settle:.3f} s',
+                            peak * deg))
 
 
 def _stop(process, timeout_s=10.0):
@@ -111,14 +162,19 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     """Run the demo; return 0 when both processes ran and exited cleanly."""
     parser = argparse.ArgumentParser(prog='eha_demo', description=__doc__.split('\n')[0])
     parser.add_argument('--scenario', default='paper_fig4')
+    parser.add_argument('--aircraft', action='store_true',
+                        help='the same as --scenario aircraft_manoeuvre (config/aircraft.yaml)')
     parser.add_argument('--plot', default=os.path.join('out', 'demo_node.png'))
     parser.add_argument('--record-dir', default=os.path.join('out', 'runs'),
                         help='where the node writes its MCAP run file, replayed at the end')
     parser.add_argument('--domain-id', type=int, default=os.getpid() % 100 + 101)
     options = parser.parse_args(args)
+    if options.aircraft:
+        options.scenario = 'aircraft_manoeuvre'
 
     from ..sim.scenario import load_scenario
     scenario = load_scenario(options.scenario)
+    several = bool(scenario.actuators)
     os.environ['ROS_DOMAIN_ID'] = str(options.domain_id)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
@@ -136,6 +192,14 @@ def main(args: Optional[Sequence[str]] = None) -> int:
         Float64, 'friction/torque',
         lambda m: friction.append((clock.now().nanoseconds, m.data)), 1000)
     node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, 10)
+    if several:
+        node.create_subscription(
+            JointState, 'joint_commands',
+            lambda m: commands.append((clock.now().nanoseconds, m)), 1000)
+        # eha_scenario waits for its listeners on both inputs.
+        node.create_subscription(
+            JointState, 'joint_loads', lambda m: loads.append((clock.now().nanoseconds, m)),
+            1000)
     node.create_subscription(
         Float64, 'command', lambda m: commands.append((clock.now().nanoseconds, m.data)), 1000)
     node.create_subscription(
@@ -175,6 +239,9 @@ def main(args: Optional[Sequence[str]] = None) -> int:
         return 1
     start = commands[0][0]
     played = [m for m in states if start <= _stamp_ns(m) < start + scenario.duration_s * _NS]
+    if several:
+        return _report_actuators(options, scenario, played, start, diagnostics, runs_before,
+                                 status)
     record = {
         't': [(_stamp_ns(m) - start) * 1e-9 for m in played],
         'angle': [m.position[0] for m in played],
@@ -192,6 +259,14 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     print('  settle time (2 %% band, %.3f deg): %s' % (
         band * deg, 'not settled' if settle is None else f'{settle:.3f} s'))
     print(f'  peak error after settling: {peak * deg:.3f} deg')
+    _print_timing(diagnostics)
+    os.makedirs(os.path.dirname(os.path.abspath(options.plot)), exist_ok=True)
+    _plot(options.plot, scenario, record)
+    print(f'  plot: {options.plot}')
+    return _replay(options, runs_before, status)
+
+
+def _print_timing(diagnostics):
     if diagnostics:
         for entry in diagnostics[-1].status:
             if entry.name.endswith('timing'):
@@ -199,9 +274,34 @@ def main(args: Optional[Sequence[str]] = None) -> int:
                 print(f'  steps run: {values["steps"]}, catch-up steps: '
                       f'{values["catch_up_steps"]}, late ticks: {values["late_ticks"]}, '
                       f'worst tick latency: {values["worst_tick_latency_ms"]} ms')
+
+
+def _report_actuators(options, scenario, played, start, diagnostics, runs_before, status):
+    """Summarize, plot and replay a run of several actuators; return the exit status."""
+    names = scenario.names()
+    record = {'t': [], 'angle': {name: [] for name in names},
+              'effort': {name: [] for name in names}}
+    for message in played:
+        index = {name: j for j, name in enumerate(message.name)}
+        if not all(name in index for name in names):
+            continue
+        record['t'].append((_stamp_ns(message) - start) * 1e-9)
+        for name in names:
+            record['angle'][name].append(message.position[index[name]])
+            record['effort'][name].append(message.effort[index[name]])
+    print(f'scenario {scenario.name}: {scenario.description}')
+    print(f'  {len(names)} actuators ({", ".join(names)}), published samples in the run: '
+          f'{len(record["t"])}')
+    _summarize_actuators(scenario, record)
+    _print_timing(diagnostics)
     os.makedirs(os.path.dirname(os.path.abspath(options.plot)), exist_ok=True)
-    _plot(options.plot, scenario, record)
+    _plot_actuators(options.plot, scenario, record)
     print(f'  plot: {options.plot}')
+    return _replay(options, runs_before, status)
+
+
+def _replay(options, runs_before, status):
+    """Replay the one new run file through the model (``eha_replay``); return the status."""
     recorded = sorted(set(_run_files(options.record_dir)) - runs_before)
     if len(recorded) != 1:
         print(f'demo: expected one new run file in {options.record_dir}, found {recorded}',
@@ -213,10 +313,11 @@ def main(args: Optional[Sequence[str]] = None) -> int:
 
 
 def _run_files(directory):
+    """Return the runs in ``directory``: bag directories (the node's) and ``.mcap`` files."""
     if not os.path.isdir(directory):
         return []
-    return [os.path.join(directory, name) for name in os.listdir(directory)
-            if name.endswith('.mcap')]
+    paths = [os.path.join(directory, name) for name in os.listdir(directory)]
+    return [path for path in paths if path.endswith('.mcap') or os.path.isdir(path)]
 
 
 if __name__ == '__main__':

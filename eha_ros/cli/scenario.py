@@ -1,7 +1,10 @@
 """``eha_scenario``: play a scenario's command and load onto an emulator, in real time.
 
 ``eha_scenario paper_fig4`` (a name in config/scenarios or a path); what it waits for and
-publishes: ``eha_ros.ros.scenario_player``.
+publishes: ``eha_ros.ros.scenario_player``. A scenario of several actuators
+(``aircraft_manoeuvre``) is played on ``joint_commands`` and ``joint_loads``, one message
+each per sample naming every actuator; start the node as the scenario says (its
+``params_file``: ``eha_node --ros-args --params-file config/aircraft.yaml``).
 """
 
 import argparse

@@ -12,11 +12,19 @@ Usage::
 A scenario provides the defaults and explicit options override it; without one the
 defaults are first_order, reversible, 1.5 s, dt 1e-3 s, ``step:20deg``, ``const:0``.
 ``--set`` overrides one parameter (SI; ``deg`` allowed for angles), on top of the preset
-and the scenario's parameters. ``--fault`` injects a fault at a time, a magnitude
-ramping over ``~RAMP_S`` (``eha_ros.sim.fault_schedule``), after the scenario's
-``faults:``. In ``--figure`` mode the run options give the base test case (default: the
-scenario paper_fig4) and the figure sweeps model, preset or inertia, or (``faults``)
-shows each fault of the catalogue beside the healthy run.
+and the scenario's parameters. A scenario of several actuators (``actuators:``, or a
+``params_file`` listing them) runs them in one ``ActuatorFleet`` with the parameters the
+node would have (``--set rudder.static_friction_nm=3`` for one of them, a plain name for
+every one): the summary is per actuator, ``--csv`` writes ``t`` then per actuator
+``<name>/command``, ``<name>/load_torque`` and ``<name>/<output>``, ``--plot`` every
+actuator's angle against its command and its motor torque, and ``--mcap`` a run file of a
+node of those actuators, which ``eha_replay`` reproduces. Its profiles are the
+scenario's: ``--command``, ``--load`` and ``--fault`` are for one actuator. ``--fault``
+injects a fault at a time, a magnitude ramping over ``~RAMP_S``
+(``eha_ros.sim.fault_schedule``), after the scenario's ``faults:``. In ``--figure`` mode
+the run options give the base test case (default: the scenario paper_fig4, a scenario of
+one actuator) and the figure sweeps model, preset or inertia, or (``faults``) shows each
+fault of the catalogue beside the healthy run.
 Bad arguments print one line ``eha_sim: error: ...`` and exit with status 2.
 """
 
@@ -27,14 +35,14 @@ import os
 import sys
 from typing import Optional, Sequence
 
-from .arguments import (ArgumentParser, number_argument, parameter_argument, print_error,
-                        UsageError)
+from .arguments import (actuator_parameter_argument, ArgumentParser, number_argument,
+                        print_error, UsageError)
 from .. import make_model, MODEL_NAMES
 from ..model.parameters import PRESETS
 from ..sim.fault_schedule import FaultSchedule, FaultScheduleError, parse_fault_spec
 from ..sim.figures import FIGURE_SCENARIO
 from ..sim.profiles import parse_profile, ProfileError
-from ..sim.scenario import load_scenario, Scenario, ScenarioError
+from ..sim.scenario import check_parameter_names, load_scenario, Scenario, ScenarioError
 from ..sim.simulation import run_metrics, simulate, step_count
 
 __all__ = ['build_parser', 'main']
@@ -81,8 +89,10 @@ def build_parser() -> ArgumentParser:
                         help='load torque [N*m], > 0 resists positive rotation, e.g. '
                              'const:5, sine:10,2@0.5; default const:0')
     parser.add_argument('--preset', choices=tuple(PRESETS), help='default reversible')
-    parser.add_argument('--set', type=parameter_argument, action='append', default=[],
-                        metavar='NAME=VALUE', help='override one parameter (repeatable)')
+    parser.add_argument('--set', type=actuator_parameter_argument, action='append',
+                        default=[], metavar='[ACTUATOR.]NAME=VALUE',
+                        help='override one parameter (repeatable); ACTUATOR. for one '
+                             'actuator of a scenario of several')
     parser.add_argument('--fault', type=_fault, action='append', default=[],
                         metavar='NAME=VALUE[@TIME_S][~RAMP_S]',
                         help='inject a fault from TIME_S (default 0), a magnitude ramping '
@@ -111,6 +121,13 @@ def _case(args):
         ('model', args.model), ('duration_s', args.duration), ('dt_s', args.dt),
         ('command', args.command), ('load', args.load), ('preset', args.preset))
         if value is not None}
+    if base.actuators:
+        given = [f'--{option}' for option in ('command', 'load', 'fault')
+                 if getattr(args, option)]
+        if given:
+            raise UsageError(f'{"/".join(given)}: scenario {base.name} has several actuators, '
+                             'each with its own profiles (and no faults); edit the scenario '
+                             'file instead')
     case = dataclasses.replace(base, parameters={**base.parameters, **dict(args.set)},
                                faults=FaultSchedule(base.faults.events + tuple(args.fault)),
                                **overrides)
@@ -118,7 +135,15 @@ def _case(args):
         raise UsageError(f'dt: must be in (0, 1] s (got {case.dt_s!r})')
     try:
         step_count(case.duration_s, case.dt_s)
-        case.faults.check(case.model, case.params(), case.dt_s)
+        if case.actuators:
+            check_parameter_names(case.actuator_set(), case.parameters)
+            case.parameter_sets()
+        else:
+            unknown = [name for name, _ in args.set if '.' in name]
+            if unknown:
+                raise UsageError(f'--set {unknown[0]}: a run of one actuator has no '
+                                 'per-actuator parameters; use the plain name')
+            case.faults.check(case.model, case.params(), case.dt_s)
     except ValueError as error:  # ParameterError and FaultScheduleError included
         raise UsageError(str(error)) from None
     return case
@@ -174,8 +199,56 @@ def _print_run(case, result, metrics):
           f'real-time factor: {metrics.real_time_factor:.1f}')
 
 
+def _print_fleet_run(case, result):
+    """Print the summary of a run of several actuators: one line per actuator."""
+    def deg(rad):
+        return 'n/a' if rad is None else f'{math.degrees(rad):.3f} deg'
+    substeps = (f' (up to {result.substeps} sub-steps per step)'
+                if case.model == 'second_order' else '')
+    source = f', params_file {case.params_file}' if case.params_file else ''
+    print(f'model: {case.model}{substeps}, preset: {case.preset}{_scenario_label(case)}, '
+          f'{len(result.names)} actuators{source}')
+    print(f'steps: {result.steps} x dt {result.dt:g} s = {result.duration_s:g} s')
+    for i, name in enumerate(result.names):
+        metrics = run_metrics(result.result(i))
+        settle = ('not settled' if metrics.settle_time_s is None
+                  else f'{metrics.settle_time_s:.3f} s')
+        print(f'{name}: settle time (2 %): {settle}, overshoot: {deg(metrics.overshoot_rad)}, '
+              f'final angle: {deg(metrics.final_angle_rad)}, '
+              f'peak error after the step: {deg(metrics.peak_error_rad)}')
+    print(f'wall time: {result.wall_time_s:.4f} s, '
+          f'real-time factor: {result.real_time_factor:.1f}')
+
+
+def _run_fleet(args, case):
+    """Simulate a scenario of several actuators; print and write the requested outputs."""
+    from ..sim.fleet_simulation import simulate_fleet
+    result = simulate_fleet(case.model, case.names(), case.parameter_sets(), case.profiles(),
+                            case.duration_s, case.dt_s, case.fault_sets())
+    _print_fleet_run(case, result)
+    if args.csv:
+        result.write_csv(args.csv)
+        print(f'wrote {args.csv}')
+    if args.plot:
+        from ..sim.fleet_simulation import plot_fleet
+        plot_fleet(result, args.plot,
+                   title=f'eha_sim: {case.model}{_scenario_label(case)}, '
+                         f'{len(result.names)} actuators')
+        print(f'wrote {args.plot}')
+    if args.mcap:
+        from ..recording.run_recorder import record_simulation
+        recorder = record_simulation(args.mcap, result, preset=case.preset,
+                                     parameters=case.run_parameters())
+        if recorder.error is not None:
+            raise OSError(recorder.error)
+        print(f'wrote {args.mcap}')
+
+
 def _run(args, case):
     """Simulate ``case``, print the summary and write the requested outputs."""
+    if case.actuators:
+        _run_fleet(args, case)
+        return
     if args.mcap and case.faults:
         raise UsageError('--mcap: a run file does not record fault schedules yet; drop '
                          '--mcap or the faults')
@@ -204,6 +277,9 @@ def _run(args, case):
 
 def _figure(args, case):
     """Draw the paper figure ``args.figure`` on the test case ``case``; print its numbers."""
+    if case.actuators:
+        raise UsageError(f'--figure: scenario {case.name} has several actuators; a figure '
+                         'takes a one-actuator scenario')
     from ..sim import figures
     if args.figure == 'faults':
         for label, difference in figures.fault_effects(args.plot, case).items():

@@ -1,4 +1,9 @@
-"""Where the package's config files are: the installed share directory, else the source."""
+"""Where the package's config files are: the source tree's, else the installed share.
+
+Code run from a source checkout (``PYTHONPATH=.``, a worktree) uses that checkout's
+``config/``, not a copy an older install left in the share directory; installed code
+(no ``config/`` beside the package) uses the ament index, then ``sys.prefix/share``.
+"""
 
 import os
 import sys
@@ -9,15 +14,14 @@ __all__ = ['config_dir', 'scenario_path']
 
 
 def config_dir() -> str:
-    """Return the ``config`` directory: ament index, then ``sys.prefix/share``, then source."""
-    candidates = []
+    """Return the ``config`` directory: the source tree's, then ament index, then share."""
+    source_root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    candidates = [os.path.join(source_root, 'config')]
     try:
         candidates.append(os.path.join(get_package_share_directory('eha_ros'), 'config'))
     except (PackageNotFoundError, OSError):
         pass  # not in an ament prefix (OSError: AMENT_PREFIX_PATH unset): the next places
     candidates.append(os.path.join(sys.prefix, 'share', 'eha_ros', 'config'))
-    source_root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    candidates.append(os.path.join(source_root, 'config'))
     for candidate in candidates:
         if os.path.isfile(os.path.join(candidate, 'eha.yaml')):
             return candidate

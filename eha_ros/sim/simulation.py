@@ -23,12 +23,20 @@ if TYPE_CHECKING:  # the model is not imported here: it is handed in
     from .fault_schedule import FaultSchedule
     from ..model.actuator import ActuatorModel
 
-__all__ = ['CSV_COLUMNS', 'MAX_STEPS', 'RunMetrics', 'SETTLE_BAND', 'SimulationResult',
-           'run_metrics', 'simulate', 'step_count']
+__all__ = ['CSV_COLUMNS', 'CSV_OUTPUTS', 'MAX_STEPS', 'RunMetrics', 'SETTLE_BAND',
+           'SimulationResult', 'run_metrics', 'simulate', 'step_count']
 
+# The outputs of the first release's CSV, in their columns (4 to 11); outputs added to the
+# table since (the measured angle) follow them, so a reader by column index still works.
+_FIRST_CSV_OUTPUTS = ('angle', 'velocity', 'motor_torque', 'friction_torque', 'stuck',
+                      'spool_position', 'pressure', 'current')
+# The outputs of the outputs table (``eha_ros.outputs``) marked for the CSV, in CSV order.
+CSV_OUTPUTS = tuple(name for name in _FIRST_CSV_OUTPUTS if any(
+    row.name == name and row.csv for row in OUTPUTS)) + tuple(
+    row.name for row in OUTPUTS if row.csv and row.name not in _FIRST_CSV_OUTPUTS)
 # The CSV's columns, in order, all SI: t [s], command [rad], load_torque [N*m], then the
-# outputs of the outputs table (``eha_ros.outputs``) marked for the CSV, in its order.
-CSV_COLUMNS = ('t', 'command', 'load_torque') + tuple(row.name for row in OUTPUTS if row.csv)
+# outputs ``CSV_OUTPUTS``.
+CSV_COLUMNS = ('t', 'command', 'load_torque') + CSV_OUTPUTS
 # The outputs recorded per step (every row of the table) and the state attribute of each.
 _STATE_FIELDS = tuple(row.name for row in OUTPUTS)
 _BOOL_FIELDS = tuple(row.name for row in OUTPUTS if row.is_bool)

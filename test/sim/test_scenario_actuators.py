@@ -4,6 +4,7 @@ import os
 
 from eha_ros import make_model
 from eha_ros.actuators import Actuators
+from eha_ros.model.parameters import preset
 from eha_ros.sim.config_files import config_dir
 from eha_ros.sim.fleet_simulation import csv_columns, simulate_fleet
 from eha_ros.sim.profiles import parse_profile
@@ -86,10 +87,15 @@ actuators:
     assert rudder.aiding_efficiency < 0.0 < elevator.aiding_efficiency
 
 
-def test_a_one_actuator_scenario_is_as_it_was():
+def test_a_one_actuator_scenario_is_as_it_was(tmp_path):
     scenario = load_scenario('paper_fig4')
     assert scenario.actuators == () and scenario.params_file == ''
     assert scenario.parameter_sets() == (scenario.params(),)
+    # A params file of one actuator (no actuators list) keeps it a one-actuator scenario.
+    scenario = load_scenario(write(tmp_path, 'params_file: eha.yaml\ncommand: step:1deg\n'
+                                   'parameters: {kp_a_per_rad: 0.06}\n'))
+    assert scenario.actuators == () and scenario.params_file.endswith('eha.yaml')
+    assert scenario.params() == preset('reversible', kp_a_per_rad=0.06)
 
 
 def test_each_actuator_of_a_fleet_run_is_bit_identical_to_its_run_alone():
@@ -131,6 +137,7 @@ actuators: {a: {command: step:3deg}}
     ('actuators: {a: {load: const:1}}', 'actuators.a: no command'),
     ('actuators: {2b: {command: step:1}, a: {command: step:1}}', 'actuators'),
     ('actuators: [a, b]', 'actuators: must be a mapping'),
+    ('actuators:\n  a: {command: step:1}\n  a: {command: step:2}', "'a' is given twice"),
     ('actuators: {a: {command: step:1}, b: {command: step:1}}\nfaults: [jam=true@0.1]',
      'faults'),
     ('actuators: {a: {command: step:1}, b: {command: step:1}}\n'
