@@ -61,6 +61,14 @@ def main(args: Optional[List[str]] = None) -> int:
                 status = 1
                 break
         if node.done:
+            deadline = time.monotonic() + options.ack_timeout
+            while not node.faults_answered() and time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            refused = (node.refused_faults() if node.faults_answered()
+                       else ['the emulator did not answer every fault request'])
+            for reason in refused:
+                node.get_logger().error(f'{scenario.name}: fault refused: {reason}')
+                status = 1
             unacknowledged = node.wait_for_delivery(options.ack_timeout)
             if unacknowledged:
                 node.get_logger().error(

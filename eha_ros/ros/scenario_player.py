@@ -5,8 +5,12 @@ config/scenarios or a path) waits until the emulator (node ``eha`` in the same n
 or the nodes given with ``--listeners``) subscribes to its input topics and every
 subscriber is matched, then publishes the scenario's profiles at ``--rate`` (default
 1/dt_s of the scenario), with t [s] counted on the steady clock from the first sample,
-until t reaches ``duration_s``; then it exits 0. A one-actuator scenario plays
-``command`` [rad] = its command profile and ``load_torque`` [N*m] = its load profile; a
+until t reaches ``duration_s``; then it exits 0. A scenario's fault schedule
+(``faults:``, one actuator) is played into the emulator's parameters at its times:
+``fault.ramp_s``, then the fault (``set_parameters`` of node ``eha`` in the namespace);
+a refused fault is logged with the node's reason and the exit status is 1. A
+one-actuator scenario plays ``command`` [rad] = its command profile and ``load_torque``
+[N*m] = its load profile; a
 scenario of several actuators plays ``joint_commands`` (position = each actuator's
 command) and ``joint_loads`` (effort = each one's load), one message each per sample,
 as a flight-control computer commands its surfaces. Topics are relative (``--ros-args
@@ -21,6 +25,8 @@ from typing import Iterable, List, Tuple, TYPE_CHECKING
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -29,7 +35,9 @@ from .node import INPUT_QOS
 if TYPE_CHECKING:
     from ..sim.scenario import Scenario
 
-__all__ = ['ScenarioPlayer']
+__all__ = ['EMULATOR', 'ScenarioPlayer']
+
+EMULATOR = 'eha'  # the node whose fault parameters a scenario's schedule sets
 
 
 class ScenarioPlayer(Node):
@@ -57,11 +65,20 @@ class ScenarioPlayer(Node):
             self._command = self.create_publisher(Float64, 'command', INPUT_QOS)
             self._load = self.create_publisher(Float64, 'load_torque', INPUT_QOS)
             self._message = Float64()
+        # The scenario's fault schedule, played into the emulator's fault parameters.
+        self._faults = list(getattr(scenario, 'faults', ()) and scenario.faults.events)
+        self._parameters = AsyncParameterClient(self, EMULATOR) if self._faults else None
+        self._fault_requests = []  # (spec, future) sent
         self._timer = self.create_timer(1.0 / rate_hz, self._on_tick,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def emulator_listening(self) -> bool:
-        """Return True once the listeners subscribe to both inputs and all are matched."""
+        """Return True once the listeners subscribe to both inputs and all are matched.
+
+        With a fault schedule, the emulator's parameter service must answer too.
+        """
+        if self._parameters is not None and not self._parameters.services_are_ready():
+            return False
         for publisher in (self._command, self._load):
             subscribers = [info for info in self.get_subscriptions_info_by_topic(
                 publisher.topic_name) if info.node_namespace == self.get_namespace()]
@@ -111,5 +128,33 @@ class ScenarioPlayer(Node):
             self._message.data = self.scenario.load.value(t)
             self._load.publish(self._message)
         self.samples += 1
+        while self._faults and self._faults[0].time_s <= t:
+            self._inject(self._faults.pop(0))
         if t >= self.scenario.duration_s:
             self.done = True
+
+    def _inject(self, event):
+        """Set ``fault.ramp_s`` and the fault of ``event`` on the emulator, in that order."""
+        parameters = [Parameter('fault.' + event.name, value=event.value)]
+        if event.name != 'ramp_s':
+            parameters.insert(0, Parameter('fault.ramp_s', value=float(event.ramp_s)))
+        spec = f'{event.name}={event.value!r}@{event.time_s:g}~{event.ramp_s:g}'
+        self.get_logger().info(f'fault {spec}')
+        self._fault_requests.append((spec, self._parameters.set_parameters(parameters)))
+
+    def refused_faults(self) -> List[str]:
+        """Return the faults the emulator refused, with its reasons (once all answered).
+
+        :raises RuntimeError: while a request is unanswered (spin until ``faults_answered``).
+        """
+        refused = []
+        for spec, future in self._fault_requests:
+            if not future.done():
+                raise RuntimeError(f'fault {spec}: no answer yet')
+            refused += [f'{spec}: {result.reason}' for result in future.result().results
+                        if not result.successful]
+        return refused
+
+    def faults_answered(self) -> bool:
+        """Return True when the emulator answered every fault request sent."""
+        return all(future.done() for _, future in self._fault_requests)

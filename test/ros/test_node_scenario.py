@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 
+from eha_ros.recording.run_file import read_run
 from eha_ros.sim.scenario import load_scenario
 from ros_helpers import node_env, NodeProcess, REPO, RosProbe, STALLING_SUBSCRIBER
 from sensor_msgs.msg import JointState
@@ -155,3 +156,40 @@ def test_the_demo_runs_the_aircraft_manoeuvre_and_replays_it(tmp_path):
     assert os.path.getsize(plot) > 10_000
     assert len(os.listdir(tmp_path / 'runs')) == 1
     assert 'the run is reproduced' in result.stdout
+
+
+def test_the_player_plays_the_fault_schedule_into_the_node_and_the_run_records_it(tmp_path):
+    """faults: [jam=true@0.3]: the angle freezes from then on; replay names the fault."""
+    path = tmp_path / 'jam.yaml'
+    path.write_text(SCENARIO.replace('duration_s: 0.4', 'duration_s: 0.8')
+                    + 'faults: [jam=true@0.3, friction_factor=2@0.1~0.2]\n')
+    with NodeProcess('-p', f'record_dir:={tmp_path / "runs"}') as node, \
+            NodeProcess(module='eha_ros.cli.scenario', args=[str(path)]) as player:
+        assert player.wait(30.0) == 0, player.output()
+        assert 'fault jam=True@0.3~0' in player.output()
+        assert node.stop(signal.SIGINT) == 0, node.output()
+    run = read_run(os.path.join(tmp_path / 'runs', os.listdir(tmp_path / 'runs')[0]))
+    jam_step = next(step for step, _, changed in run.parameter_changes
+                    if changed.get('fault.jam') is True)
+    after = run.outputs['angle'][run.output_steps > jam_step + 1]
+    assert len(after) > 100 and len(set(after.tolist())) == 1  # frozen exactly
+    changed = [c for _, _, c in run.parameter_changes]
+    assert {'fault.ramp_s': 0.2} in changed and {'fault.friction_factor': 2.0} in changed
+    completed = subprocess.run(
+        [sys.executable, '-m', 'eha_ros.cli.replay', run.path], cwd=REPO, env=node_env(),
+        capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'jam=True' in completed.stdout and 'friction_factor=2.0' in completed.stdout
+
+
+def test_a_fault_the_node_refuses_is_named_and_the_player_exits_1(tmp_path):
+    """oscillation_hz 400 fits the scenario's 1 kHz but not the node's 500 Hz: refused."""
+    path = tmp_path / 'ofc.yaml'
+    path.write_text(SCENARIO.replace('dt_s: 0.002', 'dt_s: 0.001')
+                    + 'faults: [oscillation_hz=400@0.1]\n')
+    with NodeProcess('-p', 'rate:=500') as node, \
+            NodeProcess(module='eha_ros.cli.scenario', args=[str(path)]) as player:
+        assert player.wait(30.0) == 1, player.output()
+        assert 'fault refused: oscillation_hz=400.0@0.1~0' in player.output()
+        assert '<= 250 Hz' in player.output()
+        assert node.stop(signal.SIGINT) == 0, node.output()
