@@ -33,10 +33,14 @@ class TakenSubscription:
                                                qos.get_c_qos_profile())
         self.topic_name = self._handle.get_topic_name()
 
-    def take_all(self) -> Iterator[bytes]:
-        """Yield every message received since the last call, as raw CDR, oldest first."""
+    def take_all(self, limit: int) -> Iterator[bytes]:
+        """Yield the messages received, as raw CDR, oldest first: at most ``limit``.
+
+        The bound keeps a tick finite under a flood faster than the taking: what is left
+        stays queued (up to the subscription's depth) for the next tick.
+        """
         take = self._handle.take_message
-        while True:
+        for _ in range(limit):
             taken = take(self._msg_type, True)
             if taken is None:
                 return

@@ -554,7 +554,7 @@ class EhaNode(Node):
         index = self.actuators.index
         counters = self.inputs
         for topic, taker in self._live_takers:
-            for data in taker.take_all():
+            for data in taker.take_all(INPUT_DEPTH):
                 if recorder is not None:
                     recorder.on_input(topic.role, data, self.get_clock().now().nanoseconds,
                                       steps)

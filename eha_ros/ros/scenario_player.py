@@ -66,7 +66,7 @@ class ScenarioPlayer(Node):
             self._load = self.create_publisher(Float64, 'load_torque', INPUT_QOS)
             self._message = Float64()
         # The scenario's fault schedule, played into the emulator's fault parameters.
-        self._faults = list(getattr(scenario, 'faults', ()) and scenario.faults.events)
+        self._faults = list(scenario.faults.events)
         self._parameters = AsyncParameterClient(self, EMULATOR) if self._faults else None
         self._fault_requests = []  # (spec, future) sent
         self._timer = self.create_timer(1.0 / rate_hz, self._on_tick,
