@@ -238,7 +238,9 @@ class EhaNode(Node):
         self._outputs = {topic.role: self.create_publisher(
             message_class(topic.msg_type), topic.topic, OUTPUT_QOS,
             event_callbacks=no_events) for topic in self._output_topics}
-        self._publish = [publisher.publish for publisher in self._outputs.values()]
+        # The bytes straight to rcl (what Publisher.publish does for bytes, without its
+        # type check and handle guard: the publishers live until the stepping thread ends).
+        self._publish = [publisher.handle.publish_raw for publisher in self._outputs.values()]
         self._encode = FleetEncoder(self.actuators, self._output_topics)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', OUTPUT_QOS,
                                                   event_callbacks=no_events)
