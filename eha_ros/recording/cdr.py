@@ -442,6 +442,14 @@ class CdrReader:
         """Read a sequence of strings."""
         return [self.string() for _ in range(self.u32())]
 
+    def skip_layout(self):
+        """Read past a ``std_msgs/MultiArrayLayout`` (its dimensions and data_offset)."""
+        for _ in range(self.u32()):
+            self.string()
+            self.u32()
+            self.u32()
+        self.u32()  # data_offset
+
     def check_end(self):
         """Refuse a payload with more than its alignment padding (3 bytes) left."""
         if len(self.data) - self.offset > 3:
@@ -483,11 +491,7 @@ def decode_float64_multi_array(data, strict=False):
     :raises CdrDecodeError: if the payload is not such a message.
     """
     reader = CdrReader(data)
-    for _ in range(reader.u32()):
-        reader.string()
-        reader.u32()
-        reader.u32()
-    reader.u32()  # data_offset
+    reader.skip_layout()
     values = tuple(reader.sequence('d', 8))
     if strict:
         reader.check_end()

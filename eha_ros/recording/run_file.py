@@ -290,11 +290,7 @@ def decode_step_table(data):
 def decode_uint8_multi_array(data: bytes) -> bytes:
     """Return the ``data`` bytes of a ``std_msgs/msg/UInt8MultiArray`` payload."""
     reader = CdrReader(data)
-    for _ in range(reader.u32()):
-        reader.string()
-        reader.u32()
-        reader.u32()
-    reader.u32()  # data_offset
+    reader.skip_layout()
     return reader.octets()
 
 

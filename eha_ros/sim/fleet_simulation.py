@@ -9,14 +9,13 @@ parameters and inputs gives, and a run file of it replays bit-identically
 (``recording.run_recorder.record_simulation``).
 """
 
-import math
 import time
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
 from .profiles import Profile
-from .simulation import CSV_OUTPUTS, SimulationResult, step_count
+from .simulation import CSV_OUTPUTS, RunTiming, SimulationResult, step_count
 from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet
 from ..model.runnable import substep_count
@@ -40,7 +39,7 @@ def csv_columns(names: Sequence[str]) -> Tuple[str, ...]:
                           for quantity in ('command', 'load_torque') + _CSV_QUANTITIES)
 
 
-class FleetResult:
+class FleetResult(RunTiming):
     """One run of several actuators: arrays of shape (steps, actuators), SI units.
 
     ``names`` (in order), ``model``, ``dt``, ``substeps`` (the most of any actuator),
@@ -63,21 +62,6 @@ class FleetResult:
         self.load_torque = load_torque
         for quantity, values in states.items():
             setattr(self, quantity, values)
-
-    @property
-    def steps(self) -> int:
-        """Return the number of rows, one per model step."""
-        return len(self.t)
-
-    @property
-    def duration_s(self) -> float:
-        """Simulated time [s]: steps*dt."""
-        return self.steps * self.dt
-
-    @property
-    def real_time_factor(self) -> float:
-        """Simulated time over wall time (inf if the clock did not advance)."""
-        return self.duration_s / self.wall_time_s if self.wall_time_s > 0.0 else math.inf
 
     def result(self, i: int, substeps: Optional[int] = None) -> SimulationResult:
         """Return actuator ``i``'s run as a one-actuator ``SimulationResult``."""

@@ -64,17 +64,8 @@ def step_count(duration_s: float, dt: float) -> int:
     return steps
 
 
-@dataclass
-class _RunRecord:
-    """The fields of a ``SimulationResult`` before the outputs, and its methods."""
-
-    model: str
-    dt: float
-    substeps: int
-    wall_time_s: float
-    t: np.ndarray
-    command: np.ndarray
-    load_torque: np.ndarray
+class RunTiming:
+    """A run's length and cost from its ``t`` [s], ``dt`` [s] and ``wall_time_s`` [s]."""
 
     @property
     def steps(self) -> int:
@@ -90,6 +81,19 @@ class _RunRecord:
     def real_time_factor(self) -> float:
         """Simulated time over wall time (inf if the clock did not advance)."""
         return self.duration_s / self.wall_time_s if self.wall_time_s > 0.0 else math.inf
+
+
+@dataclass
+class _RunRecord(RunTiming):
+    """The fields of a ``SimulationResult`` before the outputs, and its methods."""
+
+    model: str
+    dt: float
+    substeps: int
+    wall_time_s: float
+    t: np.ndarray
+    command: np.ndarray
+    load_torque: np.ndarray
 
     def write_csv(self, path: str) -> None:
         """Write the header and one row per step to ``path``.
