@@ -1,0 +1,75 @@
+"""The command watchdog's three safe states, on a real fleet, counted in steps."""
+
+from eha_ros.command_watchdog import CommandWatchdog
+from eha_ros.model.faults import Faults
+from eha_ros.model.fleet import ActuatorFleet
+from eha_ros.model.parameters import ParameterError, preset
+import numpy as np
+import pytest
+
+DT = 1e-3
+
+
+def run(fleet, watchdog, commands, steps):
+    """Step ``steps`` times with no new command; return ``{step: actuators engaged}``."""
+    loads = np.zeros(fleet.n)
+    engaged = {}
+    for k in range(steps):
+        now = watchdog.before_step(k, commands, fleet)
+        if now:
+            engaged[k] = now
+        fleet.step(commands, loads)
+    return engaged
+
+
+def test_hold_engages_at_the_timeout_with_the_measured_angle_and_the_next_command_resumes():
+    fleet = ActuatorFleet('first_order', [preset('reversible')] * 2, dt=DT)
+    watchdog = CommandWatchdog(2, DT, 0.1, 'hold')
+    commands = np.array([0.2, 0.1])
+    # Actuator 0 commanded at steps 0 and 50, actuator 1 never: 100 steps without a
+    # command engage it (step 100 for actuator 1, 150 for actuator 0), not one earlier.
+    angles = []
+    engaged = {}
+    for k in range(160):
+        if k == 50:
+            watchdog.commanded([0], k, fleet)
+        if k in (100, 150):
+            angles.append(fleet.measured_angle.copy())
+        now = watchdog.before_step(k, commands, fleet)
+        if now:
+            engaged[k] = now
+        fleet.step(commands, np.zeros(2))
+    assert engaged == {100: [1], 150: [0]}
+    assert commands[1] == angles[0][1] and commands[0] == angles[1][0]  # held there
+    watchdog.commanded([0], 160, fleet)
+    assert watchdog.engaged.tolist() == [False, True]
+
+
+def test_center_commands_zero_and_bypass_opens_the_valve_then_restores_the_faults():
+    fleet = ActuatorFleet('first_order', [preset('reversible')], dt=DT)
+    own = Faults(friction_factor=2.0)
+    fleet.set_faults(0, own)
+    watchdog = CommandWatchdog(1, DT, 0.05, 'center')
+    commands = np.array([0.2])
+    run(fleet, watchdog, commands, 60)
+    assert commands[0] == 0.0 and watchdog.engaged[0]
+    watchdog.commanded([0], 60, fleet)
+    watchdog.configure(0.05, 'bypass')
+    run(fleet, watchdog, commands, 120)
+    assert watchdog.engaged[0] and fleet.faults[0] == own.replace(bypass=True)
+    # A fault set while bypassed is kept apart and the bypass stays.
+    watchdog.set_faults(fleet, 0, own.replace(friction_factor=3.0))
+    assert fleet.faults[0] == own.replace(friction_factor=3.0, bypass=True)
+    watchdog.commanded([0], 200, fleet)
+    assert not watchdog.engaged[0] and fleet.faults[0] == own.replace(friction_factor=3.0)
+
+
+def test_off_by_default_and_bad_settings_are_refused():
+    fleet = ActuatorFleet('first_order', [preset('reversible')], dt=DT)
+    watchdog = CommandWatchdog(1, DT)
+    assert run(fleet, watchdog, np.array([0.1]), 1000) == {}
+    for timeout, action, name in ((-1.0, 'hold', 'command_timeout_s'),
+                                  (float('nan'), 'hold', 'command_timeout_s'),
+                                  (0.1, 'park', 'on_command_loss')):
+        with pytest.raises(ParameterError, match=name):
+            watchdog.configure(timeout, action)
