@@ -8,6 +8,7 @@ are the bytes that were sent, the outputs the bytes the probe received, and
 steps) and under sim time. ``eha_replay --publish`` drives a fresh node from a recording.
 """
 
+import json
 import math
 import os
 import signal
@@ -173,6 +174,48 @@ def test_real_time_run_file_holds_every_message_for_all_three_readers(real_time_
     assert values['bag'] == os.path.abspath(path)
     assert values['file'] == os.path.abspath(bag_parts(path)[-1])  # the part being written
     assert int(values['messages_written']) > 0 and int(values['bytes']) > 0
+
+
+def _layout_leaves(node):
+    """Return the panel ids of a Foxglove layout tree (a panel id or a split)."""
+    if isinstance(node, str):
+        return [node]
+    return _layout_leaves(node['first']) + _layout_leaves(node['second'])
+
+
+def _field(message, path):
+    """Return the value at a Foxglove message path's field part (``position[0]``)."""
+    for part in path.split('.'):
+        name, _, index = part.partition('[')
+        message = getattr(message, name)
+        if index:
+            message = message[int(index.rstrip(']'))]
+    return message
+
+
+def test_the_foxglove_layout_shows_topics_and_fields_a_real_run_has(real_time_run):
+    """config/foxglove/eha_run.json: every plotted path resolves to a number in the run."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with open(os.path.join(REPO, 'config', 'foxglove', 'eha_run.json')) as stream:
+        layout = json.load(stream)
+    panels = layout['configById']
+    assert sorted(_layout_leaves(layout['layout'])) == sorted(panels)
+    first = {}
+    for part in bag_parts(real_time_run['path']):
+        with open(part, 'rb') as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            for _, channel, _, decoded in reader.iter_decoded_messages():
+                first.setdefault(channel.topic, decoded)
+    paths = [path['value'] for panel in panels.values() for path in panel.get('paths', ())]
+    assert len(paths) >= 10
+    for path in paths:
+        topic, _, field = path.partition('.')
+        assert topic in first, path
+        value = _field(first[topic], field)
+        assert isinstance(value, (bool, float)) and math.isfinite(value), path
+    assert {panel['topicToRender'] for panel in panels.values() if 'topicToRender' in panel} \
+        <= set(first)
 
 
 def test_real_time_run_replays_bit_identically(real_time_run):
