@@ -60,12 +60,14 @@ step and runs a tick there: take every input received (``input_subscription``), 
 the parameter sets accepted since the last tick, run exactly the steps the clock lock
 says are due (``clock_stepper``: a late tick catches up, model time stays within one step
 of the clock), publish, and once a second of the steady clock ``/diagnostics``. The
-executor wakes only for parameter requests and two timers: every 0.1 s it notes which
-input topics have a publisher (a tick polls only those: a new publisher's first inputs
-wait at most that long, kept meanwhile in the subscription's 1000-deep queue), and once
-a second it looks for publishers that cannot connect. Under ``use_sim_time`` the same tick runs
-in the executor at every ``/clock`` update, in lock-step (a paused clock pauses the
-model; a clock that jumps back is counted and the model continues from its state).
+executor wakes only for parameter requests and two timers: once a second it looks for
+publishers that cannot connect, and in a node of several actuators every 0.1 s it notes
+which per-actuator input topics have a publisher (a tick polls the topics of all
+actuators and only those: a new publisher's first inputs on ``<actuator>/command`` wait
+at most that long, kept meanwhile in the subscription's 1000-deep queue). Under
+``use_sim_time`` the same tick runs in the executor at every ``/clock`` update, in
+lock-step (a paused clock pauses the model; a clock that jumps back is counted and the
+model continues from its state).
 ``use_sim_time`` is read-only at runtime. The timing status on ``/diagnostics`` says
 whether the clock lock is anchored in ``clock_state`` (``waiting`` | ``locked``).
 
@@ -253,9 +255,11 @@ class EhaNode(Node):
         self._takers = [(topic, TakenSubscription(self, message_class(topic.msg_type),
                                                   topic.topic, input_qos))
                         for topic in self._input_topics]
-        # The inputs a tick takes from: in real time those with a publisher (refreshed
-        # every INPUT_REFRESH_S), so that a node of many actuators polls only the topics
-        # in use; under sim time all, every tick (an input must be taken at its step).
+        # The inputs a tick takes from: all of them, except in real time in a node of
+        # several actuators: the topics of all actuators, and each actuator's own once it
+        # has a publisher (refreshed every INPUT_REFRESH_S), so that a node of many
+        # actuators does not poll 2 empty topics per actuator every tick. (Under sim time
+        # every input must be taken at its step; a one-actuator node has 6 topics.)
         self._live_takers = list(self._takers)
 
         self.add_pre_set_parameters_callback(self._on_parameter_request)
@@ -266,7 +270,7 @@ class EhaNode(Node):
         self._unmatched = []
         self._publisher_check = self.create_timer(DIAGNOSTICS_PERIOD_S,
                                                   self._check_input_publishers, clock=steady)
-        if not self._sim_time:
+        if not self._sim_time and self.actuators.prefixed:
             self._refresh_live_takers()
             self._live_check = self.create_timer(INPUT_REFRESH_S, self._refresh_live_takers,
                                                  clock=steady)
@@ -577,9 +581,9 @@ class EhaNode(Node):
                         'keeping the last good value', throttle_duration_sec=WARN_THROTTLE_S)
 
     def _refresh_live_takers(self):
-        """Keep the input subscriptions that have a publisher (one list, swapped whole)."""
+        """Keep the inputs of all actuators and those with a publisher (swapped whole)."""
         self._live_takers = [(topic, taker) for topic, taker in self._takers
-                             if taker.publisher_count()]
+                             if topic.actuator < 0 or taker.publisher_count()]
 
     def _check_input_publishers(self):
         """Find the input publishers the subscriptions cannot match (best effort, reliable)."""

@@ -185,3 +185,6 @@ async function main() {
 }
 
 await main();
+// Exit once the output is flushed: a decompression handler's pending work must not keep
+// the process alive after the result is written (seen as a hang under load).
+process.stdout.write('', () => process.exit(0));
