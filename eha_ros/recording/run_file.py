@@ -54,7 +54,7 @@ __all__ = [
     'RunFileError', 'RunInfo', 'SOURCE_COMMAND', 'SOURCE_COMMAND_UNDECODABLE', 'SOURCE_END',
     'SOURCE_FAILED', 'SOURCE_LOAD', 'SOURCE_LOAD_UNDECODABLE', 'SOURCE_MARK',
     'SOURCE_PARAMETERS', 'STEP_COLUMNS', 'TABLE_PERIOD_S',
-    'decode_joint_state', 'decode_parameter_event', 'decode_step_table',
+    'decode_parameter_event', 'decode_step_table',
     'decode_uint8_multi_array', 'describe_topics', 'encode_step_table', 'output_keys',
     'read_info', 'read_run', 'run_parts', 'run_topics', 'steps_topic', 'undecodable_role',
 ]
@@ -292,18 +292,6 @@ def decode_uint8_multi_array(data: bytes) -> bytes:
     reader = CdrReader(data)
     reader.skip_layout()
     return reader.octets()
-
-
-def decode_joint_state(data):
-    """Return ``(stamp_ns, position, velocity, effort)`` of a one-joint JointState."""
-    reader = CdrReader(data)
-    sec, nanosec = reader.i32(), reader.u32()
-    reader.string()
-    reader.strings()
-    values = [reader.sequence('d', 8) for _ in range(3)]
-    if any(len(v) != 1 for v in values):
-        raise CdrDecodeError('JointState without exactly one position, velocity, effort')
-    return (sec * 1_000_000_000 + nanosec,) + tuple(v[0] for v in values)
 
 
 def _parameter_value(reader):

@@ -16,12 +16,12 @@ import time
 
 from eha_ros import __version__, preset
 from eha_ros.outputs import OUTPUT_TOPICS, OUTPUTS
-from eha_ros.recording.cdr import encode_float64
+from eha_ros.recording.cdr import decode_joint_state_fields, encode_float64
 from eha_ros.recording.mcap_bag import BagWriter
 from eha_ros.recording.output_messages import StepEncoder
 from eha_ros.recording.replay import compare, replay_run
 from eha_ros.recording.run_file import (
-    decode_joint_state, decode_parameter_event, decode_step_table, encode_step_table,
+    decode_parameter_event, decode_step_table, encode_step_table,
     FORMAT_VERSION, OUTPUT_SOURCE_BASE, read_run, RunFileError, RunInfo, SOURCE_END,
     SOURCE_FAILED, SOURCE_MARK, STEP_COLUMNS)
 from eha_ros.recording.run_recorder import run_file_path, RunRecorder
@@ -108,7 +108,8 @@ def test_decoders_read_rclpy_serialization():
     assert new == dict(values)
     state = JointState(name=['eha'], position=[0.1], velocity=[-2.0], effort=[3.5])
     state.header.stamp.sec, state.header.stamp.nanosec = 5, 6
-    assert decode_joint_state(serialize_message(state)) == (5 * 10 ** 9 + 6, 0.1, -2.0, 3.5)
+    assert decode_joint_state_fields(serialize_message(state)) == (
+        5 * 10 ** 9 + 6, ('eha',), (0.1,), (-2.0,), (3.5,))
 
 
 def test_offline_run_file_is_what_rosbag2_writes(tmp_path):

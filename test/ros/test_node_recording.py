@@ -20,8 +20,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from eha_ros.model.layout import KP
 from eha_ros.model.parameters import preset
 from eha_ros.recording.bag_directory import bag_parts, METADATA_FILE
-from eha_ros.recording.cdr import encode_float64
-from eha_ros.recording.run_file import decode_joint_state, read_run
+from eha_ros.recording.cdr import decode_joint_state_fields, encode_float64
+from eha_ros.recording.run_file import read_run
 from mcap_readers import read_with_all_readers, read_with_foxglove
 import pytest
 from rclpy.duration import Duration
@@ -279,8 +279,8 @@ def _sim_time_session(directory, drive):
     with start_node(directory, '-p', 'use_sim_time:=true') as node, RosProbe() as probe:
         stamps = []
         probe.node.create_subscription(
-            JointState, 'joint_states', lambda data: stamps.append(decode_joint_state(data)[0]),
-            1000, raw=True)
+            JointState, 'joint_states',
+            lambda data: stamps.append(decode_joint_state_fields(data)[0]), 1000, raw=True)
         drive(probe, stamps)
         assert node.stop(signal.SIGINT) == 0, node.output()
     return run_file_in(directory)
@@ -346,8 +346,8 @@ def test_sigkill_leaves_a_readable_file_missing_at_most_one_second(tmp_path):
     with start_node(tmp_path) as node, RosProbe() as probe:
         stamps = []
         probe.node.create_subscription(
-            JointState, 'joint_states', lambda data: stamps.append(decode_joint_state(data)[0]),
-            1000, raw=True)
+            JointState, 'joint_states',
+            lambda data: stamps.append(decode_joint_state_fields(data)[0]), 1000, raw=True)
         command = probe.publisher(Float64, 'command')
         command.publish(Float64(data=0.1))
         probe.wait_for(lambda: len(stamps) >= 2500, 30.0, '2.5 s of joint_states')
