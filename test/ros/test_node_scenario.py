@@ -122,8 +122,11 @@ def test_a_scenario_of_several_actuators_drives_a_node_of_them_through_joint_com
             RosProbe() as probe:
         states = probe.collect(JointState, 'joint_states', qos=1000)
         commands = probe.collect(JointState, 'joint_commands', qos=1000)
+        probe.collect(JointState, 'joint_loads', qos=1000)
         probe.wait_for(lambda: states, 20.0, 'joint_states')
-        with NodeProcess(module='eha_ros.cli.scenario', args=[str(path)]) as player:
+        # The player waits for the probe too, so the probe sees what it publishes.
+        with NodeProcess(module='eha_ros.cli.scenario',
+                         args=[str(path), '--listeners', 'eha', 'probe']) as player:
             probe.wait_for(lambda: player.process.poll() is not None, 30.0, 'the player')
             assert player.wait() == 0, player.output()
 
