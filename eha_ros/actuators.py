@@ -129,6 +129,23 @@ class Actuators:
             return 0, name
         return -1, name
 
+    def split_changes(self, changes: Mapping[str, object]) -> Tuple[Dict[int, dict],
+                                                                    Dict[int, dict]]:
+        """Return ``({i: {physical: value}}, {i: {fault: value}})`` of ``{ROS name: value}``.
+
+        Names of neither kind (``publish_divider``...) are left out.
+        """
+        physical, faults = {}, {}
+        for name, value in changes.items():
+            i, parameter = self.split_parameter(name)
+            if i >= 0:
+                physical.setdefault(i, {})[parameter] = value
+                continue
+            i, fault = self.split_fault(name)
+            if i >= 0:
+                faults.setdefault(i, {})[fault] = value
+        return physical, faults
+
     def parameter_values(self, given: Mapping[str, object]) -> Dict[str, object]:
         """Return the preset and every physical parameter of the node and each actuator.
 

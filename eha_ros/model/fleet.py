@@ -22,7 +22,7 @@ from .first_order import FirstOrderModel
 from .layout import (
     AIDING, ANGLE, CURRENT, CURRENT_SATURATED, END_STOP, ERROR, FAILED, FAULTED, FLAPPER,
     FRICTION, INTEGRAL, MEASURED, MOTOR_TORQUE, new_arrays, place_faults, PRESSURE,
-    PRESSURE_SATURATED, SPOOL, SPOOL_ON_STOP, STUCK, VELOCITY)
+    PRESSURE_SATURATED, SPOOL, SPOOL_ON_STOP, STUCK, SUBSTEPS, VELOCITY)
 from .limits import check_faults, check_step
 from .parameters import EhaParameters, ParameterError
 from .second_order import SecondOrderModel
@@ -116,6 +116,11 @@ class ActuatorFleet:
                 raise
             raise ParameterError(error.name, f'{error.rule} (actuator {i})',
                                  error.value) from None
+
+    @property
+    def substeps(self) -> Tuple[int, ...]:
+        """The sub-steps per step of each actuator (1 in the first-order model)."""
+        return tuple(int(n) for n in self._params[:, SUBSTEPS])
 
     @property
     def params(self) -> Tuple[EhaParameters, ...]:

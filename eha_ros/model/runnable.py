@@ -18,7 +18,7 @@ from .parameters import EhaParameters, ParameterError
 from .second_order import SecondOrderModel
 
 __all__ = ['MAX_RATE_HZ', 'MAX_STEP_S', 'MAX_SUBSTEPS', 'MAX_SUBSTEPS_PER_S', 'MIN_STEP_S',
-           'MODELS', 'check_runnable', 'max_substeps', 'substep_count']
+           'MODELS', 'check_runnable', 'max_substeps']
 
 MODELS = {model.name: model for model in (FirstOrderModel, SecondOrderModel)}
 
@@ -57,11 +57,3 @@ def check_runnable(model_name: str, params: EhaParameters, dt: float,
         if not isinstance(faults, Faults):
             raise TypeError(f'faults: must be Faults (got {type(faults).__name__})')
         check_faults(model_name, faults, params, dt, row)
-
-
-def substep_count(model_name: str, params: EhaParameters, dt: float) -> int:
-    """Return the sub-steps per step ``dt`` [s] of ``params`` in the model (1: first order)."""
-    model = MODELS[model_name]
-    if model is not SecondOrderModel:
-        return 1
-    return model.checked_row(params, dt)[1]['substeps']

@@ -43,7 +43,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 import yaml
 
-from .mcap_bag import BagFileGoneError, BagOpenError, BagWriter
+from .mcap_bag import BagFileGoneError, BagOpenError, BagWriter, ClosingContext
 from .rosbag2_metadata import bag_metadata_yaml, ROOT_KEY
 
 __all__ = ['BagDirectoryError', 'BagDirectoryWriter', 'METADATA_FILE', 'SPLIT_RETRY_NS',
@@ -90,7 +90,7 @@ class _Part:
                 'duration_ns': (self.last_ns or first) - first, 'message_count': self.count}
 
 
-class BagDirectoryWriter:
+class BagDirectoryWriter(ClosingContext):
     """
     Write a bag directory of split MCAP parts, with the interface of ``BagWriter``.
 
@@ -388,18 +388,6 @@ class BagDirectoryWriter:
                             if os.path.isfile(os.path.join(self.path, part.name))]
         self._write_metadata_yaml()
         return self.part_path
-
-    def __enter__(self):
-        """Return the writer itself."""
-        return self
-
-    def __exit__(self, exc_type, exc_value, traceback):
-        """Close the bag, also when the block raised; abandon it if closing fails."""
-        try:
-            self.close()
-        except BaseException:
-            self.abandon()
-            raise
 
 
 def _read_metadata_yaml(path):

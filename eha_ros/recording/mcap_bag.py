@@ -81,6 +81,7 @@ __all__ = [
     'BagFileGoneError',
     'BagOpenError',
     'BagWriter',
+    'ClosingContext',
     'MessageDefinitionNotFoundError',
     'finish_truncated_bag',
     'message_definition',
@@ -651,7 +652,23 @@ def finish_truncated_bag(path):
     return size - cut
 
 
-class BagWriter:
+class ClosingContext:
+    """A bag writer as a context manager: its ``close`` at the end, ``abandon`` on failure."""
+
+    def __enter__(self):
+        """Return the writer itself."""
+        return self
+
+    def __exit__(self, exc_type, exc_value, traceback):
+        """Close the bag, also when the block raised; abandon it if closing fails."""
+        try:
+            self.close()
+        except BaseException:
+            self.abandon()
+            raise
+
+
+class BagWriter(ClosingContext):
     """
     A rosbag2-compatible MCAP writer for CDR-serialized ROS 2 messages.
 
@@ -1024,15 +1041,3 @@ class BagWriter:
                 'finish_truncated_bag() repairs it' % (self.path, error, rollback_error)
             ) from error
         self._torn = False
-
-    def __enter__(self):
-        """Return the writer itself."""
-        return self
-
-    def __exit__(self, exc_type, exc_value, traceback):
-        """Close the bag, also when the block raised; abandon it if closing fails."""
-        try:
-            self.close()
-        except BaseException:
-            self.abandon()
-            raise

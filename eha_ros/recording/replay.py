@@ -22,7 +22,6 @@ from ..command_watchdog import CommandWatchdog
 from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet
 from ..model.parameters import PARAMETER_INFO, ParameterError
-from ..model.runnable import substep_count
 from ..outputs import OUTPUTS
 from ..sim.simulation import SimulationResult
 
@@ -51,7 +50,7 @@ class Replay:
         self.fleet = fleet
         self.params = fleet.params
         self.dt = fleet.dt
-        self.substeps = [substep_count(model_name, p, fleet.dt) for p in fleet.params]
+        self.substeps = fleet.substeps
         self.wall_time_s = wall_time_s
         self.command = command
         self.load = load
@@ -124,15 +123,7 @@ def replay_run(run: Run, model_name: Optional[str] = None,
     events = input_events(run)
     changes = []  # (steps done, {i: physical changes}, {i: fault changes}, node changes)
     for step, _, changed in run.parameter_changes:
-        physical, injected = {}, {}
-        for name, value in changed.items():
-            i, parameter = actuators.split_parameter(name)
-            if i >= 0:
-                physical.setdefault(i, {})[parameter] = value
-            i, fault = actuators.split_fault(name)
-            if i >= 0:
-                injected.setdefault(i, {})[fault] = value
-        changes.append((step, physical, injected, changed))
+        changes.append((step, *actuators.split_changes(changed), changed))
     rejected = dict.fromkeys(run.inputs, 0)
     undecodable = {role: sum(stream.undecodable) for role, stream in run.inputs.items()}
     failed = set(run.failed_steps.tolist())
@@ -236,12 +227,8 @@ def fault_history(run: Run) -> List[Tuple[int, str, Dict[str, object]]]:
         if active:
             history.append((0, actuators.label(i), active))
     for step, _, changed in run.parameter_changes:
-        named = {}
-        for name, value in changed.items():
-            i, fault = actuators.split_fault(name)
-            if i >= 0:
-                named.setdefault(actuators.label(i), {})[fault] = value
-        history.extend((step, label, faults) for label, faults in named.items())
+        history.extend((step, actuators.label(i), faults)
+                       for i, faults in actuators.split_changes(changed)[1].items())
     return history
 
 

@@ -139,7 +139,7 @@ from ..command_watchdog import check_watchdog, CommandWatchdog
 from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet, SATURATION_FLAGS
 from ..model.parameters import PARAMETER_INFO, ParameterError
-from ..model.runnable import check_runnable, MODELS, substep_count
+from ..model.runnable import check_runnable, MODELS
 from ..recording.cdr import encode_diagnostic_array
 from ..recording.input_messages import apply_input, COMMAND, input_topics
 from ..recording.output_messages import FleetEncoder, node_output_topics
@@ -370,10 +370,6 @@ class EhaNode(Node):
         """Return ``{name: value}`` of every parameter the node declares itself."""
         return {name: self.get_parameter(name).value for name in self._own_names}
 
-    def _substeps(self):
-        """Return the most sub-steps per step of any actuator (1: first order)."""
-        return max(substep_count(self._model_name, p, self.fleet.dt) for p in self.fleet.params)
-
     def _check_overrides(self):
         """Name every parameter override aimed at this node that it does not declare.
 
@@ -452,15 +448,8 @@ class EhaNode(Node):
         Each value is checked against its own rule here (``ParameterError`` named as the
         ROS parameter); whether the model can run the result is ``_validate_parameters``'s.
         """
-        physical, injected = {}, {}
-        for p in parameters:
-            i, name = self.actuators.split_parameter(p.name)
-            if i >= 0:
-                physical.setdefault(i, {})[name] = p.value
-                continue
-            i, name = self.actuators.split_fault(p.name)
-            if i >= 0:
-                injected.setdefault(i, {})[name] = p.value
+        named = {p.name: p.value for p in parameters}
+        physical, injected = self.actuators.split_changes(named)
         sets, faults = {}, {}
         for changes, accepted, into in ((physical, self._accepted, sets),
                                         (injected, self._accepted_faults, faults)):
@@ -469,7 +458,6 @@ class EhaNode(Node):
                     into[i] = accepted[i].replace(**named)
                 except ParameterError as error:
                     raise self.actuators.renamed(i, error) from None
-        named = {p.name: p.value for p in parameters}
         watchdog = None
         if 'command_timeout_s' in named or 'on_command_loss' in named:
             watchdog = (named.get('command_timeout_s', self._watchdog_config[0]),
@@ -696,7 +684,7 @@ class EhaNode(Node):
         statuses = [
             timing_status(
                 node, timing, previous and previous['timing'], window_s,
-                model=self._model_name, rate_hz=self._rate_hz, substeps=self._substeps(),
+                model=self._model_name, rate_hz=self._rate_hz, substeps=max(self.fleet.substeps),
                 sim_time=self._sim_time, started=self.stepper.started,
                 failed_steps=self.failed_steps,
                 previous_failed_steps=previous['failed_steps'] if previous else 0,
@@ -774,7 +762,7 @@ class EhaNode(Node):
         return RunInfo(
             node=self.get_fully_qualified_name(), version=__version__,
             model=self._model_name, preset=self._preset, rate_hz=self._rate_hz,
-            dt_s=self.fleet.dt, substeps=self._substeps(), sim_time=self._sim_time,
+            dt_s=self.fleet.dt, substeps=max(self.fleet.substeps), sim_time=self._sim_time,
             start_time_ns=self.get_clock().now().nanoseconds, topics=topics,
             output_topics=describe_topics(self._output_topics),
             actuators=list(self.actuators.names),

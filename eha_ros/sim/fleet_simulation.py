@@ -18,7 +18,6 @@ from .profiles import Profile
 from .simulation import CSV_OUTPUTS, RunTiming, SimulationResult, step_count
 from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet
-from ..model.runnable import substep_count
 from ..outputs import OUTPUTS
 
 __all__ = ['csv_columns', 'FleetResult', 'plot_fleet', 'simulate_fleet']
@@ -121,7 +120,7 @@ def simulate_fleet(model_name: str, names: Sequence[str], params: Sequence,
         for record, attribute in columns:
             record[k] = getattr(fleet, attribute)
     wall_time_s = time.perf_counter() - began
-    substeps = max(substep_count(fleet.name, p, dt) for p in fleet.params)
+    substeps = max(fleet.substeps)
     return FleetResult(names, fleet.name, dt, substeps, wall_time_s, command, load, states)
 
 

@@ -1,27 +1,20 @@
 """eha_ros.recording.bag_directory: split bags as ``ros2 bag record`` writes them."""
 
 import errno
-import mmap
 import os
-from pathlib import Path
 import random
 import shutil
-import signal
-import struct
-import subprocess
-import sys
-import time
 
 from eha_ros.recording import bag_directory, cdr, mcap_bag
 from eha_ros.recording.bag_directory import (
     bag_parts, BagDirectoryError, BagDirectoryWriter, METADATA_FILE)
 from eha_ros.recording.mcap_bag import BagFileGoneError, BagOpenError, BagWriter
+from killed_writer import run_and_kill
 from mcap.reader import make_reader
 from mcap_readers import read_with_all_readers, read_with_foxglove, read_with_mcap
 import pytest
 import rosbag2_rules
 
-REPO = Path(__file__).resolve().parents[2]
 T0_NS = 1_700_000_000_000_000_000
 TICK_NS = 1_000_000
 IDENTITY = {'eha_ros': {'format': '3', 'run': '{"node": "/eha"}'}}
@@ -488,28 +481,9 @@ while True:
 @pytest.mark.parametrize('seed', range(4))
 def test_sigkill_at_any_moment_loses_at_most_the_open_chunk(tmp_path, seed):
     directory = tmp_path / 'run'
-    progress_path = tmp_path / 'progress'
-    progress_path.write_bytes(struct.pack('<q', -1))
     kill_tick = random.Random(seed).randrange(2000, 6000)
-    child = subprocess.Popen(
-        [sys.executable, '-c', KILLED_WRITER, str(directory), str(progress_path), str(T0_NS)],
-        env=dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO)] + sys.path)))
-    with open(progress_path, 'r+b') as f:
-        progress = mmap.mmap(f.fileno(), 8)
-    try:
-        deadline = time.monotonic() + 60
-        while struct.unpack('<q', progress[:8])[0] < kill_tick:
-            assert child.poll() is None, 'the writer exited early'
-            assert time.monotonic() < deadline, 'the writer is not progressing'
-            time.sleep(0.001)
-        os.kill(child.pid, signal.SIGKILL)
-        child.wait(timeout=10)
-        last_written = struct.unpack('<q', progress[:8])[0]
-    finally:
-        if child.poll() is None:
-            child.kill()
-            child.wait()
-        progress.close()
+    last_written, _ = run_and_kill(KILLED_WRITER, directory, tmp_path / 'progress', T0_NS,
+                                   kill_tick)
     metadata_yaml(directory)  # valid at every moment
     parts = bag_parts(directory)
     for part in parts[-2:]:

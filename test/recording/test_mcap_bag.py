@@ -2,7 +2,6 @@
 
 import errno
 import math
-import mmap
 import os
 from pathlib import Path
 import random
@@ -18,6 +17,7 @@ from eha_ros.recording import cdr, mcap_bag
 from eha_ros.recording.mcap_bag import (
     BagOpenError, BagWriter, finish_truncated_bag, message_definition,
     MessageDefinitionNotFoundError, type_description_hash)
+import killed_writer
 from mcap.reader import make_reader
 from mcap_readers import (
     read_with_all_readers, read_with_foxglove, read_with_mcap, read_with_rosbags)
@@ -26,7 +26,6 @@ import rclpy
 from rclpy.node import Node
 import yaml
 
-REPO = Path(__file__).resolve().parents[2]
 SHARE = Path(sys.prefix) / 'share'
 T0_NS = 1_700_000_000_000_000_000
 TICK_NS = 1_000_000
@@ -381,11 +380,6 @@ def test_finish_truncated_bag_leaves_complete_files_alone(realistic_bag, tmp_pat
         finish_truncated_bag(tmp_path / 'text.mcap')
 
 
-def writer_env():
-    return dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
-
-
 # Records /joint_states and /command at 1 kHz, log time = T0 + tick ms, paced by the
 # wall clock, and publishes the last tick it wrote in an 8-byte shared file.
 KILLED_WRITER = """
@@ -415,27 +409,9 @@ while True:
 
 def run_and_kill(path, progress_path, kill_tick):
     """Run KILLED_WRITER until it has written ``kill_tick``, SIGKILL it; return its last tick."""
-    progress_path.write_bytes(struct.pack('<q', -1))
-    child = subprocess.Popen(
-        [sys.executable, '-c', KILLED_WRITER, str(path), str(progress_path), str(T0_NS)],
-        env=writer_env())
-    with open(progress_path, 'r+b') as f:
-        progress = mmap.mmap(f.fileno(), 8)
-    try:
-        deadline = time.monotonic() + 60
-        while struct.unpack('<q', progress[:8])[0] < kill_tick:
-            assert child.poll() is None, 'the writer exited early'
-            assert time.monotonic() < deadline, 'the writer is not progressing'
-            time.sleep(0.002)
-        os.kill(child.pid, signal.SIGKILL)
-        child.wait(timeout=10)
-        last_written = struct.unpack('<q', progress[:8])[0]
-    finally:
-        if child.poll() is None:
-            child.kill()
-            child.wait()
-        progress.close()
-    assert child.returncode == -signal.SIGKILL
+    last_written, status = killed_writer.run_and_kill(KILLED_WRITER, path, progress_path,
+                                                      T0_NS, kill_tick)
+    assert status == -signal.SIGKILL
     return last_written
 
 
@@ -620,7 +596,7 @@ def test_a_failed_commit_leaves_the_last_file_and_the_next_writes_it(tmp_path, l
     path = tmp_path / 'full.mcap'
     child = subprocess.Popen(
         [sys.executable, '-c', DISK_FULL_WRITER, str(path), str(T0_NS), limit_at],
-        env=writer_env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        env=killed_writer.writer_env(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         for _ in range(2):
             outcome = read_line(child)
