@@ -15,13 +15,15 @@ Not a test: it prints figures for the README. Usage::
 4. ``eha_replay`` of that file: replay speed as a multiple of real time (model steps
    only, and including reading the file).
 
-``--sizes`` prints instead the size of one minute of a 1 kHz run with every output
-recorded (``eha_sim --mcap``: the seven output topics, a command that changes at every
-step, the step table) written again with each chunk length and zstd level, and the part
-of it that is message indexes. ``--commit-cost`` prints the CPU time of one commit (a
-chunk of 0.5 s of 1 kHz messages on 8 topics, made with synthetic messages as fast as
-they can be written) in the first minute and after 1 h of log time, for one file and
-for a bag directory split every ``--part-minutes``.
+``--sizes`` prints instead the size of one minute of 1 kHz run with every output
+recorded (``eha_sim --mcap``, the outputs a node records: ``joint_states`` and
+``actuator_states``, the inputs, the step table), for one actuator and for the seven of
+``aircraft_manoeuvre``, per actuator-minute, written again with each chunk length and
+zstd level, and the part of it that is message indexes. ``--commit-cost`` prints the
+CPU time of one commit (a chunk of 0.5 s of 1 kHz messages on the three topics a node
+records every step or tick, made with synthetic messages as fast as they can be
+written) in the first minute and after 1 h of log time, for one file and for a bag
+directory split every ``--part-minutes``.
 """
 
 import argparse
@@ -41,6 +43,7 @@ sys.path[:0] = [REPO, os.path.join(REPO, 'test')]
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from eha_ros import __version__, make_model  # noqa: E402
+from eha_ros.outputs import INTERNAL_OUTPUTS  # noqa: E402
 from eha_ros.recording import cdr  # noqa: E402
 from eha_ros.recording.bag_directory import BagDirectoryWriter  # noqa: E402
 from eha_ros.recording.mcap_bag import BagWriter  # noqa: E402
@@ -162,47 +165,55 @@ def _message_index_bytes(path):
     return sum(chunk.message_index_length for chunk in chunks)
 
 
+SIZE_RUNS = (  # (label, eha_sim options, actuators): a minute of 1 kHz run each
+    ('one actuator, 1 Hz sine command (a new command every step)',
+     ('--command', 'sine:5deg,1'), 1),
+    ('aircraft_manoeuvre: 7 actuators (the rudder sine: a new command and load every step)',
+     ('--scenario', 'aircraft_manoeuvre'), 7))
+
+
 def sizes():
-    """Print the size of one minute of run for each chunk length and zstd level."""
-    with tempfile.TemporaryDirectory() as directory:
-        source = os.path.join(directory, 'run.mcap')
-        subprocess.run([sys.executable, '-m', 'eha_ros.cli.sim', '--duration', '60',
-                        '--command', 'sine:5deg,1', '--mcap', source], cwd=REPO,
-                       check=True, stdout=subprocess.DEVNULL)
-        metadata, messages = _run_messages(source)
-        minutes = (messages[-1][3] - messages[0][3]) / 60e9
-        print(f'{len(messages)} messages in {minutes:.3f} min of run ({source} as written by '
-              f'eha_sim: {os.path.getsize(source) / minutes / 1e6:.2f} MB/min)')
-        print('| chunk [s] | zstd level | MB per minute | of which message indexes | '
-              'without them | CPU [s] per minute |')
-        print('|---|---|---|---|---|---|')
-        for chunk_seconds, level in SIZE_OPTIONS:
-            path = os.path.join(directory, 'repacked.mcap')
-            began = time.process_time()
-            with BagWriter(path, chunk_seconds=chunk_seconds, zstd_level=level,
-                           metadata=metadata) as bag:
-                channels = {}
-                for topic, msg_type, data, log_time in messages:
-                    channel = channels.get(topic)
-                    if channel is None:
-                        channel = channels[topic] = bag.add_topic(topic, msg_type)
-                    bag.write(channel, data, log_time)
-            cpu = time.process_time() - began
-            size, indexes = os.path.getsize(path), _message_index_bytes(path)
-            print(f'| {chunk_seconds:g} | {level} | {size / minutes / 1e6:.2f} | '
-                  f'{indexes / minutes / 1e6:.2f} | {(size - indexes) / minutes / 1e6:.2f} | '
-                  f'{cpu / minutes:.2f} |')
+    """Print the size of a minute of run for each chunk length and zstd level."""
+    for label, options, actuators in SIZE_RUNS:
+        with tempfile.TemporaryDirectory() as directory:
+            _sizes(directory, label, options, actuators)
+
+
+def _sizes(directory, label, options, actuators):
+    source = os.path.join(directory, 'run.mcap')
+    subprocess.run([sys.executable, '-m', 'eha_ros.cli.sim', '--duration', '60', *options,
+                    '--mcap', source], cwd=REPO, check=True, stdout=subprocess.DEVNULL)
+    metadata, messages = _run_messages(source)
+    minutes = (messages[-1][3] - messages[0][3]) / 60e9
+    per = minutes * actuators
+    print(f'\n{label}: {len(messages)} messages in {minutes:.3f} min of run, as written by '
+          f'eha_sim: {os.path.getsize(source) / per / 1e6:.2f} MB per actuator-minute')
+    print('| chunk [s] | zstd level | MB per actuator-minute | of which message indexes | '
+          'without them | CPU [s] per minute |')
+    print('|---|---|---|---|---|---|')
+    for chunk_seconds, level in SIZE_OPTIONS:
+        path = os.path.join(directory, 'repacked.mcap')
+        began = time.process_time()
+        with BagWriter(path, chunk_seconds=chunk_seconds, zstd_level=level,
+                       metadata=metadata) as bag:
+            channels = {}
+            for topic, msg_type, data, log_time in messages:
+                channel = channels.get(topic)
+                if channel is None:
+                    channel = channels[topic] = bag.add_topic(topic, msg_type)
+                bag.write(channel, data, log_time)
+        cpu = time.process_time() - began
+        size, indexes = os.path.getsize(path), _message_index_bytes(path)
+        print(f'| {chunk_seconds:g} | {level} | {size / per / 1e6:.2f} | '
+              f'{indexes / per / 1e6:.2f} | {(size - indexes) / per / 1e6:.2f} | '
+              f'{cpu / minutes:.2f} |')
 
 
 _COMMIT_TOPICS = (('/joint_states', 'sensor_msgs/msg/JointState'),
-                  ('/friction/torque', 'std_msgs/msg/Float64'),
-                  ('/friction/stuck', 'std_msgs/msg/Bool'),
-                  ('/friction/aiding', 'std_msgs/msg/Bool'),
-                  ('/valve/spool_position', 'std_msgs/msg/Float64'),
-                  ('/valve/pressure', 'std_msgs/msg/Float64'),
-                  ('/servo/current', 'std_msgs/msg/Float64'),
+                  ('/actuator_states', 'sensor_msgs/msg/JointState'),
                   ('/eha/record/steps', 'std_msgs/msg/UInt64MultiArray'))
 _COMMIT_TICKS = 500  # a commit every 0.5 s of 1 kHz log time, as the recorder's chunks
+_INTERNAL_NAMES = ['eha/' + row.name for row in INTERNAL_OUTPUTS]
 
 
 def _commit_payloads():
@@ -211,11 +222,12 @@ def _commit_payloads():
     for tick in range(_COMMIT_TICKS):
         angle = 0.1 * math.sin(tick * 1e-2)
         time_ns = tick * _TICKS_NS
-        payloads = [cdr.encode_joint_state(time_ns // 10**9, time_ns % 10**9, '', ['eha'],
-                                           [angle], [math.cos(tick * 1e-2)], [3.5 * angle])]
-        payloads += [cdr.encode_float64(angle * k) for k in (1.5, 2.5)]
-        payloads += [cdr.encode_bool(angle > 0), cdr.encode_bool(angle < 0)]
-        payloads += [cdr.encode_float64(angle * k) for k in (7e-4, 2e7, 0.03)]
+        sec, nanosec = time_ns // 10**9, time_ns % 10**9
+        payloads = [cdr.encode_joint_state(sec, nanosec, '', ['eha'], [angle],
+                                           [math.cos(tick * 1e-2)], [3.5 * angle]),
+                    cdr.encode_joint_state(sec, nanosec, '', _INTERNAL_NAMES,
+                                           [angle * k for k in (1.5, 0, 1, 7e-4, 2e7, 0.03, 1)],
+                                           [], [])]
         payloads.append(encode_step_table([(16, tick, tick)]) if tick % 100 == 0 else None)
         ticks.append(payloads)
     return ticks

@@ -18,7 +18,7 @@ as they were). The node (``eha_ros.ros.node``) and replay (``eha_ros.recording.r
 both step the same :class:`CommandWatchdog`. No rclpy.
 """
 
-from typing import Iterable, List
+from typing import Iterable, List, Optional
 
 import numpy as np
 
@@ -68,6 +68,16 @@ class CommandWatchdog:
                 if self._faults[i] is not None:
                     fleet.set_faults(i, self._faults[i])
                     self._faults[i] = None
+
+    def next_due(self) -> Optional[int]:
+        """Return the steps done at which the next actuator engages, uncommanded until then.
+
+        ``before_step`` of that count engages it. None: off, or every actuator engaged.
+        """
+        waiting = ~self.engaged
+        if not self.timeout_steps or not waiting.any():
+            return None
+        return int((self.last_command[waiting] + self.timeout_steps).min())
 
     def before_step(self, steps_done: int, commands: np.ndarray, fleet) -> List[int]:
         """Engage the actuators whose timer ran out before step ``steps_done + 1``.

@@ -23,15 +23,17 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-__all__ = ['COMMAND_SENDER', 'NodeProcess', 'RosProbe', 'REPO', 'STALLING_SUBSCRIBER',
-           'clock_locked', 'diagnostic_values', 'message_class', 'node_env', 'run_bag_in',
-           'wait_until']
+__all__ = ['COMMAND_SENDER', 'INPUT_FLOODER', 'NodeProcess', 'RosProbe', 'REPO',
+           'STALLING_SUBSCRIBER', 'clock_locked', 'diagnostic_values', 'message_class',
+           'node_env', 'run_bag_in', 'wait_until']
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # A node that subscribes to command and load_torque and hangs at its first command.
 STALLING_SUBSCRIBER = os.path.join(REPO, 'test', 'stalling_subscriber.py')
 # A node that publishes a constant command at a rate (python command_sender.py VALUE HZ).
 COMMAND_SENDER = os.path.join(REPO, 'test', 'command_sender.py')
+# command and load_torque as fast as it can (python input_flooder.py SECONDS).
+INPUT_FLOODER = os.path.join(REPO, 'test', 'input_flooder.py')
 
 os.environ['ROS_DOMAIN_ID'] = str(os.getpid() % 100 + 1)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'

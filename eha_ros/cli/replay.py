@@ -46,6 +46,7 @@ report says so, and the exit status is 1 (the run is not all there).
 
 import math
 import sys
+import time
 
 from .arguments import actuator_parameter_argument, ArgumentParser, number_argument, \
     print_error, UsageError
@@ -144,13 +145,15 @@ def _input_counts(replay, quantity):
             sum(replay.undecodable[role] for role in roles))
 
 
-def _report(replay, what_if):
+def _report(replay, what_if, read_s):
     run = replay.run
     rows = _by_quantity(compare(replay))
     commands, commands_rejected, commands_undecodable = _input_counts(replay, COMMAND)
     loads, loads_rejected, loads_undecodable = _input_counts(replay, LOAD)
     duration = run.steps * replay.dt
     speed = duration / replay.wall_time_s if replay.wall_time_s > 0 else math.inf
+    total_s = read_s + replay.wall_time_s
+    total_speed = duration / total_s if total_s > 0 else math.inf
     lines = _describe(run)
     substeps = max(replay.substeps)
     if what_if is not None:
@@ -171,7 +174,8 @@ def _report(replay, what_if):
         f'{" " + actuator if actuator else ""}: '
         + ', '.join(f'{name}={value!r}' for name, value in changed.items())
         for step, actuator, changed in faults) if faults else 'none'))
-    lines.append(f'replay: {replay.wall_time_s:.3f} s wall, {speed:.1f} x real time')
+    lines.append(f'replay: {replay.wall_time_s:.3f} s wall, {speed:.1f} x real time '
+                 f'(reading the file {read_s:.3f} s: {total_speed:.1f} x real time in all)')
     header = 'max |residual|' if what_if is not None else 'max |replay - recorded|'
     lines.append(f'{"quantity":<24} {header:>24}  outputs that differ')
     for quantity, (deviation, count) in rows.items():
@@ -240,12 +244,13 @@ def _check(args):
         raise UsageError(f'--plot {args.plot}: the file name must end in .png')
 
 
-def _verify(args, run):
+def _verify(args, run, read_s):
     try:
         replay = replay_run(run, args.model, dict(args.set))
     except ParameterError as error:
         raise UsageError(str(error)) from None
-    lines, problems = _report(replay, dict(args.set) if (args.model or args.set) else None)
+    lines, problems = _report(replay, dict(args.set) if (args.model or args.set) else None,
+                              read_s)
     print('\n'.join(lines))
     actuators = run.info.actuator_set()
     if (args.csv or args.plot) and args.actuator is None and actuators.prefixed:
@@ -271,7 +276,9 @@ def main(argv=None):
     try:
         args = build_parser().parse_args(argv)
         _check(args)
+        began = time.perf_counter()
         run = read_run(args.file)
+        read_s = time.perf_counter() - began
         if args.publish:
             from ..ros.replay_player import NothingToPublish, publish_run
             try:
@@ -280,7 +287,7 @@ def main(argv=None):
             except NothingToPublish as error:
                 raise UsageError(str(error)) from None
             return 0
-        return _verify(args, run)
+        return _verify(args, run, read_s)
     except (UsageError, RunFileError) as error:
         print_error(PROG, error)
         return 2

@@ -8,8 +8,8 @@ import numpy as np
 from ._jit import JIT_ENABLED, njit
 from .faults import Faults, HEALTHY
 from .layout import (
-    ANGLE, ERROR, INTEGRAL, new_arrays, place_faults, SPOOL, STATE_TYPES,
-    STUCK, VELOCITY)
+    ANGLE, ERROR, INTEGRAL, new_arrays, NO_FAILED_AFTER, NO_FLAGS_AFTER, NO_FLOATS_AFTER,
+    place_faults, SPOOL, STATE_TYPES, STUCK, VELOCITY)
 from .limits import check_faults, check_row, check_step, COMMAND_LIMIT_RAD, LOAD_LIMIT_NM
 from .parameters import EhaParameters
 from .state import ActuatorState
@@ -68,7 +68,7 @@ class ActuatorModel:
         kernel = type(self)._kernel
         self._step = kernel if JIT_ENABLED else _python_typed(kernel)
         self._floats, self._flags = new_arrays(1)
-        self._command, self._load = np.zeros(1), np.zeros(1)
+        self._command, self._load = np.zeros((1, 1)), np.zeros((1, 1))  # one step's row
         self._faults = HEALTHY
         self.params = EhaParameters() if params is None else params
         self.reset()
@@ -175,9 +175,10 @@ class ActuatorModel:
         finite raises ``FloatingPointError``, keeps the state and still counts in
         ``steps``.
         """
-        self._command[0] = command_rad
-        self._load[0] = load_torque_nm
-        result = self._step(self._floats, self._flags, self._row, self._command, self._load, 0)
+        self._command[0, 0] = command_rad
+        self._load[0, 0] = load_torque_nm
+        result = self._step(self._floats, self._flags, self._row, self._command, self._load, 0,
+                            NO_FLOATS_AFTER, NO_FLAGS_AFTER, NO_FAILED_AFTER)
         if result[0]:
             self._refuse(result[0], command_rad, load_torque_nm)
         s = self.state

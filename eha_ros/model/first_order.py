@@ -18,9 +18,10 @@ the step's mean speed, and ``theta_k+1 = theta_k + dt*omega``; then the end stop
 reported spool position is the one at the step's end; speed, pressure and torques are
 the step's.
 
-The step is written once, from the blocks, in ``first_order_kernel``, a loop over N
-actuators compiled by numba (see ``_jit``): ``FirstOrderFleet`` runs it at N and
-``FirstOrderModel`` at N = 1.
+The step is written once, from the blocks, in ``first_order_step``, a loop over N
+actuators, and compiled by numba (see ``_jit``) into ``first_order_kernel``, which runs
+it once per row of inputs (``layout.run_steps``): ``FirstOrderFleet`` runs it at N (a
+replay many steps per call) and ``FirstOrderModel`` at N = 1.
 """
 
 import math
@@ -37,8 +38,8 @@ from .friction import friction_case, must_stop
 from .layout import (
     all_finite, ANGLE, BAND, BYPASS, BYPASS_DAMPING, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA,
     ETO, FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, JAM, KD, KERNEL_ARGUMENTS, KF, KFB, KI, KP,
-    MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, SENSOR_MODE, SENSOR_OFFSET, SPOOL,
-    SPOOL_STUCK, state_tuple, STEP, store_state, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
+    MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, run_steps, SENSOR_MODE, SENSOR_OFFSET,
+    SPOOL, SPOOL_STUCK, STEP, store_state, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
 from .parameters import EhaParameters
 from .pid import pid_current
 from .servo_valve import flapper_position, spool_step, valve_pressure
@@ -70,21 +71,21 @@ def first_order_speed(spool: float, memory: float, load: float, disp: float, gp:
     return velocity, pressure, pressure_saturated, friction, False, aiding
 
 
-@njit(KERNEL_ARGUMENTS)
-def first_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
-                       commands: np.ndarray, loads: np.ndarray, report: int) -> tuple:
+@njit
+def first_order_step(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
+                     commands: np.ndarray, loads: np.ndarray) -> int:
     """Step N first-order actuators by one step with Com [rad] and TLD [N*m] held.
 
     ``floats`` and ``flags`` hold the N actuators' states (see ``layout``), ``params``
     their N rows (or one shared row), ``commands`` and ``loads`` N values each (or one
-    for all). Returns ``state_tuple`` of actuator ``report``, whose status is -1 when an
-    input is NaN or infinite (nothing is stepped), else the number of actuators whose
-    step was not finite (they keep their state and their ``FAILED`` flag is set; the
-    others are stepped). An actuator with faults (``FAULTED``) takes the faults' blocks
-    (``fault_step``); a healthy one the blocks' arithmetic alone.
+    for all). Returns -1 when an input is NaN or infinite (nothing is stepped), else the
+    number of actuators whose step was not finite (they keep their state and their
+    ``FAILED`` flag is set; the others are stepped). An actuator with faults
+    (``FAULTED``) takes the faults' blocks (``fault_step``); a healthy one the blocks'
+    arithmetic alone.
     """
     if not all_finite(commands, loads):
-        return state_tuple(floats, flags, report, -1)
+        return -1
     shared, one_command, one_load = params.shape[0] == 1, commands.size == 1, loads.size == 1
     failed = 0
     for i in range(floats.shape[1]):
@@ -162,7 +163,20 @@ def first_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray
                     aiding, current_saturated, spool_on_stop, pressure_saturated, end_stop)
         if faulted:
             store_faults(floats, flags, i, angle, values)
-    return state_tuple(floats, flags, report, failed)
+    return failed
+
+
+@njit(KERNEL_ARGUMENTS)
+def first_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
+                       commands: np.ndarray, loads: np.ndarray, report: int,
+                       floats_after: np.ndarray, flags_after: np.ndarray,
+                       failed_after: np.ndarray) -> tuple:
+    """Step N first-order actuators once per row of ``commands`` and ``loads``.
+
+    ``first_order_step`` run by ``layout.run_steps`` (arguments and result there).
+    """
+    return run_steps(first_order_step, floats, flags, params, commands, loads, report,
+                     floats_after, flags_after, failed_after)
 
 
 class FirstOrderModel(ActuatorModel):

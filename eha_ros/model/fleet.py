@@ -21,14 +21,15 @@ from .faults import Faults, HEALTHY
 from .first_order import FirstOrderModel
 from .layout import (
     AIDING, ANGLE, CURRENT, CURRENT_SATURATED, END_STOP, ERROR, FAILED, FAULTED, FLAPPER,
-    FRICTION, INTEGRAL, MEASURED, MOTOR_TORQUE, new_arrays, place_faults, PRESSURE,
-    PRESSURE_SATURATED, SPOOL, SPOOL_ON_STOP, STUCK, SUBSTEPS, VELOCITY)
+    FRICTION, INTEGRAL, MEASURED, MOTOR_TORQUE, new_arrays, NO_FAILED_AFTER, NO_FLAGS_AFTER,
+    NO_FLOATS_AFTER, place_faults, PRESSURE, PRESSURE_SATURATED, SPOOL, SPOOL_ON_STOP, STUCK,
+    SUBSTEPS, VELOCITY)
 from .limits import check_faults, check_step
 from .parameters import EhaParameters, ParameterError
 from .second_order import SecondOrderModel
 from .state import ActuatorState
 
-__all__ = ['ActuatorFleet', 'FirstOrderFleet', 'SATURATION_FLAGS']
+__all__ = ['ActuatorFleet', 'FirstOrderFleet', 'FleetSteps', 'SATURATION_FLAGS']
 
 # The rows of ``ActuatorFleet.saturation_flags``.
 SATURATION_FLAGS = ('current_saturated', 'spool_on_stop', 'pressure_saturated', 'end_stop')
@@ -93,18 +94,12 @@ class ActuatorFleet:
         self._sets = list(sets)
         self._faults = [HEALTHY] * self.n
         self._floats, self._flags = new_arrays(self.n)
-        f, g = self._floats, self._flags
-        self.angle, self.velocity, self.spool_position, self.integral = (
-            f[ANGLE], f[VELOCITY], f[SPOOL], f[INTEGRAL])
-        self.current, self.pressure, self.motor_torque, self.friction_torque = (
-            f[CURRENT], f[PRESSURE], f[MOTOR_TORQUE], f[FRICTION])
-        self.flapper_position = f[FLAPPER]
-        self.stuck, self.aiding = g[STUCK].view(bool), g[AIDING].view(bool)
-        self.failed = g[FAILED].view(bool)
-        self.current_saturated, self.spool_on_stop = g[CURRENT_SATURATED], g[SPOOL_ON_STOP]
-        self.pressure_saturated, self.end_stop = g[PRESSURE_SATURATED], g[END_STOP]
+        for name in _FLOAT_ATTRIBUTES:
+            setattr(self, name, _state_array(name, self._floats, self._flags))
+        for name in _FLAG_ATTRIBUTES:
+            setattr(self, name, _state_array(name, self._floats, self._flags))
         # The four saturation flags as one (4, n) view, rows in ``SATURATION_FLAGS`` order.
-        self.saturation_flags = g[CURRENT_SATURATED:END_STOP + 1]
+        self.saturation_flags = self._flags[CURRENT_SATURATED:END_STOP + 1]
         self.reset()
 
     def _checked_row(self, params: EhaParameters, i: int, several: bool) -> list:
@@ -206,8 +201,7 @@ class ActuatorFleet:
 
         A new array (the sensor's sample is kept only for a faulted actuator).
         """
-        return np.where(self._flags[FAULTED] != 0, self._floats[MEASURED],
-                        self._floats[ANGLE])
+        return _state_array('measured_angle', self._floats, self._flags)
 
     @property
     def error(self) -> Optional[np.ndarray]:
@@ -232,7 +226,8 @@ class ActuatorFleet:
         commands, loads = self._inputs(commands_rad), self._inputs(loads_nm)
         if self._any_failed:
             self.failed.fill(False)
-        failed = self._kernel(self._floats, self._flags, self._params, commands, loads, 0)[0]
+        failed = self._kernel(self._floats, self._flags, self._params, commands, loads, 0,
+                              NO_FLOATS_AFTER, NO_FLAGS_AFTER, NO_FAILED_AFTER)[0]
         self._any_failed = failed > 0
         if failed < 0:
             raise InputError('commands and loads: must be finite')
@@ -242,15 +237,99 @@ class ActuatorFleet:
                 f'{self.name} fleet step gave a non-finite state for {failed} of {self.n} '
                 'actuators; their state kept')
 
+    def run(self, commands_rad: np.ndarray, loads_nm: np.ndarray) -> 'FleetSteps':
+        """Advance every actuator K steps, row k of the inputs (shape (K, n)) at step k.
+
+        What ``step`` called K times does, in one compiled call, without raising on a
+        step that some actuators fail (they keep their state, as in ``step``): returns
+        the state after each step as a :class:`FleetSteps` (its ``failed_count`` says how
+        many actuators failed each step). The fleet's own arrays hold the last step's.
+
+        :raises InputError: some command or load is NaN or infinite; nothing is stepped.
+        """
+        commands, loads = (np.ascontiguousarray(values, dtype=float)
+                           for values in (commands_rad, loads_nm))
+        if commands.ndim != 2 or commands.shape != loads.shape or commands.shape[1] != self.n:
+            raise ValueError(f'inputs: expected two arrays of shape (K, {self.n}) '
+                             f'(got {commands.shape} and {loads.shape})')
+        if not (np.isfinite(commands).all() and np.isfinite(loads).all()):
+            raise InputError('commands and loads: must be finite')
+        steps = len(commands)
+        floats = np.empty((steps,) + self._floats.shape)
+        flags = np.empty((steps,) + self._flags.shape, dtype=np.int8)
+        failed = np.zeros(steps, dtype=np.int64)
+        if steps:
+            if self._any_failed:
+                self.failed.fill(False)
+            self._kernel(self._floats, self._flags, self._params, commands, loads, 0,
+                         floats, flags, failed)
+            self._any_failed = failed[-1] > 0
+        self.steps += steps
+        return FleetSteps(floats, flags, failed)
+
     def _inputs(self, values):
-        """Return ``values`` as a contiguous float64 array of size 1 or n."""
+        """Return ``values`` as one step's row of inputs: shape (1, 1) or (1, n), float64."""
         array = np.ascontiguousarray(values, dtype=float)
         if array.ndim != 1 or array.size not in (1, self.n):
             raise ValueError(f'inputs: expected a scalar or shape ({self.n},) '
                              f'(got shape {np.shape(values)})')
         if not array.flags.writeable:
             array = array.copy()
-        return array
+        return array.reshape(1, -1)
+
+
+# The fleet's state arrays: the attributes that are rows of ``floats`` and ``flags``
+# (those of ``stuck``, ``aiding`` and ``failed`` seen as bool).
+_FLOAT_ATTRIBUTES = {
+    'angle': ANGLE, 'velocity': VELOCITY, 'spool_position': SPOOL, 'integral': INTEGRAL,
+    'current': CURRENT, 'pressure': PRESSURE, 'motor_torque': MOTOR_TORQUE,
+    'friction_torque': FRICTION, 'flapper_position': FLAPPER}
+_FLAG_ATTRIBUTES = {
+    'stuck': STUCK, 'aiding': AIDING, 'failed': FAILED, 'current_saturated': CURRENT_SATURATED,
+    'spool_on_stop': SPOOL_ON_STOP, 'pressure_saturated': PRESSURE_SATURATED,
+    'end_stop': END_STOP}
+_BOOL_FLAGS = ('stuck', 'aiding', 'failed')
+
+
+def _state_array(name: str, floats: np.ndarray, flags: np.ndarray) -> np.ndarray:
+    """Return the state array ``name`` of ``floats`` and ``flags`` (their last two axes).
+
+    A view of its row, or for ``measured_angle`` a new array: theta where healthy, the
+    sensor's sample where faulted.
+    """
+    if name in _FLOAT_ATTRIBUTES:
+        return floats[..., _FLOAT_ATTRIBUTES[name], :]
+    if name in _FLAG_ATTRIBUTES:
+        row = flags[..., _FLAG_ATTRIBUTES[name], :]
+        return row.view(bool) if name in _BOOL_FLAGS else row
+    if name == 'measured_angle':
+        return np.where(flags[..., FAULTED, :] != 0, floats[..., MEASURED, :],
+                        floats[..., ANGLE, :])
+    raise AttributeError(name)
+
+
+class FleetSteps:
+    """The state after each of K steps of ``ActuatorFleet.run``.
+
+    Attributes named as the fleet's state arrays, of shape (K, n) (``angle``,
+    ``stuck``, ``measured_angle``, ...), and ``failed_count`` (K,): how many actuators
+    each step failed (0 in a sound step; n when every actuator kept its state).
+    """
+
+    def __init__(self, floats: np.ndarray, flags: np.ndarray, failed: np.ndarray) -> None:
+        """Keep the copies of ``floats`` and ``flags`` after each step (shape (K, rows, n))."""
+        self._floats, self._flags = floats, flags
+        self.failed_count = failed
+
+    def __len__(self) -> int:
+        """Return K, the number of steps."""
+        return len(self.failed_count)
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        """Return state array ``name`` over the K steps, shape (K, n)."""
+        if name.startswith('_'):
+            raise AttributeError(name)
+        return _state_array(name, self._floats, self._flags)
 
 
 class FirstOrderFleet(ActuatorFleet):

@@ -39,9 +39,10 @@ from .faults import Faults, HEALTHY, RAMPED
 from .parameters import EhaParameters
 from .servo_valve import spool_constants
 
-__all__ = ['FLAG_ROWS', 'FLOAT_ROWS', 'KERNEL_ARGUMENTS', 'PARAMETER_COLUMNS', 'STATE_TYPES',
-           'all_finite', 'fault_column', 'measured_angle', 'new_arrays', 'parameter_row',
-           'place_faults', 'state_tuple', 'store_state']
+__all__ = ['FLAG_ROWS', 'FLOAT_ROWS', 'KERNEL_ARGUMENTS', 'NO_FAILED_AFTER', 'NO_FLAGS_AFTER',
+           'NO_FLOATS_AFTER', 'PARAMETER_COLUMNS', 'STATE_TYPES', 'all_finite', 'fault_column',
+           'measured_angle', 'new_arrays', 'parameter_row', 'place_faults', 'run_steps',
+           'state_tuple', 'store_state']
 
 # Rows of ``floats``.
 ANGLE, VELOCITY, SPOOL, INTEGRAL, ERROR, MOTOR_TORQUE, FRICTION, PRESSURE, CURRENT, \
@@ -148,10 +149,11 @@ def new_arrays(n: int) -> tuple:
 
 
 # Argument types of the model kernels, so that they are compiled (or loaded from the
-# cache) at import: floats, flags, params, commands, loads, the actuator to report.
+# cache) at import: floats, flags, params, commands and loads (one row per step), the
+# actuator to report, and where to copy the state after each step (``run_steps``).
 _MATRIX = types.float64[:, ::1]
-KERNEL_ARGUMENTS = (_MATRIX, types.int8[:, ::1], _MATRIX, types.float64[::1],
-                    types.float64[::1], types.int64)
+KERNEL_ARGUMENTS = (_MATRIX, types.int8[:, ::1], _MATRIX, _MATRIX, _MATRIX, types.int64,
+                    types.float64[:, :, ::1], types.int8[:, :, ::1], types.int64[::1])
 # The Python type of each field of ``state_tuple`` after its status.
 STATE_TYPES = (float,) * 7 + (bool, bool) + (float,) * 3 + (int,) * 4 + (float,)
 
@@ -166,6 +168,44 @@ def state_tuple(floats: np.ndarray, flags: np.ndarray, i: int, status: int) -> t
             int(flags[CURRENT_SATURATED, i]), int(flags[SPOOL_ON_STOP, i]),
             int(flags[PRESSURE_SATURATED, i]), int(flags[END_STOP, i]),
             measured_angle(floats, flags, i))
+
+
+@njit
+def run_steps(step, floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
+              commands: np.ndarray, loads: np.ndarray, report: int, floats_after: np.ndarray,
+              flags_after: np.ndarray, failed_after: np.ndarray) -> tuple:
+    """Run a model's one-step block ``step`` once per row of ``commands`` and ``loads``.
+
+    Every kernel is this loop around its own step (``first_order_step``,
+    ``second_order_step``: ``step(floats, flags, params, commands, loads)`` steps N
+    actuators once and returns -1 for a non-finite input, else how many actuators'
+    step was not finite). Row k of ``commands`` and ``loads`` (N values, or one for all)
+    are step k's inputs. Before step k > 0 the ``FAILED`` flags of step k - 1 are
+    cleared (the caller clears them before step 0). After step k the state is copied
+    to ``floats_after[k]`` and ``flags_after[k]`` and the status to ``failed_after[k]``,
+    for as many steps as those arrays have (none: shape (0, ...)). A non-finite input
+    ends the loop before its step. Returns ``state_tuple`` of actuator ``report`` with
+    the last status.
+    """
+    status = 0
+    for k in range(commands.shape[0]):
+        if status > 0:
+            flags[FAILED, :] = 0
+        status = step(floats, flags, params, commands[k], loads[k])
+        if status < 0:
+            break
+        if k < floats_after.shape[0]:
+            floats_after[k] = floats
+            flags_after[k] = flags
+        if k < failed_after.shape[0]:
+            failed_after[k] = status
+    return state_tuple(floats, flags, report, status)
+
+
+# Nowhere to copy the state to: ``run_steps`` for a step whose state is read in place.
+NO_FLOATS_AFTER = np.zeros((0, 0, 0))
+NO_FLAGS_AFTER = np.zeros((0, 0, 0), dtype=np.int8)
+NO_FAILED_AFTER = np.zeros(0, dtype=np.int64)
 
 
 @njit

@@ -51,7 +51,7 @@ from typing import Callable, Optional, Tuple
 import numpy as np
 
 from .faults import Faults
-from .layout import new_arrays, STEP
+from .layout import new_arrays, NO_FAILED_AFTER, NO_FLAGS_AFTER, NO_FLOATS_AFTER, STEP
 from .parameters import (distance_from_default, EhaParameters, most_extreme,
                          PARAMETER_INFO, ParameterError)
 
@@ -209,10 +209,11 @@ def _trial(kernel, row: list) -> str:
     floats, flags = new_arrays(1)
     rows = np.array([row], dtype=float)
     for command, load in TRIAL_INPUTS:
-        commands, loads = np.array([command]), np.array([load])
+        commands, loads = np.array([[command]]), np.array([[load]])
         for _ in range(TRIAL_STEPS):
             try:
-                status = kernel(floats, flags, rows, commands, loads, 0)[0]
+                status = kernel(floats, flags, rows, commands, loads, 0, NO_FLOATS_AFTER,
+                                NO_FLAGS_AFTER, NO_FAILED_AFTER)[0]
             except (ArithmeticError, ValueError) as error:
                 return f'{type(error).__name__} ({error})'
             if status:

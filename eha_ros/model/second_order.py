@@ -18,8 +18,9 @@ of model time): a J/Ceq too small for the step is refused, naming J (or the term
 farthest from its default), when the model is built or its parameters replaced, so a
 step's work is bounded.
 
-The sub-step loop (``second_order_kernel``, over N actuators like the first-order
-kernel; the model runs it at N = 1) is compiled by numba from the same blocks as the
+The sub-step loop (``second_order_step``, over N actuators like the first-order step,
+compiled into ``second_order_kernel`` by ``layout.run_steps`` as that one; the model runs
+it at N = 1) is compiled by numba from the same blocks as the
 first-order step: PID, flapper, spool, valve, friction cases, must-stop, end stops.
 """
 
@@ -38,9 +39,9 @@ from .friction import friction_case, must_stop
 from .layout import (
     all_finite, ANGLE, BAND, BYPASS, BYPASS_DAMPING, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA,
     ETO, FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, J, JAM, KD, KERNEL_ARGUMENTS, KF, KFB, KI,
-    KP, MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, SENSOR_MODE, SENSOR_OFFSET, SPOOL,
-    SPOOL_STUCK, state_tuple, STEP, store_state, SUBSTEPS, TAU, TFRD, TFRS, THM, VELOCITY,
-    XFM, XSM)
+    KP, MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, run_steps, SENSOR_MODE,
+    SENSOR_OFFSET, SPOOL, SPOOL_STUCK, STEP, store_state, SUBSTEPS, TAU, TFRD, TFRS, THM,
+    VELOCITY, XFM, XSM)
 from .limits import substep_count
 from .parameters import EhaParameters
 from .pid import pid_current
@@ -49,19 +50,19 @@ from .servo_valve import flapper_position, spool_step, valve_pressure
 __all__ = ['SecondOrderModel', 'second_order_kernel']
 
 
-@njit(KERNEL_ARGUMENTS)
-def second_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
-                        commands: np.ndarray, loads: np.ndarray, report: int) -> tuple:
+@njit
+def second_order_step(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
+                      commands: np.ndarray, loads: np.ndarray) -> int:
     """Step N second-order actuators by one step (all its sub-steps), inputs held.
 
-    Arguments and result as ``first_order.first_order_kernel``; ``params`` holds the
+    Arguments and result as ``first_order.first_order_step``; ``params`` holds the
     sub-step h [s] and their number. The faults' magnitudes, the oscillation's value and
     the sensor's offset are held over the step; the loop sees the measured angle at each
     sub-step. In bypass the active torque is ``-CB*omega - TLD`` (no T12, no CM: CB
     includes it); jammed, omega = 0 and theta is held.
     """
     if not all_finite(commands, loads):
-        return state_tuple(floats, flags, report, -1)
+        return -1
     shared, one_command, one_load = params.shape[0] == 1, commands.size == 1, loads.size == 1
     failed = 0
     for i in range(floats.shape[1]):
@@ -151,7 +152,20 @@ def second_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarra
                     current_saturated, spool_on_stop, pressure_saturated, end_stop)
         if faulted:
             store_faults(floats, flags, i, angle, values)
-    return state_tuple(floats, flags, report, failed)
+    return failed
+
+
+@njit(KERNEL_ARGUMENTS)
+def second_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
+                        commands: np.ndarray, loads: np.ndarray, report: int,
+                        floats_after: np.ndarray, flags_after: np.ndarray,
+                        failed_after: np.ndarray) -> tuple:
+    """Step N second-order actuators once per row of ``commands`` and ``loads``.
+
+    ``second_order_step`` run by ``layout.run_steps`` (arguments and result there).
+    """
+    return run_steps(second_order_step, floats, flags, params, commands, loads, report,
+                     floats_after, flags_after, failed_after)
 
 
 class SecondOrderModel(ActuatorModel):

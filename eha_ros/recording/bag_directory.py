@@ -43,16 +43,15 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 import yaml
 
-from .mcap_bag import BagFileGoneError, BagOpenError, BagWriter, ClosingContext
+from .mcap_bag import BagFileGoneError, BagOpenError, BagWriter, ClosingContext, MCAP_MAGIC
 from .rosbag2_metadata import bag_metadata_yaml, ROOT_KEY
 
 __all__ = ['BagDirectoryError', 'BagDirectoryWriter', 'METADATA_FILE', 'SPLIT_RETRY_NS',
            'bag_parts']
 
 METADATA_FILE = 'metadata.yaml'
-_MCAP_MAGIC = b'\x89MCAP0\r\n'
-_HEADER_PREFIX_SIZE = len(_MCAP_MAGIC) + 1 + 8  # the magic, the opcode and the length
-_SMALLEST_FILE = 2 * len(_MCAP_MAGIC) + 9 + 20  # both magics and a footer record
+_HEADER_PREFIX_SIZE = len(MCAP_MAGIC) + 1 + 8  # the magic, the opcode and the length
+_SMALLEST_FILE = 2 * len(MCAP_MAGIC) + 9 + 20  # both magics and a footer record
 SPLIT_RETRY_NS = 10**9  # log time between two tries of a split that failed
 _RESERVED_METADATA = 'rosbag2'  # each part's own, written by its BagWriter
 
@@ -424,9 +423,9 @@ def _has_header(path):
     """Whether the file holds the MCAP magic and a whole header record."""
     with open(path, 'rb') as stream:
         start = stream.read(_HEADER_PREFIX_SIZE)
-        if len(start) < _HEADER_PREFIX_SIZE or not start.startswith(_MCAP_MAGIC):
+        if len(start) < _HEADER_PREFIX_SIZE or not start.startswith(MCAP_MAGIC):
             return False
-        length = int.from_bytes(start[len(_MCAP_MAGIC) + 1:], 'little')
+        length = int.from_bytes(start[len(MCAP_MAGIC) + 1:], 'little')
         return os.fstat(stream.fileno()).st_size >= _HEADER_PREFIX_SIZE + length
 
 

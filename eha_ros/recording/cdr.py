@@ -15,6 +15,8 @@ objects, fast enough to record several messages per 1 kHz tick.
 from numbers import Integral, Real
 import struct
 
+import numpy as np
+
 __all__ = [
     'CdrDecodeError',
     'CdrReader',
@@ -33,6 +35,7 @@ __all__ = [
     'decode_float64',
     'decode_float64_multi_array',
     'decode_joint_state_fields',
+    'decode_joint_states',
     'encode_bool',
     'encode_diagnostic_array',
     'encode_float64',
@@ -482,6 +485,52 @@ def decode_joint_state_fields(data, strict=False):
     if strict:
         reader.check_end()
     return (sec * 1_000_000_000 + nanosec, names) + values
+
+
+def decode_joint_states(payloads, offsets):
+    """Decode many ``JointState`` payloads of one layout at once, or return None.
+
+    ``payloads`` holds the messages one after another, message i at
+    ``offsets[i]:offsets[i + 1]`` (``mcap_messages.TopicMessages``). When every message
+    has the first one's length and, but for its stamp and values, its very bytes (the
+    same names and field sizes: what a node publishing a fixed set of joints sends),
+    returns ``(stamp_ns, names, positions, velocities, efforts)``: an int64 array, the
+    names, and a float64 array of shape (messages, joints or 0) per field. Otherwise
+    (or with no message) None: decode them one by one (``decode_joint_state_fields``).
+
+    :raises CdrDecodeError: if the first payload is not a ``JointState``.
+    """
+    lengths = np.diff(offsets)
+    if not len(lengths) or np.any(lengths != lengths[0]):
+        return None
+    first = payloads[offsets[0]:offsets[1]]
+    reader = CdrReader(first)
+    reader.i32(), reader.u32()
+    reader.string()
+    names = tuple(reader.strings())
+    fields = []
+    for _ in range(3):
+        count = reader.u32()
+        if count:
+            reader.offset += -(reader.offset - 4) % 8
+        fields.append((reader.offset, count))
+        reader.offset += 8 * count
+    if reader.offset > len(first):
+        raise CdrDecodeError('payload too short')
+    size = int(lengths[0])
+    table = np.frombuffer(payloads, np.uint8, len(lengths) * size,
+                          int(offsets[0])).reshape(len(lengths), size)
+    # Every byte but the stamp's and the values' must be the first message's.
+    variable = [(4, 12)] + [(offset, offset + 8 * count) for offset, count in fields if count]
+    fixed = zip([0] + [end for _, end in variable], [start for start, _ in variable] + [size])
+    if not all((table[:, start:end] == table[0, start:end]).all() for start, end in fixed):
+        return None
+    stamp = table[:, 4:12].copy()
+    stamp_ns = (stamp[:, :4].view('<i4')[:, 0].astype(np.int64) * 1_000_000_000
+                + stamp[:, 4:].view('<u4')[:, 0])
+    values = [table[:, offset:offset + 8 * count].copy().view('<f8')
+              for offset, count in fields]
+    return (stamp_ns, names) + tuple(values)
 
 
 def decode_float64_multi_array(data, strict=False):

@@ -82,6 +82,7 @@ __all__ = [
     'BagOpenError',
     'BagWriter',
     'ClosingContext',
+    'MCAP_MAGIC',
     'MessageDefinitionNotFoundError',
     'finish_truncated_bag',
     'message_definition',
@@ -91,7 +92,7 @@ __all__ = [
 
 LIBRARY = 'eha_ros mcap_bag'
 
-_MCAP_MAGIC = b'\x89MCAP0\r\n'
+MCAP_MAGIC = b'\x89MCAP0\r\n'
 _RECORD_PREFIX = struct.Struct('<BQ')
 # Message: opcode, length, channel_id, sequence, log_time, publish_time; then the data.
 _MESSAGE_PREFIX = struct.Struct('<BQHIQQ')
@@ -499,14 +500,14 @@ class _Summary:
         footer = _FOOTER.pack(Opcode.FOOTER, _FOOTER.size - _RECORD_PREFIX.size,
                               summary_start, position, 0)[:_FOOTER_CRC_START]
         crc = zlib.crc32(footer, zlib.crc32(summary_offsets, crc))
-        return buffers + [summary_offsets, footer + _UINT32.pack(crc) + _MCAP_MAGIC]
+        return buffers + [summary_offsets, footer + _UINT32.pack(crc) + MCAP_MAGIC]
 
 
 def _header_end(view):
-    if view[:len(_MCAP_MAGIC)] != _MCAP_MAGIC or len(view) < len(_MCAP_MAGIC) + 9:
+    if view[:len(MCAP_MAGIC)] != MCAP_MAGIC or len(view) < len(MCAP_MAGIC) + 9:
         raise ValueError('not an MCAP file: no MCAP magic and header')
-    opcode, length = _RECORD_PREFIX.unpack_from(view, len(_MCAP_MAGIC))
-    end = len(_MCAP_MAGIC) + _RECORD_PREFIX.size + length
+    opcode, length = _RECORD_PREFIX.unpack_from(view, len(MCAP_MAGIC))
+    end = len(MCAP_MAGIC) + _RECORD_PREFIX.size + length
     if opcode != Opcode.HEADER or end > len(view):
         raise ValueError('not an MCAP file: no whole header record after the magic')
     return end
@@ -514,8 +515,8 @@ def _header_end(view):
 
 def _is_complete(view, header_end):
     """Whether the file ends with a footer whose summary is intact (its CRC matches)."""
-    footer_start = len(view) - len(_MCAP_MAGIC) - _FOOTER.size
-    if footer_start < header_end or view[-len(_MCAP_MAGIC):] != _MCAP_MAGIC:
+    footer_start = len(view) - len(MCAP_MAGIC) - _FOOTER.size
+    if footer_start < header_end or view[-len(MCAP_MAGIC):] != MCAP_MAGIC:
         return False
     opcode, length, summary_start, _, crc = _FOOTER.unpack_from(view, footer_start)
     if (opcode, length) != (Opcode.FOOTER, _FOOTER.size - _RECORD_PREFIX.size):
@@ -637,7 +638,7 @@ def finish_truncated_bag(path):
     """
     with open(path, 'r+b') as f:
         size = os.fstat(f.fileno()).st_size
-        if size < len(_MCAP_MAGIC):
+        if size < len(MCAP_MAGIC):
             raise ValueError('%s is not an MCAP file: %d bytes' % (path, size))
         with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as view:
             try:
@@ -715,7 +716,7 @@ class BagWriter(ClosingContext):
                              % (compression,))
         self.path = os.fspath(path)
         self._compression, self._compress = _compressor(compression, zstd_level)
-        header = _MCAP_MAGIC + _serialized(Header(profile='ros2', library=LIBRARY))
+        header = MCAP_MAGIC + _serialized(Header(profile='ros2', library=LIBRARY))
         self._summary = _Summary(len(header))
         try:
             # Readable: relocate() copies it.

@@ -1,9 +1,11 @@
 """Encode and decode a step's output messages from the outputs table (``eha_ros.outputs``).
 
-The node publishes, and the recorder stores, one message per output topic per published
-step. :func:`node_output_topics` lists a node's output topics: ``joint_states`` and
+The node publishes one message per output topic per published step.
+:func:`node_output_topics` lists a node's output topics: ``joint_states`` and
 ``actuator_states`` for all its actuators, then (``per_actuator_topics``) each
-actuator's own topics of the table. :class:`FleetEncoder` builds their CDR payloads
+actuator's own topics of the table; :func:`run_output_topics` those a run file records
+(the first two: they carry every output of every actuator, and the per-actuator topics
+are views of them). :class:`FleetEncoder` builds their CDR payloads
 from the actuators' state arrays, :class:`StepEncoder` the one-actuator topics from one
 model state (``eha_sim --mcap``), both as ``{role: bytes}``; :func:`decode_output` turns
 one payload back into ``{output key: value}`` (``outputs.output_key``). Which quantity
@@ -16,12 +18,15 @@ from typing import Callable, Dict, Sequence, Tuple
 import numpy as np
 
 from .cdr import (CdrDecodeError, decode_bool, decode_float64, decode_joint_state_fields,
-                  encode_bool, encode_float64, encode_joint_state, JointStateTemplate)
+                  decode_joint_states, encode_bool, encode_float64, encode_joint_state,
+                  JointStateTemplate)
+from .mcap_messages import TopicMessages
 from ..actuators import Actuators
 from ..outputs import (ACTUATOR_STATES, BOOL, FLOAT64, INTERNAL_OUTPUTS, JOINT_OUTPUTS,
                        JOINT_STATE, JOINT_STATES, output_key, OUTPUT_TOPICS, OutputTopic)
 
-__all__ = ['decode_output', 'FleetEncoder', 'node_output_topics', 'StepEncoder']
+__all__ = ['decode_output', 'decode_outputs', 'FleetEncoder', 'node_output_topics',
+           'run_output_topics', 'StepEncoder']
 
 _JOINT_FIELDS = ('position', 'velocity', 'effort')
 
@@ -88,6 +93,16 @@ def node_output_topics(actuators: Actuators, per_actuator: bool) -> Tuple[Output
     return tuple(topics)
 
 
+def run_output_topics(actuators: Actuators) -> Tuple[OutputTopic, ...]:
+    """Return the output topics a run of ``actuators`` records (those of every actuator).
+
+    Every output of every actuator in two messages per step: the per-actuator topics
+    repeat their values, and recording them would multiply the messages (and the 16 bytes
+    of index each message costs) by up to 4.5 for one actuator.
+    """
+    return node_output_topics(actuators, False)
+
+
 class FleetEncoder:
     """Encode a step's outputs of every actuator: ``encoder(fleet, stamp_ns) -> {role: cdr}``.
 
@@ -139,6 +154,32 @@ class FleetEncoder:
         return {role: encode(fleet, sec, nanosec) for role, encode in self._encoders}
 
 
+def _joint_state_keys(topic: OutputTopic, names: Sequence[str], prefixed: bool) -> list:
+    """Return ``[(output key, field number, joint index)]`` of a ``JointState`` of ``topic``.
+
+    ``actuator_states``: entry j, named ``<actuator>/<quantity>``, in ``position``;
+    another ``JointState``: each row's field, one value per joint (named by actuator).
+    """
+    if topic.role == ACTUATOR_STATES:
+        keys = []
+        for j, name in enumerate(names):
+            actuator, _, quantity = name.rpartition('/')
+            keys.append((output_key(actuator if prefixed else '', quantity), 0, j))
+        return keys
+    return [(output_key(name if prefixed else '', row.name), _JOINT_FIELDS.index(row.field), j)
+            for row in topic.outputs for j, name in enumerate(names)]
+
+
+def _check_sizes(topic: OutputTopic, names: Sequence[str], sizes: Sequence[int]) -> None:
+    """Refuse a ``JointState`` whose fields of ``topic``'s rows are not one value per name."""
+    fields = [0] if topic.role == ACTUATOR_STATES else [
+        _JOINT_FIELDS.index(row.field) for row in topic.outputs]
+    for number in fields:
+        if sizes[number] != len(names):
+            raise CdrDecodeError(f'JointState: {len(names)} names but {sizes[number]} '
+                                 f'{_JOINT_FIELDS[number]} values')
+
+
 def decode_output(topic: OutputTopic, data: bytes, prefixed: bool = False) -> Dict[str, object]:
     """Return ``{output key: value}`` of one payload of ``topic``; a JointState adds ``stamp_ns``.
 
@@ -148,19 +189,9 @@ def decode_output(topic: OutputTopic, data: bytes, prefixed: bool = False) -> Di
     """
     if topic.msg_type == JOINT_STATE:
         stamp_ns, names, *values = decode_joint_state_fields(data)
-        decoded = {}
-        if topic.role == ACTUATOR_STATES:
-            for name, value in zip(names, values[0]):
-                actuator, _, quantity = name.rpartition('/')
-                decoded[output_key(actuator if prefixed else '', quantity)] = value
-        else:
-            fields = dict(zip(_JOINT_FIELDS, values))
-            for row in topic.outputs:
-                if len(fields[row.field]) != len(names):
-                    raise CdrDecodeError(f'JointState: {len(names)} names but '
-                                         f'{len(fields[row.field])} {row.field} values')
-                for name, value in zip(names, fields[row.field]):
-                    decoded[output_key(name if prefixed else '', row.name)] = value
+        _check_sizes(topic, names, [len(v) for v in values])
+        decoded = {key: values[number][j]
+                   for key, number, j in _joint_state_keys(topic, names, prefixed)}
         decoded['stamp_ns'] = stamp_ns
         return decoded
     (row,) = topic.outputs
@@ -168,3 +199,29 @@ def decode_output(topic: OutputTopic, data: bytes, prefixed: bool = False) -> Di
     if topic.msg_type == FLOAT64:
         return {key: decode_float64(data)}
     return {key: decode_bool(data)}
+
+
+def decode_outputs(topic: OutputTopic, messages: TopicMessages,
+                   prefixed: bool = False) -> Dict[str, np.ndarray]:
+    """Return ``{output key: array}`` of every message of ``messages`` (``decode_output``).
+
+    JointState messages of one layout (a node's) are decoded at once by numpy
+    (``cdr.decode_joint_states``); others one by one. Keys as ``decode_output``'s, with
+    ``stamp_ns`` (int64) for a JointState; values float64 (flags 0.0/1.0 as floats, or
+    bool from a ``Bool`` topic). Empty when there is no message.
+    """
+    columns = decode_joint_states(messages.payloads, messages.offsets) \
+        if topic.msg_type == JOINT_STATE else None
+    if columns is not None:
+        stamp_ns, names, *values = columns
+        _check_sizes(topic, names, [v.shape[1] for v in values])
+        decoded = {key: values[number][:, j]
+                   for key, number, j in _joint_state_keys(topic, names, prefixed)}
+        decoded['stamp_ns'] = stamp_ns
+        return decoded
+    rows = [decode_output(topic, data, prefixed) for _, data in messages]
+    if not rows:
+        return {}
+    return {key: np.array([row[key] for row in rows],
+                          dtype=np.int64 if key == 'stamp_ns' else None)
+            for key in rows[0]}

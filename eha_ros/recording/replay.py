@@ -1,13 +1,17 @@
 """Re-run a recorded run through the model, exactly or as a what-if.
 
 The recorded inputs go through the recorded model (name, every actuator's parameters,
-dt) step by step, all actuators stepped together as the node stepped them
+dt), all actuators stepped together as the node stepped them
 (``model.fleet.ActuatorFleet``): every parameter change and every input from the step
 the step table says it took effect, each input message applied by the function the node
 applied it with (``input_messages.apply_input``: rejected values ignored as the node
-ignored them). A step in which the node's model refused every actuator (a failed step of
-the step table) is not run: the node kept its state there, and so does the replay (the
-step has no state: NaN). ``compare`` sets every recorded output beside the replayed step
+ignored them). The steps between two events that need the fleet between two steps (a
+parameter or fault change, a failed step, the command watchdog's deadline, and while
+the watchdog is on each input) run in one compiled call (``ActuatorFleet.run``), their
+inputs set row by row beforehand: the same steps, in the same order, as one call each.
+A step in which the node's model refused every actuator (a failed step of the step
+table) is not run: the node kept its state there, and so does the replay (the step has
+no state: NaN). ``compare`` sets every recorded output beside the replayed step
 it belongs to.
 """
 
@@ -30,6 +34,9 @@ __all__ = ['BOOL_QUANTITIES', 'compare', 'fault_history', 'input_events', 'QUANT
 
 # The quantities replayed and compared, in the outputs table's order.
 QUANTITIES = tuple(row.name for row in OUTPUTS)
+# Steps x actuators stepped per compiled call at most (the state after each is kept:
+# about 450 bytes per actuator and step).
+_BLOCK_VALUES = 1 << 16
 BOOL_QUANTITIES = tuple(row.name for row in OUTPUTS if row.is_bool)
 _ATTRIBUTES = {row.name: row.attribute for row in OUTPUTS}
 
@@ -95,7 +102,7 @@ def _overridden(run, sets, overrides):
 def replay_run(run: Run, model_name: Optional[str] = None,
                overrides: Optional[Mapping[str, float]] = None) -> 'Replay':
     """
-    Re-run ``run`` (a ``run_file.Run``) step by step; return a :class:`Replay`.
+    Re-run ``run`` (a ``run_file.Run``); return a :class:`Replay`.
 
     :param model_name: another model (what-if); default the recorded one.
     :param overrides: ``{parameter: value}`` on top of the recorded parameters (and
@@ -126,32 +133,32 @@ def replay_run(run: Run, model_name: Optional[str] = None,
         changes.append((step, *actuators.split_changes(changed), changed))
     rejected = dict.fromkeys(run.inputs, 0)
     undecodable = {role: sum(stream.undecodable) for role, stream in run.inputs.items()}
-    failed = set(run.failed_steps.tolist())
+    failed = run.failed_steps  # sorted; step s is row s - 1
     commands, loads = np.zeros(n), np.zeros(n)
     command_used, load_used = np.empty((steps, n)), np.empty((steps, n))
     states = {q: np.zeros((steps, n), dtype=bool if q in BOOL_QUANTITIES else float)
               for q in QUANTITIES}
-    # The state arrays the fleet updates in place, read once; a computed one (the measured
-    # angle) each step.
-    arrays = [(states[q], getattr(fleet, _ATTRIBUTES[q])) for q in QUANTITIES
-              if not isinstance(getattr(type(fleet), _ATTRIBUTES[q], None), property)]
-    computed = [(states[q], _ATTRIBUTES[q]) for q in QUANTITIES
-                if isinstance(getattr(type(fleet), _ATTRIBUTES[q], None), property)]
-    columns = arrays + [(column, None) for column, _ in computed]
     index = actuators.index
     faults = list(fleet.faults)
+    block = max(256, _BLOCK_VALUES // n)
     ei = pi = 0
+
+    def apply_event(event):
+        _, _, role, data = event
+        topic = table[role]
+        result = apply_input(topic, data, index, commands if topic.quantity == COMMAND else loads)
+        if result.rejected:
+            rejected[role] += 1
+        if topic.quantity == COMMAND and result.actuators:
+            watchdog.commanded(result.actuators, event[0], fleet)
+
     began = time.perf_counter()
-    for k in range(steps):  # model step k + 1, after k steps done
+    k = 0  # steps done: row k is model step k + 1
+    while k < steps:
+        # What acts before step k + 1, in the node's order: the inputs, the parameter and
+        # fault changes, the watchdog.
         while ei < len(events) and events[ei][0] <= k:
-            _, _, role, data = events[ei]
-            topic = table[role]
-            result = apply_input(topic, data, index,
-                                 commands if topic.quantity == COMMAND else loads)
-            if result.rejected:
-                rejected[role] += 1
-            if topic.quantity == COMMAND and result.actuators:
-                watchdog.commanded(result.actuators, k, fleet)
+            apply_event(events[ei])
             ei += 1
         while pi < len(changes) and changes[pi][0] <= k:
             _, physical, injected, changed = changes[pi]
@@ -166,24 +173,41 @@ def replay_run(run: Run, model_name: Optional[str] = None,
                 watchdog.configure(*watchdog_config)
             pi += 1
         watchdog.before_step(k, commands, fleet)
-        command_used[k] = commands
-        load_used[k] = loads
-        if failed and k + 1 in failed:
-            for column, _ in columns:
+        f = np.searchsorted(failed, k + 1)
+        if f < len(failed) and failed[f] == k + 1:  # the node refused it: no state
+            command_used[k], load_used[k] = commands, loads
+            for column in states.values():
                 column[k] = np.nan
             fleet.steps += 1
+            k += 1
             continue
-        try:
-            fleet.step(commands, loads)
-        except FloatingPointError:
-            if fleet.failed.all():
-                for column, _ in columns:
-                    column[k] = np.nan
-                continue
-        for column, values in arrays:
-            column[k] = values
-        for column, attribute in computed:
-            column[k] = getattr(fleet, attribute)
+        # Then steps k + 1 .. end in one call, up to the next thing that needs the fleet
+        # between two steps: a change, a failed step, the watchdog (its next deadline, and
+        # each input while it is on: a command resets it). Inputs alone only set the rows.
+        end = min(steps, k + block)
+        if pi < len(changes):
+            end = min(end, changes[pi][0])
+        if f < len(failed):
+            end = min(end, int(failed[f]) - 1)
+        due = watchdog.next_due()
+        if due is not None:
+            end = min(end, max(due, k + 1))
+        if (due is not None or watchdog.engaged.any()) and ei < len(events):
+            end = min(end, max(events[ei][0], k + 1))
+        row = k
+        while ei < len(events) and events[ei][0] < end:
+            command_used[row:events[ei][0]], load_used[row:events[ei][0]] = commands, loads
+            row = events[ei][0]
+            apply_event(events[ei])
+            ei += 1
+        command_used[row:end], load_used[row:end] = commands, loads
+        after = fleet.run(command_used[k:end], load_used[k:end])
+        for q in QUANTITIES:
+            states[q][k:end] = getattr(after, _ATTRIBUTES[q])
+        refused = np.flatnonzero(after.failed_count == n)  # every actuator kept its state
+        for column in states.values():
+            column[k + refused] = np.nan
+        k = end
     wall_time_s = time.perf_counter() - began
     return Replay(run, model_name, fleet, wall_time_s, command_used, load_used, states,
                   rejected, undecodable)

@@ -35,15 +35,12 @@ import os
 import struct
 from typing import Dict, List, Optional, Tuple
 
-from mcap.exceptions import EndOfFile, McapError
-from mcap.records import Channel, Footer, Message, Metadata
-from mcap.stream_reader import StreamReader
 import numpy as np
-import zstandard
 
 from .bag_directory import bag_parts, BagDirectoryError, METADATA_FILE
 from .cdr import CdrDecodeError, CdrReader, decode_float64
 from .input_messages import input_topics, InputTopic
+from .mcap_messages import McapReadError, read_messages, TopicMessages
 from ..actuators import Actuators
 from ..outputs import Output, output_key, OUTPUT_TOPICS, OutputTopic
 
@@ -248,7 +245,6 @@ class RunInfo:
 # -- CDR of the step table, JointState and ParameterEvent ---------------------------------
 
 _HEADER_LE = b'\x00\x01\x00\x00'
-_MCAP_MAGIC = b'\x89MCAP0\r\n'
 _U32 = struct.Struct('<I')
 
 
@@ -276,15 +272,24 @@ def encode_step_table(rows):
     return _HEADER_LE + bytes(body)
 
 
-def decode_step_table(data):
+def decode_step_table(data) -> List[Tuple[int, int, int]]:
     """Decode a step table to a list of ``(source, sequence, step)`` rows."""
+    return [tuple(row) for row in _step_table_rows(data).tolist()]
+
+
+def _step_table_rows(data) -> np.ndarray:
+    """Decode a step table to a uint64 array of rows ``(source, sequence, step)``."""
     reader = CdrReader(data)
     dims = [(reader.string(), reader.u32(), reader.u32()) for _ in range(reader.u32())]
     reader.u32()  # data_offset
-    values = reader.sequence('Q', 8)
-    if len(dims) != 2 or dims[1][0] != STEP_COLUMNS or len(values) != 3 * dims[0][1]:
+    count = reader.u32()
+    if count:
+        reader.offset += -(reader.offset - 4) % 8
+    if len(dims) != 2 or dims[1][0] != STEP_COLUMNS or count != 3 * dims[0][1]:
         raise CdrDecodeError('not an eha_ros step table: layout %r' % (dims,))
-    return [tuple(values[i:i + 3]) for i in range(0, len(values), 3)]
+    if reader.offset + 8 * count > len(data):
+        raise CdrDecodeError('payload too short')
+    return np.frombuffer(data, '<u8', count, reader.offset).reshape(-1, 3)
 
 
 def decode_uint8_multi_array(data: bytes) -> bytes:
@@ -396,7 +401,7 @@ class Run:
 
 
 def _read_file(path):
-    """Return (metadata, {topic: [(log_time, data)]}, complete) of an MCAP file.
+    """Return (metadata, {topic: TopicMessages}, complete) of an MCAP file.
 
     The file is read record by record (chunk CRCs checked), so a file cut short gives
     every whole record before the cut; ``complete`` says whether its footer was reached.
@@ -405,30 +410,11 @@ def _read_file(path):
         stream = open(path, 'rb')
     except OSError as error:
         raise RunFileError('cannot open %s: %s' % (path, error.strerror)) from None
-    topics, messages, metadata, complete = {}, {}, {}, False
     with stream:
-        if stream.read(len(_MCAP_MAGIC)) != _MCAP_MAGIC:
-            raise RunFileError('%s is not a readable MCAP file: no MCAP magic' % path)
-        stream.seek(0)
         try:
-            for record in StreamReader(stream, validate_crcs=True).records:
-                if isinstance(record, Message):
-                    messages[topics[record.channel_id]].append((record.log_time, record.data))
-                elif isinstance(record, Channel):
-                    topics[record.id] = record.topic
-                    messages.setdefault(record.topic, [])
-                elif isinstance(record, Metadata):
-                    metadata[record.name] = dict(record.metadata)
-                elif isinstance(record, Footer):
-                    complete = True
-        except (EndOfFile, struct.error):
-            pass  # cut short: a record, or the length of one, ends before the file does
-        except (McapError, KeyError, ValueError, OSError, zstandard.ZstdError) as error:
-            # A corrupt chunk: its CRC, or its compressed data before the CRC is checked.
-            raise RunFileError('%s is not a readable MCAP file: %s'
-                               % (path, ' '.join(str(error).split()) or type(error).__name__)
-                               ) from None
-    return metadata, messages, complete
+            return read_messages(stream)
+        except McapReadError as error:
+            raise RunFileError('%s is not a readable MCAP file: %s' % (path, error)) from None
 
 
 def read_info(path, metadata) -> RunInfo:
@@ -489,14 +475,14 @@ def _format_1(path, record, messages):
     info.parameters = {name: value for name, value in start.items()
                        if name not in IDENTITY_PARAMETERS}
     rows = []
-    for source, sequence, step in (row for _, data in messages.get(topics['steps'], ())
-                                   for row in decode_step_table(data)):
-        if source == _FORMAT_1_OUTPUT_RUN:
-            rows.extend((OUTPUT_SOURCE_BASE + i, sequence, step)
-                        for i in range(len(info.output_topics)))
-        elif not (source == SOURCE_PARAMETERS and sequence == 1):  # the start event
-            rows.append((source, sequence, step))
-    return info, rows
+    for _, data in messages.get(topics['steps'], ()):
+        for source, sequence, step in decode_step_table(data):
+            if source == _FORMAT_1_OUTPUT_RUN:
+                rows.extend((OUTPUT_SOURCE_BASE + i, sequence, step)
+                            for i in range(len(info.output_topics)))
+            elif not (source == SOURCE_PARAMETERS and sequence == 1):  # the start event
+                rows.append((source, sequence, step))
+    return info, np.array(rows, dtype=np.int64).reshape(-1, 3)
 
 
 def run_parts(path) -> List[str]:
@@ -535,9 +521,10 @@ def _read_parts(path):
             if name == RELOCATED_NAME:
                 metadata[name] = record  # the latest move
         for topic, received in part_messages.items():
-            messages.setdefault(topic, []).extend(received)
+            messages.setdefault(topic, []).append(received)
         complete = complete and part_complete
-    return metadata, messages, complete
+    return metadata, {topic: TopicMessages.join(parts) for topic, parts in messages.items()}, \
+        complete
 
 
 def read_run(path) -> Run:
@@ -564,8 +551,8 @@ def read_run(path) -> Run:
                       info.node, info.topics, info.output_topic_table(),
                       info.input_topic_table()).items()}
         if rows is None:
-            rows = [row for _, data in messages.get(topics['steps'], ())
-                    for row in decode_step_table(data)]
+            rows = [_step_table_rows(data) for _, data in messages.get(topics['steps'], ())]
+            rows = np.concatenate(rows).astype(np.int64) if rows else np.zeros((0, 3), np.int64)
         run = _load(path, info, topics, messages, complete, rows)
         run.relocated = metadata.get(RELOCATED_NAME)
         return run
@@ -585,73 +572,100 @@ def _message_steps(starts, count):
     return steps
 
 
-def _load(path, info, topics, messages, complete, rows):
-    from .output_messages import decode_output  # it imports this module's decoders
-    closed = any(row[0] == SOURCE_END for row in rows)
-    marks = [row[2] for row in rows if row[0] in (SOURCE_MARK, SOURCE_END)]
-    steps = marks[-1] if marks else 0
-    # From format 3 on every mark holds the node's own step count (published or not,
-    # failed or not), so the end row is the number of steps the node ran.
-    node_steps = steps if closed and info.format >= 3 else None
+def _input_streams(info, topics, messages, rows, steps):
+    """Return ``{role: InputStream}`` of the input rows of ``rows`` (an (n, 3) array).
 
-    output_topics = info.output_topic_table()
-    events = messages.get(topics['parameter_events'], [])
-    changes = []
+    The rows of one role (its topic's and its undecodable channel's) in their order; a
+    row whose message is not in the file, or used only by steps after the last mark
+    (``steps``), is left out.
+    """
     input_table = info.input_topic_table()
-    inputs = {topic.role: InputStream() for topic in input_table}
     if info.format < 4:
         sources = _FORMAT_3_INPUT_SOURCES
     else:
         sources = {INPUT_SOURCE_BASE + 2 * i + raw: (topic.role, bool(raw))
                    for i, topic in enumerate(input_table) for raw in (0, 1)}
-    run_starts = {index: [] for index in range(len(output_topics))}
+    inputs = {topic.role: InputStream() for topic in input_table}
+    by_role = {}
+    for source, (role, undecodable) in sources.items():
+        by_role.setdefault(role, []).append((source, undecodable))
+    for role, channels in by_role.items():
+        mine = np.isin(rows[:, 0], [source for source, _ in channels])
+        table = rows[mine]
+        keep = np.zeros(len(table), dtype=bool)
+        times = np.zeros(len(table), dtype=np.int64)
+        data = [None] * len(table)
+        undecodable_rows = np.zeros(len(table), dtype=bool)
+        for source, undecodable in channels:
+            received = messages.get(topics[undecodable_role(role) if undecodable else role])
+            count = len(received) if received is not None else 0
+            at = np.flatnonzero((table[:, 0] == source) & (table[:, 1] <= count)
+                                & (table[:, 2] < steps))
+            if not len(at):
+                continue
+            taken = received.take(table[at, 1] - 1)
+            keep[at], times[at], undecodable_rows[at] = True, taken.log_time, undecodable
+            for k, (_, payload) in zip(at.tolist(), taken):
+                data[k] = decode_uint8_multi_array(payload) if undecodable else payload
+        stream = inputs[role]
+        stream.receive_time_ns = times[keep].tolist()
+        stream.steps_done = table[keep, 2].tolist()
+        stream.data = [payload for payload, kept in zip(data, keep.tolist()) if kept]
+        stream.undecodable = undecodable_rows[keep].tolist()
+    return inputs
+
+
+def _load(path, info, topics, messages, complete, rows):
+    from .output_messages import decode_outputs  # it imports this module's decoders
+    sources = rows[:, 0]
+    ends = sources == SOURCE_END
+    closed = bool(ends.any())
+    marks = rows[(sources == SOURCE_MARK) | ends, 2]
+    steps = int(marks[-1]) if len(marks) else 0
+    # From format 3 on every mark holds the node's own step count (published or not,
+    # failed or not), so the end row is the number of steps the node ran.
+    node_steps = steps if closed and info.format >= 3 else None
+
+    output_topics = info.output_topic_table()
+    inputs = _input_streams(info, topics, messages, rows, steps)
+    events = messages.get(topics['parameter_events'], [])
+    changes = [(step, *events[sequence - 1])
+               for _, sequence, step in rows[sources == SOURCE_PARAMETERS].tolist()
+               if sequence <= len(events) and step < steps]
+    changes = [(step, time_ns, decode_parameter_event(data)[3])
+               for step, time_ns, data in changes]
     failed = []
-    for source, sequence, step in rows:
-        if source in sources:
-            role, undecodable = sources[source]
-            channel = undecodable_role(role) if undecodable else role
-            received = messages.get(topics[channel], [])
-            if sequence > len(received) or step >= steps:
-                continue  # not in the file, or used only by steps after the last mark
-            stream = inputs[role]
-            data = received[sequence - 1][1]
-            stream.receive_time_ns.append(received[sequence - 1][0])
-            stream.steps_done.append(step)
-            stream.data.append(decode_uint8_multi_array(data) if undecodable else data)
-            stream.undecodable.append(undecodable)
-        elif source == SOURCE_FAILED and info.format >= 3:
-            failed.extend(range(step, min(step + sequence, steps + 1)))
-        elif source == SOURCE_PARAMETERS and sequence <= len(events) and step < steps:
-            time_ns, data = events[sequence - 1]
-            changes.append((step, time_ns, decode_parameter_event(data)[3]))
-        elif source - OUTPUT_SOURCE_BASE in run_starts:
-            run_starts[source - OUTPUT_SOURCE_BASE].append((sequence, step))
+    if info.format >= 3:
+        for _, count, step in rows[sources == SOURCE_FAILED].tolist():
+            failed.extend(range(step, min(step + count, steps + 1)))
+    run_starts = {index: rows[sources == OUTPUT_SOURCE_BASE + index, 1:].tolist()
+                  for index in range(len(output_topics))}
 
     # Each output topic's messages belong to the steps its own rows say; the run's output
     # steps are those every topic has, up to the last mark.
     per_topic = []
     common = None
     for index, topic in enumerate(output_topics):
-        received = messages.get(topics[topic.role], [])
+        received = messages.get(topics[topic.role]) or TopicMessages.join([])
         message_steps = _message_steps(run_starts[index], len(received))
         valid = (message_steps > 0) & (message_steps <= steps)
         per_topic.append((topic, received, message_steps))
-        present = set(message_steps[valid].tolist())
-        common = present if common is None else common & present
-    output_steps = np.array(sorted(common or ()), dtype=np.int64)
+        present = np.unique(message_steps[valid])
+        common = present if common is None else np.intersect1d(common, present,
+                                                               assume_unique=True)
+    output_steps = np.zeros(0, np.int64) if common is None else common.astype(np.int64)
     outputs, disagreements = {}, {}
-    prefixed = info.actuator_set().prefixed
+    actuators = info.actuator_set()
     flags = {row.name for topic in output_topics for row in topic.outputs if row.is_bool}
     for number, (topic, received, message_steps) in enumerate(per_topic):
         index = _positions(message_steps, output_steps)
-        decoded = [decode_output(topic, received[i][1], prefixed) for i in index]
+        decoded = decode_outputs(topic, received.take(index), actuators.prefixed)
         if number == 0:
-            outputs['output_time_ns'] = np.array([received[i][0] for i in index],
-                                                 dtype=np.int64)
-        keys = decoded[0].keys() if decoded else output_keys(topic, info.actuator_set())
-        for key in keys:
-            values = np.array([d[key] for d in decoded], dtype=np.int64 if key == 'stamp_ns'
-                              else bool if key.rpartition('/')[2] in flags else float)
+            outputs['output_time_ns'] = received.log_time[index]
+        for key in decoded or output_keys(topic, actuators):
+            values = decoded.get(key, ())
+            values = np.asarray(values, dtype=np.int64 if key == 'stamp_ns'
+                                else bool if key.rpartition('/')[2] in flags else float)
             if key not in outputs:
                 outputs[key] = values
             elif key != 'stamp_ns':
@@ -677,7 +691,5 @@ def output_keys(topic: OutputTopic, actuators: Actuators) -> List[str]:
 
 def _positions(message_steps, wanted):
     """Return the index of the message of each step of ``wanted`` (first one of a step)."""
-    first = {}
-    for position, step in enumerate(message_steps.tolist()):
-        first.setdefault(step, position)
-    return [first[step] for step in wanted.tolist()]
+    steps, first = np.unique(message_steps, return_index=True)
+    return first[np.searchsorted(steps, wanted)]

@@ -58,13 +58,13 @@ from .bag_directory import bag_parts, BagDirectoryWriter
 from .cdr import encode_float64, encode_parameter_event, encode_uint8_multi_array
 from .input_messages import is_clean
 from .mcap_bag import BagFileGoneError, BagWriter, finish_truncated_bag
-from .output_messages import StepEncoder
+from .output_messages import FleetEncoder, run_output_topics
 from .run_file import (
-    encode_step_table, INPUT_SOURCE_BASE, METADATA_NAME, OUTPUT_SOURCE_BASE, RELOCATED_NAME,
-    RUN_KEY, run_topics, RunInfo, SOURCE_END, SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS,
-    TABLE_PERIOD_S, undecodable_role)
+    describe_topics, encode_step_table, IDENTITY_PARAMETERS, INPUT_SOURCE_BASE, METADATA_NAME,
+    OUTPUT_SOURCE_BASE, RELOCATED_NAME, RUN_KEY, run_topics, RunInfo, SOURCE_END,
+    SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS, TABLE_PERIOD_S, undecodable_role)
 from .. import __version__
-from ..outputs import OUTPUT_TOPICS
+from ..actuators import Actuators
 from ..ros.diagnostics import ERROR, OK
 
 __all__ = ['MAX_QUEUED', 'RunRecorder', 'WRITER_PERIOD_S', 'record_simulation', 'run_file_path',
@@ -171,6 +171,10 @@ class RunRecorder:
         topics = run_topics(self._node, info.topics, info.output_topic_table(), inputs)
         info = dataclasses.replace(info, source=self._source,
                                    topics={role: topic for role, (topic, _) in topics.items()})
+        for index, entry in enumerate(info.output_topics):
+            self._output_sources[entry['role']] = OUTPUT_SOURCE_BASE + index
+        for index, topic in enumerate(inputs):
+            self._inputs[topic.role] = (topic.msg_type, INPUT_SOURCE_BASE + 2 * index)
         try:
             options = {'chunk_seconds': self._chunk_seconds, 'metadata': run_metadata(info),
                        'rosbag2_custom_data': bag_custom_data(info)}
@@ -185,10 +189,6 @@ class RunRecorder:
         except (OSError, LookupError, ValueError) as error:
             self._fail(error)
             return
-        for index, entry in enumerate(info.output_topics):
-            self._output_sources[entry['role']] = OUTPUT_SOURCE_BASE + index
-        for index, topic in enumerate(inputs):
-            self._inputs[topic.role] = (topic.msg_type, INPUT_SOURCE_BASE + 2 * index)
         self._started = True
         self._next_table_ns = time.monotonic_ns() + _TABLE_PERIOD_NS
         if self._threaded:
@@ -250,15 +250,19 @@ class RunRecorder:
     def on_step(self, step: int, time_ns: int, payloads: Mapping[str, bytes]) -> None:
         """Record step ``step``'s published outputs ``{role: cdr bytes}`` at ``time_ns``.
 
-        A topic whose previous message was not of step ``step - 1`` gets a step-table row.
+        Only the output topics of the run's identity are recorded (a node publishes more:
+        ``output_messages.run_output_topics``). A topic whose previous message was not of
+        step ``step - 1`` gets a step-table row.
         """
-        if not self._recording(len(payloads)):
+        sources = self._output_sources
+        recorded = [(role, data) for role, data in payloads.items() if role in sources]
+        if not self._recording(len(recorded)):
             return
         rows, last = self._rows, self._last_output_step
-        for role, data in payloads.items():
+        for role, data in recorded:
             sequence = self._emit(self._channels[role], data, time_ns)
             if last.get(role, -1) != step - 1:
-                rows.append((self._output_sources[role], sequence, step))
+                rows.append((sources[role], sequence, step))
             last[role] = step
         if step > self._last_step:
             self._last_step = step
@@ -511,41 +515,34 @@ def record_simulation(path, result, *, preset: str, params=None, node: str = '/e
     run of several actuators, ``eha_ros.sim.fleet_simulation.FleetResult`` (it has
     ``names``), with ``parameters`` the node's full flat values
     (``Actuators.parameter_values``: ``preset`` and every ``<actuator>.<parameter>``):
-    then each actuator's ``<actuator>/command`` and ``<actuator>/load_torque`` inputs and
-    the outputs of a node of those actuators (``joint_states``, ``actuator_states``).
+    then each actuator's ``<actuator>/command`` and ``<actuator>/load_torque`` inputs.
+    The outputs are those a node records (``output_messages.run_output_topics``).
 
     :returns: the :class:`RunRecorder` (closed); its ``error`` is None on success.
     """
     dt = result.dt
     names = getattr(result, 'names', None)
     if names is None:
-        info = RunInfo(node=node, version=__version__, model=result.model, preset=preset,
-                       rate_hz=1.0 / dt, dt_s=dt, substeps=result.substeps, sim_time=True,
-                       parameters={'publish_divider': 1, 'joint_name': 'eha',
-                                   **params.as_dict()})
-        encode = StepEncoder(['eha'], OUTPUT_TOPICS)
-        attributes = sorted({row.attribute for topic in OUTPUT_TOPICS
-                             for row in topic.outputs})
-        inputs = [('command', result.command), ('load_torque', result.load_torque)]
+        actuators = Actuators(['eha'])
+        parameters = {'joint_name': 'eha', **params.as_dict()}
     else:
-        from .output_messages import FleetEncoder, node_output_topics
-        from .run_file import describe_topics, IDENTITY_PARAMETERS
-        from ..actuators import Actuators
         actuators = Actuators(names)
-        topics = node_output_topics(actuators, False)
-        info = RunInfo(node=node, version=__version__, model=result.model, preset=preset,
-                       rate_hz=1.0 / dt, dt_s=dt, substeps=result.substeps, sim_time=True,
-                       parameters={'publish_divider': 1, 'actuators': list(names),
-                                   **{name: value for name, value in parameters.items()
-                                      if name not in IDENTITY_PARAMETERS}},
-                       output_topics=describe_topics(topics), actuators=list(names))
-        encode = FleetEncoder(actuators, topics)
-        attributes = sorted({row.attribute for topic in topics for row in topic.outputs})
-        inputs = [(actuators.topic(i, relative), values[:, i])
-                  for i in range(len(actuators))
-                  for relative, values in (('command', result.command),
-                                           ('load_torque', result.load_torque))]
-    columns = {name: getattr(result, name) for name in attributes}
+        parameters = {'actuators': list(names),
+                      **{name: value for name, value in parameters.items()
+                         if name not in IDENTITY_PARAMETERS}}
+    topics = run_output_topics(actuators)
+    info = RunInfo(node=node, version=__version__, model=result.model, preset=preset,
+                   rate_hz=1.0 / dt, dt_s=dt, substeps=result.substeps, sim_time=True,
+                   parameters={'publish_divider': 1, **parameters},
+                   output_topics=describe_topics(topics), actuators=list(actuators.names))
+    encode = FleetEncoder(actuators, topics)
+    attributes = sorted({row.attribute for topic in topics for row in topic.outputs})
+    # One column per actuator, also for a one-actuator result (arrays of shape (steps,)).
+    inputs = [(actuators.topic(i, relative), values.reshape(result.steps, -1)[:, i])
+              for i in range(len(actuators))
+              for relative, values in (('command', result.command),
+                                       ('load_torque', result.load_torque))]
+    columns = {name: getattr(result, name).reshape(result.steps, -1) for name in attributes}
     state = _Row()
     recorder = RunRecorder(path, threaded=False, source='eha_sim')
     recorder.on_start(info)
@@ -559,7 +556,7 @@ def record_simulation(path, result, *, preset: str, params=None, node: str = '/e
                 recorder.on_input(role, encode_float64(value), start_ns, k)
         end_ns = round((k + 1) * dt * _NS)
         for name, values in columns.items():
-            setattr(state, name, values[k] if names else values[k].item())
+            setattr(state, name, values[k])
         recorder.on_step(k + 1, end_ns, encode(state, end_ns))
         if recorder.error is not None:
             break

@@ -129,6 +129,7 @@ from .clock_stepper import ClockStepper
 from .diagnostics import (actuator_status, ActuatorCounters, input_status, InputCounters,
                           timing_status)
 from .input_subscription import TakenSubscription
+from .log_throttle import LogThrottle
 from .parameter_descriptors import (as_declared_type, close_matches, fault_descriptor,
                                     node_descriptors, NODE_PARAMETER_DEFAULTS,
                                     physical_descriptor, preset_descriptor,
@@ -142,7 +143,7 @@ from ..model.parameters import PARAMETER_INFO, ParameterError
 from ..model.runnable import check_runnable, MODELS
 from ..recording.cdr import encode_diagnostic_array
 from ..recording.input_messages import apply_input, COMMAND, input_topics
-from ..recording.output_messages import FleetEncoder, node_output_topics
+from ..recording.output_messages import FleetEncoder, node_output_topics, run_output_topics
 from ..recording.run_file import describe_topics, IDENTITY_PARAMETERS, RunInfo
 
 __all__ = ['EhaNode', 'INPUT_QOS', 'message_class', 'OUTPUT_QOS']
@@ -160,6 +161,8 @@ DIAGNOSTICS_PERIOD_S = 1.0
 # Inputs kept until a tick takes them: 1 s of a 1 kHz sender, so that a stall of the
 # stepping thread (or a new publisher not yet polled) loses nothing.
 INPUT_DEPTH = 1000
+# The part of a step period a tick may spend taking inputs (beyond one message per input).
+INPUT_BUDGET_OF_STEP = 0.5
 INPUT_REFRESH_S = 0.1  # how often the real-time node looks for input topics in use
 WARN_THROTTLE_S = 1.0
 SPIN_TIMEOUT_S = 0.1  # the longest a stop request waits when nothing else wakes the node
@@ -226,6 +229,10 @@ class EhaNode(Node):
         self.stepper = ClockStepper(self._rate_hz)
         self._worst_steps_behind = 0
         self.inputs = InputCounters()
+        # The stepping thread's warnings, at most one per WARN_THROTTLE_S each.
+        self._rejected_input_log = LogThrottle(WARN_THROTTLE_S)
+        self._input_budget_ns = round(INPUT_BUDGET_OF_STEP * 1e9 / self._rate_hz)
+        self._failed_step_log = LogThrottle(WARN_THROTTLE_S)
         self.actuator_counters = [ActuatorCounters() for _ in range(n)]
         self._flag_steps = np.zeros((len(_FLAG_COUNTERS), n), dtype=np.int64)
         self._failed_steps = np.zeros(n, dtype=np.int64)
@@ -542,11 +549,17 @@ class EhaNode(Node):
     # -- inputs -------------------------------------------------------------------------
 
     def _take_inputs(self):
-        """Take every input received since the last tick, record it and apply it."""
+        """Take the inputs received since the last tick, record them and apply them.
+
+        Oldest first, within the tick's input budget (``INPUT_BUDGET_OF_STEP`` of a step
+        period, and at least one message per input topic): under a flood the rest stays
+        queued for the next ticks, so that no tick outlasts the clock lock.
+        """
         recorder = self._recorder
         steps = self.fleet.steps
         index = self.actuators.index
         counters = self.inputs
+        deadline_ns = time.monotonic_ns() + self._input_budget_ns
         for topic, taker in self._live_takers:
             for data in taker.take_all(INPUT_DEPTH):
                 if recorder is not None:
@@ -563,10 +576,13 @@ class EhaNode(Node):
                 else:
                     counters.loads += result.accepted
                     counters.loads_rejected += result.rejected
-                if result.rejected:
+                if result.rejected and self._rejected_input_log():
                     self.get_logger().warning(
                         f'{topic.topic}: {result.rejected} value(s) rejected: {result.reason}; '
-                        'keeping the last good value', throttle_duration_sec=WARN_THROTTLE_S)
+                        'keeping the last good value (more in the next '
+                        f'{WARN_THROTTLE_S:g} s are counted on /diagnostics, not logged)')
+                if time.monotonic_ns() >= deadline_ns:
+                    break
 
     def _refresh_live_takers(self):
         """Keep the inputs of all actuators and those with a publisher (swapped whole)."""
@@ -651,8 +667,8 @@ class EhaNode(Node):
                 fleet.step(self._commands, self._loads)
             except FloatingPointError as error:
                 self._failed_steps += fleet.failed
-                self.get_logger().error(f'step {step}: {error}',
-                                        throttle_duration_sec=WARN_THROTTLE_S)
+                if self._failed_step_log():
+                    self.get_logger().error(f'step {step}: {error}')
                 if fleet.failed.all():
                     self.failed_steps += 1
                     if recorder is not None:
@@ -764,7 +780,7 @@ class EhaNode(Node):
             model=self._model_name, preset=self._preset, rate_hz=self._rate_hz,
             dt_s=self.fleet.dt, substeps=max(self.fleet.substeps), sim_time=self._sim_time,
             start_time_ns=self.get_clock().now().nanoseconds, topics=topics,
-            output_topics=describe_topics(self._output_topics),
+            output_topics=describe_topics(run_output_topics(self.actuators)),
             actuators=list(self.actuators.names),
             parameters={name: value for name, value in self._values().items()
                         if name not in IDENTITY_PARAMETERS})

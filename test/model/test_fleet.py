@@ -1,8 +1,9 @@
-"""The vectorised first-order path gives bit-identically the scalar model's numbers."""
+"""The fleet gives bit-identically the scalar model's numbers, and its run() its step()'s."""
 
 import bit_reference
 from eha_ros import EhaParameters, FirstOrderModel, InputError, preset
-from eha_ros.model.fleet import FirstOrderFleet
+from eha_ros.model.faults import Faults
+from eha_ros.model.fleet import ActuatorFleet, FirstOrderFleet
 import numpy as np
 import pytest
 
@@ -84,3 +85,54 @@ def test_scalar_models_take_int_and_numpy_inputs():
         state = model.step(command, load)
         assert state.as_dict() == reference.step(float(command), float(load)).as_dict()
         assert type(state.angle) is float and type(state.stuck) is bool
+
+
+@pytest.mark.parametrize('model_name', ['first_order', 'second_order'])
+def test_run_gives_what_step_gives_row_by_row_bit_for_bit(model_name):
+    """ActuatorFleet.run (one compiled call for K steps) against step() called K times."""
+    rng = np.random.default_rng(11)
+    sets = bit_reference.random_parameter_sets(rng, 4)
+    stepped, ran = (ActuatorFleet(model_name, sets, dt=1e-3) for _ in range(2))
+    for fleet in (stepped, ran):  # a ramped friction fault and seeded sensor noise
+        fleet.set_faults(1, Faults(friction_factor=4.0, ramp_s=0.1))
+        fleet.set_faults(3, Faults(sensor_noise_rad=1e-3, seed=5))
+    commands = np.repeat(rng.uniform(-0.6, 0.6, (6, 4)), 100, axis=0)
+    loads = rng.uniform(-30.0, 30.0, commands.shape)
+    after = ran.run(commands, loads)
+    assert len(after) == len(commands) and not after.failed_count.any()
+    for k in range(len(commands)):
+        stepped.step(commands[k], loads[k])
+        for name in FIELDS + ('measured_angle', 'flapper_position'):
+            assert np.array_equal(getattr(after, name)[k], getattr(stepped, name)), (k, name)
+    assert np.array_equal(ran._floats, stepped._floats, equal_nan=True)
+    assert np.array_equal(ran._flags, stepped._flags) and ran.steps == stepped.steps == 600
+
+
+def test_run_keeps_the_state_of_failing_actuators_and_counts_them_per_step():
+    huge = preset('reversible', spool_max_m=1.5e308, current_max_a=1e308)
+    stepped, ran = (FirstOrderFleet([EhaParameters(), huge, EhaParameters()], dt=1e-3)
+                    for _ in range(2))
+    for fleet in (stepped, ran):
+        fleet.spool_position[1] = 1e308  # actuator 1 overflows at every step
+        fleet.integral[1] = 1e308
+    commands, loads = np.full((5, 3), 0.2), np.zeros((5, 3))
+    after = ran.run(commands, loads)
+    assert after.failed_count.tolist() == [1] * 5
+    for k in range(5):
+        with pytest.raises(FloatingPointError):
+            stepped.step(commands[k], loads[k])
+        assert np.array_equal(after.angle[k], stepped.angle)
+    assert after.spool_position[:, 1].tolist() == [1e308] * 5
+    assert ran.failed.tolist() == stepped.failed.tolist() == [False, True, False]
+
+
+def test_run_refuses_non_finite_inputs_and_wrong_shapes_and_steps_nothing():
+    fleet = FirstOrderFleet(EhaParameters(), n=2)
+    commands = np.full((4, 2), 0.1)
+    commands[3, 1] = np.inf
+    with pytest.raises(InputError):
+        fleet.run(commands, np.zeros((4, 2)))
+    assert fleet.steps == 0 and not fleet.angle.any()
+    with pytest.raises(ValueError, match='shape'):
+        fleet.run(np.zeros((4, 3)), np.zeros((4, 3)))
+    assert len(fleet.run(np.zeros((0, 2)), np.zeros((0, 2)))) == 0 and fleet.steps == 0

@@ -5,6 +5,7 @@ import struct
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from eha_ros.recording import cdr
 from mcap_readers import plain
+import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue
 from rclpy.serialization import deserialize_message, serialize_message
@@ -178,3 +179,34 @@ def test_parameter_event():
     expected.stamp.nanosec = 999999999
     assert_exact_payload(data, expected)
     assert_exact_payload(cdr.encode_parameter_event(0, 0, '/n'), ParameterEvent(node='/n'))
+
+
+def _joined(payloads):
+    offsets = [0]
+    for payload in payloads:
+        offsets.append(offsets[-1] + len(payload))
+    return b''.join(payloads), np.array(offsets, dtype=np.int64)
+
+
+def test_joint_states_of_one_layout_decode_at_once_as_one_by_one():
+    payloads = [cdr.encode_joint_state(k, 10 * k, '', ['left', 'right'], [0.1 * k, -k],
+                                       [], [1e-3 * k, 2.0 ** -k]) for k in range(50)]
+    stamp_ns, names, *fields = cdr.decode_joint_states(*_joined(payloads))
+    assert names == ('left', 'right') and stamp_ns.dtype == np.int64
+    for k, payload in enumerate(payloads):
+        stamp, _, *one = cdr.decode_joint_state_fields(payload)
+        assert stamp_ns[k] == stamp == k * 1_000_000_000 + 10 * k
+        for field, values in zip(fields, one):
+            assert field[k].tolist() == list(values)
+    assert fields[1].shape == (50, 0)
+
+
+def test_joint_states_of_other_layouts_are_left_to_the_one_by_one_decoder():
+    same_length = [cdr.encode_joint_state(0, 0, '', ['ab'], [1.0], [], []),
+                   cdr.encode_joint_state(0, 0, '', ['cd'], [1.0], [], [])]
+    other_length = [same_length[0], cdr.encode_joint_state(0, 0, '', ['abc'], [1.0], [], [])]
+    assert cdr.decode_joint_states(*_joined(same_length)) is None  # another name
+    assert cdr.decode_joint_states(*_joined(other_length)) is None
+    assert cdr.decode_joint_states(b'', np.zeros(1, dtype=np.int64)) is None
+    with pytest.raises(cdr.CdrDecodeError):
+        cdr.decode_joint_states(*_joined([b'\x00\x01\x00\x00\x01'] * 2))

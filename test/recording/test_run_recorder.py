@@ -28,6 +28,7 @@ from eha_ros.recording.run_recorder import run_file_path, RunRecorder
 from eha_ros.ros.diagnostics import ERROR, OK
 from mcap.reader import make_reader
 from mcap_readers import read_with_all_readers
+import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
 from rclpy.serialization import deserialize_message, serialize_message
@@ -557,3 +558,44 @@ def test_a_removed_record_dir_is_made_again_for_the_copy(tmp_path):
     new = directory / 'run_2.mcap'
     assert recorder.error is None and recorder.relocations[0][1] == str(new)
     assert read_run(new).output_steps.tolist() == list(range(1, 201))
+
+
+def test_a_node_records_the_topics_of_every_actuator_and_not_the_per_actuator_views(tmp_path):
+    """joint_states and actuator_states hold every output; the views are published only."""
+    from eha_ros.actuators import Actuators
+    from eha_ros.recording.output_messages import (FleetEncoder, node_output_topics,
+                                                   run_output_topics)
+    from eha_ros.recording.run_file import describe_topics
+    actuators = Actuators(['eha'])
+    published = node_output_topics(actuators, True)
+    encode = FleetEncoder(actuators, published)
+    path = tmp_path / 'run.mcap'
+    recorder = RunRecorder(path, threaded=False)
+    recorder.on_start(info(output_topics=describe_topics(run_output_topics(actuators)),
+                           actuators=['eha']))
+    fleet = FakeFleet()
+    for step in range(1, 21):
+        fleet.at_step(step)
+        payloads = encode(fleet, T0_NS + step * 1_000_000)
+        assert len(payloads) == 9  # joint_states, actuator_states and 7 views
+        recorder.on_step(step, T0_NS + step * 1_000_000, payloads)
+    recorder.close()
+    with open(path, 'rb') as stream:
+        counts = {}
+        for _, channel, _ in make_reader(stream).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    assert {topic: n for topic, n in counts.items() if n == 20} == {
+        '/left_tab/joint_states': 20, '/left_tab/actuator_states': 20}
+    run = read_run(path)
+    assert run.output_steps.tolist() == list(range(1, 21))
+    for row in OUTPUTS:  # every output of the table, from the two topics
+        expected = [getattr(FakeState(step), row.attribute) for step in range(1, 21)]
+        assert run.outputs[row.name].tolist() == expected, row.name
+
+
+class FakeFleet:
+    """FakeState's values as the arrays of a fleet of one actuator."""
+
+    def at_step(self, step):
+        for row in OUTPUTS:
+            setattr(self, row.attribute, np.array([getattr(FakeState(step), row.attribute)]))

@@ -16,7 +16,7 @@ from eha_ros.sim.characterization import run_sequence
 from eha_ros.sim.characterization_spec import load_spec
 from eha_ros.sim.characterization_target import ModelTarget
 import pytest
-from ros_helpers import node_env, NodeProcess, REPO
+from ros_helpers import node_env, NodeProcess, REPO, RosProbe
 
 SPEC = """description: reduced live sequence
 limits:
@@ -57,14 +57,19 @@ def spec_file(tmp_path):
 
 
 def test_live_run_under_sim_time_reproduces_the_offline_figures(tmp_path, spec_file):
-    with NodeProcess('-r', '__ns:=/char_live', '-p', 'use_sim_time:=true') as node:
-        # A topic that never answers: the sim-time node publishes nothing until /clock
-        # moves, and a real-time run does not drive /clock.
+    with NodeProcess('-r', '__ns:=/char_live', '-p', 'use_sim_time:=true') as node, \
+            RosProbe() as probe:
+        # The node up (its command input seen), then a topic that never answers: the
+        # sim-time node publishes nothing until /clock moves, and a real-time run does not
+        # drive /clock.
+        probe.wait_for(lambda: probe.node.count_subscribers('/char_live/command') > 0, 30.0,
+                       'the node subscribing to /char_live/command')
+        # (8 s: the timeout covers the new process's discovery of the node as well.)
         silent = _characterize('--spec', spec_file, '--target', 'ros', '--namespace',
-                               '/char_live', '--timeout', '2')
+                               '/char_live', '--timeout', '8')
         assert silent.returncode == 2, silent.stdout + silent.stderr
         assert silent.stderr.strip().splitlines() == [
-            'eha_characterize: error: timed out after 2 s waiting for a message on '
+            'eha_characterize: error: timed out after 8 s waiting for a message on '
             '/char_live/joint_states']
         live = _characterize('--spec', spec_file, '--target', 'ros', '--namespace',
                              '/char_live', '--sim-time', '--json', str(tmp_path / 'live.json'))

@@ -1,22 +1,25 @@
 """A flood of input messages neither breaks the clock lock nor loses the latest input.
 
 The checks are the clock lock's invariants, not rates: every step executed (none skipped
-or failed, every step's joint_states published in order with consecutive stamps) and the
-model within one step of the clock after every tick (``worst_steps_behind`` 0). How fast
+or failed, every step's joint_states published in order with consecutive stamps, as the
+node's own recording of what it published shows) and the model within one step of the
+clock after every tick (``worst_steps_behind`` 0). The flood comes from a process of its
+own (``input_flooder.py``). How fast
 the machine keeps up is a benchmark figure (``bench/node_timing.py``), not a test.
 """
 
 import contextlib
 import math
+import re
 import signal
 import threading
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from eha_ros.recording.run_file import read_run
+import numpy as np
 import pytest
-from ros_helpers import diagnostic_values, NodeProcess, RosProbe
+from ros_helpers import diagnostic_values, INPUT_FLOODER, NodeProcess, RosProbe, run_bag_in
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
 
 FLOOD_S = 3.5  # spans at least two of the node's 1 s diagnostics windows
 STEP_NS = 1_000_000  # config/eha.yaml: 1 kHz
@@ -52,49 +55,44 @@ def listening():
             thread.join()
 
 
-def test_an_input_flood_keeps_the_model_on_the_clock_and_the_last_input_wins(probe):
-    with NodeProcess('--params-file', 'config/eha.yaml') as node, \
+def test_an_input_flood_keeps_the_model_on_the_clock_and_the_last_input_wins(probe, tmp_path):
+    with NodeProcess('--params-file', 'config/eha.yaml',
+                     '-p', f'record_dir:={tmp_path}') as node, \
             listening() as (states, diagnostics):
         probe.wait_for(lambda: len(states) >= 20, 20.0, 'the node publishing')
-        command = probe.publisher(Float64, '/command')
-        load = probe.publisher(Float64, '/load_torque')
-        message = Float64()
-        sent = 0
-        flood_start_ns = time.time_ns()
-        deadline = time.monotonic() + FLOOD_S
-        while time.monotonic() < deadline:
-            message.data = 0.05 if sent % 2 else -0.05
-            command.publish(message)
-            message.data = math.nan if sent % 7 == 0 else float(sent % 5)
-            load.publish(message)
-            sent += 1
-            if sent % 200 == 0:
-                probe.spin(0.0)
-        flood_end_ns = time.time_ns()
-        command.publish(Float64(data=0.15))
-        load.publish(Float64(data=0.0))
-        probe.wait_for(lambda: abs(states[-1].position[0] - 0.15) < 0.003, 10.0,
-                       'the last command taking effect')
+        with NodeProcess(script=INPUT_FLOODER, args=[str(FLOOD_S)]) as flooder:
+            probe.wait_for(lambda: re.search(r'\bend \d+ \d+\n', flooder.output()),
+                           FLOOD_S + 30.0, 'the flood sent')
+            output = flooder.output()
+            start, end = (re.search(pattern, output) for pattern in (
+                r'\bstart (\d+)\n', r'\bend (\d+) (\d+)\n'))
+            assert start and end, output
+            flood_start_ns, (flood_end_ns, sent) = int(start[1]), map(int, end.groups())
+            probe.wait_for(lambda: abs(states[-1].position[0] - 0.15) < 0.003, 10.0,
+                           'the last command taking effect')
         probe.wait_for(lambda: stamp_ns(diagnostics[-1]) > flood_end_ns + 10 ** 9, 5.0,
                        'diagnostics after the flood')
 
-        during = [d for d in diagnostics
-                  if flood_start_ns + 10 ** 9 <= stamp_ns(d) <= flood_end_ns]
-        assert len(during) >= 2, (len(during), sent)
-        for report in during + diagnostics[-1:]:
-            _, _, timing = diagnostic_values(report, 'timing')
-            # No step skipped (a catch-up beyond the limit) or failed, and after every
-            # tick the model was within one step of the clock.
-            assert timing['skipped_steps'] == '0' and timing['failed_steps'] == '0', timing
-            assert timing['worst_steps_behind'] == '0', timing
-        # Every step executed and published, in order: consecutive stamps one step apart
-        # from before the flood to after it (catch-up steps carry their own stamps).
-        flood = [stamp_ns(s) for s in states
-                 if flood_start_ns - 10 ** 8 <= stamp_ns(s) <= flood_end_ns + 10 ** 8]
-        assert len(flood) > 1000
-        assert {b - a for a, b in zip(flood, flood[1:])} == {STEP_NS}
+        # The node kept reporting through the flood, and its report after it counts the
+        # whole run: no step skipped (a catch-up beyond the limit) or failed, and after
+        # every tick the model was within one step of the clock.
+        assert any(flood_start_ns <= stamp_ns(d) <= flood_end_ns for d in diagnostics), sent
+        _, _, timing = diagnostic_values(diagnostics[-1], 'timing')
+        assert timing['skipped_steps'] == '0' and timing['failed_steps'] == '0', timing
+        assert timing['worst_steps_behind'] == '0', timing
         _, _, inputs = diagnostic_values(diagnostics[-1], 'inputs')
         assert int(inputs['commands']) > 1000  # the flood did reach the node
         assert int(inputs['loads_rejected']) > 0  # and its NaNs were refused
         assert all(math.isfinite(s.position[0]) for s in states)
+        # Every step executed and published, in order: the node's own record of what it
+        # published (a listener on this busy machine may lose some in transport) has
+        # every step, stamped one step apart (catch-up steps carry their own stamps).
         assert node.stop(signal.SIGINT) == 0
+    run = read_run(run_bag_in(tmp_path))
+    assert run.closed and not len(run.failed_steps) and run.steps == run.node_steps
+    assert run.output_steps.tolist() == list(range(1, run.steps + 1))
+    assert set(np.diff(run.outputs['stamp_ns']).tolist()) == {STEP_NS}
+    flood = (run.outputs['output_time_ns'] >= flood_start_ns) & (
+        run.outputs['output_time_ns'] <= flood_end_ns)
+    assert np.count_nonzero(flood) > 1000
+    assert len(run.inputs['command'].data) > 1000  # the flood, recorded as received

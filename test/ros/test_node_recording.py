@@ -12,6 +12,7 @@ import json
 import math
 import os
 import signal
+import statistics
 import subprocess
 import sys
 import time
@@ -240,10 +241,14 @@ def test_publish_drives_a_fresh_node_with_the_recorded_timing(real_time_run, tmp
     assert played.closed and played.complete  # SIGTERM closes the file as SIGINT does
     first, second = original.inputs['command'], played.inputs['command']
     assert second.data == first.data
-    # Timing: intervals between inputs halved, within 30 ms (DDS and sleep jitter).
+    # Timing: the times from the first input halved, within 30 ms (DDS and sleep jitter)
+    # for the median input. The player sleeps to absolute deadlines, so one stall of this
+    # shared machine (seen: 0.34 s) delays the input it falls on, not the others; a
+    # player ignoring --rate would be off by half the recorded time from the second input
+    # on (0.17 s there, more for each later one).
     a = [t - first.receive_time_ns[0] for t in first.receive_time_ns]
     b = [t - second.receive_time_ns[0] for t in second.receive_time_ns]
-    assert max(abs(x / 2 - y) for x, y in zip(a, b)) < 30e6
+    assert len(a) > 10 and statistics.median(abs(x / 2 - y) for x, y in zip(a, b)) < 30e6
     # Following: at the end of each held command both actuators have come to rest on it.
     # At rest the position loop's static stiffness G = Disp*GP*GM*Kp/KFB [N*m/rad] holds
     # the load against the static friction, so |Com - theta| <= (|TLD| + FR(TFRs0))/G,

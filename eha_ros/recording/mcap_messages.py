@@ -1,0 +1,308 @@
+"""Every message of an MCAP file, read chunk by chunk into one array set per topic.
+
+The run-file reader's input (``run_file``). A chunk's records are found by one compiled
+pass (numba) over its decompressed bytes, and each topic's messages are kept as
+:class:`TopicMessages`: their payloads in one ``bytes`` with their offsets, and their
+log times, in numpy arrays. So a topic of a million messages is three objects, not a
+million, and a reader can decode a topic of same-layout messages with numpy at once
+(``output_messages.decode_outputs``). The records are read in file order with the chunk
+CRCs checked, so a file cut short gives every whole record before the cut.
+"""
+
+import os
+import struct
+from typing import Dict, Iterable, List, Sequence, Tuple
+import zlib
+
+import numba
+import numpy as np
+import zstandard
+
+from .mcap_bag import MCAP_MAGIC
+
+__all__ = ['McapReadError', 'read_messages', 'TopicMessages']
+
+_CHANNEL, _MESSAGE = 0x04, 0x05
+# A message record's body: channel id (u16), sequence (u32), log time and publish time
+# (u64 each), then the payload.
+_MESSAGE_HEADER = 22
+_CHANNEL_ID = struct.Struct('<H')
+_U32 = struct.Struct('<I')
+
+
+class McapReadError(ValueError):
+    """A file that is not MCAP, or a chunk that does not decompress or check."""
+
+
+class TopicMessages:
+    """One topic's messages: ``log_time`` (int64 [ns]) and payloads, in file order.
+
+    ``messages[i]`` is ``(log_time, payload bytes)``, as a list of pairs would give it;
+    ``payloads`` is every payload in one ``bytes``, message ``i`` at
+    ``offsets[i]:offsets[i + 1]``.
+    """
+
+    __slots__ = ('log_time', 'payloads', 'offsets')
+
+    def __init__(self, log_time: np.ndarray, payloads: bytes, offsets: np.ndarray) -> None:
+        """Keep the arrays (``offsets`` has one element more than ``log_time``)."""
+        self.log_time = log_time
+        self.payloads = payloads
+        self.offsets = offsets
+
+    def __len__(self) -> int:
+        """Return the number of messages."""
+        return len(self.log_time)
+
+    def __getitem__(self, i: int) -> Tuple[int, bytes]:
+        """Return message ``i``'s ``(log_time, payload)``."""
+        if not -len(self) <= i < len(self):
+            raise IndexError(i)
+        i %= len(self)
+        return int(self.log_time[i]), self.payloads[self.offsets[i]:self.offsets[i + 1]]
+
+    def __iter__(self):
+        """Yield every message's ``(log_time, payload)``."""
+        payloads, offsets = self.payloads, self.offsets.tolist()
+        for log_time, start, end in zip(self.log_time.tolist(), offsets, offsets[1:]):
+            yield log_time, payloads[start:end]
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """The payload lengths [bytes]."""
+        return np.diff(self.offsets)
+
+    def take(self, positions: Sequence[int]) -> 'TopicMessages':
+        """Return the messages at ``positions`` (indices, in the order given)."""
+        positions = np.asarray(positions, dtype=np.int64)
+        if len(positions) == len(self) and (positions == np.arange(len(self))).all():
+            return self
+        starts, lengths = self.offsets[positions], self.lengths[positions]
+        return TopicMessages(self.log_time[positions], _gather(self.payloads, starts, lengths),
+                             _offsets(lengths))
+
+    @classmethod
+    def join(cls, parts: Iterable['TopicMessages']) -> 'TopicMessages':
+        """Return the messages of ``parts``, one after another."""
+        parts = list(parts)
+        if len(parts) == 1:
+            return parts[0]
+        if not parts:
+            return cls(np.zeros(0, np.int64), b'', np.zeros(1, np.int64))
+        return cls(np.concatenate([p.log_time for p in parts]),
+                   b''.join(p.payloads for p in parts),
+                   _offsets(np.concatenate([p.lengths for p in parts])))
+
+
+def _offsets(lengths):
+    offsets = np.zeros(len(lengths) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    return offsets
+
+
+def _gather(data: bytes, starts: np.ndarray, lengths: np.ndarray) -> bytes:
+    """Return the byte ranges ``[start, start + length)`` of ``data``, one after another."""
+    if len(lengths) and lengths[0] and (lengths == lengths[0]).all():  # gathered by numpy
+        windows = np.lib.stride_tricks.sliding_window_view(np.frombuffer(data, np.uint8),
+                                                           int(lengths[0]))
+        return windows[starts].tobytes()
+    return b''.join([data[start:start + length]
+                     for start, length in zip(starts.tolist(), lengths.tolist())])
+
+
+@numba.njit(cache=True)
+def _scan(records):  # pragma: no cover (compiled; run with NUMBA_DISABLE_JIT=1 to trace)
+    """Return ``(opcodes, body starts, body ends, channel ids, log times)`` of a chunk.
+
+    ``records`` is the chunk's decompressed bytes (uint8). A record is an opcode (u8),
+    a body length (u64) and the body. The last element of the result is -1 when a
+    record runs past the end (else the number of records).
+    """
+    size = records.size
+    capacity = size // 9 + 1
+    opcodes = np.empty(capacity, np.uint8)
+    starts = np.empty(capacity, np.int64)
+    ends = np.empty(capacity, np.int64)
+    channels = np.zeros(capacity, np.int64)
+    log_times = np.zeros(capacity, np.int64)
+    count = 0
+    position = 0
+    while position < size:
+        if position + 9 > size:
+            return opcodes[:count], starts[:count], ends[:count], channels[:count], \
+                log_times[:count], -1
+        length = 0
+        for b in range(8):
+            length |= np.int64(records[position + 1 + b]) << (8 * b)
+        start = position + 9
+        end = start + length
+        if length < 0 or end > size:
+            return opcodes[:count], starts[:count], ends[:count], channels[:count], \
+                log_times[:count], -1
+        opcode = records[position]
+        opcodes[count] = opcode
+        starts[count] = start
+        ends[count] = end
+        if opcode == 5 and length >= 22:
+            channels[count] = np.int64(records[start]) | (np.int64(records[start + 1]) << 8)
+            value = 0
+            for b in range(8):
+                value |= np.int64(records[start + 6 + b]) << (8 * b)
+            log_times[count] = value
+        count += 1
+        position = end
+    return opcodes[:count], starts[:count], ends[:count], channels[:count], \
+        log_times[:count], count
+
+
+def _decompress(compression: str, records: bytes, size: int, crc: int) -> bytes:
+    """Return a chunk's records, decompressed and checked against its size and CRC."""
+    if compression == 'zstd':
+        try:
+            data = zstandard.ZstdDecompressor().decompress(records, max_output_size=size)
+        except zstandard.ZstdError as error:
+            raise McapReadError(f'a chunk does not decompress: {error}') from None
+    elif compression == '':
+        data = records
+    else:
+        raise McapReadError(f'chunk compression {compression!r} is not read (zstd or none)')
+    if len(data) != size:
+        raise McapReadError(f'a chunk holds {len(data)} bytes, its record says {size}')
+    if crc and zlib.crc32(data) != crc:
+        raise McapReadError('a chunk fails its CRC check')
+    return data
+
+
+class _Collector:
+    """The messages of a file so far, per channel, as lists of array parts."""
+
+    def __init__(self) -> None:
+        self.topics: Dict[int, str] = {}
+        self.parts: Dict[int, List[TopicMessages]] = {}
+
+    def channel(self, channel_id: int, topic: str) -> None:
+        self.topics[channel_id] = topic
+        self.parts.setdefault(channel_id, [])
+
+    def chunk(self, data: bytes) -> None:
+        buffer = np.frombuffer(data, np.uint8)
+        opcodes, starts, ends, channels, log_times, count = _scan(buffer)
+        if count < 0:
+            raise McapReadError('a chunk record runs past the end of its chunk')
+        for k in np.flatnonzero(opcodes == _CHANNEL).tolist():
+            channel_id = _CHANNEL_ID.unpack_from(data, starts[k])[0]
+            size = _U32.unpack_from(data, starts[k] + 4)[0]
+            self.channel(channel_id, data[starts[k] + 8:starts[k] + 8 + size].decode())
+        messages = (opcodes == _MESSAGE) & (ends - starts >= _MESSAGE_HEADER)
+        if not messages.any():
+            return
+        channels, log_times = channels[messages], log_times[messages]
+        starts, ends = starts[messages] + _MESSAGE_HEADER, ends[messages]
+        for channel_id in sorted(set(channels.tolist())):
+            if channel_id not in self.topics:
+                raise McapReadError(f'a message on channel {channel_id}, never defined')
+            mine = channels == channel_id
+            lengths = ends[mine] - starts[mine]
+            self.parts[channel_id].append(TopicMessages(
+                log_times[mine], _gather(data, starts[mine], lengths), _offsets(lengths)))
+
+    def message(self, channel_id: int, log_time: int, data: bytes) -> None:
+        if channel_id not in self.topics:
+            raise McapReadError(f'a message on channel {channel_id}, never defined')
+        self.parts[channel_id].append(TopicMessages(
+            np.array([log_time], np.int64), data, np.array([0, len(data)], np.int64)))
+
+    def result(self) -> Dict[str, TopicMessages]:
+        by_topic = {}
+        for channel_id, parts in self.parts.items():
+            by_topic.setdefault(self.topics[channel_id], []).extend(parts)
+        return {topic: TopicMessages.join(parts) for topic, parts in by_topic.items()}
+
+
+class _Body:
+    """The fields of one record's body, read in order (MCAP: little-endian, no padding)."""
+
+    def __init__(self, data: bytes) -> None:
+        self.data, self.offset = data, 0
+
+    def take(self, layout: struct.Struct) -> tuple:
+        values = layout.unpack_from(self.data, self.offset)
+        self.offset += layout.size
+        return values
+
+    def string(self) -> str:
+        (size,) = self.take(_U32)
+        self.offset += size
+        if self.offset > len(self.data):
+            raise McapReadError('a string runs past the end of its record')
+        return self.data[self.offset - size:self.offset].decode()
+
+    def string_map(self) -> Dict[str, str]:
+        (size,) = self.take(_U32)
+        end, pairs = self.offset + size, {}
+        while self.offset < end:
+            key = self.string()
+            pairs[key] = self.string()
+        return pairs
+
+
+_OPCODE_LENGTH = struct.Struct('<BQ')
+_CHUNK_HEADER = struct.Struct('<QQQI')
+_CHANNEL_HEADER = struct.Struct('<HH')
+_MESSAGE_FIELDS = struct.Struct('<HIQQ')
+_U64 = struct.Struct('<Q')
+_TOP_CHANNEL, _TOP_MESSAGE, _TOP_CHUNK, _TOP_METADATA, _TOP_FOOTER = 0x04, 0x05, 0x06, 0x0C, 0x02
+
+
+def read_messages(stream) -> Tuple[Dict[str, dict], Dict[str, TopicMessages], bool]:
+    """Return ``(metadata, {topic: TopicMessages}, complete)`` of an MCAP stream.
+
+    ``metadata`` is ``{record name: {key: value}}``; ``complete`` says whether the footer
+    was reached (a file cut short gives every whole record before the cut). A topic's
+    messages are in file order (one channel per topic, as rosbag2 writes them). The
+    index records (message, chunk and metadata indexes, statistics) are skipped, unread:
+    the chunks' CRCs check what is read.
+
+    :raises McapReadError: not MCAP, or a corrupt chunk (its CRC, its compression, its
+        records).
+    """
+    if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+        raise McapReadError('no MCAP magic')
+    collector, metadata = _Collector(), {}
+    position = stream.tell()
+    end = stream.seek(0, os.SEEK_END)
+    stream.seek(position)
+    while True:
+        head = stream.read(_OPCODE_LENGTH.size)
+        position += len(head)
+        if len(head) < _OPCODE_LENGTH.size:
+            return metadata, collector.result(), False
+        opcode, length = _OPCODE_LENGTH.unpack(head)
+        if opcode == _TOP_FOOTER:
+            return metadata, collector.result(), True
+        if length > end - position:
+            return metadata, collector.result(), False  # cut short in this record
+        position += length
+        if opcode not in (_TOP_CHANNEL, _TOP_MESSAGE, _TOP_CHUNK, _TOP_METADATA):
+            stream.seek(position)  # an index, statistics, ...: not needed
+            continue
+        data = stream.read(length)
+        body = _Body(data)
+        try:
+            if opcode == _TOP_CHUNK:
+                _, _, size, crc = body.take(_CHUNK_HEADER)
+                compression = body.string()
+                (records_length,) = body.take(_U64)
+                records = data[body.offset:body.offset + records_length]
+                collector.chunk(_decompress(compression, records, size, crc))
+            elif opcode == _TOP_METADATA:
+                name = body.string()
+                metadata[name] = body.string_map()
+            elif opcode == _TOP_CHANNEL:
+                channel_id, _ = body.take(_CHANNEL_HEADER)
+                collector.channel(channel_id, body.string())
+            else:
+                channel_id, _, log_time, _ = body.take(_MESSAGE_FIELDS)
+                collector.message(channel_id, log_time, data[body.offset:])
+        except (struct.error, UnicodeDecodeError) as error:
+            raise McapReadError(f'a record does not parse: {error}') from None

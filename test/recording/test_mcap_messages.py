@@ -1,0 +1,102 @@
+"""mcap_messages: a file's messages per topic, against the mcap project's own reader."""
+
+import io
+
+from eha_ros import make_model
+from eha_ros.recording.mcap_messages import McapReadError, read_messages, TopicMessages
+from eha_ros.recording.run_recorder import record_simulation
+from eha_ros.sim.scenario import load_scenario
+from eha_ros.sim.simulation import simulate
+from mcap.reader import make_reader
+from mcap.writer import Writer
+import numpy as np
+import pytest
+
+
+@pytest.fixture(scope='module')
+def run_file(tmp_path_factory):
+    """Return a real run file: eha_sim's paper_fig4 scenario (several chunks, 5 topics)."""
+    case = load_scenario('paper_fig4')
+    path = tmp_path_factory.mktemp('messages') / 'run.mcap'
+    result = simulate(make_model(case.model, case.params(), case.dt_s), case.command,
+                      case.load, case.duration_s)
+    recorder = record_simulation(path, result, preset=case.preset, params=case.params())
+    assert recorder.error is None
+    return path
+
+
+def reference(data):
+    """Return ``{topic: [(log_time, payload)]}`` read by mcap's reader (file order)."""
+    messages = {}
+    reader = make_reader(io.BytesIO(data))
+    for _, channel, message in reader.iter_messages(log_time_order=False):
+        messages.setdefault(channel.topic, []).append((message.log_time, message.data))
+    return messages, {record.name: dict(record.metadata) for record in reader.iter_metadata()}
+
+
+def test_every_message_of_a_run_file_as_the_mcap_reader_reads_it(run_file):
+    data = run_file.read_bytes()
+    expected, expected_metadata = reference(data)
+    metadata, messages, complete = read_messages(io.BytesIO(data))
+    assert complete and metadata == expected_metadata
+    channels = {channel.topic for channel in make_reader(io.BytesIO(data)).get_summary()
+                .channels.values()}
+    assert set(messages) == channels  # a channel without messages too, empty
+    assert {topic for topic, received in messages.items() if len(received)} == set(expected)
+    assert len(expected['/joint_states']) > 1000
+    for topic, received in expected.items():
+        received = messages[topic]
+        assert list(received) == expected[topic], topic
+        assert received.log_time.dtype == np.int64
+        assert received[-1] == expected[topic][-1]
+
+
+def test_a_cut_file_gives_the_messages_of_its_whole_chunks(run_file):
+    data = run_file.read_bytes()
+    whole, _ = reference(data)
+    cut = data[:len(data) * 2 // 3]
+    _, messages, complete = read_messages(io.BytesIO(cut))
+    assert not complete
+    steps = messages['/joint_states']
+    assert 0 < len(steps) < len(whole['/joint_states'])
+    assert list(steps) == whole['/joint_states'][:len(steps)]  # a prefix, nothing else
+
+
+def test_a_corrupt_chunk_is_an_error_that_says_so(run_file):
+    data = bytearray(run_file.read_bytes())
+    chunk = make_reader(io.BytesIO(bytes(data))).get_summary().chunk_indexes[1]
+    middle = chunk.chunk_start_offset + chunk.chunk_length // 2
+    data[middle:middle + 64] = bytes(64)  # inside its compressed records
+    with pytest.raises(McapReadError, match='chunk'):
+        read_messages(io.BytesIO(bytes(data)))
+    with pytest.raises(McapReadError, match='magic'):
+        read_messages(io.BytesIO(b'not an mcap file at all'))
+
+
+def test_messages_outside_chunks_and_uncompressed_chunks_are_read():
+    for chunked in (False, True):
+        stream = io.BytesIO()
+        writer = Writer(stream, use_chunking=chunked, compression='none' if chunked else 'zstd')
+        writer.start('ros2', 'test')
+        schema = writer.register_schema('s', 'ros2msg', b'')
+        channels = [writer.register_channel(f'/t{i}', 'cdr', schema) for i in range(2)]
+        sent = [(channels[k % 2], k * 10, bytes([k]) * (k % 5)) for k in range(40)]
+        for channel, log_time, payload in sent:
+            writer.add_message(channel, log_time, payload, log_time)
+        writer.finish()
+        _, messages, complete = read_messages(io.BytesIO(stream.getvalue()))
+        assert complete
+        for i in range(2):
+            assert list(messages[f'/t{i}']) == [(t, p) for c, t, p in sent if c == channels[i]]
+
+
+def test_take_and_join_keep_payloads_and_times():
+    first = TopicMessages(np.array([1, 2, 3]), b'aabbbc', np.array([0, 2, 5, 6]))
+    second = TopicMessages(np.array([4]), b'dd', np.array([0, 2]))
+    joined = TopicMessages.join([first, second])
+    assert list(joined) == [(1, b'aa'), (2, b'bbb'), (3, b'c'), (4, b'dd')]
+    assert list(joined.take([3, 0])) == [(4, b'dd'), (1, b'aa')]
+    assert joined.take(range(4)) is joined
+    assert list(TopicMessages.join([])) == [] and joined.lengths.tolist() == [2, 3, 1, 2]
+    with pytest.raises(IndexError):
+        joined[4]
