@@ -4,8 +4,9 @@ Not a test: it prints figures for the README. Usage::
 
     AMENT_PREFIX_PATH=$VENV PYTHONPATH=. python bench/recording_cost.py [--seconds 20]
 
-1. The hook call itself: mean and worst time of one tick's ``on_step`` call (the seven
-   output messages of a step) with the writer thread and with inline writes.
+1. The hook call itself: mean and worst time of one tick's ``on_step`` call (the nine
+   payloads a one-actuator node publishes per step, of which the two of every actuator
+   are recorded) with the writer thread and with inline writes.
 2. The node at 1 kHz, the same run three times (no recording; recording with the writer
    thread, the default; recording inline), each driven by a 100 Hz sine command for
    ``--seconds``: CPU of the node process (user + system, from /proc) as % of one core
@@ -42,14 +43,18 @@ REPO = os.path.dirname(HERE)
 sys.path[:0] = [REPO, os.path.join(REPO, 'test')]
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from eha_ros import __version__, make_model  # noqa: E402
+from eha_ros import __version__  # noqa: E402
+from eha_ros.actuators import Actuators  # noqa: E402
+from eha_ros.model.fleet import ActuatorFleet  # noqa: E402
 from eha_ros.outputs import INTERNAL_OUTPUTS  # noqa: E402
 from eha_ros.recording import cdr  # noqa: E402
 from eha_ros.recording.bag_directory import BagDirectoryWriter  # noqa: E402
 from eha_ros.recording.mcap_bag import BagWriter  # noqa: E402
-from eha_ros.recording.output_messages import StepEncoder  # noqa: E402
+from eha_ros.recording.output_messages import (  # noqa: E402
+    FleetEncoder, node_output_topics, run_output_topics)
 from eha_ros.recording.replay import replay_run  # noqa: E402
-from eha_ros.recording.run_file import encode_step_table, read_run, RunInfo  # noqa: E402
+from eha_ros.recording.run_file import (  # noqa: E402
+    describe_topics, encode_step_table, read_run, RunInfo)
 from eha_ros.recording.run_recorder import RunRecorder  # noqa: E402
 from ros_helpers import diagnostic_values, node_env, RosProbe  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
@@ -62,17 +67,20 @@ def hook_cost(threaded, ticks=5000):
     """Return (mean, worst) time [us] of one tick's on_step call, paced at 1 kHz."""
     with tempfile.TemporaryDirectory() as directory:
         recorder = RunRecorder(os.path.join(directory, 'run.mcap'), threaded=threaded)
+        actuators = Actuators(['eha'])
         recorder.on_start(RunInfo(node='/eha', version=__version__, model='first_order',
                                   preset='reversible', rate_hz=1000.0, dt_s=1e-3,
                                   substeps=1, sim_time=False, start_time_ns=1,
-                                  parameters={}))
-        encode = StepEncoder(['eha'])
-        state = make_model('first_order').step(0.1, 0.0)
+                                  parameters={}, actuators=['eha'],
+                                  output_topics=describe_topics(run_output_topics(actuators))))
+        encode = FleetEncoder(actuators, node_output_topics(actuators, True))
+        fleet = ActuatorFleet('first_order', n=1)
+        fleet.step(0.1, 0.0)
         durations = []
         next_ns = time.monotonic_ns()
         for step in range(1, ticks + 1):
             time_ns = step * _TICKS_NS
-            payloads = encode(state, time_ns)
+            payloads = encode(fleet, time_ns)
             began = time.perf_counter_ns()
             recorder.on_step(step, time_ns, payloads)
             durations.append(time.perf_counter_ns() - began)
@@ -314,7 +322,8 @@ def main():
     if args.commit_cost:
         commit_cost(60.0, args.part_minutes)
         return
-    print('1. recorder hook, one tick (on_step, 7 output messages):')
+    print('1. recorder hook, one tick (on_step with the 9 payloads of a one-actuator node; 2 '
+          'recorded):')
     for threaded in (True, False):
         mean_us, worst_us = hook_cost(threaded)
         print(f'   {"writer thread" if threaded else "inline":>13}: mean {mean_us:6.1f} us, '
