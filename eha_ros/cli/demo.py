@@ -34,6 +34,8 @@ __all__ = ['main', 'summarize']
 
 SETTLE_BAND = 0.02
 _NS = 10 ** 9
+# How long the demo waits for the node to publish: its first start compiles the model.
+NODE_START_TIMEOUT_S = 300.0
 
 
 def _stamp_ns(msg):
@@ -216,8 +218,11 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     player = None
     status = 1
     try:
-        if not spin_until(lambda: len(states) > 100 or emulator.poll() is not None, 30.0):
-            raise RuntimeError('eha_node did not start publishing')
+        # A generous wait: the node's first start after an install compiles the model
+        # (numba; up to a minute on a slow machine), and a node that fails exits at once.
+        if not spin_until(lambda: len(states) > 100 or emulator.poll() is not None,
+                          NODE_START_TIMEOUT_S):
+            raise RuntimeError(f'eha_node did not start publishing in {NODE_START_TIMEOUT_S:g} s')
         player = subprocess.Popen([sys.executable, '-m', 'eha_ros.cli.scenario',
                                    options.scenario, '--listeners', 'eha', 'eha_demo'])
         spin_until(lambda: player.poll() is not None, scenario.duration_s + 60.0)

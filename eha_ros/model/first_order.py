@@ -20,7 +20,7 @@ the step's.
 
 The step is written once, from the blocks, in ``first_order_step``, a loop over N
 actuators, and compiled by numba (see ``_jit``) into ``first_order_kernel``, which runs
-it once per row of inputs (``layout.run_steps``): ``FirstOrderFleet`` runs it at N (a
+it once per row of inputs (``layout.keep_step``): ``FirstOrderFleet`` runs it at N (a
 replay many steps per call) and ``FirstOrderModel`` at N = 1.
 """
 
@@ -36,10 +36,10 @@ from .fault_step import (
     scaled_constants, sensed_angle, spool_contact, store_faults)
 from .friction import friction_case, must_stop
 from .layout import (
-    all_finite, ANGLE, BAND, BYPASS, BYPASS_DAMPING, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA,
-    ETO, FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, JAM, KD, KERNEL_ARGUMENTS, KF, KFB, KI, KP,
-    MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, run_steps, SENSOR_MODE, SENSOR_OFFSET,
-    SPOOL, SPOOL_STUCK, STEP, store_state, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
+    all_finite, ANGLE, BAND, BYPASS, BYPASS_DAMPING, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA, ETO,
+    FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, JAM, KD, keep_step, KERNEL_ARGUMENTS, KF, KFB, KI,
+    KP, MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, SENSOR_MODE, SENSOR_OFFSET, SPOOL,
+    SPOOL_STUCK, state_tuple, STEP, store_state, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
 from .parameters import EhaParameters
 from .pid import pid_current
 from .servo_valve import flapper_position, spool_step, valve_pressure
@@ -71,7 +71,7 @@ def first_order_speed(spool: float, memory: float, load: float, disp: float, gp:
     return velocity, pressure, pressure_saturated, friction, False, aiding
 
 
-@njit
+@njit(inline='never')  # compiled once, called by the kernel's loop over rows
 def first_order_step(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
                      commands: np.ndarray, loads: np.ndarray) -> int:
     """Step N first-order actuators by one step with Com [rad] and TLD [N*m] held.
@@ -173,10 +173,17 @@ def first_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray
                        failed_after: np.ndarray) -> tuple:
     """Step N first-order actuators once per row of ``commands`` and ``loads``.
 
-    ``first_order_step`` run by ``layout.run_steps`` (arguments and result there).
+    ``first_order_step`` once per row, as ``layout.keep_step`` describes.
     """
-    return run_steps(first_order_step, floats, flags, params, commands, loads, report,
-                     floats_after, flags_after, failed_after)
+    status = 0
+    for k in range(commands.shape[0]):
+        if status > 0:
+            flags[FAILED, :] = 0
+        status = first_order_step(floats, flags, params, commands[k], loads[k])
+        if status < 0:
+            break
+        keep_step(k, status, floats, flags, floats_after, flags_after, failed_after)
+    return state_tuple(floats, flags, report, status)
 
 
 class FirstOrderModel(ActuatorModel):

@@ -41,7 +41,7 @@ from .servo_valve import spool_constants
 
 __all__ = ['FLAG_ROWS', 'FLOAT_ROWS', 'KERNEL_ARGUMENTS', 'NO_FAILED_AFTER', 'NO_FLAGS_AFTER',
            'NO_FLOATS_AFTER', 'PARAMETER_COLUMNS', 'STATE_TYPES', 'all_finite', 'fault_column',
-           'measured_angle', 'new_arrays', 'parameter_row', 'place_faults', 'run_steps',
+           'keep_step', 'measured_angle', 'new_arrays', 'parameter_row', 'place_faults',
            'state_tuple', 'store_state']
 
 # Rows of ``floats``.
@@ -150,7 +150,7 @@ def new_arrays(n: int) -> tuple:
 
 # Argument types of the model kernels, so that they are compiled (or loaded from the
 # cache) at import: floats, flags, params, commands and loads (one row per step), the
-# actuator to report, and where to copy the state after each step (``run_steps``).
+# actuator to report, and where to copy the state after each step (``keep_step``).
 _MATRIX = types.float64[:, ::1]
 KERNEL_ARGUMENTS = (_MATRIX, types.int8[:, ::1], _MATRIX, _MATRIX, _MATRIX, types.int64,
                     types.float64[:, :, ::1], types.int8[:, :, ::1], types.int64[::1])
@@ -171,38 +171,29 @@ def state_tuple(floats: np.ndarray, flags: np.ndarray, i: int, status: int) -> t
 
 
 @njit
-def run_steps(step, floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
-              commands: np.ndarray, loads: np.ndarray, report: int, floats_after: np.ndarray,
-              flags_after: np.ndarray, failed_after: np.ndarray) -> tuple:
-    """Run a model's one-step block ``step`` once per row of ``commands`` and ``loads``.
+def keep_step(k: int, status: int, floats: np.ndarray, flags: np.ndarray,
+              floats_after: np.ndarray, flags_after: np.ndarray,
+              failed_after: np.ndarray) -> None:
+    """Copy the state after step ``k`` of a kernel call and its status, where there is room.
 
-    Every kernel is this loop around its own step (``first_order_step``,
-    ``second_order_step``: ``step(floats, flags, params, commands, loads)`` steps N
-    actuators once and returns -1 for a non-finite input, else how many actuators'
-    step was not finite). Row k of ``commands`` and ``loads`` (N values, or one for all)
-    are step k's inputs. Before step k > 0 the ``FAILED`` flags of step k - 1 are
-    cleared (the caller clears them before step 0). After step k the state is copied
-    to ``floats_after[k]`` and ``flags_after[k]`` and the status to ``failed_after[k]``,
-    for as many steps as those arrays have (none: shape (0, ...)). A non-finite input
-    ends the loop before its step. Returns ``state_tuple`` of actuator ``report`` with
-    the last status.
+    Every kernel runs its model's one-step block (``first_order_step``,
+    ``second_order_step``: N actuators once; -1 for a non-finite input, else how many
+    actuators' step was not finite) once per row k of ``commands`` and ``loads`` (N
+    values, or one for all): before step k > 0 it clears the ``FAILED`` flags of step
+    k - 1 (the caller clears them before step 0), after it it calls this, and a
+    non-finite input ends the loop before its step. ``floats_after[k]``,
+    ``flags_after[k]`` and ``failed_after[k]`` receive the state and status after step k
+    for as many steps as they have (none: shape (0, ...)). The kernel returns
+    ``state_tuple`` of actuator ``report`` with the last status.
     """
-    status = 0
-    for k in range(commands.shape[0]):
-        if status > 0:
-            flags[FAILED, :] = 0
-        status = step(floats, flags, params, commands[k], loads[k])
-        if status < 0:
-            break
-        if k < floats_after.shape[0]:
-            floats_after[k] = floats
-            flags_after[k] = flags
-        if k < failed_after.shape[0]:
-            failed_after[k] = status
-    return state_tuple(floats, flags, report, status)
+    if k < floats_after.shape[0]:
+        floats_after[k] = floats
+        flags_after[k] = flags
+    if k < failed_after.shape[0]:
+        failed_after[k] = status
 
 
-# Nowhere to copy the state to: ``run_steps`` for a step whose state is read in place.
+# Nowhere to copy the state to: a kernel call whose state is read in place (``keep_step``).
 NO_FLOATS_AFTER = np.zeros((0, 0, 0))
 NO_FLAGS_AFTER = np.zeros((0, 0, 0), dtype=np.int8)
 NO_FAILED_AFTER = np.zeros(0, dtype=np.int64)

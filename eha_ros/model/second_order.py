@@ -19,7 +19,7 @@ farthest from its default), when the model is built or its parameters replaced, 
 step's work is bounded.
 
 The sub-step loop (``second_order_step``, over N actuators like the first-order step,
-compiled into ``second_order_kernel`` by ``layout.run_steps`` as that one; the model runs
+run by ``second_order_kernel`` once per row of inputs as that one; the model runs
 it at N = 1) is compiled by numba from the same blocks as the
 first-order step: PID, flapper, spool, valve, friction cases, must-stop, end stops.
 """
@@ -37,11 +37,11 @@ from .fault_step import (
     sensed_angle, spool_contact, store_faults)
 from .friction import friction_case, must_stop
 from .layout import (
-    all_finite, ANGLE, BAND, BYPASS, BYPASS_DAMPING, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA,
-    ETO, FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, J, JAM, KD, KERNEL_ARGUMENTS, KF, KFB, KI,
-    KP, MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, run_steps, SENSOR_MODE,
-    SENSOR_OFFSET, SPOOL, SPOOL_STUCK, STEP, store_state, SUBSTEPS, TAU, TFRD, TFRS, THM,
-    VELOCITY, XFM, XSM)
+    all_finite, ANGLE, BAND, BYPASS, BYPASS_DAMPING, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA, ETO,
+    FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, J, JAM, KD, keep_step, KERNEL_ARGUMENTS, KF, KFB,
+    KI, KP, MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, SENSOR_MODE, SENSOR_OFFSET, SPOOL,
+    SPOOL_STUCK, state_tuple, STEP, store_state, SUBSTEPS, TAU, TFRD, TFRS, THM, VELOCITY, XFM,
+    XSM)
 from .limits import substep_count
 from .parameters import EhaParameters
 from .pid import pid_current
@@ -50,7 +50,7 @@ from .servo_valve import flapper_position, spool_step, valve_pressure
 __all__ = ['SecondOrderModel', 'second_order_kernel']
 
 
-@njit
+@njit(inline='never')  # compiled once, called by the kernel's loop over rows
 def second_order_step(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
                       commands: np.ndarray, loads: np.ndarray) -> int:
     """Step N second-order actuators by one step (all its sub-steps), inputs held.
@@ -162,10 +162,17 @@ def second_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarra
                         failed_after: np.ndarray) -> tuple:
     """Step N second-order actuators once per row of ``commands`` and ``loads``.
 
-    ``second_order_step`` run by ``layout.run_steps`` (arguments and result there).
+    ``second_order_step`` once per row, as ``layout.keep_step`` describes.
     """
-    return run_steps(second_order_step, floats, flags, params, commands, loads, report,
-                     floats_after, flags_after, failed_after)
+    status = 0
+    for k in range(commands.shape[0]):
+        if status > 0:
+            flags[FAILED, :] = 0
+        status = second_order_step(floats, flags, params, commands[k], loads[k])
+        if status < 0:
+            break
+        keep_step(k, status, floats, flags, floats_after, flags_after, failed_after)
+    return state_tuple(floats, flags, report, status)
 
 
 class SecondOrderModel(ActuatorModel):
