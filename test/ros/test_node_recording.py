@@ -102,8 +102,10 @@ def real_time_run(tmp_path_factory):
     with start_node(directory) as node, RosProbe() as probe:
         received = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
         diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
-        command = probe.publisher(Float64, 'command')
-        load = probe.publisher(Float64, 'load_torque')
+        # A history deep enough for the burst: a reliable writer keeping only the last 10
+        # drops an unacknowledged message when a slow reader lags (seen here: 16 of 17).
+        command = probe.publisher(Float64, 'command', qos=100)
+        load = probe.publisher(Float64, 'load_torque', qos=100)
         probe.wait_for(lambda: len(received) > 0, 20.0, 'the first joint_states')
 
         def send(publisher, value, log=None):
@@ -259,13 +261,22 @@ def test_publish_drives_a_fresh_node_with_the_recorded_timing(real_time_run, tmp
     load = 2.0
     friction = p.static_friction_nm + (1.0 / p.opposing_efficiency - 1.0) * load
     tolerance = (load + friction) / stiffness
-    for k, (value, _) in enumerate(HELD_COMMANDS):
+    # A hold is checked where the played run held it for its length at --rate 2 (its own
+    # step counts say so): a stall of this machine before one input shortens the hold
+    # before it, and the actuator may then not have come to rest.
+    checked = 0
+    for k, (value, hold) in enumerate(HELD_COMMANDS):
+        steps = second.steps_done[k + 1] - second.steps_done[k]
+        if steps < 0.9 * hold / 2:
+            continue
         angles = []
         for run in (original, played):
             end = run.inputs['command'].steps_done[k + 1]
             angles.append(run.outputs['angle'][run.output_steps <= end][-1])
         assert all(abs(angle - value) <= tolerance for angle in angles), (value, angles)
         assert abs(angles[0] - angles[1]) <= 2 * tolerance
+        checked += 1
+    assert checked >= 2, second.steps_done[:len(HELD_COMMANDS) + 1]
 
 
 def test_publish_exits_1_naming_the_topics_when_the_node_never_acknowledges(real_time_run):
@@ -519,8 +530,10 @@ def test_undecodable_inputs_are_recorded_raw_and_every_reader_decodes_the_file(t
     foreign = b'\x00\x07\x00\x00' + bytes(range(1, 9))
     with start_node(tmp_path) as node, RosProbe() as probe:
         received = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
-        command = probe.publisher(Float64, 'command')
-        load = probe.publisher(Float64, 'load_torque')
+        # A history deep enough for the burst: a reliable writer keeping only the last 10
+        # drops an unacknowledged message when a slow reader lags (seen here: 16 of 17).
+        command = probe.publisher(Float64, 'command', qos=100)
+        load = probe.publisher(Float64, 'load_torque', qos=100)
         probe.wait_for(lambda: len(received) > 0, 20.0, 'the first joint_states')
         command.publish(Float64(data=0.1))
         command.publish(short)  # raw bytes, as any publisher on the domain may send
