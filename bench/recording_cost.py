@@ -24,7 +24,11 @@ zstd level, and the part of it that is message indexes. ``--commit-cost`` prints
 CPU time of one commit (a chunk of 0.5 s of 1 kHz messages on the three topics a node
 records every step or tick, made with synthetic messages as fast as they can be
 written) in the first minute and after 1 h of log time, for one file and for a bag
-directory split every ``--part-minutes``.
+directory split every ``--part-minutes``. ``--long-replay MINUTES`` makes a run of
+MINUTES (default 60) of one actuator at 1 kHz under sim time (offline, as ``eha_sim
+--mcap`` records: commands and loads changing at 50 Hz, every output recorded, in parts
+of the node's default ``record_max_duration_s``) and prints its size, and ``eha_replay``'s
+verification of it: speed including reading, and the replay process's peak memory.
 """
 
 import argparse
@@ -46,13 +50,13 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from eha_ros import __version__  # noqa: E402
 from eha_ros.actuators import Actuators  # noqa: E402
 from eha_ros.model.fleet import ActuatorFleet  # noqa: E402
-from eha_ros.outputs import INTERNAL_OUTPUTS  # noqa: E402
+from eha_ros.outputs import INTERNAL_OUTPUTS, OUTPUTS  # noqa: E402
 from eha_ros.recording import cdr  # noqa: E402
 from eha_ros.recording.bag_directory import BagDirectoryWriter  # noqa: E402
 from eha_ros.recording.mcap_bag import BagWriter  # noqa: E402
 from eha_ros.recording.output_messages import (  # noqa: E402
     FleetEncoder, node_output_topics, run_output_topics)
-from eha_ros.recording.replay import replay_run  # noqa: E402
+from eha_ros.recording.replay import BOOL_QUANTITIES, replay_run  # noqa: E402
 from eha_ros.recording.run_file import (  # noqa: E402
     describe_topics, encode_step_table, read_run, RunInfo)
 from eha_ros.recording.run_recorder import RunRecorder  # noqa: E402
@@ -305,6 +309,58 @@ def commit_cost(minutes, part_minutes):
                   'at most')
 
 
+def long_replay(minutes):
+    """Make a run of ``minutes`` under sim time; print its size and its verification."""
+    import resource
+    import numpy as np
+    from eha_ros.model.parameters import preset
+    from eha_ros.recording.replay import QUANTITIES
+    from eha_ros.recording.run_recorder import record_simulation
+    from eha_ros.ros.parameter_descriptors import NODE_PARAMETER_DEFAULTS
+    from eha_ros.sim.simulation import SimulationResult
+    params = preset('reversible')
+    fleet = ActuatorFleet('first_order', [params], dt=0.001)
+    steps = int(round(minutes * 60_000))
+    held = np.floor(np.arange(steps) * 0.001 * 50.0) / 50.0  # the 50 Hz frame times [s]
+    command = np.radians(10.0) * np.sin(2 * np.pi * 0.5 * held)
+    load = 20.0 * np.sin(2 * np.pi * 2.0 * held)
+    attributes = {row.name: row.attribute for row in OUTPUTS}
+    states = {q: np.empty(steps, dtype=bool if q in BOOL_QUANTITIES else float)
+              for q in QUANTITIES}
+    block = 1 << 16
+    for k in range(0, steps, block):
+        after = fleet.run(command[k:k + block, None], load[k:k + block, None])
+        for q in QUANTITIES:
+            states[q][k:k + block] = getattr(after, attributes[q])[:, 0]
+    result = SimulationResult(model='first_order', dt=0.001, substeps=1, wall_time_s=0.0,
+                              t=(np.arange(steps) + 1.0) * 0.001, command=command,
+                              load_torque=load, **states)
+    with tempfile.TemporaryDirectory() as root:
+        path = os.path.join(root, 'run')
+        began = time.perf_counter()
+        part_s = NODE_PARAMETER_DEFAULTS['record_max_duration_s']
+        recorder = record_simulation(path, result, preset='reversible', params=params,
+                                     max_duration_s=part_s)
+        assert recorder.error is None, recorder.error
+        made_s = time.perf_counter() - began
+        del result, states
+        size = sum(os.path.getsize(part) for part in glob.glob(os.path.join(path, '*.mcap')))
+        print(f'5. a {minutes:g}-minute run under sim time (one actuator, 1 kHz, inputs at '
+              f'50 Hz; written in {made_s:.0f} s): {len(glob.glob(path + "/*.mcap"))} parts, '
+              f'{size / 1e6:.1f} MB ({size / 1e6 / minutes:.2f} MB per minute)')
+        began = time.perf_counter()
+        completed = subprocess.run([sys.executable, '-m', 'eha_ros.cli.replay', path],
+                                   env=node_env(), capture_output=True, text=True)
+        wall_s = time.perf_counter() - began
+        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1e3
+        lines = completed.stdout.splitlines()
+        replay_line = next((line for line in lines if line.startswith('replay:')), '')
+        result_line = next((line for line in lines if line.startswith('result:')), '')
+        print(f'   eha_replay: exit {completed.returncode}, {wall_s:.1f} s wall for the '
+              f'process ({minutes * 60 / wall_s:.0f} x real time, start-up included), peak '
+              f'memory {peak_mb:.0f} MB\n   {replay_line}\n   {result_line}')
+
+
 def main():
     """Measure and print the four figures (or the sizes, or the commit cost)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -315,7 +371,12 @@ def main():
                         help='only the commit time in the first minute and after 1 h')
     parser.add_argument('--part-minutes', type=float, default=10.0,
                         help='the split of the bag directory for --commit-cost [min]')
+    parser.add_argument('--long-replay', type=float, nargs='?', const=60.0, metavar='MINUTES',
+                        help='only a run of MINUTES (default 60) and its verification')
     args = parser.parse_args()
+    if args.long_replay:
+        long_replay(args.long_replay)
+        return
     if args.sizes:
         sizes()
         return

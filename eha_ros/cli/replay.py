@@ -39,6 +39,11 @@ that hangs), exit 1 naming the topics.
 ``--csv``/``--plot`` export the replayed run (in verify mode: identical to the
 recording) as ``eha_sim`` does (``SimulationResult``, ``figures.plot_run``).
 
+A verification or what-if reads and replays the run in windows of about
+:data:`WINDOW_VALUES` actuator-steps (``recording.replay.verify_run``): its memory does
+not grow with the run. An export needs every step, so ``--csv``/``--plot`` read the run
+whole, and so does ``--publish``.
+
 A file that is missing, not a run file or corrupt: one line ``eha_replay: error: ...``,
 exit 2. A file cut short or left by a killed recorder is replayed as far as it goes, the
 report says so, and the exit status is 1 (the run is not all there).
@@ -46,7 +51,6 @@ report says so, and the exit status is 1 (the run is not all there).
 
 import math
 import sys
-import time
 
 from .arguments import actuator_parameter_argument, ArgumentParser, number_argument, \
     print_error, UsageError
@@ -54,13 +58,17 @@ from .. import MODEL_NAMES
 from ..model.parameters import ParameterError
 from ..outputs import OUTPUTS
 from ..recording.input_messages import COMMAND, LOAD
-from ..recording.replay import compare, fault_history, replay_run
-from ..recording.run_file import read_run, RunFileError
+from ..recording.replay import fault_history, verify_run
+from ..recording.run_file import read_run, read_run_info, RunFileError
 
 __all__ = ['build_parser', 'main']
 
 PROG = 'eha_replay'
 ACK_TIMEOUT_S = 10.0  # --publish: the default wait for the inputs to be acknowledged
+# A verification replays the run in windows of this many steps x actuators (about 1 KB
+# each while a window is replayed: memory bounded whatever the run's length), at least
+# MIN_WINDOW_STEPS steps.
+WINDOW_VALUES, MIN_WINDOW_STEPS = 1 << 16, 4096
 _UNITS = {row.name: row.unit for row in OUTPUTS}
 
 
@@ -86,24 +94,21 @@ def _describe(run):
     return lines
 
 
-def _ranges(steps, limit=4):
-    """Return increasing step numbers as ``1-1990, 2001-2010`` (the first ``limit`` runs)."""
-    runs = []
-    for step in steps:
-        if runs and step == runs[-1][1] + 1:
-            runs[-1][1] = step
-        else:
-            runs.append([step, step])
-    text = ', '.join(f'{a}-{b}' if b > a else f'{a}' for a, b in runs[:limit])
-    if len(runs) > limit:
-        text += f', ... ({len(runs)} runs of consecutive steps, the last ending at {runs[-1][1]})'
+def _ranges(ranges):
+    """Return a ``StepRanges`` as ``1-1990, 2001-2010`` (its first runs)."""
+    text = ', '.join(f'{a}-{b}' if b > a else f'{a}' for a, b in ranges.shown)
+    if ranges.runs > len(ranges.shown):
+        text += (f', ... ({ranges.runs} runs of consecutive steps, the last ending at '
+                 f'{ranges.last[1]})')
     return text or 'none'
 
 
-def _coverage(run):
+def _coverage(verification):
     """Return (report lines, reasons the file does not reproduce the whole run)."""
+    run = verification.run
     lines, problems = [], []
-    steps, compared, failed = run.steps, run.output_steps.tolist(), run.failed_steps.tolist()
+    steps = run.steps
+    compared, failed = verification.output_steps, verification.failed_steps
     covered = f'steps 1-{steps}' if steps else 'no step'
     if run.node_steps is not None:
         ran = f'the node ran {run.node_steps} step(s) (the end row)'
@@ -113,15 +118,15 @@ def _coverage(run):
     else:
         ran = 'the node ran on past the last mark: the file is not all of the run'
     lines.append(f'covered: {covered}; {ran}')
-    lines.append(f'outputs compared at {len(compared)} step(s): {_ranges(compared)}')
-    lines.append(f'failed steps (refused by the model of the node, no outputs): {len(failed)}'
-                 + (f': {_ranges(failed)}' if failed else ''))
+    lines.append(f'outputs compared at {compared.count} step(s): {_ranges(compared)}')
+    lines.append('failed steps (refused by the model of the node, no outputs): '
+                 f'{failed.count}' + (f': {_ranges(failed)}' if failed.count else ''))
     if not run.closed:
         problems.append(f'the file describes steps 1-{steps} only: the recorder did not close '
                         'it, and the node ran on')
-    if failed:
-        problems.append(f'{len(failed)} step(s) failed in the node')
-    if not compared:
+    if failed.count:
+        problems.append(f'{failed.count} step(s) failed in the node')
+    if not compared.count:
         problems.append(f'no output of the {steps} step(s) is in the file: nothing to compare')
     return lines, problems
 
@@ -136,57 +141,58 @@ def _by_quantity(rows):
     return grouped
 
 
-def _input_counts(replay, quantity):
+def _input_counts(verification, quantity):
     """Return ``(messages, rejected, undecodable)`` of the inputs of ``quantity``."""
-    roles = [topic.role for topic in replay.run.info.input_topic_table()
+    roles = [topic.role for topic in verification.run.info.input_topic_table()
              if topic.quantity == quantity]
-    return (sum(len(replay.run.inputs[role].data) for role in roles),
-            sum(replay.rejected[role] for role in roles),
-            sum(replay.undecodable[role] for role in roles))
+    return tuple(sum(counts[role] for role in roles) for counts in (
+        verification.inputs, verification.rejected, verification.undecodable))
 
 
-def _report(replay, what_if, read_s):
-    run = replay.run
-    rows = _by_quantity(compare(replay))
-    commands, commands_rejected, commands_undecodable = _input_counts(replay, COMMAND)
-    loads, loads_rejected, loads_undecodable = _input_counts(replay, LOAD)
-    duration = run.steps * replay.dt
-    speed = duration / replay.wall_time_s if replay.wall_time_s > 0 else math.inf
-    total_s = read_s + replay.wall_time_s
-    total_speed = duration / total_s if total_s > 0 else math.inf
+def _report(verification, what_if):
+    run = verification.run
+    rows = _by_quantity(verification.report)
+    commands, commands_rejected, commands_undecodable = _input_counts(verification, COMMAND)
+    loads, loads_rejected, loads_undecodable = _input_counts(verification, LOAD)
+    duration = run.steps * verification.dt
+    wall_s, read_s = verification.wall_time_s, verification.read_s
+    speed = duration / wall_s if wall_s > 0 else math.inf
+    total_speed = duration / (read_s + wall_s) if read_s + wall_s > 0 else math.inf
     lines = _describe(run)
-    substeps = max(replay.substeps)
+    substeps = max(verification.substeps)
     if what_if is not None:
-        lines.append(f'what-if: {replay.model_name} model'
+        lines.append(f'what-if: {verification.model_name} model'
                      + (f' ({substeps} sub-steps)' if substeps > 1 else '')
                      + ', parameters: ' + (', '.join(f'{k}={v!r}' for k, v in what_if.items())
                                            or 'as recorded'))
     lines.append(f'steps: {run.steps} ({duration:.3f} s of model time), outputs compared: '
-                 f'{len(run.output_steps)}, inputs: {commands} command(s) '
+                 f'{verification.output_steps.count}, inputs: {commands} command(s) '
                  f'({commands_rejected} rejected, {commands_undecodable} undecodable), '
                  f'{loads} load(s) ({loads_rejected} rejected, {loads_undecodable} '
-                 f'undecodable), {len(run.parameter_changes)} parameter change(s)')
-    coverage, problems = _coverage(run)
+                 f'undecodable), {len(verification.parameter_changes)} parameter change(s)')
+    coverage, problems = _coverage(verification)
     lines.extend(coverage)
-    faults = fault_history(run)
+    faults = fault_history(run, verification.parameter_changes)
     lines.append('faults: ' + ('; '.join(
         f'{"at start" if step == 0 else f"from step {step + 1}"}'
         f'{" " + actuator if actuator else ""}: '
         + ', '.join(f'{name}={value!r}' for name, value in changed.items())
         for step, actuator, changed in faults) if faults else 'none'))
-    lines.append(f'replay: {replay.wall_time_s:.3f} s wall, {speed:.1f} x real time '
-                 f'(reading the file {read_s:.3f} s: {total_speed:.1f} x real time in all)')
+    lines.append(f'replay: {wall_s:.3f} s wall, {speed:.1f} x real time '
+                 f'(reading the file {read_s:.3f} s: {total_speed:.1f} x real time in all; '
+                 f'{verification.windows} window(s))')
     header = 'max |residual|' if what_if is not None else 'max |replay - recorded|'
     lines.append(f'{"quantity":<24} {header:>24}  outputs that differ')
     for quantity, (deviation, count) in rows.items():
         name = f'{quantity} [{_UNITS[quantity]}]'
         lines.append(f'{name:<24} {deviation:>24.6g}  {count}')
     mismatches = sum(count for _, count in rows.values())
-    if run.disagreements and any(run.disagreements.values()):
-        disagreeing = sum(run.disagreements.values())
+    if any(verification.disagreements.values()):
+        disagreeing = sum(verification.disagreements.values())
         problems.append(f'{disagreeing} recorded output values disagree between two topics '
                         'of the same step (' + ', '.join(
-                            key for key, count in run.disagreements.items() if count) + ')')
+                            key for key, count in verification.disagreements.items()
+                            if count) + ')')
     if what_if is not None:
         lines.append(f'what-if done: {mismatches} output values differ from the recording')
         return lines, 0
@@ -194,7 +200,7 @@ def _report(replay, what_if, read_s):
         lines.append(f'MISMATCH: {mismatches} output values differ from the recording')
         problems.insert(0, f'{mismatches} output values differ')
     elif problems:
-        if run.output_steps.size:
+        if verification.output_steps.count:
             lines.append('outputs: every output bit-identical to the recording')
     else:
         lines.append('result: every output bit-identical to the recording: the run is '
@@ -244,21 +250,25 @@ def _check(args):
         raise UsageError(f'--plot {args.plot}: the file name must end in .png')
 
 
-def _verify(args, run, read_s):
-    try:
-        replay = replay_run(run, args.model, dict(args.set))
-    except ParameterError as error:
-        raise UsageError(str(error)) from None
-    lines, problems = _report(replay, dict(args.set) if (args.model or args.set) else None,
-                              read_s)
-    print('\n'.join(lines))
-    actuators = run.info.actuator_set()
+def _verify(args):
+    info = read_run_info(args.file)
+    actuators = info.actuator_set()
     if (args.csv or args.plot) and args.actuator is None and actuators.prefixed:
         raise UsageError('--csv/--plot export one actuator: add --actuator NAME (one of '
                          + ', '.join(actuators.names) + ')')
     if args.actuator is not None and args.actuator not in actuators.index:
         raise UsageError(f'--actuator {args.actuator}: not an actuator of the run (one of '
                          + ', '.join(actuators.names) + ')')
+    # An export needs every step's state: the run in one window. A verification streams.
+    window_steps = None if (args.csv or args.plot) else max(
+        MIN_WINDOW_STEPS, WINDOW_VALUES // len(actuators))
+    try:
+        verification, replay = verify_run(args.file, args.model, dict(args.set), window_steps)
+    except ParameterError as error:
+        raise UsageError(str(error)) from None
+    lines, problems = _report(verification, dict(args.set) if (args.model or args.set)
+                              else None)
+    print('\n'.join(lines))
     actuator = actuators.index.get(args.actuator, 0)
     if args.csv:
         replay.result(actuator).write_csv(args.csv)
@@ -266,7 +276,7 @@ def _verify(args, run, read_s):
     if args.plot:
         from ..sim.figures import plot_run
         plot_run(replay.result(actuator), args.plot,
-                 title=f'eha_replay: {replay.model_name}, {run.info.preset}')
+                 title=f'eha_replay: {replay.model_name}, {info.preset}')
         print(f'wrote {args.plot}')
     return 1 if problems else 0
 
@@ -276,18 +286,15 @@ def main(argv=None):
     try:
         args = build_parser().parse_args(argv)
         _check(args)
-        began = time.perf_counter()
-        run = read_run(args.file)
-        read_s = time.perf_counter() - began
         if args.publish:
             from ..ros.replay_player import NothingToPublish, publish_run
             try:
-                print(f'{PROG}: ' + publish_run(run, args.rate, args.clock,
+                print(f'{PROG}: ' + publish_run(read_run(args.file), args.rate, args.clock,
                                                 args.ack_timeout))
             except NothingToPublish as error:
                 raise UsageError(str(error)) from None
             return 0
-        return _verify(args, run, read_s)
+        return _verify(args)
     except (UsageError, RunFileError) as error:
         print_error(PROG, error)
         return 2

@@ -11,7 +11,7 @@ CRCs checked, so a file cut short gives every whole record before the cut.
 
 import os
 import struct
-from typing import Dict, Iterable, List, Sequence, Tuple
+from typing import Dict, Iterable, Iterator, List, Sequence, Tuple
 import zlib
 
 import numba
@@ -20,7 +20,7 @@ import zstandard
 
 from .mcap_bag import MCAP_MAGIC
 
-__all__ = ['McapReadError', 'read_messages', 'TopicMessages']
+__all__ = ['McapReadError', 'McapStream', 'read_messages', 'TopicMessages']
 
 _CHANNEL, _MESSAGE = 0x04, 0x05
 # A message record's body: channel id (u16), sequence (u32), log time and publish time
@@ -80,6 +80,15 @@ class TopicMessages:
         starts, lengths = self.offsets[positions], self.lengths[positions]
         return TopicMessages(self.log_time[positions], _gather(self.payloads, starts, lengths),
                              _offsets(lengths))
+
+    def since(self, first: int) -> 'TopicMessages':
+        """Return the messages from position ``first`` on."""
+        if first <= 0:
+            return self
+        start = int(self.offsets[min(first, len(self))])
+        return TopicMessages(self.log_time[first:], self.payloads[start:],
+                             self.offsets[first:] - start if first < len(self)
+                             else np.zeros(1, np.int64))
 
     @classmethod
     def join(cls, parts: Iterable['TopicMessages']) -> 'TopicMessages':
@@ -173,16 +182,13 @@ def _decompress(compression: str, records: bytes, size: int, crc: int) -> bytes:
     return data
 
 
-class _Collector:
-    """The messages of a file so far, per channel, as lists of array parts."""
+class _Batch:
+    """The messages of one chunk (or one top-level message), per topic, in record order."""
 
-    def __init__(self) -> None:
-        self.topics: Dict[int, str] = {}
-        self.parts: Dict[int, List[TopicMessages]] = {}
-
-    def channel(self, channel_id: int, topic: str) -> None:
-        self.topics[channel_id] = topic
-        self.parts.setdefault(channel_id, [])
+    def __init__(self, topics: Dict[int, str]) -> None:
+        self.topics = topics  # {channel id: topic}, shared with the stream: it grows
+        self.messages: Dict[str, TopicMessages] = {}
+        self.order: Dict[str, np.ndarray] = {}
 
     def chunk(self, data: bytes) -> None:
         buffer = np.frombuffer(data, np.uint8)
@@ -192,10 +198,8 @@ class _Collector:
         for k in np.flatnonzero(opcodes == _CHANNEL).tolist():
             channel_id = _CHANNEL_ID.unpack_from(data, starts[k])[0]
             size = _U32.unpack_from(data, starts[k] + 4)[0]
-            self.channel(channel_id, data[starts[k] + 8:starts[k] + 8 + size].decode())
-        messages = (opcodes == _MESSAGE) & (ends - starts >= _MESSAGE_HEADER)
-        if not messages.any():
-            return
+            self.topics[channel_id] = data[starts[k] + 8:starts[k] + 8 + size].decode()
+        messages = np.flatnonzero((opcodes == _MESSAGE) & (ends - starts >= _MESSAGE_HEADER))
         channels, log_times = channels[messages], log_times[messages]
         starts, ends = starts[messages] + _MESSAGE_HEADER, ends[messages]
         for channel_id in sorted(set(channels.tolist())):
@@ -203,20 +207,20 @@ class _Collector:
                 raise McapReadError(f'a message on channel {channel_id}, never defined')
             mine = channels == channel_id
             lengths = ends[mine] - starts[mine]
-            self.parts[channel_id].append(TopicMessages(
+            self._add(self.topics[channel_id], messages[mine], TopicMessages(
                 log_times[mine], _gather(data, starts[mine], lengths), _offsets(lengths)))
 
     def message(self, channel_id: int, log_time: int, data: bytes) -> None:
         if channel_id not in self.topics:
             raise McapReadError(f'a message on channel {channel_id}, never defined')
-        self.parts[channel_id].append(TopicMessages(
+        self._add(self.topics[channel_id], np.zeros(1, np.int64), TopicMessages(
             np.array([log_time], np.int64), data, np.array([0, len(data)], np.int64)))
 
-    def result(self) -> Dict[str, TopicMessages]:
-        by_topic = {}
-        for channel_id, parts in self.parts.items():
-            by_topic.setdefault(self.topics[channel_id], []).extend(parts)
-        return {topic: TopicMessages.join(parts) for topic, parts in by_topic.items()}
+    def _add(self, topic, order, messages):
+        if topic in self.messages:  # two channels of one topic
+            order = np.concatenate([self.order[topic], order])
+            messages = TopicMessages.join([self.messages[topic], messages])
+        self.messages[topic], self.order[topic] = messages, order
 
 
 class _Body:
@@ -254,55 +258,98 @@ _U64 = struct.Struct('<Q')
 _TOP_CHANNEL, _TOP_MESSAGE, _TOP_CHUNK, _TOP_METADATA, _TOP_FOOTER = 0x04, 0x05, 0x06, 0x0C, 0x02
 
 
-def read_messages(stream) -> Tuple[Dict[str, dict], Dict[str, TopicMessages], bool]:
-    """Return ``(metadata, {topic: TopicMessages}, complete)`` of an MCAP stream.
+class McapStream:
+    """The messages of an MCAP stream, one chunk at a time: iterate it for the batches.
 
-    ``metadata`` is ``{record name: {key: value}}``; ``complete`` says whether the footer
+    Each batch (a chunk, or a message outside chunks) is ``(messages, order)``:
+    ``{topic: TopicMessages}`` and ``{topic: record positions}`` (the position of each
+    message among the batch's records, so a reader can tell which messages of two topics
+    came first). ``metadata`` (``{record name: {key: value}}``) holds every metadata
+    record read so far, and once the iteration ends ``complete`` says whether the footer
     was reached (a file cut short gives every whole record before the cut). A topic's
-    messages are in file order (one channel per topic, as rosbag2 writes them). The
-    index records (message, chunk and metadata indexes, statistics) are skipped, unread:
-    the chunks' CRCs check what is read.
+    messages are in file order (one channel per topic, as rosbag2 writes them). The index
+    records (message, chunk and metadata indexes, statistics) are skipped, unread: the
+    chunks' CRCs check what is read. ``topics`` is ``{channel id: topic}`` of the
+    channels read so far.
 
-    :raises McapReadError: not MCAP, or a corrupt chunk (its CRC, its compression, its
-        records).
+    :raises McapReadError: (iterating) not MCAP, or a corrupt chunk (its CRC, its
+        compression, its records).
     """
-    if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-        raise McapReadError('no MCAP magic')
-    collector, metadata = _Collector(), {}
-    position = stream.tell()
-    end = stream.seek(0, os.SEEK_END)
-    stream.seek(position)
-    while True:
-        head = stream.read(_OPCODE_LENGTH.size)
-        position += len(head)
-        if len(head) < _OPCODE_LENGTH.size:
-            return metadata, collector.result(), False
-        opcode, length = _OPCODE_LENGTH.unpack(head)
-        if opcode == _TOP_FOOTER:
-            return metadata, collector.result(), True
-        if length > end - position:
-            return metadata, collector.result(), False  # cut short in this record
-        position += length
-        if opcode not in (_TOP_CHANNEL, _TOP_MESSAGE, _TOP_CHUNK, _TOP_METADATA):
-            stream.seek(position)  # an index, statistics, ...: not needed
-            continue
-        data = stream.read(length)
+
+    def __init__(self, stream) -> None:
+        """Read ``stream`` (a binary file, at its start) when iterated."""
+        self.stream = stream
+        self.metadata: Dict[str, dict] = {}
+        self.complete = False
+        self.topics: Dict[int, str] = {}
+
+    def __iter__(self) -> Iterator[Tuple[Dict[str, TopicMessages], Dict[str, np.ndarray]]]:
+        """Yield each batch's ``(messages, order)``, in file order."""
+        stream = self.stream
+        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise McapReadError('no MCAP magic')
+        position = stream.tell()
+        end = stream.seek(0, os.SEEK_END)
+        stream.seek(position)
+        while True:
+            head = stream.read(_OPCODE_LENGTH.size)
+            position += len(head)
+            if len(head) < _OPCODE_LENGTH.size:
+                return
+            opcode, length = _OPCODE_LENGTH.unpack(head)
+            if opcode == _TOP_FOOTER:
+                self.complete = True
+                return
+            if length > end - position:
+                return  # cut short in this record
+            position += length
+            if opcode not in (_TOP_CHANNEL, _TOP_MESSAGE, _TOP_CHUNK, _TOP_METADATA):
+                stream.seek(position)  # an index, statistics, ...: not needed
+                continue
+            batch = self._record(opcode, stream.read(length))
+            if batch is not None and batch.messages:
+                yield batch.messages, batch.order
+
+    def _record(self, opcode, data):
         body = _Body(data)
+        batch = _Batch(self.topics)
         try:
             if opcode == _TOP_CHUNK:
                 _, _, size, crc = body.take(_CHUNK_HEADER)
                 compression = body.string()
                 (records_length,) = body.take(_U64)
                 records = data[body.offset:body.offset + records_length]
-                collector.chunk(_decompress(compression, records, size, crc))
-            elif opcode == _TOP_METADATA:
+                batch.chunk(_decompress(compression, records, size, crc))
+                return batch
+            if opcode == _TOP_METADATA:
                 name = body.string()
-                metadata[name] = body.string_map()
+                self.metadata[name] = body.string_map()
             elif opcode == _TOP_CHANNEL:
                 channel_id, _ = body.take(_CHANNEL_HEADER)
-                collector.channel(channel_id, body.string())
+                self.topics[channel_id] = body.string()
             else:
                 channel_id, _, log_time, _ = body.take(_MESSAGE_FIELDS)
-                collector.message(channel_id, log_time, data[body.offset:])
+                batch.message(channel_id, log_time, data[body.offset:])
+                return batch
         except (struct.error, UnicodeDecodeError) as error:
             raise McapReadError(f'a record does not parse: {error}') from None
+        return None
+
+
+def read_messages(stream) -> Tuple[Dict[str, dict], Dict[str, TopicMessages], bool]:
+    """Return ``(metadata, {topic: TopicMessages}, complete)`` of an MCAP stream.
+
+    Every batch of :class:`McapStream` at once: a topic's messages in file order.
+
+    :raises McapReadError: not MCAP, or a corrupt chunk (its CRC, its compression, its
+        records).
+    """
+    reader = McapStream(stream)
+    parts: Dict[str, List[TopicMessages]] = {}
+    for messages, _ in reader:
+        for topic, received in messages.items():
+            parts.setdefault(topic, []).append(received)
+    for topic in reader.topics.values():
+        parts.setdefault(topic, [])  # a topic without messages
+    return reader.metadata, {topic: TopicMessages.join(received)
+                             for topic, received in parts.items()}, reader.complete

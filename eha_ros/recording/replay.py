@@ -21,7 +21,7 @@ from typing import Dict, List, Mapping, Optional, Tuple
 import numpy as np
 
 from .input_messages import apply_input, COMMAND
-from .run_file import Run
+from .run_file import iter_run, Run
 from ..command_watchdog import CommandWatchdog
 from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet
@@ -30,7 +30,7 @@ from ..outputs import OUTPUTS
 from ..sim.simulation import SimulationResult
 
 __all__ = ['BOOL_QUANTITIES', 'compare', 'fault_history', 'input_events', 'QUANTITIES',
-           'Replay', 'replay_run']
+           'Replay', 'Replayer', 'replay_run', 'StepRanges', 'Verification', 'verify_run']
 
 # The quantities replayed and compared, in the outputs table's order.
 QUANTITIES = tuple(row.name for row in OUTPUTS)
@@ -42,9 +42,10 @@ _ATTRIBUTES = {row.name: row.attribute for row in OUTPUTS}
 
 
 class Replay:
-    """A replayed run: per step (1..steps) and actuator the inputs used and the state after.
+    """A replayed run: per step and actuator the inputs used and the state after.
 
-    ``command``, ``load`` and ``states[quantity]`` are arrays of shape (steps, actuators);
+    ``command``, ``load`` and ``states[quantity]`` are arrays of shape (steps, actuators),
+    row ``k`` of step ``run.first_step + k + 1``;
     ``rejected`` and ``undecodable`` are ``{input role: messages}``: inputs with a value
     the node rejected, and inputs recorded on their ``undecodable`` channel.
     """
@@ -70,7 +71,8 @@ class Replay:
         steps = len(self.command)
         return SimulationResult(
             model=self.model_name, dt=self.dt, substeps=int(self.substeps[actuator]),
-            wall_time_s=self.wall_time_s, t=(np.arange(steps) + 1.0) * self.dt,
+            wall_time_s=self.wall_time_s,
+            t=(self.run.first_step + np.arange(steps) + 1.0) * self.dt,
             command=self.command[:, actuator], load_torque=self.load[:, actuator],
             **{q: values[:, actuator] for q, values in self.states.items()})
 
@@ -99,125 +101,157 @@ def _overridden(run, sets, overrides):
     return per_actuator
 
 
+class Replayer:
+    """Re-runs a run window after window (``run_file.iter_run``), its state carried on.
+
+    The fleet, the command watchdog, the commands and loads in force, and the fault
+    settings go from one window to the next as they went from one step to the next in
+    the node, so replaying the windows one after another is replaying the run.
+    """
+
+    def __init__(self, run: Run, model_name: Optional[str] = None,
+                 overrides: Optional[Mapping[str, float]] = None) -> None:
+        """
+        Set up the recorded model and parameters of ``run`` (its first window).
+
+        :param model_name: another model (what-if); default the recorded one.
+        :param overrides: ``{parameter: value}`` on top of the recorded parameters (and
+            winning over recorded changes of the same name): ``static_friction_nm`` for
+            every actuator, ``left_aileron.static_friction_nm`` for one.
+        :raises ParameterError: if the overrides name no parameter of the run or make an
+            invalid parameter set.
+        """
+        self.actuators = actuators = run.info.actuator_set()
+        sets = list(actuators.parameter_sets(run.parameters))
+        self.forced = _overridden(run, sets, dict(overrides or {}))
+        sets = [params.replace(**self.forced[i]) if self.forced[i] else params
+                for i, params in enumerate(sets)]
+        self.model_name = model_name or run.info.model
+        self.fleet = fleet = ActuatorFleet(self.model_name, sets, dt=run.info.dt_s)
+        for i, injected in enumerate(actuators.fault_sets(run.parameters)):
+            if injected != HEALTHY:
+                fleet.set_faults(i, injected)
+        self.watchdog = CommandWatchdog(
+            len(sets), fleet.dt, float(run.parameters.get('command_timeout_s', 0.0)),
+            run.parameters.get('on_command_loss', 'hold'))
+        self.watchdog_config = (self.watchdog.timeout_s, self.watchdog.action)
+        self.table = {topic.role: topic for topic in run.info.input_topic_table()}
+        self.faults = list(fleet.faults)
+        self.commands, self.loads = np.zeros(len(sets)), np.zeros(len(sets))
+
+    def advance(self, run: Run) -> 'Replay':
+        """Replay the window ``run`` (steps ``run.first_step + 1`` to ``run.steps``)."""
+        fleet, watchdog, forced = self.fleet, self.watchdog, self.forced
+        commands, loads, faults = self.commands, self.loads, self.faults
+        n, first, steps = len(commands), run.first_step, run.steps
+        table, index = self.table, self.actuators.index
+        events = input_events(run)
+        changes = []  # (steps done, {i: physical changes}, {i: fault changes}, node changes)
+        for step, _, changed in run.parameter_changes:
+            changes.append((step, *self.actuators.split_changes(changed), changed))
+        rejected = dict.fromkeys(run.inputs, 0)
+        undecodable = {role: sum(stream.undecodable) for role, stream in run.inputs.items()}
+        failed = run.failed_steps  # sorted; step s is row s - 1 - first
+        command_used, load_used = np.empty((steps - first, n)), np.empty((steps - first, n))
+        states = {q: np.zeros((steps - first, n), dtype=bool if q in BOOL_QUANTITIES else float)
+                  for q in QUANTITIES}
+        block = max(256, _BLOCK_VALUES // n)
+        ei = pi = 0
+
+        def apply_event(event):
+            _, _, role, data = event
+            topic = table[role]
+            result = apply_input(topic, data, index,
+                                 commands if topic.quantity == COMMAND else loads)
+            if result.rejected:
+                rejected[role] += 1
+            if topic.quantity == COMMAND and result.actuators:
+                watchdog.commanded(result.actuators, event[0], fleet)
+
+        began = time.perf_counter()
+        k = first  # steps done: row k - first is model step k + 1
+        while k < steps:
+            # What acts before step k + 1, in the node's order: the inputs, the parameter
+            # and fault changes, the watchdog.
+            while ei < len(events) and events[ei][0] <= k:
+                apply_event(events[ei])
+                ei += 1
+            while pi < len(changes) and changes[pi][0] <= k:
+                _, physical, injected, changed = changes[pi]
+                for i, named in physical.items():
+                    fleet.set_params(i, fleet.params[i].replace(**{**named, **forced[i]}))
+                for i, named in injected.items():
+                    faults[i] = faults[i].replace(**named)
+                    watchdog.set_faults(fleet, i, faults[i])
+                if 'command_timeout_s' in changed or 'on_command_loss' in changed:
+                    self.watchdog_config = (
+                        changed.get('command_timeout_s', self.watchdog_config[0]),
+                        changed.get('on_command_loss', self.watchdog_config[1]))
+                    watchdog.configure(*self.watchdog_config)
+                pi += 1
+            watchdog.before_step(k, commands, fleet)
+            f = np.searchsorted(failed, k + 1)
+            if f < len(failed) and failed[f] == k + 1:  # the node refused it: no state
+                command_used[k - first], load_used[k - first] = commands, loads
+                for column in states.values():
+                    column[k - first] = np.nan
+                fleet.steps += 1
+                k += 1
+                continue
+            # Then steps k + 1 .. end in one call, up to the next thing that needs the fleet
+            # between two steps: a change, a failed step, the watchdog (its next deadline,
+            # and each input while it is on: a command resets it). Inputs alone only set
+            # the rows.
+            end = min(steps, k + block)
+            if pi < len(changes):
+                end = min(end, changes[pi][0])
+            if f < len(failed):
+                end = min(end, int(failed[f]) - 1)
+            due = watchdog.next_due()
+            if due is not None:
+                end = min(end, max(due, k + 1))
+            if (due is not None or watchdog.engaged.any()) and ei < len(events):
+                end = min(end, max(events[ei][0], k + 1))
+            row = k
+            while ei < len(events) and events[ei][0] < end:
+                command_used[row - first:events[ei][0] - first] = commands
+                load_used[row - first:events[ei][0] - first] = loads
+                row = events[ei][0]
+                apply_event(events[ei])
+                ei += 1
+            command_used[row - first:end - first] = commands
+            load_used[row - first:end - first] = loads
+            block_rows = slice(k - first, end - first)
+            after = fleet.run(command_used[block_rows], load_used[block_rows])
+            for q in QUANTITIES:
+                states[q][block_rows] = getattr(after, _ATTRIBUTES[q])
+            refused = np.flatnonzero(after.failed_count == n)  # every actuator kept its state
+            for column in states.values():
+                column[k - first + refused] = np.nan
+            k = end
+        wall_time_s = time.perf_counter() - began
+        return Replay(run, self.model_name, fleet, wall_time_s, command_used, load_used,
+                      states, rejected, undecodable)
+
+
 def replay_run(run: Run, model_name: Optional[str] = None,
                overrides: Optional[Mapping[str, float]] = None) -> 'Replay':
     """
-    Re-run ``run`` (a ``run_file.Run``); return a :class:`Replay`.
+    Re-run ``run`` (a ``run_file.Run``: a whole run or a first window); return a ``Replay``.
 
-    :param model_name: another model (what-if); default the recorded one.
-    :param overrides: ``{parameter: value}`` on top of the recorded parameters (and
-        winning over recorded changes of the same name): ``static_friction_nm`` for every
-        actuator, ``left_aileron.static_friction_nm`` for one.
+    ``model_name`` and ``overrides`` as :class:`Replayer` takes them.
+
     :raises ParameterError: if the overrides name no parameter of the run or make an
         invalid parameter set.
     """
-    actuators = run.info.actuator_set()
-    sets = list(actuators.parameter_sets(run.parameters))
-    forced = _overridden(run, sets, dict(overrides or {}))
-    sets = [params.replace(**forced[i]) if forced[i] else params
-            for i, params in enumerate(sets)]
-    model_name = model_name or run.info.model
-    fleet = ActuatorFleet(model_name, sets, dt=run.info.dt_s)
-    for i, injected in enumerate(actuators.fault_sets(run.parameters)):
-        if injected != HEALTHY:
-            fleet.set_faults(i, injected)
-    watchdog = CommandWatchdog(len(sets), fleet.dt,
-                               float(run.parameters.get('command_timeout_s', 0.0)),
-                               run.parameters.get('on_command_loss', 'hold'))
-    watchdog_config = (watchdog.timeout_s, watchdog.action)
-    n, steps = len(sets), run.steps
-    table = {topic.role: topic for topic in run.info.input_topic_table()}
-    events = input_events(run)
-    changes = []  # (steps done, {i: physical changes}, {i: fault changes}, node changes)
-    for step, _, changed in run.parameter_changes:
-        changes.append((step, *actuators.split_changes(changed), changed))
-    rejected = dict.fromkeys(run.inputs, 0)
-    undecodable = {role: sum(stream.undecodable) for role, stream in run.inputs.items()}
-    failed = run.failed_steps  # sorted; step s is row s - 1
-    commands, loads = np.zeros(n), np.zeros(n)
-    command_used, load_used = np.empty((steps, n)), np.empty((steps, n))
-    states = {q: np.zeros((steps, n), dtype=bool if q in BOOL_QUANTITIES else float)
-              for q in QUANTITIES}
-    index = actuators.index
-    faults = list(fleet.faults)
-    block = max(256, _BLOCK_VALUES // n)
-    ei = pi = 0
-
-    def apply_event(event):
-        _, _, role, data = event
-        topic = table[role]
-        result = apply_input(topic, data, index, commands if topic.quantity == COMMAND else loads)
-        if result.rejected:
-            rejected[role] += 1
-        if topic.quantity == COMMAND and result.actuators:
-            watchdog.commanded(result.actuators, event[0], fleet)
-
-    began = time.perf_counter()
-    k = 0  # steps done: row k is model step k + 1
-    while k < steps:
-        # What acts before step k + 1, in the node's order: the inputs, the parameter and
-        # fault changes, the watchdog.
-        while ei < len(events) and events[ei][0] <= k:
-            apply_event(events[ei])
-            ei += 1
-        while pi < len(changes) and changes[pi][0] <= k:
-            _, physical, injected, changed = changes[pi]
-            for i, named in physical.items():
-                fleet.set_params(i, fleet.params[i].replace(**{**named, **forced[i]}))
-            for i, named in injected.items():
-                faults[i] = faults[i].replace(**named)
-                watchdog.set_faults(fleet, i, faults[i])
-            if 'command_timeout_s' in changed or 'on_command_loss' in changed:
-                watchdog_config = (changed.get('command_timeout_s', watchdog_config[0]),
-                                   changed.get('on_command_loss', watchdog_config[1]))
-                watchdog.configure(*watchdog_config)
-            pi += 1
-        watchdog.before_step(k, commands, fleet)
-        f = np.searchsorted(failed, k + 1)
-        if f < len(failed) and failed[f] == k + 1:  # the node refused it: no state
-            command_used[k], load_used[k] = commands, loads
-            for column in states.values():
-                column[k] = np.nan
-            fleet.steps += 1
-            k += 1
-            continue
-        # Then steps k + 1 .. end in one call, up to the next thing that needs the fleet
-        # between two steps: a change, a failed step, the watchdog (its next deadline, and
-        # each input while it is on: a command resets it). Inputs alone only set the rows.
-        end = min(steps, k + block)
-        if pi < len(changes):
-            end = min(end, changes[pi][0])
-        if f < len(failed):
-            end = min(end, int(failed[f]) - 1)
-        due = watchdog.next_due()
-        if due is not None:
-            end = min(end, max(due, k + 1))
-        if (due is not None or watchdog.engaged.any()) and ei < len(events):
-            end = min(end, max(events[ei][0], k + 1))
-        row = k
-        while ei < len(events) and events[ei][0] < end:
-            command_used[row:events[ei][0]], load_used[row:events[ei][0]] = commands, loads
-            row = events[ei][0]
-            apply_event(events[ei])
-            ei += 1
-        command_used[row:end], load_used[row:end] = commands, loads
-        after = fleet.run(command_used[k:end], load_used[k:end])
-        for q in QUANTITIES:
-            states[q][k:end] = getattr(after, _ATTRIBUTES[q])
-        refused = np.flatnonzero(after.failed_count == n)  # every actuator kept its state
-        for column in states.values():
-            column[k + refused] = np.nan
-        k = end
-    wall_time_s = time.perf_counter() - began
-    return Replay(run, model_name, fleet, wall_time_s, command_used, load_used, states,
-                  rejected, undecodable)
+    return Replayer(run, model_name, overrides).advance(run)
 
 
 def compare(replay: Replay) -> Dict[str, Tuple[float, int]]:
     """Return ``{output key: (max |replayed - recorded|, outputs that differ)}``."""
     run = replay.run
     actuators = run.info.actuator_set()
-    index = run.output_steps - 1
+    index = run.output_steps - 1 - run.first_step
     report = {}
     for i in range(len(actuators)):
         for quantity in QUANTITIES:
@@ -237,12 +271,117 @@ def compare(replay: Replay) -> Dict[str, Tuple[float, int]]:
     return report
 
 
-def fault_history(run: Run) -> List[Tuple[int, str, Dict[str, object]]]:
+class StepRanges:
+    """Increasing step numbers as runs of consecutive steps, the first ``limit`` kept.
+
+    ``count``: the steps; ``runs``: the number of runs; ``shown``: the first ``limit``
+    runs ``[first, last]``; ``last``: the last run. Bounded memory, however many steps.
+    """
+
+    def __init__(self, limit: int = 4) -> None:
+        """Start empty."""
+        self.limit, self.count, self.runs = limit, 0, 0
+        self.shown: List[List[int]] = []
+        self.last: Optional[List[int]] = None
+
+    def add(self, steps: np.ndarray) -> None:
+        """Add ``steps`` (increasing, after every step added so far)."""
+        if not len(steps):
+            return
+        self.count += len(steps)
+        breaks = np.flatnonzero(np.diff(steps) != 1)
+        firsts = np.concatenate([steps[:1], steps[breaks + 1]]).tolist()
+        lasts = np.concatenate([steps[breaks], steps[-1:]]).tolist()
+        for first, last in zip(firsts, lasts):
+            if self.last is not None and first == self.last[1] + 1:
+                self.last[1] = last
+            else:
+                self.runs += 1
+                self.last = [first, last]
+                if self.runs <= self.limit:
+                    self.shown.append(self.last)
+
+
+class Verification:
+    """A run replayed window by window (:func:`verify_run`): what the windows gave in all.
+
+    ``run``: the last window (the run's identity, ``steps``, ``complete``, ``closed``,
+    ``node_steps``, ``relocated``); ``model_name``, ``substeps``, ``dt``: the replay's;
+    ``output_steps`` and ``failed_steps``: :class:`StepRanges`; ``inputs``, ``rejected``,
+    ``undecodable``: ``{input role: messages}``; ``parameter_changes``: every recorded
+    change (as ``Run.parameter_changes``); ``report``: ``{output key: (max |replayed -
+    recorded|, outputs that differ)}`` (as :func:`compare`); ``disagreements`` as
+    ``Run.disagreements``; ``wall_time_s``: the replay's stepping time, ``read_s``:
+    reading the file; ``windows``: how many.
+    """
+
+    def __init__(self) -> None:
+        """Start with nothing replayed."""
+        self.run: Optional[Run] = None
+        self.model_name, self.substeps, self.dt = '', [], 0.0
+        self.output_steps, self.failed_steps = StepRanges(), StepRanges()
+        self.inputs: Dict[str, int] = {}
+        self.rejected: Dict[str, int] = {}
+        self.undecodable: Dict[str, int] = {}
+        self.parameter_changes: list = []
+        self.report: Dict[str, Tuple[float, int]] = {}
+        self.disagreements: Dict[str, int] = {}
+        self.wall_time_s = self.read_s = 0.0
+        self.windows = 0
+
+    def add(self, replay: Replay) -> None:
+        """Add one window's replay."""
+        run = self.run = replay.run
+        self.model_name, self.substeps, self.dt = replay.model_name, replay.substeps, replay.dt
+        self.output_steps.add(run.output_steps)
+        self.failed_steps.add(run.failed_steps)
+        for role, stream in run.inputs.items():
+            self.inputs[role] = self.inputs.get(role, 0) + len(stream.data)
+            self.rejected[role] = self.rejected.get(role, 0) + replay.rejected[role]
+            self.undecodable[role] = self.undecodable.get(role, 0) + replay.undecodable[role]
+        self.parameter_changes.extend(run.parameter_changes)
+        for key, (deviation, count) in compare(replay).items():
+            worst, total = self.report.get(key, (0.0, 0))
+            self.report[key] = (max(worst, deviation), total + count)
+        for key, count in run.disagreements.items():
+            self.disagreements[key] = self.disagreements.get(key, 0) + count
+        self.wall_time_s += replay.wall_time_s
+        self.windows += 1
+
+
+def verify_run(path, model_name: Optional[str] = None,
+               overrides: Optional[Mapping[str, float]] = None,
+               window_steps: Optional[int] = None) -> Tuple[Verification, Replay]:
+    """
+    Replay the run at ``path`` window by window as it is read; return what it gave.
+
+    ``window_steps``: the steps per window (``run_file.iter_run``; default: the run in one
+    window); memory is bounded by a window whatever the run's length. Returns the
+    :class:`Verification` and the last window's :class:`Replay` (with one window: the
+    whole run's). ``model_name`` and ``overrides`` as :class:`Replayer` takes them.
+
+    :raises RunFileError: as ``run_file.read_run``.
+    :raises ParameterError: as :class:`Replayer`.
+    """
+    verification, replayer, replay = Verification(), None, None
+    began = time.perf_counter()
+    for window in iter_run(path, window_steps):
+        if replayer is None:
+            replayer = Replayer(window, model_name, overrides)
+        replay = replayer.advance(window)
+        verification.add(replay)
+    verification.read_s = time.perf_counter() - began - verification.wall_time_s
+    return verification, replay
+
+
+def fault_history(run: Run, parameter_changes: Optional[list] = None
+                  ) -> List[Tuple[int, str, Dict[str, object]]]:
     """Return the faults a run had: ``[(steps done, actuator, {fault: value})]``.
 
     The faults injected at the start (steps done 0; healthy actuators left out), then
     every recorded change of a fault parameter, at the step count it took effect after
-    (the actuator's name; empty for a node's only actuator).
+    (the actuator's name; empty for a node's only actuator). ``parameter_changes``:
+    the changes, when not ``run``'s own (a window's: ``Verification.parameter_changes``).
     """
     actuators = run.info.actuator_set()
     history = []
@@ -250,7 +389,8 @@ def fault_history(run: Run) -> List[Tuple[int, str, Dict[str, object]]]:
         active = {name: getattr(injected, name) for name in injected.active()}
         if active:
             history.append((0, actuators.label(i), active))
-    for step, _, changed in run.parameter_changes:
+    for step, _, changed in (run.parameter_changes if parameter_changes is None
+                             else parameter_changes):
         history.extend((step, actuators.label(i), faults)
                        for i, faults in actuators.split_changes(changed)[1].items())
     return history

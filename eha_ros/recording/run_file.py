@@ -33,14 +33,14 @@ import json
 import math
 import os
 import struct
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, Iterator, List, Optional, Tuple
 
 import numpy as np
 
 from .bag_directory import bag_parts, BagDirectoryError, METADATA_FILE
 from .cdr import CdrDecodeError, CdrReader, decode_float64
 from .input_messages import input_topics, InputTopic
-from .mcap_messages import McapReadError, read_messages, TopicMessages
+from .mcap_messages import McapReadError, McapStream, read_messages, TopicMessages
 from ..actuators import Actuators
 from ..outputs import Output, output_key, OUTPUT_TOPICS, OutputTopic
 
@@ -52,8 +52,9 @@ __all__ = [
     'SOURCE_FAILED', 'SOURCE_LOAD', 'SOURCE_LOAD_UNDECODABLE', 'SOURCE_MARK',
     'SOURCE_PARAMETERS', 'STEP_COLUMNS', 'TABLE_PERIOD_S',
     'decode_parameter_event', 'decode_step_table',
-    'decode_uint8_multi_array', 'describe_topics', 'encode_step_table', 'output_keys',
-    'read_info', 'read_run', 'run_parts', 'run_topics', 'steps_topic', 'undecodable_role',
+    'decode_uint8_multi_array', 'describe_topics', 'encode_step_table', 'iter_run',
+    'output_keys', 'read_info', 'read_run', 'read_run_info', 'run_parts', 'run_topics',
+    'steps_topic', 'undecodable_role',
 ]
 
 FORMAT_VERSION = 4
@@ -376,7 +377,9 @@ class Run:
     it (format 3, closed), else None; ``relocated``: the ``eha_ros_relocated`` record
     (``previous_path``, ``reason``, ``step``) when the recorder moved the run to this
     file, else None; ``disagreements``: ``{output key: outputs}`` where two topics carrying
-    the same quantity of the same step differ (none in a sound file).
+    the same quantity of the same step differ (none in a sound file); ``first_step``: the
+    steps before the first this holds (0: the run from its start; a window of
+    ``iter_run`` holds steps ``first_step + 1`` to ``steps``).
 
     Output keys are the quantities' names in a one-actuator run, ``<actuator>/<quantity>``
     in a run of several (``outputs.output_key``); ``inputs`` has a stream per input topic
@@ -398,6 +401,7 @@ class Run:
     node_steps: Optional[int] = None
     relocated: Optional[dict] = None
     disagreements: Dict[str, int] = field(default_factory=dict)
+    first_step: int = 0
 
 
 def _read_file(path):
@@ -516,15 +520,34 @@ def _read_parts(path):
     metadata, messages, complete = {}, {}, True
     for part in run_parts(path):
         part_metadata, part_messages, part_complete = _read_file(part)
-        for name, record in part_metadata.items():
-            metadata.setdefault(name, record)  # every part repeats the identity
-            if name == RELOCATED_NAME:
-                metadata[name] = record  # the latest move
+        _merge_metadata(metadata, part_metadata)
         for topic, received in part_messages.items():
             messages.setdefault(topic, []).append(received)
         complete = complete and part_complete
     return metadata, {topic: TopicMessages.join(parts) for topic, parts in messages.items()}, \
         complete
+
+
+def _merge_metadata(metadata, part_metadata):
+    for name, record in part_metadata.items():
+        metadata.setdefault(name, record)  # every part repeats the identity
+        if name == RELOCATED_NAME:
+            metadata[name] = record  # the latest move
+
+
+def _decode_errors(path):
+    """Return a context manager turning a payload's decoding error into a RunFileError."""
+    class _Decoding:
+        def __enter__(self):
+            return self
+
+        def __exit__(self, kind, error, traceback):
+            if kind is not None and issubclass(kind, (CdrDecodeError, KeyError, ValueError)) \
+                    and not isinstance(error, (RunFileError, McapReadError)):
+                raise RunFileError('%s: a message does not decode: %s' % (path, error)) \
+                    from None
+            return False
+    return _Decoding()
 
 
 def read_run(path) -> Run:
@@ -539,27 +562,212 @@ def read_run(path) -> Run:
 
     :raises RunFileError: if the file cannot be read, is not MCAP, or is not a run file.
     """
-    metadata, messages, complete = _read_parts(path)
+    return next(iter_run(path))
+
+
+def read_run_info(path) -> RunInfo:
+    """Return the :class:`RunInfo` of the run at ``path``, reading only its start.
+
+    :raises RunFileError: as :func:`read_run`.
+    """
+    metadata = _identity(run_parts(path)[0])
     record = metadata.get(METADATA_NAME, {})
+    if RUN_KEY not in record and record.get('format') == '1':
+        return read_run(path).info  # format 1 keeps part of its identity in messages
+    return read_info(path, metadata)
+
+
+def iter_run(path, window_steps: Optional[int] = None) -> Iterator[Run]:
+    """
+    Yield the run at ``path`` as consecutive windows of steps, reading it as they go.
+
+    Each window is a :class:`Run` of steps ``first_step + 1`` to ``steps`` (about
+    ``window_steps`` of them; default: the whole run in one window): the inputs and
+    parameter changes first used by its steps, its failed steps and the outputs of its
+    steps. The file is read chunk by chunk and what a window used is let go, so memory
+    is bounded by a window and a chunk, whatever the run's length. A window ends at a
+    mark of the step table: every message before a step-table message in the file has
+    its rows in that or an earlier step table (the recorder writes in order), so the
+    steps up to its mark are known completely. ``complete``, ``closed`` and
+    ``node_steps`` are known only when the file is read to its end: the last window
+    holds them (the others say ``complete`` and ``closed`` False). A file of format 1 is
+    read at once (one window).
+
+    :raises RunFileError: as :func:`read_run`.
+    """
+    parts = run_parts(path)
+    metadata = _identity(parts[0])
+    record = metadata.get(METADATA_NAME, {})
+    if RUN_KEY not in record and record.get('format') == '1':
+        metadata, messages, complete = _read_parts(path)
+        with _decode_errors(path):
+            info, rows = _format_1(path, metadata[METADATA_NAME], messages)
+            yield _load(path, info, _topics(info), messages, complete, rows)
+        return
+    windows = _Windows(path, read_info(path, metadata), window_steps)
+    complete = True
+    for part in parts:
+        with _open(part) as stream:
+            reader = McapStream(stream)
+            try:
+                with _decode_errors(path):
+                    for messages, order in reader:
+                        yield from windows.add(messages, order)
+            except McapReadError as error:
+                raise RunFileError('%s is not a readable MCAP file: %s'
+                                   % (part, error)) from None
+            _merge_metadata(metadata, reader.metadata)
+        complete = complete and reader.complete
+    with _decode_errors(path):
+        run = windows.window(final=True, complete=complete)
+    run.relocated = metadata.get(RELOCATED_NAME)
+    yield run
+
+
+def _open(path):
     try:
-        if RUN_KEY not in record and record.get('format') == '1':
-            info, rows = _format_1(path, record, messages)
+        return open(path, 'rb')
+    except OSError as error:
+        raise RunFileError('cannot open %s: %s' % (path, error.strerror)) from None
+
+
+def _identity(path):
+    """Return the metadata records of ``path`` before its first message (the identity)."""
+    with _open(path) as stream:
+        reader = McapStream(stream)
+        try:
+            next(iter(reader), None)
+        except McapReadError as error:
+            raise RunFileError('%s is not a readable MCAP file: %s' % (path, error)) from None
+        return reader.metadata
+
+
+def _topics(info):
+    return {role: topic for role, (topic, _) in run_topics(
+        info.node, info.topics, info.output_topic_table(), info.input_topic_table()).items()}
+
+
+class _Buffer:
+    """One topic's messages read and not yet used: those after its first ``base``.
+
+    ``resolved``: the messages (counted from the first) that came before the last step
+    table read, whose rows are therefore known.
+    """
+
+    def __init__(self):
+        self.base = self.count = self.resolved = 0
+        self.parts = []
+
+    def add(self, received):
+        self.parts.append(received)
+        self.count += len(received)
+
+    def messages(self, upto):
+        """Return the messages after ``base`` up to message ``upto`` (counted from 1)."""
+        joined = TopicMessages.join(self.parts)
+        self.parts = [joined]
+        return joined.take(np.arange(max(0, min(upto, self.count) - self.base)))
+
+    def drop(self, upto):
+        """Let go of the messages up to message ``upto`` (counted from 1)."""
+        if upto > self.base:
+            self.parts = [TopicMessages.join(self.parts).since(upto - self.base)]
+            self.base = upto
+
+
+class _Windows:
+    """The windows of a run read so far (``iter_run``): messages and rows not yet used."""
+
+    def __init__(self, path, info, window_steps):
+        self.path, self.info, self.window_steps = path, info, window_steps
+        self.topics = _topics(info)
+        self.steps_topic = self.topics['steps']
+        self.buffers = {}
+        self.sources = {}  # {step-table source: topic of its messages}
+        if info.format < 4:
+            inputs = {source: undecodable_role(role) if raw else role
+                      for source, (role, raw) in _FORMAT_3_INPUT_SOURCES.items()}
         else:
-            info, rows = read_info(path, metadata), None
-        topics = {role: topic
-                  for role, (topic, _) in run_topics(
-                      info.node, info.topics, info.output_topic_table(),
-                      info.input_topic_table()).items()}
-        if rows is None:
-            rows = [_step_table_rows(data) for _, data in messages.get(topics['steps'], ())]
-            rows = np.concatenate(rows).astype(np.int64) if rows else np.zeros((0, 3), np.int64)
-        run = _load(path, info, topics, messages, complete, rows)
-        run.relocated = metadata.get(RELOCATED_NAME)
+            inputs = {INPUT_SOURCE_BASE + 2 * i + raw:
+                      undecodable_role(topic.role) if raw else topic.role
+                      for i, topic in enumerate(info.input_topic_table()) for raw in (0, 1)}
+        inputs[SOURCE_PARAMETERS] = 'parameter_events'
+        self.outputs = {OUTPUT_SOURCE_BASE + i: topic.role
+                        for i, topic in enumerate(info.output_topic_table())}
+        for source, role in {**inputs, **self.outputs}.items():
+            self.sources[source] = self.topics[role]
+            self.buffers[self.topics[role]] = _Buffer()
+        self.input_sources = np.array(sorted(inputs), np.int64)
+        self.carried = {}  # {output source: its run start (sequence, step) in effect}
+        self.rows = []  # step-table rows not yet used (arrays of (source, sequence, step))
+        self.first = self.mark = 0
+        self.closed = False
+
+    def add(self, messages, order):
+        """Take one batch of a part; yield the windows it completes."""
+        tables = messages.get(self.steps_topic)
+        for topic, buffer in self.buffers.items():
+            received = messages.get(topic)
+            if tables is not None:  # what came before its last table is resolved
+                before = 0 if received is None else int(np.count_nonzero(
+                    order[topic] < order[self.steps_topic].max()))
+                buffer.resolved = buffer.count + before
+            if received is not None:
+                buffer.add(received)
+        if tables is None:
+            return
+        for _, data in tables:
+            rows = _step_table_rows(data).astype(np.int64)
+            self.rows.append(rows)
+            marks = rows[(rows[:, 0] == SOURCE_MARK) | (rows[:, 0] == SOURCE_END), 2]
+            if len(marks):
+                self.mark = max(self.mark, int(marks.max()))
+            self.closed = self.closed or bool((rows[:, 0] == SOURCE_END).any())
+        if self.window_steps is not None and self.mark - self.first >= self.window_steps:
+            yield self.window()
+
+    def window(self, final=False, complete=False) -> Run:
+        """Return the window of steps ``first + 1`` to the last mark, and let it go.
+
+        Its rows keep their order (the order the node took the inputs of a role from
+        its two channels), their sequences counted from the window's first message.
+        """
+        rows = np.concatenate(self.rows) if self.rows else np.zeros((0, 3), np.int64)
+        sources, mark = rows[:, 0], self.mark
+        # Inputs and changes first used after the mark wait for a later window; so does an
+        # output run start of a message after the last step table (none in a sound file).
+        pending = np.isin(sources, self.input_sources) & (rows[:, 2] >= mark)
+        used = rows.copy()
+        carried, messages = [], {}
+        for source, topic in self.sources.items():
+            buffer = self.buffers[topic]
+            mine = sources == source
+            if source in self.outputs:
+                pending |= mine & (rows[:, 1] > buffer.resolved)
+                if source in self.carried:  # the run the window's first message continues
+                    sequence, step = self.carried[source]
+                    carried.append((source, 1, step + buffer.base + 1 - sequence))
+                starts = rows[mine & ~pending]
+                if len(starts):
+                    self.carried[source] = (int(starts[-1, 1]), int(starts[-1, 2]))
+                upto = buffer.resolved
+            else:
+                taken = rows[mine & ~pending, 1]
+                upto = int(taken.max()) if len(taken) else buffer.base
+            messages[topic] = buffer.messages(upto)
+            used[mine, 1] -= buffer.base
+            buffer.drop(upto)
+        keep = ~pending & (sources != SOURCE_MARK) & (sources != SOURCE_END)
+        end = (SOURCE_END if final and self.closed else SOURCE_MARK, 0, mark)
+        used = np.concatenate([np.array(carried, np.int64).reshape(-1, 3), used[keep],
+                               np.array([end], np.int64)])
+        self.rows = [rows[pending]]
+        run = _load(self.path, self.info, self.topics, messages, complete and final, used,
+                    first_step=self.first)
+        if not final:
+            run.closed = False
+        self.first = mark
         return run
-    except (CdrDecodeError, KeyError, ValueError) as error:
-        if isinstance(error, RunFileError):
-            raise
-        raise RunFileError('%s: a message does not decode: %s' % (path, error)) from None
 
 
 def _message_steps(starts, count):
@@ -615,7 +823,7 @@ def _input_streams(info, topics, messages, rows, steps):
     return inputs
 
 
-def _load(path, info, topics, messages, complete, rows):
+def _load(path, info, topics, messages, complete, rows, first_step=0):
     from .output_messages import decode_outputs  # it imports this module's decoders
     sources = rows[:, 0]
     ends = sources == SOURCE_END
@@ -679,7 +887,7 @@ def _load(path, info, topics, messages, complete, rows):
                parameter_changes=changes, inputs=inputs, output_steps=output_steps,
                outputs=outputs, steps=steps, complete=complete, closed=closed, topics=topics,
                failed_steps=np.array(sorted(set(failed)), dtype=np.int64),
-               node_steps=node_steps, disagreements=disagreements)
+               node_steps=node_steps, disagreements=disagreements, first_step=first_step)
 
 
 def output_keys(topic: OutputTopic, actuators: Actuators) -> List[str]:

@@ -504,7 +504,7 @@ class RunRecorder:
 
 
 def record_simulation(path, result, *, preset: str, params=None, node: str = '/eha',
-                      parameters=None) -> RunRecorder:
+                      parameters=None, max_duration_s: float = 0.0) -> RunRecorder:
     """
     Write an offline run (``eha_sim --mcap``) in the run-file format.
 
@@ -517,6 +517,7 @@ def record_simulation(path, result, *, preset: str, params=None, node: str = '/e
     (``Actuators.parameter_values``: ``preset`` and every ``<actuator>.<parameter>``):
     then each actuator's ``<actuator>/command`` and ``<actuator>/load_torque`` inputs.
     The outputs are those a node records (``output_messages.run_output_topics``).
+    ``max_duration_s`` > 0: a bag directory of parts that long (``RunRecorder``).
 
     :returns: the :class:`RunRecorder` (closed); its ``error`` is None on success.
     """
@@ -544,7 +545,8 @@ def record_simulation(path, result, *, preset: str, params=None, node: str = '/e
                                        ('load_torque', result.load_torque))]
     columns = {name: getattr(result, name).reshape(result.steps, -1) for name in attributes}
     state = _Row()
-    recorder = RunRecorder(path, threaded=False, source='eha_sim')
+    recorder = RunRecorder(path, threaded=False, source='eha_sim',
+                           max_duration_s=max_duration_s)
     recorder.on_start(info)
     previous = {}
     for k in range(result.steps):  # row k: step k + 1, from k*dt to (k+1)*dt

@@ -13,14 +13,15 @@ import sys
 
 from eha_ros import make_model
 from eha_ros.recording.mcap_bag import BagWriter
-from eha_ros.recording.replay import compare, replay_run
-from eha_ros.recording.run_file import read_run
+from eha_ros.recording.replay import compare, replay_run, verify_run
+from eha_ros.recording.run_file import iter_run, read_run
 from eha_ros.recording.run_recorder import record_simulation
 from eha_ros.sim.scenario import load_scenario
 from eha_ros.sim.simulation import simulate
 import numpy as np
 import pytest
 from ros_helpers import node_env, REPO
+from run_windows import check_windows
 
 SCENARIO = 'paper_fig4'  # a 20 deg step, then a 2 Hz sinusoidal load from 0.5 s
 
@@ -52,6 +53,68 @@ def test_offline_run_replays_bit_identically_and_exports_the_same_csv(offline):
     # The replay is the run itself: its CSV is byte for byte the one eha_sim wrote.
     assert csv.read_bytes() == offline['csv'].read_bytes()
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+@pytest.fixture(scope='module')
+def aircraft(tmp_path_factory):
+    """Run the seven-surface scenario offline: one file, and a bag of 0.25 s parts."""
+    from eha_ros.sim.fleet_simulation import simulate_fleet
+    directory = tmp_path_factory.mktemp('aircraft')
+    case = load_scenario('aircraft_manoeuvre')
+    result = simulate_fleet(case.model, case.names(), case.parameter_sets(), case.profiles(),
+                            case.duration_s, case.dt_s, case.fault_sets())
+    paths = {'file': directory / 'run.mcap', 'split': directory / 'split'}
+    for name, path in paths.items():
+        recorder = record_simulation(os.fspath(path), result, preset=case.preset,
+                                     parameters=case.run_parameters(),
+                                     max_duration_s=0.25 if name == 'split' else 0.0)
+        assert recorder.error is None
+    return paths
+
+
+def test_a_run_in_windows_is_the_run_at_once(offline, aircraft, tmp_path):
+    """What eha_replay streams is what it would hold at once, window size whatever."""
+    cut = tmp_path / 'cut.mcap'
+    data = offline['mcap'].read_bytes()
+    cut.write_bytes(data[:len(data) // 2])
+    data_dir = os.path.join(os.path.dirname(__file__), 'data')
+    for path in (offline['mcap'], cut, aircraft['file'],
+                 os.path.join(data_dir, 'format3_offline.mcap')):
+        whole, one = check_windows(path)
+        assert whole.steps and sum(count for _, count in one.report.values()) == 0
+    # Split in parts: the same windows, the same run as the one file.
+    whole, one = check_windows(aircraft['split'])
+    assert len(os.listdir(aircraft['split'])) > 10
+    single = read_run(aircraft['file'])
+    assert whole.steps == single.steps == 3000 and whole.closed
+    for key, values in single.outputs.items():
+        assert np.array_equal(whole.outputs[key], values), key
+
+
+def test_a_format_1_file_is_one_window(tmp_path):
+    fixture = os.path.join(os.path.dirname(__file__), 'data', 'format1_offline.mcap')
+    (window,) = iter_run(fixture, 10)
+    assert window.steps == read_run(fixture).steps == 200
+
+
+def test_streaming_memory_does_not_grow_with_the_run(tmp_path):
+    """A run 4 times longer peaks at the same memory in windows, 4 times more at once."""
+    import tracemalloc
+    case = load_scenario('tracking_sine')
+    peaks = {}
+    for seconds in (5.0, 20.0):
+        result = simulate(make_model(case.model, case.params(), case.dt_s), case.command,
+                          case.load, seconds)
+        path = tmp_path / f'{seconds:g}s.mcap'
+        record_simulation(path, result, preset=case.preset, params=case.params())
+        for window_steps in (2000, None):
+            tracemalloc.start()
+            verification, _ = verify_run(path, window_steps=window_steps)
+            peaks[seconds, window_steps] = tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+            assert verification.output_steps.count == round(seconds / case.dt_s)
+    assert peaks[20.0, 2000] < 1.25 * peaks[5.0, 2000]
+    assert peaks[20.0, None] > 3.0 * peaks[5.0, None]
 
 
 def test_a_one_ulp_difference_in_one_output_is_a_mismatch(tmp_path):

@@ -22,6 +22,7 @@ from eha_ros.recording.run_file import read_run
 import pytest
 from rclpy.qos import qos_profile_sensor_data
 from ros_helpers import diagnostic_values, node_env, NodeProcess, REPO, RosProbe, run_bag_in
+from run_windows import check_windows
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
@@ -143,6 +144,7 @@ def test_four_actuators_replay_bit_identically_and_each_alone_gives_the_same(
     completed = replay(path)
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'the run is reproduced' in completed.stdout
+    check_windows(path)
 
     # Each actuator alone, on the inputs and parameter changes it got, is bit-identical
     # to what the node published for it: one actuator's stop does not disturb the others.

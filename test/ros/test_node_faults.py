@@ -14,6 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from eha_ros.model.parameters import preset
 from ros_helpers import (COMMAND_SENDER, diagnostic_values, node_env, NodeProcess, REPO,
                          RosProbe, run_bag_in)
+from run_windows import check_windows
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -78,6 +79,7 @@ def test_faults_at_runtime_are_validated_reported_and_replay_bit_for_bit(tmp_pat
     path = run_bag_in(tmp_path)
     completed = replay(path)
     assert completed.returncode == 0, completed.stdout + completed.stderr
+    check_windows(path)
     assert 'the run is reproduced' in completed.stdout
     # The report says which faults the run had, and from which step.
     (faults,) = [line for line in completed.stdout.splitlines() if line.startswith('faults:')]
@@ -124,3 +126,4 @@ def test_the_command_watchdog_centers_on_command_loss_and_resumes(tmp_path):
     path = run_bag_in(tmp_path)
     completed = replay(path)
     assert completed.returncode == 0, completed.stdout + completed.stderr
+    check_windows(path)

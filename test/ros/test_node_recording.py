@@ -29,6 +29,7 @@ from rclpy.duration import Duration
 from ros_helpers import (clock_locked, diagnostic_values, node_env, NodeProcess, REPO, RosProbe,
                          run_bag_in, STALLING_SUBSCRIBER, wait_until)
 from rosgraph_msgs.msg import Clock
+from run_windows import check_windows
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -227,6 +228,7 @@ def test_real_time_run_replays_bit_identically(real_time_run):
     assert 'every output bit-identical' in completed.stdout
     assert '(1 rejected, 0 undecodable)' in completed.stdout
     assert '3 parameter change(s)' in completed.stdout
+    check_windows(real_time_run['path'])
 
 
 def test_publish_drives_a_fresh_node_with_the_recorded_timing(real_time_run, tmp_path):
@@ -342,6 +344,7 @@ def test_sim_time_run_replays_bit_identically_and_publish_clock_reproduces_it(tm
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'sim time' in completed.stdout and 'every output bit-identical' in completed.stdout
     assert_readers_decode_everything(recorded)
+    check_windows(recorded)
 
     def play(probe, stamps):
         completed = replay(recorded, '--publish', '--clock')
@@ -383,6 +386,7 @@ def test_sigkill_leaves_a_readable_file_missing_at_most_one_second(tmp_path):
     assert 'did not close' in completed.stdout
     assert 'every output bit-identical' in completed.stdout
     assert f'NOT REPRODUCED: the file describes steps 1-{run.steps} only' in completed.stdout
+    check_windows(path)
 
 
 def test_recording_failures_never_stop_the_emulation(small_filesystem, tmp_path):
@@ -517,6 +521,7 @@ def test_failed_steps_are_in_the_file_and_replay_fails_naming_them(tmp_path):
     assert f'NOT REPRODUCED: {failed} step(s) failed in the node' in completed.stdout
     # What was published before is still reproduced bit for bit.
     assert 'every output bit-identical' in completed.stdout
+    check_windows(path)
 
 
 def test_undecodable_inputs_are_recorded_raw_and_every_reader_decodes_the_file(tmp_path):
@@ -558,6 +563,7 @@ def test_undecodable_inputs_are_recorded_raw_and_every_reader_decodes_the_file(t
     assert ('2 command(s) (1 rejected, 1 undecodable), 2 load(s) (1 rejected, 1 undecodable)'
             in completed.stdout)
     assert 'the run is reproduced' in completed.stdout
+    check_windows(path)
 
 
 def test_a_deleted_run_file_is_reported_and_the_run_goes_on_in_a_complete_file(tmp_path):
@@ -591,6 +597,7 @@ def test_a_deleted_run_file_is_reported_and_the_run_goes_on_in_a_complete_file(t
     assert f'run file closed: {bag}' in output
     assert bag_parts(bag) == [new]  # metadata.yaml lists the copy in place of the lost part
     assert_readers_decode_everything(bag)
+    check_windows(bag)
     run = read_run(bag)
     assert run.closed and run.output_steps[0] == 1 and run.relocated['reason'] == 'was deleted'
     assert run.inputs['command'].values() == [0.1, -0.1]
