@@ -309,9 +309,19 @@ def commit_cost(minutes, part_minutes):
                   'at most')
 
 
+# eha_replay, then its own peak resident memory (VmHWM, of its own address space: the
+# children's ru_maxrss would count the pages of this process it was forked from).
+_REPLAY_WITH_PEAK = (
+    'import sys\n'
+    'from eha_ros.cli.replay import main\n'
+    'status = main(sys.argv[1:])\n'
+    "sys.stderr.write([line for line in open('/proc/self/status') "
+    "if line.startswith('VmHWM')][0])\n"
+    'sys.exit(status)\n')
+
+
 def long_replay(minutes):
     """Make a run of ``minutes`` under sim time; print its size and its verification."""
-    import resource
     import numpy as np
     from eha_ros.model.parameters import preset
     from eha_ros.recording.replay import QUANTITIES
@@ -349,10 +359,10 @@ def long_replay(minutes):
               f'50 Hz; written in {made_s:.0f} s): {len(glob.glob(path + "/*.mcap"))} parts, '
               f'{size / 1e6:.1f} MB ({size / 1e6 / minutes:.2f} MB per minute)')
         began = time.perf_counter()
-        completed = subprocess.run([sys.executable, '-m', 'eha_ros.cli.replay', path],
+        completed = subprocess.run([sys.executable, '-c', _REPLAY_WITH_PEAK, path],
                                    env=node_env(), capture_output=True, text=True)
         wall_s = time.perf_counter() - began
-        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1e3
+        peak_mb = int(completed.stderr.split('VmHWM:')[1].split()[0]) / 1e3
         lines = completed.stdout.splitlines()
         replay_line = next((line for line in lines if line.startswith('replay:')), '')
         result_line = next((line for line in lines if line.startswith('result:')), '')

@@ -389,12 +389,17 @@ class BagDirectoryWriter(ClosingContext):
         return self.part_path
 
 
+# libyaml's safe loader where PyYAML has it (its wheels do): a bag of hours lists its
+# parts and topics in a document that PyYAML's Python loader takes 0.1-0.2 s to read.
+_SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
 def _read_metadata_yaml(path):
     """Return (relative paths, per-file message counts) that ``metadata.yaml`` lists."""
     where = os.path.join(path, METADATA_FILE)
     try:
         with open(where, encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
+            document = yaml.load(stream, Loader=_SAFE_LOADER)
         information = document[ROOT_KEY]
         paths = [str(name) for name in information['relative_file_paths']]
         counts = {str(entry['path']): int(entry['message_count'])

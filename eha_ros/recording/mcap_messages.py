@@ -81,6 +81,14 @@ class TopicMessages:
         return TopicMessages(self.log_time[positions], _gather(self.payloads, starts, lengths),
                              _offsets(lengths))
 
+    def before(self, end: int) -> 'TopicMessages':
+        """Return the messages before position ``end``."""
+        if end >= len(self):
+            return self
+        end = max(0, end)
+        return TopicMessages(self.log_time[:end], self.payloads[:int(self.offsets[end])],
+                             self.offsets[:end + 1])
+
     def since(self, first: int) -> 'TopicMessages':
         """Return the messages from position ``first`` on."""
         if first <= 0:
@@ -111,12 +119,21 @@ def _offsets(lengths):
 
 def _gather(data: bytes, starts: np.ndarray, lengths: np.ndarray) -> bytes:
     """Return the byte ranges ``[start, start + length)`` of ``data``, one after another."""
-    if len(lengths) and lengths[0] and (lengths == lengths[0]).all():  # gathered by numpy
-        windows = np.lib.stride_tricks.sliding_window_view(np.frombuffer(data, np.uint8),
-                                                           int(lengths[0]))
-        return windows[starts].tobytes()
-    return b''.join([data[start:start + length]
-                     for start, length in zip(starts.tolist(), lengths.tolist())])
+    if not len(lengths):
+        return b''
+    return _copy_ranges(np.frombuffer(data, np.uint8), starts, lengths,
+                        int(lengths.sum())).tobytes()
+
+
+@numba.njit(cache=True)
+def _copy_ranges(data, starts, lengths, total):  # pragma: no cover (compiled)
+    """Return ``data[start:start + length]`` of every range, one after another (uint8)."""
+    out = np.empty(total, np.uint8)
+    at = 0
+    for k in range(len(starts)):
+        out[at:at + lengths[k]] = data[starts[k]:starts[k] + lengths[k]]
+        at += lengths[k]
+    return out
 
 
 @numba.njit(cache=True)

@@ -28,6 +28,7 @@ and format 1 (before the outputs table and the JSON identity). Other
 formats are refused with a :class:`RunFileError` that says so.
 """
 
+import contextlib
 from dataclasses import asdict, dataclass, field
 import json
 import math
@@ -256,6 +257,13 @@ def _label(text):
 
 _ROW_LABEL = _label('row')
 _COLUMN_LABEL = _label(STEP_COLUMNS)
+_TABLE_START = _HEADER_LE + _U32.pack(2) + _ROW_LABEL
+
+
+def _table_middle(count):
+    """Return the bytes of a step table of ``count`` rows between its row count and data."""
+    middle = _U32.pack(3 * count) + _COLUMN_LABEL + struct.pack('<IIII', 3, 3, 0, 3 * count)
+    return middle + bytes(-(len(_TABLE_START) + 4 + len(middle) - 4) % 8 if count else 0)
 
 
 def encode_step_table(rows):
@@ -280,6 +288,13 @@ def decode_step_table(data) -> List[Tuple[int, int, int]]:
 
 def _step_table_rows(data) -> np.ndarray:
     """Decode a step table to a uint64 array of rows ``(source, sequence, step)``."""
+    if data[:len(_TABLE_START)] == _TABLE_START:  # as encode_step_table writes it
+        count = _U32.unpack_from(data, len(_TABLE_START))[0]
+        start = len(_TABLE_START) + 8 + len(_COLUMN_LABEL) + 16
+        start += -(start - 4) % 8 if count else 0
+        if data[len(_TABLE_START) + 4:start] == _table_middle(count) and \
+                len(data) >= start + 24 * count:
+            return np.frombuffer(data, '<u8', 3 * count, start).reshape(-1, 3)
     reader = CdrReader(data)
     dims = [(reader.string(), reader.u32(), reader.u32()) for _ in range(reader.u32())]
     reader.u32()  # data_offset
@@ -410,11 +425,7 @@ def _read_file(path):
     The file is read record by record (chunk CRCs checked), so a file cut short gives
     every whole record before the cut; ``complete`` says whether its footer was reached.
     """
-    try:
-        stream = open(path, 'rb')
-    except OSError as error:
-        raise RunFileError('cannot open %s: %s' % (path, error.strerror)) from None
-    with stream:
+    with _open(path) as stream:
         try:
             return read_messages(stream)
         except McapReadError as error:
@@ -535,19 +546,15 @@ def _merge_metadata(metadata, part_metadata):
             metadata[name] = record  # the latest move
 
 
+@contextlib.contextmanager
 def _decode_errors(path):
-    """Return a context manager turning a payload's decoding error into a RunFileError."""
-    class _Decoding:
-        def __enter__(self):
-            return self
-
-        def __exit__(self, kind, error, traceback):
-            if kind is not None and issubclass(kind, (CdrDecodeError, KeyError, ValueError)) \
-                    and not isinstance(error, (RunFileError, McapReadError)):
-                raise RunFileError('%s: a message does not decode: %s' % (path, error)) \
-                    from None
-            return False
-    return _Decoding()
+    """Turn a payload's decoding error (not a file's) into a RunFileError naming ``path``."""
+    try:
+        yield
+    except (RunFileError, McapReadError):
+        raise
+    except (CdrDecodeError, KeyError, ValueError) as error:
+        raise RunFileError('%s: a message does not decode: %s' % (path, error)) from None
 
 
 def read_run(path) -> Run:
@@ -666,7 +673,7 @@ class _Buffer:
         """Return the messages after ``base`` up to message ``upto`` (counted from 1)."""
         joined = TopicMessages.join(self.parts)
         self.parts = [joined]
-        return joined.take(np.arange(max(0, min(upto, self.count) - self.base)))
+        return joined.before(upto - self.base)
 
     def drop(self, upto):
         """Let go of the messages up to message ``upto`` (counted from 1)."""
@@ -858,7 +865,7 @@ def _load(path, info, topics, messages, complete, rows, first_step=0):
         message_steps = _message_steps(run_starts[index], len(received))
         valid = (message_steps > 0) & (message_steps <= steps)
         per_topic.append((topic, received, message_steps))
-        present = np.unique(message_steps[valid])
+        present = _unique(message_steps[valid])[0]
         common = present if common is None else np.intersect1d(common, present,
                                                                assume_unique=True)
     output_steps = np.zeros(0, np.int64) if common is None else common.astype(np.int64)
@@ -897,7 +904,14 @@ def output_keys(topic: OutputTopic, actuators: Actuators) -> List[str]:
     return [actuators.key(i, row.name) for i in range(len(actuators)) for row in topic.outputs]
 
 
+def _unique(values):
+    """Return ``np.unique(values, return_index=True)``, at once when they increase."""
+    if len(values) < 2 or (values[1:] > values[:-1]).all():  # a sound file's steps
+        return values, np.arange(len(values))
+    return np.unique(values, return_index=True)
+
+
 def _positions(message_steps, wanted):
     """Return the index of the message of each step of ``wanted`` (first one of a step)."""
-    steps, first = np.unique(message_steps, return_index=True)
+    steps, first = _unique(message_steps)
     return first[np.searchsorted(steps, wanted)]

@@ -16,7 +16,7 @@ import time
 
 from eha_ros import __version__, preset
 from eha_ros.outputs import OUTPUT_TOPICS, OUTPUTS
-from eha_ros.recording.cdr import decode_joint_state_fields, encode_float64
+from eha_ros.recording.cdr import CdrDecodeError, decode_joint_state_fields, encode_float64
 from eha_ros.recording.mcap_bag import BagWriter
 from eha_ros.recording.output_messages import StepEncoder
 from eha_ros.recording.replay import compare, replay_run
@@ -84,6 +84,22 @@ def test_step_table_is_the_cdr_rclpy_writes():
     assert decode_step_table(serialize_message(message)) == rows
     empty = deserialize_message(encode_step_table([]), UInt64MultiArray)
     assert empty.layout.dim[0].size == 0 and list(empty.data) == []
+
+
+def test_step_tables_of_any_length_decode_as_rclpy_reads_them():
+    """The decoder's fast path (the recorder's own bytes) and its parser agree."""
+    for count in range(6):
+        rows = [(source, 2 * source + 1, 2 ** 63 + source) for source in range(count)]
+        message = UInt64MultiArray(
+            layout=MultiArrayLayout(dim=[
+                MultiArrayDimension(label='row', size=count, stride=3 * count),
+                MultiArrayDimension(label=STEP_COLUMNS, size=3, stride=3)], data_offset=0),
+            data=[value for row in rows for value in row])
+        assert decode_step_table(encode_step_table(rows)) == rows
+        assert decode_step_table(serialize_message(message)) == rows
+        message.layout.dim[1].label = 'other,columns'
+        with pytest.raises(CdrDecodeError):
+            decode_step_table(serialize_message(message))
 
 
 def test_decoders_read_rclpy_serialization():
