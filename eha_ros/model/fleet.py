@@ -94,9 +94,7 @@ class ActuatorFleet:
         self._sets = list(sets)
         self._faults = [HEALTHY] * self.n
         self._floats, self._flags = new_arrays(self.n)
-        for name in _FLOAT_ATTRIBUTES:
-            setattr(self, name, _state_array(name, self._floats, self._flags))
-        for name in _FLAG_ATTRIBUTES:
+        for name in (*_FLOAT_ATTRIBUTES, *_FLAG_ATTRIBUTES):
             setattr(self, name, _state_array(name, self._floats, self._flags))
         # The four saturation flags as one (4, n) view, rows in ``SATURATION_FLAGS`` order.
         self.saturation_flags = self._flags[CURRENT_SATURATED:END_STOP + 1]
