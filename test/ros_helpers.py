@@ -8,6 +8,7 @@ condition with a timeout.
 """
 
 import atexit
+import fcntl
 import importlib
 import os
 import signal
@@ -83,6 +84,9 @@ class NodeProcess:
         ``ros_args`` go after ``--ros-args``.
         """
         self._log = tempfile.TemporaryFile(mode='w+')
+        # The child shares the file's offset: without O_APPEND its writes land where
+        # output() last seeked, at 0, over what it printed before.
+        fcntl.fcntl(self._log, fcntl.F_SETFL, fcntl.fcntl(self._log, fcntl.F_GETFL) | os.O_APPEND)
         command = [sys.executable, *((script,) if script else ('-m', module)), *args]
         if module == 'eha_ros.cli.node' and not any(
                 str(a).startswith(('record:=', 'record_dir:=')) for a in ros_args):
