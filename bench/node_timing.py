@@ -218,7 +218,7 @@ def worker_rclpy(spec):
     def on_tick():
         now = time.monotonic_ns()
         timed = window.tick(now)
-        for publish, data in zip(publishers, encode(fleet, time.time_ns()).values()):
+        for publish, data in zip(publishers, encode(fleet.state_arrays, time.time_ns()).values()):
             publish(data)
         if timed:
             window.add(now, time.monotonic_ns() - now)

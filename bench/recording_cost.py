@@ -84,7 +84,7 @@ def hook_cost(threaded, ticks=5000):
         next_ns = time.monotonic_ns()
         for step in range(1, ticks + 1):
             time_ns = step * _TICKS_NS
-            payloads = encode(fleet, time_ns)
+            payloads = encode(fleet.state_arrays, time_ns)
             began = time.perf_counter_ns()
             recorder.on_step(step, time_ns, payloads)
             durations.append(time.perf_counter_ns() - began)

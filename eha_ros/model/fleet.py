@@ -12,7 +12,7 @@ values). ``FirstOrderFleet`` is the first-order case.
 """
 
 import math
-from typing import Optional, Sequence, Tuple, Type, Union
+from typing import NamedTuple, Optional, Sequence, Tuple, Type, Union
 
 import numpy as np
 
@@ -29,7 +29,8 @@ from .parameters import EhaParameters, ParameterError
 from .second_order import SecondOrderModel
 from .state import ActuatorState
 
-__all__ = ['ActuatorFleet', 'FirstOrderFleet', 'FleetSteps', 'SATURATION_FLAGS']
+__all__ = ['ActuatorFleet', 'FirstOrderFleet', 'FleetSteps', 'SATURATION_FLAGS', 'state_source',
+           'StateSource', 'write_state']
 
 # The rows of ``ActuatorFleet.saturation_flags``.
 SATURATION_FLAGS = ('current_saturated', 'spool_on_stop', 'pressure_saturated', 'end_stop')
@@ -202,6 +203,14 @@ class ActuatorFleet:
         return _state_array('measured_angle', self._floats, self._flags)
 
     @property
+    def state_arrays(self) -> Tuple[np.ndarray, np.ndarray]:
+        """The kernel's own ``(floats, flags)``, rows as in ``layout`` (live, not copies).
+
+        Where each state array lives in them: :func:`state_source`.
+        """
+        return self._floats, self._flags
+
+    @property
     def error(self) -> Optional[np.ndarray]:
         """Err [rad] of the last step, shape (n,); None before the first step."""
         return self._floats[ERROR] if self.steps else None
@@ -289,21 +298,70 @@ _FLAG_ATTRIBUTES = {
 _BOOL_FLAGS = ('stuck', 'aiding', 'failed')
 
 
+class StateSource(NamedTuple):
+    """Where state array ``name`` lives in ``(floats, flags)``: ``state_source(name)``.
+
+    ``kind``: ``FLOAT`` (row ``row`` of floats), ``BOOL`` or ``FLAG`` (row ``row`` of
+    flags, seen as bool or as the int8), ``MEASURED`` (floats row ``row`` (theta) where
+    flags row ``faulted_row`` is 0, else floats row ``measured_row``: the sensor's sample).
+    """
+
+    kind: int
+    row: int
+    measured_row: int = 0
+    faulted_row: int = 0
+
+    FLOAT = 0
+    BOOL = 1
+    FLAG = 2
+    MEASURED = 3
+
+
+def state_source(name: str) -> StateSource:
+    """Return where the state array ``name`` lives (a :class:`StateSource`).
+
+    :raises AttributeError: no state array of that name.
+    """
+    if name in _FLOAT_ATTRIBUTES:
+        return StateSource(StateSource.FLOAT, _FLOAT_ATTRIBUTES[name])
+    if name in _FLAG_ATTRIBUTES:
+        return StateSource(StateSource.BOOL if name in _BOOL_FLAGS else StateSource.FLAG,
+                           _FLAG_ATTRIBUTES[name])
+    if name == 'measured_angle':
+        return StateSource(StateSource.MEASURED, ANGLE, MEASURED, FAULTED)
+    raise AttributeError(name)
+
+
 def _state_array(name: str, floats: np.ndarray, flags: np.ndarray) -> np.ndarray:
     """Return the state array ``name`` of ``floats`` and ``flags`` (their last two axes).
 
     A view of its row, or for ``measured_angle`` a new array: theta where healthy, the
     sensor's sample where faulted.
     """
-    if name in _FLOAT_ATTRIBUTES:
-        return floats[..., _FLOAT_ATTRIBUTES[name], :]
-    if name in _FLAG_ATTRIBUTES:
-        row = flags[..., _FLAG_ATTRIBUTES[name], :]
-        return row.view(bool) if name in _BOOL_FLAGS else row
-    if name == 'measured_angle':
-        return np.where(flags[..., FAULTED, :] != 0, floats[..., MEASURED, :],
-                        floats[..., ANGLE, :])
-    raise AttributeError(name)
+    kind, row, measured_row, faulted_row = state_source(name)
+    if kind == StateSource.FLOAT:
+        return floats[..., row, :]
+    if kind == StateSource.MEASURED:
+        return np.where(flags[..., faulted_row, :] != 0, floats[..., measured_row, :],
+                        floats[..., row, :])
+    return flags[..., row, :].view(bool) if kind == StateSource.BOOL else flags[..., row, :]
+
+
+def write_state(floats: np.ndarray, flags: np.ndarray, name: str, values) -> None:
+    """Write ``values`` as state array ``name`` of ``floats`` and ``flags`` (shape (n,)).
+
+    The inverse of reading it, for arrays built to be read (``layout.new_arrays``), not a
+    fleet's: a measured angle is written as the sensor's sample and marked faulted, so
+    that it reads back as written whatever theta is.
+    """
+    kind, row, measured_row, faulted_row = state_source(name)
+    if kind == StateSource.MEASURED:
+        floats[measured_row] = values
+        flags[faulted_row] = 1
+    elif kind == StateSource.FLOAT:
+        floats[row] = values
+    else:
+        flags[row] = values
 
 
 class FleetSteps:

@@ -20,7 +20,7 @@ import numpy as np
 __all__ = [
     'CdrDecodeError',
     'CdrReader',
-    'JointStateTemplate',
+    'joint_state_template',
     'PARAMETER_NOT_SET',
     'PARAMETER_BOOL',
     'PARAMETER_INTEGER',
@@ -198,28 +198,17 @@ def _joint_state_body(sec, nanosec, frame_id, names, positions, velocities, effo
     return body, offsets
 
 
-class JointStateTemplate:
-    """Encode ``JointState`` messages whose names and field sizes never change.
+def joint_state_template(names, sizes):
+    """Return ``(payload, fields)``: a ``JointState`` of ``names`` to fill in, stamp 0.
 
-    ``names`` and ``sizes`` (elements of position, velocity, effort: each 0 or more) are
-    encoded once; ``encode(sec, nanosec, position, velocity, effort)`` then writes only
-    the stamp and the values (float64 arrays of those sizes, or None for an empty field)
-    into a copy: the same bytes as ``encode_joint_state``, at a fraction of its cost.
+    ``sizes``: the elements of position, velocity and effort (each 0 or more), all 0.0 in
+    ``payload`` (encapsulation header included, the same bytes as
+    ``encode_joint_state``); ``fields``: ``(payload offset, count)`` of each non-empty
+    double run, in field order. The stamp (int32 sec, uint32 nanosec) is at offset 4;
+    every double's offset is 4 more than a multiple of 8 (aligned in the CDR body).
     """
-
-    def __init__(self, names, sizes):
-        """Encode the template with zero stamp and values; keep the value offsets."""
-        body, offsets = _joint_state_body(0, 0, '', names, *[(0.0,) * n for n in sizes])
-        self._template = _HEADER_LE + body
-        self._fields = [(4 + offset, n) for offset, n in zip(offsets, sizes) if n]
-
-    def encode(self, sec, nanosec, *values):
-        """Return the payload with stamp ``sec``/``nanosec`` and the non-empty ``values``."""
-        data = bytearray(self._template)
-        _TIME.pack_into(data, 4, sec, nanosec)
-        for (offset, count), array in zip(self._fields, (v for v in values if v is not None)):
-            data[offset:offset + 8 * count] = array.astype('<f8', copy=False).tobytes()
-        return bytes(data)
+    body, offsets = _joint_state_body(0, 0, '', names, *[(0.0,) * n for n in sizes])
+    return _HEADER_LE + body, [(4 + offset, n) for offset, n in zip(offsets, sizes) if n]
 
 
 def _status_fields(status):

@@ -15,13 +15,15 @@ once (``JointState``, ``Float64``, ``Bool``). No rclpy.
 
 from typing import Callable, Dict, Sequence, Tuple
 
+import numba
 import numpy as np
 
 from .cdr import (CdrDecodeError, decode_bool, decode_float64, decode_joint_state_fields,
                   decode_joint_states, encode_bool, encode_float64, encode_joint_state,
-                  JointStateTemplate)
+                  joint_state_template)
 from .mcap_messages import TopicMessages
 from ..actuators import Actuators
+from ..model.fleet import state_source, StateSource
 from ..outputs import (ACTUATOR_STATES, BOOL, FLOAT64, INTERNAL_OUTPUTS, JOINT_OUTPUTS,
                        JOINT_STATE, JOINT_STATES, output_key, OUTPUT_TOPICS, OutputTopic)
 
@@ -103,55 +105,116 @@ def run_output_topics(actuators: Actuators) -> Tuple[OutputTopic, ...]:
     return node_output_topics(actuators, False)
 
 
-class FleetEncoder:
-    """Encode a step's outputs of every actuator: ``encoder(fleet, stamp_ns) -> {role: cdr}``.
+# How a value goes into the payloads (column 1 of FleetEncoder's places).
+_DOUBLE, _FLAG_DOUBLE, _BOOL_DOUBLE, _BOOL_BYTE, _MEASURED_DOUBLE = range(5)
 
-    ``fleet`` is anything with the state arrays of ``model.fleet`` (one element per
-    actuator, named as ``ActuatorState``'s attributes).
+
+class FleetEncoder:
+    """Encode a step's outputs of every actuator: ``encoder(state, stamp_ns) -> {role: cdr}``.
+
+    ``state`` is ``(floats, flags)``, the state arrays of ``model.fleet``
+    (``ActuatorFleet.state_arrays``, or arrays written by ``fleet.write_state``). The
+    payloads of every topic are laid out once, at construction, in one buffer (each
+    message's doubles 8-aligned), and a call writes the stamps and every value in place
+    in one compiled pass (``_write_step``) and cuts the buffer into the messages: the
+    same bytes as ``cdr.encode_joint_state``, ``encode_float64`` and ``encode_bool`` of
+    the values.
     """
 
     def __init__(self, actuators: Actuators, topics: Sequence[OutputTopic]) -> None:
-        """Build one encoder per topic of ``topics`` (``node_output_topics``)."""
+        """Lay out the payloads of ``topics`` (``node_output_topics``) in one buffer."""
         self.topics = tuple(topics)
-        self._names = list(actuators.names)
-        self._internal_names = [f'{name}/{row.name}' for name in actuators.names
-                                for row in INTERNAL_OUTPUTS]
-        self._encoders = [(topic.role, self._encoder(topic, actuators)) for topic in topics]
+        self._bounds = []  # (role, first byte, end)
+        places = []  # (slot, how, row, actuator, measured row, faulted row)
+        stamps = []  # the uint32 word of each JointState's stamp.sec
+        templates = bytearray()
+        for topic in self.topics:
+            start = len(templates) + (4 - len(templates)) % 8  # 4 mod 8: doubles 8-aligned
+            templates += bytes(start - len(templates))
+            payload, fields = self._template(topic, actuators)
+            for offset, values in fields:
+                for j, (attribute, i) in enumerate(values):
+                    source = state_source(attribute)
+                    how = _how(topic.msg_type, source.kind)
+                    slot = start + offset + (8 * j if how != _BOOL_BYTE else 0)
+                    places.append((slot // 8 if how != _BOOL_BYTE else slot, how,
+                                   source.row, i, source.measured_row, source.faulted_row))
+            if topic.msg_type == JOINT_STATE:
+                stamps.append((start + 4) // 4)
+            templates += payload
+            self._bounds.append((topic.role, start, len(templates)))
+        templates += bytes(-len(templates) % 8)
+        self._octets = np.frombuffer(bytes(templates), np.uint8).copy()
+        self._doubles = self._octets.view(np.float64)
+        self._words = self._octets.view(np.uint32)
+        self._places = np.array(places, dtype=np.int64).reshape(-1, 6)
+        self._stamps = np.array(stamps, dtype=np.int64)
 
-    def _encoder(self, topic, actuators):
+    @staticmethod
+    def _template(topic, actuators):
+        """Return a topic's payload to fill and ``[(offset, [(attribute, actuator)])]``."""
         n = len(actuators)
-        if topic.role == ACTUATOR_STATES:
-            attributes = [row.attribute for row in topic.outputs]
-            template = JointStateTemplate(self._internal_names, (n * len(attributes), 0, 0))
-            values = np.empty((n, len(attributes)))  # actuator by actuator, as named
-
-            def encode(fleet, sec, nanosec):
-                for column, attribute in enumerate(attributes):
-                    values[:, column] = getattr(fleet, attribute)
-                return template.encode(sec, nanosec, values.ravel(), None, None)
-            return encode
+        if topic.role == ACTUATOR_STATES:  # actuator by actuator, as named
+            values = [(row.attribute, i) for i in range(n) for row in topic.outputs]
+            names = [f'{name}/{row.name}' for name in actuators.names for row in topic.outputs]
+            payload, fields = joint_state_template(names, (len(values), 0, 0))
+            return payload, [(fields[0][0], values)]
         i = actuators.index.get(topic.actuator, 0) if topic.actuator else None
+        joints = range(n) if i is None else [i]
         if topic.msg_type == JOINT_STATE:
             by_field = {row.field: row.attribute for row in topic.outputs}
-            attributes = [by_field.get(name) for name in _JOINT_FIELDS]
-            names = self._names if i is None else [actuators.names[i]]
-            pick = slice(None) if i is None else slice(i, i + 1)
-            template = JointStateTemplate(names, [len(names) if a else 0 for a in attributes])
-
-            def encode(fleet, sec, nanosec):
-                return template.encode(sec, nanosec, *(
-                    getattr(fleet, a)[pick] if a else None for a in attributes))
-            return encode
+            attributes = [by_field[name] for name in _JOINT_FIELDS if name in by_field]
+            payload, fields = joint_state_template(
+                [actuators.names[j] for j in joints],
+                [len(joints) if name in by_field else 0 for name in _JOINT_FIELDS])
+            return payload, [(offset, [(attribute, j) for j in joints])
+                             for (offset, _), attribute in zip(fields, attributes)]
         (row,) = topic.outputs
-        attribute, i = row.attribute, i or 0
-        if topic.msg_type == FLOAT64:
-            return lambda fleet, sec, nanosec: encode_float64(getattr(fleet, attribute)[i])
-        return lambda fleet, sec, nanosec: encode_bool(bool(getattr(fleet, attribute)[i]))
+        payload = encode_float64(0.0) if topic.msg_type == FLOAT64 else encode_bool(False)
+        return payload, [(4, [(row.attribute, i or 0)])]
 
-    def __call__(self, fleet, stamp_ns: int) -> Dict[str, bytes]:
-        """Return every topic's payload for the state of ``fleet``, stamped ``stamp_ns``."""
+    def __call__(self, state: Tuple[np.ndarray, np.ndarray], stamp_ns: int) -> Dict[str, bytes]:
+        """Return every topic's payload for ``state``, stamped ``stamp_ns`` [ns] (ROS time).
+
+        :raises ValueError: a stamp whose seconds do not fit the message's int32.
+        """
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        return {role: encode(fleet, sec, nanosec) for role, encode in self._encoders}
+        if not -2 ** 31 <= sec < 2 ** 31:
+            raise ValueError(f'stamp: {stamp_ns} ns is out of the int32 seconds of a header')
+        floats, flags = state
+        _write_step(self._doubles, self._octets, self._words, floats, flags, self._places,
+                    self._stamps, sec & 0xFFFFFFFF, nanosec)
+        data = self._octets.tobytes()
+        return {role: data[start:end] for role, start, end in self._bounds}
+
+
+def _how(msg_type, kind):
+    """Return how a state array of ``kind`` (``StateSource``) goes into ``msg_type``."""
+    if msg_type == BOOL:
+        return _BOOL_BYTE
+    return {StateSource.FLOAT: _DOUBLE, StateSource.FLAG: _FLAG_DOUBLE,
+            StateSource.BOOL: _BOOL_DOUBLE, StateSource.MEASURED: _MEASURED_DOUBLE}[kind]
+
+
+@numba.njit(cache=True)
+def _write_step(doubles, octets, words, floats, flags, places, stamps, sec,
+                nanosec):  # pragma: no cover (compiled)
+    """Write every place's value and every stamp into the payload buffer (its 3 views)."""
+    for k in range(places.shape[0]):
+        slot, how, row, i = places[k, 0], places[k, 1], places[k, 2], places[k, 3]
+        if how == _DOUBLE:
+            doubles[slot] = floats[row, i]
+        elif how == _MEASURED_DOUBLE:
+            doubles[slot] = floats[places[k, 4], i] if flags[places[k, 5], i] else floats[row, i]
+        elif how == _FLAG_DOUBLE:
+            doubles[slot] = flags[row, i]
+        elif how == _BOOL_DOUBLE:
+            doubles[slot] = 1.0 if flags[row, i] else 0.0
+        else:
+            octets[slot] = 1 if flags[row, i] else 0
+    for k in range(stamps.shape[0]):
+        words[stamps[k]] = sec
+        words[stamps[k] + 1] = nanosec
 
 
 def _joint_state_keys(topic: OutputTopic, names: Sequence[str], prefixed: bool) -> list:

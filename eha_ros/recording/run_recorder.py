@@ -65,6 +65,8 @@ from .run_file import (
     SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS, TABLE_PERIOD_S, undecodable_role)
 from .. import __version__
 from ..actuators import Actuators
+from ..model.fleet import write_state
+from ..model.layout import new_arrays
 from ..ros.diagnostics import ERROR, OK
 
 __all__ = ['MAX_QUEUED', 'RunRecorder', 'WRITER_PERIOD_S', 'record_simulation', 'run_file_path',
@@ -544,7 +546,7 @@ def record_simulation(path, result, *, preset: str, params=None, node: str = '/e
               for relative, values in (('command', result.command),
                                        ('load_torque', result.load_torque))]
     columns = {name: getattr(result, name).reshape(result.steps, -1) for name in attributes}
-    state = _Row()
+    state = new_arrays(len(actuators))
     recorder = RunRecorder(path, threaded=False, source='eha_sim',
                            max_duration_s=max_duration_s)
     recorder.on_start(info)
@@ -558,16 +560,12 @@ def record_simulation(path, result, *, preset: str, params=None, node: str = '/e
                 recorder.on_input(role, encode_float64(value), start_ns, k)
         end_ns = round((k + 1) * dt * _NS)
         for name, values in columns.items():
-            setattr(state, name, values[k])
+            write_state(*state, name, values[k])
         recorder.on_step(k + 1, end_ns, encode(state, end_ns))
         if recorder.error is not None:
             break
     recorder.close()
     return recorder
-
-
-class _Row:
-    """One row of a ``SimulationResult`` seen as a model state (plain Python values)."""
 
 
 def _free_path(path):

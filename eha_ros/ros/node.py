@@ -677,7 +677,8 @@ class EhaNode(Node):
             flag_steps += flags != 0
             if step % self._publish_divider:
                 continue
-            payloads = self._encode(fleet, self._ros_offset_ns + self.stepper.step_time_ns(step))
+            payloads = self._encode(fleet.state_arrays,
+                                    self._ros_offset_ns + self.stepper.step_time_ns(step))
             for publish, data in zip(self._publish, payloads.values()):
                 publish(data)
             if recorder is not None:

@@ -28,7 +28,6 @@ from eha_ros.recording.run_recorder import run_file_path, RunRecorder
 from eha_ros.ros.diagnostics import ERROR, OK
 from mcap.reader import make_reader
 from mcap_readers import read_with_all_readers
-import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
 from rclpy.serialization import deserialize_message, serialize_message
@@ -589,10 +588,8 @@ def test_a_node_records_the_topics_of_every_actuator_and_not_the_per_actuator_vi
     recorder = RunRecorder(path, threaded=False)
     recorder.on_start(info(output_topics=describe_topics(run_output_topics(actuators)),
                            actuators=['eha']))
-    fleet = FakeFleet()
     for step in range(1, 21):
-        fleet.at_step(step)
-        payloads = encode(fleet, T0_NS + step * 1_000_000)
+        payloads = encode(fake_fleet_state(step), T0_NS + step * 1_000_000)
         assert len(payloads) == 9  # joint_states, actuator_states and 7 views
         recorder.on_step(step, T0_NS + step * 1_000_000, payloads)
     recorder.close()
@@ -609,9 +606,11 @@ def test_a_node_records_the_topics_of_every_actuator_and_not_the_per_actuator_vi
         assert run.outputs[row.name].tolist() == expected, row.name
 
 
-class FakeFleet:
-    """FakeState's values as the arrays of a fleet of one actuator."""
-
-    def at_step(self, step):
-        for row in OUTPUTS:
-            setattr(self, row.attribute, np.array([getattr(FakeState(step), row.attribute)]))
+def fake_fleet_state(step):
+    """Return FakeState's values as the state arrays of a fleet of one actuator."""
+    from eha_ros.model.fleet import write_state
+    from eha_ros.model.layout import new_arrays
+    state = new_arrays(1)
+    for row in OUTPUTS:
+        write_state(*state, row.attribute, getattr(FakeState(step), row.attribute))
+    return state
