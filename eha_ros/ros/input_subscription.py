@@ -10,14 +10,14 @@ does (``_rclpy.Subscription`` on the node's handle, which puts it in the ROS gra
 node's own) without registering it with the node, and takes raw messages from it.
 """
 
-from typing import Iterator
+from typing import Iterator, List, Sequence
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.type_support import check_is_valid_msg_type
 
-__all__ = ['TakenSubscription']
+__all__ = ['messages_waiting', 'TakenSubscription']
 
 
 class TakenSubscription:
@@ -50,6 +50,26 @@ class TakenSubscription:
         """Return the number of publishers matched with the subscription."""
         return self._handle.get_publisher_count()
 
+    @property
+    def handle(self):
+        """The rcl subscription (``_rclpy.Subscription``)."""
+        return self._handle
+
     def destroy(self) -> None:
         """Destroy the subscription."""
         self._handle.destroy_when_not_in_use()
+
+
+def messages_waiting(subscriptions: Sequence[TakenSubscription], context) -> List[bool]:
+    """Return, for each of ``subscriptions``, whether a message waits to be taken now.
+
+    One wait set with a zero timeout (it does not block and takes nothing), in
+    ``context`` (the node's): what an executor asks before it takes.
+    """
+    wait_set = _rclpy.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, context.handle)
+    wait_set.clear_entities()
+    for subscription in subscriptions:
+        wait_set.add_subscription(subscription.handle)
+    wait_set.wait(0)
+    ready = set(wait_set.get_ready_entities('subscription'))
+    return [subscription.handle.pointer in ready for subscription in subscriptions]
