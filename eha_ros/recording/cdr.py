@@ -64,9 +64,12 @@ _HEADER_LE = b'\x00\x01\x00\x00'
 _CDR_LE_ID = b'\x00\x01'
 _CDR_BE_ID = b'\x00\x00'
 _ZEROS = bytes(8)
+# A little-endian MultiArray payload's first 8 bytes when its layout has no dimensions.
+_EMPTY_LAYOUT = _HEADER_LE + bytes(4)
 
 _U32 = struct.Struct('<I')
 _U8 = struct.Struct('<B')
+_I32 = struct.Struct('<i')
 _I64 = struct.Struct('<q')
 _BOOL_BODY = struct.Struct('<?')
 _TIME = struct.Struct('<iI')
@@ -384,34 +387,35 @@ class CdrReader:
         self.data = data
         self.offset = 4
 
-    def _take(self, fmt, size):
-        self.offset += -(self.offset - 4) % size
+    def _take(self, unpacker, size):
+        """Unpack ``unpacker`` (a ``struct.Struct``) at the next ``size``-aligned offset."""
+        offset = self.offset + -(self.offset - 4) % size
         try:
-            value = struct.unpack_from(fmt, self.data, self.offset)
+            value = unpacker.unpack_from(self.data, offset)
         except struct.error:
             raise CdrDecodeError('payload too short') from None
-        self.offset += struct.calcsize(fmt)
+        self.offset = offset + unpacker.size
         return value
 
     def u8(self):
         """Read an uint8."""
-        return self._take('<B', 1)[0]
+        return self._take(_U8, 1)[0]
 
     def u32(self):
         """Read an uint32."""
-        return self._take('<I', 4)[0]
+        return self._take(_U32, 4)[0]
 
     def i32(self):
         """Read an int32."""
-        return self._take('<i', 4)[0]
+        return self._take(_I32, 4)[0]
 
     def i64(self):
         """Read an int64."""
-        return self._take('<q', 8)[0]
+        return self._take(_I64, 8)[0]
 
     def f64(self):
         """Read a float64."""
-        return self._take('<d', 8)[0]
+        return self._take(_FLOAT64_LE, 8)[0]
 
     def string(self):
         """Read a CDR string: uint32 length (NUL included), the bytes, the NUL."""
@@ -423,12 +427,14 @@ class CdrReader:
         self.offset = end
         return text
 
-    def sequence(self, fmt, size):
-        """Read a sequence of ``struct`` format ``fmt`` elements of ``size`` bytes each."""
+    def sequence(self, code):
+        """Read a sequence of float64 (``code`` ``'d'``) or int64 (``'q'``): a tuple."""
         count = self.u32()
         if not count:
             return ()
-        return self._take('<%d%s' % (count, fmt), size)
+        if 8 * count > len(self.data) - self.offset:  # before a Struct of that size is kept
+            raise CdrDecodeError('payload too short')
+        return self._take((_double_run if code == 'd' else _int64_run)(count), 8)
 
     def strings(self):
         """Read a sequence of strings."""
@@ -470,7 +476,7 @@ def decode_joint_state_fields(data, strict=False):
     sec, nanosec = reader.i32(), reader.u32()
     reader.string()
     names = tuple(reader.strings())
-    values = tuple(tuple(reader.sequence('d', 8)) for _ in range(3))
+    values = tuple(reader.sequence('d') for _ in range(3))
     if strict:
         reader.check_end()
     return (sec * 1_000_000_000 + nanosec, names) + values
@@ -528,9 +534,14 @@ def decode_float64_multi_array(data, strict=False):
     :param strict: also refuse a payload with more than its alignment padding after it.
     :raises CdrDecodeError: if the payload is not such a message.
     """
-    reader = CdrReader(data)
+    if data[:8] == _EMPTY_LAYOUT and len(data) >= 16:  # what every sender sends: unpack it
+        count = _U32.unpack_from(data, 12)[0]
+        end = 20 + 8 * count if count else 16
+        if end <= len(data) and not (strict and len(data) - end > 3):
+            return _double_run(count).unpack_from(data, 20) if count else ()
+    reader = CdrReader(data)  # dimensions, or a payload to refuse: field by field
     reader.skip_layout()
-    values = tuple(reader.sequence('d', 8))
+    values = reader.sequence('d')
     if strict:
         reader.check_end()
     return values

@@ -323,8 +323,8 @@ def _parameter_value(reader):
     string = reader.string()
     byte_array = reader.octets()
     bool_array = [bool(b) for b in reader.octets()]
-    integers = list(reader.sequence('q', 8))
-    doubles = list(reader.sequence('d', 8))
+    integers = list(reader.sequence('q'))
+    doubles = list(reader.sequence('d'))
     strings = reader.strings()
     return {1: value, 2: integer, 3: double, 4: string, 5: byte_array, 6: bool_array,
             7: integers, 8: doubles, 9: strings}.get(kind)

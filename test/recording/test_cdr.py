@@ -210,3 +210,42 @@ def test_joint_states_of_other_layouts_are_left_to_the_one_by_one_decoder():
     assert cdr.decode_joint_states(b'', np.zeros(1, dtype=np.int64)) is None
     with pytest.raises(cdr.CdrDecodeError):
         cdr.decode_joint_states(*_joined([b'\x00\x01\x00\x00\x01'] * 2))
+
+
+@pytest.mark.parametrize('values', [[], [0.25], [1.0, -2.5, 3e300], list(range(17))])
+@pytest.mark.parametrize('dims', [[], [('actuators', 3, 3)], [('rows', 2, 6), ('cols', 3, 3)]])
+def test_float64_multi_array_decodes_what_rclpy_encodes(values, dims):
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+    message = Float64MultiArray(data=[float(v) for v in values])
+    message.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride)
+                          for label, size, stride in dims]
+    message.layout.data_offset = 5
+    data = serialize_message(message)
+    assert cdr.decode_float64_multi_array(data) == tuple(float(v) for v in values)
+    if not dims:  # our encoder's exact payload, strictly, with DDS padding
+        ours = cdr.encode_float64_multi_array(values)
+        message.layout.data_offset = 0
+        assert deserialize_message(ours, Float64MultiArray) == message
+        assert cdr.decode_float64_multi_array(ours + bytes(3), strict=True) == tuple(
+            float(v) for v in values)
+
+
+@pytest.mark.parametrize('data', [
+    cdr.encode_float64_multi_array([1.0, 2.0])[:-1],  # a value cut short
+    cdr.encode_float64_multi_array([])[:-1],  # the count cut short
+    cdr.encode_float64_multi_array([])[:12] + struct.pack('<I', 2 ** 32 - 1),  # count > size
+    b'\x00\x00\x00\x00' + cdr.encode_float64_multi_array([1.0])[4:],  # big-endian header
+])
+def test_float64_multi_array_refuses_short_or_foreign_payloads(data):
+    with pytest.raises(cdr.CdrDecodeError):
+        cdr.decode_float64_multi_array(data)
+
+
+def test_float64_multi_array_strict_refuses_bytes_after_the_message():
+    data = cdr.encode_float64_multi_array([1.0]) + bytes(4)
+    assert cdr.decode_float64_multi_array(data) == (1.0,)
+    with pytest.raises(cdr.CdrDecodeError, match='after the message'):
+        cdr.decode_float64_multi_array(data, strict=True)
+    empty = cdr.encode_float64_multi_array([]) + bytes(4)
+    with pytest.raises(cdr.CdrDecodeError, match='after the message'):
+        cdr.decode_float64_multi_array(empty, strict=True)
