@@ -61,10 +61,11 @@ the parameter sets accepted since the last tick, run exactly the steps the clock
 says are due (``clock_stepper``: a late tick catches up, model time stays within one step
 of the clock), publish, and once a second of the steady clock ``/diagnostics``. The
 executor wakes only for parameter requests and two timers: once a second it looks for
-publishers that cannot connect, and every 0.1 s it notes which input topics have a
-publisher or a message waiting (a tick polls those only: a new publisher's first inputs
-wait at most that long, kept meanwhile in the subscription's 1000-deep queue, and a
-message whose publisher has gone is still taken). Under
+publishers that cannot connect, and in a node of several actuators every 0.1 s it notes
+which per-actuator input topics have a publisher or a message waiting (a tick polls the
+topics of all actuators and only those: a new publisher's first inputs on
+``<actuator>/command`` wait at most that long, kept meanwhile in the subscription's
+1000-deep queue, and a message whose publisher has gone is still taken). Under
 ``use_sim_time`` the same tick runs in the executor at every ``/clock`` update, in
 lock-step (a paused clock pauses the model; a clock that jumps back is counted and the
 model continues from its state).
@@ -262,10 +263,12 @@ class EhaNode(Node):
         self._takers = [(topic, TakenSubscription(self, message_class(topic.msg_type),
                                                   topic.topic, input_qos))
                         for topic in self._input_topics]
-        # The inputs a tick takes from: all of them under sim time (every input must be
-        # taken at its step); in real time those with a publisher or a message waiting
-        # (refreshed every INPUT_REFRESH_S), so that a tick does not poll the empty topics
-        # (6 for one actuator, 4 + 2 per actuator): an empty take costs a few microseconds.
+        # The inputs a tick takes from: all of them, except in real time in a node of
+        # several actuators: the topics of all actuators, and each actuator's own while it
+        # has a publisher or a message waiting (refreshed every INPUT_REFRESH_S), so that a
+        # node of many actuators does not poll 2 empty topics per actuator every tick.
+        # (Under sim time every input must be taken at its step; a one-actuator node has
+        # 6 topics.)
         self._live_takers = list(self._takers)
 
         self.add_pre_set_parameters_callback(self._on_parameter_request)
@@ -276,7 +279,7 @@ class EhaNode(Node):
         self._unmatched = []
         self._publisher_check = self.create_timer(DIAGNOSTICS_PERIOD_S,
                                                   self._check_input_publishers, clock=steady)
-        if not self._sim_time:
+        if not self._sim_time and self.actuators.prefixed:
             self._refresh_live_takers()
             self._live_check = self.create_timer(INPUT_REFRESH_S, self._refresh_live_takers,
                                                  clock=steady)
@@ -584,14 +587,16 @@ class EhaNode(Node):
                     break
 
     def _refresh_live_takers(self):
-        """Keep the inputs with a publisher or a message waiting (the list swapped whole).
+        """Keep the inputs of all actuators, and those with a publisher or a message waiting.
 
-        A message can only come from a matched publisher, and one whose publisher matched
-        and left since the last refresh is seen waiting: no message is left untaken.
+        (The list is swapped whole.) A message can only come from a matched publisher,
+        and one whose publisher matched and left since the last refresh is seen waiting:
+        no message is left untaken.
         """
         waiting = messages_waiting([taker for _, taker in self._takers], self.context)
-        self._live_takers = [(topic, taker) for (topic, taker), queued
-                             in zip(self._takers, waiting) if queued or taker.publisher_count()]
+        self._live_takers = [
+            (topic, taker) for (topic, taker), queued in zip(self._takers, waiting)
+            if topic.actuator < 0 or queued or taker.publisher_count()]
 
     def _check_input_publishers(self):
         """Find the input publishers the subscriptions cannot match (best effort, reliable)."""
