@@ -27,6 +27,7 @@ value, alone: the other names and values of the same message still apply. No rcl
 """
 
 import math
+import struct
 from typing import Dict, NamedTuple, Tuple
 
 from .cdr import (CdrDecodeError, decode_float64, decode_float64_multi_array,
@@ -34,12 +35,13 @@ from .cdr import (CdrDecodeError, decode_float64, decode_float64_multi_array,
 from ..actuators import Actuators
 
 __all__ = ['apply_input', 'COMMAND', 'InputResult', 'InputTopic', 'input_topics', 'is_clean',
-           'LOAD']
+           'LOAD', 'plain_value']
 
 COMMAND, LOAD = 'command', 'load'
 FLOAT64 = 'std_msgs/msg/Float64'
 FLOAT64_ARRAY = 'std_msgs/msg/Float64MultiArray'
 JOINT_STATE = 'sensor_msgs/msg/JointState'
+_DOUBLE = struct.Struct('<d')
 
 
 class InputTopic(NamedTuple):
@@ -145,6 +147,19 @@ def apply_input(topic: InputTopic, data: bytes, index: Dict[str, int],
         bad = next(value for _, value in pairs if not math.isfinite(value))
         return InputResult(len(written), len(pairs) - len(written), _not_finite(bad), written)
     return InputResult(len(written), 0, '', written)
+
+
+def plain_value(topic: InputTopic, data: bytes):
+    """Return the value a message sets when it is the simple case, else None.
+
+    The simple case: a plain (``cdr.is_plain_float64``), finite ``Float64`` on a
+    one-actuator topic, which ``apply_input`` writes to ``topic.actuator`` and accepts.
+    For anything else (None) ask ``apply_input``.
+    """
+    if topic.msg_type != FLOAT64 or not is_plain_float64(data):
+        return None
+    value = _DOUBLE.unpack_from(data, 4)[0]
+    return value if math.isfinite(value) else None
 
 
 def _write(pairs, values):

@@ -38,8 +38,9 @@ class TopicMessages:
     """One topic's messages: ``log_time`` (int64 [ns]) and payloads, in file order.
 
     ``messages[i]`` is ``(log_time, payload bytes)``, as a list of pairs would give it;
-    ``payloads`` is every payload in one ``bytes``, message ``i`` at
-    ``offsets[i]:offsets[i + 1]``.
+    message ``i``'s payload is ``payloads[offsets[i]:offsets[i + 1]]``: the payloads lie
+    one after another in one ``bytes``, which may hold other bytes around them (the
+    messages of a chunk's other topics), so that no selection copies them.
     """
 
     __slots__ = ('log_time', 'payloads', 'offsets')
@@ -82,21 +83,23 @@ class TopicMessages:
                              _offsets(lengths))
 
     def before(self, end: int) -> 'TopicMessages':
-        """Return the messages before position ``end``."""
+        """Return the messages before position ``end`` (their payloads not copied)."""
         if end >= len(self):
             return self
         end = max(0, end)
-        return TopicMessages(self.log_time[:end], self.payloads[:int(self.offsets[end])],
-                             self.offsets[:end + 1])
+        return TopicMessages(self.log_time[:end], self.payloads, self.offsets[:end + 1])
 
     def since(self, first: int) -> 'TopicMessages':
-        """Return the messages from position ``first`` on."""
+        """Return the messages from position ``first`` on (their payloads not copied)."""
         if first <= 0:
             return self
-        start = int(self.offsets[min(first, len(self))])
-        return TopicMessages(self.log_time[first:], self.payloads[start:],
-                             self.offsets[first:] - start if first < len(self)
-                             else np.zeros(1, np.int64))
+        first = min(first, len(self))
+        return TopicMessages(self.log_time[first:], self.payloads, self.offsets[first:])
+
+    @property
+    def payload_bytes(self) -> bytes:
+        """The payloads alone, one after another (a copy unless they are all there is)."""
+        return self.payloads[int(self.offsets[0]):int(self.offsets[-1])]
 
     @classmethod
     def join(cls, parts: Iterable['TopicMessages']) -> 'TopicMessages':
@@ -107,7 +110,7 @@ class TopicMessages:
         if not parts:
             return cls(np.zeros(0, np.int64), b'', np.zeros(1, np.int64))
         return cls(np.concatenate([p.log_time for p in parts]),
-                   b''.join(p.payloads for p in parts),
+                   b''.join(p.payload_bytes for p in parts),
                    _offsets(np.concatenate([p.lengths for p in parts])))
 
 
@@ -134,6 +137,23 @@ def _copy_ranges(data, starts, lengths, total):  # pragma: no cover (compiled)
         out[at:at + lengths[k]] = data[starts[k]:starts[k] + lengths[k]]
         at += lengths[k]
     return out
+
+
+@numba.njit(cache=True)
+def _by_channel(opcodes, starts, ends, channels, message, header):  # pragma: no cover
+    """Return the positions of the message records long enough, by channel, stable."""
+    count = np.zeros(channels.max() + 2 if channels.size else 1, np.int64)
+    for k in range(opcodes.size):
+        if opcodes[k] == message and ends[k] - starts[k] >= header:
+            count[channels[k] + 1] += 1
+    for c in range(1, count.size):  # count[c]: where channel c's messages begin
+        count[c] += count[c - 1]
+    positions = np.empty(count[-1], np.int64)
+    for k in range(opcodes.size):
+        if opcodes[k] == message and ends[k] - starts[k] >= header:
+            positions[count[channels[k]]] = k
+            count[channels[k]] += 1
+    return positions
 
 
 @numba.njit(cache=True)
@@ -216,16 +236,21 @@ class _Batch:
             channel_id = _CHANNEL_ID.unpack_from(data, starts[k])[0]
             size = _U32.unpack_from(data, starts[k] + 4)[0]
             self.topics[channel_id] = data[starts[k] + 8:starts[k] + 8 + size].decode()
-        messages = np.flatnonzero((opcodes == _MESSAGE) & (ends - starts >= _MESSAGE_HEADER))
-        channels, log_times = channels[messages], log_times[messages]
-        starts, ends = starts[messages] + _MESSAGE_HEADER, ends[messages]
-        for channel_id in sorted(set(channels.tolist())):
+        # The messages grouped by channel (in file order within one), their payloads
+        # gathered in that order into one bytes that each channel's messages share.
+        messages = _by_channel(opcodes, starts, ends, channels, _MESSAGE, _MESSAGE_HEADER)
+        counts = np.bincount(channels[messages]) if len(messages) else messages
+        lengths = ends[messages] - starts[messages] - _MESSAGE_HEADER
+        payloads = _gather(data, starts[messages] + _MESSAGE_HEADER, lengths)
+        offsets, log_times = _offsets(lengths), log_times[messages]
+        at = 0
+        for channel_id in np.flatnonzero(counts).tolist():
             if channel_id not in self.topics:
                 raise McapReadError(f'a message on channel {channel_id}, never defined')
-            mine = channels == channel_id
-            lengths = ends[mine] - starts[mine]
-            self._add(self.topics[channel_id], messages[mine], TopicMessages(
-                log_times[mine], _gather(data, starts[mine], lengths), _offsets(lengths)))
+            end = at + int(counts[channel_id])
+            self._add(self.topics[channel_id], messages[at:end], TopicMessages(
+                log_times[at:end], payloads, offsets[at:end + 1]))
+            at = end
 
     def message(self, channel_id: int, log_time: int, data: bytes) -> None:
         if channel_id not in self.topics:

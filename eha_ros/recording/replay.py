@@ -18,9 +18,10 @@ it belongs to.
 import time
 from typing import Dict, List, Mapping, Optional, Tuple
 
+import numba
 import numpy as np
 
-from .input_messages import apply_input, COMMAND
+from .input_messages import apply_input, COMMAND, plain_value
 from .run_file import iter_run, Run
 from ..command_watchdog import CommandWatchdog
 from ..model.faults import HEALTHY
@@ -146,6 +147,7 @@ class Replayer:
         n, first, steps = len(commands), run.first_step, run.steps
         table, index = self.table, self.actuators.index
         events = input_events(run)
+        plain = _PlainInputs(events, table)
         changes = []  # (steps done, {i: physical changes}, {i: fault changes}, node changes)
         for step, _, changed in run.parameter_changes:
             changes.append((step, *self.actuators.split_changes(changed), changed))
@@ -214,6 +216,13 @@ class Replayer:
                 end = min(end, max(events[ei][0], k + 1))
             row = k
             while ei < len(events) and events[ei][0] < end:
+                stop = plain.run_end(ei, end)  # the plain inputs from ei on, in one call
+                if stop > ei:
+                    row = _hold_inputs(command_used, load_used, commands, loads,
+                                       watchdog.last_command, plain.steps, plain.actuators,
+                                       plain.values, plain.commands, ei, stop, row, first)
+                    ei = stop
+                    continue
                 command_used[row - first:events[ei][0] - first] = commands
                 load_used[row - first:events[ei][0] - first] = loads
                 row = events[ei][0]
@@ -232,6 +241,60 @@ class Replayer:
         wall_time_s = time.perf_counter() - began
         return Replay(run, self.model_name, fleet, wall_time_s, command_used, load_used,
                       states, rejected, undecodable)
+
+
+class _PlainInputs:
+    """The inputs of a window as arrays, for the plain ones (``plain_value``) held at once.
+
+    ``steps``, ``actuators``, ``values`` and ``commands`` (a command, not a load) per
+    event; ``run_end(e, end)`` is where the run of plain events from event ``e`` on that
+    acts before step ``end + 1`` ends.
+    """
+
+    def __init__(self, events, table):
+        count = len(events)
+        self.steps = np.array([event[0] for event in events], np.int64)
+        self.actuators = np.zeros(count, np.int64)
+        self.values = np.zeros(count)
+        self.commands = np.zeros(count, np.bool_)
+        plain = np.zeros(count, np.bool_)
+        for e, (_, _, role, data) in enumerate(events):
+            topic = table[role]
+            value = plain_value(topic, data)
+            if value is not None:
+                plain[e] = True
+                self.actuators[e], self.values[e] = topic.actuator, value
+                self.commands[e] = topic.quantity == COMMAND
+        self._not_plain = np.append(np.flatnonzero(~plain), count)
+
+    def run_end(self, e, end):
+        """Return the end of the plain events from ``e`` on with steps before ``end``."""
+        other = int(self._not_plain[np.searchsorted(self._not_plain, e)])
+        return min(other, int(np.searchsorted(self.steps, end)))
+
+
+@numba.njit(cache=True)
+def _hold_inputs(command_used, load_used, commands, loads, last_command, steps, actuators,
+                 values, is_command, first_event, stop, row, first):  # pragma: no cover
+    """Apply plain events ``first_event`` to ``stop``, holding the inputs in the rows.
+
+    What the Python loop does event by event: the rows before an event's step keep the
+    inputs in force, then the event sets its actuator's command (noted as the watchdog's
+    last command) or load. Returns the row (steps done) of the last event.
+    """
+    for e in range(first_event, stop):
+        step = steps[e]
+        for r in range(row - first, step - first):
+            command_used[r, :] = commands
+            load_used[r, :] = loads
+        row = step
+        i = actuators[e]
+        if is_command[e]:
+            commands[i] = values[e]
+            last_command[i] = step
+        else:
+            loads[i] = values[e]
+    return row
 
 
 def replay_run(run: Run, model_name: Optional[str] = None,

@@ -713,23 +713,27 @@ class _Windows:
     def add(self, messages, order):
         """Take one batch of a part; yield the windows it completes."""
         tables = messages.get(self.steps_topic)
-        for topic, buffer in self.buffers.items():
-            received = messages.get(topic)
-            if tables is not None:  # what came before its last table is resolved
-                before = 0 if received is None else int(np.count_nonzero(
-                    order[topic] < order[self.steps_topic].max()))
-                buffer.resolved = buffer.count + before
-            if received is not None:
-                buffer.add(received)
+        last_table = int(order[self.steps_topic].max()) if tables is not None else None
+        for topic, received in messages.items():
+            buffer = self.buffers.get(topic)
+            if buffer is None:
+                continue
+            if last_table is not None:  # what came before the last table is resolved
+                buffer.resolved = buffer.count + int(np.count_nonzero(order[topic] < last_table))
+            buffer.add(received)
         if tables is None:
             return
-        for _, data in tables:
-            rows = _step_table_rows(data).astype(np.int64)
-            self.rows.append(rows)
-            marks = rows[(rows[:, 0] == SOURCE_MARK) | (rows[:, 0] == SOURCE_END), 2]
-            if len(marks):
-                self.mark = max(self.mark, int(marks.max()))
-            self.closed = self.closed or bool((rows[:, 0] == SOURCE_END).any())
+        if last_table is not None:  # a topic with nothing in this batch: all resolved
+            for topic, buffer in self.buffers.items():
+                if topic not in messages:
+                    buffer.resolved = buffer.count
+        rows = np.concatenate([_step_table_rows(data) for _, data in tables]).astype(np.int64)
+        self.rows.append(rows)
+        sources = rows[:, 0]
+        marks = rows[(sources == SOURCE_MARK) | (sources == SOURCE_END), 2]
+        if len(marks):
+            self.mark = max(self.mark, int(marks.max()))
+        self.closed = self.closed or bool((sources == SOURCE_END).any())
         if self.window_steps is not None and self.mark - self.first >= self.window_steps:
             yield self.window()
 
