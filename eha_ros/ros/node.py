@@ -283,7 +283,7 @@ class EhaNode(Node):
             self._refresh_live_takers()
             self._live_check = self.create_timer(INPUT_REFRESH_S, self._refresh_live_takers,
                                                  clock=steady)
-        else:
+        if self._sim_time:
             # Every /clock update wakes a guard condition: its callback runs the tick, and
             # sees the very first /clock (an rcl ROS-time timer misses it).
             self._sim_wake = self.create_guard_condition(self._on_tick_sim_time)

@@ -64,6 +64,9 @@ def test_a_one_actuator_node_polls_every_input_topic(context):
     node = EhaNode(context=context, autostart=False)
     try:
         assert live_roles(node) == ALL | {'command', 'load_torque'}
-        assert not hasattr(node, '_live_check')
+        # no refresh, and none of the sim-time set-up (the executor's diagnostics timer,
+        # the /clock wake-up): the stepping thread ticks and reports alone
+        for sim_time_only in ('_live_check', '_diagnostics_timer', '_sim_wake'):
+            assert not hasattr(node, sim_time_only), sim_time_only
     finally:
         node.destroy_node()
