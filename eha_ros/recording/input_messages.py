@@ -27,7 +27,6 @@ value, alone: the other names and values of the same message still apply. No rcl
 """
 
 import math
-import struct
 from typing import Dict, NamedTuple, Tuple
 
 from .cdr import (CdrDecodeError, decode_float64, decode_float64_multi_array,
@@ -41,7 +40,6 @@ COMMAND, LOAD = 'command', 'load'
 FLOAT64 = 'std_msgs/msg/Float64'
 FLOAT64_ARRAY = 'std_msgs/msg/Float64MultiArray'
 JOINT_STATE = 'sensor_msgs/msg/JointState'
-_DOUBLE = struct.Struct('<d')
 
 
 class InputTopic(NamedTuple):
@@ -158,7 +156,7 @@ def plain_value(topic: InputTopic, data: bytes):
     """
     if topic.msg_type != FLOAT64 or not is_plain_float64(data):
         return None
-    value = _DOUBLE.unpack_from(data, 4)[0]
+    value = decode_float64(data)
     return value if math.isfinite(value) else None
 
 

@@ -136,9 +136,11 @@ class FleetEncoder:
                 for j, (attribute, i) in enumerate(values):
                     source = state_source(attribute)
                     how = _how(topic.msg_type, source.kind)
-                    slot = start + offset + (8 * j if how != _BOOL_BYTE else 0)
-                    places.append((slot // 8 if how != _BOOL_BYTE else slot, how,
-                                   source.row, i, source.measured_row, source.faulted_row))
+                    # a Bool's one byte, or a double's index in the buffer as float64
+                    slot = (start + offset if how == _BOOL_BYTE
+                            else (start + offset + 8 * j) // 8)
+                    places.append((slot, how, source.row, i, source.measured_row,
+                                   source.faulted_row))
             if topic.msg_type == JOINT_STATE:
                 stamps.append((start + 4) // 4)
             templates += payload
