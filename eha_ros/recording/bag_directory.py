@@ -35,15 +35,13 @@ import contextlib
 import errno
 import os
 import re
-import struct
 import tempfile
 from typing import List, Optional
 
-from mcap.exceptions import McapError
-from mcap.reader import make_reader
 import yaml
 
-from .mcap_bag import BagFileGoneError, BagOpenError, BagWriter, ClosingContext, MCAP_MAGIC
+from .mcap_bag import (BagFileGoneError, BagOpenError, BagWriter, ClosingContext,
+                       complete_message_count, MCAP_MAGIC)
 from .rosbag2_metadata import bag_metadata_yaml, ROOT_KEY
 
 __all__ = ['BagDirectoryError', 'BagDirectoryWriter', 'METADATA_FILE', 'SPLIT_RETRY_NS',
@@ -51,7 +49,6 @@ __all__ = ['BagDirectoryError', 'BagDirectoryWriter', 'METADATA_FILE', 'SPLIT_RE
 
 METADATA_FILE = 'metadata.yaml'
 _HEADER_PREFIX_SIZE = len(MCAP_MAGIC) + 1 + 8  # the magic, the opcode and the length
-_SMALLEST_FILE = 2 * len(MCAP_MAGIC) + 9 + 20  # both magics and a footer record
 SPLIT_RETRY_NS = 10**9  # log time between two tries of a split that failed
 _RESERVED_METADATA = 'rosbag2'  # each part's own, written by its BagWriter
 
@@ -410,20 +407,6 @@ def _read_metadata_yaml(path):
     return paths, counts
 
 
-def _message_count(path):
-    """Return the message count of the part's Statistics record; None if it is torn."""
-    if os.path.getsize(path) < _SMALLEST_FILE:
-        return None  # the reader would seek before the start
-    try:
-        with open(path, 'rb') as stream:
-            summary = make_reader(stream).get_summary()
-    except (McapError, ValueError, EOFError, struct.error):
-        return None
-    if summary is None or summary.statistics is None:
-        return None
-    return summary.statistics.message_count
-
-
 def _has_header(path):
     """Whether the file holds the MCAP magic and a whole header record."""
     with open(path, 'rb') as stream:
@@ -501,7 +484,7 @@ def bag_parts(path) -> List[str]:
     kept = []
     for index, name in enumerate(names):
         was_open = index >= len(names) - open_parts
-        count = _message_count(os.path.join(path, name))
+        count = complete_message_count(os.path.join(path, name))
         if count is None:
             if was_open:
                 if _has_header(os.path.join(path, name)):

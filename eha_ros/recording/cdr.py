@@ -9,12 +9,15 @@ padding bytes at the end, these functions return exactly the serialized bytes, s
 strict readers such as ``rosbags`` accept them.
 
 No rclpy import: the module is plain :mod:`struct` with precompiled ``Struct``
-objects, fast enough to record several messages per 1 kHz tick.
+objects, fast enough to record several messages per 1 kHz tick, and numpy (with one
+compiled check) to decode a recorded topic's messages at once.
 """
 
 from numbers import Integral, Real
 import struct
+from typing import Sequence, Tuple
 
+import numba
 import numpy as np
 
 __all__ = [
@@ -44,6 +47,7 @@ __all__ = [
     'encode_parameter_event',
     'encode_uint8_multi_array',
     'is_plain_float64',
+    'plain_float64_values',
     'parameter_type',
 ]
 
@@ -163,6 +167,24 @@ def is_plain_float64(data: bytes) -> bool:
     not, decodes. Anything else (another length, encapsulation or options) is not.
     """
     return len(data) == 12 and bytes(data[:4]) == _HEADER_LE
+
+
+def plain_float64_values(payloads: Sequence[bytes]) -> Tuple[np.ndarray, np.ndarray]:
+    """Return ``(plain, values)``: :func:`is_plain_float64` of each payload, and its value.
+
+    At once for many payloads (one ``bytes.join`` and a few numpy calls instead of a
+    Python call per payload); ``values`` is 0.0 where ``plain`` is False.
+    """
+    count = len(payloads)
+    plain, values = np.zeros(count, np.bool_), np.zeros(count)
+    sized = np.flatnonzero(np.fromiter(map(len, payloads), np.int64, count) == 12)
+    if len(sized):
+        table = np.frombuffer(b''.join([payloads[k] for k in sized.tolist()]),
+                              np.uint8).reshape(-1, 12)
+        headed = (table[:, :4] == np.frombuffer(_HEADER_LE, np.uint8)).all(axis=1)
+        plain[sized] = headed
+        values[sized[headed]] = table[headed, 4:].copy().view('<f8')[:, 0]
+    return plain, values
 
 
 def encode_uint8_multi_array(data: bytes) -> bytes:
@@ -482,6 +504,16 @@ def decode_joint_state_fields(data, strict=False):
     return (sec * 1_000_000_000 + nanosec, names) + values
 
 
+@numba.njit(cache=True)
+def _rows_match_first(table, columns):  # pragma: no cover (compiled)
+    """Return whether every row of ``table`` has the first row's values in ``columns``."""
+    for row in range(1, table.shape[0]):
+        for column in columns:
+            if table[row, column] != table[0, column]:
+                return False
+    return True
+
+
 def decode_joint_states(payloads, offsets):
     """Decode many ``JointState`` payloads of one layout at once, or return None.
 
@@ -512,19 +544,27 @@ def decode_joint_states(payloads, offsets):
         reader.offset += 8 * count
     if reader.offset > len(first):
         raise CdrDecodeError('payload too short')
-    size = int(lengths[0])
-    table = np.frombuffer(payloads, np.uint8, len(lengths) * size,
-                          int(offsets[0])).reshape(len(lengths), size)
-    # Every byte but the stamp's and the values' must be the first message's.
-    variable = [(4, 12)] + [(offset, offset + 8 * count) for offset, count in fields if count]
-    fixed = zip([0] + [end for _, end in variable], [start for start, _ in variable] + [size])
-    if not all((table[:, start:end] == table[0, start:end]).all() for start, end in fixed):
+    size, count, base = int(lengths[0]), len(lengths), int(offsets[0])
+
+    def column(dtype, offset, width=1):  # a field of every message, as a strided view
+        return np.ndarray((count, width), dtype, payloads, base + offset, (size, 8))
+
+    # Every byte but the stamp's and the values' must be the first message's. Every field
+    # starts 4-aligned, so the fixed bytes are compared as 32-bit words where they can be.
+    variable = [(4, 12)] + [(offset, offset + 8 * n) for offset, n in fields if n]
+    fixed = np.ones(size, np.bool_)
+    for start, end in variable:
+        fixed[start:end] = False
+    if size % 4 == 0:
+        table = np.ndarray((count, size // 4), '<u4', payloads, base, (size, 4))
+        fixed = fixed[::4]
+    else:
+        table = np.frombuffer(payloads, np.uint8, count * size, base).reshape(count, size)
+    if not _rows_match_first(table, np.flatnonzero(fixed)):
         return None
-    stamp = table[:, 4:12].copy()
-    stamp_ns = (stamp[:, :4].view('<i4')[:, 0].astype(np.int64) * 1_000_000_000
-                + stamp[:, 4:].view('<u4')[:, 0])
-    values = [table[:, offset:offset + 8 * count].copy().view('<f8')
-              for offset, count in fields]
+    stamp_ns = (column('<i4', 4)[:, 0].astype(np.int64) * 1_000_000_000
+                + column('<u4', 8)[:, 0])
+    values = [column('<f8', offset, n).copy() for offset, n in fields]
     return (stamp_ns, names) + tuple(values)
 
 

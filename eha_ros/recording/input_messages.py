@@ -27,14 +27,16 @@ value, alone: the other names and values of the same message still apply. No rcl
 """
 
 import math
-from typing import Dict, NamedTuple, Tuple
+from typing import Dict, NamedTuple, Sequence, Tuple
+
+import numpy as np
 
 from .cdr import (CdrDecodeError, decode_float64, decode_float64_multi_array,
-                  decode_joint_state_fields, is_plain_float64)
+                  decode_joint_state_fields, is_plain_float64, plain_float64_values)
 from ..actuators import Actuators
 
 __all__ = ['apply_input', 'COMMAND', 'InputResult', 'InputTopic', 'input_topics', 'is_clean',
-           'LOAD', 'plain_value']
+           'LOAD', 'plain_values']
 
 COMMAND, LOAD = 'command', 'load'
 FLOAT64 = 'std_msgs/msg/Float64'
@@ -147,17 +149,21 @@ def apply_input(topic: InputTopic, data: bytes, index: Dict[str, int],
     return InputResult(len(written), 0, '', written)
 
 
-def plain_value(topic: InputTopic, data: bytes):
-    """Return the value a message sets when it is the simple case, else None.
+def plain_values(topics: Sequence[InputTopic],
+                 payloads: Sequence[bytes]) -> Tuple[np.ndarray, np.ndarray]:
+    """Return ``(plain, values)``: which messages are the simple case, and their values.
 
-    The simple case: a plain (``cdr.is_plain_float64``), finite ``Float64`` on a
-    one-actuator topic, which ``apply_input`` writes to ``topic.actuator`` and accepts.
-    For anything else (None) ask ``apply_input``.
+    Message ``k`` arrived on ``topics[k]`` with ``payloads[k]``. The simple case: a plain
+    (``cdr.is_plain_float64``), finite ``Float64`` on a one-actuator topic, which
+    ``apply_input`` writes to ``topic.actuator`` and accepts. For the others (``plain``
+    False, ``values`` 0.0) ask ``apply_input``.
     """
-    if topic.msg_type != FLOAT64 or not is_plain_float64(data):
-        return None
-    value = decode_float64(data)
-    return value if math.isfinite(value) else None
+    plain, values = plain_float64_values(payloads)
+    plain &= np.fromiter((topic.msg_type == FLOAT64 for topic in topics), np.bool_,
+                         len(topics))
+    plain &= np.isfinite(values)
+    values[~plain] = 0.0
+    return plain, values
 
 
 def _write(pairs, values):

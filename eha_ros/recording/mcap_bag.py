@@ -82,6 +82,7 @@ __all__ = [
     'BagOpenError',
     'BagWriter',
     'ClosingContext',
+    'complete_message_count',
     'MCAP_MAGIC',
     'MessageDefinitionNotFoundError',
     'finish_truncated_bag',
@@ -619,6 +620,46 @@ def _scan_data_section(view, header_end):
             break
         position = summary.data_end
     return summary, position, []
+
+
+def complete_message_count(path) -> Optional[int]:
+    """
+    Return the message count of the Statistics record of the complete MCAP file ``path``.
+
+    None when the file is not complete (no whole header, footer, or summary that matches
+    its CRC: what :func:`finish_truncated_bag` repairs) or its summary holds no Statistics
+    record. Only the summary is read (a part of an hour's bag: a few hundred kB of chunk
+    indexes, where parsing each with the ``mcap`` library took about 0.2 s).
+    """
+    with open(path, 'rb') as f:
+        if os.fstat(f.fileno()).st_size < 2 * len(MCAP_MAGIC) + _FOOTER.size:
+            return None
+        with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
+            view = memoryview(mapped)
+            try:
+                return _statistics_message_count(view)
+            finally:
+                view.release()
+
+
+def _statistics_message_count(view):
+    try:
+        if not _is_complete(view, _header_end(view)):
+            return None
+    except ValueError:
+        return None
+    footer_start = len(view) - len(MCAP_MAGIC) - _FOOTER.size
+    _, _, position, summary_offset_start, _ = _FOOTER.unpack_from(view, footer_start)
+    end = summary_offset_start or footer_start
+    if not position or not position <= end <= footer_start:
+        return None
+    while position + _RECORD_PREFIX.size <= end:
+        opcode, length = _RECORD_PREFIX.unpack_from(view, position)
+        position += _RECORD_PREFIX.size
+        if opcode == Opcode.STATISTICS and _UINT64.size <= length <= end - position:
+            return _UINT64.unpack_from(view, position)[0]
+        position += length
+    return None
 
 
 def finish_truncated_bag(path):

@@ -21,7 +21,7 @@ from typing import Dict, List, Mapping, Optional, Tuple
 import numba
 import numpy as np
 
-from .input_messages import apply_input, COMMAND, plain_value
+from .input_messages import apply_input, COMMAND, plain_values
 from .run_file import iter_run, Run
 from ..command_watchdog import CommandWatchdog
 from ..model.faults import HEALTHY
@@ -244,7 +244,7 @@ class Replayer:
 
 
 class _PlainInputs:
-    """The inputs of a window as arrays, for the plain ones (``plain_value``) held at once.
+    """The inputs of a window as arrays, for the plain ones (``plain_values``) held at once.
 
     ``steps``, ``actuators``, ``values`` and ``commands`` (a command, not a load) per
     event; ``run_end(e, end)`` is where the run of plain events from event ``e`` on that
@@ -253,18 +253,12 @@ class _PlainInputs:
 
     def __init__(self, events, table):
         count = len(events)
-        self.steps = np.array([event[0] for event in events], np.int64)
-        self.actuators = np.zeros(count, np.int64)
-        self.values = np.zeros(count)
-        self.commands = np.zeros(count, np.bool_)
-        plain = np.zeros(count, np.bool_)
-        for e, (_, _, role, data) in enumerate(events):
-            topic = table[role]
-            value = plain_value(topic, data)
-            if value is not None:
-                plain[e] = True
-                self.actuators[e], self.values[e] = topic.actuator, value
-                self.commands[e] = topic.quantity == COMMAND
+        topics = [table[event[2]] for event in events]
+        self.steps = np.fromiter((event[0] for event in events), np.int64, count)
+        self.actuators = np.fromiter((topic.actuator for topic in topics), np.int64, count)
+        self.commands = np.fromiter((topic.quantity == COMMAND for topic in topics),
+                                    np.bool_, count)
+        plain, self.values = plain_values(topics, [event[3] for event in events])
         self._not_plain = np.append(np.flatnonzero(~plain), count)
 
     def run_end(self, e, end):

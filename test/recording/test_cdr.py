@@ -201,6 +201,29 @@ def test_joint_states_of_one_layout_decode_at_once_as_one_by_one():
     assert fields[1].shape == (50, 0)
 
 
+@pytest.mark.parametrize('shift', [1, 2, 3, 4])
+@pytest.mark.parametrize('padding', [b'', b'\x00', b'\x00\x00\x00\x07'])
+def test_joint_states_decode_at_any_offset_and_with_trailing_bytes(shift, padding):
+    # In a chunk's payload buffer a topic's first message starts anywhere; a sender may
+    # leave padding after the last field (a payload length not a multiple of 4).
+    payloads = [cdr.encode_joint_state(k, k, 'f', ['a'], [k / 3], [-k / 7], [k / 11]) + padding
+                for k in range(20)]
+    data, offsets = _joined(payloads)
+    stamp_ns, names, *fields = cdr.decode_joint_states(b'\xff' * shift + data, offsets + shift)
+    assert names == ('a',)
+    assert stamp_ns.tolist() == [k * 1_000_000_001 for k in range(20)]
+    assert [field[:, 0].tolist() for field in fields] == [
+        [k / 3 for k in range(20)], [-k / 7 for k in range(20)], [k / 11 for k in range(20)]]
+    # One byte outside the stamp and the values differs: not one layout.
+    for at in [0, 3, 12, len(payloads[0]) - len(padding) - 9, len(payloads[0]) - 1]:
+        if at >= len(payloads[0]) - len(padding) - 8 and at < len(payloads[0]) - len(padding):
+            continue  # the last value's bytes
+        changed = list(payloads)
+        changed[7] = changed[7][:at] + bytes([changed[7][at] ^ 1]) + changed[7][at + 1:]
+        data, offsets = _joined(changed)
+        assert cdr.decode_joint_states(b'\xff' * shift + data, offsets + shift) is None, at
+
+
 def test_joint_states_of_other_layouts_are_left_to_the_one_by_one_decoder():
     same_length = [cdr.encode_joint_state(0, 0, '', ['ab'], [1.0], [], []),
                    cdr.encode_joint_state(0, 0, '', ['cd'], [1.0], [], [])]

@@ -1,11 +1,11 @@
-"""plain_value: the simple case of apply_input, as replay holds it without apply_input."""
+"""plain_values: the simple case of apply_input, as replay holds it without apply_input."""
 
 import math
 import struct
 
 from eha_ros.actuators import Actuators
-from eha_ros.recording.cdr import encode_float64
-from eha_ros.recording.input_messages import apply_input, input_topics, plain_value
+from eha_ros.recording.cdr import encode_float64, is_plain_float64, plain_float64_values
+from eha_ros.recording.input_messages import apply_input, input_topics, plain_values
 import numpy as np
 import pytest
 
@@ -19,14 +19,26 @@ PAYLOADS = [
 ]
 
 
+def test_plain_float64_values_is_is_plain_float64_of_each_with_its_value():
+    plain, values = plain_float64_values(PAYLOADS)
+    assert plain.tolist() == [is_plain_float64(data) for data in PAYLOADS]
+    assert plain.tolist() == [True] * 6 + [False] * 4
+    expected = [struct.unpack_from('<d', data, 4)[0] if is_plain_float64(data) else 0.0
+                for data in PAYLOADS]
+    assert values.tobytes() == np.array(expected).tobytes()
+    assert [len(a) for a in plain_float64_values([])] == [0, 0]
+
+
 @pytest.mark.parametrize('data', PAYLOADS)
-def test_plain_value_is_what_apply_input_writes_when_it_is_not_none(data):
+def test_plain_values_is_what_apply_input_writes_where_plain(data):
     actuators = Actuators(['left', 'right', 'rudder'])
-    for topic in input_topics(actuators):
+    topics = input_topics(actuators)
+    plain, found = plain_values(topics, [data] * len(topics))
+    for topic, is_plain, value in zip(topics, plain.tolist(), found.tolist()):
         values = np.full(len(actuators), 7.0)
         result = apply_input(topic, data, actuators.index, values)
-        value = plain_value(topic, data)
-        if value is None:
+        if not is_plain:
+            assert value == 0.0
             continue  # replay asks apply_input
         assert result.accepted == 1 and not result.rejected, topic
         assert result.actuators == (topic.actuator,)
@@ -35,10 +47,13 @@ def test_plain_value_is_what_apply_input_writes_when_it_is_not_none(data):
         assert values.tobytes() == expected.tobytes()
 
 
-def test_plain_value_covers_the_plain_finite_float64_inputs_only():
+def test_plain_values_covers_the_plain_finite_float64_inputs_only():
     actuators = Actuators(['eha'])
     kinds = {topic.role: topic for topic in input_topics(actuators)}
     command, joint_commands = kinds['command'], kinds['joint_commands']
-    assert [plain_value(command, data) for data in PAYLOADS] == [
-        0.125, -3e300, 0.0, None, None, None, None, None, None, None]
-    assert all(plain_value(joint_commands, data) is None for data in PAYLOADS)
+    plain, values = plain_values([command] * len(PAYLOADS), PAYLOADS)
+    assert plain.tolist() == [True] * 3 + [False] * 7
+    assert values[:3].tolist() == [0.125, -3e300, 0.0]
+    mixed = [command, joint_commands] * (len(PAYLOADS) // 2)
+    plain, _ = plain_values(mixed, PAYLOADS)
+    assert plain.tolist() == [True, False, True] + [False] * 7

@@ -516,6 +516,36 @@ def test_finish_truncated_bag_repairs_a_torn_commit(tmp_path):
                 assert torn.read_bytes() == expected, cut
 
 
+def test_complete_message_count_is_the_statistics_of_a_complete_file_only(
+        realistic_bag, tmp_path):
+    first, second = write_two_commits(tmp_path / 'two.mcap')
+    files = {'realistic': realistic_bag[0], 'two': tmp_path / 'two.mcap'}
+    for name, state in {'first': first, 'second': second}.items():
+        files[name] = tmp_path / (name + '.mcap')
+        files[name].write_bytes(state)
+    for name, path in files.items():  # as the mcap library reads the Statistics record
+        count = mcap_bag.complete_message_count(path)
+        assert count == summary_of(path).statistics.message_count, name
+    assert mcap_bag.complete_message_count(files['second']) == 1200
+    # Torn (cut inside the second commit's tail), a summary that fails its CRC, no
+    # footer, no header, empty: not complete.
+    cut = data_end(first) + 100
+    damaged = bytearray(second)
+    damaged[data_end(second) + 30] ^= 0xFF  # a time in the summary's first chunk index
+    for name, contents in {'torn': second[:cut] + first[cut:], 'crc': bytes(damaged),
+                           'no footer': second[:-30], 'no header': b'\x00' * len(second),
+                           'empty': b''}.items():
+        path = tmp_path / 'bad.mcap'
+        path.write_bytes(contents)
+        assert mcap_bag.complete_message_count(path) is None, name
+    # A complete file whose summary has no Statistics record (another writer's).
+    footer = len(second) - 8 - 29
+    summary_start = struct.unpack_from('<Q', second, footer + 9)[0]
+    bare = second[:summary_start] + struct.pack('<BQQQI', 0x02, 20, 0, 0, 0) + second[-8:]
+    path.write_bytes(bare)
+    assert mcap_bag.complete_message_count(path) is None
+
+
 # Writes 1000 messages and commits them (a copy of that file is saved beside it), then
 # lowers RLIMIT_FSIZE so the commits of the next 1000 and then 100 messages fail as on a full
 # disk (a short write, then EFBIG), raises the limit again, writes 100 more and closes.
