@@ -149,18 +149,16 @@ def apply_input(topic: InputTopic, data: bytes, index: Dict[str, int],
     return InputResult(len(written), 0, '', written)
 
 
-def plain_values(topics: Sequence[InputTopic],
-                 payloads: Sequence[bytes]) -> Tuple[np.ndarray, np.ndarray]:
-    """Return ``(plain, values)``: which messages are the simple case, and their values.
+def plain_values(topic: InputTopic, payloads: Sequence[bytes]) -> Tuple[np.ndarray, np.ndarray]:
+    """Return ``(plain, values)``: which of ``topic``'s messages are the simple case, and how.
 
-    Message ``k`` arrived on ``topics[k]`` with ``payloads[k]``. The simple case: a plain
-    (``cdr.is_plain_float64``), finite ``Float64`` on a one-actuator topic, which
-    ``apply_input`` writes to ``topic.actuator`` and accepts. For the others (``plain``
-    False, ``values`` 0.0) ask ``apply_input``.
+    The simple case: a plain (``cdr.is_plain_float64``), finite ``Float64`` on a
+    one-actuator topic, which ``apply_input`` writes to ``topic.actuator`` and accepts.
+    For the others (``plain`` False, ``values`` 0.0) ask ``apply_input``.
     """
+    if topic.msg_type != FLOAT64:
+        return np.zeros(len(payloads), np.bool_), np.zeros(len(payloads))
     plain, values = plain_float64_values(payloads)
-    plain &= np.fromiter((topic.msg_type == FLOAT64 for topic in topics), np.bool_,
-                         len(topics))
     plain &= np.isfinite(values)
     values[~plain] = 0.0
     return plain, values

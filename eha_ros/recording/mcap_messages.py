@@ -15,6 +15,9 @@ from typing import Dict, Iterable, Iterator, List, Sequence, Tuple
 import zlib
 
 import numba
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 import numpy as np
 import zstandard
 
@@ -128,13 +131,34 @@ def _gather(data: bytes, starts: np.ndarray, lengths: np.ndarray) -> bytes:
                         int(lengths.sum())).tobytes()
 
 
+@intrinsic
+def _copy_bytes(typingctx, target, target_at, source, source_at, count):
+    """Copy ``count`` bytes of ``source`` from ``source_at`` into ``target`` at ``target_at``.
+
+    A ``memcpy`` (uint8 arrays, unchecked: the caller checks the ranges). numba's slice
+    assignment costs about 0.1 us per call, ten times the copy of a message's payload.
+    """
+    signature = types.void(target, types.intp, source, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):  # pragma: no cover (compile time)
+        target, target_at, source, source_at, count = args
+        target = context.make_array(signature.args[0])(context, builder, target)
+        source = context.make_array(signature.args[2])(context, builder, source)
+        cgutils.raw_memcpy(builder, builder.gep(target.data, [target_at]),
+                           builder.gep(source.data, [source_at]), count, 1)
+    return signature, codegen
+
+
 @numba.njit(cache=True)
 def _copy_ranges(data, starts, lengths, total):  # pragma: no cover (compiled)
     """Return ``data[start:start + length]`` of every range, one after another (uint8)."""
     out = np.empty(total, np.uint8)
     at = 0
     for k in range(len(starts)):
-        out[at:at + lengths[k]] = data[starts[k]:starts[k] + lengths[k]]
+        if starts[k] < 0 or lengths[k] < 0 or starts[k] + lengths[k] > data.size or \
+                at + lengths[k] > total:
+            raise IndexError('a byte range outside the data')
+        _copy_bytes(out, at, data, starts[k], lengths[k])
         at += lengths[k]
     return out
 

@@ -146,8 +146,8 @@ class Replayer:
         commands, loads, faults = self.commands, self.loads, self.faults
         n, first, steps = len(commands), run.first_step, run.steps
         table, index = self.table, self.actuators.index
-        events = input_events(run)
-        plain = _PlainInputs(events, table)
+        inputs = _Inputs(run, table)
+        event_steps = inputs.steps.tolist()
         changes = []  # (steps done, {i: physical changes}, {i: fault changes}, node changes)
         for step, _, changed in run.parameter_changes:
             changes.append((step, *self.actuators.split_changes(changed), changed))
@@ -160,23 +160,23 @@ class Replayer:
         block = max(256, _BLOCK_VALUES // n)
         ei = pi = 0
 
-        def apply_event(event):
-            _, _, role, data = event
+        def apply_event(e):
+            role, data = inputs.role_and_data(e)
             topic = table[role]
             result = apply_input(topic, data, index,
                                  commands if topic.quantity == COMMAND else loads)
             if result.rejected:
                 rejected[role] += 1
             if topic.quantity == COMMAND and result.actuators:
-                watchdog.commanded(result.actuators, event[0], fleet)
+                watchdog.commanded(result.actuators, event_steps[e], fleet)
 
         began = time.perf_counter()
         k = first  # steps done: row k - first is model step k + 1
         while k < steps:
             # What acts before step k + 1, in the node's order: the inputs, the parameter
             # and fault changes, the watchdog.
-            while ei < len(events) and events[ei][0] <= k:
-                apply_event(events[ei])
+            while ei < len(event_steps) and event_steps[ei] <= k:
+                apply_event(ei)
                 ei += 1
             while pi < len(changes) and changes[pi][0] <= k:
                 _, physical, injected, changed = changes[pi]
@@ -212,21 +212,21 @@ class Replayer:
             due = watchdog.next_due()
             if due is not None:
                 end = min(end, max(due, k + 1))
-            if (due is not None or watchdog.engaged.any()) and ei < len(events):
-                end = min(end, max(events[ei][0], k + 1))
+            if (due is not None or watchdog.engaged.any()) and ei < len(event_steps):
+                end = min(end, max(event_steps[ei], k + 1))
             row = k
-            while ei < len(events) and events[ei][0] < end:
-                stop = plain.run_end(ei, end)  # the plain inputs from ei on, in one call
+            while ei < len(event_steps) and event_steps[ei] < end:
+                stop = inputs.run_end(ei, end)  # the plain inputs from ei on, in one call
                 if stop > ei:
                     row = _hold_inputs(command_used, load_used, commands, loads,
-                                       watchdog.last_command, plain.steps, plain.actuators,
-                                       plain.values, plain.commands, ei, stop, row, first)
+                                       watchdog.last_command, inputs.steps, inputs.actuators,
+                                       inputs.values, inputs.commands, ei, stop, row, first)
                     ei = stop
                     continue
-                command_used[row - first:events[ei][0] - first] = commands
-                load_used[row - first:events[ei][0] - first] = loads
-                row = events[ei][0]
-                apply_event(events[ei])
+                command_used[row - first:event_steps[ei] - first] = commands
+                load_used[row - first:event_steps[ei] - first] = loads
+                row = event_steps[ei]
+                apply_event(ei)
                 ei += 1
             command_used[row - first:end - first] = commands
             load_used[row - first:end - first] = loads
@@ -243,23 +243,42 @@ class Replayer:
                       states, rejected, undecodable)
 
 
-class _PlainInputs:
-    """The inputs of a window as arrays, for the plain ones (``plain_values``) held at once.
+class _Inputs:
+    """The inputs of a window in the node's order (``input_events``), as arrays.
 
-    ``steps``, ``actuators``, ``values`` and ``commands`` (a command, not a load) per
-    event; ``run_end(e, end)`` is where the run of plain events from event ``e`` on that
-    acts before step ``end + 1`` ends.
+    ``steps`` (steps done when taken), ``actuators``, ``values`` and ``commands`` (a
+    command, not a load) per event, the last three for the plain ones (``plain_values``),
+    which replay holds at once; ``role_and_data(e)`` for the others; ``run_end(e, end)``
+    is where the run of plain events from event ``e`` on that acts before step
+    ``end + 1`` ends.
     """
 
-    def __init__(self, events, table):
-        count = len(events)
-        topics = [table[event[2]] for event in events]
-        self.steps = np.fromiter((event[0] for event in events), np.int64, count)
-        self.actuators = np.fromiter((topic.actuator for topic in topics), np.int64, count)
-        self.commands = np.fromiter((topic.quantity == COMMAND for topic in topics),
-                                    np.bool_, count)
-        plain, self.values = plain_values(topics, [event[3] for event in events])
-        self._not_plain = np.append(np.flatnonzero(~plain), count)
+    def __init__(self, run, table):
+        streams = run.inputs
+        lengths = [len(stream.data) for stream in streams.values()]
+        topics = [table[role] for role in streams]
+        self.roles = np.repeat(np.arange(len(streams)), lengths)
+        self.role_names = list(streams)
+        self.data = [data for stream in streams.values() for data in stream.data]
+        self.order, steps, _ = _input_order(streams)
+        plain, values = [], []
+        for topic, stream in zip(topics, streams.values()):
+            found = plain_values(topic, stream.data)
+            plain.append(found[0])
+            values.append(found[1])
+        order = self.order
+        self.steps = steps[order]
+        self.actuators = np.repeat([topic.actuator for topic in topics], lengths)[order]
+        self.commands = np.repeat([topic.quantity == COMMAND for topic in topics],
+                                  lengths)[order]
+        self.values = np.concatenate(values)[order] if values else np.zeros(0)
+        plain = np.concatenate(plain)[order] if plain else np.zeros(0, np.bool_)
+        self._not_plain = np.append(np.flatnonzero(~plain), len(plain))
+
+    def role_and_data(self, e):
+        """Return event ``e``'s role and payload."""
+        k = int(self.order[e])
+        return self.role_names[self.roles[k]], self.data[k]
 
     def run_end(self, e, end):
         """Return the end of the plain events from ``e`` on with steps before ``end``."""
@@ -459,7 +478,23 @@ def input_events(run: Run) -> List[tuple]:
     In the order the node took them: by step, then receive time (the node stamps each
     message as it takes it), then the input table's order.
     """
+    order, steps, times = _input_order(run.inputs)
     events = [(step, time_ns, role, data) for role, stream in run.inputs.items()
               for step, time_ns, data in zip(
                   stream.steps_done, stream.receive_time_ns, stream.data)]
-    return sorted(events, key=lambda event: (event[0], event[1]))
+    return [events[k] for k in order.tolist()]
+
+
+def _input_order(streams):
+    """Return the order of ``input_events``, and the steps and times it sorts.
+
+    ``streams``' messages taken one role after another, as ``(order, steps, times)``.
+    """
+    steps = _joined([stream.steps_done for stream in streams.values()])
+    times = _joined([stream.receive_time_ns for stream in streams.values()])
+    return np.lexsort((np.arange(len(steps)), times, steps)), steps, times
+
+
+def _joined(lists):
+    return np.concatenate([np.asarray(values, np.int64) for values in lists] +
+                          [np.zeros(0, np.int64)])

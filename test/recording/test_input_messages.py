@@ -32,28 +32,27 @@ def test_plain_float64_values_is_is_plain_float64_of_each_with_its_value():
 @pytest.mark.parametrize('data', PAYLOADS)
 def test_plain_values_is_what_apply_input_writes_where_plain(data):
     actuators = Actuators(['left', 'right', 'rudder'])
-    topics = input_topics(actuators)
-    plain, found = plain_values(topics, [data] * len(topics))
-    for topic, is_plain, value in zip(topics, plain.tolist(), found.tolist()):
+    for topic in input_topics(actuators):
+        plain, found = plain_values(topic, [data])
         values = np.full(len(actuators), 7.0)
         result = apply_input(topic, data, actuators.index, values)
-        if not is_plain:
-            assert value == 0.0
+        if not plain[0]:
+            assert found[0] == 0.0
             continue  # replay asks apply_input
         assert result.accepted == 1 and not result.rejected, topic
         assert result.actuators == (topic.actuator,)
         expected = np.full(len(actuators), 7.0)
-        expected[topic.actuator] = value
+        expected[topic.actuator] = found[0]
         assert values.tobytes() == expected.tobytes()
 
 
 def test_plain_values_covers_the_plain_finite_float64_inputs_only():
     actuators = Actuators(['eha'])
     kinds = {topic.role: topic for topic in input_topics(actuators)}
-    command, joint_commands = kinds['command'], kinds['joint_commands']
-    plain, values = plain_values([command] * len(PAYLOADS), PAYLOADS)
+    plain, values = plain_values(kinds['command'], PAYLOADS)
     assert plain.tolist() == [True] * 3 + [False] * 7
-    assert values[:3].tolist() == [0.125, -3e300, 0.0]
-    mixed = [command, joint_commands] * (len(PAYLOADS) // 2)
-    plain, _ = plain_values(mixed, PAYLOADS)
-    assert plain.tolist() == [True, False, True] + [False] * 7
+    assert values.tolist() == [0.125, -3e300, 0.0] + [0.0] * 7
+    for role in ('joint_commands', 'commands', 'joint_loads', 'load_torques'):
+        plain, values = plain_values(kinds[role], PAYLOADS)
+        assert not plain.any() and not values.any(), role
+    assert [len(a) for a in plain_values(kinds['load_torque'], [])] == [0, 0]

@@ -3,7 +3,7 @@
 import io
 
 from eha_ros import make_model
-from eha_ros.recording.mcap_messages import McapReadError, read_messages, TopicMessages
+from eha_ros.recording.mcap_messages import _gather, McapReadError, read_messages, TopicMessages
 from eha_ros.recording.run_recorder import record_simulation
 from eha_ros.sim.scenario import load_scenario
 from eha_ros.sim.simulation import simulate
@@ -100,3 +100,17 @@ def test_take_and_join_keep_payloads_and_times():
     assert list(TopicMessages.join([])) == [] and joined.lengths.tolist() == [2, 3, 1, 2]
     with pytest.raises(IndexError):
         joined[4]
+
+
+def test_gather_copies_the_byte_ranges_and_refuses_ranges_outside():
+    rng = np.random.default_rng(3)
+    data = rng.integers(0, 256, 5000, dtype=np.uint8).tobytes()
+    lengths = rng.integers(0, 300, 400)
+    lengths[:3] = 0, 5000, 1
+    starts = np.array([rng.integers(0, len(data) - n + 1) for n in lengths])
+    gathered = _gather(data, starts, lengths)
+    assert gathered == b''.join(data[s:s + n] for s, n in zip(starts.tolist(), lengths.tolist()))
+    assert _gather(data, starts[:0], lengths[:0]) == b''
+    for start, length in [(4999, 2), (-1, 1), (0, 5001), (10, -1)]:
+        with pytest.raises(IndexError):
+            _gather(data, np.array([0, start]), np.array([3, length]))

@@ -8,13 +8,18 @@ same format, so every replay feature is checked quickly and deterministically.
 import dataclasses
 import math
 import os
+import struct
 import subprocess
 import sys
+from types import SimpleNamespace
 
 from eha_ros import make_model
+from eha_ros.actuators import Actuators
+from eha_ros.recording.cdr import encode_float64, encode_float64_multi_array
+from eha_ros.recording.input_messages import input_topics
 from eha_ros.recording.mcap_bag import BagWriter
-from eha_ros.recording.replay import compare, replay_run, verify_run
-from eha_ros.recording.run_file import iter_run, read_run
+from eha_ros.recording.replay import _Inputs, compare, input_events, replay_run, verify_run
+from eha_ros.recording.run_file import InputStream, iter_run, read_run
 from eha_ros.recording.run_recorder import record_simulation
 from eha_ros.sim.scenario import load_scenario
 from eha_ros.sim.simulation import simulate
@@ -241,3 +246,35 @@ def test_bad_input_is_one_line_and_status_2(offline, tmp_path):
         run_cli('eha_ros.cli.replay', offline['mcap'], '--ack-timeout', '1'))
     assert '--ack-timeout: must be >= 0' in one_line_error(
         run_cli('eha_ros.cli.replay', offline['mcap'], '--publish', '--ack-timeout', '-1'))
+
+
+def test_input_events_are_in_the_nodes_order_and_replay_takes_them_so():
+    # By step, then receive time, then the input table's order (the roles' order in
+    # run.inputs), then each role's own order: a role may bring two messages at one time.
+    table = {topic.role: topic for topic in input_topics(Actuators(['a', 'b']))}
+    c = [encode_float64_multi_array([1.0, 2.0]), b'bad', encode_float64_multi_array([3.0])]
+    a = [encode_float64(value) for value in (1.0, 2.0, math.nan, 4.0)]
+    b = [encode_float64(-1.0)]
+    streams = {  # (receive times, steps done, payloads)
+        'commands': InputStream([5, 5, 9], [2, 2, 2], c),
+        'a/command': InputStream([5, 3, 7, 9], [2, 2, 1, 2], a),
+        'b/load_torque': InputStream([1], [2], b),
+    }
+    run = SimpleNamespace(inputs=streams)
+    expected = [(1, 7, 'a/command', a[2]), (2, 1, 'b/load_torque', b[0]),
+                (2, 3, 'a/command', a[1]), (2, 5, 'commands', c[0]), (2, 5, 'commands', c[1]),
+                (2, 5, 'a/command', a[0]), (2, 9, 'commands', c[2]), (2, 9, 'a/command', a[3])]
+    assert input_events(run) == expected
+    # What replay holds at once: the finite Float64s, with their actuator and kind.
+    inputs = _Inputs(run, table)
+    assert inputs.steps.tolist() == [event[0] for event in expected]
+    assert [inputs.role_and_data(e) for e in range(len(expected))] == [
+        (role, data) for _, _, role, data in expected]
+    assert inputs._not_plain.tolist() == [0, 3, 4, 6, 8]
+    for e in (1, 2, 5, 7):
+        role, data = expected[e][2:]
+        assert inputs.actuators[e] == table[role].actuator
+        assert inputs.commands[e] == (role == 'a/command')
+        assert inputs.values[e] == struct.unpack_from('<d', data, 4)[0]
+    assert inputs.run_end(1, 3) == 3 and inputs.run_end(5, 3) == 6 and \
+        inputs.run_end(1, 2) == 1
