@@ -155,9 +155,9 @@ def _report(verification, what_if):
     commands, commands_rejected, commands_undecodable = _input_counts(verification, COMMAND)
     loads, loads_rejected, loads_undecodable = _input_counts(verification, LOAD)
     duration = run.steps * verification.dt
-    wall_s, read_s = verification.wall_time_s, verification.read_s
+    wall_s, total_s = verification.wall_time_s, verification.total_s
     speed = duration / wall_s if wall_s > 0 else math.inf
-    total_speed = duration / (read_s + wall_s) if read_s + wall_s > 0 else math.inf
+    total_speed = duration / total_s if total_s > 0 else math.inf
     lines = _describe(run)
     substeps = max(verification.substeps)
     if what_if is not None:
@@ -178,9 +178,9 @@ def _report(verification, what_if):
         f'{" " + actuator if actuator else ""}: '
         + ', '.join(f'{name}={value!r}' for name, value in changed.items())
         for step, actuator, changed in faults) if faults else 'none'))
-    lines.append(f'replay: {wall_s:.3f} s wall, {speed:.1f} x real time '
-                 f'(reading the file {read_s:.3f} s: {total_speed:.1f} x real time in all; '
-                 f'{verification.windows} window(s))')
+    lines.append(f'replay: {wall_s:.3f} s stepping, {speed:.1f} x real time; with reading '
+                 f'the file {total_s:.3f} s, {total_speed:.1f} x real time in all '
+                 f'({verification.windows} window(s))')
     header = 'max |residual|' if what_if is not None else 'max |replay - recorded|'
     lines.append(f'{"quantity":<24} {header:>24}  outputs that differ')
     for quantity, (deviation, count) in rows.items():

@@ -78,13 +78,16 @@ def njit(*signatures: Union[Callable, tuple], inline: str = 'always') -> Callabl
 
     Used bare (``@njit``) for a block: compiled when first used, inlined into its caller.
     With ``signatures`` (tuples of numba types) for a kernel: compiled, or loaded from the
-    cache, at once, and then accepting only arguments convertible to one of them.
+    cache, at once, and then accepting only arguments convertible to one of them. A kernel
+    releases the GIL while it runs (replay steps one window in a thread while it reads the
+    next).
     """
     if len(signatures) == 1 and callable(signatures[0]):
         return njit(inline=inline)(signatures[0])
 
     def compile_(function):
-        dispatcher = numba.njit(inline=inline if not signatures else 'never')(function)
+        dispatcher = numba.njit(inline=inline if not signatures else 'never',
+                                nogil=bool(signatures))(function)
         if not JIT_ENABLED:
             return dispatcher  # the Python function itself
         try:

@@ -100,9 +100,9 @@ class TopicMessages:
         return TopicMessages(self.log_time[first:], self.payloads, self.offsets[first:])
 
     @property
-    def payload_bytes(self) -> bytes:
-        """The payloads alone, one after another (a copy unless they are all there is)."""
-        return self.payloads[int(self.offsets[0]):int(self.offsets[-1])]
+    def payload_view(self) -> memoryview:
+        """The payloads alone, one after another (a view of ``payloads``, not a copy)."""
+        return memoryview(self.payloads)[int(self.offsets[0]):int(self.offsets[-1])]
 
     @classmethod
     def join(cls, parts: Iterable['TopicMessages']) -> 'TopicMessages':
@@ -113,7 +113,7 @@ class TopicMessages:
         if not parts:
             return cls(np.zeros(0, np.int64), b'', np.zeros(1, np.int64))
         return cls(np.concatenate([p.log_time for p in parts]),
-                   b''.join(p.payload_bytes for p in parts),
+                   b''.join([p.payload_view for p in parts]),
                    _offsets(np.concatenate([p.lengths for p in parts])))
 
 

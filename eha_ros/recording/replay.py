@@ -15,6 +15,7 @@ no state: NaN). ``compare`` sets every recorded output beside the replayed step
 it belongs to.
 """
 
+from concurrent.futures import ThreadPoolExecutor
 import time
 from typing import Dict, List, Mapping, Optional, Tuple
 
@@ -387,8 +388,9 @@ class Verification:
     ``undecodable``: ``{input role: messages}``; ``parameter_changes``: every recorded
     change (as ``Run.parameter_changes``); ``report``: ``{output key: (max |replayed -
     recorded|, outputs that differ)}`` (as :func:`compare`); ``disagreements`` as
-    ``Run.disagreements``; ``wall_time_s``: the replay's stepping time, ``read_s``:
-    reading the file; ``windows``: how many.
+    ``Run.disagreements``; ``wall_time_s``: the replay's stepping time (the windows' own),
+    ``total_s``: the whole verification's wall time, reading the file and stepping (which
+    overlap); ``windows``: how many.
     """
 
     def __init__(self) -> None:
@@ -402,7 +404,7 @@ class Verification:
         self.parameter_changes: list = []
         self.report: Dict[str, Tuple[float, int]] = {}
         self.disagreements: Dict[str, int] = {}
-        self.wall_time_s = self.read_s = 0.0
+        self.wall_time_s = self.total_s = 0.0
         self.windows = 0
 
     def add(self, replay: Replay) -> None:
@@ -439,14 +441,23 @@ def verify_run(path, model_name: Optional[str] = None,
     :raises RunFileError: as ``run_file.read_run``.
     :raises ParameterError: as :class:`Replayer`.
     """
-    verification, replayer, replay = Verification(), None, None
+    verification, replayer, replay, stepped = Verification(), None, None, None
     began = time.perf_counter()
-    for window in iter_run(path, window_steps):
-        if replayer is None:
-            replayer = Replayer(window, model_name, overrides)
-        replay = replayer.advance(window)
-        verification.add(replay)
-    verification.read_s = time.perf_counter() - began - verification.wall_time_s
+    # One window is replayed in a thread while the next is read: the kernels release the
+    # GIL, so on two cores the stepping and the reading overlap. The windows are replayed
+    # and added up one after another, in order.
+    with ThreadPoolExecutor(1, thread_name_prefix='replay') as stepping:
+        for window in iter_run(path, window_steps):
+            if replayer is None:
+                replayer = Replayer(window, model_name, overrides)
+            if stepped is not None:
+                replay = stepped.result()
+                verification.add(replay)
+            stepped = stepping.submit(replayer.advance, window)
+        if stepped is not None:
+            replay = stepped.result()
+            verification.add(replay)
+    verification.total_s = time.perf_counter() - began
     return verification, replay
 
 
