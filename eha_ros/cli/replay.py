@@ -41,7 +41,8 @@ recording) as ``eha_sim`` does (``SimulationResult``, ``figures.plot_run``).
 
 A verification or what-if reads and replays the run in windows of about
 :data:`WINDOW_VALUES` actuator-steps (``recording.replay.verify_run``): its memory does
-not grow with the run. An export needs every step, so ``--csv``/``--plot`` read the run
+not grow with the run. ``--csv`` is written a window at a time as the run is replayed (the
+file is removed again if the replay fails); ``--plot`` needs every step and reads the run
 whole, and so does ``--publish``.
 
 A file that is missing, not a run file or corrupt: one line ``eha_replay: error: ...``,
@@ -49,7 +50,9 @@ exit 2. A file cut short or left by a killed recorder is replayed as far as it g
 report says so, and the exit status is 1 (the run is not all there).
 """
 
+import contextlib
 import math
+import os
 import sys
 
 from .arguments import actuator_parameter_argument, ArgumentParser, number_argument, \
@@ -60,6 +63,7 @@ from ..outputs import OUTPUTS
 from ..recording.input_messages import COMMAND, LOAD
 from ..recording.replay import fault_history, verify_run
 from ..recording.run_file import read_run, read_run_info, RunFileError
+from ..sim.simulation import CSV_HEADER
 
 __all__ = ['build_parser', 'main']
 
@@ -250,6 +254,18 @@ def _check(args):
         raise UsageError(f'--plot {args.plot}: the file name must end in .png')
 
 
+@contextlib.contextmanager
+def _open_csv(path):
+    """Open ``path`` to write; remove it again if the block fails (no half export)."""
+    with open(path, 'w', encoding='ascii', newline='\n') as stream:
+        try:
+            yield stream
+        except BaseException:
+            stream.close()
+            os.remove(path)
+            raise
+
+
 def _verify(args):
     info = read_run_info(args.file)
     actuators = info.actuator_set()
@@ -259,19 +275,25 @@ def _verify(args):
     if args.actuator is not None and args.actuator not in actuators.index:
         raise UsageError(f'--actuator {args.actuator}: not an actuator of the run (one of '
                          + ', '.join(actuators.names) + ')')
-    # An export needs every step's state: the run in one window. A verification streams.
-    window_steps = None if (args.csv or args.plot) else max(
-        MIN_WINDOW_STEPS, WINDOW_VALUES // len(actuators))
-    try:
-        verification, replay = verify_run(args.file, args.model, dict(args.set), window_steps)
-    except ParameterError as error:
-        raise UsageError(str(error)) from None
+    # A plot needs every step's state: the run in one window. A verification and a CSV
+    # export stream (the CSV written a window at a time).
+    window_steps = None if args.plot else max(MIN_WINDOW_STEPS, WINDOW_VALUES // len(actuators))
+    actuator = actuators.index.get(args.actuator, 0)
+    with contextlib.ExitStack() as files:
+        csv = files.enter_context(_open_csv(args.csv)) if args.csv else None
+        if csv is not None:
+            csv.write(CSV_HEADER)
+        try:
+            verification, replay = verify_run(
+                args.file, args.model, dict(args.set), window_steps,
+                None if csv is None else lambda window: window.result(
+                    actuator).write_csv_rows(csv))
+        except ParameterError as error:
+            raise UsageError(str(error)) from None
     lines, problems = _report(verification, dict(args.set) if (args.model or args.set)
                               else None)
     print('\n'.join(lines))
-    actuator = actuators.index.get(args.actuator, 0)
     if args.csv:
-        replay.result(actuator).write_csv(args.csv)
         print(f'wrote {args.csv}')
     if args.plot:
         from ..sim.figures import plot_run

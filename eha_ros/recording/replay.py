@@ -17,7 +17,7 @@ it belongs to.
 
 from concurrent.futures import ThreadPoolExecutor
 import time
-from typing import Dict, List, Mapping, Optional, Tuple
+from typing import Callable, Dict, List, Mapping, Optional, Tuple
 
 import numba
 import numpy as np
@@ -429,14 +429,18 @@ class Verification:
 
 def verify_run(path, model_name: Optional[str] = None,
                overrides: Optional[Mapping[str, float]] = None,
-               window_steps: Optional[int] = None) -> Tuple[Verification, Replay]:
+               window_steps: Optional[int] = None,
+               on_window: Optional[Callable[[Replay], None]] = None
+               ) -> Tuple[Verification, Replay]:
     """
     Replay the run at ``path`` window by window as it is read; return what it gave.
 
     ``window_steps``: the steps per window (``run_file.iter_run``; default: the run in one
-    window); memory is bounded by a window whatever the run's length. Returns the
-    :class:`Verification` and the last window's :class:`Replay` (with one window: the
-    whole run's). ``model_name`` and ``overrides`` as :class:`Replayer` takes them.
+    window); memory is bounded by a window whatever the run's length. ``on_window`` is
+    called with each window's :class:`Replay`, in order (an export written as it goes).
+    Returns the :class:`Verification` and the last window's :class:`Replay` (with one
+    window: the whole run's). ``model_name`` and ``overrides`` as :class:`Replayer` takes
+    them.
 
     :raises RunFileError: as ``run_file.read_run``.
     :raises ParameterError: as :class:`Replayer`.
@@ -451,14 +455,19 @@ def verify_run(path, model_name: Optional[str] = None,
             if replayer is None:
                 replayer = Replayer(window, model_name, overrides)
             if stepped is not None:
-                replay = stepped.result()
-                verification.add(replay)
+                replay = _added(stepped.result(), verification, on_window)
             stepped = stepping.submit(replayer.advance, window)
         if stepped is not None:
-            replay = stepped.result()
-            verification.add(replay)
+            replay = _added(stepped.result(), verification, on_window)
     verification.total_s = time.perf_counter() - began
     return verification, replay
+
+
+def _added(replay, verification, on_window):
+    verification.add(replay)
+    if on_window is not None:
+        on_window(replay)
+    return replay
 
 
 def fault_history(run: Run, parameter_changes: Optional[list] = None

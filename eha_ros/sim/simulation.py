@@ -23,7 +23,7 @@ if TYPE_CHECKING:  # the model is not imported here: it is handed in
     from .fault_schedule import FaultSchedule
     from ..model.actuator import ActuatorModel
 
-__all__ = ['CSV_COLUMNS', 'CSV_OUTPUTS', 'MAX_STEPS', 'RunMetrics', 'SETTLE_BAND',
+__all__ = ['CSV_COLUMNS', 'CSV_HEADER', 'CSV_OUTPUTS', 'MAX_STEPS', 'RunMetrics', 'SETTLE_BAND',
            'SimulationResult', 'run_metrics', 'simulate', 'step_count']
 
 # The outputs of the first release's CSV, in their columns (4 to 11); outputs added to the
@@ -37,6 +37,7 @@ CSV_OUTPUTS = tuple(name for name in _FIRST_CSV_OUTPUTS if any(
 # The CSV's columns, in order, all SI: t [s], command [rad], load_torque [N*m], then the
 # outputs ``CSV_OUTPUTS``.
 CSV_COLUMNS = ('t', 'command', 'load_torque') + CSV_OUTPUTS
+CSV_HEADER = ','.join(CSV_COLUMNS) + '\n'
 # The outputs recorded per step (every row of the table) and the state attribute of each.
 _STATE_FIELDS = tuple(row.name for row in OUTPUTS)
 _BOOL_FIELDS = tuple(row.name for row in OUTPUTS if row.is_bool)
@@ -101,11 +102,19 @@ class _RunRecord(RunTiming):
         Floats are written with ``repr`` (shortest text that reads back bit-exactly), so
         equal runs give byte-identical files; flags (``stuck``) are written 0/1.
         """
+        with open(path, 'w', encoding='ascii', newline='\n') as stream:
+            stream.write(CSV_HEADER)
+            self.write_csv_rows(stream)
+
+    def write_csv_rows(self, stream) -> None:
+        """Write the rows of :meth:`write_csv`, without the header, to the text ``stream``.
+
+        A run written in parts (``eha_replay --csv`` writes a window at a time) gives the
+        file :meth:`write_csv` gives for the whole.
+        """
         columns = [getattr(self, name).astype(int if name in _BOOL_FIELDS else float).tolist()
                    for name in CSV_COLUMNS]
-        with open(path, 'w', encoding='ascii', newline='\n') as stream:
-            stream.write(','.join(CSV_COLUMNS) + '\n')
-            stream.writelines(','.join(map(repr, row)) + '\n' for row in zip(*columns))
+        stream.writelines(','.join(map(repr, row)) + '\n' for row in zip(*columns))
 
 
 _RESULT_DOC = """One run's per-step record (numpy arrays, one element per step) and its cost.

@@ -22,7 +22,7 @@ from eha_ros.recording.replay import _Inputs, compare, input_events, replay_run,
 from eha_ros.recording.run_file import InputStream, iter_run, read_run
 from eha_ros.recording.run_recorder import record_simulation
 from eha_ros.sim.scenario import load_scenario
-from eha_ros.sim.simulation import simulate
+from eha_ros.sim.simulation import CSV_HEADER, simulate
 import numpy as np
 import pytest
 from ros_helpers import node_env, REPO
@@ -58,6 +58,33 @@ def test_offline_run_replays_bit_identically_and_exports_the_same_csv(offline):
     # The replay is the run itself: its CSV is byte for byte the one eha_sim wrote.
     assert csv.read_bytes() == offline['csv'].read_bytes()
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+@pytest.mark.parametrize('window_steps', [100, 700, None])
+def test_a_csv_written_a_window_at_a_time_is_the_csv_of_the_run(offline, tmp_path,
+                                                                window_steps):
+    path = tmp_path / 'windows.csv'
+    with open(path, 'w', encoding='ascii', newline='\n') as stream:
+        stream.write(CSV_HEADER)
+        verification, _ = verify_run(offline['mcap'], window_steps=window_steps,
+                                     on_window=lambda replay: replay.result().write_csv_rows(
+                                         stream))
+    # (A window ends at a mark of the step table: about window_steps steps.)
+    assert (verification.windows > 1) == (window_steps is not None)
+    assert path.read_bytes() == offline['csv'].read_bytes()
+
+
+def test_a_replay_that_fails_leaves_no_csv(offline, tmp_path):
+    corrupt, csv = tmp_path / 'corrupt.mcap', tmp_path / 'out.csv'
+    data = bytearray(offline['mcap'].read_bytes())
+    data[len(data) // 3:len(data) // 3 + 64] = bytes(64)  # inside a chunk
+    corrupt.write_bytes(bytes(data))
+    assert 'not a readable MCAP file' in one_line_error(
+        run_cli('eha_ros.cli.replay', corrupt, '--csv', csv))
+    assert not csv.exists()
+    one_line_error(run_cli('eha_ros.cli.replay', offline['mcap'], '--set',
+                           'static_friction_nm=0.1', '--csv', csv))
+    assert not csv.exists()
 
 
 @pytest.fixture(scope='module')
