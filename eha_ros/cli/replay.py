@@ -286,7 +286,7 @@ def _verify(args):
         try:
             verification, replay = verify_run(
                 args.file, args.model, dict(args.set), window_steps,
-                None if csv is None else lambda window: window.result(
+                None if csv is None else lambda done: done.result(
                     actuator).write_csv_rows(csv))
         except ParameterError as error:
             raise UsageError(str(error)) from None

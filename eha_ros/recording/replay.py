@@ -256,24 +256,22 @@ class _Inputs:
 
     def __init__(self, run, table):
         streams = run.inputs
-        lengths = [len(stream.data) for stream in streams.values()]
         topics = [table[role] for role in streams]
-        self.roles = np.repeat(np.arange(len(streams)), lengths)
-        self.role_names = list(streams)
-        self.data = [data for stream in streams.values() for data in stream.data]
+        lengths = [len(stream.data) for stream in streams.values()]
+        found = [plain_values(topic, stream.data)
+                 for topic, stream in zip(topics, streams.values())]
         self.order, steps, _ = _input_order(streams)
-        plain, values = [], []
-        for topic, stream in zip(topics, streams.values()):
-            found = plain_values(topic, stream.data)
-            plain.append(found[0])
-            values.append(found[1])
         order = self.order
+        self.role_names = list(streams)
+        self.roles = np.repeat(np.arange(len(streams)), lengths)
+        self.data = [data for stream in streams.values() for data in stream.data]
         self.steps = steps[order]
-        self.actuators = np.repeat([topic.actuator for topic in topics], lengths)[order]
-        self.commands = np.repeat([topic.quantity == COMMAND for topic in topics],
-                                  lengths)[order]
-        self.values = np.concatenate(values)[order] if values else np.zeros(0)
-        plain = np.concatenate(plain)[order] if plain else np.zeros(0, np.bool_)
+        self.actuators = np.repeat(np.array([topic.actuator for topic in topics], np.int64),
+                                   lengths)[order]
+        self.commands = np.repeat(np.array([topic.quantity == COMMAND for topic in topics],
+                                           np.bool_), lengths)[order]
+        self.values = np.concatenate([values for _, values in found] + [np.zeros(0)])[order]
+        plain = np.concatenate([plain for plain, _ in found] + [np.zeros(0, np.bool_)])[order]
         self._not_plain = np.append(np.flatnonzero(~plain), len(plain))
 
     def role_and_data(self, e):
