@@ -1,7 +1,7 @@
-"""Every message of an MCAP file, read chunk by chunk into one array set per topic.
+"""Every message of an MCAP file, read a few chunks at a time into one array set per topic.
 
-The run-file reader's input (``run_file``). A chunk's records are found by one compiled
-pass (numba) over its decompressed bytes, and each topic's messages are kept as
+The run-file reader's input (``run_file``). The records of a batch of chunks are found by
+one compiled pass (numba) over their decompressed bytes, and each topic's messages are kept as
 :class:`TopicMessages`: their payloads in one ``bytes`` with their offsets, and their
 log times, in numpy arrays. So a topic of a million messages is three objects, not a
 million, and a reader can decode a topic of same-layout messages with numpy at once
@@ -181,12 +181,13 @@ def _by_channel(opcodes, starts, ends, channels, message, header):  # pragma: no
 
 
 @numba.njit(cache=True)
-def _scan(records):  # pragma: no cover (compiled; run with NUMBA_DISABLE_JIT=1 to trace)
-    """Return ``(opcodes, body starts, body ends, channel ids, log times)`` of a chunk.
+def _scan(records, bounds):  # pragma: no cover (compiled; run with NUMBA_DISABLE_JIT=1 to trace)
+    """Return ``(opcodes, body starts, body ends, channel ids, log times)`` of chunks.
 
-    ``records`` is the chunk's decompressed bytes (uint8). A record is an opcode (u8),
-    a body length (u64) and the body. The last element of the result is -1 when a
-    record runs past the end (else the number of records).
+    ``records`` is the chunks' decompressed bytes one after another (uint8), ``bounds``
+    where each chunk's bytes end. A record is an opcode (u8), a body length (u64) and the
+    body, and lies within its chunk. The last element of the result is -1 when a record
+    runs past the end of its chunk (else the number of records).
     """
     size = records.size
     capacity = size // 9 + 1
@@ -197,8 +198,13 @@ def _scan(records):  # pragma: no cover (compiled; run with NUMBA_DISABLE_JIT=1 
     log_times = np.zeros(capacity, np.int64)
     count = 0
     position = 0
+    chunk = 0
     while position < size:
-        if position + 9 > size:
+        limit = bounds[chunk]
+        if position == limit:
+            chunk += 1
+            continue
+        if position + 9 > limit:
             return opcodes[:count], starts[:count], ends[:count], channels[:count], \
                 log_times[:count], -1
         length = 0
@@ -206,7 +212,7 @@ def _scan(records):  # pragma: no cover (compiled; run with NUMBA_DISABLE_JIT=1 
             length |= np.int64(records[position + 1 + b]) << (8 * b)
         start = position + 9
         end = start + length
-        if length < 0 or end > size:
+        if length < 0 or end > limit:
             return opcodes[:count], starts[:count], ends[:count], channels[:count], \
                 log_times[:count], -1
         opcode = records[position]
@@ -244,16 +250,19 @@ def _decompress(compression: str, records: bytes, size: int, crc: int) -> bytes:
 
 
 class _Batch:
-    """The messages of one chunk (or one top-level message), per topic, in record order."""
+    """The messages of chunks (or of one top-level message), per topic, in record order."""
 
     def __init__(self, topics: Dict[int, str]) -> None:
         self.topics = topics  # {channel id: topic}, shared with the stream: it grows
         self.messages: Dict[str, TopicMessages] = {}
         self.order: Dict[str, np.ndarray] = {}
 
-    def chunk(self, data: bytes) -> None:
+    def chunks(self, records: List[bytes]) -> None:
+        """Take the messages of consecutive chunks, given as their decompressed records."""
+        data = records[0] if len(records) == 1 else b''.join(records)
+        bounds = np.cumsum([len(chunk) for chunk in records], dtype=np.int64)
         buffer = np.frombuffer(data, np.uint8)
-        opcodes, starts, ends, channels, log_times, count = _scan(buffer)
+        opcodes, starts, ends, channels, log_times, count = _scan(buffer, bounds)
         if count < 0:
             raise McapReadError('a chunk record runs past the end of its chunk')
         for k in np.flatnonzero(opcodes == _CHANNEL).tolist():
@@ -322,12 +331,16 @@ _CHANNEL_HEADER = struct.Struct('<HH')
 _MESSAGE_FIELDS = struct.Struct('<HIQQ')
 _U64 = struct.Struct('<Q')
 _TOP_CHANNEL, _TOP_MESSAGE, _TOP_CHUNK, _TOP_METADATA, _TOP_FOOTER = 0x04, 0x05, 0x06, 0x0C, 0x02
+# Chunks read into one batch: the Python work per batch is paid once for them (a node's
+# chunk is 0.5 s of run: 4 s in a batch).
+_CHUNKS_PER_BATCH = 8
 
 
 class McapStream:
-    """The messages of an MCAP stream, one chunk at a time: iterate it for the batches.
+    """The messages of an MCAP stream, a few chunks at a time: iterate it for the batches.
 
-    Each batch (a chunk, or a message outside chunks) is ``(messages, order)``:
+    Each batch (up to ``_CHUNKS_PER_BATCH`` consecutive chunks, or a message outside
+    chunks) is ``(messages, order)``:
     ``{topic: TopicMessages}`` and ``{topic: record positions}`` (the position of each
     message among the batch's records, so a reader can tell which messages of two topics
     came first). ``metadata`` (``{record name: {key: value}}``) holds every metadata
@@ -351,6 +364,25 @@ class McapStream:
 
     def __iter__(self) -> Iterator[Tuple[Dict[str, TopicMessages], Dict[str, np.ndarray]]]:
         """Yield each batch's ``(messages, order)``, in file order."""
+        chunks = []  # the records of chunks read and not yet yielded
+        try:
+            for opcode, data in self._records():
+                if opcode == _TOP_CHUNK:
+                    chunks.append(self._chunk_records(data))
+                    if len(chunks) < _CHUNKS_PER_BATCH:
+                        continue
+                yield from self._batches(chunks)
+                chunks = []
+                if opcode != _TOP_CHUNK:
+                    yield from self._batches([], self._record(opcode, data))
+        except McapReadError:  # every chunk before the corrupt one, each on its own
+            for records in chunks:
+                yield from self._batches([records])
+            raise
+        yield from self._batches(chunks)
+
+    def _records(self):
+        """Yield ``(opcode, body)`` of each record read; note ``complete`` at the footer."""
         stream = self.stream
         if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
             raise McapReadError('no MCAP magic')
@@ -372,21 +404,34 @@ class McapStream:
             if opcode not in (_TOP_CHANNEL, _TOP_MESSAGE, _TOP_CHUNK, _TOP_METADATA):
                 stream.seek(position)  # an index, statistics, ...: not needed
                 continue
-            batch = self._record(opcode, stream.read(length))
-            if batch is not None and batch.messages:
-                yield batch.messages, batch.order
+            yield opcode, stream.read(length)
+
+    def _batches(self, chunks, batch=None):
+        """Yield the batch of ``chunks`` (decompressed records), or ``batch``, if not empty."""
+        if chunks:
+            batch = _Batch(self.topics)
+            batch.chunks(chunks)
+        if batch is not None and batch.messages:
+            yield batch.messages, batch.order
+
+    @staticmethod
+    def _chunk_records(data):
+        """Return a chunk record's records, decompressed and checked."""
+        body = _Body(data)
+        try:
+            _, _, size, crc = body.take(_CHUNK_HEADER)
+            compression = body.string()
+            (records_length,) = body.take(_U64)
+        except (struct.error, UnicodeDecodeError) as error:
+            raise McapReadError(f'a record does not parse: {error}') from None
+        return _decompress(compression, data[body.offset:body.offset + records_length], size,
+                           crc)
 
     def _record(self, opcode, data):
+        """Read a record outside chunks: a metadata record, a channel or a message."""
         body = _Body(data)
         batch = _Batch(self.topics)
         try:
-            if opcode == _TOP_CHUNK:
-                _, _, size, crc = body.take(_CHUNK_HEADER)
-                compression = body.string()
-                (records_length,) = body.take(_U64)
-                records = data[body.offset:body.offset + records_length]
-                batch.chunk(_decompress(compression, records, size, crc))
-                return batch
             if opcode == _TOP_METADATA:
                 name = body.string()
                 self.metadata[name] = body.string_map()
@@ -396,10 +441,9 @@ class McapStream:
             else:
                 channel_id, _, log_time, _ = body.take(_MESSAGE_FIELDS)
                 batch.message(channel_id, log_time, data[body.offset:])
-                return batch
         except (struct.error, UnicodeDecodeError) as error:
             raise McapReadError(f'a record does not parse: {error}') from None
-        return None
+        return batch
 
 
 def read_messages(stream) -> Tuple[Dict[str, dict], Dict[str, TopicMessages], bool]:

@@ -591,11 +591,11 @@ def iter_run(path, window_steps: Optional[int] = None) -> Iterator[Run]:
     Each window is a :class:`Run` of steps ``first_step + 1`` to ``steps`` (about
     ``window_steps`` of them; default: the whole run in one window): the inputs and
     parameter changes first used by its steps, its failed steps and the outputs of its
-    steps. The file is read chunk by chunk and what a window used is let go, so memory
-    is bounded by a window and a chunk, whatever the run's length. A window ends at a
-    mark of the step table: every message before a step-table message in the file has
-    its rows in that or an earlier step table (the recorder writes in order), so the
-    steps up to its mark are known completely. ``complete``, ``closed`` and
+    steps. The file is read a few chunks at a time and what a window used is let go, so
+    memory is bounded by a window and a batch of chunks, whatever the run's length. A
+    window ends at a mark of the step table: every message before a step-table message in
+    the file has its rows in that or an earlier step table (the recorder writes in
+    order), so the steps up to its mark are known completely. ``complete``, ``closed`` and
     ``node_steps`` are known only when the file is read to its end: the last window
     holds them (the others say ``complete`` and ``closed`` False). A file of format 1 is
     read at once (one window).

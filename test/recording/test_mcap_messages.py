@@ -3,7 +3,8 @@
 import io
 
 from eha_ros import make_model
-from eha_ros.recording.mcap_messages import _gather, McapReadError, read_messages, TopicMessages
+from eha_ros.recording.mcap_messages import (_gather, _scan, McapReadError, McapStream,
+                                             read_messages, TopicMessages)
 from eha_ros.recording.run_recorder import record_simulation
 from eha_ros.sim.scenario import load_scenario
 from eha_ros.sim.simulation import simulate
@@ -114,3 +115,58 @@ def test_gather_copies_the_byte_ranges_and_refuses_ranges_outside():
     for start, length in [(4999, 2), (-1, 1), (0, 5001), (10, -1)]:
         with pytest.raises(IndexError):
             _gather(data, np.array([0, start]), np.array([3, length]))
+
+
+def many_chunks():
+    """Return an MCAP file of 40 small uncompressed chunks (two topics) and its messages."""
+    stream = io.BytesIO()
+    writer = Writer(stream, chunk_size=300, compression='none')
+    writer.start('ros2', 'test')
+    schema = writer.register_schema('s', 'ros2msg', b'')
+    channels = [writer.register_channel(f'/t{i}', 'cdr', schema) for i in range(2)]
+    for k in range(400):
+        writer.add_message(channels[k % 3 // 2], k, bytes([k % 256]) * (k % 7), k)
+    writer.finish()
+    data = stream.getvalue()
+    assert len(make_reader(io.BytesIO(data)).get_summary().chunk_indexes) > 30
+    return data
+
+
+def test_batches_of_several_chunks_keep_every_message_in_order():
+    data = many_chunks()
+    expected, _ = reference(data)
+    batches = list(McapStream(io.BytesIO(data)))
+    assert 1 < len(batches) < 10  # chunks read together
+    for topic, sent in expected.items():
+        assert [m for batch, _ in batches for m in batch.get(topic, [])] == sent, topic
+    # The order of a batch's records says which message came first, across its chunks.
+    for messages, order in batches:
+        merged = sorted((position, log_time) for topic in messages
+                        for position, (log_time, _) in zip(order[topic], messages[topic]))
+        assert [log_time for _, log_time in merged] == sorted(t for _, t in merged)
+
+
+def test_a_corrupt_chunk_gives_every_chunk_before_it_then_the_error():
+    data = bytearray(many_chunks())
+    expected, _ = reference(bytes(data))
+    chunk = make_reader(io.BytesIO(bytes(data))).get_summary().chunk_indexes[12]
+    data[chunk.chunk_start_offset + chunk.chunk_length - 5] ^= 0xFF  # its last record
+    received = {}
+    with pytest.raises(McapReadError, match='CRC'):
+        for messages, _ in McapStream(io.BytesIO(bytes(data))):
+            for topic, batch in messages.items():
+                received.setdefault(topic, []).extend(batch)
+    before = sum(len(messages) for messages in received.values())
+    assert 0 < before < 400
+    for topic, sent in received.items():  # a prefix of each topic, in order
+        assert sent == expected[topic][:len(sent)]
+    assert max(t for sent in received.values() for t, _ in sent) + 1 == before
+
+
+def test_a_record_running_past_its_chunk_is_refused_even_if_the_next_chunk_follows():
+    record = bytes([5]) + (30).to_bytes(8, 'little') + bytes(30)  # a 30-byte body
+    records = np.frombuffer(record + record, np.uint8)
+    assert _scan(records, np.array([len(records)]))[-1] == 2
+    assert _scan(records, np.array([39, len(records)]))[-1] == 2  # ends where a chunk does
+    assert _scan(records, np.array([20, len(records)]))[-1] == -1  # crosses a chunk's end
+    assert _scan(records, np.array([5, len(records)]))[-1] == -1  # even its header

@@ -130,11 +130,15 @@ def test_a_format_1_file_is_one_window(tmp_path):
 
 
 def test_streaming_memory_does_not_grow_with_the_run(tmp_path):
-    """A run 4 times longer peaks at the same memory in windows, 4 times more at once."""
+    """A run 4 times longer peaks at the same memory in windows, 4 times more at once.
+
+    Both runs are several of the reader's batches long (8 chunks of 0.5 s): a run shorter
+    than a batch peaks lower.
+    """
     import tracemalloc
     case = load_scenario('tracking_sine')
     peaks = {}
-    for seconds in (5.0, 20.0):
+    for seconds in (20.0, 80.0):
         result = simulate(make_model(case.model, case.params(), case.dt_s), case.command,
                           case.load, seconds)
         path = tmp_path / f'{seconds:g}s.mcap'
@@ -145,8 +149,8 @@ def test_streaming_memory_does_not_grow_with_the_run(tmp_path):
             peaks[seconds, window_steps] = tracemalloc.get_traced_memory()[1]
             tracemalloc.stop()
             assert verification.output_steps.count == round(seconds / case.dt_s)
-    assert peaks[20.0, 2000] < 1.25 * peaks[5.0, 2000]
-    assert peaks[20.0, None] > 3.0 * peaks[5.0, None]
+    assert peaks[80.0, 2000] < 1.25 * peaks[20.0, 2000]
+    assert peaks[80.0, None] > 3.0 * peaks[20.0, None]
 
 
 def test_a_one_ulp_difference_in_one_output_is_a_mismatch(tmp_path):
