@@ -260,7 +260,7 @@ class _Inputs:
         lengths = [len(stream.data) for stream in streams.values()]
         found = [plain_values(topic, stream.data)
                  for topic, stream in zip(topics, streams.values())]
-        self.order, steps, _ = _input_order(streams)
+        self.order, steps = _input_order(streams)
         order = self.order
         self.role_names = list(streams)
         self.roles = np.repeat(np.arange(len(streams)), lengths)
@@ -496,7 +496,7 @@ def input_events(run: Run) -> List[tuple]:
     In the order the node took them: by step, then receive time (the node stamps each
     message as it takes it), then the input table's order.
     """
-    order, steps, times = _input_order(run.inputs)
+    order, _ = _input_order(run.inputs)
     events = [(step, time_ns, role, data) for role, stream in run.inputs.items()
               for step, time_ns, data in zip(
                   stream.steps_done, stream.receive_time_ns, stream.data)]
@@ -504,13 +504,13 @@ def input_events(run: Run) -> List[tuple]:
 
 
 def _input_order(streams):
-    """Return the order of ``input_events``, and the steps and times it sorts.
+    """Return ``(order, steps)``: the order of ``input_events``, and the steps it sorts.
 
-    ``streams``' messages taken one role after another, as ``(order, steps, times)``.
+    Both of ``streams``' messages taken one role after another.
     """
     steps = _joined([stream.steps_done for stream in streams.values()])
     times = _joined([stream.receive_time_ns for stream in streams.values()])
-    return np.lexsort((np.arange(len(steps)), times, steps)), steps, times
+    return np.lexsort((np.arange(len(steps)), times, steps)), steps
 
 
 def _joined(lists):

@@ -723,10 +723,9 @@ class _Windows:
             buffer.add(received)
         if tables is None:
             return
-        if last_table is not None:  # a topic with nothing in this batch: all resolved
-            for topic, buffer in self.buffers.items():
-                if topic not in messages:
-                    buffer.resolved = buffer.count
+        for topic, buffer in self.buffers.items():  # nothing in this batch: all resolved
+            if topic not in messages:
+                buffer.resolved = buffer.count
         rows = np.concatenate([_step_table_rows(data) for _, data in tables]).astype(np.int64)
         self.rows.append(rows)
         sources = rows[:, 0]
