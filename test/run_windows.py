@@ -14,7 +14,7 @@ from eha_ros.recording.run_file import iter_run, read_run, run_parts
 from mcap.reader import make_reader
 import numpy as np
 
-# A window per step table (1: the smallest there is), an odd size, one larger than a
+# A window per batch of chunks read (1: the smallest there is), an odd size, one larger than a
 # chunk.
 WINDOW_STEPS = (1, 97, 1500)
 

@@ -37,13 +37,14 @@ Every subscriber must acknowledge the inputs within ``--ack-timeout`` seconds (d
 that hangs), exit 1 naming the topics.
 
 ``--csv``/``--plot`` export the replayed run (in verify mode: identical to the
-recording) as ``eha_sim`` does (``SimulationResult``, ``figures.plot_run``).
+recording) as ``eha_sim`` does (``SimulationResult``, ``figures.plot_run``; a long run's
+plot is drawn from the rows a plot of every step shows, see below).
 
 A verification or what-if reads and replays the run in windows of about
 :data:`WINDOW_VALUES` actuator-steps (``recording.replay.verify_run``): its memory does
 not grow with the run. ``--csv`` is written a window at a time as the run is replayed (the
-file is removed again if the replay fails); ``--plot`` needs every step and reads the run
-whole, and so does ``--publish``.
+file is removed again if the replay fails); ``--plot`` keeps a window at a time the rows
+its plot needs (``sim.run_envelope.RunEnvelope``); ``--publish`` reads the run whole.
 
 A file that is missing, not a run file or corrupt: one line ``eha_replay: error: ...``,
 exit 2. A file cut short or left by a killed recorder is replayed as far as it goes, the
@@ -63,6 +64,7 @@ from ..outputs import OUTPUTS
 from ..recording.input_messages import COMMAND, LOAD
 from ..recording.replay import fault_history, verify_run
 from ..recording.run_file import read_run, read_run_info, RunFileError
+from ..sim.run_envelope import RunEnvelope
 from ..sim.simulation import CSV_HEADER
 
 __all__ = ['build_parser', 'main']
@@ -266,6 +268,11 @@ def _open_csv(path):
             raise
 
 
+def _window_steps(actuators):
+    """Return the steps of a window for a run of ``actuators``."""
+    return max(MIN_WINDOW_STEPS, WINDOW_VALUES // len(actuators))
+
+
 def _verify(args):
     info = read_run_info(args.file)
     actuators = info.actuator_set()
@@ -275,19 +282,23 @@ def _verify(args):
     if args.actuator is not None and args.actuator not in actuators.index:
         raise UsageError(f'--actuator {args.actuator}: not an actuator of the run (one of '
                          + ', '.join(actuators.names) + ')')
-    # A plot needs every step's state: the run in one window. A verification and a CSV
-    # export stream (the CSV written a window at a time).
-    window_steps = None if args.plot else max(MIN_WINDOW_STEPS, WINDOW_VALUES // len(actuators))
     actuator = actuators.index.get(args.actuator, 0)
+    envelope = RunEnvelope() if args.plot else None
     with contextlib.ExitStack() as files:
         csv = files.enter_context(_open_csv(args.csv)) if args.csv else None
         if csv is not None:
             csv.write(CSV_HEADER)
+
+        def export(replay):  # each window, as it is replayed
+            result = replay.result(actuator)
+            if csv is not None:
+                result.write_csv_rows(csv)
+            if envelope is not None:
+                envelope.add(result, replay.run.first_step)
         try:
             verification, replay = verify_run(
-                args.file, args.model, dict(args.set), window_steps,
-                None if csv is None else lambda done: done.result(
-                    actuator).write_csv_rows(csv))
+                args.file, args.model, dict(args.set), _window_steps(actuators),
+                export if csv is not None or envelope is not None else None)
         except ParameterError as error:
             raise UsageError(str(error)) from None
     lines, problems = _report(verification, dict(args.set) if (args.model or args.set)
@@ -297,7 +308,7 @@ def _verify(args):
         print(f'wrote {args.csv}')
     if args.plot:
         from ..sim.figures import plot_run
-        plot_run(replay.result(actuator), args.plot,
+        plot_run(envelope.result(), args.plot,
                  title=f'eha_replay: {replay.model_name}, {info.preset}')
         print(f'wrote {args.plot}')
     return 1 if problems else 0

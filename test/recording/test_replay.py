@@ -21,6 +21,7 @@ from eha_ros.recording.mcap_bag import BagWriter
 from eha_ros.recording.replay import _Inputs, compare, input_events, replay_run, verify_run
 from eha_ros.recording.run_file import InputStream, iter_run, read_run
 from eha_ros.recording.run_recorder import record_simulation
+from eha_ros.sim.run_envelope import RunEnvelope
 from eha_ros.sim.scenario import load_scenario
 from eha_ros.sim.simulation import CSV_HEADER, simulate
 import numpy as np
@@ -102,6 +103,28 @@ def aircraft(tmp_path_factory):
                                      max_duration_s=0.25 if name == 'split' else 0.0)
         assert recorder.error is None
     return paths
+
+
+def test_a_plot_kept_a_window_at_a_time_is_the_plot_of_the_run_at_once(tmp_path):
+    """eha_replay --plot: the envelope of the windows' replays is that of the whole run."""
+    case = load_scenario('tracking_sine')
+    result = simulate(make_model(case.model, case.params(), case.dt_s), case.command,
+                      case.load, 12.0)
+    path = tmp_path / 'run.mcap'
+    record_simulation(path, result, preset=case.preset, params=case.params())
+    envelopes = {}
+    for window_steps in (1, None):
+        envelope = envelopes[window_steps] = RunEnvelope(1000)
+        verification, _ = verify_run(path, window_steps=window_steps, on_window=lambda done: (
+            envelope.add(done.result(), done.run.first_step)))
+        assert (verification.windows > 2) == (window_steps is not None)
+    at_once, windows = envelopes[None].result(), envelopes[1].result()
+    assert envelopes[1].width == 16 and len(windows.t) < len(result.t) / 4
+    for name, values in vars(at_once).items():
+        if isinstance(values, np.ndarray):
+            assert (getattr(windows, name) == values).all(), name
+    kept = np.rint(windows.t / case.dt_s).astype(np.int64) - 1
+    assert (windows.angle == result.angle[kept]).all()
 
 
 def test_a_run_in_windows_is_the_run_at_once(offline, aircraft, tmp_path):

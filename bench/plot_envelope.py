@@ -1,0 +1,69 @@
+"""What ``eha_replay --plot``'s envelope costs and changes: a long run plotted both ways.
+
+A synthetic run (random walks, flags in runs) of ``--steps`` steps is plotted whole and
+from its ``RunEnvelope`` (added in windows of 65 536 steps, as ``eha_replay`` adds them);
+the figures are the rows kept, the times, and the share of pixels that differ.
+
+    PYTHONPATH=. .venv/bin/python bench/plot_envelope.py [--steps 300000]
+"""
+
+import argparse
+import os
+import tempfile
+import time
+
+from eha_ros.outputs import OUTPUTS
+from eha_ros.sim.figures import plot_run
+from eha_ros.sim.run_envelope import RunEnvelope
+from eha_ros.sim.simulation import SimulationResult
+import matplotlib.image
+import numpy as np
+
+WINDOW_STEPS = 1 << 16
+
+
+def _run(steps, rng):
+    arrays = {'command': np.cumsum(rng.normal(size=steps)),
+              'load_torque': np.repeat(rng.normal(size=steps // 50 + 1), 50)[:steps]}
+    for row in OUTPUTS:
+        arrays[row.name] = (np.repeat(rng.random(steps // 37 + 1) < 0.3, 37)[:steps]
+                            if row.is_bool else np.cumsum(rng.normal(size=steps)))
+    return SimulationResult(model='first_order', dt=1e-3, substeps=1, wall_time_s=1.0,
+                            t=(np.arange(steps) + 1.0) * 1e-3, **arrays)
+
+
+def _window(result, start, stop):
+    return SimulationResult(model=result.model, dt=result.dt, substeps=result.substeps,
+                            wall_time_s=result.wall_time_s, **{
+                                name: values[start:stop] for name, values in vars(result).items()
+                                if isinstance(values, np.ndarray)})
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--steps', type=int, default=300_000)
+    args = parser.parse_args()
+    whole = _run(args.steps, np.random.default_rng(5))
+    began = time.perf_counter()
+    envelope = RunEnvelope()
+    for start in range(0, args.steps, WINDOW_STEPS):
+        envelope.add(_window(whole, start, start + WINDOW_STEPS), start)
+    kept_s = time.perf_counter() - began
+    with tempfile.TemporaryDirectory() as directory:
+        paths = [os.path.join(directory, name) for name in ('whole.png', 'envelope.png')]
+        times = []
+        for result, path in zip((whole, envelope.result()), paths):
+            began = time.perf_counter()
+            plot_run(result, path)
+            times.append(time.perf_counter() - began)
+        a, b = (matplotlib.image.imread(path) for path in paths)
+    difference = np.abs(a - b).max(axis=2)
+    print(f'{args.steps} steps: the envelope keeps {envelope.rows} rows '
+          f'(buckets of {envelope.width} steps), built in {kept_s:.2f} s')
+    print(f'plot of every row {times[0]:.2f} s, of the envelope {times[1]:.2f} s')
+    print(f'pixels that differ by more than 10 % of full scale: '
+          f'{100 * np.mean(difference > 0.1):.2f} % of {difference.size}')
+
+
+if __name__ == '__main__':
+    main()
