@@ -40,11 +40,11 @@ that hangs), exit 1 naming the topics.
 recording) as ``eha_sim`` does (``SimulationResult``, ``figures.plot_run``; a long run's
 plot is drawn from the rows a plot of every step shows, see below).
 
-A verification or what-if reads and replays the run in windows of about
-:data:`WINDOW_VALUES` actuator-steps (``recording.replay.verify_run``): its memory does
-not grow with the run. ``--csv`` is written a window at a time as the run is replayed (the
+Every mode reads the run in windows of about :data:`WINDOW_VALUES` actuator-steps
+(``recording.replay.verify_run``, ``ros.replay_player.publish_run``): its memory does not
+grow with the run. ``--csv`` is written a window at a time as the run is replayed (the
 file is removed again if the replay fails); ``--plot`` keeps a window at a time the rows
-its plot needs (``sim.run_envelope.RunEnvelope``); ``--publish`` reads the run whole.
+its plot needs (``sim.run_envelope.RunEnvelope``).
 
 A file that is missing, not a run file or corrupt: one line ``eha_replay: error: ...``,
 exit 2. A file cut short or left by a killed recorder is replayed as far as it goes, the
@@ -63,7 +63,7 @@ from ..model.parameters import ParameterError
 from ..outputs import OUTPUTS
 from ..recording.input_messages import COMMAND, LOAD
 from ..recording.replay import fault_history, verify_run
-from ..recording.run_file import read_run, read_run_info, RunFileError
+from ..recording.run_file import read_run_info, RunFileError
 from ..sim.run_envelope import RunEnvelope
 from ..sim.simulation import CSV_HEADER
 
@@ -321,9 +321,10 @@ def main(argv=None):
         _check(args)
         if args.publish:
             from ..ros.replay_player import NothingToPublish, publish_run
+            window_steps = _window_steps(read_run_info(args.file).actuator_set())
             try:
-                print(f'{PROG}: ' + publish_run(read_run(args.file), args.rate, args.clock,
-                                                args.ack_timeout))
+                print(f'{PROG}: ' + publish_run(args.file, args.rate, args.clock,
+                                                args.ack_timeout, window_steps))
             except NothingToPublish as error:
                 raise UsageError(str(error)) from None
             return 0

@@ -22,7 +22,9 @@ from eha_ros.model.layout import KP
 from eha_ros.model.parameters import preset
 from eha_ros.recording.bag_directory import bag_parts, METADATA_FILE
 from eha_ros.recording.cdr import decode_joint_state_fields, encode_float64
-from eha_ros.recording.run_file import read_run
+from eha_ros.recording.replay import input_events
+from eha_ros.recording.run_file import iter_run, read_run
+from eha_ros.ros.replay_player import publish_run
 from mcap_readers import read_with_all_readers, read_with_foxglove
 import pytest
 from rclpy.duration import Duration
@@ -359,6 +361,38 @@ def test_sim_time_run_replays_bit_identically_and_publish_clock_reproduces_it(tm
     for quantity in ('angle', 'velocity', 'motor_torque', 'pressure', 'stuck'):
         assert (a.outputs[quantity][a.output_steps <= common].tolist()
                 == b.outputs[quantity][b.output_steps <= common].tolist()), quantity
+
+
+def test_publish_clock_plays_a_long_run_window_by_window_and_a_node_reproduces_it(tmp_path):
+    """An offline run of 12 s, played a window at a time in lock-step: the same outputs.
+
+    ``eha_replay --publish`` reads the run as it plays it (memory bounded whatever its
+    length); windows of the smallest size put its inputs in several windows, and the
+    sim-time node takes each at its recorded step and publishes what eha_sim computed.
+    """
+    offline = tmp_path / 'offline.mcap'
+    completed = subprocess.run(
+        [sys.executable, '-m', 'eha_ros.cli.sim', '--duration', '12', '--mcap', offline,
+         '--command', 'step:5deg@0.5+step:-13deg@3+step:14deg@6.5+step:-10deg@9.5',
+         '--load', 'step:2@2+step:-5@7'],
+        cwd=REPO, env=node_env(), capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    windows = list(iter_run(offline, 1))
+    assert len(windows) >= 3 and sum(bool(input_events(w)) for w in windows) >= 2
+
+    def play(probe, stamps):
+        summary = publish_run(offline, clock=True, window_steps=1)
+        assert f'(read in {len(windows)} window(s))' in summary, summary
+
+    a, b = read_run(offline), read_run(_sim_time_session(tmp_path / 'played', play))
+    assert b.steps >= a.steps == 12000
+    for role in ('command', 'load_torque'):
+        assert len(a.inputs[role].data) >= 2
+        assert b.inputs[role].data == a.inputs[role].data
+        assert b.inputs[role].steps_done == a.inputs[role].steps_done
+    for quantity in ('angle', 'velocity', 'motor_torque', 'pressure', 'stuck'):
+        assert (a.outputs[quantity].tolist()
+                == b.outputs[quantity][b.output_steps <= a.steps].tolist()), quantity
 
 
 def test_sigkill_leaves_a_readable_file_missing_at_most_one_second(tmp_path):
