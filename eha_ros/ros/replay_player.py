@@ -147,13 +147,9 @@ def _origin(run, stepper):
 
 def _play_lock_step(player, windows, stepper, origin, ack_timeout):
     """Drive /clock step by step so that every input reaches the node at its step."""
+    _anchor(player, origin)
     done = steps = 0
-    anchored = False
     for run, events in windows:
-        if not anchored:
-            player.match(events)
-            _anchor(player, origin)
-            anchored = True
         steps = run.steps
         groups = {}
         for event in events:
@@ -249,6 +245,7 @@ def publish_run(path, rate: float = 1.0, clock: bool = False,
     played = itertools.chain([(run, events)], windows)
     switch_interval = sys.getswitchinterval()
     try:
+        player.match(events)  # the first window's topics, before the clock starts
         began = time.monotonic()
         if clock:
             # The node's stamps as recorded: step 0 at the time the first output read
