@@ -5,22 +5,21 @@ The node publishes one message per output topic per published step.
 ``actuator_states`` for all its actuators, then (``per_actuator_topics``) each
 actuator's own topics of the table; :func:`run_output_topics` those a run file records
 (the first two: they carry every output of every actuator, and the per-actuator topics
-are views of them). :class:`FleetEncoder` builds their CDR payloads
-from the actuators' state arrays, :class:`StepEncoder` the one-actuator topics from one
-model state (``eha_sim --mcap``), both as ``{role: bytes}``; :func:`decode_output` turns
-one payload back into ``{output key: value}`` (``outputs.output_key``). Which quantity
-goes into which message field comes from the table only; a message type is handled here
-once (``JointState``, ``Float64``, ``Bool``). No rclpy.
+are views of them). :class:`FleetEncoder` builds their CDR payloads from the actuators'
+state arrays (the node's, and ``eha_sim --mcap``'s) as ``{role: bytes}``;
+:func:`decode_output` turns one payload back into ``{output key: value}``
+(``outputs.output_key``). Which quantity goes into which message field comes from the
+table only; a message type is handled here once (``JointState``, ``Float64``, ``Bool``).
+No rclpy.
 """
 
-from typing import Callable, Dict, Sequence, Tuple
+from typing import Dict, Sequence, Tuple
 
 import numba
 import numpy as np
 
 from .cdr import (CdrDecodeError, decode_bool, decode_float64, decode_joint_state_fields,
-                  decode_joint_states, encode_bool, encode_float64, encode_joint_state,
-                  joint_state_template)
+                  decode_joint_states, encode_bool, encode_float64, joint_state_template)
 from .mcap_messages import TopicMessages
 from ..actuators import Actuators
 from ..model.fleet import state_source, StateSource
@@ -28,51 +27,9 @@ from ..outputs import (ACTUATOR_STATES, BOOL, FLOAT64, INTERNAL_OUTPUTS, JOINT_O
                        JOINT_STATE, JOINT_STATES, output_key, OUTPUT_TOPICS, OutputTopic)
 
 __all__ = ['decode_output', 'decode_outputs', 'FleetEncoder', 'node_output_topics',
-           'run_output_topics', 'StepEncoder']
+           'run_output_topics']
 
 _JOINT_FIELDS = ('position', 'velocity', 'effort')
-
-
-def _encoder(topic: OutputTopic, joint_names: Sequence[str]) -> Callable:
-    """Return ``encode(state, sec, nanosec) -> bytes`` for one output topic."""
-    if topic.msg_type == JOINT_STATE:
-        by_field = {row.field: row.attribute for row in topic.outputs}
-        unknown = set(by_field) - set(_JOINT_FIELDS)
-        if unknown:
-            raise ValueError(f'outputs table: JointState has no field {sorted(unknown)}')
-        attributes = [by_field.get(name) for name in _JOINT_FIELDS]
-        names = list(joint_names)
-
-        def encode(state, sec, nanosec):
-            values = [(getattr(state, a),) if a else () for a in attributes]
-            return encode_joint_state(sec, nanosec, '', names, *values)
-        return encode
-    (row,) = topic.outputs
-    attribute = row.attribute
-    if topic.msg_type == FLOAT64:
-        return lambda state, sec, nanosec: encode_float64(getattr(state, attribute))
-    if topic.msg_type == BOOL:
-        return lambda state, sec, nanosec: encode_bool(getattr(state, attribute))
-    raise ValueError(f'outputs table: no encoder for {topic.msg_type}')
-
-
-class StepEncoder:
-    """Encode a step's outputs: ``encoder(state, stamp_ns) -> {role: cdr bytes}``.
-
-    :param joint_names: the ``JointState.name`` of every joint-state message.
-    :param topics: the output topics (default: every one of the table).
-    """
-
-    def __init__(self, joint_names: Sequence[str],
-                 topics: Sequence[OutputTopic] = OUTPUT_TOPICS) -> None:
-        """Build one encoder per topic."""
-        self.topics = tuple(topics)
-        self._encoders = [(topic.role, _encoder(topic, joint_names)) for topic in self.topics]
-
-    def __call__(self, state, stamp_ns: int) -> Dict[str, bytes]:
-        """Return every topic's payload for ``state``, stamped ``stamp_ns`` (ROS time)."""
-        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        return {role: encode(state, sec, nanosec) for role, encode in self._encoders}
 
 
 def node_output_topics(actuators: Actuators, per_actuator: bool) -> Tuple[OutputTopic, ...]:

@@ -15,10 +15,13 @@ import sys
 import time
 
 from eha_ros import __version__, preset
+from eha_ros.actuators import Actuators
+from eha_ros.model.fleet import write_state
+from eha_ros.model.layout import new_arrays
 from eha_ros.outputs import OUTPUT_TOPICS, OUTPUTS
 from eha_ros.recording.cdr import CdrDecodeError, decode_joint_state_fields, encode_float64
 from eha_ros.recording.mcap_bag import BagWriter
-from eha_ros.recording.output_messages import StepEncoder
+from eha_ros.recording.output_messages import FleetEncoder
 from eha_ros.recording.replay import compare, replay_run
 from eha_ros.recording.run_file import (
     decode_parameter_event, decode_step_table, encode_step_table,
@@ -56,7 +59,15 @@ class FakeState:
             setattr(self, row.attribute, value)
 
 
-ENCODE = StepEncoder(['eha'])
+_ENCODER = FleetEncoder(Actuators(['eha']), OUTPUT_TOPICS)
+
+
+def ENCODE(state, stamp_ns):
+    """Return the node's payloads of every topic of the table for ``state`` (one actuator)."""
+    floats, flags = new_arrays(1)
+    for row in OUTPUTS:
+        write_state(floats, flags, row.attribute, getattr(state, row.attribute))
+    return _ENCODER((floats, flags), stamp_ns)
 
 
 def feed_steps(recorder, first, count, roles=None):
