@@ -136,17 +136,24 @@ def _plot_actuators(path, scenario, record):
     plt.close(figure)
 
 
+def _settle_text(settle):
+    return 'not settled' if settle is None else f'{settle:.3f} s'
+
+
+def _peak_text(settle, peak):
+    """Return the peak error [rad] as text in degrees ('none': it never settled)."""
+    return 'none (not settled)' if settle is None else f'{math.degrees(peak):.3f} deg'
+
+
 def _summarize_actuators(scenario, record):
     """Print each actuator's settle time and peak error, against its own profiles."""
-    deg = 180.0 / math.pi
     for actuator in scenario.actuators:
         alone = dataclasses.replace(scenario, command=actuator.command, load=actuator.load,
                                     actuators=())
         settle, peak, band = summarize(alone, record['t'], record['angle'][actuator.name])
-        print('  %s: settle time (2 %% band, %.3f deg): %s, peak error after settling: '
-              '%.3f deg' % (actuator.name, band * deg,
-                            'not settled' if settle is None else f'{settle:.3f} s',
-                            peak * deg))
+        print('  %s: settle time (2 %% band, %.3f deg): %s, peak error after settling: %s'
+              % (actuator.name, math.degrees(band), _settle_text(settle),
+                 _peak_text(settle, peak)))
 
 
 def _stop(process, timeout_s=10.0):
@@ -258,12 +265,11 @@ def main(args: Optional[Sequence[str]] = None) -> int:
         record[name + '_t'] = [t for t, _ in kept]
         record[name] = [v for _, v in kept]
     settle, peak, band = summarize(scenario, record['t'], record['angle'])
-    deg = 180.0 / math.pi
     print(f'scenario {scenario.name}: {scenario.description}')
     print(f'  published samples in the run: {len(record["t"])}')
-    print('  settle time (2 %% band, %.3f deg): %s' % (
-        band * deg, 'not settled' if settle is None else f'{settle:.3f} s'))
-    print(f'  peak error after settling: {peak * deg:.3f} deg')
+    print('  settle time (2 %% band, %.3f deg): %s' % (math.degrees(band),
+                                                       _settle_text(settle)))
+    print(f'  peak error after settling: {_peak_text(settle, peak)}')
     _print_timing(diagnostics)
     os.makedirs(os.path.dirname(os.path.abspath(options.plot)), exist_ok=True)
     _plot(options.plot, scenario, record)
