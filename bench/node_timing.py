@@ -14,6 +14,10 @@ thread: DDS's too), in % of one core.
   each tick by the node's own encoder, with the same QoS), spun by a
   ``SingleThreadedExecutor``. Its publishers keep rclpy's default QoS event handlers, as a
   user's node has them (the eha node turns them off);
+- ``floor``: the rclpy I/O of a one-actuator node alone (its 9 publishes and 6 input
+  topics' takes per tick from a sleeping thread, one fleet step and its encoding; no
+  decoding, watchdog, recorder or /diagnostics), idle and with inputs: what any Python
+  node of this design over rclpy costs at least;
 - ``node``: the real ``EhaNode`` (first-order model, default parameters, no recorder,
   /diagnostics at 1 Hz) with its executor spun as ``eha_node`` spins it, for each of
   ``NODE_CASES`` (actuators x rate), once idle and once with inputs: a separate process
@@ -237,6 +241,78 @@ def worker_rclpy(spec):
     return result
 
 
+def worker_floor(spec):
+    """Run the rclpy I/O a one-actuator node cannot do without, from a sleeping thread.
+
+    A ``clock_nanosleep`` loop at 1 kHz in a thread of its own (as the node's stepping
+    thread) that per tick takes every message of the node's 6 input topics (raw, with the
+    node's input QoS) and publishes the node's 9 payloads (``publish_raw``, the node's
+    output QoS without event handlers), after one fleet step and its encoding; the main
+    thread spins an executor with nothing in it. No decoding, no watchdog, no recorder,
+    no /diagnostics, no parameters: the floor of the node's design over rclpy.
+    """
+    import rclpy
+    from rclpy.event_handler import PublisherEventCallbacks
+    from rclpy.executors import SingleThreadedExecutor
+
+    from eha_ros.actuators import Actuators
+    from eha_ros.model.fleet import ActuatorFleet
+    from eha_ros.recording.input_messages import input_topics
+    from eha_ros.recording.output_messages import FleetEncoder, node_output_topics
+    from eha_ros.ros.input_subscription import TakenSubscription
+    from eha_ros.ros.node import INPUT_QOS, message_class, OUTPUT_QOS
+
+    rclpy.init()
+    node = rclpy.create_node('eha_floor')
+    actuators = Actuators(['eha'])
+    topics = node_output_topics(actuators, per_actuator=True)
+    no_events = PublisherEventCallbacks(use_default_callbacks=False)
+    publishers = [node.create_publisher(message_class(t.msg_type), t.topic, OUTPUT_QOS,
+                                        event_callbacks=no_events) for t in topics]
+    publish = [publisher.handle.publish_raw for publisher in publishers]
+    takers = [TakenSubscription(node, message_class(t.msg_type), t.topic, INPUT_QOS)
+              for t in input_topics(actuators)]
+    encode = FleetEncoder(actuators, topics)
+    fleet = ActuatorFleet('first_order', n=1, dt=1.0 / spec['rate_hz'])
+    window = _Window()
+    taken = [0]
+
+    def loop():
+        sleep = _AbsoluteSleep()
+        period_ns = round(_NS / spec['rate_hz'])
+        deadline_ns = time.monotonic_ns() + period_ns
+        while not window.closed.is_set():
+            sleep.until(deadline_ns)
+            now = time.monotonic_ns()
+            timed = window.tick(now)
+            for taker in takers:
+                for _ in taker.take_all(10):
+                    taken[0] += 1
+            fleet.step(0.0, 0.0)
+            for send, data in zip(publish, encode(fleet.state_arrays, time.time_ns()).values()):
+                send(data)
+            if timed:
+                window.add(now, time.monotonic_ns() - now)
+            deadline_ns += period_ns
+
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    inputs = _start_inputs(1) if spec['inputs'] else None
+    stepping = threading.Thread(target=loop)
+    window.schedule(spec['duration_s'])
+    stepping.start()
+    while not window.closed.is_set():
+        executor.spin_once(timeout_sec=0.1)
+    stepping.join()
+    sent = _stop_inputs(inputs) if inputs else None
+    node.destroy_node()
+    rclpy.try_shutdown()
+    result = window.stats()
+    if sent:
+        result['floor_taken'], result['floor_sent'] = taken[0], 2 * sent['sent']
+    return result
+
+
 def worker_inputs(spec):
     """Publish ``commands`` and ``load_torques`` at ``INPUT_RATE_HZ`` until SIGTERM.
 
@@ -383,11 +459,13 @@ def worker_node(spec):
     return result
 
 
-WORKERS = {'inputs': worker_inputs, 'node': worker_node, 'rclpy': worker_rclpy,
-           'sleep': worker_sleep}
+WORKERS = {'floor': worker_floor, 'inputs': worker_inputs, 'node': worker_node,
+           'rclpy': worker_rclpy, 'sleep': worker_sleep}
 
 
 def _label(spec):
+    if spec['kind'] == 'floor':
+        return f'floor 1 kHz {"inputs" if spec["inputs"] else "idle"}'
     if spec['kind'] != 'node':
         return f'{spec["kind"]} {spec["rate_hz"] / 1000:g} kHz'
     label = (f'node {spec["actuators"]} x {spec["rate_hz"] / 1000:g} kHz '
@@ -400,6 +478,8 @@ def _label(spec):
 def _specs(duration_s, variants):
     """Return every worker's spec; ``variants``: 1 actuator without per-actuator topics too."""
     specs = [{'kind': kind, 'rate_hz': BASE_RATE_HZ} for kind in ('sleep', 'rclpy')]
+    specs += [{'kind': 'floor', 'rate_hz': BASE_RATE_HZ, 'inputs': inputs}
+              for inputs in (False, True)]
     specs += [{'kind': 'node', 'actuators': n, 'rate_hz': rate_hz, 'inputs': inputs}
               for n, rate_hz in NODE_CASES for inputs in (False, True)]
     if variants:
@@ -508,6 +588,13 @@ def main():
     _print_tables(results)
     checks = _checks(results)
     print()
+    for mode in ('idle', 'inputs'):
+        floor = results[f'floor 1 kHz {mode}']
+        print(f'{mode}: floor (rclpy I/O alone) CPU / rclpy node CPU = '
+              f'{floor["cpu"] / results["rclpy 1 kHz"]["cpu"]:.2f}x; the node is '
+              f'{results[f"node 1 x 1 kHz {mode}"]["cpu"] / floor["cpu"]:.2f}x the floor'
+              + (f' (floor took {floor["floor_taken"]}/{floor["floor_sent"]} inputs)'
+                 if 'floor_taken' in floor else ''))
     for text, met in checks:
         print(f'{"ok  " if met else "MISS"} {text}')
     load_after = os.getloadavg()
