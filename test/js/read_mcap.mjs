@@ -185,6 +185,8 @@ async function main() {
 }
 
 await main();
-// Exit once the output is flushed: a decompression handler's pending work must not keep
-// the process alive after the result is written (seen as a hang under load).
-process.stdout.write('', () => process.exit(0));
+// Exit now: a decompression handler's pending work must not keep the process alive after
+// the result is written (seen as a hang under load, also when the exit waited for a write
+// callback). On Linux a write to a pipe or a file is synchronous (Node's process.stdout
+// documentation), so the result is already out.
+process.exit(0);
