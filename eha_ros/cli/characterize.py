@@ -4,7 +4,8 @@ Runs the test sequence (frequency response by sine dwell at several amplitudes, 
 rate, stall, threshold and resolution, hysteresis, step response) on the model offline
 or on a live node, prints the report table against the spec and the equivalent JSBSim
 ``<actuator>``, and optionally writes the results as JSON and the plots as PNGs.
-Exit status 0 when every limited figure passes, 1 when one fails, 2 on bad input.
+Exit status 0 when every limited figure passes, 1 when one fails or a real-time run did
+not keep its timing (its figures are then not judged), 2 on bad input.
 """
 
 import math
@@ -157,6 +158,14 @@ def run(argv: Optional[Sequence[str]] = None) -> int:
         from ..sim.characterization_plots import write_plots
         for path in write_plots(results, options.plots, _reference(target, spec.sequence)):
             print(f'wrote {path}')
+    if not results.timing.get('timing_kept', True):
+        timing = results.timing
+        print(f'{PROG}: NOT JUDGED: the real-time run did not keep its timing '
+              f'({timing["late_sends"]} of {timing["samples"]} samples sent more than 1 ms '
+              f'late, the worst {timing["send_late_max_ms"]:.0f} ms): its figures measure '
+              "this machine's stalls, not the actuator; run it again on a quieter machine, "
+              'or drive the node in lock-step (--sim-time)')
+        return 1
     failed = [row[0] for row in rows if row[4] == 'FAIL']
     if failed:
         print(f'{PROG}: FAILED: {", ".join(failed)}')
@@ -166,7 +175,7 @@ def run(argv: Optional[Sequence[str]] = None) -> int:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Console-script entry point: exit 0 all pass, 1 a figure fails, 2 bad input."""
+    """Console-script entry point: exit 0 all pass, 1 failed or timing not kept, 2 bad input."""
     try:
         status = run(argv)
     except (UsageError, SpecError, ParameterError, OSError) as error:

@@ -12,7 +12,9 @@ publishes ``joint_states`` (``sensor_msgs/JointState``: position, velocity, effo
   ``eha_node`` it reproduces the offline model exactly.
 - **real time**: the inputs are published on this process's clock every ``dt`` and the
   ``joint_states`` are interpolated at each sample's send time plus ``dt``; the timing
-  achieved (late sends, gaps in ``joint_states``) is reported.
+  achieved (late sends, gaps in ``joint_states``) is reported, and whether the run kept
+  its timing (:func:`timing_kept`): a machine that stalls the sender for tenths of a
+  second makes figures of its stalls, not of the actuator.
 """
 
 import math
@@ -30,12 +32,19 @@ from .clock_stepper import ClockStepper
 from .private_node import PrivateNode
 from ..sim.characterization_target import Record
 
-__all__ = ['LiveTarget', 'TargetUnavailable']
+__all__ = ['LiveTarget', 'TargetUnavailable', 'timing_kept']
 
 # Acknowledgements in lock-step: Fast DDS's 3 s heartbeat would make each one slow.
 _HEARTBEAT_NS = 500_000
 _CLOCK_LEAP_STEPS = 200
 _ORIGIN_NS = 1_000_000_000
+# A real-time run kept its timing when at most this share of its samples were sent more
+# than 1 ms late and none more than this [ms] late. Runs on this project's 2-core machine
+# send about 1 % late, the worst 6 ms; one starved by the host sent 66 % late, the worst
+# 658 ms, and measured a 5.7 deg/s no-load rate for about 290. The shortest hold of a
+# procedure is 0.25 s, a rate window 20 ms.
+LATE_SHARE_KEPT = 0.05
+LATE_MAX_KEPT_MS = 50.0
 
 
 class TargetUnavailable(OSError):
@@ -45,6 +54,16 @@ class TargetUnavailable(OSError):
 def _topic(namespace, name):
     namespace = namespace.strip('/')
     return f'/{namespace}/{name}' if namespace else name
+
+
+def timing_kept(counters: dict, sim_time: bool) -> bool:
+    """Return whether a run with these ``counters`` kept its timing (sim time: always).
+
+    In real time: at most ``LATE_SHARE_KEPT`` of the samples sent more than 1 ms late
+    (``late_sends``), none more than ``LATE_MAX_KEPT_MS`` late (``send_late_max_ms``).
+    """
+    return sim_time or (counters['late_sends'] <= LATE_SHARE_KEPT * counters['samples']
+                        and counters['send_late_max_ms'] <= LATE_MAX_KEPT_MS)
 
 
 class LiveTarget:
@@ -170,11 +189,12 @@ class LiveTarget:
     # -- the target interface -----------------------------------------------------------
 
     def timing(self) -> dict:
-        """Return what the run achieved: wall time, samples, late sends, gaps."""
+        """Return what the run achieved: wall time, samples, late sends, gaps, kept."""
         wall = time.monotonic() - self._started_wall
         return {**self.counters, 'wall_s': wall, 'mode': 'sim time' if self.sim_time
                 else 'real time',
-                'samples_per_s': self.counters['samples'] / wall if wall > 0 else 0.0}
+                'samples_per_s': self.counters['samples'] / wall if wall > 0 else 0.0,
+                'timing_kept': timing_kept(self.counters, self.sim_time)}
 
     def play(self, command_rad: np.ndarray, load_nm: np.ndarray) -> Record:
         """Play the input samples (one per ``dt``); return the node's state after each."""

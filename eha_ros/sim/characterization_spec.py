@@ -217,7 +217,9 @@ def results_json(results: Results, spec: Spec, rows: list,
     document = {
         'target': results.target, 'dt_s': results.dt, 'spec': spec.path,
         'description': spec.description,
-        'passed': all(row[4] != 'FAIL' for row in rows),
+        # A real-time run that did not keep its timing is not judged: it does not pass.
+        'passed': (all(row[4] != 'FAIL' for row in rows)
+                   and results.timing.get('timing_kept', True)),
         'figures': {name: {'value': figure.value, 'unit': figure.unit, 'bound': figure.bound,
                            'description': figure.description, **verdicts.get(name, {})}
                     for name, figure in results.figures.items()},

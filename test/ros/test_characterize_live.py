@@ -12,6 +12,7 @@ import subprocess
 import sys
 
 from eha_ros import preset
+from eha_ros.ros.characterization_target import LATE_MAX_KEPT_MS, LATE_SHARE_KEPT, timing_kept
 from eha_ros.sim.characterization import run_sequence
 from eha_ros.sim.characterization_spec import load_spec
 from eha_ros.sim.characterization_target import ModelTarget
@@ -120,7 +121,25 @@ def test_live_run_in_real_time_measures_and_reports_its_timing(tmp_path):
     timing = [line for line in live.stdout.splitlines() if line.startswith('timing: ')]
     assert len(timing) == 1 and 'mode real time' in timing[0], live.stdout
     assert 'late_sends' in timing[0] and 'joint_states_gap_max_ms' in timing[0]
-    figures = json.loads((tmp_path / 'rt.json').read_text())['figures']
+    document = json.loads((tmp_path / 'rt.json').read_text())
+    achieved = document['timing']
+    assert achieved['timing_kept'] == timing_kept(achieved, sim_time=False)
+    if not achieved['timing_kept']:
+        # The machine stalled the sender (seen: 66 % of the samples late, the worst by
+        # 658 ms, and a no-load rate of 5.7 deg/s): the run says its figures are not
+        # judged, and does not pass.
+        assert live.returncode == 1 and 'did not keep its timing' in live.stdout, live.stdout
+        assert document['passed'] is False
+        return
     for name in ('no_load_rate_deg_s', 'rate_positive_deg_s', 'rate_negative_deg_s',
                  'step_rise_time_s', 'step_settling_time_s'):
-        assert figures[name]['value'] > 0.0, name
+        assert document['figures'][name]['value'] > 0.0, name
+
+
+def test_a_real_time_run_keeps_its_timing_up_to_its_bounds():
+    counters = {'samples': 3300, 'late_sends': 165, 'send_late_max_ms': LATE_MAX_KEPT_MS}
+    assert LATE_SHARE_KEPT * 3300 == 165 and timing_kept(counters, sim_time=False)
+    assert not timing_kept(dict(counters, late_sends=166), sim_time=False)
+    assert not timing_kept(dict(counters, send_late_max_ms=50.1), sim_time=False)
+    # Under sim time every sample lands on its step: lateness does not matter.
+    assert timing_kept(dict(counters, late_sends=3300, send_late_max_ms=1e3), sim_time=True)

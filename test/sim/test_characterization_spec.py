@@ -3,9 +3,9 @@
 import json
 
 from eha_ros.cli.characterize import main
-from eha_ros.sim.characterization import Figure, Sequence
-from eha_ros.sim.characterization_spec import (evaluate, format_report, load_spec, SpecError,
-                                               unjudged)
+from eha_ros.sim.characterization import Figure, Results, Sequence
+from eha_ros.sim.characterization_spec import (evaluate, format_report, load_spec,
+                                               results_json, SpecError, unjudged)
 import pytest
 
 
@@ -42,6 +42,18 @@ def test_a_limit_needs_its_figure_in_the_sequence(tmp_path):
     spec = load_spec(_write(tmp_path, 'limits:\n  no_load_rate_deg_s: {min: 1}\n'),
                      {'procedures': ['step']})
     assert unjudged(spec, {'step_rise_time_s': Figure(0.1, 's')}) == ['no_load_rate_deg_s']
+
+
+@pytest.mark.parametrize('timing, passed', [
+    ({}, True), ({'mode': 'sim time', 'timing_kept': True}, True),
+    ({'mode': 'real time', 'timing_kept': False}, False)])
+def test_a_run_that_did_not_keep_its_timing_does_not_pass(tmp_path, timing, passed):
+    spec = load_spec(_write(tmp_path, 'limits:\n  no_load_rate_deg_s: {min: 250}\n'))
+    results = Results('live node', 1e-3, spec.sequence, timing=timing,
+                      figures={'no_load_rate_deg_s': Figure(283.0, 'deg/s')})
+    rows = evaluate(spec, results.figures)
+    assert rows[0][4] == 'pass'
+    assert json.loads(results_json(results, spec, rows))['passed'] is passed
 
 
 def test_margins_verdicts_and_bounds(tmp_path):
