@@ -8,6 +8,7 @@ the figures are the rows kept, the times, and the share of pixels that differ.
 """
 
 import argparse
+import dataclasses
 import os
 import tempfile
 import time
@@ -33,10 +34,8 @@ def _run(steps, rng):
 
 
 def _window(result, start, stop):
-    return SimulationResult(model=result.model, dt=result.dt, substeps=result.substeps,
-                            wall_time_s=result.wall_time_s, **{
-                                name: values[start:stop] for name, values in vars(result).items()
-                                if isinstance(values, np.ndarray)})
+    return dataclasses.replace(result, **{name: values[start:stop]
+                                          for name, values in result.arrays().items()})
 
 
 def main():

@@ -47,12 +47,14 @@ FAULT_CASES = {
 }
 _PRESET_COLORS = {'reversible': 'tab:blue', 'irreversible': 'tab:red'}
 _DPI = 120
+_WIDTH_IN = 11
+WIDTH_PX = _WIDTH_IN * _DPI  # the width of a figure in its PNG [px]
 
 
 def _figure(rows, height_ratios, title):
     """Return a figure and its ``rows`` stacked axes sharing the time axis."""
     from matplotlib.figure import Figure
-    figure = Figure(figsize=(11, 2.2 * sum(height_ratios) + 0.8), layout='constrained')
+    figure = Figure(figsize=(_WIDTH_IN, 2.2 * sum(height_ratios) + 0.8), layout='constrained')
     axes = figure.subplots(rows, 1, sharex=True, height_ratios=height_ratios)
     figure.suptitle(title, fontsize=13)
     for ax in axes:

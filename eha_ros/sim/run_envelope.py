@@ -16,12 +16,13 @@ from typing import Dict
 
 import numpy as np
 
+from .figures import WIDTH_PX
 from .simulation import SimulationResult
 
 __all__ = ['RunEnvelope']
 
-# Twice the plot's width in pixels (11 in at 120 dpi): every bucket narrower than a pixel.
-MAX_BUCKETS = 2640
+# Twice the plot's width in pixels: every bucket narrower than a pixel.
+MAX_BUCKETS = 2 * WIDTH_PX
 
 
 def _kept(steps, width, arrays):
@@ -66,8 +67,7 @@ class RunEnvelope:
             self.width *= 2
         self._steps = np.concatenate([self._steps, steps])
         arrays = {name: np.concatenate([self._arrays[name], values]) if self._arrays
-                  else values for name, values in vars(result).items()
-                  if isinstance(values, np.ndarray)}
+                  else values for name, values in result.arrays().items()}
         kept = _kept(self._steps, self.width, [values for name, values in arrays.items()
                                                if name != 't'])
         self._steps = self._steps[kept]

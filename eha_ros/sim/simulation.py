@@ -12,7 +12,7 @@ from dataclasses import dataclass, make_dataclass
 import math
 from operator import attrgetter
 import time
-from typing import Optional, TYPE_CHECKING
+from typing import Dict, Optional, TYPE_CHECKING
 
 import numpy as np
 
@@ -95,6 +95,11 @@ class _RunRecord(RunTiming):
     t: np.ndarray
     command: np.ndarray
     load_torque: np.ndarray
+
+    def arrays(self) -> Dict[str, np.ndarray]:
+        """Return every per-step array (``t``, the inputs, the outputs) by field name."""
+        return {name: values for name, values in vars(self).items()
+                if isinstance(values, np.ndarray)}
 
     def write_csv(self, path: str) -> None:
         """Write the header and one row per step to ``path``.

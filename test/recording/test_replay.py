@@ -120,9 +120,8 @@ def test_a_plot_kept_a_window_at_a_time_is_the_plot_of_the_run_at_once(tmp_path)
         assert (verification.windows > 2) == (window_steps is not None)
     at_once, windows = envelopes[None].result(), envelopes[1].result()
     assert envelopes[1].width == 16 and len(windows.t) < len(result.t) / 4
-    for name, values in vars(at_once).items():
-        if isinstance(values, np.ndarray):
-            assert (getattr(windows, name) == values).all(), name
+    for name, values in at_once.arrays().items():
+        assert (getattr(windows, name) == values).all(), name
     kept = np.rint(windows.t / case.dt_s).astype(np.int64) - 1
     assert (windows.angle == result.angle[kept]).all()
 

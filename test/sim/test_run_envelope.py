@@ -1,5 +1,7 @@
 """RunEnvelope: the M4 rows of a run taken in parts, against the rows of the whole."""
 
+import dataclasses
+
 from eha_ros.outputs import OUTPUTS
 from eha_ros.sim.run_envelope import RunEnvelope
 from eha_ros.sim.simulation import SimulationResult
@@ -22,15 +24,8 @@ def _run(steps, seed=1):
 
 
 def _part(result, start, stop):
-    return SimulationResult(model=result.model, dt=result.dt, substeps=result.substeps,
-                            wall_time_s=result.wall_time_s, **{
-                                name: values[start:stop] for name, values in vars(result).items()
-                                if isinstance(values, np.ndarray)})
-
-
-def _arrays(result):
-    return {name: values for name, values in vars(result).items()
-            if isinstance(values, np.ndarray)}
+    return dataclasses.replace(result, **{name: values[start:stop]
+                                          for name, values in result.arrays().items()})
 
 
 def _added(result, cuts, max_buckets):
@@ -54,22 +49,22 @@ def test_each_bucket_keeps_its_first_last_and_every_arrays_extremes():
     assert (steps - 1) // (width // 2) >= max_buckets
     steps_kept = np.rint(kept.t / DT_S).astype(np.int64) - 1
     assert (np.diff(steps_kept) > 0).all()
-    for name, values in _arrays(kept).items():  # rows of the run, as they were
-        assert (values == _arrays(whole)[name][steps_kept]).all(), name
+    for name, values in kept.arrays().items():  # rows of the run, as they were
+        assert (values == whole.arrays()[name][steps_kept]).all(), name
     buckets, kept_buckets = np.arange(steps) // width, steps_kept // width
     starts = np.flatnonzero(np.diff(buckets, prepend=-1))
     ends = np.append(starts[1:], steps) - 1
     assert set(starts) | set(ends) <= set(steps_kept)
-    for name, values in _arrays(whole).items():
+    for name, values in whole.arrays().items():
         if name == 't':
             continue
         for extreme in (np.minimum, np.maximum):
             expected = extreme.reduceat(values, starts)
-            got = extreme.reduceat(_arrays(kept)[name], np.flatnonzero(
+            got = extreme.reduceat(kept.arrays()[name], np.flatnonzero(
                 np.diff(kept_buckets, prepend=-1)))
             assert (got == expected).all(), (name, extreme)
     # At most the first, the last and two rows per array and bucket.
-    assert envelope.rows <= len(starts) * (2 + 2 * (len(_arrays(whole)) - 1))
+    assert envelope.rows <= len(starts) * (2 + 2 * (len(whole.arrays()) - 1))
     assert envelope.rows < steps / 10
 
 
@@ -78,16 +73,16 @@ def test_the_rows_are_those_of_the_run_at_once_whatever_its_parts():
     at_once = _added(whole, [0, 20_000], 250).result()
     for cuts in ([0, 1, 2, 4096, 20_000], list(range(0, 20_001, 1000)), [0, 19_999, 20_000]):
         parts = _added(whole, cuts, 250).result()
-        for name, values in _arrays(at_once).items():
-            assert (_arrays(parts)[name] == values).all(), (cuts, name)
+        for name, values in at_once.arrays().items():
+            assert (parts.arrays()[name] == values).all(), (cuts, name)
 
 
 def test_a_run_shorter_than_the_buckets_is_kept_whole():
     whole = _run(1000, seed=4)
     envelope = _added(whole, [0, 400, 1000], 1000)
     assert envelope.width == 1 and envelope.rows == 1000
-    for name, values in _arrays(envelope.result()).items():
-        assert (values == _arrays(whole)[name]).all(), name
+    for name, values in envelope.result().arrays().items():
+        assert (values == whole.arrays()[name]).all(), name
 
 
 def test_parts_out_of_order_and_an_empty_envelope_are_refused():
