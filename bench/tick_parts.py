@@ -1,0 +1,83 @@
+"""What a one-actuator node's tick costs, part by part, warm, in a tight loop (issue 9).
+
+Usage: ``python bench/tick_parts.py [--ticks 20000] [--domain-id 78]``
+
+A real ``EhaNode`` (first-order model, default parameters, no recorder, not started, no
+publisher on its inputs and no subscriber on its outputs) in this process, in ROS domain
+``--domain-id`` with discovery on localhost only. Each figure is the thread CPU time of
+``--ticks`` calls over their count, in µs, three rounds: the whole tick (one step due
+each), then its parts alone (the six takes from empty input topics, the fleet step, the
+saturation counts, the encoding, the nine publishes), then what one ``commands`` message
+costs beyond its take (``apply_input``, the watchdog). Warm caches: between the 1 kHz
+node's sleeps a tick costs about twice as much (``bench/node_timing.py``'s ``_tick
+CPU``).
+"""
+
+import argparse
+import os
+import time
+
+
+def _per_call_us(function, calls):
+    start = time.thread_time_ns()
+    for _ in range(calls):
+        function()
+    return (time.thread_time_ns() - start) / calls / 1e3
+
+
+def main():
+    """Print the tick's and its parts' thread CPU per call, three rounds."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--ticks', type=int, default=20000, help='calls per figure')
+    parser.add_argument('--domain-id', type=int, default=78, help='ROS_DOMAIN_ID')
+    options = parser.parse_args()
+    os.environ['ROS_DOMAIN_ID'] = str(options.domain_id)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    import rclpy
+
+    from eha_ros.recording.cdr import encode_float64_multi_array
+    from eha_ros.recording.input_messages import apply_input
+    from eha_ros.ros.node import EhaNode
+
+    rclpy.init()
+    node = EhaNode(autostart=False)
+    fleet, stepper = node.fleet, node.stepper
+    stepper.start(time.monotonic_ns(), fleet.steps)
+    commands_topic = next(topic for topic, _ in node._takers if topic.topic == 'commands')
+    message = bytes(encode_float64_multi_array([0.1]))
+    payloads = node._encode(fleet.state_arrays, 0)
+    flags, flag_steps = fleet.saturation_flags, node._flag_steps
+
+    def tick():
+        node._tick(stepper.step_time_ns(fleet.steps + 1))
+
+    def count_flags():
+        flag_steps.__iadd__(flags != 0)
+
+    def publish():
+        for send, data in zip(node._publish, payloads.values()):
+            send(data)
+
+    def command():
+        result = apply_input(commands_topic, message, node.actuators.index, node._commands)
+        node.watchdog.commanded(result.actuators, fleet.steps, fleet)
+
+    parts = (('tick', tick), ('6 empty takes', node._take_inputs),
+             ('fleet step', lambda: fleet.step(node._commands, node._loads)),
+             ('saturation counts', count_flags),
+             ('encoding', lambda: node._encode(fleet.state_arrays, 0)),
+             ('9 publishes', publish), ('a command message beyond its take', command))
+    try:
+        print('thread CPU per call [us], warm, rounds 1-3')
+        figures = [[_per_call_us(function, options.ticks) for _, function in parts]
+                   for _ in range(3)]
+        for (name, _), row in zip(parts, zip(*figures)):
+            print(f'{name:36}' + ''.join(f'{value:8.1f}' for value in row))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
