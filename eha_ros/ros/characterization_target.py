@@ -10,8 +10,10 @@ publishes ``joint_states`` (``sensor_msgs/JointState``: position, velocity, effo
   (at most 200 steps at a time) and waits for the ``joint_states`` stamped with the last
   step. Every sample lands on its step, so the run is deterministic: against
   ``eha_node`` it reproduces the offline model exactly.
-- **real time**: the inputs are published on this process's clock every ``dt`` and the
-  ``joint_states`` are interpolated at each sample's send time plus ``dt``; the timing
+- **real time**: the inputs are published on this process's clock every ``dt`` (a loop
+  that sleeps to each send time, then takes the ``joint_states`` received itself: an
+  executor spun between sends cost most of a core) and the ``joint_states`` are
+  interpolated at each sample's send time plus ``dt``; the timing
   achieved (late sends, gaps in ``joint_states``) is reported, and whether the run kept
   its timing (:func:`timing_kept`): a machine that stalls the sender for tenths of a
   second makes figures of its stalls, not of the actuator.
@@ -100,8 +102,9 @@ class LiveTarget:
         self.clock = self.node.create_publisher(Clock, '/clock', qos) if sim_time else None
         self.samples = {}
         self.latest_ns = None
-        self.node.create_subscription(JointState, self.topics['joint_states'],
-                                      self._on_joint_states, QoSProfile(depth=1000))
+        self._joint_states = self.node.create_subscription(
+            JointState, self.topics['joint_states'], self._on_joint_states,
+            QoSProfile(depth=1000))
         self.held = {'command': None, 'load_torque': None}
         self.counters = {'samples': 0, 'clock_advances': 0, 'late_sends': 0,
                          'send_late_max_ms': 0.0, 'joint_states': 0,
@@ -146,6 +149,13 @@ class LiveTarget:
         self.samples[stamp] = (message.position[index], velocity, effort)
         self.latest_ns = stamp if self.latest_ns is None else max(self.latest_ns, stamp)
         self.counters['joint_states'] += 1
+
+    def _take_joint_states(self):
+        """Handle the ``joint_states`` received, taken here (the executor is not spinning)."""
+        subscription = self._joint_states
+        with subscription.handle:
+            while (taken := subscription.handle.take_message(JointState, False)) is not None:
+                self._on_joint_states(taken[0])
 
     def _wait(self, condition, what, retry=None, timeout_s=None):
         self._ros.spin_until(condition, self.timeout_s if timeout_s is None else timeout_s,
@@ -240,18 +250,17 @@ class LiveTarget:
         sent_ns = np.empty(n, dtype=np.int64)
         clock = self.node.get_clock()
         for k in range(n):
-            while True:
-                delay = self._next_send - time.monotonic()
-                if delay <= 0.0:
-                    break
-                self.executor.spin_once(timeout_sec=min(delay, 0.0005))
-            late_ms = -delay * 1e3
+            delay = self._next_send - time.monotonic()
+            if delay > 0.0:
+                time.sleep(delay)
+            late_ms = (time.monotonic() - self._next_send) * 1e3
             if late_ms > 1.0:
                 self.counters['late_sends'] += 1
             self.counters['send_late_max_ms'] = max(self.counters['send_late_max_ms'], late_ms)
             self._publish_inputs(float(command[k]), float(load[k]), acknowledge=False)
             sent_ns[k] = clock.now().nanoseconds
             self._next_send += self.dt
+            self._take_joint_states()
         wanted = int(sent_ns[-1]) + 2 * self.dt_ns
         self._wait(lambda: self.latest_ns is not None and self.latest_ns >= wanted,
                    f'{self.topics["joint_states"]} after the last sample')
