@@ -1,6 +1,7 @@
 """The eha node's per-tick cost beside a bare rclpy timer node and a bare sleep loop (issue 9).
 
-Usage: ``python bench/node_timing.py [--duration 20 | --quick] [--variants] [--json FILE]``
+Usage: ``python bench/node_timing.py [--duration 20 | --quick] [--variants] [--floor-parts]
+[--json FILE]``
 
 Every worker runs in its own process, one after the other, in ROS domain ``--domain-id``
 with discovery on localhost only, and is measured over ``--duration`` seconds after a
@@ -17,7 +18,8 @@ thread: DDS's too), in % of one core.
 - ``floor``: the rclpy I/O of a one-actuator node alone (its 9 publishes and 6 input
   topics' takes per tick from a sleeping thread, one fleet step and its encoding; no
   decoding, watchdog, recorder or /diagnostics), idle and with inputs: what any Python
-  node of this design over rclpy costs at least;
+  node of this design over rclpy costs at least; with ``--floor-parts`` also idle with
+  only some of its tick's parts (``FLOOR_PART_CASES``), the sleep loop alone first;
 - ``node``: the real ``EhaNode`` (first-order model, default parameters, no recorder,
   /diagnostics at 1 Hz) with its executor spun as ``eha_node`` spins it, for each of
   ``NODE_CASES`` (actuators x rate), once idle and once with inputs: a separate process
@@ -67,6 +69,10 @@ QUICK_S = 2.0
 BASE_RATE_HZ = 1000.0
 NODE_CASES = ((1, 1000.0), (16, 1000.0), (64, 1000.0), (1, 4000.0))  # (actuators, Hz)
 INPUT_RATE_HZ = 500.0
+FLOOR_PARTS = ('take', 'step', 'encode', 'publish')
+# --floor-parts: the idle floor with only these parts of its tick (the sleep loop alone first)
+FLOOR_PART_CASES = ((), ('take',), ('step',), ('encode',), ('step', 'encode'),
+                    ('step', 'encode', 'publish'))
 INPUT_SETTLE_S = 0.5  # after matching, before the first input: the node matches too
 MATCH_TIMEOUT_S = 15.0
 _NS = 10 ** 9
@@ -249,7 +255,9 @@ def worker_floor(spec):
     node's input QoS) and publishes the node's 9 payloads (``publish_raw``, the node's
     output QoS without event handlers), after one fleet step and its encoding; the main
     thread spins an executor with nothing in it. No decoding, no watchdog, no recorder,
-    no /diagnostics, no parameters: the floor of the node's design over rclpy.
+    no /diagnostics, no parameters: the floor of the node's design over rclpy. ``parts``
+    (default ``FLOOR_PARTS``, all) says which of the tick's parts it does (the encoding
+    left out: it publishes the payloads encoded at start).
     """
     import rclpy
     from rclpy.event_handler import PublisherEventCallbacks
@@ -276,6 +284,8 @@ def worker_floor(spec):
     fleet = ActuatorFleet('first_order', n=1, dt=1.0 / spec['rate_hz'])
     window = _Window()
     taken = [0]
+    parts = set(spec.get('parts', FLOOR_PARTS))
+    encoded = encode(fleet.state_arrays, time.time_ns()).values()
 
     def loop():
         sleep = _AbsoluteSleep()
@@ -285,12 +295,17 @@ def worker_floor(spec):
             sleep.until(deadline_ns)
             now = time.monotonic_ns()
             timed = window.tick(now)
-            for taker in takers:
-                for _ in taker.take_all(10):
-                    taken[0] += 1
-            fleet.step(0.0, 0.0)
-            for send, data in zip(publish, encode(fleet.state_arrays, time.time_ns()).values()):
-                send(data)
+            if 'take' in parts:
+                for taker in takers:
+                    for _ in taker.take_all(10):
+                        taken[0] += 1
+            if 'step' in parts:
+                fleet.step(0.0, 0.0)
+            payloads = (encode(fleet.state_arrays, time.time_ns()).values()
+                        if 'encode' in parts else encoded)
+            if 'publish' in parts:
+                for send, data in zip(publish, payloads):
+                    send(data)
             if timed:
                 window.add(now, time.monotonic_ns() - now)
             deadline_ns += period_ns
@@ -465,6 +480,8 @@ WORKERS = {'floor': worker_floor, 'inputs': worker_inputs, 'node': worker_node,
 
 def _label(spec):
     if spec['kind'] == 'floor':
+        if 'parts' in spec:
+            return 'floor idle: ' + ('+'.join(spec['parts']) or 'sleep loop')
         return f'floor 1 kHz {"inputs" if spec["inputs"] else "idle"}'
     if spec['kind'] != 'node':
         return f'{spec["kind"]} {spec["rate_hz"] / 1000:g} kHz'
@@ -475,8 +492,12 @@ def _label(spec):
     return label
 
 
-def _specs(duration_s, variants):
-    """Return every worker's spec; ``variants``: 1 actuator without per-actuator topics too."""
+def _specs(duration_s, variants, floor_parts):
+    """Return every worker's spec.
+
+    ``variants``: 1 actuator without per-actuator topics too; ``floor_parts``: the idle
+    floor with each of ``FLOOR_PART_CASES`` too.
+    """
     specs = [{'kind': kind, 'rate_hz': BASE_RATE_HZ} for kind in ('sleep', 'rclpy')]
     specs += [{'kind': 'floor', 'rate_hz': BASE_RATE_HZ, 'inputs': inputs}
               for inputs in (False, True)]
@@ -485,6 +506,9 @@ def _specs(duration_s, variants):
     if variants:
         specs += [{'kind': 'node', 'actuators': 1, 'rate_hz': BASE_RATE_HZ, 'inputs': inputs,
                    'per_actuator_topics': False} for inputs in (False, True)]
+    if floor_parts:
+        specs += [{'kind': 'floor', 'rate_hz': BASE_RATE_HZ, 'inputs': False,
+                   'parts': list(parts)} for parts in FLOOR_PART_CASES]
     for spec in specs:
         spec['duration_s'] = duration_s
     return specs
@@ -570,6 +594,8 @@ def main():
                         help='ROS_DOMAIN_ID of the workers (default 77)')
     parser.add_argument('--variants', action='store_true',
                         help='also 1 actuator without its per-actuator topics')
+    parser.add_argument('--floor-parts', action='store_true',
+                        help="also the idle floor with only some of its tick's parts")
     parser.add_argument('--worker', help=argparse.SUPPRESS)
     options = parser.parse_args()
     if options.worker:
@@ -584,7 +610,7 @@ def main():
           f'after a {WARMUP_S:g} s warm-up; ROS domain {options.domain_id}; node.py sha256 '
           f'{node_sha}')
     results = {_label(spec): _run_worker(spec, options.domain_id)
-               for spec in _specs(duration_s, options.variants)}
+               for spec in _specs(duration_s, options.variants, options.floor_parts)}
     _print_tables(results)
     checks = _checks(results)
     print()
