@@ -9,8 +9,8 @@ publisher on its inputs and no subscriber on its outputs) in this process, in RO
 each), then its parts alone (the six takes from empty input topics, the fleet step, the
 saturation counts, the encoding, the nine publishes), then what one ``commands`` message
 costs beyond its take (``apply_input``, the watchdog). Warm caches: between the 1 kHz
-node's sleeps a tick costs about twice as much (``bench/node_timing.py``'s ``_tick
-CPU``).
+node's sleeps a tick costs two to three times as much (``bench/node_timing.py``'s
+``_tick CPU``).
 """
 
 import argparse

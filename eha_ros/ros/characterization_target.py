@@ -95,7 +95,7 @@ class LiveTarget:
                             f'{"sim time, /clock in lock-step" if sim_time else "real time"}'
                             f', dt = {self.dt:g} s')
         self._ros = PrivateNode('eha_characterize', _HEARTBEAT_NS)
-        self.node, self.executor = self._ros.node, self._ros.executor
+        self.node = self._ros.node
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.inputs = {role: self.node.create_publisher(Float64, self.topics[role], qos)
                        for role in ('command', 'load_torque')}
