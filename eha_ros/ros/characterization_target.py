@@ -154,7 +154,8 @@ class LiveTarget:
         """Handle the ``joint_states`` received, taken here (the executor is not spinning)."""
         subscription = self._joint_states
         with subscription.handle:
-            while (taken := subscription.handle.take_message(JointState, False)) is not None:
+            take = subscription.handle.take_message
+            while (taken := take(subscription.msg_type, False)) is not None:
                 self._on_joint_states(taken[0])
 
     def _wait(self, condition, what, retry=None, timeout_s=None):
