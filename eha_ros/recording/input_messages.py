@@ -26,6 +26,7 @@ length, a ``JointState`` whose ``position`` (``effort``) does not give one value
 value, alone: the other names and values of the same message still apply. No rclpy.
 """
 
+import difflib
 import math
 from typing import Dict, NamedTuple, Sequence, Tuple
 
@@ -105,6 +106,15 @@ def _not_finite(value):
     return f'{value!r} is not finite'
 
 
+def _unknown_names(unknown, index):
+    """Return the reason for ``unknown`` names: each with the actuator it likely means."""
+    named = []
+    for name in unknown:
+        meant = difflib.get_close_matches(name, index, n=1)
+        named.append(f'{name!r}' + (f' (did you mean {meant[0]!r}?)' if meant else ''))
+    return 'unknown actuator(s) ' + ', '.join(named)
+
+
 def apply_input(topic: InputTopic, data: bytes, index: Dict[str, int],
                 values) -> InputResult:
     """Apply one message of ``topic`` to ``values`` (the commands or the loads, in place).
@@ -138,8 +148,7 @@ def apply_input(topic: InputTopic, data: bytes, index: Dict[str, int],
             if unknown:
                 written = _write(pairs, values)
                 return InputResult(len(written), len(names) - len(written),
-                                   f'unknown actuator(s) {", ".join(map(repr, unknown))}',
-                                   written)
+                                   _unknown_names(unknown, index), written)
     except CdrDecodeError as error:
         return InputResult(0, 1, str(error))
     written = _write(pairs, values)
