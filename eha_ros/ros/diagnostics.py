@@ -20,7 +20,11 @@ logging exists). Levels, as a diagnostic aggregator expects:
   behind the clock after a tick had run its steps (0: model time always within one step
   of the clock); ``steps`` is the model's own count of steps done;
 - inputs: WARN when a command, load or parameter update was rejected in the last window,
-  or while a publisher on an input topic cannot connect (QoS: ``unmatched_publishers``);
+  while a publisher on an input topic cannot connect (QoS: ``unmatched_publishers``),
+  while one publishes another message type than the topic's (``wrong_type_publishers``:
+  each as ``<topic> from <node> (<its type>, not <the topic's>)``), or while other nodes
+  of the node's own fully qualified name are in the graph (``duplicate_nodes``: how
+  many; two ``/eha`` nodes publish the same ``joint_states``);
 - actuator: WARN while the actuator is on an end stop; saturations are reported as
   values only (they are normal in a full-rate slew).
 """
@@ -140,10 +144,13 @@ def timing_status(node: str, timing: dict, previous: Optional[dict], window_s: f
 
 
 def input_status(node: str, inputs: dict, previous: Optional[dict],
-                 unmatched: Sequence[str] = ()) -> dict:
+                 unmatched: Sequence[str] = (), wrong_type: Sequence[str] = (),
+                 duplicate_nodes: int = 0) -> dict:
     """Return the inputs status from ``InputCounters.as_dict()`` now and a window earlier.
 
-    ``unmatched``: the input publishers whose QoS the subscriptions cannot match (WARN).
+    ``unmatched``: the input publishers whose QoS the subscriptions cannot match (WARN);
+    ``wrong_type``: the input publishers of another message type than their topic's
+    (WARN); ``duplicate_nodes``: the other nodes in the graph named as this one (WARN).
     """
     rejected = {key: _delta(inputs, previous, key)
                 for key in ('commands_rejected', 'loads_rejected', 'parameters_rejected')}
@@ -155,7 +162,15 @@ def input_status(node: str, inputs: dict, previous: Optional[dict],
     if unmatched:
         level = WARN
         problems.append(f'{len(unmatched)} publisher(s) cannot connect (QoS)')
-    values = list(inputs.items()) + [('unmatched_publishers', '; '.join(unmatched))]
+    if wrong_type:
+        level = WARN
+        problems.append(f'{len(wrong_type)} publisher(s) of the wrong message type')
+    if duplicate_nodes:
+        level = WARN
+        problems.append(f'{duplicate_nodes} other node(s) named {node} in the graph')
+    values = list(inputs.items()) + [('unmatched_publishers', '; '.join(unmatched)),
+                                     ('wrong_type_publishers', '; '.join(wrong_type)),
+                                     ('duplicate_nodes', duplicate_nodes)]
     return _status(level, f'{node}: inputs', '; '.join(problems) or 'ok', node, values)
 
 

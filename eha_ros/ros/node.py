@@ -47,36 +47,41 @@ profile) cannot connect to it. ``best_effort`` matches every publisher, best eff
 reliable alike; a reliable publisher then gets no retransmission (a sample published
 before the node's reader has matched it, or lost on the way, is gone) and no
 acknowledgement (``wait_for_all_acked`` returns at once). Either way a publisher that
-cannot connect is not silent: once a second the node looks for publishers on its input
-topics whose QoS its subscriptions do not match, logs them and reports them on
-``/diagnostics`` (inputs WARN, ``unmatched_publishers``). Outputs are RELIABLE (matching
-both kinds of subscriber; KEEP_LAST never blocks the model on a slow reader), without
-rclpy's default QoS event handlers (they cost a wait-set entry each). Inputs take effect
-at the next model step; rejected ones (``input_messages``) are counted and warned about
-(throttled).
+cannot connect is not silent: once a second the node looks at the graph for publishers on
+its input topics whose QoS its subscriptions do not match (``unmatched_publishers``) or
+whose message type is not the topic's (``wrong_type_publishers``, e.g. a
+``std_msgs/Float64`` on ``joint_commands``: its messages never arrive), and for other
+nodes of its own fully qualified name (``duplicate_nodes``: two ``/eha`` nodes publish
+one ``joint_states``); it logs what it finds when that changes and reports it on
+``/diagnostics`` (inputs WARN). Outputs are RELIABLE (matching both kinds of subscriber;
+KEEP_LAST never blocks the model on a slow reader), without rclpy's default QoS event
+handlers (they cost a wait-set entry each). Inputs take effect at the next model step;
+rejected ones (``input_messages``) are counted and warned about (throttled; an unknown
+actuator name with the actuator it likely means).
 
 Stepping. In real time a dedicated thread sleeps to the absolute due time of the next
 step and runs a tick there: take every input received (``input_subscription``), apply
 the parameter sets accepted since the last tick, run exactly the steps the clock lock
 says are due (``clock_stepper``: a late tick catches up, model time stays within one step
 of the clock), publish, and once a second of the steady clock ``/diagnostics``. The
-executor wakes only for parameter requests and two timers: once a second it looks for
-publishers that cannot connect, and in a node of several actuators every 0.1 s it notes
-which per-actuator input topics have a publisher or a message waiting (a tick polls the
-topics of all actuators and only those: a new publisher's first inputs on
-``<actuator>/command`` wait at most that long, kept meanwhile in the subscription's
-1000-deep queue, and a message whose publisher has gone is still taken). Under
-``use_sim_time`` the same tick runs in the executor at every ``/clock`` update, in
-lock-step (a paused clock pauses the model; a clock that jumps back is counted and the
-model continues from its state).
+executor wakes only for parameter requests and two timers: once a second it looks at the
+graph (publishers that cannot connect, nodes of the same name), and in a node of several
+actuators every 0.1 s it notes which per-actuator input topics have a publisher or a
+message waiting (a tick polls the topics of all actuators and only those: a new
+publisher's first inputs on ``<actuator>/command`` wait at most that long, kept meanwhile
+in the subscription's 1000-deep queue, and a message whose publisher has gone is still
+taken). Under ``use_sim_time`` the same tick runs in the executor at every ``/clock``
+update, in lock-step (a paused clock pauses the model; a clock that jumps back is counted
+and the model continues from its state).
 ``use_sim_time`` is read-only at runtime. The timing status on ``/diagnostics`` says
 whether the clock lock is anchored in ``clock_state`` (``waiting`` | ``locked``).
 
 Parameters are validated with the library's rules in the executor's parameter callback
 (a refusal names the rule) and applied by the next tick, between two steps; in a node of
 several actuators the node-level physical parameters are the defaults the actuators
-start from, read-only at runtime (set ``<actuator>.<name>``). Outputs are published as
-exact CDR bytes (``eha_ros.recording.output_messages.FleetEncoder``).
+start from, read-only at runtime (set ``<actuator>.<name>``). A refused set is counted
+(``parameters_rejected``) and logged with its reason (WARN, throttled). Outputs are
+published as exact CDR bytes (``eha_ros.recording.output_messages.FleetEncoder``).
 
 Step count: ``fleet.steps`` is the one count of steps done; the clock lock hands out the
 steps due beyond it, and every step number the node publishes, logs or records derives
@@ -123,6 +128,7 @@ from rcl_interfaces.srv import ListParameters
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -184,6 +190,11 @@ def _type_of(name):
     return ParameterType.PARAMETER_NOT_SET
 
 
+def _node_of(info):
+    """Return the fully qualified name of the node of a graph endpoint (``TopicEndpointInfo``)."""
+    return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+
+
 def message_class(msg_type):
     """Return the rclpy message class of ``pkg/msg/Type``."""
     package, _, name = msg_type.split('/')
@@ -234,6 +245,7 @@ class EhaNode(Node):
         self._rejected_input_log = LogThrottle(WARN_THROTTLE_S)
         self._input_budget_ns = round(INPUT_BUDGET_OF_STEP * 1e9 / self._rate_hz)
         self._failed_step_log = LogThrottle(WARN_THROTTLE_S)
+        self._refused_parameters_log = LogThrottle(WARN_THROTTLE_S)
         self.actuator_counters = [ActuatorCounters() for _ in range(n)]
         self._flag_steps = np.zeros((len(_FLAG_COUNTERS), n), dtype=np.int64)
         self._failed_steps = np.zeros(n, dtype=np.int64)
@@ -276,9 +288,10 @@ class EhaNode(Node):
         self.add_post_set_parameters_callback(self._accept_parameters)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._unmatched = []
-        self._publisher_check = self.create_timer(DIAGNOSTICS_PERIOD_S,
-                                                  self._check_input_publishers, clock=steady)
+        # What the graph look finds (each swapped whole: the stepping thread reports it).
+        self._unmatched, self._wrong_type, self._duplicate_nodes = [], [], 0
+        self._graph_check = self.create_timer(DIAGNOSTICS_PERIOD_S, self._check_graph,
+                                              clock=steady)
         if not self._sim_time and self.actuators.prefixed:
             self._refresh_live_takers()
             self._live_check = self.create_timer(INPUT_REFRESH_S, self._refresh_live_takers,
@@ -431,6 +444,35 @@ class EhaNode(Node):
             if error.name in PARAMETER_INFO or error.name.startswith(FAULT_PREFIX):
                 raise self.actuators.renamed(i, error) from None
             raise
+
+    def set_parameters_atomically(self, parameter_list):
+        """Set the parameters as rclpy does; log a refused set with its reason (throttled).
+
+        The parameter services set each request through here, and ``set_parameters`` does
+        too: every refusal passes here, whoever refused it (the callbacks below or rclpy's
+        descriptor checks: read-only, type, range).
+        """
+        try:
+            result = super().set_parameters_atomically(parameter_list)
+        except ParameterNotDeclaredException as error:
+            self._log_refused_parameters(parameter_list, str(error))
+            raise
+        if not result.successful:
+            self._log_refused_parameters(parameter_list, result.reason)
+        return result
+
+    def set_parameters(self, parameter_list):
+        """Set the parameters one by one, as rclpy does, each by ``set_parameters_atomically``."""
+        return [self.set_parameters_atomically([parameter]) for parameter in parameter_list]
+
+    def _log_refused_parameters(self, parameters, reason):
+        """Log a refused set (WARN), at most once per ``WARN_THROTTLE_S``; not an empty one."""
+        if parameters and self._refused_parameters_log():
+            names = ', '.join(p.name for p in parameters)
+            self.get_logger().warning(
+                f'parameter set refused ({names}): {reason} (more in the next '
+                f'{WARN_THROTTLE_S:g} s are counted in parameters_rejected on /diagnostics, '
+                'not logged)')
 
     def _on_parameter_request(self, parameters):
         """Pre-set: count every request, refuse undeclared names, take integers as doubles.
@@ -598,20 +640,40 @@ class EhaNode(Node):
             (topic, taker) for (topic, taker), queued in zip(self._takers, waiting)
             if topic.actuator < 0 or queued or taker.publisher_count()]
 
-    def _check_input_publishers(self):
-        """Find the input publishers the subscriptions cannot match (best effort, reliable)."""
-        unmatched = []
-        for _, taker in self._takers:
+    def _check_graph(self):
+        """Look in the graph for what no input message shows: deaf inputs, namesakes.
+
+        The input publishers the subscriptions cannot match (best effort, reliable), those
+        of another message type than their topic's, and the other nodes of this node's
+        fully qualified name. Each finding is logged (WARN) when it changes, and reported
+        on ``/diagnostics`` as long as it lasts.
+        """
+        unmatched, wrong_type = [], []
+        for topic, taker in self._takers:
             for info in self.get_publishers_info_by_topic(taker.topic_name):
+                publisher = f'{taker.topic_name} from {_node_of(info)}'
                 if (self._input_reliability == 'reliable' and info.qos_profile.reliability
                         == ReliabilityPolicy.BEST_EFFORT):
-                    unmatched.append(f'{taker.topic_name} from {info.node_namespace.rstrip("/")}'
-                                     f'/{info.node_name} (best effort)')
+                    unmatched.append(f'{publisher} (best effort)')
+                if info.topic_type != topic.msg_type:
+                    wrong_type.append(f'{publisher} ({info.topic_type}, not {topic.msg_type})')
+        logger = self.get_logger()
         if unmatched and unmatched != self._unmatched:
-            self.get_logger().warning(
+            logger.warning(
                 'publishers that cannot connect to the reliable inputs: '
                 + ', '.join(unmatched) + '; restart with -p input_reliability:=best_effort')
-        self._unmatched = unmatched
+        if wrong_type and wrong_type != self._wrong_type:
+            logger.warning('publishers of the wrong message type on the inputs (none of '
+                           'their messages arrives): ' + ', '.join(wrong_type))
+        self._unmatched, self._wrong_type = unmatched, wrong_type
+        me = (self.get_name(), self.get_namespace())
+        duplicates = max(0, self.get_node_names_and_namespaces().count(me) - 1)
+        if duplicates and duplicates != self._duplicate_nodes:
+            logger.warning(
+                f'{duplicates} other node(s) named {self.get_fully_qualified_name()} in the '
+                'graph, on the same topics, parameters and services as this one; '
+                'give each node its own name or namespace (-r __node:=NAME, -r __ns:=/NS)')
+        self._duplicate_nodes = duplicates
 
     # -- stepping -----------------------------------------------------------------------
 
@@ -715,7 +777,8 @@ class EhaNode(Node):
                 failed_steps=self.failed_steps,
                 previous_failed_steps=previous['failed_steps'] if previous else 0,
                 model_steps=fleet.steps, worst_steps_behind=self._worst_steps_behind),
-            input_status(node, inputs, previous and previous['inputs'], self._unmatched),
+            input_status(node, inputs, previous and previous['inputs'], self._unmatched,
+                         self._wrong_type, self._duplicate_nodes),
         ]
         for i, counters in enumerate(self.actuator_counters):
             for row, counter in enumerate(_FLAG_COUNTERS):
