@@ -30,7 +30,7 @@ install: $(VENV)/.deps
 	rm -rf build
 	$(PIP) install $(PIP_QUIET) --no-deps --force-reinstall .
 	rm -rf build
-	$(PY) -m eha_ros.model.warm
+	cd $(VENV) && bin/python -m eha_ros.cli.warm
 
 demo: install
 	mkdir -p $(OUT)

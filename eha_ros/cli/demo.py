@@ -1,29 +1,27 @@
-"""``make demo``: the emulator and a scenario driver as two processes over DDS.
+"""``make demo``: the emulator node driven over DDS on a scenario, with a verdict.
 
-Starts ``eha_node`` configured as the scenario says (model, preset, parameter overrides;
-a scenario with a ``params_file`` starts it with ``--params-file FILE``, one of several
-actuators with their names) and ``eha_scenario`` playing it, records in this process what
-the node publishes, then stops the node (SIGINT) and prints a summary: settle time (2 %
-band of the final command, before the load starts), peak tracking error after settling,
-steps run, catch-up steps and late ticks (from ``/diagnostics``); for a scenario of
-several actuators (which the player drives through ``joint_commands``) the settle time
-and peak error of each actuator, against its own profiles. Writes a plot of what was
-published (every actuator's angle against its command, and its motor torque).
-``--aircraft`` is ``--scenario aircraft_manoeuvre``: the seven surfaces of
-``config/aircraft.yaml``. It runs on a private ROS domain (``--domain-id``, default from
-the pid) with localhost discovery, so it neither sees nor disturbs other nodes; it exits
-0 only if both processes did, and leaves no process behind. The node records the run
-(``--record-dir``: a bag directory of MCAP parts); the demo ends by replaying it through
-the model (``eha_replay``), which must reproduce every published output bit for bit.
+By default in lock-step on sim time: ``eha_node`` runs with ``use_sim_time``, and the demo
+publishes ``/clock`` and the scenario's inputs step by step (``eha_replay --publish
+--clock`` of the scenario simulated offline), waiting for each step's outputs, so every
+run gives the same figures whatever the machine's load; the verdict is that the node's
+run over DDS is bit-identical to the offline model's. ``--real-time`` plays the scenario
+with ``eha_scenario`` in real time instead, and the verdict says whether real time held.
+Either way the demo prints a summary (settle time, peak error, steps), writes a plot of
+what the node published (t = 0 is the scenario's start, the first command), and ends by
+replaying the node's recording through the model (``eha_replay``), which must reproduce
+every output bit for bit. What a healthy run prints and each option: docs/cli.md.
 """
 
 import argparse
+import contextlib
 import dataclasses
+import io
 import math
 import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from typing import Optional, Sequence, Tuple, TYPE_CHECKING
 
@@ -33,6 +31,8 @@ if TYPE_CHECKING:  # the scenario module is imported only when the demo runs
 __all__ = ['main', 'summarize']
 
 SETTLE_BAND = 0.02
+# The worst tick latency [ms] under which a real-time run held real time.
+REAL_TIME_BOUND_MS = 5.0
 _NS = 10 ** 9
 # How long the demo waits for the node to publish: its first start compiles the model.
 NODE_START_TIMEOUT_S = 300.0
@@ -167,26 +167,138 @@ def _stop(process, timeout_s=10.0):
         return -signal.SIGKILL
 
 
-def main(args: Optional[Sequence[str]] = None) -> int:
-    """Run the demo; return 0 when both processes ran and exited cleanly."""
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``eha_demo``."""
+    from ..sim.config_files import scenario_names
     parser = argparse.ArgumentParser(prog='eha_demo', description=__doc__.split('\n')[0])
-    parser.add_argument('--scenario', default='paper_fig4')
+    parser.add_argument('--scenario', default='paper_fig4', metavar='NAME|PATH',
+                        help='the scenario: one of %s, or a YAML path (default paper_fig4)'
+                        % ', '.join(scenario_names()))
     parser.add_argument('--aircraft', action='store_true',
                         help='the same as --scenario aircraft_manoeuvre (config/aircraft.yaml)')
-    parser.add_argument('--plot', default=os.path.join('out', 'demo_node.png'))
+    parser.add_argument('--real-time', action='store_true',
+                        help='play the scenario in real time (eha_scenario) instead of in '
+                             'lock-step on sim time; the summary says whether real time held')
+    parser.add_argument('--plot', default=os.path.join('out', 'demo_node.png'),
+                        metavar='FILE.png', help='where to write the plot of the run')
     parser.add_argument('--record-dir', default=os.path.join('out', 'runs'),
-                        help='where the node writes its MCAP run file, replayed at the end')
-    parser.add_argument('--domain-id', type=int, default=os.getpid() % 100 + 101)
-    options = parser.parse_args(args)
+                        help='where the node writes its run (a bag directory), replayed at '
+                             'the end')
+    parser.add_argument('--domain-id', type=int, default=os.getpid() % 100 + 101,
+                        help='the private ROS domain of the demo (default from the pid)')
+    return parser
+
+
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """Run the demo; return 0 when the run is reproduced (and held real time, if asked)."""
+    options = build_parser().parse_args(args)
     if options.aircraft:
         options.scenario = 'aircraft_manoeuvre'
-
-    from ..sim.scenario import load_scenario
-    scenario = load_scenario(options.scenario)
-    several = bool(scenario.actuators)
+    from ..sim.scenario import load_scenario, ScenarioError
+    try:
+        scenario = load_scenario(options.scenario)
+    except (ScenarioError, FileNotFoundError) as error:
+        print(f'eha_demo: {error}', file=sys.stderr)
+        return 2
+    if scenario.faults.events:
+        print(f'eha_demo: scenario {scenario.name} schedules faults; play it with '
+              'eha_scenario against a running eha_node', file=sys.stderr)
+        return 2
     os.environ['ROS_DOMAIN_ID'] = str(options.domain_id)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    try:
+        if options.real_time:
+            return _real_time(options, scenario)
+        return _lock_step(options, scenario)
+    except KeyboardInterrupt:
+        print('eha_demo: interrupted', file=sys.stderr)
+        return 2
 
+
+def _lock_step(options, scenario) -> int:
+    """Drive the node in lock-step with the offline run's inputs; summarize; replay."""
+    from . import sim
+    from ..recording.run_file import read_run
+    from ..ros.replay_player import publish_run
+    runs_before = set(_run_files(options.record_dir))
+    with tempfile.TemporaryDirectory(prefix='eha_demo_') as scratch:
+        offline = os.path.join(scratch, 'offline.mcap')
+        printed = io.StringIO()
+        with contextlib.redirect_stdout(printed):
+            status = sim.main(['--scenario', options.scenario, '--mcap', offline])
+        if status:
+            print(printed.getvalue() + f'eha_demo: eha_sim exited {status}', file=sys.stderr)
+            return 1
+        emulator = subprocess.Popen(_node_command(scenario, options.record_dir)
+                                    + ['-p', 'use_sim_time:=true'])
+        try:
+            print('eha_demo: ' + publish_run(offline, clock=True))
+            node_status = _stop(emulator)
+        finally:
+            _stop(emulator)
+        reference = read_run(offline)
+    print(f'eha_node exit {node_status}')
+    recorded = sorted(set(_run_files(options.record_dir)) - runs_before)
+    if len(recorded) != 1:
+        print(f'demo: expected one new run in {options.record_dir}, found {recorded}',
+              file=sys.stderr)
+        return 1
+    run = read_run(recorded[0])
+    _summarize_run(options, scenario, run)
+    differing = _differing_outputs(run, reference)
+    if differing:
+        print('  verdict: the node over DDS DIFFERS from the offline model in '
+              + ', '.join(differing))
+    else:
+        print(f"  verdict: lock-step on sim time: the node's {run.steps} steps over DDS are "
+              'bit-identical to the offline model (eha_sim)')
+    return _replay(options, runs_before, 1 if node_status or differing else 0)
+
+
+def _differing_outputs(run, reference):
+    """Return the output keys whose values differ between two runs (stamps aside)."""
+    keys = [key for key in reference.outputs if key not in ('output_time_ns', 'stamp_ns')]
+    if run.steps != reference.steps:
+        return [f'steps ({run.steps} against {reference.steps})']
+    return [key for key in keys
+            if key not in run.outputs or not _same(run.outputs[key], reference.outputs[key])]
+
+
+def _same(a, b):
+    import numpy as np
+    return a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
+
+
+def _summarize_run(options, scenario, run):
+    """Summarize and plot a recorded lock-step run from its outputs (step k at k*dt)."""
+    times = [int(step) / run.info.rate_hz for step in run.output_steps]
+    print(f'scenario {scenario.name}: {scenario.description}')
+    os.makedirs(os.path.dirname(os.path.abspath(options.plot)), exist_ok=True)
+    if scenario.actuators:
+        names = scenario.names()
+        record = {'t': times,
+                  'angle': {n: list(run.outputs[f'{n}/measured_angle']) for n in names},
+                  'effort': {n: list(run.outputs[f'{n}/motor_torque']) for n in names}}
+        print(f'  {len(names)} actuators ({", ".join(names)}), steps: {run.steps}')
+        _summarize_actuators(scenario, record)
+        _plot_actuators(options.plot, scenario, record)
+    else:
+        record = {'t': times, 'angle': list(run.outputs['measured_angle']),
+                  'effort': list(run.outputs['motor_torque']),
+                  'friction_t': times, 'friction': list(run.outputs['friction_torque']),
+                  'load_t': times, 'load': [scenario.load.value(t) for t in times]}
+        settle, peak, band = summarize(scenario, record['t'], record['angle'])
+        print(f'  steps: {run.steps}')
+        print('  settle time (2 %% band, %.3f deg): %s' % (math.degrees(band),
+                                                           _settle_text(settle)))
+        print(f'  peak error after settling: {_peak_text(settle, peak)}')
+        _plot(options.plot, scenario, record)
+    print(f"  plot: {options.plot} (t = 0: the scenario's start)")
+
+
+def _real_time(options, scenario) -> int:
+    """Play the scenario in real time with ``eha_scenario``; summarize with a verdict."""
+    several = bool(scenario.actuators)
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
@@ -252,8 +364,8 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     start = commands[0][0]
     played = [m for m in states if start <= _stamp_ns(m) < start + scenario.duration_s * _NS]
     if several:
-        return _report_actuators(options, scenario, played, start, diagnostics, runs_before,
-                                 status)
+        return _report_actuators(options, scenario, played, start, diagnostics, loads,
+                                 runs_before, status)
     record = {
         't': [(_stamp_ns(m) - start) * 1e-9 for m in played],
         'angle': [m.position[0] for m in played],
@@ -270,24 +382,51 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     print('  settle time (2 %% band, %.3f deg): %s' % (math.degrees(band),
                                                        _settle_text(settle)))
     print(f'  peak error after settling: {_peak_text(settle, peak)}')
-    _print_timing(diagnostics)
+    held = _real_time_verdict(diagnostics, [t for t, _ in loads], scenario.dt_s)
     os.makedirs(os.path.dirname(os.path.abspath(options.plot)), exist_ok=True)
     _plot(options.plot, scenario, record)
-    print(f'  plot: {options.plot}')
-    return _replay(options, runs_before, status)
+    print(f"  plot: {options.plot} (t = 0: the scenario's start, its first command)")
+    return _replay(options, runs_before, status or (0 if held else 1))
 
 
-def _print_timing(diagnostics):
-    if diagnostics:
-        for entry in diagnostics[-1].status:
-            if entry.name.endswith('timing'):
-                values = {v.key: v.value for v in entry.values}
-                print(f'  steps run: {values["steps"]}, catch-up steps: '
-                      f'{values["catch_up_steps"]}, late ticks: {values["late_ticks"]}, '
-                      f'worst tick latency: {values["worst_tick_latency_ms"]} ms')
+def _real_time_verdict(diagnostics, inputs, period_s):
+    """Print the node's timing and whether real time held; return True if it held.
+
+    It held when the node's worst tick latency stayed within ``REAL_TIME_BOUND_MS`` with no
+    skipped step, and the player's inputs (``inputs``: their receive times [ns] here)
+    never paused more than that beyond their period ``period_s``.
+    """
+    values = {}
+    for entry in (diagnostics[-1].status if diagnostics else ()):
+        if entry.name.endswith('timing'):
+            values = {v.key: v.value for v in entry.values}
+    if not values:
+        print('  verdict: real time NOT JUDGED: the node published no timing diagnostics')
+        return False
+    print(f'  steps run: {values["steps"]}, catch-up steps: {values["catch_up_steps"]}, '
+          f'late ticks: {values["late_ticks"]}, '
+          f'worst tick latency: {values["worst_tick_latency_ms"]} ms')
+    worst_tick = float(values['worst_tick_latency_ms'])
+    skipped = int(values.get('skipped_steps', 0))
+    gaps = [(b - a) * 1e-9 for a, b in zip(inputs, inputs[1:])]
+    worst_pause_ms = max(0.0, (max(gaps, default=period_s) - period_s) * 1e3)
+    print(f'  scenario player: {len(inputs)} inputs, worst pause beyond its period: '
+          f'{worst_pause_ms:.1f} ms')
+    held = worst_tick <= REAL_TIME_BOUND_MS and not skipped and (
+        worst_pause_ms <= REAL_TIME_BOUND_MS)
+    if held:
+        print(f'  verdict: real time held (every tick and input within '
+              f'{REAL_TIME_BOUND_MS:g} ms)')
+    else:
+        print(f'  verdict: real time MISSED ({values["late_ticks"]} late ticks, worst '
+              f'{worst_tick:g} ms; {skipped} skipped steps; inputs paused up to '
+              f"{worst_pause_ms:.1f} ms): the figures above are not the model's response "
+              'to the scenario; run the lock-step demo (without --real-time)')
+    return held
 
 
-def _report_actuators(options, scenario, played, start, diagnostics, runs_before, status):
+def _report_actuators(options, scenario, played, start, diagnostics, loads, runs_before,
+                      status):
     """Summarize, plot and replay a run of several actuators; return the exit status."""
     names = scenario.names()
     record = {'t': [], 'angle': {name: [] for name in names},
@@ -304,11 +443,11 @@ def _report_actuators(options, scenario, played, start, diagnostics, runs_before
     print(f'  {len(names)} actuators ({", ".join(names)}), published samples in the run: '
           f'{len(record["t"])}')
     _summarize_actuators(scenario, record)
-    _print_timing(diagnostics)
+    held = _real_time_verdict(diagnostics, [t for t, _ in loads], scenario.dt_s)
     os.makedirs(os.path.dirname(os.path.abspath(options.plot)), exist_ok=True)
     _plot_actuators(options.plot, scenario, record)
-    print(f'  plot: {options.plot}')
-    return _replay(options, runs_before, status)
+    print(f"  plot: {options.plot} (t = 0: the scenario's start, its first command)")
+    return _replay(options, runs_before, status or (0 if held else 1))
 
 
 def _replay(options, runs_before, status):

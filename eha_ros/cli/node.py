@@ -16,7 +16,8 @@ import os
 import re
 import sys
 import tempfile
-from typing import Iterator, List, Optional
+import time
+from typing import Iterator, List, Optional, TYPE_CHECKING
 
 import rclpy
 from rclpy.exceptions import NameValidationException, ParameterException
@@ -27,8 +28,9 @@ from rclpy.validate_node_name import validate_node_name
 
 from .stop_signals import StopSignals
 from ..model.parameters import ParameterError
-from ..recording.run_recorder import run_file_path, RunRecorder
-from ..ros.node import EhaNode, SPIN_TIMEOUT_S
+
+if TYPE_CHECKING:  # the node and the recorder load the kernels: imported by main()
+    from ..ros.node import EhaNode
 
 __all__ = ['check_remapped_names', 'main', 'startup_error', 'STARTUP_ERRORS']
 
@@ -45,7 +47,7 @@ _RCL_LEXER_DETAIL = re.compile(r'\. Error: (Expected lexeme type|error not set).
 _NAME_ERROR = re.compile(r'Invalid (?P<kind>[^:]+): (?P<rule>.*):$')
 
 
-def _record(node: EhaNode) -> None:
+def _record(node: 'EhaNode') -> None:
     """Attach a recorder writing this run to a new bag directory in ``record_dir``.
 
     ``record_dir`` is made if missing; the run's parts split at ``record_max_duration_s``
@@ -61,6 +63,7 @@ def _record(node: EhaNode) -> None:
     except OSError as error:
         node.get_logger().error(f'cannot create record_dir {directory}: '
                                 f'{error.strerror or error}')
+    from ..recording.run_recorder import run_file_path, RunRecorder
     value = node.get_parameter
     recorder = RunRecorder(run_file_path(directory, node.get_fully_qualified_name(),
                                          extension=''),
@@ -163,12 +166,65 @@ def startup_error(error: Exception) -> str:
     return 'invalid ROS arguments: ' + text.replace('failed to initialize rcl: ', '', 1)
 
 
+USAGE = """usage: eha_node [-h] [--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r RULE] ...]
+
+Run the eha actuator emulator node until SIGINT or SIGTERM, recording the run.
+
+Everything is set through ROS arguments: parameters with -p NAME:=VALUE or
+--params-file FILE (e.g. config/eha.yaml, config/aircraft.yaml), the namespace with
+-r __ns:=/NAME. The node's parameters (NAME: default):
+{parameters}
+and every physical parameter and fault (fault.NAME) of docs/parameters.md and
+docs/faults.md. Topics, QoS, clocking and diagnostics: docs/node.md.
+
+options:
+  -h, --help  show this help message and exit
+
+Exit status: 0 after SIGINT or SIGTERM; 2 for a bad start-up (one line names the cause).
+"""
+
+
+def _wants_help(args: List[str]) -> bool:
+    """Return whether ``-h`` or ``--help`` stands before any ``--ros-args``."""
+    for word in args[1:]:
+        if word == '--ros-args':
+            return False
+        if word in ('-h', '--help'):
+            return True
+    return False
+
+
+def usage() -> str:
+    """Return the text of ``eha_node --help``."""
+    from ..ros.parameter_descriptors import NODE_PARAMETER_DEFAULTS
+    parameters = '\n'.join(f'  {name}: {value!r}'
+                           for name, value in NODE_PARAMETER_DEFAULTS.items())
+    return USAGE.format(parameters=parameters)
+
+
+def _process_age_s() -> Optional[float]:
+    """Return the seconds since this process started (Linux), or None where unknown."""
+    try:
+        with open('/proc/self/stat', 'rb') as stat:
+            fields = stat.read().rpartition(b')')[2].split()
+        started = int(fields[19]) / os.sysconf('SC_CLK_TCK')  # starttime, since boot
+        return time.clock_gettime(time.CLOCK_BOOTTIME) - started
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
+
+
 def main(args=None) -> int:
     """Run the ``eha`` node until SIGINT or SIGTERM; return the exit status.
 
     A bad start-up (ROS arguments, params file, node name or namespace, parameter value or
-    name) prints one line naming what is wrong and returns 2.
+    name) prints one line naming what is wrong and returns 2. ``-h``/``--help`` prints the
+    usage and returns 0 without starting a node.
     """
+    if _wants_help(sys.argv if args is None else args):
+        print(usage(), end='')
+        return 0
+    began = time.monotonic()
+    from ..ros.node import EhaNode, SPIN_TIMEOUT_S  # loads the kernels (numba's cache)
     node = None
     try:
         try:
@@ -182,6 +238,10 @@ def main(args=None) -> int:
         if node.get_parameter('record').value:
             _record(node)
         node.start()
+        age = _process_age_s()
+        node.get_logger().info(
+            'ready in %.3f s (%.3f s since the process started): the clock runs'
+            % (time.monotonic() - began, age if age is not None else float('nan')))
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.requested and rclpy.ok():

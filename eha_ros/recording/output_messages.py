@@ -23,6 +23,7 @@ from .cdr import (CdrDecodeError, decode_bool, decode_float64, decode_joint_stat
 from .mcap_messages import TopicMessages
 from ..actuators import Actuators
 from ..model.fleet import state_source, StateSource
+from ..model.layout import new_arrays
 from ..outputs import (ACTUATOR_STATES, BOOL, FLOAT64, INTERNAL_OUTPUTS, JOINT_OUTPUTS,
                        JOINT_STATE, JOINT_STATES, output_key, OUTPUT_TOPICS, OutputTopic)
 
@@ -108,6 +109,9 @@ class FleetEncoder:
         self._words = self._octets.view(np.uint32)
         self._places = np.array(places, dtype=np.int64).reshape(-1, 6)
         self._stamps = np.array(stamps, dtype=np.int64)
+        # One encoding now compiles ``_write_step`` (or loads it from numba's cache), so
+        # that the first step of a real-time loop does not.
+        self(new_arrays(len(actuators)), 0)
 
     @staticmethod
     def _template(topic, actuators):

@@ -10,7 +10,7 @@ import sys
 
 from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 
-__all__ = ['config_dir', 'scenario_path']
+__all__ = ['config_dir', 'scenario_names', 'scenario_path']
 
 
 def config_dir() -> str:
@@ -29,14 +29,18 @@ def config_dir() -> str:
                             + ', '.join(candidates))
 
 
+def scenario_names() -> list:
+    """Return the names of the shipped scenarios (config/scenarios), sorted."""
+    directory = os.path.join(config_dir(), 'scenarios')
+    return sorted(f[:-5] for f in os.listdir(directory) if f.endswith('.yaml'))
+
+
 def scenario_path(name_or_path: str) -> str:
     """Return the path of a scenario given as a file path or a name in config/scenarios."""
     if os.path.isfile(name_or_path):
         return name_or_path
-    directory = os.path.join(config_dir(), 'scenarios')
-    path = os.path.join(directory, name_or_path + '.yaml')
+    path = os.path.join(config_dir(), 'scenarios', name_or_path + '.yaml')
     if not os.path.isfile(path):
-        names = sorted(f[:-5] for f in os.listdir(directory) if f.endswith('.yaml'))
-        raise FileNotFoundError(
-            f'scenario {name_or_path!r}: no such file, and not one of {", ".join(names)}')
+        raise FileNotFoundError(f'scenario {name_or_path!r}: no such file, and not one of '
+                                + ', '.join(scenario_names()))
     return path
