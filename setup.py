@@ -18,7 +18,12 @@ setup(
         ('share/' + package_name + '/config/acceptance', glob('config/acceptance/*.yaml')),
         ('share/' + package_name + '/config/foxglove', glob('config/foxglove/*.json')),
     ],
-    install_requires=['setuptools', 'numpy', 'numba', 'PyYAML', 'mcap', 'zstandard', 'matplotlib'],
+    # The runtime without the ROS wheels (requirements.txt pins those; a ROS workspace
+    # provides rclpy and the messages itself).
+    install_requires=['setuptools', 'numpy', 'numba>=0.61,<0.69', 'PyYAML', 'mcap',
+                      'zstandard', 'matplotlib', 'control'],
+    extras_require={'test': ['pytest', 'pytest-xdist', 'pytest-timeout', 'mcap-ros2-support',
+                             'rosbags', 'scipy', 'flake8']},
     zip_safe=True,
     maintainer='eha_ros developers',
     maintainer_email='eha_ros@example.com',
@@ -32,6 +37,7 @@ setup(
             'eha_demo = eha_ros.cli.demo:main',
             'eha_replay = eha_ros.cli.replay:main',
             'eha_characterize = eha_ros.cli.characterize:main',
+            'eha_ctl = eha_ros.cli.ctl:main',
         ],
     },
 )

@@ -197,7 +197,9 @@ def _wants_help(args: List[str]) -> bool:
 def usage() -> str:
     """Return the text of ``eha_node --help``."""
     from ..ros.parameter_descriptors import NODE_PARAMETER_DEFAULTS
-    parameters = '\n'.join(f'  {name}: {value!r}'
+    derived = {'actuators': '[joint_name]',
+               'per_actuator_topics': 'true for one actuator, false for several'}
+    parameters = '\n'.join(f'  {name}: {derived.get(name, repr(value))}'
                            for name, value in NODE_PARAMETER_DEFAULTS.items())
     return USAGE.format(parameters=parameters)
 

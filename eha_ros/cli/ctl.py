@@ -1,0 +1,221 @@
+"""``eha_ctl``: set a parameter or a fault, send a command or a load, watch a topic.
+
+What a rig engineer does by hand on a running ``eha_node``, through its standard
+parameter services and topics (``eha_ros.ros.node_client``), without the ``ros2`` command
+line. Usage and examples: docs/node.md ("Controlling a running node") and docs/cli.md.
+"""
+
+import argparse
+import difflib
+import math
+import sys
+from typing import List, Optional, Sequence
+
+__all__ = ['build_parser', 'main']
+
+PROG = 'eha_ctl'
+_DIAGNOSTIC_LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+
+
+class _Usage(Exception):
+    """A command line that cannot be carried out; the message says why (exit 2)."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``eha_ctl``."""
+    parser = argparse.ArgumentParser(
+        prog=PROG, description=__doc__.split('\n')[0],
+        epilog='Exit status: 0 done; 1 the node refused a parameter or fault (the reason is '
+               'printed); 2 bad usage, or no such node or subscriber within --timeout.')
+    parser.add_argument('--node', default='/eha', metavar='/NAMESPACE/NAME',
+                        help='the node, fully qualified (default /eha); its topics are '
+                             "resolved in the node's namespace")
+    parser.add_argument('--timeout', type=float, default=10.0, metavar='S',
+                        help='seconds to wait for the node to answer (default 10)')
+    commands = parser.add_subparsers(dest='what', required=True, metavar='COMMAND')
+    sub = commands.add_parser('set', help='set parameters, in the order given',
+                              description='Set parameters of the node, in the order given '
+                              '(e.g. static_friction_nm=2.0, rudder.kp_a_per_rad=0.06).')
+    sub.add_argument('values', nargs='+', metavar='NAME=VALUE',
+                     help='VALUE is read as YAML: 2.0, true, hold, [a, b]')
+    sub = commands.add_parser('get', help='print parameters')
+    sub.add_argument('names', nargs='+', metavar='NAME')
+    sub = commands.add_parser(
+        'fault', help='inject or clear faults of one actuator',
+        description='Set fault fields (docs/faults.md) of one actuator, in the order given: '
+                    'fault.FIELD on a node of one actuator, ACTUATOR.fault.FIELD on a node '
+                    'of several. Set ramp_s before a magnitude to ramp it.')
+    sub.add_argument('fields', nargs='+', metavar='[ACTUATOR] FIELD=VALUE',
+                     help='e.g. left_aileron jam=true; friction_factor=3.0')
+    for name, field, unit in (('command', 'position', 'rad, or with a deg suffix'),
+                              ('load', 'effort', 'N*m, positive resists positive rotation')):
+        sub = commands.add_parser(
+            name, help=f'send one {name} (joint_{name}s) to actuators',
+            description=f'Publish one sensor_msgs/JointState on joint_{name}s with the '
+                        f'{field} of each actuator named. A node of one actuator takes a '
+                        'bare VALUE.')
+        sub.add_argument('values', nargs='+', metavar='[ACTUATOR=]VALUE', help=unit)
+    sub = commands.add_parser('watch', help='print the messages of an output topic',
+                              description='Print each message of a topic of the node, one '
+                              'line per message (joint_states, actuator_states, '
+                              '/diagnostics, or any topic the graph knows).')
+    sub.add_argument('topic', metavar='TOPIC')
+    sub.add_argument('--count', type=int, default=0, metavar='N',
+                     help='stop after N messages (default 0: until Ctrl-C)')
+    return parser
+
+
+def _split(text: str):
+    name, sep, value = text.partition('=')
+    if not sep or not name:
+        raise _Usage(f'{text!r}: expected NAME=VALUE')
+    return name, value
+
+
+def _yaml_value(name: str, text: str):
+    import yaml
+    try:
+        return yaml.safe_load(text) if text else ''
+    except yaml.YAMLError:
+        raise _Usage(f'{name}: cannot read {text!r} as a value') from None
+
+
+def _number(text: str, what: str, degrees: bool) -> float:
+    scale = 1.0
+    if degrees and text.endswith('deg'):
+        text, scale = text[:-3], math.pi / 180.0
+    try:
+        value = float(text) * scale
+    except ValueError:
+        raise _Usage(f'{what}: {text!r} is not a number') from None
+    if not math.isfinite(value):
+        raise _Usage(f'{what}: {text!r} is not finite')
+    return value
+
+
+def _actuator(name: str, actuators: List[str], node: str) -> str:
+    if name in actuators:
+        return name
+    close = difflib.get_close_matches(name, actuators, n=1)
+    hint = f" (did you mean '{close[0]}'?)" if close else ''
+    raise _Usage(f'{name!r} is not an actuator of {node}{hint}; its actuators: '
+                 + ', '.join(actuators))
+
+
+def _fault_parameters(fields: Sequence[str], actuators: List[str], node: str):
+    """Return ``[(parameter name, value)]`` of ``fault [ACTUATOR] FIELD=VALUE ...``."""
+    actuator = None
+    if '=' not in fields[0]:
+        actuator, fields = _actuator(fields[0], actuators, node), fields[1:]
+    if not fields:
+        raise _Usage('fault: give at least one FIELD=VALUE')
+    if actuator is None and len(actuators) > 1:
+        raise _Usage(f'fault: {node} has several actuators; name one first (one of '
+                     + ', '.join(actuators) + ')')
+    prefix = f'{actuator}.fault.' if len(actuators) > 1 else 'fault.'
+    return [(prefix + name, _yaml_value(name, value)) for name, value in map(_split, fields)]
+
+
+def _joint_state(values: Sequence[str], actuators: List[str], node: str, field: str):
+    from sensor_msgs.msg import JointState
+    message = JointState()
+    numbers = []
+    for text in values:
+        name, sep, value = text.rpartition('=')
+        if not sep:
+            if len(actuators) > 1:
+                raise _Usage(f'{text!r}: {node} has several actuators; give ACTUATOR=VALUE')
+            name = actuators[0]
+        message.name.append(_actuator(name, actuators, node))
+        numbers.append(_number(value, name, field == 'position'))
+    setattr(message, field, numbers)
+    return message
+
+
+def _print_message(message) -> None:
+    if hasattr(message, 'status'):  # a DiagnosticArray
+        for status in message.status:
+            level = _DIAGNOSTIC_LEVELS.get(int.from_bytes(bytes(status.level), 'little')
+                                           if isinstance(status.level, bytes)
+                                           else int(status.level), '?')
+            print(f'{level:5} {status.name}: {status.message}')
+        return
+    if hasattr(message, 'name') and hasattr(message, 'position'):  # a JointState
+        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        fields = [(n, message.position[i] if i < len(message.position) else None,
+                   message.velocity[i] if i < len(message.velocity) else None,
+                   message.effort[i] if i < len(message.effort) else None)
+                  for i, n in enumerate(message.name)]
+        parts = []
+        for name, position, velocity, effort in fields:
+            values = [f'{v:.6g}' for v in (position, velocity, effort) if v is not None]
+            parts.append(f'{name}={"/".join(values)}')
+        print(f't={stamp:.3f} ' + ' '.join(parts))
+        return
+    print(message)
+
+
+def _run(options) -> int:
+    from ..ros.node_client import NodeClient
+    client = NodeClient(options.node, options.timeout)
+    try:
+        if options.what == 'get':
+            values = client.get_parameters(options.names)
+            for name, value in values.items():
+                print(f'{name}: ' + (f'not a parameter of {options.node}' if value is None
+                                     else repr(value)))
+            return 0 if all(value is not None for value in values.values()) else 1
+        if options.what in ('set', 'fault'):
+            if options.what == 'set':
+                values = [(name, _yaml_value(name, text))
+                          for name, text in map(_split, options.values)]
+            else:
+                values = _fault_parameters(options.fields, client.actuators(), options.node)
+            status = 0
+            for name, successful, reason in client.set_parameters(values):
+                print(f'{name}: ' + ('set' if successful else f'REFUSED: {reason}'))
+                status = status or (0 if successful else 1)
+            return status
+        if options.what in ('command', 'load'):
+            field = 'position' if options.what == 'command' else 'effort'
+            message = _joint_state(options.values, client.actuators(), options.node, field)
+            client.send(f'joint_{options.what}s', message)
+            print(f'sent joint_{options.what}s: ' + ', '.join(
+                f'{n}={v:.6g}' for n, v in zip(message.name, getattr(message, field))))
+            return 0
+        left = [options.count]
+
+        def handle(message):
+            _print_message(message)
+            sys.stdout.flush()
+            left[0] -= 1
+            return left[0] != 0
+        client.watch(options.topic, handle)
+        return 0
+    finally:
+        client.close()
+
+
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """Run ``eha_ctl``; return its exit status (0 done, 1 refused, 2 usage or no node)."""
+    options = build_parser().parse_args(args)
+    if not (math.isfinite(options.timeout) and options.timeout > 0.0):
+        print(f'{PROG}: --timeout must be > 0 (got {options.timeout!r})', file=sys.stderr)
+        return 2
+    if options.what == 'watch' and options.count < 0:
+        print(f'{PROG}: --count must be >= 0 (got {options.count})', file=sys.stderr)
+        return 2
+    from rclpy.executors import ExternalShutdownException
+    from ..ros.node_client import NodeNotFound
+    try:
+        return _run(options)
+    except (_Usage, NodeNotFound) as error:
+        print(f'{PROG}: {error}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print(f'{PROG}: interrupted', file=sys.stderr)
+        return 2 if options.what != 'watch' else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
