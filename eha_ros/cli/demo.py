@@ -459,7 +459,8 @@ def _replay(options, runs_before, status):
         return 1
     from .replay import main as replay
     print(f'  run file: {recorded[0]}; eha_replay re-runs it through the model:')
-    return status or replay([recorded[0]])
+    replayed = replay([recorded[0]])
+    return status or replayed
 
 
 def _run_files(directory):

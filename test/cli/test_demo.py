@@ -1,9 +1,16 @@
-"""eha_demo's summary of a run: settle time and the peak error after it."""
+"""eha_demo: its summary of a run, and the demo itself, run as a user runs it."""
 
 import math
+import os
+import subprocess
+import sys
 
+from eha_ros import make_model
 from eha_ros.cli.demo import _peak_text, summarize
 from eha_ros.sim.scenario import load_scenario
+from eha_ros.sim.simulation import simulate
+import pytest
+from ros_helpers import node_env, REPO
 
 
 def test_a_run_that_settles_gives_its_settle_time_and_peak_error():
@@ -24,3 +31,71 @@ def test_a_run_that_never_settles_says_so_and_has_no_peak_error():
     settle, peak, _ = summarize(case, times, [0.0] * len(times))
     assert settle is None and math.isnan(peak)
     assert _peak_text(settle, peak) == 'none (not settled)'
+
+
+def run_demo(tmp_path, *args):
+    """Run ``eha_demo ARGS`` as a process into ``tmp_path``; return it (text output)."""
+    return subprocess.run(
+        [sys.executable, '-m', 'eha_ros.cli.demo', '--plot', str(tmp_path / 'demo.png'),
+         '--record-dir', str(tmp_path / 'runs'), *args], cwd=REPO, env=node_env(),
+        capture_output=True, text=True, timeout=240)
+
+
+def offline_summary(name):
+    """Return the demo's settle-time and peak-error lines for eha_sim's run of ``name``."""
+    case = load_scenario(name)
+    model = make_model(case.model, case.params(), case.dt_s)
+    result = simulate(model, case.command, case.load, case.duration_s, case.faults)
+    settle, peak, band = summarize(case, list(result.t), list(result.measured_angle))
+    return (f'  settle time (2 % band, {math.degrees(band):.3f} deg): {settle:.3f} s',
+            f'  peak error after settling: {_peak_text(settle, peak)}')
+
+
+def test_the_lock_step_demo_gives_the_offline_model_figures_and_replays_the_run(tmp_path):
+    done = run_demo(tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    lines = done.stdout.splitlines()
+    for line in offline_summary('paper_fig4'):
+        assert line in lines
+    assert ("  verdict: lock-step on sim time: the node's 1500 steps over DDS are "
+            'bit-identical to the offline model (eha_sim)') in lines
+    assert 'eha_node exit 0' in lines
+    assert os.path.getsize(tmp_path / 'demo.png') > 10_000
+    assert len(os.listdir(tmp_path / 'runs')) == 1
+    assert 'the run is reproduced (steps 1-1500)' in done.stdout
+
+
+def test_the_lock_step_demo_of_the_aircraft_summarizes_every_actuator(tmp_path):
+    done = run_demo(tmp_path, '--aircraft')
+    assert done.returncode == 0, done.stdout + done.stderr
+    for name in load_scenario('aircraft_manoeuvre').names():
+        assert f'  {name}: settle time' in done.stdout
+    assert 'bit-identical to the offline model' in done.stdout
+    assert 'the run is reproduced' in done.stdout
+
+
+@pytest.mark.serial
+def test_the_real_time_demo_gives_a_verdict_that_matches_its_exit_status(tmp_path):
+    done = run_demo(tmp_path, '--real-time')
+    verdicts = [line for line in done.stdout.splitlines() if line.startswith('  verdict: ')]
+    assert len(verdicts) == 1, done.stdout + done.stderr
+    held = verdicts[0].startswith('  verdict: real time held')
+    assert held or verdicts[0].startswith('  verdict: real time MISSED')
+    assert done.returncode == (0 if held else 1), done.stdout + done.stderr
+    assert 'eha_scenario exit 0, eha_node exit 0' in done.stdout
+    assert 'the run is reproduced' in done.stdout
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--scenario', 'no_such_scenario'], 'not one of aircraft_manoeuvre, paper_fig4'),
+])
+def test_a_bad_scenario_exits_2_naming_the_shipped_ones(tmp_path, args, message):
+    done = run_demo(tmp_path, *args)
+    assert done.returncode == 2 and message in done.stderr and 'Traceback' not in done.stderr
+
+
+def test_help_lists_the_scenarios():
+    done = subprocess.run([sys.executable, '-m', 'eha_ros.cli.demo', '--help'], cwd=REPO,
+                          env=node_env(), capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0
+    assert 'paper_fig4' in done.stdout and 'aircraft_manoeuvre' in done.stdout

@@ -1,7 +1,7 @@
-"""eha_scenario plays a scenario onto command and load_torque; make demo's two processes.
+"""eha_scenario plays a scenario onto command and load_torque, and faults into the node.
 
 A scenario of several actuators drives a node of them through joint_commands and
-joint_loads; the demo runs the aircraft manoeuvre of config/aircraft.yaml end to end.
+joint_loads. The demo's own tests: test/cli/test_demo.py.
 """
 
 import os
@@ -61,21 +61,6 @@ def test_the_player_exits_1_naming_the_topics_when_a_subscriber_never_acknowledg
         message = player.output()
     assert 'not acknowledged within 0.5 s' in message
     assert '/command' in message and '/load_torque' in message
-
-
-def test_the_demo_runs_node_and_player_over_dds_and_exits_zero(tmp_path):
-    plot = tmp_path / 'demo.png'
-    result = subprocess.run(
-        [sys.executable, '-m', 'eha_ros.cli.demo', '--plot', str(plot),
-         '--record-dir', str(tmp_path / 'runs')], cwd=REPO,
-        env=node_env(), capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stdout + result.stderr
-    assert 'eha_scenario exit 0, eha_node exit 0' in result.stdout
-    assert 'settle time' in result.stdout and 'late ticks' in result.stdout
-    assert os.path.getsize(plot) > 10_000
-    # the node recorded the run, and replaying it reproduced every output exactly
-    assert len(os.listdir(tmp_path / 'runs')) == 1
-    assert 'result: every output bit-identical to the recording' in result.stdout
 
 
 # The seven surfaces of config/aircraft.yaml to a final angle each, under opposing loads.
@@ -142,23 +127,6 @@ def test_a_scenario_of_several_actuators_drives_a_node_of_them_through_joint_com
         assert node.stop(signal.SIGINT) == 0, node.output()
     # The node and the scenario agree on every actuator's parameters (the rudder's own).
     assert scenario.parameter_sets()[4].kp_a_per_rad == 0.04
-
-
-def test_the_demo_runs_the_aircraft_manoeuvre_and_replays_it(tmp_path):
-    plot = tmp_path / 'aircraft.png'
-    began = time.monotonic()
-    result = subprocess.run(
-        [sys.executable, '-m', 'eha_ros.cli.demo', '--scenario', 'aircraft_manoeuvre',
-         '--plot', str(plot), '--record-dir', str(tmp_path / 'runs')], cwd=REPO,
-        env=node_env(), capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stdout + result.stderr
-    assert time.monotonic() - began < 40.0
-    assert 'eha_scenario exit 0, eha_node exit 0' in result.stdout
-    for name in ('left_aileron', 'right_elevator', 'rudder', 'right_spoiler'):
-        assert f'  {name}: settle time' in result.stdout
-    assert os.path.getsize(plot) > 10_000
-    assert len(os.listdir(tmp_path / 'runs')) == 1
-    assert 'the run is reproduced' in result.stdout
 
 
 def test_the_player_plays_the_fault_schedule_into_the_node_and_the_run_records_it(tmp_path):
