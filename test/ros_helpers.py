@@ -1,10 +1,11 @@
 """Shared helpers for tests that run real rclpy nodes over real DDS, isolated per session.
 
-Importing this module isolates the test session: a ROS_DOMAIN_ID derived from the pid
-(unique among concurrent sessions on this machine) and ROS_AUTOMATIC_DISCOVERY_RANGE=
-LOCALHOST, set in ``os.environ`` before any rclpy context exists, so the in-process probe
-and every node subprocess share them. Nothing sleeps a fixed time: every wait is on a
-condition with a timeout.
+Importing this module isolates the test process: a ROS_DOMAIN_ID that no other process
+holds (see :func:`claim_domain_id`) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, set in
+``os.environ`` before any rclpy context exists, so the in-process probe and every node
+subprocess share them. Each pytest-xdist worker is a process of its own and so gets a
+domain of its own; so does each concurrent session. Nothing sleeps a fixed time: every
+wait is on a condition with a timeout.
 """
 
 import atexit
@@ -24,9 +25,9 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-__all__ = ['COMMAND_SENDER', 'INPUT_FLOODER', 'NodeProcess', 'RosProbe', 'REPO',
-           'STALLING_SUBSCRIBER', 'clock_locked', 'diagnostic_values', 'message_class',
-           'node_env', 'run_bag_in', 'wait_until']
+__all__ = ['COMMAND_SENDER', 'DOMAIN_ID', 'INPUT_FLOODER', 'NodeProcess', 'RosProbe', 'REPO',
+           'STALLING_SUBSCRIBER', 'claim_domain_id', 'clock_locked', 'diagnostic_values',
+           'message_class', 'node_env', 'run_bag_in', 'wait_until']
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # A node that subscribes to command and load_torque and hangs at its first command.
@@ -36,7 +37,42 @@ COMMAND_SENDER = os.path.join(REPO, 'test', 'command_sender.py')
 # command and load_torque as fast as it can (python input_flooder.py SECONDS).
 INPUT_FLOODER = os.path.join(REPO, 'test', 'input_flooder.py')
 
-os.environ['ROS_DOMAIN_ID'] = str(os.getpid() % 100 + 1)
+# Where the domain locks live: one file per domain id, seen by every session on the machine.
+DOMAIN_LOCK_DIR = os.path.join(tempfile.gettempdir(), 'eha_ros_test_domains')
+# The domain ids a session may take: those whose DDS ports stay below Linux's ephemeral
+# port range (ROS 2's advice for Linux: 0 to 101); 0, everyone's default, is left alone.
+DOMAIN_IDS = range(1, 102)
+
+
+def claim_domain_id(ids=DOMAIN_IDS, directory=DOMAIN_LOCK_DIR):
+    """Return the first of ``ids`` whose lock file this process could lock, and its file.
+
+    The lock is an exclusive ``flock`` on ``directory/<id>.lock``, held as long as the
+    returned file stays open (for a test process, its lifetime), and released by the
+    kernel when the process ends however it ends, so no stale lock survives a crash.
+    Another process that claims an id skips every locked one, so no two live processes
+    that claim through this function share a domain. Node subprocesses do not inherit
+    the descriptor (``subprocess`` closes it) and need not: they run inside the
+    claimer's lifetime.
+    """
+    os.makedirs(directory, exist_ok=True)
+    for domain_id in ids:
+        path = os.path.join(directory, f'{domain_id}.lock')
+        try:
+            handle = open(path, 'a')
+        except PermissionError:  # another user's lock file: not ours to take
+            continue
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        return domain_id, handle
+    raise RuntimeError(f'every ROS domain id of {ids} is locked in {directory}')
+
+
+DOMAIN_ID, _DOMAIN_LOCK = claim_domain_id()
+os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_ID)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 

@@ -333,13 +333,30 @@ def test_open_bag_is_complete_after_each_chunk_of_log_time(tmp_path):
         assert len(summary.chunk_indexes) == 2
 
 
-def test_open_bag_is_flushed_after_chunk_seconds_of_wall_time(tmp_path):
+class SteppedClock:
+    """A stand-in for the ``time`` module of mcap_bag: a monotonic clock the test moves."""
+
+    def __init__(self):
+        """Start at an arbitrary reading, as time.monotonic_ns does."""
+        self.now_ns = 12_345_000_000_000
+
+    def monotonic_ns(self):
+        """Return the current reading."""
+        return self.now_ns
+
+
+def test_open_bag_is_flushed_after_chunk_seconds_of_wall_time(tmp_path, monkeypatch):
+    # The writer's wall clock is moved by the test, not slept through: the second write
+    # comes 0.25 s of wall time after the first and the third in the same instant, however
+    # loaded the machine is.
+    clock = SteppedClock()
+    monkeypatch.setattr(mcap_bag, 'time', clock)
     path = tmp_path / 'wall_time.mcap'
     with BagWriter(path, chunk_seconds=0.2) as bag:
         channel = bag.add_topic('/x', 'std_msgs/msg/Float64')
         bag.write(channel, cdr.encode_float64(0.0), T0_NS)
         assert '/x' not in read_with_mcap(path)['topics']
-        time.sleep(0.25)
+        clock.now_ns += 250_000_000
         # Log time stands still (a paused simulation clock); wall time forces the commit
         # of the chunk before this message starts the next one.
         bag.write(channel, cdr.encode_float64(1.0), T0_NS)
