@@ -2,9 +2,11 @@
 
 Usage::
 
-    eha_replay FILE [--csv OUT.csv] [--plot OUT.png]
-    eha_replay FILE --model second_order [--set NAME=VALUE ...] [--csv ...] [--plot ...]
-    eha_replay FILE --publish [--rate FACTOR] [--clock] [--ack-timeout S]
+    eha_replay RUN [--csv OUT.csv] [--plot OUT.png]
+    eha_replay RUN --model second_order [--set NAME=VALUE ...] [--csv ...] [--plot ...]
+    eha_replay RUN --publish [--rate FACTOR] [--clock] [--ack-timeout S]
+
+RUN is a run's bag directory (what ``eha_node`` prints) or one ``.mcap`` file.
 
 Default (verify): the recorded inputs go through the recorded model (name, preset
 parameters, dt, sub-steps) step by step: every parameter change and every input from the
@@ -58,6 +60,7 @@ import sys
 
 from .arguments import actuator_parameter_argument, ArgumentParser, number_argument, \
     print_error, UsageError
+from .warm import kernels_compiled
 from .. import MODEL_NAMES
 from ..model.parameters import ParameterError
 from ..outputs import OUTPUTS
@@ -221,7 +224,8 @@ def build_parser():
     parser = ArgumentParser(prog=PROG, allow_abbrev=False, description=(
         'Replay an eha_ros run file: verify it bit-exactly, run a what-if, or publish '
         'its inputs into ROS.'))
-    parser.add_argument('file', metavar='FILE', help='the run file (.mcap)')
+    parser.add_argument('file', metavar='RUN',
+                        help='the run: the bag directory eha_node prints, or one .mcap file')
     parser.add_argument('--model', choices=MODEL_NAMES, help='what-if: another model')
     parser.add_argument('--set', type=actuator_parameter_argument, action='append', default=[],
                         metavar='[ACTUATOR.]NAME=VALUE',
@@ -295,6 +299,7 @@ def _verify(args):
                 result.write_csv_rows(csv)
             if envelope is not None:
                 envelope.add(result, replay.run.first_step)
+        compiled_before = kernels_compiled()
         try:
             verification, replay = verify_run(
                 args.file, args.model, dict(args.set), _window_steps(actuators),
@@ -303,6 +308,11 @@ def _verify(args):
             raise UsageError(str(error)) from None
     lines, problems = _report(verification, dict(args.set) if (args.model or args.set)
                               else None)
+    compiled = kernels_compiled() - compiled_before
+    if compiled:
+        lines.insert(next(i for i, line in enumerate(lines) if line.startswith('replay: ')) + 1,
+                     f'replay: {compiled} kernel(s) compiled first (numba had no cache of '
+                     'them): the times above include compiling, not only the replay')
     print('\n'.join(lines))
     if args.csv:
         print(f'wrote {args.csv}')

@@ -14,7 +14,24 @@ import sys
 import tempfile
 import time
 
-__all__ = ['main', 'warm']
+__all__ = ['kernels_compiled', 'main', 'warm']
+
+
+def kernels_compiled() -> int:
+    """Return how many kernels of the loaded eha_ros modules numba compiled (cache misses).
+
+    A kernel loaded from numba's cache is not counted; one compiled because the cache
+    had no entry for it (the first run after an install without ``make install``'s warm
+    step, or an edited source) is.
+    """
+    from numba.core.registry import CPUDispatcher
+    compiled = 0
+    for name, module in list(sys.modules.items()):
+        if name.startswith('eha_ros.') and module is not None:
+            for value in vars(module).values():
+                if isinstance(value, CPUDispatcher) and value._cache is not None:
+                    compiled += sum(value.stats.cache_misses.values())
+    return compiled
 
 
 def warm() -> float:
