@@ -178,6 +178,8 @@ _NS = 10 ** 9
 _RUNTIME_NODE_PARAMETERS = ('publish_divider', 'command_timeout_s', 'on_command_loss')
 # The step counter of each row of ActuatorFleet.saturation_flags.
 _FLAG_COUNTERS = tuple(flag + '_steps' for flag in SATURATION_FLAGS)
+# The node name the graph gives an endpoint discovered before its node's own graph entry.
+UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'
 USE_SIM_TIME_READ_ONLY = (
     'use_sim_time is read-only at runtime: the clock (steady or /clock) is chosen at start; '
     'restart the node with -p use_sim_time:=true|false')
@@ -651,6 +653,8 @@ class EhaNode(Node):
         unmatched, wrong_type = [], []
         for topic, taker in self._takers:
             for info in self.get_publishers_info_by_topic(taker.topic_name):
+                if info.node_name == UNKNOWN_NODE_NAME:
+                    continue  # reported by its node's name at a later look
                 publisher = f'{taker.topic_name} from {_node_of(info)}'
                 if (self._input_reliability == 'reliable' and info.qos_profile.reliability
                         == ReliabilityPolicy.BEST_EFFORT):
