@@ -4,8 +4,11 @@ Runs the test sequence (frequency response by sine dwell at several amplitudes, 
 rate, stall, threshold and resolution, hysteresis, step response) on the model offline
 or on a live node, prints the report table against the spec and the equivalent JSBSim
 ``<actuator>``, and optionally writes the results as JSON and the plots as PNGs.
-Exit status 0 when every limited figure passes, 1 when one fails or a real-time run did
-not keep its timing (its figures are then not judged), 2 on bad input.
+Live, ``--joint NAME`` tests actuator NAME of a node of several (``eha_node --ros-args
+--params-file config/aircraft.yaml``, ``--joint rudder``) through ``joint_commands``,
+``joint_loads`` and ``joint_states``; a NAME that is not one of the node's actuators is
+bad input. Exit status 0 when every limited figure passes, 1 when one fails or a
+real-time run did not keep its timing (its figures are then not judged), 2 on bad input.
 """
 
 import math
@@ -51,13 +54,15 @@ def _parser():
     parser.add_argument('--dt', type=float, default=1.0e-3,
                         help="sample period [s] (default 0.001; live: the node's period)")
     parser.add_argument('--namespace', default='',
-                        help="live: the node's namespace (topics command, load_torque, "
-                        'joint_states in it)')
+                        help="live: the node's namespace (the topics below in it)")
     parser.add_argument('--sim-time', action='store_true',
                         help='live: drive /clock in lock-step (node with use_sim_time:=true)')
     parser.add_argument('--timeout', type=float, default=10.0,
                         help='live: seconds to wait for the node and for each answer')
-    parser.add_argument('--joint', default=None, help='live: joint name in JointState')
+    parser.add_argument('--joint', default=None, metavar='NAME',
+                        help='live: drive actuator NAME of the node through joint_commands '
+                        'and joint_loads and read it in joint_states by name (default: the '
+                        'topics command and load_torque, and the first joint)')
     parser.add_argument('--amplitudes', help='sine-dwell amplitudes [deg], e.g. 0.2,1,5,15')
     parser.add_argument('--frequencies', help='sine-dwell frequencies [Hz], e.g. 0.1,1,10')
     parser.add_argument('--procedures',
@@ -93,17 +98,22 @@ def _check_dt(options):
 
 def _make_target(options):
     if options.target == 'model':
+        if options.joint is not None:
+            raise UsageError('--joint applies to a live node (--target ros)')
         params = preset(options.preset, **dict(options.set))
         return ModelTarget(options.model, params, options.dt)
     if options.set:
         raise UsageError("--set applies to the offline model; set a live node's parameters "
                          'with ros2 param set')
-    try:
-        from ..ros.characterization_target import LiveTarget  # rclpy only for a live run
+    try:  # rclpy only for a live run
+        from ..ros.characterization_target import LiveTarget, UnknownJoint
     except ImportError as error:
         raise UsageError(f'--target ros needs rclpy: {error}') from None
-    return LiveTarget(options.namespace, options.dt, options.sim_time, options.timeout,
-                      options.joint)
+    try:
+        return LiveTarget(options.namespace, options.dt, options.sim_time, options.timeout,
+                          options.joint)
+    except UnknownJoint as error:
+        raise UsageError(f'--joint: {error}') from None
 
 
 def _reference(target, sequence):

@@ -2,7 +2,13 @@
 
 The node takes ``command`` and ``load_torque`` (``std_msgs/Float64``, RELIABLE) and
 publishes ``joint_states`` (``sensor_msgs/JointState``: position, velocity, effort), as
-``eha_node`` or a real actuator's driver does. Two ways to drive it:
+``eha_node`` or a real actuator's driver does. Given a ``joint``, the target drives that
+one actuator of a node of several through ``joint_commands`` and ``joint_loads``
+(``JointState`` naming it: position the command, effort the load) and reads its state in
+``joint_states`` by name; no per-actuator topic is needed. The joint must be one of the
+node's ``actuators`` (its parameter, read through the node's parameter service), or of
+the names in its ``joint_states`` for a node without that parameter: else
+:class:`UnknownJoint`. Two ways to drive it:
 
 - **sim time** (the node runs with ``use_sim_time:=true``): this target owns ``/clock``
   and advances it in lock-step. Before each run of steps with the same inputs it
@@ -19,12 +25,15 @@ publishes ``joint_states`` (``sensor_msgs/JointState``: position, velocity, effo
   second makes figures of its stalls, not of the actuator.
 """
 
+import difflib
 import math
 import time
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
+from rcl_interfaces.srv import GetParameters
 from rclpy.duration import Duration
+from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -32,10 +41,13 @@ from std_msgs.msg import Float64
 
 from .clock_stepper import ClockStepper
 from .private_node import PrivateNode
+from .spin_until import spin_until
 from ..sim.characterization_target import Record
 
-__all__ = ['LiveTarget', 'TargetUnavailable', 'timing_kept']
+__all__ = ['LiveTarget', 'TargetUnavailable', 'timing_kept', 'UnknownJoint']
 
+# The node name the graph gives an endpoint discovered before its node's own graph entry.
+_UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'
 # Acknowledgements in lock-step: Fast DDS's 3 s heartbeat would make each one slow.
 _HEARTBEAT_NS = 500_000
 _CLOCK_LEAP_STEPS = 200
@@ -53,9 +65,24 @@ class TargetUnavailable(OSError):
     """The node is missing or stopped answering; the message says which topic."""
 
 
+class UnknownJoint(ValueError):
+    """The joint asked for is not an actuator of the node; the message names its actuators."""
+
+    def __init__(self, joint: str, node: str, names: Sequence[str]) -> None:
+        """Say that ``joint`` is not among ``names``, those of ``node``, and what it may mean."""
+        meant = difflib.get_close_matches(joint, names, n=1)
+        super().__init__(f'{joint!r} is not an actuator of {node} ({", ".join(names)})'
+                         + (f'; did you mean {meant[0]!r}?' if meant else ''))
+
+
 def _topic(namespace, name):
     namespace = namespace.strip('/')
     return f'/{namespace}/{name}' if namespace else name
+
+
+def _node_of(info):
+    """Return the fully qualified name of the node of a graph endpoint (``TopicEndpointInfo``)."""
+    return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
 
 
 def timing_kept(counters: dict, sim_time: bool) -> bool:
@@ -76,9 +103,12 @@ class LiveTarget:
         node's steps and of nanoseconds.
     :param sim_time: drive ``/clock`` in lock-step (the node runs with use_sim_time).
     :param timeout_s: how long to wait for the node to appear and for each answer.
-    :param joint: the joint name in ``JointState`` (default: the first joint).
+    :param joint: the actuator to drive through ``joint_commands`` and ``joint_loads`` and
+        read in ``joint_states`` by name (default: ``command`` and ``load_torque``, and
+        the first joint of ``joint_states``).
     :raises TargetUnavailable: if no node subscribes to the inputs or publishes
         ``joint_states`` within ``timeout_s``.
+    :raises UnknownJoint: if ``joint`` is not an actuator of the node.
     """
 
     def __init__(self, namespace: str = '', dt: float = 1.0e-3, sim_time: bool = True,
@@ -89,19 +119,27 @@ class LiveTarget:
         self.sim_time = sim_time
         self.timeout_s = timeout_s
         self.joint = joint
-        self.topics = {name: _topic(namespace, name)
-                       for name in ('command', 'load_torque', 'joint_states')}
+        # The input topic of each role: one Float64 each, or one JointState naming the joint.
+        inputs = (('command', 'command'), ('load_torque', 'load_torque')) if joint is None \
+            else (('command', 'joint_commands'), ('load_torque', 'joint_loads'))
+        self.topics = {role: _topic(namespace, name)
+                       for role, name in (*inputs, ('joint_states', 'joint_states'))}
         self.description = (f'live node on {self.topics["joint_states"]}, '
-                            f'{"sim time, /clock in lock-step" if sim_time else "real time"}'
+                            + ('' if joint is None else
+                               f'joint {joint} (inputs {self.topics["command"]}, '
+                               f'{self.topics["load_torque"]}), ')
+                            + f'{"sim time, /clock in lock-step" if sim_time else "real time"}'
                             f', dt = {self.dt:g} s')
         self._ros = PrivateNode('eha_characterize', _HEARTBEAT_NS)
         self.node = self._ros.node
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.inputs = {role: self.node.create_publisher(Float64, self.topics[role], qos)
+        message_type = Float64 if joint is None else JointState
+        self.inputs = {role: self.node.create_publisher(message_type, self.topics[role], qos)
                        for role in ('command', 'load_torque')}
         self.clock = self.node.create_publisher(Clock, '/clock', qos) if sim_time else None
         self.samples = {}
         self.latest_ns = None
+        self._other_names = None  # the names of a joint_states without the joint, if one came
         self._joint_states = self.node.create_subscription(
             JointState, self.topics['joint_states'], self._on_joint_states,
             QoSProfile(depth=1000))
@@ -116,14 +154,15 @@ class LiveTarget:
                            f'a node subscribing to {self.topics[role]} (is it running?)')
             self._wait(lambda: self.node.count_publishers(self.topics['joint_states']) > 0,
                        f'a node publishing {self.topics["joint_states"]}')
+            if joint is not None:
+                self._check_joint()
             self._publish_inputs(0.0, 0.0)
             if sim_time:
                 self._wait(lambda: self.clock.get_subscription_count() > 0,
                            'a /clock subscriber (start the node with use_sim_time:=true)')
                 self._anchor()
             else:
-                self._wait(lambda: self.latest_ns is not None,
-                           f'a message on {self.topics["joint_states"]}')
+                self._wait(self._first_sample, f'a message on {self.topics["joint_states"]}')
                 self._next_send = time.monotonic()
         except BaseException:
             self.close()
@@ -131,11 +170,69 @@ class LiveTarget:
 
     # -- ROS plumbing -------------------------------------------------------------------
 
+    def _check_joint(self):
+        """Refuse a joint that is not an actuator of the node publishing ``joint_states``.
+
+        Each publishing node's ``actuators`` parameter is read through its parameter
+        service; a node that has no such parameter (not an ``eha_node``), or no parameter
+        service within the timeout, is judged by the names of its first ``joint_states``
+        instead (:meth:`_first_sample`).
+        """
+        nodes = []
+
+        def named():
+            infos = self.node.get_publishers_info_by_topic(self.topics['joint_states'])
+            nodes[:] = sorted({_node_of(info) for info in infos})
+            return bool(infos) and all(info.node_name != _UNKNOWN_NODE_NAME for info in infos)
+        self._wait(named, f'the name of the node publishing {self.topics["joint_states"]}')
+        known = {}
+        for node in nodes:
+            actuators = self._actuators_of(node)
+            if actuators is not None:
+                if self.joint in actuators:
+                    return
+                known[node] = actuators
+        if known:
+            node, actuators = next(iter(known.items()))
+            raise UnknownJoint(self.joint, node, actuators)
+
+    def _actuators_of(self, node):
+        """Return ``node``'s ``actuators`` parameter, or None if it has none or no service.
+
+        The request is sent again each second: a response sent before the node has
+        discovered this client's reader is lost.
+        """
+        client = self.node.create_client(GetParameters, f'{node}/get_parameters')
+        try:
+            try:
+                self._wait(client.service_is_ready, f'the parameter service of {node}')
+            except TargetUnavailable:
+                return None
+            request = GetParameters.Request(names=['actuators'])
+            futures = [client.call_async(request)]
+            spin_until(self._ros.executor, lambda: any(f.done() for f in futures),
+                       self.timeout_s, f'the actuators parameter of {node}',
+                       retry=lambda: futures.append(client.call_async(request)),
+                       retry_period_s=1.0, error=TargetUnavailable)
+            values = next(f for f in futures if f.done()).result().values
+            actuators = parameter_value_to_python(values[0]) if values else None
+            return list(actuators) if isinstance(actuators, list) else None
+        finally:
+            self.node.destroy_client(client)
+
+    def _first_sample(self):
+        """Return whether a sample of the joint came; raise if only other joints did."""
+        if self.latest_ns is None and self._other_names is not None:
+            raise UnknownJoint(self.joint, f'the node on {self.topics["joint_states"]}',
+                               self._other_names)
+        return self.latest_ns is not None
+
     def _on_joint_states(self, message):
         stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
         index = 0
         if self.joint is not None:
             if self.joint not in message.name:
+                self._other_names = list(message.name)
                 return
             index = list(message.name).index(self.joint)
         if len(message.position) <= index:
@@ -162,11 +259,19 @@ class LiveTarget:
         self._ros.spin_until(condition, self.timeout_s if timeout_s is None else timeout_s,
                              what, retry=retry, error=TargetUnavailable)
 
+    def _input_message(self, role, value):
+        """Return the message that sets ``role`` to ``value``: a Float64, or the joint's."""
+        if self.joint is None:
+            return Float64(data=value)
+        if role == 'command':
+            return JointState(name=[self.joint], position=[value])
+        return JointState(name=[self.joint], effort=[value])
+
     def _publish_inputs(self, command, load, acknowledge=True):
         published = []
         for role, value in (('command', command), ('load_torque', load)):
             if self.held[role] != value:
-                self.inputs[role].publish(Float64(data=float(value)))
+                self.inputs[role].publish(self._input_message(role, float(value)))
                 self.held[role] = value
                 published.append(self.inputs[role])
         if acknowledge:
@@ -189,7 +294,7 @@ class LiveTarget:
             clock_ns[0] += self.dt_ns
             self._publish_clock(clock_ns[0])
 
-        self._wait(lambda: self.latest_ns is not None,
+        self._wait(self._first_sample,
                    f'a message on {self.topics["joint_states"]} as /clock advances',
                    retry=advance)
         self._wait(lambda: self.latest_ns >= clock_ns[0], 'the node to catch up with /clock')
