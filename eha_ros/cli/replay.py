@@ -64,10 +64,6 @@ from .warm import kernels_compiled
 from .. import MODEL_NAMES
 from ..model.parameters import ParameterError
 from ..outputs import OUTPUTS
-from ..recording.input_messages import COMMAND, LOAD
-from ..recording.replay import fault_history, verify_run
-from ..recording.run_file import read_run_info, RunFileError
-from ..sim.run_envelope import RunEnvelope
 from ..sim.simulation import CSV_HEADER
 
 __all__ = ['build_parser', 'main']
@@ -159,6 +155,8 @@ def _input_counts(verification, quantity):
 
 
 def _report(verification, what_if):
+    from ..recording.input_messages import COMMAND, LOAD  # the readers load the kernels
+    from ..recording.replay import fault_history
     run = verification.run
     rows = _by_quantity(verification.report)
     commands, commands_rejected, commands_undecodable = _input_counts(verification, COMMAND)
@@ -278,6 +276,9 @@ def _window_steps(actuators):
 
 
 def _verify(args):
+    from ..recording.replay import verify_run
+    from ..recording.run_file import read_run_info
+    from ..sim.run_envelope import RunEnvelope
     info = read_run_info(args.file)
     actuators = info.actuator_set()
     if (args.csv or args.plot) and args.actuator is None and actuators.prefixed:
@@ -329,6 +330,11 @@ def main(argv=None):
     try:
         args = build_parser().parse_args(argv)
         _check(args)
+    except UsageError as error:
+        print_error(PROG, error)
+        return 2
+    from ..recording.run_file import read_run_info, RunFileError  # loads the kernels
+    try:
         if args.publish:
             from ..ros.replay_player import NothingToPublish, publish_run
             window_steps = _window_steps(read_run_info(args.file).actuator_set())

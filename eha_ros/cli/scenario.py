@@ -17,8 +17,7 @@ import rclpy
 from rclpy.utilities import remove_ros_args
 
 from .stop_signals import StopSignals
-from ..ros.scenario_player import ScenarioPlayer
-from ..sim.scenario import load_scenario, ScenarioError
+from ..sim.config_files import scenario_names
 
 __all__ = ['main']
 
@@ -27,7 +26,9 @@ def main(args: Optional[List[str]] = None) -> int:
     """Play a scenario; exit 0 at its end, 2 on a bad scenario, 1 if no emulator listens."""
     argv = remove_ros_args(sys.argv if args is None else args)[1:]
     parser = argparse.ArgumentParser(prog='eha_scenario', description=__doc__.split('\n')[0])
-    parser.add_argument('scenario', help='scenario name (config/scenarios) or YAML path')
+    parser.add_argument('scenario', metavar='NAME|PATH',
+                        help='a scenario: one of %s, or a YAML path'
+                        % ', '.join(scenario_names()))
     parser.add_argument('--rate', type=float, default=None,
                         help='samples per second [Hz] (default: 1/dt_s of the scenario)')
     parser.add_argument('--listeners', nargs='+', default=['eha'], metavar='NODE',
@@ -38,6 +39,8 @@ def main(args: Optional[List[str]] = None) -> int:
                         help='seconds to wait at the end for every subscriber to acknowledge '
                              'the last samples (default 5)')
     options = parser.parse_args(argv)
+    from ..ros.scenario_player import ScenarioPlayer  # the scenario's checks load the kernels
+    from ..sim.scenario import load_scenario, ScenarioError
     try:
         scenario = load_scenario(options.scenario)
     except (ScenarioError, FileNotFoundError) as error:

@@ -39,17 +39,16 @@ from .arguments import (actuator_parameter_argument, ArgumentParser, number_argu
                         print_error, UsageError)
 from .. import make_model, MODEL_NAMES
 from ..model.parameters import PRESETS
-from ..sim.fault_schedule import FaultSchedule, FaultScheduleError, parse_fault_spec
-from ..sim.figures import FIGURE_SCENARIO
+from ..sim.config_files import scenario_names
 from ..sim.profiles import parse_profile, ProfileError
-from ..sim.scenario import check_parameter_names, load_scenario, Scenario, ScenarioError
 from ..sim.simulation import run_metrics, simulate, step_count
 
 __all__ = ['build_parser', 'main']
 
 PROG = 'eha_sim'
 FIGURES = ('inertia_sweep', 'fig4', 'faults')
-_DEFAULT_CASE = Scenario(name='defaults', command=parse_profile('step:20deg'))
+# The name of the run of the defaults (no --scenario).
+_DEFAULT_NAME = 'defaults'
 # Output options: name -> the file suffix it needs ('' for any).
 _OUTPUTS = {'csv': '', 'plot': '.png', 'mcap': '.mcap'}
 
@@ -64,6 +63,7 @@ def _profile(text):
 
 def _fault(text):
     """Parse a fault spec for argparse."""
+    from ..sim.fault_schedule import FaultScheduleError, parse_fault_spec  # the kernels
     try:
         return parse_fault_spec(text)
     except FaultScheduleError as error:
@@ -75,8 +75,8 @@ def build_parser() -> ArgumentParser:
     parser = ArgumentParser(prog=PROG, allow_abbrev=False, description=(
         'Run the electro-hydraulic actuator model offline and write a CSV and a plot.'))
     parser.add_argument('--scenario', metavar='NAME|PATH',
-                        help='scenario file (config/scenarios/NAME.yaml or a path); '
-                             'it provides the defaults, options override it')
+                        help='a scenario: one of %s, or a YAML path; it provides the '
+                             'defaults, options override it' % ', '.join(scenario_names()))
     parser.add_argument('--model', choices=MODEL_NAMES, help='default first_order')
     parser.add_argument('--duration', type=number_argument, metavar='S',
                         help='simulated time [s], default 1.5')
@@ -110,7 +110,10 @@ def build_parser() -> ArgumentParser:
 
 def _case(args):
     """Return the run as a validated ``Scenario``: defaults, then scenario, then options."""
-    base = _DEFAULT_CASE
+    from ..sim.fault_schedule import FaultSchedule  # these check faults with the kernels
+    from ..sim.figures import FIGURE_SCENARIO
+    from ..sim.scenario import check_parameter_names, load_scenario, Scenario, ScenarioError
+    base = Scenario(name=_DEFAULT_NAME, command=parse_profile('step:20deg'))
     name = args.scenario or (FIGURE_SCENARIO if args.figure else None)
     if name is not None:
         try:
@@ -180,7 +183,7 @@ def _check_outputs(args):
 
 def _scenario_label(case):
     """Return ', scenario: NAME' for a run from a scenario, else ''."""
-    return '' if case.name == _DEFAULT_CASE.name else f', scenario: {case.name}'
+    return '' if case.name == _DEFAULT_NAME else f', scenario: {case.name}'
 
 
 def _print_run(case, result, metrics):
