@@ -15,21 +15,27 @@ A benchmark, not a test: it measures on this machine and prints, in one run,
    and the time of one ``FirstOrderFleet.step`` for the small fleets a node steps at
    1 kHz, N = 1, 4, 16, 64;
 5. the real-time factor of ``eha_sim`` on paper_fig4 at dt = 1 ms, with and without CSV;
-6. before/after: the headline figures (scalar steps, fleet rates and small-fleet step
-   times, eha_sim) of the baseline commit ``--baseline`` (default d26d122, the last
-   pure-Python/numpy implementation), measured in the same run: this very script runs
-   them in a subprocess on a temporary ``git worktree`` of that commit, removed after;
+6. the baseline: the headline figures (scalar steps, fleet rates and small-fleet step
+   times, eha_sim) of the reference implementation (``--baseline``, default
+   ``BASELINE_REV``: the scalar models in pure Python and the fleet in numpy), measured
+   alike in the same run: this very script runs them in a subprocess on a temporary
+   ``git worktree`` of that revision, removed after;
 
-then PASS/FAIL for the targets of issues 5 and 16 (the physics written once), and writes
-a PNG of accuracy against cost.
+then PASS/FAIL for the targets, and writes a PNG of accuracy against cost. Targets: a
+scalar first-order step <= 2 us; ``FirstOrderFleet`` at N = 100 000 >= 2.9e7
+actuator-steps/s (both workloads); at J = 1e-3 the first-order model reaches the
+accuracy at <= 1/10 of the second-order model's cost (a ratio >= 10x); ``eha_sim``'s
+real-time factor at least the reference implementation's.
 
 Usage::
 
     PYTHONPATH=. python bench/model_cost.py [--quick] [--plot out/model_cost.png]
-        [--baseline REV | --baseline none]
+        [--baseline REV | --baseline none] [--json]
 
 ``--quick`` is a smoke run (J = 1e-3 only, a 2 us reference, coarser grids, shorter fleet
 runs, fewer repeats): it finishes in well under a minute and its figures are rougher.
+``--json`` also prints the figures as one JSON object on the last line
+(``bench/figures.py``).
 """
 
 import argparse
@@ -46,22 +52,29 @@ import time
 from eha_ros import FirstOrderModel, SecondOrderModel
 from eha_ros.cli import sim as sim_cli
 from eha_ros.model.fleet import FirstOrderFleet
-from eha_ros.model.limits import MAX_SUBSTEPS
 from eha_ros.sim.scenario import load_scenario
+from figures import emit, figure  # bench/figures.py
 import numpy as np
 from scipy.integrate import solve_ivp
+
+try:
+    from eha_ros.model.limits import MAX_SUBSTEPS
+except ImportError:  # the reference implementation (section 6) bounds no sub-steps
+    MAX_SUBSTEPS = None
 
 SCENARIO = 'paper_fig4'
 TOLERANCE_DEG = 0.1
 INERTIAS_KG_M2 = (1e-4, 1e-3, 1e-2)
 TARGET_INERTIA_KG_M2 = 1e-3
-# Targets on this machine: issue 5's, tightened by the physics-written-once issue (the
-# scalar step and the fleet no slower than the pure-Python/numpy implementation was).
+# Targets: the scalar step, the fleet's rate at N = TARGET_FLEET_N, and the cost ratio at
+# equal accuracy (second order over first order) at J = TARGET_INERTIA_KG_M2.
 TARGET_SCALAR_STEP_US = 2.0
 TARGET_FLEET_STEPS_PER_S = 2.9e7
 TARGET_FLEET_N = 100_000
 TARGET_COST_RATIO = 10.0
-BASELINE_REV = 'd26d122'  # the last pure-Python (scalar) and numpy (fleet) implementation
+# The reference implementation measured alike as the baseline: the scalar models in pure
+# Python and the fleet in numpy, the designs the compiled kernels are measured against.
+BASELINE_REV = 'd26d122'
 SMALL_FLEET_SIZES = (1, 4, 16, 64)
 # First-order dt grid [s]; the second-order grid is in units of J/Ceq (stable below 2).
 FIRST_ORDER_DTS_S = (1e-4, 1.5e-4, 2e-4, 3e-4, 5e-4, 7e-4, 1e-3, 1.2e-3, 1.5e-3, 1.8e-3,
@@ -148,12 +161,7 @@ def scalar_step_costs(quick):
     first_s = best_time(lambda: run_angles(first, commands, loads), repeats)
     second_s = best_time(lambda: run_angles(second, commands, loads), repeats)
     single_s = best_time(lambda: run_angles(single, single_commands, single_loads), repeats)
-    # The most sub-steps a step may take (eha_ros.model.limits): the bound on one step's work.
-    worst = SecondOrderModel(case.params.replace(
-        inertia_kg_m2=case.params.equivalent_damping * 1e-3 / MAX_SUBSTEPS), 1e-3)
-    worst_s = best_time(lambda: run_angles(worst, commands[:100], loads[:100]), repeats)
-    worst_s *= len(commands) / 100
-    return {
+    costs = {
         'first_order, one step (dt = 1 ms)': first_s / len(commands) * 1e6,
         'second_order, one internal step (model.step at dt = J/Ceq, 1 sub-step)':
             single_s / len(single_commands) * 1e6,
@@ -161,9 +169,16 @@ def scalar_step_costs(quick):
         f'{second.substep_s * 1e6:.1f} us)': second_s / len(commands) * 1e6,
         'second_order, per sub-step within that 1 ms step':
             second_s / len(commands) / second.substeps * 1e6,
-        f'second_order, the worst step allowed at 1 kHz ({worst.substeps} sub-steps, '
-        f'J = {worst.params.inertia_kg_m2:.3g} kg*m^2)': worst_s / len(commands) * 1e6,
     }
+    if MAX_SUBSTEPS is not None:
+        # The most sub-steps a step may take (eha_ros.model.limits): the bound on its work.
+        worst = SecondOrderModel(case.params.replace(
+            inertia_kg_m2=case.params.equivalent_damping * 1e-3 / MAX_SUBSTEPS), 1e-3)
+        worst_s = best_time(lambda: run_angles(worst, commands[:100], loads[:100]), repeats)
+        worst_s *= len(commands) / 100
+        costs[f'second_order, the worst step allowed at 1 kHz ({worst.substeps} sub-steps, '
+              f'J = {worst.params.inertia_kg_m2:.3g} kg*m^2)'] = worst_s / len(commands) * 1e6
+    return costs
 
 
 # 2. Cost at equal accuracy.
@@ -515,10 +530,10 @@ def sim_cli_rtf(quick):
     return out
 
 
-# 6. Before/after.
+# 6. The baseline: the reference implementation measured alike.
 
 def headline(quick):
-    """Return the figures compared before/after, as {label: value}, on the importable eha_ros."""
+    """Return the figures compared with the baseline, as {label: value}, of this eha_ros."""
     costs = scalar_step_costs(quick)
     labels = list(costs)
     steps = 600 if quick else 1500
@@ -563,8 +578,8 @@ def baseline_headline(rev, quick):
 
 
 def report_before_after(rev, before, after):
-    """Print section 6: both columns and after/before."""
-    print(f'  {"figure":52s}  {"before " + rev:>16s}  {"after":>12s}  {"after/before":>12s}')
+    """Print section 6: the baseline's column, this checkout's, and their ratio."""
+    print(f'  {"figure":52s}  {"baseline " + rev:>16s}  {"now":>12s}  {"now/baseline":>12s}')
     for label, value in after.items():
         old = before.get(label)
         ratio = f'{value / old:11.3g}x' if old else ''
@@ -694,6 +709,73 @@ def plot(results, ivp, path):
     figure.savefig(path, dpi=110)
 
 
+def json_figures(rev, costs, results, ivp, fleet, small, rtfs, before):
+    """Return the figures of the page (``bench/figures.py``): each beside its baseline.
+
+    The baseline of the scalar steps, the fleet and eha_sim is the reference
+    implementation ``rev`` measured alike (``before``, None without one); of the
+    first-order model at equal accuracy, the second-order model at equal accuracy; of
+    solve_ivp, the first-order model at equal accuracy.
+    """
+    before = before or {}
+    reference = f'the reference implementation ({rev}), same run'
+
+    def model(name, value, unit, key=None, **targets):
+        return figure('model', name, value, unit, baseline=reference if key in before else None,
+                      baseline_value=before.get(key), **targets)
+
+    labels = list(costs)
+    first_us = costs[labels[0]]
+    out = [model('scalar first-order step (dt = 1 ms)', first_us, 'us',
+                 'scalar first-order step [us]', target=f'<= {TARGET_SCALAR_STEP_US:g} us',
+                 met=first_us <= TARGET_SCALAR_STEP_US),
+           model(labels[2].replace('second_order, one', 'scalar second-order'),
+                 costs[labels[2]], 'us', 'scalar second-order 1 ms step [us]'),
+           *[model(label.replace('second_order, the', 'scalar second-order:'), costs[label],
+                   'us') for label in labels[4:]]]
+    for n, workload, rate, _ in fleet:
+        if n == TARGET_FLEET_N:
+            out.append(model(f'FirstOrderFleet, N = {n}, {workload} inputs', rate,
+                             'actuator-steps/s', f'fleet N = {n}, {workload} [actuator-steps/s]',
+                             target=f'>= {TARGET_FLEET_STEPS_PER_S:.2g} actuator-steps/s',
+                             met=rate >= TARGET_FLEET_STEPS_PER_S))
+    for n, us in small.items():
+        out.append(model(f'one FirstOrderFleet.step, N = {n}', us, 'us',
+                         f'fleet N = {n}, one step [us]'))
+    for inertia, r in results.items():
+        first, second = r['first_best'], r['second_best']
+        name = (f'first-order model within {TOLERANCE_DEG} deg on {SCENARIO}, J = {inertia:g} '
+                'kg*m^2: wall time of the run')
+        targets = {}
+        if inertia == TARGET_INERTIA_KG_M2:
+            met = bool(first and second and second[2] / first[2] >= TARGET_COST_RATIO)
+            targets = {'target': f'<= {1 / TARGET_COST_RATIO:g}x', 'met': met}
+        if first is None:
+            floor = min(row[1] for row in r['first'])
+            out.append(figure('model', name, None, 'ms', text=f'never within {TOLERANCE_DEG} '
+                              f'deg (least error {floor:.3g} deg: the model itself)', **targets))
+            continue
+        out.append(figure(
+            'model', name, first[2] * 1e3, 'ms', text=f'{first[2] * 1e3:.3g} ms at dt = '
+            f'{format_dt(first[0])}',
+            baseline=None if second is None else f'the second-order model within '
+            f'{TOLERANCE_DEG} deg, dt = {format_dt(second[0])}',
+            baseline_value=None if second is None else second[2] * 1e3, **targets))
+        for method, rtol, error, wall in ivp.get(inertia, []):
+            if error <= TOLERANCE_DEG:
+                out.append(figure(
+                    'model', f'scipy solve_ivp {method} (rtol {rtol:.0e}) within '
+                    f'{TOLERANCE_DEG} deg, J = {inertia:g} kg*m^2: wall time', wall * 1e3, 'ms',
+                    baseline='the first-order model within the same', baseline_value=first[2]
+                    * 1e3))
+    for label, (_, rtf) in rtfs.items():
+        key = f'eha_sim real-time factor, {label}'
+        out.append(model(f'eha_sim real-time factor on {SCENARIO}, dt = 1 ms, {label} '
+                         '(in-process)', rtf, 'x real time', key, target='>= 1.0x',
+                         met=before[key] <= rtf if key in before else None))
+    return out
+
+
 def main(argv=None):
     """Run the benchmark; return 0 (the PASS/FAIL lines are information, not a status)."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
@@ -701,8 +783,11 @@ def main(argv=None):
     parser.add_argument('--plot', default=os.path.join('out', 'model_cost.png'),
                         help='PNG of accuracy against cost (default out/model_cost.png)')
     parser.add_argument('--baseline', default=BASELINE_REV,
-                        help='commit measured alike for section 6, or "none" (default '
-                        f'{BASELINE_REV}, the last pure-Python implementation)')
+                        help='the reference implementation measured alike for section 6, '
+                        f'or "none" (default {BASELINE_REV}: pure-Python models, numpy '
+                        'fleet)')
+    parser.add_argument('--json', action='store_true',
+                        help='also print the figures as JSON on the last line')
     parser.add_argument('--headline-only', action='store_true',
                         help='print only the figures of section 6, as JSON (used by it)')
     args = parser.parse_args(argv)
@@ -769,8 +854,9 @@ def main(argv=None):
 
     before = None
     if args.baseline != 'none':
-        print(f'\n== 6. Before/after: commit {args.baseline} measured alike, in this run ==')
-        print('  after: this checkout (sections 1, 4, 5 above); before: the same measuring '
+        print(f'\n== 6. Baseline: the reference implementation ({args.baseline}) measured '
+              'alike, in this run ==')
+        print('  now: this checkout (sections 1, 4, 5 above); baseline: the same measuring '
               'code on a')
         print(f'  temporary git worktree of {args.baseline}, in a subprocess (removed '
               'after).')
@@ -788,7 +874,7 @@ def main(argv=None):
         before = baseline_headline(args.baseline, args.quick)
         report_before_after(args.baseline, before, after)
 
-    print('\n== Targets (issue 5; the physics written once) ==')
+    print('\n== Targets ==')
     print(f'  {verdict(first_step_us <= TARGET_SCALAR_STEP_US)}  scalar first-order step '
           f'{first_step_us:.2f} us <= {TARGET_SCALAR_STEP_US:g} us')
     print(f'  {verdict(min(target_rates) >= TARGET_FLEET_STEPS_PER_S)}  fleet at N = '
@@ -806,6 +892,9 @@ def main(argv=None):
                   f'{old:.0f} ({args.baseline}, same run)')
     plot(results, ivp, args.plot)
     print(f'\nwrote {args.plot}; total {time.perf_counter() - began:.0f} s')
+    if args.json:
+        emit('model_cost', json_figures(args.baseline, costs, results, ivp, fleet, small, rtfs,
+                                        before))
     return 0
 
 

@@ -1,7 +1,7 @@
-"""The eha node's per-tick cost beside a bare rclpy timer node and a bare sleep loop (issue 9).
+"""The eha node's per-tick cost beside a bare rclpy timer node and a bare sleep loop.
 
 Usage: ``python bench/node_timing.py [--duration 20 | --quick] [--variants] [--floor-parts]
-[--json FILE]``
+[--json [FILE]]``
 
 Every worker runs in its own process, one after the other, in ROS domain ``--domain-id``
 with discovery on localhost only, and is measured over ``--duration`` seconds after a
@@ -45,10 +45,11 @@ by the main thread at the window's ends): the stepping thread (and its CPU and w
 inside ``_tick``; the rest is its sleeping and /diagnostics), the executor thread, and
 the others (DDS, logging).
 
-Targets (issue 9, item 4), each idle and with inputs: one actuator at 1 kHz costs <= 0.25x
-the rclpy node's CPU; 16 actuators <= 1.3x one actuator; 64 actuators at 1 kHz have late
-ticks < 1 % and every step executed; one actuator at 4 kHz has every step executed. The
-exit status is 1 when one is missed.
+Targets, each idle and with inputs: one actuator at 1 kHz costs <= 0.25x the rclpy
+node's CPU; 16 actuators <= 1.3x one actuator; 64 actuators at 1 kHz have late ticks
+< 1 % and every step executed; one actuator at 4 kHz has every step executed. The exit
+status is 1 when one is missed. ``--json FILE`` saves every result to FILE; ``--json``
+alone prints the figures as one JSON object on the last line (``bench/figures.py``).
 """
 
 import argparse
@@ -62,6 +63,8 @@ import subprocess
 import sys
 import threading
 import time
+
+from figures import emit, figure  # bench/figures.py
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 WARMUP_S = 1.0
@@ -558,7 +561,7 @@ def _print_tables(results):
 
 
 def _checks(results):
-    """Return the issue's targets as ``(statement, met)`` pairs."""
+    """Return the targets as ``(statement, met)`` pairs."""
     base = results['rclpy 1 kHz']
     checks = []
     for mode in ('idle', 'inputs'):
@@ -583,13 +586,60 @@ def _checks(results):
     return checks
 
 
+def json_figures(results):
+    """Return the figures of the page (``bench/figures.py``): the targets' and the floor's.
+
+    The CPU of one actuator and of the floor are beside the bare rclpy node's, 16
+    actuators' beside one actuator's, the late ticks at 64 actuators beside one
+    actuator's; the steps executed have no baseline.
+    """
+    base = results['rclpy 1 kHz']
+    rclpy_name = 'the bare rclpy timer node, 1 kHz'
+    out = []
+    for mode in ('idle', 'inputs'):
+        one = results[f'node 1 x 1 kHz {mode}']
+        ratio = one['cpu'] / base['cpu']
+        name = f'1 actuator, 1 kHz, {mode}'
+        out.append(figure('node timing', f'{name}: CPU', 100 * one['cpu'], '% of a core',
+                          baseline=rclpy_name, baseline_value=100 * base['cpu'],
+                          target='<= 0.25x', met=ratio <= 0.25))
+        floor = results[f'floor 1 kHz {mode}']
+        out.append(figure('node timing', f'floor (the rclpy I/O of a one-actuator node '
+                          f'alone), 1 kHz, {mode}: CPU', 100 * floor['cpu'], '% of a core',
+                          baseline=rclpy_name, baseline_value=100 * base['cpu']))
+        sixteen = results[f'node 16 x 1 kHz {mode}']
+        out.append(figure('node timing', f'16 actuators, 1 kHz, {mode}: CPU',
+                          100 * sixteen['cpu'], '% of a core', baseline=name,
+                          baseline_value=100 * one['cpu'], target='<= 1.3x',
+                          met=sixteen['cpu'] / one['cpu'] <= 1.3))
+        out.append(figure('node timing', f'{name}: tick period p99', one['period_p99_ms'], 'ms',
+                          baseline=rclpy_name, baseline_value=base['period_p99_ms']))
+        for n, rate_hz in ((64, 1000.0), (1, 4000.0)):
+            r = results[f'node {n} x {rate_hz / 1000:g} kHz {mode}']
+            label = (f'{n} actuator{"s" if n > 1 else ""}, {rate_hz / 1000:g} kHz, {mode}')
+            if n == 64:
+                late = r['late_ticks'] / r['ticks_counted']
+                one_late = one['late_ticks'] / one['ticks_counted']
+                out.append(figure('node timing', f'{label}: late ticks', 100 * late, '%',
+                                  baseline=name, baseline_value=100 * one_late,
+                                  target='< 1 %', met=late < 0.01))
+            every = r['steps'] == r['steps_due'] and not r['skipped_steps']
+            out.append(figure(
+                'node timing', f'{label}: steps executed of those due', r['steps'], 'steps',
+                text=f'{r["steps"]}/{r["steps_due"]}, {r["skipped_steps"]} skipped',
+                target='every step', met=every))
+    return out
+
+
 def main():
     """Run every worker, print the tables and the targets; optionally save as JSON."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--duration', type=float, default=20.0,
                         help='seconds measured per worker (default 20)')
     parser.add_argument('--quick', action='store_true', help=f'{QUICK_S:g} s per worker')
-    parser.add_argument('--json', metavar='FILE', help='save the results to FILE')
+    parser.add_argument('--json', metavar='FILE', nargs='?', const='-',
+                        help='save the results to FILE; alone: print the figures as JSON '
+                        'on the last line')
     parser.add_argument('--domain-id', type=int, default=77,
                         help='ROS_DOMAIN_ID of the workers (default 77)')
     parser.add_argument('--variants', action='store_true',
@@ -625,7 +675,15 @@ def main():
         print(f'{"ok  " if met else "MISS"} {text}')
     load_after = os.getloadavg()
     print(f'load average (1 min) before {load_before[0]:.2f}, after {load_after[0]:.2f}')
-    if options.json:
+    if options.json == '-':
+        emit('node_timing', json_figures(results), [('node timing', (
+            f'{duration_s:g} s measured per worker after a {WARMUP_S:g} s warm-up, each worker '
+            f'its own process; CPU = process CPU time over wall time, in % of one core; '
+            f'inputs: commands and load_torques at {INPUT_RATE_HZ:g} Hz each from another '
+            f'process. The bare rclpy timer node publishes the 9 messages a one-actuator '
+            f'node publishes per tick. A bare clock_nanosleep loop at 1 kHz cost '
+            f'{results["sleep 1 kHz"]["cpu"]:.1%} of a core.'))])
+    elif options.json:
         with open(options.json, 'w') as file:
             json.dump({'command': sys.argv, 'node_py_sha256': node_sha, 'duration_s': duration_s,
                        'warmup_s': WARMUP_S, 'cpus': os.cpu_count(),

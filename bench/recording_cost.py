@@ -1,8 +1,9 @@
 """What recording a run costs: CPU at 1 kHz, timing, bytes per minute, replay speed.
 
-Not a test: it prints figures for the README. Usage::
+Not a test: it prints the figures. Usage::
 
-    AMENT_PREFIX_PATH=$VENV PYTHONPATH=. python bench/recording_cost.py [--seconds 20]
+    AMENT_PREFIX_PATH=$VENV PYTHONPATH=. python bench/recording_cost.py [--seconds 20 |
+        --quick] [--json]
 
 1. The hook call itself: mean and worst time of one tick's ``on_step`` call (the nine
    payloads a one-actuator node publishes per step, of which the two of every actuator
@@ -15,6 +16,14 @@ Not a test: it prints figures for the README. Usage::
 3. The run file of the default configuration: bytes per minute of run.
 4. ``eha_replay`` of that file: replay speed as a multiple of real time (model steps
    only, and including reading the file).
+
+Baselines, measured in the same run: the node without recording for the CPU and the late
+ticks; the hook with inline writes for the writer thread's; the recorded messages' own
+bytes (their CDR payloads, uncompressed) for the run file's size; the replay's stepping
+alone for the replay including reading. Target: the run file <= 3 MB per
+actuator-minute (``TARGET_MB_PER_ACTUATOR_MINUTE``). ``--quick`` runs the node
+``QUICK_SECONDS`` each and times ``QUICK_HOOK_TICKS`` hook calls; ``--json`` also prints
+these figures as one JSON object on the last line (``bench/figures.py``).
 
 ``--sizes`` prints instead the size of one minute of 1 kHz run with every output
 recorded (``eha_sim --mcap``, the outputs a node records: ``joint_states`` and
@@ -60,14 +69,19 @@ from eha_ros.recording.replay import BOOL_QUANTITIES, replay_run  # noqa: E402
 from eha_ros.recording.run_file import (  # noqa: E402
     describe_topics, encode_step_table, read_run, RunInfo)
 from eha_ros.recording.run_recorder import RunRecorder  # noqa: E402
+from figures import emit, figure  # noqa: E402 (bench/figures.py)
 from ros_helpers import diagnostic_values, node_env, RosProbe  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 CONFIGURATIONS = ('none', 'threaded', 'inline')
+TARGET_MB_PER_ACTUATOR_MINUTE = 3.0
+QUICK_SECONDS = 5.0
+HOOK_TICKS = 5000
+QUICK_HOOK_TICKS = 1000
 _TICKS_NS = 10 ** 6
 
 
-def hook_cost(threaded, ticks=5000):
+def hook_cost(threaded, ticks=HOOK_TICKS):
     """Return (mean, worst) time [us] of one tick's on_step call, paced at 1 kHz."""
     with tempfile.TemporaryDirectory() as directory:
         recorder = RunRecorder(os.path.join(directory, 'run.mcap'), threaded=threaded)
@@ -383,7 +397,13 @@ def main():
                         help='the split of the bag directory for --commit-cost [min]')
     parser.add_argument('--long-replay', type=float, nargs='?', const=60.0, metavar='MINUTES',
                         help='only a run of MINUTES (default 60) and its verification')
+    parser.add_argument('--quick', action='store_true',
+                        help=f'{QUICK_SECONDS:g} s node runs, {QUICK_HOOK_TICKS} hook calls')
+    parser.add_argument('--json', action='store_true',
+                        help='also print the four figures as JSON on the last line')
     args = parser.parse_args()
+    seconds = QUICK_SECONDS if args.quick else args.seconds
+    hook_ticks = QUICK_HOOK_TICKS if args.quick else HOOK_TICKS
     if args.long_replay:
         long_replay(args.long_replay)
         return
@@ -395,18 +415,20 @@ def main():
         return
     print('1. recorder hook, one tick (on_step with the 9 payloads of a one-actuator node; 2 '
           'recorded):')
+    hooks = {}
     for threaded in (True, False):
-        mean_us, worst_us = hook_cost(threaded)
+        mean_us, worst_us = hooks[threaded] = hook_cost(threaded, hook_ticks)
         print(f'   {"writer thread" if threaded else "inline":>13}: mean {mean_us:6.1f} us, '
               f'worst {worst_us:8.1f} us')
-    print(f'2. eha_node at 1 kHz, {args.seconds:g} s each, 100 Hz sine command:')
-    results = {}
+    print(f'2. eha_node at 1 kHz, {seconds:g} s each, 100 Hz sine command:')
+    results, timings = {}, {}
     with tempfile.TemporaryDirectory() as root:
         for mode in CONFIGURATIONS:
             directory = os.path.join(root, mode)
             os.makedirs(directory)
-            cpu, timing, path = node_run(mode, args.seconds, directory)
+            cpu, timing, path = node_run(mode, seconds, directory)
             results[mode] = (cpu, path, os.path.getsize(path) if path else 0)
+            timings[mode] = timing
             steps = int(timing['steps'])
             print(f'   recording {mode:>8}: CPU {cpu:5.1f} % of a core, '
                   f'late ticks {int(timing["late_ticks"])} of {steps} steps '
@@ -418,8 +440,10 @@ def main():
         _, path, size = results['threaded']
         run = read_run(path)
         minutes = run.steps * run.info.dt_s / 60.0
+        raw = sum(len(message[2]) for message in _run_messages(path)[1])
         print(f'3. run file: {size / 1e6:.2f} MB for {run.steps} steps: '
-              f'{size / minutes / 1e6:.2f} MB per minute of run')
+              f'{size / minutes / 1e6:.2f} MB per minute of run; the messages alone, '
+              f'uncompressed: {raw / minutes / 1e6:.2f} MB per minute')
         began = time.perf_counter()
         run = read_run(path)
         replay = replay_run(run)
@@ -427,6 +451,41 @@ def main():
         model_s = run.steps * replay.dt
         print(f'4. eha_replay: {model_s / replay.wall_time_s:.0f} x real time stepping, '
               f'{model_s / total:.0f} x including reading the file ({total:.2f} s)')
+    if args.json:
+        emit('recording_cost', json_figures(
+            seconds, hooks, results, timings, size / minutes / 1e6, raw / minutes / 1e6,
+            model_s / total, model_s / replay.wall_time_s))
+
+
+def json_figures(seconds, hooks, results, timings, mb_per_minute, raw_mb_per_minute,
+                 replay_speed, stepping_speed):
+    """Return the four figures for the page (``bench/figures.py``), each beside its baseline."""
+    def late(mode):
+        timing = timings[mode]
+        return 100 * int(timing['late_ticks']) / max(1, int(timing['steps']))
+
+    node = f'eha_node at 1 kHz, one actuator, {seconds:g} s'
+    bare = 'the node without recording'
+    out = []
+    for index, kind in ((0, 'mean'), (1, 'worst')):
+        out.append(figure('recording', f'recorder hook, one tick of a one-actuator node, '
+                          f'writer thread: {kind}', hooks[True][index], 'us',
+                          baseline='the hook writing inline', baseline_value=hooks[False][index]))
+    for mode, label in (('threaded', 'writer thread'), ('inline', 'inline writes')):
+        out.append(figure('recording', f'{node}, recording ({label}): CPU', results[mode][0],
+                          '% of a core', baseline=bare, baseline_value=results['none'][0]))
+    out.append(figure('recording', f'{node}, recording (writer thread): late ticks',
+                      late('threaded'), '%', baseline=bare, baseline_value=late('none')))
+    out.append(figure('recording', "the node's run file (100 Hz sine command): size",
+                      mb_per_minute, 'MB per actuator-minute',
+                      baseline="the recorded messages' own bytes (uncompressed CDR)",
+                      baseline_value=raw_mb_per_minute,
+                      target=f'<= {TARGET_MB_PER_ACTUATOR_MINUTE:g} MB per actuator-minute',
+                      met=mb_per_minute <= TARGET_MB_PER_ACTUATOR_MINUTE))
+    out.append(figure('replay/plot', "replay of the node's run file (read_run and replay_run, "
+                      'in-process), including reading it', replay_speed, 'x real time',
+                      baseline='its stepping alone', baseline_value=stepping_speed))
+    return out
 
 
 if __name__ == '__main__':

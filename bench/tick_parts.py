@@ -1,6 +1,6 @@
-"""What a one-actuator node's tick costs, part by part, warm, in a tight loop (issue 9).
+"""What a one-actuator node's tick costs, part by part, warm, in a tight loop.
 
-Usage: ``python bench/tick_parts.py [--ticks 20000] [--domain-id 78]``
+Usage: ``python bench/tick_parts.py [--ticks 20000 | --quick] [--domain-id 78] [--json]``
 
 A real ``EhaNode`` (first-order model, default parameters, no recorder, not started, no
 publisher on its inputs and no subscriber on its outputs) in this process, in ROS domain
@@ -10,12 +10,18 @@ each), then its parts alone (the six takes from empty input topics, the fleet st
 saturation counts, the encoding, the nine publishes), then what one ``commands`` message
 costs beyond its take (``apply_input``, the watchdog). Warm caches: between the 1 kHz
 node's sleeps a tick costs two to three times as much (``bench/node_timing.py``'s
-``_tick CPU``).
+``_tick CPU``). No target is set: each part's figure is its fastest round, beside the
+whole tick's fastest round. ``--quick`` makes ``QUICK_TICKS`` calls per figure; ``--json``
+also prints the figures as one JSON object on the last line (``bench/figures.py``).
 """
 
 import argparse
 import os
 import time
+
+from figures import emit, figure  # bench/figures.py
+
+QUICK_TICKS = 2000
 
 
 def _per_call_us(function, calls):
@@ -29,8 +35,12 @@ def main():
     """Print the tick's and its parts' thread CPU per call, three rounds."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--ticks', type=int, default=20000, help='calls per figure')
+    parser.add_argument('--quick', action='store_true', help=f'{QUICK_TICKS} calls per figure')
     parser.add_argument('--domain-id', type=int, default=78, help='ROS_DOMAIN_ID')
+    parser.add_argument('--json', action='store_true',
+                        help='also print the figures as JSON on the last line')
     options = parser.parse_args()
+    ticks = QUICK_TICKS if options.quick else options.ticks
     os.environ['ROS_DOMAIN_ID'] = str(options.domain_id)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     import rclpy
@@ -69,13 +79,24 @@ def main():
              ('9 publishes', publish), ('a command message beyond its take', command))
     try:
         print('thread CPU per call [us], warm, rounds 1-3')
-        figures = [[_per_call_us(function, options.ticks) for _, function in parts]
+        figures = [[_per_call_us(function, ticks) for _, function in parts]
                    for _ in range(3)]
         for (name, _), row in zip(parts, zip(*figures)):
             print(f'{name:36}' + ''.join(f'{value:8.1f}' for value in row))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+    if options.json:
+        fastest = [min(row) for row in zip(*figures)]
+        tick_us = fastest[0]
+        emit('tick_parts', [figure(
+            'node timing', f'one-actuator tick, warm: {name}, thread CPU per call', us, 'us',
+            baseline=None if name == 'tick' else 'the whole tick, warm',
+            baseline_value=None if name == 'tick' else tick_us)
+            for (name, _), us in zip(parts, fastest)],
+            [('node timing', f'The warm tick and its parts: the fastest of 3 rounds of {ticks} '
+              "calls each in a tight loop; between the 1 kHz node's sleeps a tick costs "
+              'more (cold caches).')])
     return 0
 
 
