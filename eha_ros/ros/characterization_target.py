@@ -136,6 +136,8 @@ class LiveTarget:
         message_type = Float64 if joint is None else JointState
         self.inputs = {role: self.node.create_publisher(message_type, self.topics[role], qos)
                        for role in ('command', 'load_torque')}
+        self._joint_messages = {role: JointState(name=[joint]) for role in self.inputs} \
+            if joint is not None else {}
         self.clock = self.node.create_publisher(Clock, '/clock', qos) if sim_time else None
         self.samples = {}
         self.latest_ns = None
@@ -260,12 +262,19 @@ class LiveTarget:
                              what, retry=retry, error=TargetUnavailable)
 
     def _input_message(self, role, value):
-        """Return the message that sets ``role`` to ``value``: a Float64, or the joint's."""
+        """Return the message that sets ``role`` to ``value``: a Float64, or the joint's.
+
+        The joint's two ``JointState`` messages are built once and refilled (``publish``
+        serializes at once): half the cost of a new one, each sample of a real-time run.
+        """
         if self.joint is None:
             return Float64(data=value)
+        message = self._joint_messages[role]
         if role == 'command':
-            return JointState(name=[self.joint], position=[value])
-        return JointState(name=[self.joint], effort=[value])
+            message.position = [value]
+        else:
+            message.effort = [value]
+        return message
 
     def _publish_inputs(self, command, load, acknowledge=True):
         published = []
