@@ -10,7 +10,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 PIP_QUIET := --quiet --disable-pip-version-check
 
-.PHONY: demo test install bench lint clean
+.PHONY: demo test install bench docs lint clean
 
 # The runtime: what the node, the demo and every console script need.
 $(VENV)/.deps: requirements.txt
@@ -48,6 +48,10 @@ test: install $(VENV)/.test-deps test/js/node_modules/.package-lock.json
 # Runs every benchmark of bench/ and writes docs/performance.md.
 bench: install $(VENV)/.test-deps
 	$(PY) bench/run_all.py --out docs/performance.md
+
+# Quotes every console script's current --help in docs/cli.md.
+docs: $(VENV)/.deps
+	$(PY) test/cli_help.py --write
 
 lint: $(VENV)/.test-deps
 	$(VENV)/bin/flake8 eha_ros test bench setup.py

@@ -9,7 +9,7 @@ eha:
     rate: 1000.0              # model steps per second [Hz]; read-only at runtime
     publish_divider: 1        # publish every Nth model step
     joint_name: eha           # JointState name
-    record: true              # record each run to an MCAP file (eha_replay re-runs it)
+    record: true              # record each run to a bag directory (eha_replay re-runs it)
     record_dir: eha_runs      # run files go here, relative to the working directory
     # Physical parameters: changeable at runtime, validated, applied between two steps.
     # opposing_efficiency (EtOJ) and aiding_efficiency (EtAJ) come from the preset;

@@ -30,8 +30,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--node', default='/eha', metavar='/NAMESPACE/NAME',
                         help='the node, fully qualified (default /eha); its topics are '
                              "resolved in the node's namespace")
-    parser.add_argument('--timeout', type=float, default=10.0, metavar='S',
-                        help='seconds to wait for the node to answer (default 10)')
+    parser.add_argument('--timeout', type=float, default=30.0, metavar='S',
+                        help='seconds to wait for the node to answer, its start-up included '
+                             '(default 30)')
     commands = parser.add_subparsers(dest='what', required=True, metavar='COMMAND')
     sub = commands.add_parser('set', help='set parameters, in the order given',
                               description='Set parameters of the node, in the order given '

@@ -1,7 +1,7 @@
 """``eha_node``: run the ``eha`` emulator node until SIGINT or SIGTERM, recording the run.
 
 Run as ``eha_node --ros-args --params-file config/eha.yaml`` (``ros2 run eha_ros eha_node``).
-Topics, parameters and QoS: the README; the node itself: ``eha_ros.ros.node``.
+Topics, parameters and QoS: docs/node.md; the node itself: ``eha_ros.ros.node``.
 
 A bad start-up exits with status 2 and one line on stderr naming what is wrong, never a
 traceback: ROS arguments and params files rcl cannot parse (rcl's message, without its

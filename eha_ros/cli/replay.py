@@ -28,9 +28,9 @@ What-if (``--model`` and/or ``--set``): the same inputs through another model or
 parameters (``--set`` on top of the recorded parameters, winning over recorded changes of
 the same name); the report gives the residuals against the recording. Exit 0.
 
-``--publish``: play the recorded ``command`` and ``load_torque`` messages (raw bytes, on
-their recorded topics) into the live ROS graph with their recorded relative timing,
-divided by ``--rate`` (2 = twice as fast), to drive a running ``eha_node``. With
+``--publish``: play every recorded input message (raw bytes, on its recorded topic) into
+the live ROS graph with the recorded relative timing, divided by ``--rate`` (2 = twice as
+fast), to drive a running ``eha_node``. With
 ``--clock`` it also drives ``/clock`` for a node run with ``use_sim_time``, in lock-step
 with the node's ``joint_states`` (it needs every step published: ``publish_divider`` 1),
 so the new node takes every input at its recorded step and reproduces the run exactly.

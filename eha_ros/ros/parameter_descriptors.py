@@ -17,8 +17,8 @@ read-only at runtime too (the node refuses a set, giving the reason). ``rate`` m
 give a model step ``1/rate`` the model accepts (at most 1 s: ``rate`` >= 1 Hz).
 ``record`` (default true) and ``record_dir`` (default ``eha_runs``, relative to the
 working directory, as rosbag2 writes its bags there) are read at start: each run is
-recorded to one MCAP file in ``record_dir`` (``eha_ros.recording.run_recorder``);
-``record_dir`` must not be empty.
+recorded to one bag directory of MCAP parts in ``record_dir``
+(``eha_ros.recording.run_recorder``); ``record_dir`` must not be empty.
 
 Names: the node has exactly the parameters it declares. A name it does not declare is an
 ``UndeclaredParameterError`` (a ``ParameterNotDeclaredException``), which says which
