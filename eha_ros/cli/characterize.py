@@ -19,10 +19,12 @@ from typing import Optional, Sequence
 from .arguments import ArgumentParser, parameter_argument, print_error, UsageError
 from .. import MODEL_NAMES
 from ..model.parameters import ParameterError, preset, PRESETS
+from ..sim.characterization import PROCEDURES
 from ..sim.characterization_jsbsim import fit_actuator, jsbsim_actuator_xml
 from ..sim.characterization_spec import evaluate, format_report, load_spec, results_json
 from ..sim.characterization_spec import SpecError, unjudged
 from ..sim.characterization_target import ModelTarget
+from ..sim.config_files import config_dir
 
 __all__ = ['main']
 
@@ -39,10 +41,17 @@ def _number_list(text):
     return values
 
 
+def _spec_names():
+    """Return the names of the shipped spec files (config/acceptance), sorted."""
+    directory = os.path.join(config_dir(), 'acceptance')
+    return sorted(name[:-5] for name in os.listdir(directory) if name.endswith('.yaml'))
+
+
 def _parser():
     parser = ArgumentParser(prog=PROG, description=__doc__.split('\n')[0])
     parser.add_argument('--spec', default='default',
-                        help='spec file, or a name in config/acceptance (default: default)')
+                        help='a spec file, or one of %s (config/acceptance; default: '
+                             'default)' % ', '.join(_spec_names()))
     parser.add_argument('--target', choices=('model', 'ros'), default='model',
                         help='the model offline (default) or a live node over ROS')
     parser.add_argument('--model', choices=MODEL_NAMES, default='first_order',
@@ -66,7 +75,8 @@ def _parser():
     parser.add_argument('--amplitudes', help='sine-dwell amplitudes [deg], e.g. 0.2,1,5,15')
     parser.add_argument('--frequencies', help='sine-dwell frequencies [Hz], e.g. 0.1,1,10')
     parser.add_argument('--procedures',
-                        help='comma-separated subset of the procedures to run')
+                        help='comma-separated subset of the procedures to run: '
+                             + ', '.join(PROCEDURES))
     parser.add_argument('--json', metavar='FILE', help='write the results as JSON')
     parser.add_argument('--plots', metavar='DIR',
                         help='write bode.png, step.png, hysteresis.png there')
