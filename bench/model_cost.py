@@ -577,13 +577,13 @@ def baseline_headline(rev, quick):
                            check=False)
 
 
-def report_before_after(rev, before, after):
+def report_baseline(rev, baseline, now):
     """Print section 6: the baseline's column, this checkout's, and their ratio."""
     print(f'  {"figure":52s}  {"baseline " + rev:>16s}  {"now":>12s}  {"now/baseline":>12s}')
-    for label, value in after.items():
-        old = before.get(label)
-        ratio = f'{value / old:11.3g}x' if old else ''
-        shown = f'{old:16.4g}' if old is not None else f'{"n/a":>16s}'
+    for label, value in now.items():
+        base = baseline.get(label)
+        ratio = f'{value / base:11.3g}x' if base else ''
+        shown = f'{base:16.4g}' if base is not None else f'{"n/a":>16s}'
         print(f'  {label:52s}  {shown}  {value:12.4g}  {ratio}')
 
 
@@ -709,20 +709,20 @@ def plot(results, ivp, path):
     figure.savefig(path, dpi=110)
 
 
-def json_figures(rev, costs, results, ivp, fleet, small, rtfs, before):
+def json_figures(rev, costs, results, ivp, fleet, small, rtfs, baseline):
     """Return the figures of the page (``bench/figures.py``): each beside its baseline.
 
     The baseline of the scalar steps, the fleet and eha_sim is the reference
-    implementation ``rev`` measured alike (``before``, None without one); of the
+    implementation ``rev`` measured alike (``baseline``, None without one); of the
     first-order model at equal accuracy, the second-order model at equal accuracy; of
     solve_ivp, the first-order model at equal accuracy.
     """
-    before = before or {}
-    reference = f'the reference implementation ({rev}), same run'
+    baseline = baseline or {}
+    reference = f'the reference implementation at {rev}'
 
     def model(name, value, unit, key=None, **targets):
-        return figure('model', name, value, unit, baseline=reference if key in before else None,
-                      baseline_value=before.get(key), **targets)
+        return figure('model', name, value, unit, baseline=reference if key in baseline else None,
+                      baseline_value=baseline.get(key), **targets)
 
     labels = list(costs)
     first_us = costs[labels[0]]
@@ -737,7 +737,8 @@ def json_figures(rev, costs, results, ivp, fleet, small, rtfs, before):
         if n == TARGET_FLEET_N:
             out.append(model(f'FirstOrderFleet, N = {n}, {workload} inputs', rate,
                              'actuator-steps/s', f'fleet N = {n}, {workload} [actuator-steps/s]',
-                             target=f'>= {TARGET_FLEET_STEPS_PER_S:.2g} actuator-steps/s',
+                             target=f'>= {TARGET_FLEET_STEPS_PER_S:.2g} actuator-steps/s'
+                             .replace('e+0', 'e'),
                              met=rate >= TARGET_FLEET_STEPS_PER_S))
     for n, us in small.items():
         out.append(model(f'one FirstOrderFleet.step, N = {n}', us, 'us',
@@ -772,7 +773,7 @@ def json_figures(rev, costs, results, ivp, fleet, small, rtfs, before):
         key = f'eha_sim real-time factor, {label}'
         out.append(model(f'eha_sim real-time factor on {SCENARIO}, dt = 1 ms, {label} '
                          '(in-process)', rtf, 'x real time', key, target='>= 1.0x',
-                         met=before[key] <= rtf if key in before else None))
+                         met=baseline[key] <= rtf if key in baseline else None))
     return out
 
 
@@ -852,7 +853,7 @@ def main(argv=None):
         print(f'  {label:12s}: {wall * 1e3:.1f} ms wall for 1.5 s simulated, real-time '
               f'factor {rtf:.0f}')
 
-    before = None
+    baseline = None
     if args.baseline != 'none':
         print(f'\n== 6. Baseline: the reference implementation ({args.baseline}) measured '
               'alike, in this run ==')
@@ -860,19 +861,19 @@ def main(argv=None):
               'code on a')
         print(f'  temporary git worktree of {args.baseline}, in a subprocess (removed '
               'after).')
-        after = {
+        now = {
             'scalar first-order step [us]': first_step_us,
             'scalar second-order 1 ms step [us]': list(costs.values())[2],
         }
         for n, workload, rate, _ in fleet:
             if n == TARGET_FLEET_N:
-                after[f'fleet N = {n}, {workload} [actuator-steps/s]'] = rate
+                now[f'fleet N = {n}, {workload} [actuator-steps/s]'] = rate
         for n, us in small.items():
-            after[f'fleet N = {n}, one step [us]'] = us
+            now[f'fleet N = {n}, one step [us]'] = us
         for label, (_, rtf) in rtfs.items():
-            after[f'eha_sim real-time factor, {label}'] = rtf
-        before = baseline_headline(args.baseline, args.quick)
-        report_before_after(args.baseline, before, after)
+            now[f'eha_sim real-time factor, {label}'] = rtf
+        baseline = baseline_headline(args.baseline, args.quick)
+        report_baseline(args.baseline, baseline, now)
 
     print('\n== Targets ==')
     print(f'  {verdict(first_step_us <= TARGET_SCALAR_STEP_US)}  scalar first-order step '
@@ -885,16 +886,16 @@ def main(argv=None):
     else:
         print(f'  {verdict(ratio >= TARGET_COST_RATIO)}  equal-accuracy cost ratio at J = '
               f'{TARGET_INERTIA_KG_M2:g}: {ratio:.0f}x >= {TARGET_COST_RATIO:g}x')
-    if before is not None:
+    if baseline is not None:
         for label, (_, rtf) in rtfs.items():
-            old = before[f'eha_sim real-time factor, {label}']
-            print(f'  {verdict(rtf >= old)}  eha_sim real-time factor {label}: {rtf:.0f} >= '
-                  f'{old:.0f} ({args.baseline}, same run)')
+            base = baseline[f'eha_sim real-time factor, {label}']
+            print(f'  {verdict(rtf >= base)}  eha_sim real-time factor {label}: {rtf:.0f} >= '
+                  f'{base:.0f} ({args.baseline}, same run)')
     plot(results, ivp, args.plot)
     print(f'\nwrote {args.plot}; total {time.perf_counter() - began:.0f} s')
     if args.json:
         emit('model_cost', json_figures(args.baseline, costs, results, ivp, fleet, small, rtfs,
-                                        before))
+                                        baseline))
     return 0
 
 

@@ -478,7 +478,7 @@ def json_figures(seconds, hooks, results, timings, mb_per_minute, raw_mb_per_min
                       late('threaded'), '%', baseline=bare, baseline_value=late('none')))
     out.append(figure('recording', "the node's run file (100 Hz sine command): size",
                       mb_per_minute, 'MB per actuator-minute',
-                      baseline="the recorded messages' own bytes (uncompressed CDR)",
+                      baseline="the recorded messages' own bytes, uncompressed",
                       baseline_value=raw_mb_per_minute,
                       target=f'<= {TARGET_MB_PER_ACTUATOR_MINUTE:g} MB per actuator-minute',
                       met=mb_per_minute <= TARGET_MB_PER_ACTUATOR_MINUTE))
