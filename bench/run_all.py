@@ -6,10 +6,12 @@ Usage: ``python bench/run_all.py [--quick] [--only NAME[,NAME]] [--out docs/perf
 Each script of ``SCRIPTS`` runs in a subprocess of its own, never two at once, with
 ``--json``: it prints its human output as usual and, as its last stdout line, its figures
 as one JSON object (``bench/figures.py``); its output is shown here as it runs. The
-scripts run with the checkout importable (``PYTHONPATH``) in one ROS domain claimed for
-the whole run with the test suite's lock files (``test/ros_helpers.py``), so that no
-test session shares it. Before them the checkout's numba kernels are compiled or loaded
-into their cache (``eha_ros.cli.warm``), so that no figure includes a compilation.
+scripts run with the checkout importable (``PYTHONPATH``; those that time the console
+scripts run them as installed, without it) in one ROS domain claimed for the whole run
+with the test suite's lock files (``test/ros_helpers.py``), so that no test session
+shares it (``recording_cost`` claims one of its own through them). Before them the
+checkout's numba kernels are compiled or loaded into their cache (``eha_ros.cli.warm``),
+so that no figure includes a compilation.
 
 The page (``--out``) has one header line (the machine, the date in UTC, the commit), says
 which command wrote it and how to read it, then one table per subject (``SUBJECTS``)
