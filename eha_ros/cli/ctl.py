@@ -82,16 +82,11 @@ def _yaml_value(name: str, text: str):
 
 
 def _number(text: str, what: str, degrees: bool) -> float:
-    scale = 1.0
-    if degrees and text.endswith('deg'):
-        text, scale = text[:-3], math.pi / 180.0
+    from ..sim.profiles import parse_number, ProfileError
     try:
-        value = float(text) * scale
-    except ValueError:
-        raise _Usage(f'{what}: {text!r} is not a number') from None
-    if not math.isfinite(value):
-        raise _Usage(f'{what}: {text!r} is not finite')
-    return value
+        return parse_number(text, what, degrees)
+    except ProfileError as error:
+        raise _Usage(str(error)) from None
 
 
 def _actuator(name: str, actuators: List[str], node: str) -> str:

@@ -16,7 +16,7 @@ converted to rad (``step:20deg``, ``ramp:5deg``). Example, the paper's load:
 import math
 from typing import Iterable, Tuple, Union
 
-__all__ = ['Profile', 'ProfileError', 'parse_profile']
+__all__ = ['parse_number', 'Profile', 'ProfileError', 'parse_profile']
 
 _ARITY = {'const': 1, 'step': 1, 'ramp': 1, 'sine': 2}
 
@@ -25,7 +25,11 @@ class ProfileError(ValueError):
     """A profile text that cannot be read; the message says which part and why."""
 
 
-def _number(text, spec, allow_deg):
+def parse_number(text: str, spec: str, allow_deg: bool) -> float:
+    """Return the finite number ``text`` (with ``allow_deg``, ``deg`` suffix: in rad).
+
+    :raises ProfileError: not a finite number (or a ``deg`` not allowed), naming ``spec``.
+    """
     text = text.strip()
     scale = 1.0
     if text.endswith('deg'):
@@ -91,14 +95,14 @@ def parse_profile(spec: Union[str, int, float]) -> Profile:
                 f'{term.strip()!r}: expected KIND:ARGS[@T] with KIND one of '
                 f'{", ".join(_ARITY)}')
         body, at, start_text = rest.partition('@')
-        start = _number(start_text, term, allow_deg=False) if at else 0.0
+        start = parse_number(start_text, term, allow_deg=False) if at else 0.0
         parts = body.split(',')
         if len(parts) != _ARITY[kind]:
             raise ProfileError(
                 f'{term.strip()!r}: {kind} takes {_ARITY[kind]} value(s), got {len(parts)}')
-        args = [_number(parts[0], term, allow_deg=True)]
+        args = [parse_number(parts[0], term, allow_deg=True)]
         if kind == 'sine':
-            args.append(_number(parts[1], term, allow_deg=False))
+            args.append(parse_number(parts[1], term, allow_deg=False))
             if args[1] < 0.0:
                 raise ProfileError(f'{term.strip()!r}: the frequency must be >= 0 Hz')
         if start < 0.0:
