@@ -107,6 +107,8 @@ sequence:
 """
 
 
+# Serial: a real-time run whose sends are timed against the wall clock (late sends).
+@pytest.mark.serial
 def test_live_run_in_real_time_measures_and_reports_its_timing(tmp_path):
     # In real time the figures depend on the machine's timing, so this checks that the
     # procedure runs against a node on its own clock, measures every figure and reports

@@ -246,6 +246,8 @@ def test_the_node_exits_zero_on_signal(probe, sig):
         assert node.stop(sig) == 0, node.output()
 
 
+# Serial: it bounds a wall-clock time (the stop within 5 s) of a node that keeps a core busy.
+@pytest.mark.serial
 def test_a_stop_request_ends_the_heaviest_allowed_node_promptly_with_its_file_closed(
         probe, tmp_path):
     # The most work a step may take: the second-order model at nearly the sub-step limit

@@ -55,6 +55,9 @@ def listening():
             thread.join()
 
 
+# Serial: it checks the clock lock's real-time invariants (no step skipped, never a step
+# behind after a tick) under a flood; other tests busy on the cores would be measured along.
+@pytest.mark.serial
 def test_an_input_flood_keeps_the_model_on_the_clock_and_the_last_input_wins(probe, tmp_path):
     with NodeProcess('--params-file', 'config/eha.yaml',
                      '-p', f'record_dir:={tmp_path}') as node, \
