@@ -21,17 +21,23 @@ valid footer and was read by scanning (a writer killed mid-run).
 - :func:`read_with_foxglove`: ``test/js/read_mcap.mjs`` under Node (``@mcap/core``
   indexed reader, or ``McapStreamReader`` without a footer or with ``stream=True``, and
   ``@foxglove/rosmsg2-serialization``); a file with a footer that the indexed reader
-  refuses is an error (e.g. chunk indexes without message indexes). Needs
+  refuses is an error (e.g. chunk indexes without message indexes). One Node process
+  per test process reads every file (``read_mcap.mjs --serve``). Needs
   ``npm ci --prefix test/js``.
 """
 
 import array
+import atexit
 import dataclasses
 import json
 import os
 from pathlib import Path
+import select
 import shutil
 import subprocess
+import tempfile
+import threading
+import time
 
 from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader, NonSeekingReader
@@ -150,6 +156,91 @@ def _exact_bigint(obj):
     return obj
 
 
+class _FoxgloveServer:
+    """One ``node read_mcap.mjs --serve`` process: a request line in, an answer line out.
+
+    Node's start-up and the readers' imports cost more than reading a test's file, so the
+    process is started at the first read and kept until this process exits (or until a
+    read fails, when the next read starts a new one). Reads from several threads take
+    turns.
+    """
+
+    TIMEOUT_S = 120.0
+
+    def __init__(self):
+        """Start nothing yet."""
+        self._lock = threading.Lock()
+        self._process = None
+        self._stderr = None
+        atexit.register(self.close)
+
+    def read(self, path, stream):
+        """Return the reader's answer for ``path`` as parsed JSON."""
+        with self._lock:
+            if self._process is None or self._process.poll() is not None:
+                self._start()
+            request = json.dumps({'path': os.fspath(path), 'stream': stream}) + '\n'
+            try:
+                self._process.stdin.write(request.encode())
+                self._process.stdin.flush()
+                line = self._answer()
+            except (OSError, RuntimeError) as error:
+                message = '%s: %s; stderr: %s' % (_JS_READER.name, error, self._errors())
+                self.close()
+                raise RuntimeError(message) from error
+        output = json.loads(line, object_hook=_exact_bigint)
+        if 'fatal' in output:
+            raise RuntimeError('%s failed: %s' % (_JS_READER.name, output['fatal']))
+        return output
+
+    def close(self):
+        """End the process: end of input, then a kill if it does not exit."""
+        process, self._process = self._process, None
+        if process is not None:
+            try:
+                process.stdin.close()
+                process.wait(5.0)
+            except (OSError, subprocess.TimeoutExpired):
+                process.kill()
+                process.wait()
+            process.stdout.close()
+        if self._stderr is not None:
+            self._stderr.close()
+            self._stderr = None
+
+    def _start(self):
+        self.close()
+        node = shutil.which('node')
+        if node is None:
+            raise RuntimeError('node (Node.js 20) is not on PATH; the Foxglove reader needs it')
+        self._stderr = tempfile.TemporaryFile()
+        self._process = subprocess.Popen([node, str(_JS_READER), '--serve'],
+                                         stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                         stderr=self._stderr)
+
+    def _answer(self):
+        """Return one line of the process's output, waiting at most TIMEOUT_S for it."""
+        fd = self._process.stdout.fileno()
+        line = bytearray()
+        deadline = time.monotonic() + self.TIMEOUT_S
+        while not line.endswith(b'\n'):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or not select.select([fd], [], [], remaining)[0]:
+                raise RuntimeError('no answer within %g s' % self.TIMEOUT_S)
+            chunk = os.read(fd, 1 << 20)
+            if not chunk:
+                raise RuntimeError('exited (%s)' % self._process.wait())
+            line += chunk
+        return line.decode()
+
+    def _errors(self):
+        self._stderr.seek(0)
+        return self._stderr.read().decode(errors='replace').strip()
+
+
+_FOXGLOVE = _FoxgloveServer()
+
+
 def read_with_foxglove(path, stream=False):
     """
     Read every message with Foxglove's TypeScript readers under Node.
@@ -161,16 +252,7 @@ def read_with_foxglove(path, stream=False):
         raise RuntimeError(
             'the Node MCAP readers are not installed in %s: run `npm ci --prefix test/js` '
             '(the Makefile test target does)' % JS_DIR)
-    node = shutil.which('node')
-    if node is None:
-        raise RuntimeError('node (Node.js 20) is not on PATH; the Foxglove reader needs it')
-    completed = subprocess.run(
-        [node, str(_JS_READER)] + (['--stream'] if stream else []) + [os.fspath(path)],
-        capture_output=True, text=True, timeout=120, check=False)
-    if completed.returncode != 0:
-        raise RuntimeError('%s failed (%d): %s'
-                           % (_JS_READER.name, completed.returncode, completed.stderr))
-    output = json.loads(completed.stdout, object_hook=_exact_bigint)
+    output = _FOXGLOVE.read(path, stream)
     if not stream and output.get('indexedError') and output.get('complete'):
         # The file has a footer, so the indexed reader had to read it: falling back to
         # the stream reader would hide a file Foxglove's app cannot seek in.

@@ -1,6 +1,12 @@
 // Read an MCAP file with Foxglove's TypeScript libraries and print a JSON summary.
 //
 // usage: node read_mcap.mjs [--stream] FILE.mcap
+//        node read_mcap.mjs --serve
+//
+// With --serve, each line of standard input is a request {"path": FILE, "stream": bool}
+// and each answer one line of standard output, in order, until standard input ends: one
+// process reads every file of a test session instead of one Node start-up per file. A
+// request that fails outside the readers is answered {"fatal": message}.
 //
 // The indexed reader (footer, summary and chunk indexes) is tried first; a file that has
 // no valid footer (a writer killed mid-run) is read with the streaming reader instead.
@@ -13,6 +19,7 @@
 // arrays; see plain() for 64-bit integers.
 
 import { readFile, open } from 'node:fs/promises';
+import { createInterface } from 'node:readline';
 
 import { McapIndexedReader, McapStreamReader } from '@mcap/core';
 import { FileHandleReadable } from '@mcap/nodejs';
@@ -159,17 +166,14 @@ async function readStream(path, summary) {
   return reader.done();
 }
 
-async function main() {
-  const streamOnly = process.argv[2] === '--stream';
-  const path = process.argv[streamOnly ? 3 : 2];
+async function summarize(path, streamOnly) {
   let summary = new Summary();
   if (!streamOnly) {
     try {
       await readIndexed(path, summary);
       summary.result.reader = 'indexed';
       summary.result.complete = true;
-      process.stdout.write(JSON.stringify(summary.result) + '\n');
-      return;
+      return summary.result;
     } catch (error) {
       summary = new Summary();
       summary.result.indexedError = error.message;
@@ -181,7 +185,30 @@ async function main() {
   } catch (streamError) {
     summary.result.errors.push(`stream reader: ${streamError.message}`);
   }
-  process.stdout.write(JSON.stringify(summary.result) + '\n');
+  return summary.result;
+}
+
+async function serve() {
+  for await (const line of createInterface({ input: process.stdin, crlfDelay: Infinity })) {
+    let answer;
+    try {
+      const request = JSON.parse(line);
+      answer = await summarize(request.path, Boolean(request.stream));
+    } catch (error) {
+      answer = { fatal: error.stack || String(error) };
+    }
+    process.stdout.write(JSON.stringify(answer) + '\n');
+  }
+}
+
+async function main() {
+  if (process.argv[2] === '--serve') {
+    await serve();
+    return;
+  }
+  const streamOnly = process.argv[2] === '--stream';
+  const path = process.argv[streamOnly ? 3 : 2];
+  process.stdout.write(JSON.stringify(await summarize(path, streamOnly)) + '\n');
 }
 
 await main();
