@@ -7,12 +7,21 @@ test/cli); the helpers they share (ros_helpers, mcap_readers, ...) stay in test/
 import os
 import subprocess
 import sys
+import tempfile
 
 import pytest
 
 TEST_DIR = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(TEST_DIR))
 sys.path.insert(0, TEST_DIR)
+
+# The tests start a few hundred Python processes (nodes, console scripts) that import the
+# checkout's modules from source. They compile each module once into a bytecode cache
+# outside the checkout (PYTHONDONTWRITEBYTECODE keeps .pyc files out of it) instead of at
+# every start; Python recompiles an entry whose source changed.
+os.environ.pop('PYTHONDONTWRITEBYTECODE', None)
+os.environ.setdefault('PYTHONPYCACHEPREFIX',
+                      os.path.join(tempfile.gettempdir(), 'eha_ros_test_pycache'))
 
 
 @pytest.fixture
