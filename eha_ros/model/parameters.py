@@ -4,9 +4,12 @@ Every field carries its SI unit in its name and the paper's symbol in its descri
 (Dalla Vedova et al., first-order lumped-parameter EHA model). The defaults are the
 physically consistent trim-tab set derived in docs/parameters.md; the papers give no numbers.
 
-A set is valid when each value keeps its own rule and every derived constant a step
-computes from the set alone is a finite number (so that no value, however extreme, makes
-the step divide by zero or overflow); ``limits`` adds what depends on the model and dt.
+A set is valid when each value keeps its own rule (a real number, finite, within its
+interval of ``PARAMETER_RANGES``), each pair of ``PARAMETER_ORDER`` is in order (TFRd0 <=
+TFRs0) and every derived constant a step computes from the set alone is a finite number
+(so that no value, however extreme, makes the step divide by zero or overflow);
+``limits`` adds what depends on the model and dt. The ROS descriptors of the parameters
+(``ros.parameter_descriptors``) are built from the same tables.
 """
 
 from dataclasses import dataclass, fields, replace
@@ -14,8 +17,9 @@ import math
 from typing import Dict
 
 __all__ = [
-    'EhaParameters', 'ParameterError', 'PARAMETER_INFO', 'PRESETS',
-    'distance_from_default', 'most_extreme', 'preset',
+    'EhaParameters', 'ParameterError', 'ParameterRange', 'PARAMETER_INFO', 'PARAMETER_ORDER',
+    'PARAMETER_RANGES', 'PRESETS', 'distance_from_default', 'most_extreme', 'order_rule',
+    'parameter_rule', 'preset',
 ]
 
 
@@ -31,35 +35,88 @@ class ParameterError(ValueError):
         super().__init__(f'parameter {name}: must be {rule}{shown}')
 
 
-# name -> (paper symbol, unit, description). The order is the one of the block diagram.
-PARAMETER_INFO = {
-    'kp_a_per_rad': ('Kp', 'A/rad', 'PID proportional gain'),
-    'ki_a_per_rad_s': ('Ki', 'A/(rad*s)', 'PID integral gain'),
-    'kd_a_s_per_rad': ('Kd', 'A*s/rad', 'PID derivative gain'),
-    'current_max_a': ('CorM', 'A', 'servo-valve current saturation'),
-    'torque_motor_gain_nm_per_a': ('GM', 'N*m/A', 'torque-motor gain'),
-    'flapper_stiffness_nm_per_m': ('KF', 'N*m/m', 'flapper stiffness referred to XF'),
-    'feedback_stiffness_nm_per_m': ('KFB', 'N*m/m', 'feedback-spring torque per spool travel'),
-    'flapper_max_m': ('XFM', 'm', 'flapper-nozzle stop'),
-    'spool_rate_gain_per_s': ('GXF', '1/s', 'spool speed per flapper displacement'),
-    'spool_max_m': ('XSM', 'm', 'spool hard stop'),
-    'pressure_gain_pa_per_m': ('GP', 'Pa/m', 'valve pressure gain'),
-    'flow_gain_m2_per_s': ('GQ', 'm^3/s/m', 'valve flow gain'),
-    'supply_pressure_pa': ('PSR', 'Pa', 'supply minus return pressure'),
-    'displacement_m3_per_rad': ('Disp', 'm^3/rad', 'hydraulic motor displacement'),
-    'motor_damping_nm_s_per_rad': ('CM', 'N*m*s/rad', 'motor viscous coefficient'),
-    'inertia_kg_m2': ('J', 'kg*m^2', 'moving inertia (second-order model only)'),
-    'static_friction_nm': ('TFRs0', 'N*m', 'no-load static friction'),
-    'dynamic_friction_nm': ('TFRd0', 'N*m', 'no-load dynamic friction'),
-    'opposing_efficiency': ('EtOJ', '1', 'transmission efficiency, opposing load'),
-    'aiding_efficiency': ('EtAJ', '1', 'transmission efficiency, aiding load (<=0: self-locking)'),
-    'travel_limit_rad': ('THM', 'rad', 'end-of-travel stop, symmetric'),
+@dataclass(frozen=True)
+class ParameterRange:
+    """The values a parameter may take: an interval, each end open or closed, and its rule.
+
+    ``rule`` is the interval as a ``ParameterError`` states it (``must be <rule>``).
+    """
+
+    low: float
+    low_closed: bool
+    high: float
+    high_closed: bool
+    rule: str
+
+    def __contains__(self, value: float) -> bool:
+        """Return True when ``value`` lies within the interval."""
+        above = value >= self.low if self.low_closed else value > self.low
+        below = value <= self.high if self.high_closed else value < self.high
+        return above and below
+
+
+_POSITIVE = ParameterRange(0.0, False, math.inf, False, '> 0')
+_NON_NEGATIVE = ParameterRange(0.0, True, math.inf, False, '>= 0')
+
+# name -> (paper symbol, unit, description, range), in the order of the block diagram.
+# Every value is also a real number (not a bool) and finite.
+_PARAMETERS = {
+    'kp_a_per_rad': ('Kp', 'A/rad', 'PID proportional gain', _NON_NEGATIVE),
+    'ki_a_per_rad_s': ('Ki', 'A/(rad*s)', 'PID integral gain', _NON_NEGATIVE),
+    'kd_a_s_per_rad': ('Kd', 'A*s/rad', 'PID derivative gain', _NON_NEGATIVE),
+    'current_max_a': ('CorM', 'A', 'servo-valve current saturation', _POSITIVE),
+    'torque_motor_gain_nm_per_a': ('GM', 'N*m/A', 'torque-motor gain', _POSITIVE),
+    'flapper_stiffness_nm_per_m': ('KF', 'N*m/m', 'flapper stiffness referred to XF', _POSITIVE),
+    'feedback_stiffness_nm_per_m': (
+        'KFB', 'N*m/m', 'feedback-spring torque per spool travel', _POSITIVE),
+    'flapper_max_m': ('XFM', 'm', 'flapper-nozzle stop', _POSITIVE),
+    'spool_rate_gain_per_s': ('GXF', '1/s', 'spool speed per flapper displacement', _POSITIVE),
+    'spool_max_m': ('XSM', 'm', 'spool hard stop', _POSITIVE),
+    'pressure_gain_pa_per_m': ('GP', 'Pa/m', 'valve pressure gain', _POSITIVE),
+    'flow_gain_m2_per_s': ('GQ', 'm^3/s/m', 'valve flow gain', _POSITIVE),
+    'supply_pressure_pa': ('PSR', 'Pa', 'supply minus return pressure', _POSITIVE),
+    'displacement_m3_per_rad': ('Disp', 'm^3/rad', 'hydraulic motor displacement', _POSITIVE),
+    'motor_damping_nm_s_per_rad': ('CM', 'N*m*s/rad', 'motor viscous coefficient', _POSITIVE),
+    'inertia_kg_m2': ('J', 'kg*m^2', 'moving inertia (second-order model only)', _POSITIVE),
+    'static_friction_nm': ('TFRs0', 'N*m', 'no-load static friction', _NON_NEGATIVE),
+    'dynamic_friction_nm': ('TFRd0', 'N*m', 'no-load dynamic friction', _NON_NEGATIVE),
+    'opposing_efficiency': (
+        'EtOJ', '1', 'transmission efficiency, opposing load',
+        ParameterRange(0.0, False, 1.0, True, 'in (0, 1] (EtOJ)')),
+    'aiding_efficiency': (
+        'EtAJ', '1', 'transmission efficiency, aiding load (<=0: self-locking)',
+        ParameterRange(-math.inf, False, 1.0, True, '<= 1 (EtAJ)')),
+    'travel_limit_rad': (
+        'THM', 'rad', 'end-of-travel stop, symmetric',
+        ParameterRange(0.0, False, math.pi, False,
+                       '> 0 and < pi (THM, a stop within one turn)')),
 }
 
-_NON_NEGATIVE = frozenset((
-    'kp_a_per_rad', 'ki_a_per_rad_s', 'kd_a_s_per_rad', 'static_friction_nm',
-    'dynamic_friction_nm'))
-_EFFICIENCIES = frozenset(('opposing_efficiency', 'aiding_efficiency'))
+# name -> (paper symbol, unit, description).
+PARAMETER_INFO = {name: row[:3] for name, row in _PARAMETERS.items()}
+# name -> its ``ParameterRange``.
+PARAMETER_RANGES = {name: row[3] for name, row in _PARAMETERS.items()}
+# The rules between two parameters: (lesser, greater), the first <= the second.
+PARAMETER_ORDER = (('dynamic_friction_nm', 'static_friction_nm'),)
+
+
+def order_rule(lesser: str, greater: str) -> str:
+    """Return the rule text of ``lesser`` <= ``greater`` as ``lesser`` must keep it."""
+    return f'<= {greater} ({PARAMETER_INFO[lesser][0]} <= {PARAMETER_INFO[greater][0]})'
+
+
+def parameter_rule(name: str) -> str:
+    """Return every rule of parameter ``name``: its range's, then those of ``PARAMETER_ORDER``.
+
+    Besides, every value is a real number and finite.
+    """
+    rules = [PARAMETER_RANGES[name].rule]
+    for lesser, greater in PARAMETER_ORDER:
+        if name == lesser:
+            rules.append(order_rule(lesser, greater))
+        elif name == greater:
+            rules.append(f'>= {lesser}')
+    return ', '.join(rules)
 
 
 @dataclass(frozen=True)
@@ -100,32 +157,23 @@ class EhaParameters:
     def validate(self) -> None:
         """Raise ``ParameterError`` naming the first parameter that breaks a rule.
 
-        The rules of each parameter, then of the derived constants of a step (finite Ceq,
-        tau_sv, GSV, spool band and rate, stall torque). What depends on the model and its
-        step too (sub-steps, the spool's precision, a trial step) is ``limits``'s.
+        Each parameter's own rules in block-diagram order (a real number, finite, within
+        its ``PARAMETER_RANGES`` interval), then ``PARAMETER_ORDER``, then the derived
+        constants of a step (finite Ceq, tau_sv, GSV, spool band and rate, stall torque).
+        What depends on the model and its step too (sub-steps, the spool's precision, a
+        trial step) is ``limits``'s.
         """
-        for name in PARAMETER_INFO:
+        for name, bounds in PARAMETER_RANGES.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParameterError(name, 'a real number', value)
             if not math.isfinite(value):
                 raise ParameterError(name, 'finite', value)
-            if name in _NON_NEGATIVE and value < 0.0:
-                raise ParameterError(name, '>= 0', value)
-            if name not in _NON_NEGATIVE and name not in _EFFICIENCIES and value <= 0.0:
-                raise ParameterError(name, '> 0', value)
-        if self.dynamic_friction_nm > self.static_friction_nm:
-            raise ParameterError(
-                'dynamic_friction_nm', '<= static_friction_nm (TFRd0 <= TFRs0)',
-                self.dynamic_friction_nm)
-        if not 0.0 < self.opposing_efficiency <= 1.0:
-            raise ParameterError('opposing_efficiency', 'in (0, 1] (EtOJ)',
-                                 self.opposing_efficiency)
-        if self.aiding_efficiency > 1.0:
-            raise ParameterError('aiding_efficiency', '<= 1 (EtAJ)', self.aiding_efficiency)
-        if self.travel_limit_rad >= math.pi:
-            raise ParameterError('travel_limit_rad', '< pi (THM, a stop within one turn)',
-                                 self.travel_limit_rad)
+            if value not in bounds:
+                raise ParameterError(name, bounds.rule, value)
+        for lesser, greater in PARAMETER_ORDER:
+            if getattr(self, lesser) > getattr(self, greater):
+                raise ParameterError(lesser, order_rule(lesser, greater), getattr(self, lesser))
         self._validate_derived()
 
     def _validate_derived(self):

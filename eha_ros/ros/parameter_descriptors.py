@@ -2,9 +2,10 @@
 
 Physical parameters (``PARAMETER_INFO``) are doubles, changeable at runtime; their
 description carries the unit and the paper's symbol, their ``additional_constraints`` the
-library's rule, and a ``FloatingPointRange`` bounds them where a bound is a plain
-interval (the library's validation in the node's on-set callback enforces the rest,
-e.g. strict positivity and ``TFRd0 <= TFRs0``, and gives the reason of a rejection).
+library's rules (``parameter_rule``) and their ``FloatingPointRange`` the ends of the
+library's interval (``PARAMETER_RANGES``). A ROS range includes its ends: the library's
+validation in the node's on-set callback enforces an open end (strict positivity, THM <
+pi) and ``TFRd0 <= TFRs0``, and gives the reason of a rejection.
 
 Node parameters: ``model`` and ``rate`` are read-only (they fix the model and the step);
 ``preset`` is read-only too (it only supplies the default efficiencies: change
@@ -38,7 +39,7 @@ from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 
 from ..model.faults import FAULT_BOOLEANS, FAULT_CHOICES, FAULT_INFO, FAULT_RANGES, SEED_MAX
-from ..model.parameters import PARAMETER_INFO
+from ..model.parameters import PARAMETER_INFO, PARAMETER_RANGES, parameter_rule
 
 __all__ = ['as_declared_type', 'close_matches', 'MISSPELLING_CUTOFF',
            'NODE_PARAMETER_DEFAULTS', 'fault_descriptor', 'node_descriptors',
@@ -69,19 +70,6 @@ NODE_PARAMETER_DEFAULTS = {
     'record_max_size_mb': 0.0,
 }
 
-# name -> (lower bound, upper bound, rule text); the rule text is the library's.
-_RULES = {
-    'kp_a_per_rad': (0.0, math.inf, '>= 0'),
-    'ki_a_per_rad_s': (0.0, math.inf, '>= 0'),
-    'kd_a_s_per_rad': (0.0, math.inf, '>= 0'),
-    'static_friction_nm': (0.0, math.inf, '>= 0, >= dynamic_friction_nm'),
-    'dynamic_friction_nm': (0.0, math.inf, '>= 0, <= static_friction_nm (TFRd0 <= TFRs0)'),
-    'opposing_efficiency': (0.0, 1.0, 'in (0, 1]'),
-    'aiding_efficiency': (-math.inf, 1.0, '<= 1; <= 0 makes the actuator self-locking'),
-    'travel_limit_rad': (0.0, math.pi, '> 0, < pi'),
-}
-_POSITIVE = (0.0, math.inf, '> 0')
-
 
 def physical_descriptor(name, full_name=None):
     """Return the ``ParameterDescriptor`` of physical parameter ``name``.
@@ -89,13 +77,14 @@ def physical_descriptor(name, full_name=None):
     ``full_name``: the ROS name when it is one actuator's (``left_aileron.<name>``).
     """
     symbol, unit, description = PARAMETER_INFO[name]
-    low, high, rule = _RULES.get(name, _POSITIVE)
+    bounds = PARAMETER_RANGES[name]
     return ParameterDescriptor(
         name=full_name or name, type=ParameterType.PARAMETER_DOUBLE,
         description=f'{description} [{unit}], paper symbol {symbol}',
-        additional_constraints=f'{rule}; validated with the model rules, applied '
-                               'between two model steps',
-        floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+        additional_constraints=f'{parameter_rule(name)}; validated with the model rules, '
+                               'applied between two model steps',
+        floating_point_range=[FloatingPointRange(
+            from_value=bounds.low, to_value=bounds.high, step=0.0)])
 
 
 def fault_descriptor(name, full_name):
