@@ -30,6 +30,7 @@ an array of shape (N,) with no copy, and a healthy step never reads the faults' 
 """
 
 import math
+from typing import NamedTuple
 
 from numba import types
 import numpy as np
@@ -62,12 +63,55 @@ FLOAT_ROWS = DELTA + len(RAMPED)
 STUCK, AIDING, CURRENT_SATURATED, SPOOL_ON_STOP, PRESSURE_SATURATED, END_STOP, FAILED, \
     SENSOR_MODE, FAULTED = range(9)
 FLAG_ROWS = 9
-# Columns of ``params``: the step [s] and the number of sub-steps in it, the PID, the
-# torque motor and flapper, the spool's constants (``spool_constants``), the valve, the
-# motor and load, friction, the stops.
-STEP, SUBSTEPS, KP, KI, KD, CORM, GM, KF, KFB, XFM, GSV, BAND, RATE, TAU, XSM, DECAY, \
-    MEAN_DECAY, GP, GQ, PSR, DISP, CM, J, CEQ, TFRS, TFRD, ETO, ETA, THM = range(29)
-PARAMETER_COLUMNS = 29
+
+
+class _RowInputs(NamedTuple):
+    """What a row's values are computed from: the set, the step, the spool's constants."""
+
+    p: EhaParameters
+    step_s: float
+    substeps: int
+    spool: tuple  # spool_constants(p, step_s)
+
+
+# Columns of ``params`` in order, each ``(name, value)``: the module constant ``name`` is
+# the column's index (``KP``), ``value(_RowInputs)`` its value. The step [s] and the
+# number of sub-steps in it, the PID, the torque motor and flapper, the spool's constants
+# (``spool_constants``, in their order), the valve, the motor and load, friction, the
+# stops.
+_COLUMNS = (
+    ('STEP', lambda r: r.step_s),
+    ('SUBSTEPS', lambda r: float(r.substeps)),
+    ('KP', lambda r: r.p.kp_a_per_rad),
+    ('KI', lambda r: r.p.ki_a_per_rad_s),
+    ('KD', lambda r: r.p.kd_a_s_per_rad),
+    ('CORM', lambda r: r.p.current_max_a),
+    ('GM', lambda r: r.p.torque_motor_gain_nm_per_a),
+    ('KF', lambda r: r.p.flapper_stiffness_nm_per_m),
+    ('KFB', lambda r: r.p.feedback_stiffness_nm_per_m),
+    ('XFM', lambda r: r.p.flapper_max_m),
+    ('GSV', lambda r: r.spool[0]),
+    ('BAND', lambda r: r.spool[1]),
+    ('RATE', lambda r: r.spool[2]),
+    ('TAU', lambda r: r.spool[3]),
+    ('XSM', lambda r: r.spool[4]),
+    ('DECAY', lambda r: r.spool[5]),
+    ('MEAN_DECAY', lambda r: r.spool[6]),
+    ('GP', lambda r: r.p.pressure_gain_pa_per_m),
+    ('GQ', lambda r: r.p.flow_gain_m2_per_s),
+    ('PSR', lambda r: r.p.supply_pressure_pa),
+    ('DISP', lambda r: r.p.displacement_m3_per_rad),
+    ('CM', lambda r: r.p.motor_damping_nm_s_per_rad),
+    ('J', lambda r: r.p.inertia_kg_m2),
+    ('CEQ', lambda r: r.p.equivalent_damping),
+    ('TFRS', lambda r: r.p.static_friction_nm),
+    ('TFRD', lambda r: r.p.dynamic_friction_nm),
+    ('ETO', lambda r: r.p.opposing_efficiency),
+    ('ETA', lambda r: r.p.aiding_efficiency),
+    ('THM', lambda r: r.p.travel_limit_rad),
+)
+globals().update((name, index) for index, (name, _) in enumerate(_COLUMNS))
+PARAMETER_COLUMNS = len(_COLUMNS)
 _HEALTHY_PRESENT = tuple(float(getattr(HEALTHY, name)) for name in RAMPED)
 
 
@@ -75,17 +119,10 @@ def parameter_row(params: EhaParameters, step_s: float, substeps: int = 1) -> li
     """Return the ``params`` row of one actuator: ``EhaParameters``, step [s], sub-steps.
 
     The derived constants (Ceq and the spool's, ``math.exp`` included) are computed here
-    in Python, once per parameter set, by the same expressions as ever.
+    in Python, once per parameter set.
     """
-    p = params
-    return [step_s, float(substeps), p.kp_a_per_rad, p.ki_a_per_rad_s, p.kd_a_s_per_rad,
-            p.current_max_a, p.torque_motor_gain_nm_per_a, p.flapper_stiffness_nm_per_m,
-            p.feedback_stiffness_nm_per_m, p.flapper_max_m,
-            *spool_constants(p, step_s),
-            p.pressure_gain_pa_per_m, p.flow_gain_m2_per_s, p.supply_pressure_pa,
-            p.displacement_m3_per_rad, p.motor_damping_nm_s_per_rad, p.inertia_kg_m2,
-            p.equivalent_damping, p.static_friction_nm, p.dynamic_friction_nm,
-            p.opposing_efficiency, p.aiding_efficiency, p.travel_limit_rad]
+    inputs = _RowInputs(params, step_s, substeps, spool_constants(params, step_s))
+    return [value(inputs) for _, value in _COLUMNS]
 
 
 def fault_column(faults: Faults, present: tuple, dt: float) -> tuple:
