@@ -1,11 +1,14 @@
 """The compiler of the physics: numba's ``njit``, IEEE-exact and cached on disk.
 
-Every block and both model kernels are plain Python functions decorated with ``njit``:
-numba compiles them to machine code, the blocks inlined into the kernels, and keeps the
-result in its cache (the ``__pycache__`` folder beside these sources, or numba's
-user-wide cache, ``~/.cache/numba``, where that one is not writable; ``NUMBA_CACHE_DIR``
-overrides both). A cached kernel is valid while every source file of this folder is
-unchanged: numba alone would only check the kernel's own file, and miss an edited block.
+Every block is a plain Python function decorated with ``njit``, and both model kernels
+are one loop compiled around each model's step block (``layout.step_kernel``): numba
+compiles them to machine code, the blocks inlined into the kernels, and keeps the result
+in its cache (the ``__pycache__`` folder beside these sources, or numba's user-wide
+cache, ``~/.cache/numba``, where that one is not writable; ``NUMBA_CACHE_DIR`` overrides
+both). A cached kernel is valid while every source file of this folder is unchanged:
+numba alone would only check the kernel's own file, and miss an edited block. A kernel
+closing over its step block is found in the cache by the block's name (numba alone would
+key it by a pickle of the block that differs in every process, and never find it).
 
 With ``NUMBA_DISABLE_JIT=1`` in the environment the very same functions run as pure
 Python, slowly, and can be stepped through in a debugger.
@@ -18,7 +21,8 @@ import os
 from typing import Callable, Union
 
 import numba
-from numba.core import caching
+from numba.core import caching, serialize
+from numba.core.dispatcher import Dispatcher
 
 __all__ = ['JIT_ENABLED', 'njit']
 
@@ -69,8 +73,37 @@ class _CacheImpl(caching.CompileResultCacheImpl):
     _locator_classes = [_UserProvidedLocator, _InTreeLocator, _UserWideLocator]
 
 
+def _sha256(data):
+    return hashlib.sha256(data).hexdigest()
+
+
+def _closure_key(value):
+    """Return what stands for ``value``, a variable a function closes over, in its cache key.
+
+    A compiled function by its module and name: numba would pickle it, with an identifier
+    drawn anew in every process. Its code is covered by the sources' stamp.
+    """
+    if isinstance(value, Dispatcher):
+        return ('compiled', value.py_func.__module__, value.py_func.__qualname__)
+    return value
+
+
 class _FunctionCache(caching.FunctionCache):
     _impl_class = _CacheImpl
+
+    def _index_key(self, sig, codegen):
+        """Return numba's key of ``sig``: bytecode and closure hashed, ``_closure_key``'s way.
+
+        So that a function closing over a compiled one (``layout.step_kernel``) is found
+        in the cache by the next process.
+        """
+        function = self._py_func
+        closure = b''
+        if function.__closure__ is not None:
+            closure = serialize.dumps(tuple(
+                _closure_key(cell.cell_contents) for cell in function.__closure__))
+        return (sig, codegen.magic_tuple(),
+                (_sha256(function.__code__.co_code), _sha256(closure)))
 
 
 def njit(*signatures: Union[Callable, tuple], inline: str = 'always') -> Callable:

@@ -20,7 +20,7 @@ the step's.
 
 The step is written once, from the blocks, in ``first_order_step``, a loop over N
 actuators, and compiled by numba (see ``_jit``) into ``first_order_kernel``, which runs
-it once per row of inputs (``layout.keep_step``): ``FirstOrderFleet`` runs it at N (a
+it once per row of inputs (``layout.step_kernel``): ``FirstOrderFleet`` runs it at N (a
 replay many steps per call) and ``FirstOrderModel`` at N = 1.
 """
 
@@ -37,9 +37,9 @@ from .fault_step import (
 from .friction import friction_case, must_stop
 from .layout import (
     all_finite, ANGLE, BAND, BYPASS, BYPASS_DAMPING, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA, ETO,
-    FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, JAM, KD, keep_step, KERNEL_ARGUMENTS, KF, KFB, KI,
-    KP, MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, SENSOR_MODE, SENSOR_OFFSET, SPOOL,
-    SPOOL_STUCK, state_tuple, STEP, store_state, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
+    FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, JAM, KD, KF, KFB, KI, KP, MEAN_DECAY, MEASURED,
+    parameter_row, PSR, RATE, SENSOR_MODE, SENSOR_OFFSET, SPOOL, SPOOL_STUCK, STEP, step_kernel,
+    store_state, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
 from .parameters import EhaParameters
 from .pid import pid_current
 from .servo_valve import flapper_position, spool_step, valve_pressure
@@ -166,24 +166,7 @@ def first_order_step(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
     return failed
 
 
-@njit(KERNEL_ARGUMENTS)
-def first_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
-                       commands: np.ndarray, loads: np.ndarray, report: int,
-                       floats_after: np.ndarray, flags_after: np.ndarray,
-                       failed_after: np.ndarray) -> tuple:
-    """Step N first-order actuators once per row of ``commands`` and ``loads``.
-
-    ``first_order_step`` once per row, as ``layout.keep_step`` describes.
-    """
-    status = 0
-    for k in range(commands.shape[0]):
-        if status > 0:
-            flags[FAILED, :] = 0
-        status = first_order_step(floats, flags, params, commands[k], loads[k])
-        if status < 0:
-            break
-        keep_step(k, status, floats, flags, floats_after, flags_after, failed_after)
-    return state_tuple(floats, flags, report, status)
+first_order_kernel = step_kernel(first_order_step, 'first_order_kernel')
 
 
 class FirstOrderModel(ActuatorModel):

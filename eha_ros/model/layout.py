@@ -30,7 +30,7 @@ an array of shape (N,) with no copy, and a healthy step never reads the faults' 
 """
 
 import math
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 from numba import types
 import numpy as np
@@ -43,7 +43,7 @@ from .servo_valve import spool_constants
 __all__ = ['FLAG_ROWS', 'FLOAT_ROWS', 'KERNEL_ARGUMENTS', 'NO_FAILED_AFTER', 'NO_FLAGS_AFTER',
            'NO_FLOATS_AFTER', 'PARAMETER_COLUMNS', 'STATE_TYPES', 'all_finite', 'fault_column',
            'keep_step', 'measured_angle', 'new_arrays', 'parameter_row', 'place_faults',
-           'state_tuple', 'store_state']
+           'state_tuple', 'step_kernel', 'store_state']
 
 # Rows of ``floats``.
 ANGLE, VELOCITY, SPOOL, INTEGRAL, ERROR, MOTOR_TORQUE, FRICTION, PRESSURE, CURRENT, \
@@ -213,21 +213,45 @@ def keep_step(k: int, status: int, floats: np.ndarray, flags: np.ndarray,
               failed_after: np.ndarray) -> None:
     """Copy the state after step ``k`` of a kernel call and its status, where there is room.
 
-    Every kernel runs its model's one-step block (``first_order_step``,
-    ``second_order_step``: N actuators once; -1 for a non-finite input, else how many
-    actuators' step was not finite) once per row k of ``commands`` and ``loads`` (N
-    values, or one for all): before step k > 0 it clears the ``FAILED`` flags of step
-    k - 1 (the caller clears them before step 0), after it it calls this, and a
-    non-finite input ends the loop before its step. ``floats_after[k]``,
-    ``flags_after[k]`` and ``failed_after[k]`` receive the state and status after step k
-    for as many steps as they have (none: shape (0, ...)). The kernel returns
-    ``state_tuple`` of actuator ``report`` with the last status.
+    ``floats_after[k]``, ``flags_after[k]`` and ``failed_after[k]`` receive the state and
+    status after step k for as many steps as they have (none: shape (0, ...)); the kernel
+    (``step_kernel``) calls this after each step.
     """
     if k < floats_after.shape[0]:
         floats_after[k] = floats
         flags_after[k] = flags
     if k < failed_after.shape[0]:
         failed_after[k] = status
+
+
+def step_kernel(step: Callable, name: str) -> Callable:
+    """Return the model kernel ``name``: the compiled loop of ``step`` over rows of inputs.
+
+    ``step`` is a model's compiled one-step block (``first_order_step``,
+    ``second_order_step``: N actuators once; -1 for a non-finite input, else how many
+    actuators' step was not finite). The kernel takes ``KERNEL_ARGUMENTS`` and runs it
+    once per row k of ``commands`` and ``loads`` (N values, or one for all): before step
+    k > 0 it clears the ``FAILED`` flags of step k - 1 (the caller clears them before
+    step 0), after it it calls ``keep_step``, and a non-finite input ends the loop before
+    its step. It returns ``state_tuple`` of actuator ``report`` with the last status.
+    """
+    def kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
+               commands: np.ndarray, loads: np.ndarray, report: int,
+               floats_after: np.ndarray, flags_after: np.ndarray,
+               failed_after: np.ndarray) -> tuple:
+        status = 0
+        for k in range(commands.shape[0]):
+            if status > 0:
+                flags[FAILED, :] = 0
+            status = step(floats, flags, params, commands[k], loads[k])
+            if status < 0:
+                break
+            keep_step(k, status, floats, flags, floats_after, flags_after, failed_after)
+        return state_tuple(floats, flags, report, status)
+
+    kernel.__name__ = kernel.__qualname__ = name
+    kernel.__doc__ = f'``{step.__name__}`` once per row of inputs, as ``layout.step_kernel`` says.'
+    return njit(KERNEL_ARGUMENTS)(kernel)
 
 
 # Nowhere to copy the state to: a kernel call whose state is read in place (``keep_step``).

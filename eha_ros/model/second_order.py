@@ -38,10 +38,9 @@ from .fault_step import (
 from .friction import friction_case, must_stop
 from .layout import (
     all_finite, ANGLE, BAND, BYPASS, BYPASS_DAMPING, CEQ, CM, CORM, DECAY, DISP, ERROR, ETA, ETO,
-    FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, J, JAM, KD, keep_step, KERNEL_ARGUMENTS, KF, KFB,
-    KI, KP, MEAN_DECAY, MEASURED, parameter_row, PSR, RATE, SENSOR_MODE, SENSOR_OFFSET, SPOOL,
-    SPOOL_STUCK, state_tuple, STEP, store_state, SUBSTEPS, TAU, TFRD, TFRS, THM, VELOCITY, XFM,
-    XSM)
+    FAILED, FAULTED, GM, GP, GQ, GSV, INTEGRAL, J, JAM, KD, KF, KFB, KI, KP, MEAN_DECAY, MEASURED,
+    parameter_row, PSR, RATE, SENSOR_MODE, SENSOR_OFFSET, SPOOL, SPOOL_STUCK, STEP, step_kernel,
+    store_state, SUBSTEPS, TAU, TFRD, TFRS, THM, VELOCITY, XFM, XSM)
 from .limits import substep_count
 from .parameters import EhaParameters
 from .pid import pid_current
@@ -155,24 +154,7 @@ def second_order_step(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
     return failed
 
 
-@njit(KERNEL_ARGUMENTS)
-def second_order_kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
-                        commands: np.ndarray, loads: np.ndarray, report: int,
-                        floats_after: np.ndarray, flags_after: np.ndarray,
-                        failed_after: np.ndarray) -> tuple:
-    """Step N second-order actuators once per row of ``commands`` and ``loads``.
-
-    ``second_order_step`` once per row, as ``layout.keep_step`` describes.
-    """
-    status = 0
-    for k in range(commands.shape[0]):
-        if status > 0:
-            flags[FAILED, :] = 0
-        status = second_order_step(floats, flags, params, commands[k], loads[k])
-        if status < 0:
-            break
-        keep_step(k, status, floats, flags, floats_after, flags_after, failed_after)
-    return state_tuple(floats, flags, report, status)
+second_order_kernel = step_kernel(second_order_step, 'second_order_kernel')
 
 
 class SecondOrderModel(ActuatorModel):
