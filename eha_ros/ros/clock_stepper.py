@@ -27,14 +27,16 @@ No rclpy: it is pure arithmetic on integers, unit-tested without ROS.
 
 from fractions import Fraction
 import math
-from typing import Dict, Optional, Union
+from typing import Optional, Union
+
+from .diagnostics import Counters
 
 __all__ = ['ClockStepper', 'StepperCounters']
 
 _NS_PER_S = 10 ** 9
 
 
-class StepperCounters:
+class StepperCounters(Counters):
     """Timing counters since ``start``; ``recent_worst_latency_ns`` is since the last reset.
 
     ``ticks`` calls of ``due``; ``idle_ticks`` of them had no step due; ``steps`` handed
@@ -47,15 +49,6 @@ class StepperCounters:
     __slots__ = ('ticks', 'idle_ticks', 'steps', 'catch_up_steps', 'late_ticks',
                  'worst_latency_ns', 'recent_worst_latency_ns', 'clock_jumps_back',
                  'skipped_steps')
-
-    def __init__(self) -> None:
-        """Start with every counter at zero."""
-        for name in self.__slots__:
-            setattr(self, name, 0)
-
-    def as_dict(self) -> Dict[str, int]:
-        """Return ``{counter: value}``."""
-        return {name: getattr(self, name) for name in self.__slots__}
 
 
 class ClockStepper:

@@ -32,7 +32,7 @@ logging exists). Levels, as a diagnostic aggregator expects:
 __all__ = [
     'OK', 'WARN', 'ERROR', 'STALE', 'LATE_TICK_WARN_FRACTION', 'CLOCK_LOCKED',
     'CLOCK_STATE_KEY', 'CLOCK_WAITING',
-    'ActuatorCounters', 'InputCounters',
+    'ActuatorCounters', 'Counters', 'InputCounters',
     'actuator_status', 'input_status', 'timing_status',
 ]
 
@@ -44,36 +44,33 @@ CLOCK_STATE_KEY = 'clock_state'
 CLOCK_WAITING, CLOCK_LOCKED = 'waiting', 'locked'
 
 
-class InputCounters:
+class Counters:
+    """Counters from zero, one per name of a subclass's ``__slots__``."""
+
+    __slots__ = ()
+
+    def __init__(self) -> None:
+        """Start with every counter at zero."""
+        for name in self.__slots__:
+            setattr(self, name, 0)
+
+    def as_dict(self) -> Dict[str, int]:
+        """Return ``{counter: value}``."""
+        return {name: getattr(self, name) for name in self.__slots__}
+
+
+class InputCounters(Counters):
     """Inputs since start: accepted and rejected commands and loads, rejected parameter sets."""
 
     __slots__ = ('commands', 'loads', 'commands_rejected', 'loads_rejected',
                  'parameters_rejected', 'parameters_applied')
 
-    def __init__(self) -> None:
-        """Start with every counter at zero."""
-        for name in self.__slots__:
-            setattr(self, name, 0)
 
-    def as_dict(self) -> Dict[str, int]:
-        """Return ``{counter: value}``."""
-        return {name: getattr(self, name) for name in self.__slots__}
-
-
-class ActuatorCounters:
+class ActuatorCounters(Counters):
     """Model steps since start spent on an end stop or in each saturation; failed steps."""
 
     __slots__ = ('end_stop_steps', 'current_saturated_steps', 'spool_on_stop_steps',
                  'pressure_saturated_steps', 'failed_steps')
-
-    def __init__(self) -> None:
-        """Start with every counter at zero."""
-        for name in self.__slots__:
-            setattr(self, name, 0)
-
-    def as_dict(self) -> Dict[str, int]:
-        """Return ``{counter: value}``."""
-        return {name: getattr(self, name) for name in self.__slots__}
 
 
 def _delta(now, previous, key):
