@@ -24,6 +24,29 @@ os.environ.setdefault('PYTHONPYCACHEPREFIX',
                       os.path.join(tempfile.gettempdir(), 'eha_ros_test_pycache'))
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionstart(session):
+    """Compile the checkout's numba kernels into their cache before any test runs.
+
+    Runs once per session, in the process that starts the xdist workers (or in the only
+    one), before it starts them. Every node and console script a test starts loads the
+    kernels from numba's cache; after an edit of a kernel's module the cache misses, and
+    without this each of those processes, several at once, would compile the kernels for
+    tens of seconds of CPU within a test's start-up timeout. A warm cache makes this a
+    short run. A failure is reported and left to the tests that need the kernels.
+    """
+    if hasattr(session.config, 'workerinput'):  # an xdist worker: its controller did it
+        return
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        p for p in (os.path.dirname(TEST_DIR), os.environ.get('PYTHONPATH')) if p))
+    warmed = subprocess.run([sys.executable, '-m', 'eha_ros.cli.warm'],
+                            cwd=os.path.dirname(TEST_DIR), env=env, capture_output=True,
+                            text=True, check=False)
+    if warmed.returncode != 0:
+        sys.stderr.write('eha_ros.cli.warm failed (%d): %s%s\n' % (
+            warmed.returncode, warmed.stdout, warmed.stderr))
+
+
 @pytest.fixture
 def small_filesystem(tmp_path):
     """Return ``mount(size)``: a real tmpfs of ``size`` (e.g. '64k') that a test can fill.

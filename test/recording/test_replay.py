@@ -276,29 +276,55 @@ def one_line_error(completed):
     return lines[0]
 
 
-def test_bad_input_is_one_line_and_status_2(offline, tmp_path):
-    assert 'cannot open' in one_line_error(run_cli('eha_ros.cli.replay', tmp_path / 'none.mcap'))
-    text = tmp_path / 'text.mcap'
-    text.write_text('hello')
-    assert 'not a readable MCAP file' in one_line_error(run_cli('eha_ros.cli.replay', text))
-    plain = tmp_path / 'plain.mcap'
-    with BagWriter(plain) as bag:
+def _text_file(offline, directory):
+    path = directory / 'text.mcap'
+    path.write_text('hello')
+    return [path]
+
+
+def _no_run_file(offline, directory):
+    path = directory / 'plain.mcap'
+    with BagWriter(path) as bag:
         bag.write(bag.add_topic('/x', 'std_msgs/msg/Float64'), b'\x00\x01\x00\x00' + bytes(8),
                   1)
-    assert 'not an eha_ros run file' in one_line_error(run_cli('eha_ros.cli.replay', plain))
-    corrupt = tmp_path / 'corrupt.mcap'
+    return [path]
+
+
+def _corrupt_run(offline, directory):
+    path = directory / 'corrupt.mcap'
     data = bytearray(offline['mcap'].read_bytes())
     middle = len(data) // 3
     data[middle:middle + 64] = bytes(64)
-    corrupt.write_bytes(bytes(data))
-    one_line_error(run_cli('eha_ros.cli.replay', corrupt))
-    one_line_error(run_cli('eha_ros.cli.replay', offline['mcap'],
-                           '--set', 'static_friction_nm=0.1'))
-    one_line_error(run_cli('eha_ros.cli.replay', offline['mcap'], '--rate', '2'))
-    assert 'go with --publish' in one_line_error(
-        run_cli('eha_ros.cli.replay', offline['mcap'], '--ack-timeout', '1'))
-    assert '--ack-timeout: must be >= 0' in one_line_error(
-        run_cli('eha_ros.cli.replay', offline['mcap'], '--publish', '--ack-timeout', '-1'))
+    path.write_bytes(bytes(data))
+    return [path]
+
+
+# Each case: the arguments (from the offline run and a temporary directory) and the text
+# its one-line error must hold (None: any one line).
+BAD_INPUTS = {
+    'missing file': (lambda offline, directory: [directory / 'none.mcap'], 'cannot open'),
+    'text file': (_text_file, 'not a readable MCAP file'),
+    'not a run file': (_no_run_file, 'not an eha_ros run file'),
+    'corrupt run file': (_corrupt_run, None),
+    'invalid --set': (lambda offline, directory: [offline['mcap'], '--set',
+                                                  'static_friction_nm=0.1'], None),
+    '--rate without --publish': (lambda offline, directory: [offline['mcap'], '--rate', '2'],
+                                 None),
+    '--ack-timeout without --publish': (
+        lambda offline, directory: [offline['mcap'], '--ack-timeout', '1'],
+        'go with --publish'),
+    'negative --ack-timeout': (
+        lambda offline, directory: [offline['mcap'], '--publish', '--ack-timeout', '-1'],
+        '--ack-timeout: must be >= 0'),
+}
+
+
+@pytest.mark.parametrize('case', BAD_INPUTS)
+def test_bad_input_is_one_line_and_status_2(offline, tmp_path, case):
+    arguments, named = BAD_INPUTS[case]
+    line = one_line_error(run_cli('eha_ros.cli.replay', *arguments(offline, tmp_path)))
+    if named is not None:
+        assert named in line, line
 
 
 def test_input_events_are_in_the_nodes_order_and_replay_takes_them_so():

@@ -231,21 +231,20 @@ def test_a_best_effort_publisher_is_reported_and_connects_with_best_effort_input
         assert node.stop(signal.SIGINT) == 0
 
 
-def test_bad_actuator_configurations_are_one_line_and_status_2():
-    cases = [
-        (('-p', 'actuators:=[a, a]'), 'actuators: must be names that do not repeat'),
-        (('-p', 'actuators:=[a, 2b]'), 'actuators: must be names of a letter'),
-        (('-p', 'actuators:=[a, b]', '-p', 'b.static_friction_nm:=0.5'),
-         'parameter b.dynamic_friction_nm: must be <= static_friction_nm'),
-        (('-p', 'actuators:=[a, b]', '-p', 'b.preset:=sticky'), 'b.preset: must be one of'),
-        (('-p', 'actuators:=[a, b]', '-p', 'b.kp_a_per_radd:=0.1'),
-         "did you mean 'b.kp_a_per_rad'"),
-    ]
-    for args, expected in cases:
-        with NodeProcess(*args) as node:
-            assert node.wait() == 2, (args, node.output())
-            lines = node.output().strip().splitlines()
-            assert len(lines) == 1 and expected in lines[0], (args, lines)
+@pytest.mark.parametrize('args, expected', [
+    (('-p', 'actuators:=[a, a]'), 'actuators: must be names that do not repeat'),
+    (('-p', 'actuators:=[a, 2b]'), 'actuators: must be names of a letter'),
+    (('-p', 'actuators:=[a, b]', '-p', 'b.static_friction_nm:=0.5'),
+     'parameter b.dynamic_friction_nm: must be <= static_friction_nm'),
+    (('-p', 'actuators:=[a, b]', '-p', 'b.preset:=sticky'), 'b.preset: must be one of'),
+    (('-p', 'actuators:=[a, b]', '-p', 'b.kp_a_per_radd:=0.1'),
+     "did you mean 'b.kp_a_per_rad'"),
+])
+def test_bad_actuator_configurations_are_one_line_and_status_2(args, expected):
+    with NodeProcess(*args) as node:
+        assert node.wait() == 2, (args, node.output())
+        lines = node.output().strip().splitlines()
+        assert len(lines) == 1 and expected in lines[0], (args, lines)
 
 
 def test_the_aircraft_config_runs_seven_surfaces_with_their_own_parameters():
