@@ -211,7 +211,7 @@ def worker_rclpy(spec):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool, Float64
 
-    from eha_ros.actuators import Actuators
+    from eha_ros.model.actuators import Actuators
     from eha_ros.model.fleet import ActuatorFleet
     from eha_ros.recording.output_messages import FleetEncoder, node_output_topics
     from eha_ros.ros.node import OUTPUT_QOS, SPIN_TIMEOUT_S
@@ -266,7 +266,7 @@ def worker_floor(spec):
     from rclpy.event_handler import PublisherEventCallbacks
     from rclpy.executors import SingleThreadedExecutor
 
-    from eha_ros.actuators import Actuators
+    from eha_ros.model.actuators import Actuators
     from eha_ros.model.fleet import ActuatorFleet
     from eha_ros.recording.input_messages import input_topics
     from eha_ros.recording.output_messages import FleetEncoder, node_output_topics

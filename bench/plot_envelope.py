@@ -17,7 +17,7 @@ import os
 import tempfile
 import time
 
-from eha_ros.outputs import OUTPUTS
+from eha_ros.model.outputs import OUTPUTS
 from eha_ros.sim.figures import plot_run
 from eha_ros.sim.run_envelope import RunEnvelope
 from eha_ros.sim.simulation import SimulationResult

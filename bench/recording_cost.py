@@ -57,18 +57,18 @@ sys.path[:0] = [REPO, os.path.join(REPO, 'test')]
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from eha_ros import __version__  # noqa: E402
-from eha_ros.actuators import Actuators  # noqa: E402
+from eha_ros.model.actuators import Actuators  # noqa: E402
 from eha_ros.model.fleet import ActuatorFleet  # noqa: E402
-from eha_ros.outputs import INTERNAL_OUTPUTS, OUTPUTS  # noqa: E402
+from eha_ros.model.outputs import INTERNAL_OUTPUTS, OUTPUTS  # noqa: E402
 from eha_ros.recording import cdr  # noqa: E402
 from eha_ros.recording.bag_directory import BagDirectoryWriter  # noqa: E402
 from eha_ros.recording.mcap_bag import BagWriter  # noqa: E402
 from eha_ros.recording.output_messages import (  # noqa: E402
     FleetEncoder, node_output_topics, run_output_topics)
-from eha_ros.recording.replay import BOOL_QUANTITIES, replay_run  # noqa: E402
 from eha_ros.recording.run_file import (  # noqa: E402
     describe_topics, encode_step_table, read_run, RunInfo)
 from eha_ros.recording.run_recorder import RunRecorder  # noqa: E402
+from eha_ros.sim.replay import BOOL_QUANTITIES, replay_run  # noqa: E402
 from figures import emit, figure  # noqa: E402 (bench/figures.py)
 from ros_helpers import diagnostic_values, node_env, RosProbe  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
@@ -338,7 +338,7 @@ def long_replay(minutes):
     """Make a run of ``minutes`` under sim time; print its size and its verification."""
     import numpy as np
     from eha_ros.model.parameters import preset
-    from eha_ros.recording.replay import QUANTITIES
+    from eha_ros.sim.replay import QUANTITIES
     from eha_ros.recording.run_recorder import record_simulation
     from eha_ros.ros.parameter_descriptors import NODE_PARAMETER_DEFAULTS
     from eha_ros.sim.simulation import SimulationResult

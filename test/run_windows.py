@@ -9,8 +9,8 @@ a verification in windows reports exactly what a verification in one window does
 it: each output topic has one message per output step.
 """
 
-from eha_ros.recording.replay import verify_run
 from eha_ros.recording.run_file import iter_run, read_run, run_parts
+from eha_ros.sim.replay import verify_run
 from mcap.reader import make_reader
 import numpy as np
 

@@ -22,9 +22,6 @@ def test_the_model_sim_and_recording_layers_never_import_rclpy():
     modules = sorted(
         f'eha_ros.{layer}.{name[:-3]}' for layer in ('model', 'sim', 'recording')
         for name in os.listdir(os.path.join(ROOT, 'eha_ros', layer)) if name.endswith('.py'))
-    # and the shared data beside the layers (the table of outputs)
-    modules += [f'eha_ros.{name[:-3]}' for name in sorted(os.listdir(ROOT + '/eha_ros'))
-                if name.endswith('.py') and name != '__init__.py']
     code = ('import importlib, sys\n'
             f'for name in {modules!r}:\n'
             '    importlib.import_module(name)\n'

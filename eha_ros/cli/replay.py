@@ -43,7 +43,7 @@ recording) as ``eha_sim`` does (``SimulationResult``, ``figures.plot_run``; a lo
 plot is drawn from the rows a plot of every step shows, see below).
 
 Every mode reads the run in windows of about :data:`WINDOW_VALUES` actuator-steps
-(``recording.replay.verify_run``, ``ros.replay_player.publish_run``): its memory does not
+(``sim.replay.verify_run``, ``ros.replay_player.publish_run``): its memory does not
 grow with the run. ``--csv`` is written a window at a time as the run is replayed (the
 file is removed again if the replay fails); ``--plot`` keeps a window at a time the rows
 its plot needs (``sim.run_envelope.RunEnvelope``).
@@ -62,8 +62,8 @@ from .arguments import actuator_parameter_argument, ArgumentParser, number_argum
     print_error, UsageError
 from .warm import kernels_compiled
 from .. import MODEL_NAMES
+from ..model.outputs import OUTPUTS
 from ..model.parameters import ParameterError
-from ..outputs import OUTPUTS
 from ..sim.simulation import CSV_HEADER
 
 __all__ = ['build_parser', 'main']
@@ -156,7 +156,7 @@ def _input_counts(verification, quantity):
 
 def _report(verification, what_if):
     from ..recording.input_messages import COMMAND, LOAD  # the readers load the kernels
-    from ..recording.replay import fault_history
+    from ..sim.replay import fault_history
     run = verification.run
     rows = _by_quantity(verification.report)
     commands, commands_rejected, commands_undecodable = _input_counts(verification, COMMAND)
@@ -276,7 +276,7 @@ def _window_steps(actuators):
 
 
 def _verify(args):
-    from ..recording.replay import verify_run
+    from ..sim.replay import verify_run
     from ..recording.run_file import read_run_info
     from ..sim.run_envelope import RunEnvelope
     info = read_run_info(args.file)

@@ -2,7 +2,7 @@
 
 from typing import Dict
 
-from ..outputs import OUTPUTS
+from .outputs import OUTPUTS
 
 __all__ = ['ActuatorState']
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from .cdr import (CdrDecodeError, decode_float64, decode_float64_multi_array,
                   decode_joint_state_fields, is_plain_float64, plain_float64_values)
-from ..actuators import Actuators
+from ..model.actuators import Actuators
 
 __all__ = ['apply_input', 'COMMAND', 'InputResult', 'InputTopic', 'input_topics', 'is_clean',
            'LOAD', 'plain_values']

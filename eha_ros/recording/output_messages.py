@@ -21,11 +21,11 @@ import numpy as np
 from .cdr import (CdrDecodeError, decode_bool, decode_float64, decode_joint_state_fields,
                   decode_joint_states, encode_bool, encode_float64, joint_state_template)
 from .mcap_messages import TopicMessages
-from ..actuators import Actuators
+from ..model.actuators import Actuators
 from ..model.fleet import state_source, StateSource
 from ..model.layout import new_arrays
-from ..outputs import (ACTUATOR_STATES, BOOL, FLOAT64, INTERNAL_OUTPUTS, JOINT_OUTPUTS,
-                       JOINT_STATE, JOINT_STATES, output_key, OUTPUT_TOPICS, OutputTopic)
+from ..model.outputs import (ACTUATOR_STATES, BOOL, FLOAT64, INTERNAL_OUTPUTS, JOINT_OUTPUTS,
+                             JOINT_STATE, JOINT_STATES, output_key, OUTPUT_TOPICS, OutputTopic)
 
 __all__ = ['decode_output', 'decode_outputs', 'FleetEncoder', 'node_output_topics',
            'run_output_topics']

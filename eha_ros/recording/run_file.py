@@ -2,7 +2,7 @@
 
 A run file is a rosbag2-compatible MCAP file (``eha_ros.recording.mcap_bag``). ``eha_node``
 writes one per run (``eha_ros.recording.run_recorder``), ``eha_sim --mcap`` writes the
-same format offline, and ``eha_replay`` re-runs it (``eha_ros.recording.replay``). The
+same format offline, and ``eha_replay`` re-runs it (``eha_ros.sim.replay``). The
 format, version :data:`FORMAT_VERSION`, is described in ``docs/run_file.md``; in short:
 
 - one topic per input topic of the node (``eha_ros.recording.input_messages``:
@@ -42,8 +42,8 @@ from .bag_directory import bag_parts, BagDirectoryError, METADATA_FILE
 from .cdr import CdrDecodeError, CdrReader, decode_float64
 from .input_messages import input_topics, InputTopic
 from .mcap_messages import McapReadError, McapStream, read_messages, TopicMessages
-from ..actuators import Actuators
-from ..outputs import Output, output_key, OUTPUT_TOPICS, OutputTopic
+from ..model.actuators import Actuators
+from ..model.outputs import Output, output_key, OUTPUT_TOPICS, OutputTopic
 
 __all__ = [
     'DIAGNOSTICS_TOPIC', 'FORMAT_VERSION', 'IDENTITY_PARAMETERS', 'INPUT_SOURCE_BASE',

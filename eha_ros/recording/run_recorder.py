@@ -63,11 +63,11 @@ from .run_file import (
     describe_topics, encode_step_table, IDENTITY_PARAMETERS, INPUT_SOURCE_BASE, METADATA_NAME,
     OUTPUT_SOURCE_BASE, RELOCATED_NAME, RUN_KEY, run_topics, RunInfo, SOURCE_END,
     SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS, TABLE_PERIOD_S, undecodable_role)
+from .status_levels import ERROR, OK
 from .. import __version__
-from ..actuators import Actuators
+from ..model.actuators import Actuators
 from ..model.fleet import write_state
 from ..model.layout import new_arrays
-from ..ros.diagnostics import ERROR, OK
 
 __all__ = ['MAX_QUEUED', 'RunRecorder', 'WRITER_PERIOD_S', 'record_simulation', 'run_file_path',
            'bag_custom_data', 'run_metadata']

@@ -38,7 +38,8 @@ __all__ = [
 
 from typing import Dict, Optional, Sequence
 
-OK, WARN, ERROR, STALE = 0, 1, 2, 3
+from ..recording.status_levels import ERROR, OK, STALE, WARN
+
 LATE_TICK_WARN_FRACTION = 0.10
 CLOCK_STATE_KEY = 'clock_state'
 CLOCK_WAITING, CLOCK_LOCKED = 'waiting', 'locked'

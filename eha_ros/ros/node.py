@@ -35,8 +35,8 @@ from .parameter_descriptors import (as_declared_type, close_matches, fault_descr
                                     physical_descriptor, preset_descriptor,
                                     UndeclaredParameterError)
 from .. import __version__, MODEL_NAMES
-from ..actuators import Actuators, FAULT_PREFIX
-from ..command_watchdog import check_watchdog, CommandWatchdog
+from ..model.actuators import Actuators, FAULT_PREFIX
+from ..model.command_watchdog import check_watchdog, CommandWatchdog
 from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet, SATURATION_FLAGS
 from ..model.parameters import PARAMETER_INFO, ParameterError

@@ -22,8 +22,8 @@ from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
 from .node import message_class
 from .private_node import PrivateNode
 from ..recording.cdr import decode_joint_state_fields
-from ..recording.replay import input_events
 from ..recording.run_file import iter_run
+from ..sim.replay import input_events
 
 __all__ = ['NothingToPublish', 'publish_run']
 

@@ -18,7 +18,7 @@ from .profiles import Profile
 from .simulation import CSV_OUTPUTS, RunTiming, SimulationResult, step_count
 from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet
-from ..outputs import OUTPUTS
+from ..model.outputs import OUTPUTS
 
 __all__ = ['csv_columns', 'FleetResult', 'plot_fleet', 'simulate_fleet']
 

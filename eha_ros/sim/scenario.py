@@ -44,7 +44,7 @@ import yaml
 from .config_files import config_dir, scenario_path
 from .fault_schedule import FaultSchedule, FaultScheduleError
 from .profiles import parse_profile, Profile, ProfileError
-from ..actuators import Actuators
+from ..model.actuators import Actuators
 from ..model.faults import Faults
 from ..model.parameters import (EhaParameters, PARAMETER_INFO, ParameterError,
                                 preset as make_preset, PRESETS)

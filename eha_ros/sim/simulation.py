@@ -17,7 +17,7 @@ from typing import Dict, Optional, TYPE_CHECKING
 import numpy as np
 
 from .profiles import Profile
-from ..outputs import OUTPUTS
+from ..model.outputs import OUTPUTS
 
 if TYPE_CHECKING:  # the model is not imported here: it is handed in
     from .fault_schedule import FaultSchedule

@@ -3,7 +3,7 @@
 import math
 import struct
 
-from eha_ros.actuators import Actuators
+from eha_ros.model.actuators import Actuators
 from eha_ros.recording.cdr import encode_float64, is_plain_float64, plain_float64_values
 from eha_ros.recording.input_messages import apply_input, input_topics, plain_values
 import numpy as np

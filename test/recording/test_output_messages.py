@@ -2,11 +2,11 @@
 
 import math
 
-from eha_ros.actuators import Actuators
+from eha_ros.model.actuators import Actuators
 from eha_ros.model.faults import Faults
 from eha_ros.model.fleet import ActuatorFleet, state_source, StateSource, write_state
 from eha_ros.model.layout import new_arrays
-from eha_ros.outputs import ACTUATOR_STATES, BOOL, FLOAT64, JOINT_STATE, OUTPUTS
+from eha_ros.model.outputs import ACTUATOR_STATES, BOOL, FLOAT64, JOINT_STATE, OUTPUTS
 from eha_ros.recording.cdr import encode_bool, encode_float64, encode_joint_state
 from eha_ros.recording.output_messages import FleetEncoder, node_output_topics
 import numpy as np

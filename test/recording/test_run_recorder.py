@@ -15,20 +15,20 @@ import sys
 import time
 
 from eha_ros import __version__, preset
-from eha_ros.actuators import Actuators
+from eha_ros.model.actuators import Actuators
 from eha_ros.model.fleet import write_state
 from eha_ros.model.layout import new_arrays
-from eha_ros.outputs import OUTPUT_TOPICS, OUTPUTS
+from eha_ros.model.outputs import OUTPUT_TOPICS, OUTPUTS
 from eha_ros.recording.cdr import CdrDecodeError, decode_joint_state_fields, encode_float64
 from eha_ros.recording.mcap_bag import BagWriter
 from eha_ros.recording.output_messages import FleetEncoder
-from eha_ros.recording.replay import compare, replay_run
 from eha_ros.recording.run_file import (
     decode_parameter_event, decode_step_table, encode_step_table,
     FORMAT_VERSION, OUTPUT_SOURCE_BASE, read_run, RunFileError, RunInfo, SOURCE_END,
     SOURCE_FAILED, SOURCE_MARK, STEP_COLUMNS)
 from eha_ros.recording.run_recorder import run_file_path, RunRecorder
 from eha_ros.ros.diagnostics import ERROR, OK
+from eha_ros.sim.replay import compare, replay_run
 from mcap.reader import make_reader
 from mcap_readers import read_with_all_readers
 import pytest
@@ -588,7 +588,7 @@ def test_a_removed_record_dir_is_made_again_for_the_copy(tmp_path):
 
 def test_a_node_records_the_topics_of_every_actuator_and_not_the_per_actuator_views(tmp_path):
     """joint_states and actuator_states hold every output; the views are published only."""
-    from eha_ros.actuators import Actuators
+    from eha_ros.model.actuators import Actuators
     from eha_ros.recording.output_messages import (FleetEncoder, node_output_topics,
                                                    run_output_topics)
     from eha_ros.recording.run_file import describe_topics

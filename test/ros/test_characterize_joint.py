@@ -14,7 +14,7 @@ import json
 import subprocess
 import sys
 
-from eha_ros.actuators import Actuators
+from eha_ros.model.actuators import Actuators
 from eha_ros.sim.characterization import run_sequence
 from eha_ros.sim.characterization_spec import load_spec
 from eha_ros.sim.characterization_target import ModelTarget

@@ -5,8 +5,8 @@ import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from eha_ros.model.outputs import OUTPUT_TOPICS as TABLE_TOPICS
 from eha_ros.model.parameters import EhaParameters, preset
-from eha_ros.outputs import OUTPUT_TOPICS as TABLE_TOPICS
 from eha_ros.recording.run_file import read_run
 from eha_ros.ros.diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY, CLOCK_WAITING
 import pytest

@@ -15,10 +15,10 @@ import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from eha_ros.model.fleet import ActuatorFleet
+from eha_ros.model.outputs import INTERNAL_OUTPUTS
 from eha_ros.model.parameters import preset
-from eha_ros.outputs import INTERNAL_OUTPUTS
-from eha_ros.recording.replay import QUANTITIES, replay_run
 from eha_ros.recording.run_file import read_run
+from eha_ros.sim.replay import QUANTITIES, replay_run
 import pytest
 from rclpy.qos import qos_profile_sensor_data
 from ros_helpers import diagnostic_values, node_env, NodeProcess, REPO, RosProbe, run_bag_in

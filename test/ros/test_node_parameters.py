@@ -1,8 +1,8 @@
 """The eha node's parameter declarations: every model parameter described, ranges, read-only."""
 
+from eha_ros.model.outputs import ACTUATOR_STATES, OUTPUT_TOPICS
 from eha_ros.model.parameters import PARAMETER_INFO, ParameterError, preset
 from eha_ros.model.second_order import SecondOrderModel
-from eha_ros.outputs import ACTUATOR_STATES, OUTPUT_TOPICS
 from eha_ros.ros.node import EhaNode
 import pytest
 import rclpy

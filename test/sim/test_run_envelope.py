@@ -2,7 +2,7 @@
 
 import dataclasses
 
-from eha_ros.outputs import OUTPUTS
+from eha_ros.model.outputs import OUTPUTS
 from eha_ros.sim.run_envelope import RunEnvelope
 from eha_ros.sim.simulation import SimulationResult
 import numpy as np

@@ -3,7 +3,7 @@
 import os
 
 from eha_ros import make_model
-from eha_ros.actuators import Actuators
+from eha_ros.model.actuators import Actuators
 from eha_ros.model.parameters import preset
 from eha_ros.sim.config_files import config_dir
 from eha_ros.sim.fleet_simulation import csv_columns, simulate_fleet

@@ -4,7 +4,7 @@ import csv
 import math
 
 from eha_ros import make_model
-from eha_ros.outputs import OUTPUTS
+from eha_ros.model.outputs import OUTPUTS
 from eha_ros.sim.profiles import parse_profile
 from eha_ros.sim.simulation import (CSV_COLUMNS, MAX_STEPS, run_metrics, SETTLE_BAND,
                                     simulate, SimulationResult, step_count)

@@ -1,6 +1,6 @@
 """The command watchdog's three safe states, on a real fleet, counted in steps."""
 
-from eha_ros.command_watchdog import CommandWatchdog
+from eha_ros.model.command_watchdog import CommandWatchdog
 from eha_ros.model.faults import Faults
 from eha_ros.model.fleet import ActuatorFleet
 from eha_ros.model.parameters import ParameterError, preset

@@ -19,10 +19,10 @@ Pure data: no rclpy, no numpy.
 import re
 from typing import Dict, Iterable, Mapping, Tuple
 
-from .model.faults import FAULT_INFO, Faults, HEALTHY
-from .model.parameters import (EhaParameters, PARAMETER_INFO, ParameterError,
-                               preset as make_preset, PRESETS)
+from .faults import FAULT_INFO, Faults, HEALTHY
 from .outputs import output_key
+from .parameters import (EhaParameters, PARAMETER_INFO, ParameterError,
+                         preset as make_preset, PRESETS)
 
 __all__ = ['Actuators', 'check_actuator_names', 'FAULT_PREFIX']
 

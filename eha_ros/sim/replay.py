@@ -22,14 +22,14 @@ from typing import Callable, Dict, List, Mapping, Optional, Tuple
 import numba
 import numpy as np
 
-from .input_messages import apply_input, COMMAND, plain_values
-from .run_file import iter_run, Run
-from ..command_watchdog import CommandWatchdog
+from .simulation import SimulationResult
+from ..model.command_watchdog import CommandWatchdog
 from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet
+from ..model.outputs import OUTPUTS
 from ..model.parameters import PARAMETER_INFO, ParameterError
-from ..outputs import OUTPUTS
-from ..sim.simulation import SimulationResult
+from ..recording.input_messages import apply_input, COMMAND, plain_values
+from ..recording.run_file import iter_run, Run
 
 __all__ = ['BOOL_QUANTITIES', 'compare', 'fault_history', 'input_events', 'QUANTITIES',
            'Replay', 'Replayer', 'replay_run', 'StepRanges', 'Verification', 'verify_run']

@@ -14,7 +14,7 @@ actuator whose timer has reached ``timeout_steps`` = round(``command_timeout_s``
   the load against the bypass damping, as a standby actuator does).
 
 The next accepted command for that actuator leaves the safe state (``bypass``: its faults
-as they were). The node (``eha_ros.ros.node``) and replay (``eha_ros.recording.replay``)
+as they were). The node (``eha_ros.ros.node``) and replay (``eha_ros.sim.replay``)
 both step the same :class:`CommandWatchdog`. No rclpy.
 """
 
@@ -22,8 +22,8 @@ from typing import Iterable, List, Optional
 
 import numpy as np
 
-from .model.faults import Faults
-from .model.parameters import ParameterError
+from .faults import Faults
+from .parameters import ParameterError
 
 __all__ = ['ACTIONS', 'CommandWatchdog', 'check_watchdog']
 
