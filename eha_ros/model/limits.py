@@ -1,48 +1,12 @@
 """What a model runs: the step's range, the sub-step budget, and a trial step before use.
 
-``EhaParameters.validate`` keeps every parameter and every derived constant of a step
-(Ceq, tau_sv, GSV, the spool's band and rate, the stall torque) a finite number; the
-rules here need the model and its step ``dt`` as well. Both models and the fleet apply
-them whenever they are built and whenever their ``params`` is replaced, before anything
-is changed, so nothing can build a model whose step crashes or hangs;
+The rules here need the model and its step ``dt`` as well as the parameters (which
+``EhaParameters.validate`` keeps finite). Both models and the fleet apply them whenever
+they are built and whenever their ``params`` is replaced, before anything is changed;
 ``runnable.check_runnable`` applies the very same rules without building a model. A
 refusal is a ``ParameterError`` naming the parameter (for a combination, the one most
-likely at fault) and the rule, limits and values included.
-
-The limits and why (costs measured on the development machine, two shared cores, by
-``test/model/test_limits.py::test_a_step_at_the_substep_limit_is_bounded_work``):
-
-- **The step**: ``0 < dt <= MAX_STEP_S`` = 1 s for every model (an offline reference
-  run may take 1 us steps). A node stepping in real time at ``rate = 1/dt`` is held to
-  ``dt >= MIN_STEP_S``, 1 Hz to ``MAX_RATE_HZ`` = 100 kHz (``check_realtime_step``, which
-  ``runnable.check_runnable`` applies). A first-order step called
-  from Python costs about 0.8 us (the call; the kernel is a fraction of it), so at
-  100 kHz the model alone takes under a tenth of a core, and a tick catching up on a whole
-  second of model time stays well under a second of CPU. At 1 MHz the calls alone would
-  need the whole core: the node could never keep up, and every catch-up tick would make
-  the next one longer. The upper bound, 1 s, is the models' earlier rule.
-- **The second-order sub-steps**: ``dt`` is split into ``ceil(dt/(J/Ceq))`` sub-steps
-  (see ``second_order``), at most ``MAX_SUBSTEPS`` = 10 000 per step and at most
-  ``MAX_SUBSTEPS_PER_S`` = 1e7 per second of model time (``dt*1e7`` per step: 10 000
-  at 1 kHz, 100 at 100 kHz; ``max_substeps(dt)``). A sub-step costs 0.02 us measured
-  (10 000 in 0.2 ms), up to about 0.05 us on a slower or busier machine, so one step
-  costs at most 0.2 to 0.5 ms of CPU (a step never holds a node for longer) and one second
-  of model time at most 0.2 to 0.5 s of CPU, half a core at worst: the node keeps up in
-  real time with headroom, and a tick catching up on a second of steps ends within half a
-  second. The default J/Ceq = 36 us needs 28 sub-steps at 1 kHz; a J about 360 times
-  smaller (J < 2.77e-6 kg*m^2 with the default Ceq at 1 kHz) is refused, and so is the
-  default J at steps longer than 0.36 s (27 700 sub-steps at 1 Hz).
-- **The spool**: tau_sv at most ``MAX_SPOOL_STEPS`` = 1e8 (sub-)steps. The spool's
-  exact step uses ``exp(-dt/tau_sv)`` and the mean-decay factor
-  ``tau_sv/dt*(1 - exp(-dt/tau_sv))``; their difference from 1 is computed to about
-  1e-16 absolute, so with ``dt/tau_sv`` below 1e-8 the mean-decay factor would lose more
-  than 1e-8 of its precision (and it becomes 0 below 1e-16, which freezes the mean).
-- **The trial**: the parameter row is built (any arithmetic error refuses it) and the
-  model's compiled step run on a copy of the state, from rest, 2 steps each with Com and
-  TLD at zero and at their clip limits ``COMMAND_LIMIT_RAD`` = 1e6 rad and
-  ``LOAD_LIMIT_NM`` = 1e9 N*m, every combination of signs: a step that fails to
-  compute or gives a non-finite state refuses the set, naming the parameter whose
-  default value makes the trial pass.
+likely at fault) and the rule, limits and values included. The limits and why, with their
+measured costs: docs/parameters.md, "The limits and why".
 """
 
 import math
