@@ -52,10 +52,10 @@ _UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'
 _HEARTBEAT_NS = 500_000
 _CLOCK_LEAP_STEPS = 200
 _ORIGIN_NS = 1_000_000_000
-# A real-time run kept its timing when at most this share of its samples were sent more
+# A real-time run keeps its timing when at most this share of its samples are sent more
 # than 1 ms late and none more than this [ms] late. Runs on this project's 2-core machine
-# send about 1 % late, the worst 6 ms; one starved by the host sent 66 % late, the worst
-# 658 ms, and measured a 5.7 deg/s no-load rate for about 290. The shortest hold of a
+# send about 1 % late, the worst 6 ms; a run starved by the host sends 66 % late, the
+# worst 658 ms, and measures a 5.7 deg/s no-load rate for about 290. The shortest hold of a
 # procedure is 0.25 s, a rate window 20 ms.
 LATE_SHARE_KEPT = 0.05
 LATE_MAX_KEPT_MS = 50.0

@@ -3,7 +3,7 @@
 rclpy's own ``throttle_duration_sec`` decides whether to log only after finding the
 caller's frame and source file (``inspect.getframeinfo`` and ``os.path.realpath`` at
 every call, suppressed or not): about 0.1 to 0.8 ms a call on this 2-core machine. A node
-rejecting a flood of NaN inputs called it for each, and that alone could hold its
+rejecting a flood of NaN inputs would call it for each, and that alone can hold its
 stepping thread past a second. :class:`LogThrottle` makes the suppressed calls a clock
 reading. No rclpy.
 """

@@ -26,8 +26,8 @@ if TYPE_CHECKING:  # the model is not imported here: it is handed in
 __all__ = ['CSV_COLUMNS', 'CSV_HEADER', 'CSV_OUTPUTS', 'MAX_STEPS', 'RunMetrics', 'SETTLE_BAND',
            'SimulationResult', 'run_metrics', 'simulate', 'step_count']
 
-# The outputs of the first release's CSV, in their columns (4 to 11); outputs added to the
-# table since (the measured angle) follow them, so a reader by column index still works.
+# The CSV's fixed outputs, in their columns (4 to 11), so a reader by column index finds
+# them; the other CSV outputs of the table (the measured angle) follow them.
 _FIRST_CSV_OUTPUTS = ('angle', 'velocity', 'motor_torque', 'friction_torque', 'stuck',
                       'spool_position', 'pressure', 'current')
 # The outputs of the outputs table (``eha_ros.outputs``) marked for the CSV, in CSV order.
