@@ -6,51 +6,15 @@ Usage::
     eha_replay RUN --model second_order [--set NAME=VALUE ...] [--csv ...] [--plot ...]
     eha_replay RUN --publish [--rate FACTOR] [--clock] [--ack-timeout S]
 
-RUN is a run's bag directory (what ``eha_node`` prints) or one ``.mcap`` file.
-
-Default (verify): the recorded inputs go through the recorded model (name, preset
-parameters, dt, sub-steps) step by step: every parameter change and every input from the
-step the step table says it took effect, rejected (non-finite, undecodable) inputs
-ignored as the node ignores them. Every recorded output is compared with the replayed
-step it belongs to; the report gives the steps the file covers (1 to its last mark), the
-steps the node ran (the file's end row), the steps whose outputs were compared, the
-failed steps, the inputs (rejected ones, and those recorded on an ``undecodable``
-channel) and, per quantity, the largest deviation and the number of outputs that differ.
-Exit 0 only when the run is reproduced: every output bit-identical (node and replay run
-the same library code), no step failed, at least one output compared, and the file
-closed by its recorder with the node's own step count (format 3) equal to the steps it
-describes. Exit 1 otherwise, saying why: a mismatch, failed steps, a file that ends
-before the node did (not closed: killed, disk full...), or nothing to compare. A file of
-format 1 or 2 does not record the node's step count: the report says so, and a closed
-one passes on its outputs.
-
-What-if (``--model`` and/or ``--set``): the same inputs through another model or
-parameters (``--set`` on top of the recorded parameters, winning over recorded changes of
-the same name); the report gives the residuals against the recording. Exit 0.
-
-``--publish``: play every recorded input message (raw bytes, on its recorded topic) into
-the live ROS graph with the recorded relative timing, divided by ``--rate`` (2 = twice as
-fast), to drive a running ``eha_node``. With
-``--clock`` it also drives ``/clock`` for a node run with ``use_sim_time``, in lock-step
-with the node's ``joint_states`` (it needs every step published: ``publish_divider`` 1),
-so the new node takes every input at its recorded step and reproduces the run exactly.
-Every subscriber must acknowledge the inputs within ``--ack-timeout`` seconds (default
-10): after the last one, or (``--clock``) after each step's; if one never does (a node
-that hangs), exit 1 naming the topics.
-
-``--csv``/``--plot`` export the replayed run (in verify mode: identical to the
-recording) as ``eha_sim`` does (``SimulationResult``, ``figures.plot_run``; a long run's
-plot is drawn from the rows a plot of every step shows, see below).
-
-Every mode reads the run in windows of about :data:`WINDOW_VALUES` actuator-steps
-(``sim.replay.verify_run``, ``ros.replay_player.publish_run``): its memory does not
-grow with the run. ``--csv`` is written a window at a time as the run is replayed (the
-file is removed again if the replay fails); ``--plot`` keeps a window at a time the rows
-its plot needs (``sim.run_envelope.RunEnvelope``).
-
-A file that is missing, not a run file or corrupt: one line ``eha_replay: error: ...``,
-exit 2. A file cut short or left by a killed recorder is replayed as far as it goes, the
-report says so, and the exit status is 1 (the run is not all there).
+RUN is a run's bag directory (what ``eha_node`` prints) or one ``.mcap`` file. Verify
+(the default) exits 0 only when the run is reproduced bit for bit, 1 saying why not; a
+what-if exits 0; a missing, foreign or corrupt file exits 2. A file of format 3 or later
+must also end with the node's own step count equal to the steps it describes; one of
+format 1 or 2 does not record that count: the report says so, and a closed one passes on
+its outputs. Every mode reads the run in windows of about :data:`WINDOW_VALUES`
+actuator-steps, so its memory does not grow with the run. The modes, the report and the
+exit rules: docs/recording.md, "Replay" and "Publishing a run back"; the usage:
+docs/cli.md, "eha_replay".
 """
 
 import contextlib

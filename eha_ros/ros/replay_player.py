@@ -29,7 +29,7 @@ __all__ = ['NothingToPublish', 'publish_run']
 
 
 # The lock-step player waits for each input to be acknowledged: with Fast DDS's 3 s
-# heartbeat that took 1.4 s per input on average; 2 ms makes it about 50 times faster.
+# heartbeat that takes 1.4 s per input on average; 2 ms makes it about 50 times faster.
 _HEARTBEAT_NS = 2_000_000
 
 
