@@ -62,7 +62,7 @@ from eha_ros.model.fleet import ActuatorFleet  # noqa: E402
 from eha_ros.model.outputs import INTERNAL_OUTPUTS, OUTPUTS  # noqa: E402
 from eha_ros.recording import cdr  # noqa: E402
 from eha_ros.recording.bag_directory import BagDirectoryWriter  # noqa: E402
-from eha_ros.recording.mcap_bag import BagWriter  # noqa: E402
+from eha_ros.recording.mcap_writer import BagWriter  # noqa: E402
 from eha_ros.recording.output_messages import (  # noqa: E402
     FleetEncoder, node_output_topics, run_output_topics)
 from eha_ros.recording.run_file import (  # noqa: E402

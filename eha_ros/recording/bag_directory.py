@@ -3,7 +3,7 @@
 A bag directory ``<dir>/<name>/`` holds ``metadata.yaml`` (rosbag2's bag information,
 version 9, under the key ``rosbag2_bagfile_information``) and the parts
 ``<name>_0.mcap``, ``<name>_1.mcap``, ... :class:`BagDirectoryWriter` writes one with
-:class:`~eha_ros.recording.mcap_bag.BagWriter` parts; :func:`bag_parts` tells a reader
+:class:`~eha_ros.recording.mcap_writer.BagWriter` parts; :func:`bag_parts` tells a reader
 which files make up the bag at a path, whether that is a directory, one part or a
 single-file bag of earlier versions.
 
@@ -22,7 +22,7 @@ numbers count per part, from 1.
 relocation and at close, so it is valid at every moment; between splits it lists the
 open part with the counts it had when it opened (none). A killed writer leaves every
 closed part complete and listed with its counts, and the open part as
-:class:`~eha_ros.recording.mcap_bag.BagWriter` leaves a file (its last commit); killed
+:class:`~eha_ros.recording.mcap_writer.BagWriter` leaves a file (its last commit); killed
 during a split, it may also leave the next part made but not yet listed, or not even
 holding a whole header: :func:`bag_parts` reads the bag in every one of these states
 (a test kills a writer splitting every 200 ms at random moments).
@@ -40,8 +40,9 @@ from typing import List, Optional
 
 import yaml
 
-from .mcap_bag import (BagFileGoneError, BagOpenError, BagWriter, ClosingContext,
-                       complete_message_count, MCAP_MAGIC)
+from .mcap_reader import complete_message_count
+from .mcap_writer import (BagFileGoneError, BagOpenError, BagWriter, ClosingContext,
+                          MCAP_MAGIC)
 from .rosbag2_metadata import bag_metadata_yaml, ROOT_KEY
 
 __all__ = ['BagDirectoryError', 'BagDirectoryWriter', 'METADATA_FILE', 'SPLIT_RETRY_NS',
@@ -91,7 +92,7 @@ class BagDirectoryWriter(ClosingContext):
     Write a bag directory of split MCAP parts, with the interface of ``BagWriter``.
 
     ``add_topic``, ``write``, ``add_metadata``, ``flush``, ``close``, ``abandon`` and
-    ``file_gone`` behave as :class:`~eha_ros.recording.mcap_bag.BagWriter`'s, on the open
+    ``file_gone`` behave as :class:`~eha_ros.recording.mcap_writer.BagWriter`'s, on the open
     part; channel ids are the same in every part. ``path`` is the directory,
     ``part_path`` the open part's file. The metadata records (the constructor's
     ``metadata`` and every :meth:`add_metadata`, except the reserved ``rosbag2``) are
@@ -118,7 +119,7 @@ class BagDirectoryWriter(ClosingContext):
         :param max_size_bytes: split when the open part's file is this size or more
             (rosbag2's ``max_bagfile_size``); 0: never.
         :param chunk_seconds: ``compression``, ``metadata``, ``rosbag2_custom_data``: as for
-            :class:`~eha_ros.recording.mcap_bag.BagWriter`, for every part.
+            :class:`~eha_ros.recording.mcap_writer.BagWriter`, for every part.
         :raises BagOpenError: if the directory exists (``errno.EEXIST``) or cannot be
             made, or the first part or ``metadata.yaml`` cannot be written (nothing is
             left behind).
@@ -430,7 +431,7 @@ def bag_parts(path) -> List[str]:
       than ``metadata.yaml`` gives them, and may be cut short (a kill during a commit, a
       full disk, an interrupted copy): they are returned, to be read as a single file
       cut short is read, by scanning to its last whole record, or repaired in place with
-      ``mcap_bag.finish_truncated_bag`` (which keeps every whole chunk); one without
+      ``mcap_reader.finish_truncated_bag`` (which keeps every whole chunk); one without
       even a whole MCAP header (killed while it was being created) holds no message
       and is left out. Every other
       part must be complete (footer and summary intact) and hold exactly the messages

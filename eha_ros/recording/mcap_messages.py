@@ -21,7 +21,7 @@ from numba.extending import intrinsic
 import numpy as np
 import zstandard
 
-from .mcap_bag import MCAP_MAGIC
+from .mcap_writer import MCAP_MAGIC
 
 __all__ = ['McapReadError', 'McapStream', 'read_messages', 'TopicMessages']
 

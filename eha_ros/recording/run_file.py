@@ -1,6 +1,6 @@
 """The eha_ros run file: one MCAP file per run, what it holds and how to read it back.
 
-A run file is a rosbag2-compatible MCAP file (``eha_ros.recording.mcap_bag``). ``eha_node``
+A run file is a rosbag2-compatible MCAP file (``eha_ros.recording.mcap_writer``). ``eha_node``
 writes one per run (``eha_ros.recording.run_recorder``), ``eha_sim --mcap`` writes the
 same format offline, and ``eha_replay`` re-runs it (``eha_ros.sim.replay``). The
 format, version :data:`FORMAT_VERSION`, is described in ``docs/run_file.md``; in short:

@@ -4,7 +4,7 @@
 ``on_input``, ``on_step``, ``on_step_failed``, ``on_steps_done``, ``on_diagnostics``,
 ``on_parameters``, ``close``, ``diagnostic_status``) and writes the run-file format of
 ``eha_ros.recording.run_file`` (``docs/run_file.md``) with
-``eha_ros.recording.mcap_bag.BagWriter``. It never looks at a topic name: the node hands
+``eha_ros.recording.mcap_writer.BagWriter``. It never looks at a topic name: the node hands
 every message with its role (``command``, an output topic's role from
 ``eha_ros.outputs``...) and its step.
 
@@ -57,7 +57,8 @@ from typing import Dict, Mapping
 from .bag_directory import bag_parts, BagDirectoryWriter
 from .cdr import encode_float64, encode_parameter_event, encode_uint8_multi_array
 from .input_messages import is_clean
-from .mcap_bag import BagFileGoneError, BagWriter, finish_truncated_bag
+from .mcap_reader import finish_truncated_bag
+from .mcap_writer import BagFileGoneError, BagWriter
 from .output_messages import FleetEncoder, run_output_topics
 from .run_file import (
     describe_topics, encode_step_table, IDENTITY_PARAMETERS, INPUT_SOURCE_BASE, METADATA_NAME,

@@ -5,10 +5,10 @@ import os
 import random
 import shutil
 
-from eha_ros.recording import bag_directory, cdr, mcap_bag
+from eha_ros.recording import bag_directory, cdr, mcap_reader
 from eha_ros.recording.bag_directory import (
     bag_parts, BagDirectoryError, BagDirectoryWriter, METADATA_FILE)
-from eha_ros.recording.mcap_bag import BagFileGoneError, BagOpenError, BagWriter
+from eha_ros.recording.mcap_writer import BagFileGoneError, BagOpenError, BagWriter
 from killed_writer import run_and_kill
 from mcap.reader import make_reader
 from mcap_readers import read_with_all_readers, read_with_foxglove, read_with_mcap
@@ -248,12 +248,12 @@ def test_a_part_cut_short(split_bag, tmp_path):
     os.truncate(last, os.path.getsize(last) - 100)  # into its summary
     # The last part cut short is returned, to be read by scanning or repaired first.
     assert bag_parts(copy) == parts
-    assert mcap_bag.finish_truncated_bag(last) > 0
+    assert mcap_reader.finish_truncated_bag(last) > 0
     assert x_values(last) == whole
     os.truncate(middle, os.path.getsize(middle) // 2)  # into its chunks
     with pytest.raises(BagDirectoryError, match='part run_1.mcap is cut short .* not the last'):
         bag_parts(copy)
-    mcap_bag.finish_truncated_bag(middle)
+    mcap_reader.finish_truncated_bag(middle)
     # Repaired, it holds its whole chunks only: fewer messages than metadata.yaml says.
     with pytest.raises(BagDirectoryError, match='part run_1.mcap holds'):
         bag_parts(copy)
@@ -487,7 +487,7 @@ def test_sigkill_at_any_moment_loses_at_most_the_open_chunk(tmp_path, seed):
     metadata_yaml(directory)  # valid at every moment
     parts = bag_parts(directory)
     for part in parts[-2:]:
-        mcap_bag.finish_truncated_bag(part)  # the parts that may have been open
+        mcap_reader.finish_truncated_bag(part)  # the parts that may have been open
     values = [v for p in parts for v in x_values(p)]
     assert values == [float(tick) for tick in range(len(values))]
     assert len(values) >= last_written + 1 - 50  # the open chunk: less than 50 ms

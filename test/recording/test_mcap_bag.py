@@ -1,4 +1,4 @@
-"""eha_ros.recording.mcap_bag: files that mcap, rosbags and Foxglove's readers all decode."""
+"""eha_ros.recording.mcap_writer: files that mcap, rosbags and Foxglove's readers all decode."""
 
 import errno
 import math
@@ -13,10 +13,11 @@ import subprocess
 import sys
 import time
 
-from eha_ros.recording import cdr, mcap_bag
-from eha_ros.recording.mcap_bag import (
-    BagOpenError, BagWriter, finish_truncated_bag, message_definition,
-    MessageDefinitionNotFoundError, type_description_hash)
+from eha_ros.recording import cdr, mcap_reader, mcap_writer
+from eha_ros.recording.mcap_reader import finish_truncated_bag
+from eha_ros.recording.mcap_writer import BagOpenError, BagWriter
+from eha_ros.recording.ros_types import (
+    message_definition, MessageDefinitionNotFoundError, type_description_hash)
 import killed_writer
 from mcap.reader import make_reader
 from mcap_readers import (
@@ -334,7 +335,7 @@ def test_open_bag_is_complete_after_each_chunk_of_log_time(tmp_path):
 
 
 class SteppedClock:
-    """A stand-in for the ``time`` module of mcap_bag: a monotonic clock the test moves."""
+    """A stand-in for the ``time`` module of mcap_writer: a monotonic clock the test moves."""
 
     def __init__(self):
         """Start at an arbitrary reading, as time.monotonic_ns does."""
@@ -350,7 +351,7 @@ def test_open_bag_is_flushed_after_chunk_seconds_of_wall_time(tmp_path, monkeypa
     # comes 0.25 s of wall time after the first and the third in the same instant, however
     # loaded the machine is.
     clock = SteppedClock()
-    monkeypatch.setattr(mcap_bag, 'time', clock)
+    monkeypatch.setattr(mcap_writer, 'time', clock)
     path = tmp_path / 'wall_time.mcap'
     with BagWriter(path, chunk_seconds=0.2) as bag:
         channel = bag.add_topic('/x', 'std_msgs/msg/Float64')
@@ -402,7 +403,7 @@ def test_finish_truncated_bag_leaves_complete_files_alone(realistic_bag, tmp_pat
 KILLED_WRITER = """
 import mmap, struct, sys, time
 from eha_ros.recording import cdr
-from eha_ros.recording.mcap_bag import BagWriter
+from eha_ros.recording.mcap_writer import BagWriter
 path, progress_path, t0 = sys.argv[1], sys.argv[2], int(sys.argv[3])
 with open(progress_path, 'r+b') as f:
     progress = mmap.mmap(f.fileno(), 8)
@@ -541,9 +542,9 @@ def test_complete_message_count_is_the_statistics_of_a_complete_file_only(
         files[name] = tmp_path / (name + '.mcap')
         files[name].write_bytes(state)
     for name, path in files.items():  # as the mcap library reads the Statistics record
-        count = mcap_bag.complete_message_count(path)
+        count = mcap_reader.complete_message_count(path)
         assert count == summary_of(path).statistics.message_count, name
-    assert mcap_bag.complete_message_count(files['second']) == 1200
+    assert mcap_reader.complete_message_count(files['second']) == 1200
     # Torn (cut inside the second commit's tail), a summary that fails its CRC, no
     # footer, no header, empty: not complete.
     cut = data_end(first) + 100
@@ -554,13 +555,13 @@ def test_complete_message_count_is_the_statistics_of_a_complete_file_only(
                            'empty': b''}.items():
         path = tmp_path / 'bad.mcap'
         path.write_bytes(contents)
-        assert mcap_bag.complete_message_count(path) is None, name
+        assert mcap_reader.complete_message_count(path) is None, name
     # A complete file whose summary has no Statistics record (another writer's).
     footer = len(second) - 8 - 29
     summary_start = struct.unpack_from('<Q', second, footer + 9)[0]
     bare = second[:summary_start] + struct.pack('<BQQQI', 0x02, 20, 0, 0, 0) + second[-8:]
     path.write_bytes(bare)
-    assert mcap_bag.complete_message_count(path) is None
+    assert mcap_reader.complete_message_count(path) is None
 
 
 # Writes 1000 messages and commits them (a copy of that file is saved beside it), then
@@ -571,7 +572,7 @@ def test_complete_message_count_is_the_statistics_of_a_complete_file_only(
 DISK_FULL_WRITER = """
 import errno, os, resource, shutil, signal, sys
 from eha_ros.recording import cdr
-from eha_ros.recording.mcap_bag import BagWriter
+from eha_ros.recording.mcap_writer import BagWriter
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 path, t0, limit_at = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 bag = BagWriter(path, chunk_seconds=60)
@@ -774,8 +775,8 @@ def test_a_failed_close_keeps_the_bag_open_and_a_new_close_writes_everything(
 def test_message_indexes_are_needed_by_rosbags_and_foxglove(tmp_path, monkeypatch):
     # Why every chunk keeps its message indexes (7.7 of the 13.2 MB of a minute at 1 kHz):
     # the MCAP specification allows chunk indexes without them, but two readers fail.
-    indexes = mcap_bag._message_indexes
-    monkeypatch.setattr(mcap_bag, '_message_indexes',
+    indexes = mcap_writer._message_indexes
+    monkeypatch.setattr(mcap_writer, '_message_indexes',
                         lambda pairs: (b'', {}, indexes(pairs)[2]))
     path = tmp_path / 'no_message_indexes.mcap'
     with BagWriter(path) as bag:

@@ -4,7 +4,7 @@ The rules must accept what rosbag2 Jazzy itself writes and refuse what its decod
 refuses; only then does a file of ours passing them say that ``ros2 bag`` opens it.
 """
 
-from eha_ros.recording.mcap_bag import offered_qos_profiles_yaml, type_description_hash
+from eha_ros.recording.ros_types import offered_qos_profiles_yaml, type_description_hash
 from eha_ros.recording.rosbag2_metadata import bag_metadata_yaml, BagTopic, ROOT_KEY
 from mcap.writer import Writer
 import pytest

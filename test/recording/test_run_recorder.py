@@ -20,7 +20,7 @@ from eha_ros.model.fleet import write_state
 from eha_ros.model.layout import new_arrays
 from eha_ros.model.outputs import OUTPUT_TOPICS, OUTPUTS
 from eha_ros.recording.cdr import CdrDecodeError, decode_joint_state_fields, encode_float64
-from eha_ros.recording.mcap_bag import BagWriter
+from eha_ros.recording.mcap_writer import BagWriter
 from eha_ros.recording.output_messages import FleetEncoder
 from eha_ros.recording.run_file import (
     decode_parameter_event, decode_step_table, encode_step_table,

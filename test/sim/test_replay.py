@@ -17,7 +17,7 @@ from eha_ros import make_model
 from eha_ros.model.actuators import Actuators
 from eha_ros.recording.cdr import encode_float64, encode_float64_multi_array
 from eha_ros.recording.input_messages import input_topics
-from eha_ros.recording.mcap_bag import BagWriter
+from eha_ros.recording.mcap_writer import BagWriter
 from eha_ros.recording.run_file import InputStream, iter_run, read_run
 from eha_ros.recording.run_recorder import record_simulation
 from eha_ros.sim.replay import _Inputs, compare, input_events, replay_run, verify_run

@@ -1,80 +1,26 @@
-"""Write MCAP files the way rosbag2's MCAP storage plugin (ROS 2 Jazzy) writes them.
+"""The MCAP container writer: chunks, message indexes, summary and crash-safe commits.
 
-A file written by :class:`BagWriter` has profile ``ros2``; one schema per message type,
-named ``pkg/msg/Type`` with encoding ``ros2msg`` and the full ``.msg`` text (each nested
-type appended after a line of 80 ``=`` and ``MSG: pkg/Type``, in rosbag2's order); one
-channel per topic with message encoding ``cdr`` and the metadata ``offered_qos_profiles``
-(the YAML rosbag2 writes) and ``topic_type_hash`` (the type's ``RIHS01_`` hash); messages
-in zstd-compressed chunks, each followed by its message indexes; a summary section (chunk
-indexes, schemas, channels, statistics, metadata indexes), summary offsets and a footer
-with the summary CRC. So ``ros2 bag info/play``, Foxglove, ``rosbags`` and the ``mcap``
-readers accept it.
-
-The ``.msg`` texts and type hashes come from the ``share/<pkg>/msg/`` directories of the
-installed ROS packages (every ``AMENT_PREFIX_PATH`` entry, then ``sys.prefix``); nothing
-here imports rclpy.
-
-Crash safety. The file on disk is a complete, indexed MCAP file from the moment the
-:class:`BagWriter` constructor returns. Messages collect in an open chunk in memory. The
-chunk is closed and committed before a message is added if that message's log time is
-``chunk_seconds`` or more after the chunk's first message, or if the chunk's first message
-was written ``chunk_seconds`` or more of wall time ago; also by :meth:`BagWriter.flush`
-and :meth:`BagWriter.close` (:meth:`BagWriter.add_metadata` commits its record at once).
-A commit is one ``pwritev`` call at the offset where the previous data end record began:
-the chunk, its message indexes, then a new data end record, summary section, summary
-offsets, footer and closing magic. The file only grows, so every commit takes it from one
-complete file to the next. A process killed with SIGKILL therefore leaves a file that
-every reader opens through its index (``mcap``'s ``SeekingReader``, ``rosbags``,
-``@mcap/core``'s ``McapIndexedReader``; rosbag2's C++ reader is not tested here) or by
-scanning (``NonSeekingReader``, ``McapStreamReader``), and loses only the open
-chunk: messages spanning less than ``chunk_seconds`` of log time (0.5 s by default; call
-:meth:`BagWriter.flush` when writes may pause).
-
-The exception is a kill during the commit's write call itself, which the kernel may cut
-short (it checks for a fatal signal before each page it copies): the file is then torn.
-:func:`finish_truncated_bag` repairs it, keeping every chunk that was whole. The summary
-grows by one chunk index (77 bytes + 10 per topic in the chunk) per chunk, so a commit
-rewrites it whole: at 1 kHz on 8 topics, 1.1 MB after 1 h and 9 MB after 8 h of run,
-measured 0.14 ms and 1.0 ms per commit (every 0.5 s: 0.03 % and 0.2 % of a core), and
-that is also the window in which a kill tears the file. A bag directory of split parts
-(``bag_directory.BagDirectoryWriter``) bounds it by the part's length.
-
-A file that leaves its path while the bag writes it (deleted, moved away, or replaced
-by another file: ``st_nlink`` 0 or another inode at the path) is noticed at the next
-commit, which raises :class:`BagFileGoneError` before writing; :meth:`BagWriter.relocate`
-then copies the open file to a new path and the bag goes on there, nothing lost.
-
-A commit whose write fails (``ENOSPC``, ``EFBIG``) may have written part of its bytes over
-the previous tail. Before the ``OSError`` reaches the caller, the file is cut back to the
-previous data end and the previous tail (kept in memory) is written there again, into
-the space the cut freed: the file is again the previous commit's complete, indexed file.
-The failed commit's records stay in memory and the next commit writes them. If writing
-the previous tail back fails too, the file is cut after its last whole record (the
-scanning readers read it) and the ``OSError`` says that it has no footer until a commit
-succeeds or :func:`finish_truncated_bag` repairs it.
+:class:`BagWriter` writes a file the way rosbag2's MCAP storage plugin (ROS 2 Jazzy)
+writes it; the ROS side of its schemas and channels comes from
+:mod:`eha_ros.recording.ros_types`. Reading back, scanning and repairing a file are
+:mod:`eha_ros.recording.mcap_reader`'s. See docs/recording.md.
 """
 
-from collections.abc import Mapping
 import contextlib
-from functools import lru_cache
-import io
-import json
-import mmap
 import os
-import re
 import struct
-import sys
 import time
 from typing import NamedTuple, Optional
 import zlib
 
-from mcap.data_stream import ReadDataStream, RecordBuilder
-from mcap.exceptions import EndOfFile
+from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
     Channel, ChunkIndex, Header, Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
 import zstandard
 
+from .ros_types import (message_definition, offered_qos_profiles_yaml, split_type_name,
+                        type_description_hash)
 from .rosbag2_metadata import bag_metadata_yaml, BagTopic
 
 __all__ = [
@@ -82,16 +28,12 @@ __all__ = [
     'BagOpenError',
     'BagWriter',
     'ClosingContext',
-    'complete_message_count',
+    'LIBRARY',
     'MCAP_MAGIC',
-    'MessageDefinitionNotFoundError',
-    'finish_truncated_bag',
-    'message_definition',
-    'offered_qos_profiles_yaml',
-    'type_description_hash',
+    'ZSTD_LEVEL',
 ]
 
-LIBRARY = 'eha_ros mcap_bag'
+LIBRARY = 'eha_ros mcap_bag'  # the Header record's library field
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 _RECORD_PREFIX = struct.Struct('<BQ')
@@ -118,35 +60,6 @@ _IOV_MAX = 1024
 _COMPRESSIONS = ('zstd', 'lz4', 'none', None)
 ZSTD_LEVEL = 3  # zstd's own default
 
-# rosbag2 (rosbag2_cpp LocalMessageDefinitionSource) finds nested types with this
-# expression, keeps them in a sorted set and appends each one once, depth first.
-_MSG_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
-_PRIMITIVE_TYPES = frozenset((
-    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
-    'int32', 'uint32', 'int64', 'uint64', 'string'))
-_TYPE_NAME = re.compile(r'^([a-zA-Z][a-zA-Z0-9_]*)/(?:(msg)/)?([a-zA-Z][a-zA-Z0-9_]*)$')
-_DEFINITION_SEPARATOR = '=' * 80 + '\n'
-
-# rmw's RMW_DURATION_INFINITE as rosbag2 records it ({sec, nsec}).
-_INFINITE_DURATION = (9223372036, 854775807)
-_DEFAULT_QOS = {
-    'history': 'keep_last',
-    'depth': 10,
-    'reliability': 'reliable',
-    'durability': 'volatile',
-    'deadline': _INFINITE_DURATION,
-    'lifespan': _INFINITE_DURATION,
-    'liveliness': 'automatic',
-    'liveliness_lease_duration': _INFINITE_DURATION,
-    'avoid_ros_namespace_conventions': False,
-}
-_QOS_PRESETS = {
-    'reliable': {},
-    'best_effort': {'reliability': 'best_effort'},
-    'transient_local': {'durability': 'transient_local', 'depth': 1},
-}
-_QOS_DURATIONS = ('deadline', 'lifespan', 'liveliness_lease_duration')
-
 
 class BagOpenError(OSError):
     """The bag file could not be created."""
@@ -167,136 +80,6 @@ class BagFileGoneError(OSError):
         self.reason = reason
 
 
-class MessageDefinitionNotFoundError(LookupError):
-    """No installed ROS package provides the ``.msg`` (or type hash) of a message type."""
-
-
-def _share_directories():
-    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    prefixes.append(sys.prefix)
-    return [os.path.join(prefix, 'share') for prefix in prefixes]
-
-
-def _split_type_name(msg_type):
-    match = _TYPE_NAME.match(msg_type)
-    if match is None:
-        raise ValueError("message type %r is not of the form 'pkg/msg/Type'" % msg_type)
-    return match.group(1), match.group(3)
-
-
-def _find_interface_file(msg_type, extension):
-    package, name = _split_type_name(msg_type)
-    searched = []
-    for share in _share_directories():
-        candidate = os.path.join(share, package, 'msg', name + extension)
-        if os.path.isfile(candidate):
-            return candidate
-        searched.append(candidate)
-    raise MessageDefinitionNotFoundError(
-        'no %s file for %s; looked in: %s (set AMENT_PREFIX_PATH to the ROS prefix that '
-        'holds share/%s)' % (extension, msg_type, ', '.join(searched), package))
-
-
-@lru_cache(maxsize=None)
-def _msg_text(msg_type):
-    with open(_find_interface_file(msg_type, '.msg'), encoding='utf-8', newline='') as f:
-        return f.read()
-
-
-def _msg_dependencies(text, package):
-    dependencies = set()
-    for match in _MSG_FIELD_TYPE.finditer(text):
-        field_type = match.group(1)
-        if field_type in _PRIMITIVE_TYPES:
-            continue
-        dependencies.add(field_type if '/' in field_type else package + '/' + field_type)
-    return sorted(dependencies)
-
-
-@lru_cache(maxsize=None)
-def message_definition(msg_type):
-    """
-    Return the full ``ros2msg`` definition rosbag2 stores as the schema of ``msg_type``.
-
-    :param msg_type: ``pkg/msg/Type`` (or ``pkg/Type``).
-    :raises MessageDefinitionNotFoundError: if a ``.msg`` file is not installed.
-    """
-    seen = set()
-
-    def append_recursive(type_name):
-        package, _ = _split_type_name(type_name)
-        text = _msg_text(type_name)
-        parts = [text]
-        for dependency in _msg_dependencies(text, package):
-            if dependency not in seen:
-                seen.add(dependency)
-                parts.append('\n' + _DEFINITION_SEPARATOR + 'MSG: ' + dependency + '\n')
-                parts.append(append_recursive(dependency))
-        return ''.join(parts)
-
-    return append_recursive(msg_type)
-
-
-@lru_cache(maxsize=None)
-def type_description_hash(msg_type):
-    """
-    Return the ROS 2 type description hash (``RIHS01_<sha256 hex>``) of ``msg_type``.
-
-    It is read from the ``.json`` type description that rosidl installs beside the
-    ``.msg`` file, the same value rclpy/rcl put in ``topic_type_hash``.
-
-    :raises MessageDefinitionNotFoundError: if the type description is not installed.
-    """
-    package, name = _split_type_name(msg_type)
-    full_name = '%s/msg/%s' % (package, name)
-    with open(_find_interface_file(msg_type, '.json'), encoding='utf-8') as f:
-        description = json.load(f)
-    for entry in description.get('type_hashes', ()):
-        if entry.get('type_name') == full_name:
-            return entry['hash_string']
-    raise MessageDefinitionNotFoundError('no type hash for %s in its .json' % full_name)
-
-
-def offered_qos_profiles_yaml(qos='reliable'):
-    """
-    Return the ``offered_qos_profiles`` channel metadata for one publisher.
-
-    The text is what rosbag2 Jazzy (metadata version 9) writes with yaml-cpp: a list
-    with one profile whose policies are rmw's lower-case names.
-
-    :param qos: ``'reliable'`` (keep_last 10, reliable, volatile: rclpy's default),
-        ``'best_effort'``, ``'transient_local'``, or a mapping overriding any of
-        history, depth, reliability, durability, deadline, lifespan, liveliness,
-        liveliness_lease_duration (durations as ``(sec, nsec)``) and
-        avoid_ros_namespace_conventions.
-    """
-    if isinstance(qos, str):
-        try:
-            overrides = _QOS_PRESETS[qos]
-        except KeyError:
-            raise ValueError('unknown QoS preset %r; use one of %s or a mapping'
-                             % (qos, ', '.join(sorted(_QOS_PRESETS)))) from None
-    elif isinstance(qos, Mapping):
-        unknown = set(qos) - set(_DEFAULT_QOS)
-        if unknown:
-            raise ValueError('unknown QoS policies: %s' % ', '.join(sorted(unknown)))
-        overrides = qos
-    else:
-        raise TypeError('qos must be a preset name or a mapping, not %r' % (qos,))
-    profile = dict(_DEFAULT_QOS, **overrides)
-    lines = []
-    for key in _DEFAULT_QOS:
-        value = profile[key]
-        if key in _QOS_DURATIONS:
-            sec, nsec = value
-            lines += ['%s:' % key, '  sec: %d' % sec, '  nsec: %d' % nsec]
-        elif isinstance(value, bool):
-            lines.append('%s: %s' % (key, 'true' if value else 'false'))
-        else:
-            lines.append('%s: %s' % (key, value))
-    return '\n'.join(('- ' if i == 0 else '  ') + line for i, line in enumerate(lines))
-
-
 def _serialized(record):
     builder = RecordBuilder()
     record.write(builder)
@@ -311,17 +94,6 @@ def _compressor(compression, level):
         import lz4.frame  # optional, as for the mcap package
         return 'lz4', lz4.frame.compress
     return '', bytes
-
-
-def _decompress(compression, data, uncompressed_size):
-    if compression == 'zstd':
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=uncompressed_size)
-    if compression == 'lz4':
-        import lz4.frame
-        return lz4.frame.decompress(data)
-    if compression == '':
-        return data
-    raise ValueError('unknown chunk compression %r' % compression)
 
 
 def _write_at(fd, buffers, offset):
@@ -504,196 +276,6 @@ class _Summary:
         return buffers + [summary_offsets, footer + _UINT32.pack(crc) + MCAP_MAGIC]
 
 
-def _header_end(view):
-    if view[:len(MCAP_MAGIC)] != MCAP_MAGIC or len(view) < len(MCAP_MAGIC) + 9:
-        raise ValueError('not an MCAP file: no MCAP magic and header')
-    opcode, length = _RECORD_PREFIX.unpack_from(view, len(MCAP_MAGIC))
-    end = len(MCAP_MAGIC) + _RECORD_PREFIX.size + length
-    if opcode != Opcode.HEADER or end > len(view):
-        raise ValueError('not an MCAP file: no whole header record after the magic')
-    return end
-
-
-def _is_complete(view, header_end):
-    """Whether the file ends with a footer whose summary is intact (its CRC matches)."""
-    footer_start = len(view) - len(MCAP_MAGIC) - _FOOTER.size
-    if footer_start < header_end or view[-len(MCAP_MAGIC):] != MCAP_MAGIC:
-        return False
-    opcode, length, summary_start, _, crc = _FOOTER.unpack_from(view, footer_start)
-    if (opcode, length) != (Opcode.FOOTER, _FOOTER.size - _RECORD_PREFIX.size):
-        return False
-    if summary_start == 0:
-        return True
-    data_end = summary_start - len(_DATA_END)
-    if not header_end <= data_end <= footer_start - len(_DATA_END):
-        return False
-    if _RECORD_PREFIX.unpack_from(view, data_end) != (Opcode.DATA_END, 4):
-        return False
-    summary_crc = zlib.crc32(view[footer_start:footer_start + _FOOTER_CRC_START],
-                             zlib.crc32(view[summary_start:footer_start]))
-    return crc in (0, summary_crc)
-
-
-def _read_chunk(view, start, end):
-    """Return (_Chunk, schemas, channels) of the chunk record at ``start``; None if damaged."""
-    fields = view[start + _RECORD_PREFIX.size:end]
-    try:
-        start_ns, end_ns, uncompressed_size, crc = _CHUNK_FIELDS.unpack_from(fields)
-        position = _CHUNK_FIELDS.size
-        (name_size,) = _UINT32.unpack_from(fields, position)
-        compression = fields[position + 4:position + 4 + name_size].decode()
-        position += 4 + name_size
-        (data_size,) = _UINT64.unpack_from(fields, position)
-        position += _UINT64.size
-        if position + data_size != len(fields):
-            return None
-        records = _decompress(compression, fields[position:], uncompressed_size)
-    except (struct.error, UnicodeDecodeError, ValueError, RuntimeError, zstandard.ZstdError):
-        return None
-    if len(records) != uncompressed_size or crc not in (0, zlib.crc32(records)):
-        return None
-    schemas, channels, pairs = {}, {}, {}
-    offset = 0
-    while offset < len(records):
-        opcode, length = _RECORD_PREFIX.unpack_from(records, offset)
-        record_end = offset + _RECORD_PREFIX.size + length
-        if opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
-            (record_id,) = struct.unpack_from('<H', records, offset + _RECORD_PREFIX.size)
-            (schemas if opcode == Opcode.SCHEMA else channels)[record_id] = (
-                records[offset:record_end])
-        elif opcode == Opcode.MESSAGE:
-            channel_id, _, log_time = struct.unpack_from(
-                '<HIQ', records, offset + _RECORD_PREFIX.size)
-            pairs.setdefault(channel_id, bytearray()).extend(
-                _MESSAGE_INDEX_ENTRY.pack(log_time, offset))
-        offset = record_end
-    indexes, offsets, counts = _message_indexes(pairs)
-    chunk = _Chunk(b'', end - start, indexes, offsets, counts, start_ns, end_ns, compression,
-                   data_size, uncompressed_size)
-    return chunk, schemas, channels
-
-
-def _read_metadata(view, start, end):
-    record = view[start:end]
-    stream = ReadDataStream(io.BytesIO(record[_RECORD_PREFIX.size:]))
-    try:
-        metadata = Metadata.read(stream)
-    except (EndOfFile, UnicodeDecodeError, struct.error):
-        return None
-    if stream.count != len(record) - _RECORD_PREFIX.size:
-        return None
-    return _MetadataRecord(metadata.name, record)
-
-
-def _scan_data_section(view, header_end):
-    """
-    Index the whole, intact records of a data section written by :class:`BagWriter`.
-
-    :returns: (the _Summary, the offset to write the rest at, the buffers to write there
-        before the tail: the message indexes of the last chunk if they were cut).
-    """
-    summary = _Summary(header_end)
-    position = header_end
-    while position + _RECORD_PREFIX.size <= len(view):
-        opcode, length = _RECORD_PREFIX.unpack_from(view, position)
-        end = position + _RECORD_PREFIX.size + length
-        if end > len(view):
-            break
-        if opcode == Opcode.CHUNK:
-            parsed = _read_chunk(view, position, end)
-            if parsed is None:
-                break
-            chunk, schemas, channels = parsed
-            for record_id, record in schemas.items():
-                summary.schemas.setdefault(record_id, record)
-            for record_id, record in channels.items():
-                summary.channels.setdefault(record_id, record)
-            summary.add(chunk)
-            if view[end:summary.data_end] != chunk.message_indexes:
-                return summary, end, [chunk.message_indexes]
-        elif opcode == Opcode.METADATA:
-            metadata = _read_metadata(view, position, end)
-            if metadata is None:
-                break
-            summary.add(metadata)
-        else:
-            break
-        position = summary.data_end
-    return summary, position, []
-
-
-def complete_message_count(path) -> Optional[int]:
-    """
-    Return the message count of the Statistics record of the complete MCAP file ``path``.
-
-    None when the file is not complete (no whole header, footer, or summary that matches
-    its CRC: what :func:`finish_truncated_bag` repairs) or its summary holds no Statistics
-    record. Only the summary is read (a part of an hour's bag: a few hundred kB of chunk
-    indexes, where parsing each with the ``mcap`` library took about 0.2 s).
-    """
-    with open(path, 'rb') as f:
-        if os.fstat(f.fileno()).st_size < 2 * len(MCAP_MAGIC) + _FOOTER.size:
-            return None
-        with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
-            view = memoryview(mapped)
-            try:
-                return _statistics_message_count(view)
-            finally:
-                view.release()
-
-
-def _statistics_message_count(view):
-    try:
-        if not _is_complete(view, _header_end(view)):
-            return None
-    except ValueError:
-        return None
-    footer_start = len(view) - len(MCAP_MAGIC) - _FOOTER.size
-    _, _, position, summary_offset_start, _ = _FOOTER.unpack_from(view, footer_start)
-    end = summary_offset_start or footer_start
-    if not position or not position <= end <= footer_start:
-        return None
-    while position + _RECORD_PREFIX.size <= end:
-        opcode, length = _RECORD_PREFIX.unpack_from(view, position)
-        position += _RECORD_PREFIX.size
-        if opcode == Opcode.STATISTICS and _UINT64.size <= length <= end - position:
-            return _UINT64.unpack_from(view, position)[0]
-        position += length
-    return None
-
-
-def finish_truncated_bag(path):
-    """
-    Make an MCAP file torn by a kill during a write readable again.
-
-    :class:`BagWriter` leaves a complete file after every commit; only a kill during a
-    commit's write call (or a file of a writer that writes no summary until it closes)
-    leaves one without an intact footer and summary. The file is cut after its last whole
-    record of the data section (a chunk that decompresses to its CRC, with its message
-    indexes, rewritten if they were cut, or a metadata record) and a new data end record,
-    summary, footer and magic are written there, as :class:`BagWriter` writes them. A
-    complete file is left unchanged.
-
-    :returns: the number of bytes cut (0 if the file was complete).
-    :raises ValueError: if the file does not start with the MCAP magic and a header.
-    """
-    with open(path, 'r+b') as f:
-        size = os.fstat(f.fileno()).st_size
-        if size < len(MCAP_MAGIC):
-            raise ValueError('%s is not an MCAP file: %d bytes' % (path, size))
-        with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as view:
-            try:
-                header_end = _header_end(view)
-            except ValueError as error:
-                raise ValueError('%s is %s' % (path, error)) from None
-            if _is_complete(view, header_end):
-                return 0
-            summary, cut, buffers = _scan_data_section(view, header_end)
-        end = _write_at(f.fileno(), buffers + summary.tail(), cut)
-        os.ftruncate(f.fileno(), end)
-    return size - cut
-
-
 class ClosingContext:
     """A bag writer as a context manager: its ``close`` at the end, ``abandon`` on failure."""
 
@@ -720,12 +302,37 @@ class BagWriter(ClosingContext):
             channel = bag.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
             bag.write(channel, payload, log_time_ns)
 
-    The file is a complete MCAP file after every commit (see the module documentation).
+    The file has profile ``ros2``: one schema per message type (``pkg/msg/Type``,
+    encoding ``ros2msg``, the full ``.msg`` text), one channel per topic (message
+    encoding ``cdr``, metadata ``offered_qos_profiles`` and ``topic_type_hash``), the
+    messages in compressed chunks each followed by its message indexes, and a summary
+    (chunk indexes, schemas, channels, statistics, metadata indexes), summary offsets
+    and a footer with the summary CRC.
+
+    The file is a complete, indexed MCAP file from the moment the constructor returns.
+    Messages collect in an open chunk in memory; the chunk is committed before a message
+    whose log time is ``chunk_seconds`` or more after the chunk's first message, or when
+    its first message was written ``chunk_seconds`` or more of wall time ago, and by
+    :meth:`flush` and :meth:`close` (:meth:`add_metadata` commits its record at once). A
+    commit is one ``pwritev`` at the offset where the previous data end record began: the
+    chunk, its message indexes, a new data end record, summary, summary offsets, footer
+    and magic. The file only grows, so a SIGKILL loses only the open chunk; a kill during
+    the write call itself may tear the file, which
+    :func:`eha_ros.recording.mcap_reader.finish_truncated_bag` repairs. The summary is
+    rewritten whole at each commit (it grows by 77 bytes + 10 per topic per chunk: at
+    1 kHz on 8 topics, 1.1 MB after 1 h, measured 0.14 ms per commit).
+
+    A file that leaves its path (deleted, moved away or replaced: ``st_nlink`` 0 or
+    another inode at the path) is noticed at the next commit, which raises
+    :class:`BagFileGoneError` before writing; :meth:`relocate` copies the open file to a
+    new path and the bag goes on there.
+
     A commit that fails (``OSError``, e.g. a full disk) raises and keeps what it had to
     write in memory; the next commit writes it again from the same offset. Before it
     raises, the file is cut back to the end of the previous commit and the previous tail,
     which a short write may have overwritten, is written again, so the file stays the
-    previous commit's complete file; if that fails too, the ``OSError`` says so.
+    previous commit's complete file; if that fails too, the file is cut after its last
+    whole record and the ``OSError`` says so.
     """
 
     def __init__(self, path, *, chunk_seconds=0.5, compression='zstd', metadata=None,
@@ -827,7 +434,7 @@ class BagWriter(ClosingContext):
         :raises ValueError: if the topic was added before with another type.
         """
         self._check_open()
-        package, name = _split_type_name(msg_type)
+        package, name = split_type_name(msg_type)
         schema_name = '%s/msg/%s' % (package, name)
         known = self._channels.get(topic)
         if known is not None:
