@@ -1,37 +1,14 @@
-"""Scenario files: a repeatable run described in YAML.
+"""Scenario files: a repeatable run described in YAML (``load_scenario``).
 
-Keys (all optional but ``command``, which a scenario listing ``actuators`` may leave out
-when every actuator has its own)::
-
-    description: text
-    model: first_order | second_order        # default first_order (or the params file's)
-    preset: reversible | irreversible        # default reversible (or the params file's)
-    parameters: {NAME: VALUE, ...}           # EhaParameters overrides, SI; with several
-                                             # actuators also <actuator>.NAME, .preset
-    duration_s: 1.5                          # run length [s]
-    dt_s: 0.001                              # model step [s] (default 1/rate of the
-                                             # params file, else 0.001)
-    command: step:20deg@0                    # profile text, see eha_ros.sim.profiles
-    load: sine:10,2@0.5                      # profile text, N*m; default const:0
-    faults: [jam=true@0.8, friction_factor=3@0.2~0.5]   # fault specs, see fault_schedule
-    params_file: aircraft.yaml               # a ROS params file of the node (config/ or a
-                                             # path): its actuators and their parameters
-    actuators:                               # several actuators, each with its profiles
-      left_aileron: {command: step:5deg@0.2, load: const:1}
-      rudder: {command: sine:5deg,0.5}       # the top-level command/load are defaults
-
-Several actuators. A scenario that lists ``actuators`` (ordered as written), or whose
-``params_file`` lists them, runs those actuators together, as one node of them
-(``eha_ros.actuators``). Each takes its own ``command`` and ``load`` (and may carry its
-own ``preset`` and ``parameters``), else the top-level ones. With a ``params_file`` its
-``eha: ros__parameters:`` section (or ``/**``; nested mappings flattened with dots) gives
-the actuators in its ``actuators`` order, which is the node's, every one of them run
-(a scenario may give profiles to a subset; naming one the file does not have is an
-error), and the parameters: ``Actuators.parameter_values`` of the file's values, then
-the scenario's ``preset`` and ``parameters``, exactly as the node started with
-``--params-file FILE -p ...`` would compute them. ``faults`` need a one-actuator scenario.
-A scenario without ``actuators`` and without a file listing them is the one-actuator
-scenario it always was: ``Scenario.actuators == ()``.
+The keys, the bundled scenarios and how a ``params_file`` gives the actuators and their
+parameters: docs/cli.md, "Scenario files". Every key is optional but ``command``, which a
+scenario listing ``actuators`` may leave out when every actuator has its own. A scenario
+of several actuators runs them together, as one node of them (``eha_ros.actuators``),
+with the parameters the node started with ``--params-file FILE -p ...`` would compute; it
+may give profiles to a subset of a params file's actuators, and naming one the file does
+not have is an error. ``faults`` need a one-actuator scenario. A scenario without
+``actuators`` and without a file listing them is a one-actuator scenario:
+``Scenario.actuators == ()``.
 """
 
 from dataclasses import dataclass, field
