@@ -1,22 +1,12 @@
 """Degraded first-order EHA model (Dalla Vedova et al.): inertia neglected.
 
-With J = 0 the torque balance is algebraic, ``Ceq*omega = Disp*GP*XS - TFR - TLD`` with
-the valve damping folded into ``Ceq = CM + (GP/GQ)*Disp^2`` (eqs. 3-4). The states are
-theta, XS and the PID integrator. A memory of the previous step's speed omega_m (the
-paper's Memory block) selects the friction case and breaks the algebraic loop::
-
-    T0act = Disp*sat(GP*XS, +-PSR) - TLD          # active torque at standstill
-    TFR, stuck = friction_case(omega_m, T0act)     # stuck: omega = 0, TFR = T0act
-    omega = (Disp*GP*XS - TFR - TLD)/Ceq
-    if |GP*(XS - Disp*omega/GQ)| > PSR:             # pressure saturated: exact branch
-        omega = (Disp*(+-PSR) - TFR - TLD)/CM
-    if omega_m != 0 and omega*omega_m < 0: omega = 0  # must stop
-
-Each step: the PID on theta_k gives Cor, held over the step; the spool moves exactly
-(``spool_step``); the speed omega comes from the spool's mean over the step, so it is
-the step's mean speed, and ``theta_k+1 = theta_k + dt*omega``; then the end stops. The
-reported spool position is the one at the step's end; speed, pressure and torques are
-the step's.
+With J = 0 the torque balance is algebraic, ``Ceq*omega = Disp*GP*XS - TFR - TLD``
+(eqs. 3-4). The states are theta, XS and the PID integrator, with a memory of the
+previous step's speed omega_m (the paper's Memory block) that selects the friction case
+and breaks the algebraic loop. The speed comes from the spool's mean over the step, so
+it is the step's mean speed and ``theta_k+1 = theta_k + dt*omega``; the reported spool
+position is the one at the step's end. The step's equations and why:
+docs/discretisation.md, "First-order model".
 
 The step is written once, from the blocks, in ``first_order_step``, a loop over N
 actuators, and compiled by numba (see ``_jit``) into ``first_order_kernel``, which runs

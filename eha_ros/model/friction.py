@@ -1,26 +1,13 @@
 """Coulomb dry friction with load-dependent level, and Borello's stick-slip cases (block 6).
 
-Borello & Dalla Vedova's law (eqs. 6-7): for motion, or impending motion, in direction
-``d = +-1`` with base level T0 (static TFRs0 or dynamic TFRd0) under load TLD (positive
-resists positive rotation)::
-
-    FR(d, T0) = T0 + (1/EtOJ - 1)*|TLD|   if TLD*d > 0   (opposing load)
-              = T0 + (1 - EtAJ)*|TLD|     otherwise      (aiding load)
-
-With ``EtAJ <= 0`` the friction an aiding load adds is at least ``|TLD|``: the load alone
-can never back-drive the actuator (irreversibility, self-locking).
-
-Both models then take the same friction cases, given the speed omega they hold (the
-second-order model's state, the first-order model's memory of the previous step) and the
-active torque Tact, the torque on the motor shaft without friction::
-
-    if omega == 0:
-        s = sign(Tact); Ts = FR(s, TFRs0)
-        if |Tact| <= Ts: TFR = Tact        # stays stuck
-        else: TFR = Ts*s                    # breaks away
-    else: TFR = FR(sign omega, TFRd0)*sign omega   # keeps moving
-
-and both stop the motion where the new speed would change sign (``must_stop``).
+``friction_level`` is Borello & Dalla Vedova's law (eqs. 6-7): the level for motion, or
+impending motion, in one direction under the load TLD, through the efficiencies EtOJ and
+EtAJ (``EtAJ <= 0``: self-locking). Both models take the same friction cases
+(``friction_case``: stays stuck, breaks away, keeps moving), given the speed omega they
+hold (the second-order model's state, the first-order model's memory of the previous
+step) and the active torque Tact, and both stop the motion where the new speed would
+change sign (``must_stop``). The law: docs/model.md, "Friction"; the cases in each model:
+docs/discretisation.md.
 """
 
 from ._jit import njit

@@ -1,22 +1,12 @@
 """Full second-order EHA model, the reference: ``J*omega' = T12 - CM*omega - TFR - TLD``.
 
-Borello's four-case friction algorithm each (sub-)step h::
-
-    Tact = T12 - CM*omega - TLD                # active torque, friction excluded
-    TFR, stuck = friction_case(omega, Tact)     # stuck: TFR = Tact, acceleration 0
-    omega+ = omega + h*(Tact - TFR)/J
-    if omega != 0 and omega+ * omega < 0: omega+ = 0   # must stop at the sign change
-
-with ``T12 = Disp*sat(GP*(XS - Disp*omega/GQ), +-PSR)``, XS the spool's mean over h,
-then ``theta+ = theta + h*omega+`` and the end stops. Explicit integration is stable
-only for ``h < 2*J/Ceq``, so a step ``dt`` is split into ``substeps`` equal sub-steps no
-longer than ``max_substep_s`` (default ``J/Ceq``, half the stability limit, where the
-speed's Euler factor ``1 - h*Ceq/J`` stays >= 0 and the response does not ring). The
-whole chain, PID included, runs at the sub-step; command and load are held over the step.
-The count is bounded (``limits.max_substeps``: at most 10 000 per step and 1e7 per second
-of model time): a J/Ceq too small for the step is refused, naming J (or the term of Ceq
-farthest from its default), when the model is built or its parameters replaced, so a
-step's work is bounded.
+Explicit integration is stable only for ``h < 2*J/Ceq``, so a step ``dt`` is split into
+``substeps`` equal sub-steps no longer than ``max_substep_s`` (default ``J/Ceq``, half
+the stability limit); the whole chain, PID included, runs at the sub-step, command and
+load held over the step. The count is bounded (``limits.max_substeps``): a J/Ceq too
+small for the step is refused when the model is built or its parameters replaced, so a
+step's work is bounded. The sub-step's equations (Borello's four friction cases) and
+why: docs/discretisation.md, "Second-order model".
 
 The sub-step loop (``second_order_step``, over N actuators like the first-order step,
 run by ``second_order_kernel`` once per row of inputs as that one; the model runs
