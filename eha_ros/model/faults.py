@@ -1,28 +1,11 @@
 """The fault catalogue: what can fail in an EHA, with magnitude, and its validation.
 
-Each fault acts on the block of the model it belongs to (see docs/faults.md for the
-physics, the derivations and the signature each one is tested against):
-
-- friction growth: TFRs0 and TFRd0 times ``friction_factor``;
-- ``jam``: omega = 0 whatever the torques (the output locked at its angle at onset);
-- ``runaway`` (hard-over): the servo valve driven fully open in that direction;
-- ``spool_stuck``: XS frozen at its position at onset;
-- ``valve_bias_a``: a current added to the PID output before the CorM saturation;
-- torque-motor gain loss: GM times ``torque_motor_factor``;
-- supply pressure loss: PSR times ``supply_factor``;
-- internal leakage: a cross-port flow Ql = Cl*P12, ``leakage_m3_per_s_pa`` = Cl;
-- oscillatory failure (OFC): ``oscillation_amplitude``*sin(2*pi*``oscillation_hz``*t)
-  added to (``liquid``) or replacing (``solid``) the servo current Cor or the measured
-  angle;
-- sensor faults: the loop sees theta + ``sensor_bias_rad`` + the drift integrated at
-  ``sensor_drift_rad_per_s`` + a seeded white noise of standard deviation
-  ``sensor_noise_rad``, or the angle held at onset (``sensor_frozen``);
-- ``bypass``: the motor ports short-circuited, no hydraulic torque, the output moves
-  under the load against ``bypass_damping_nm_s_per_rad``.
-
-A change of a magnitude (every float field but ``bypass_damping_nm_s_per_rad``, the
-bypass valve's property) moves linearly from its present value to the new one over
-``ramp_s``; booleans, ``runaway`` and the choices act at once.
+``Faults`` holds one setting per field (``FAULT_INFO``: unit, range, meaning); each fault
+acts on the block of the model it belongs to (``fault_step``), in both models. A change
+of a magnitude (``RAMPED``) moves linearly from its present value to the new one over
+``ramp_s``; booleans, ``runaway``, the choices and ``bypass_damping_nm_s_per_rad`` act at
+once. The catalogue, the physics, the derivations and the signature each fault is tested
+against: docs/faults.md, "The catalogue" and "Ramps".
 """
 
 from dataclasses import dataclass, fields, replace
