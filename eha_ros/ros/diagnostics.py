@@ -2,31 +2,15 @@
 
 Pure functions, no rclpy: each returns ``diagnostic_msgs/DiagnosticStatus`` content as a
 dict (``level``, ``name``, ``message``, ``hardware_id``, ``values``) that
-``eha_ros.recording.cdr.encode_diagnostic_array`` encodes. Three statuses, named
-``<node>: timing``, ``<node>: inputs`` and ``<node>: actuator`` (``<node>: actuator
-<name>`` per actuator of a node of several; plus the recorder's ``<node>: logging`` once
-logging exists). Levels, as a diagnostic aggregator expects:
-
-- timing: ERROR when steps were skipped (a clock leap beyond the catch-up limit) or a
-  model step failed in the last window; WARN when the clock jumped back, when more than
-  ``LATE_TICK_WARN_FRACTION`` of the window's ticks were late, or while a sim-time node
-  waits for its first ``/clock``; OK otherwise (late ticks are caught up, so a few are
-  normal: see docs/conventions.md);
-- timing carries ``clock_state``, the machine-readable state of the clock lock:
-  ``waiting`` until the lock is anchored (a sim-time node before its first ``/clock``; a
-  real-time node before its first tick), then ``locked``. Programs that wait for the
-  anchor (``eha_replay --publish --clock``, the tests) read this value, never the
-  message text. ``worst_steps_behind`` is the largest number of steps the model was
-  behind the clock after a tick had run its steps (0: model time always within one step
-  of the clock); ``steps`` is the model's own count of steps done;
-- inputs: WARN when a command, load or parameter update was rejected in the last window,
-  while a publisher on an input topic cannot connect (QoS: ``unmatched_publishers``),
-  while one publishes another message type than the topic's (``wrong_type_publishers``:
-  each as ``<topic> from <node> (<its type>, not <the topic's>)``), or while other nodes
-  of the node's own fully qualified name are in the graph (``duplicate_nodes``: how
-  many; two ``/eha`` nodes publish the same ``joint_states``);
-- actuator: WARN while the actuator is on an end stop; saturations are reported as
-  values only (they are normal in a full-rate slew).
+``eha_ros.recording.cdr.encode_diagnostic_array`` encodes: ``<node>: timing``,
+``<node>: inputs`` and ``<node>: actuator`` (``<node>: actuator <name>`` per actuator of
+a node of several), at the levels a diagnostic aggregator expects. Timing's
+``clock_state`` is the machine-readable state of the clock lock: ``waiting`` until the
+lock is anchored (a sim-time node before its first ``/clock``; a real-time node before
+its first tick), then ``locked``; programs that wait for the anchor (``eha_replay
+--publish --clock``, the tests) read this value, never the message text. The statuses,
+their values and levels: docs/node.md, "Diagnostics"; why a few late ticks are normal:
+docs/conventions.md.
 """
 
 __all__ = [
