@@ -5,28 +5,15 @@ description carries the unit and the paper's symbol, their ``additional_constrai
 library's rules (``parameter_rule``) and their ``FloatingPointRange`` the ends of the
 library's interval (``PARAMETER_RANGES``). A ROS range includes its ends: the library's
 validation in the node's on-set callback enforces an open end (strict positivity, THM <
-pi) and ``TFRd0 <= TFRs0``, and gives the reason of a rejection.
+pi) and ``TFRd0 <= TFRs0``, and gives the reason of a rejection. In a node of several
+actuators each has ``<actuator>.preset`` (read-only) and
+``<actuator>.<physical parameter>``. The node's own parameters, their defaults and which
+are read-only: docs/node.md, "Parameters".
 
-Node parameters: ``model`` and ``rate`` are read-only (they fix the model and the step);
-``preset`` is read-only too (it only supplies the default efficiencies: change
-``opposing_efficiency`` and ``aiding_efficiency`` at runtime instead); ``joint_name``,
-``actuators`` (the actuator names; default ``[joint_name]``), ``per_actuator_topics`` and
-``input_reliability`` are read-only; ``publish_divider`` can be changed at runtime. In a
-node of several actuators each has ``<actuator>.preset`` (read-only) and
-``<actuator>.<physical parameter>``. rclpy's own ``use_sim_time`` is
-read-only at runtime too (the node refuses a set, giving the reason). ``rate`` must also
-give a model step ``1/rate`` the model accepts (at most 1 s: ``rate`` >= 1 Hz).
-``record`` (default true) and ``record_dir`` (default ``eha_runs``, relative to the
-working directory, as rosbag2 writes its bags there) are read at start: each run is
-recorded to one bag directory of MCAP parts in ``record_dir``
-(``eha_ros.recording.run_recorder``); ``record_dir`` must not be empty.
-
-Names: the node has exactly the parameters it declares. A name it does not declare is an
-``UndeclaredParameterError`` (a ``ParameterNotDeclaredException``), which says which
-declared name it evidently misspells (``close_matches``). Types: an integer given for a
-double parameter (``-p rate:=2000``, ``kp_a_per_rad: 1`` in a params file, ``ros2 param
-set /eha kp_a_per_rad 1``) is the double it means (``as_declared_type``); any other type
-mismatch is refused by rclpy, naming the parameter.
+Names and types: a name the node does not declare is an ``UndeclaredParameterError`` (a
+``ParameterNotDeclaredException``) saying which declared name it evidently misspells
+(``close_matches``); an integer given for a double parameter is the double it means
+(``as_declared_type``).
 """
 
 import difflib
