@@ -62,11 +62,11 @@ from eha_ros.model.fleet import ActuatorFleet  # noqa: E402
 from eha_ros.model.outputs import INTERNAL_OUTPUTS, OUTPUTS  # noqa: E402
 from eha_ros.recording import cdr  # noqa: E402
 from eha_ros.recording.bag_directory import BagDirectoryWriter  # noqa: E402
+from eha_ros.recording.cdr import encode_step_table  # noqa: E402
 from eha_ros.recording.mcap_writer import BagWriter  # noqa: E402
 from eha_ros.recording.output_messages import (  # noqa: E402
     FleetEncoder, node_output_topics, run_output_topics)
-from eha_ros.recording.run_file import (  # noqa: E402
-    describe_topics, encode_step_table, read_run, RunInfo)
+from eha_ros.recording.run_file import describe_topics, read_run, RunInfo  # noqa: E402
 from eha_ros.recording.run_recorder import RunRecorder  # noqa: E402
 from eha_ros.sim.replay import BOOL_QUANTITIES, replay_run  # noqa: E402
 from figures import emit, figure  # noqa: E402 (bench/figures.py)

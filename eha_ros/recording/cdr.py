@@ -1,4 +1,4 @@
-"""Exact-length CDR encoders for the messages eha_ros publishes and records.
+"""The CDR codec of the messages eha_ros publishes and records, the run file's step table's too.
 
 The payloads are what a ROS 2 (Fast DDS) publisher puts on the wire: the XCDR1
 encapsulation header ``00 01 00 00`` (little endian, no options) followed by the
@@ -10,12 +10,13 @@ strict readers such as ``rosbags`` accept them.
 
 No rclpy import: the module is plain :mod:`struct` with precompiled ``Struct``
 objects, fast enough to record several messages per 1 kHz tick, and numpy (with one
-compiled check) to decode a recorded topic's messages at once.
+compiled check) to decode a recorded topic's messages at once. The step table's layout
+is described in docs/run_file.md.
 """
 
 from numbers import Integral, Real
 import struct
-from typing import Sequence, Tuple
+from typing import List, Sequence, Tuple
 
 import numba
 import numpy as np
@@ -39,16 +40,22 @@ __all__ = [
     'decode_float64_multi_array',
     'decode_joint_state_fields',
     'decode_joint_states',
+    'decode_parameter_event',
+    'decode_step_table',
+    'decode_uint8_multi_array',
     'encode_bool',
     'encode_diagnostic_array',
     'encode_float64',
     'encode_float64_multi_array',
     'encode_joint_state',
     'encode_parameter_event',
+    'encode_step_table',
     'encode_uint8_multi_array',
     'is_plain_float64',
     'plain_float64_values',
     'parameter_type',
+    'STEP_COLUMNS',
+    'step_table_rows',
 ]
 
 # rcl_interfaces/msg/ParameterType constants.
@@ -604,3 +611,103 @@ def decode_bool(data):
     """Decode a ``std_msgs/msg/Bool`` payload (trailing DDS padding is ignored)."""
     _body_unpacker(data, _BOOL_BODY, _BOOL_BODY, 'std_msgs/msg/Bool')
     return data[4] != 0
+
+
+# -- the run file's step table (std_msgs/msg/UInt64MultiArray), UInt8MultiArray and
+#    ParameterEvent decoding --------------------------------------------------------------
+
+# The step table's column label: rows of (source, sequence, step), see docs/run_file.md.
+STEP_COLUMNS = 'source,sequence,step'
+
+
+def _label(text):
+    data = text.encode() + b'\x00'
+    return _U32.pack(len(data)) + data + bytes(-len(data) % 4)
+
+
+_ROW_LABEL = _label('row')
+_COLUMN_LABEL = _label(STEP_COLUMNS)
+_TABLE_START = _HEADER_LE + _U32.pack(2) + _ROW_LABEL
+
+
+def _table_middle(count):
+    """Return the bytes of a step table of ``count`` rows between its row count and data."""
+    middle = _U32.pack(3 * count) + _COLUMN_LABEL + struct.pack('<IIII', 3, 3, 0, 3 * count)
+    return middle + bytes(-(len(_TABLE_START) + 4 + len(middle) - 4) % 8 if count else 0)
+
+
+def encode_step_table(rows):
+    """Encode a ``std_msgs/msg/UInt64MultiArray`` step table from ``(source, seq, step)``."""
+    count = len(rows)
+    body = bytearray(_U32.pack(2))
+    body += _ROW_LABEL
+    body += struct.pack('<II', count, 3 * count)
+    body += _COLUMN_LABEL
+    body += struct.pack('<III', 3, 3, 0)  # size, stride; then data_offset
+    body += _U32.pack(3 * count)
+    if count:
+        body += bytes(-len(body) % 8)
+        body += struct.pack('<%dQ' % (3 * count), *(value for row in rows for value in row))
+    return _HEADER_LE + bytes(body)
+
+
+def decode_step_table(data) -> List[Tuple[int, int, int]]:
+    """Decode a step table to a list of ``(source, sequence, step)`` rows."""
+    return [tuple(row) for row in step_table_rows(data).tolist()]
+
+
+def step_table_rows(data) -> np.ndarray:
+    """Decode a step table to a uint64 array of rows ``(source, sequence, step)``."""
+    if data[:len(_TABLE_START)] == _TABLE_START:  # as encode_step_table writes it
+        count = _U32.unpack_from(data, len(_TABLE_START))[0]
+        start = len(_TABLE_START) + 8 + len(_COLUMN_LABEL) + 16
+        start += -(start - 4) % 8 if count else 0
+        if data[len(_TABLE_START) + 4:start] == _table_middle(count) and \
+                len(data) >= start + 24 * count:
+            return np.frombuffer(data, '<u8', 3 * count, start).reshape(-1, 3)
+    reader = CdrReader(data)
+    dims = [(reader.string(), reader.u32(), reader.u32()) for _ in range(reader.u32())]
+    reader.u32()  # data_offset
+    count = reader.u32()
+    if count:
+        reader.offset += -(reader.offset - 4) % 8
+    if len(dims) != 2 or dims[1][0] != STEP_COLUMNS or count != 3 * dims[0][1]:
+        raise CdrDecodeError('not an eha_ros step table: layout %r' % (dims,))
+    if reader.offset + 8 * count > len(data):
+        raise CdrDecodeError('payload too short')
+    return np.frombuffer(data, '<u8', count, reader.offset).reshape(-1, 3)
+
+
+def decode_uint8_multi_array(data: bytes) -> bytes:
+    """Return the ``data`` bytes of a ``std_msgs/msg/UInt8MultiArray`` payload."""
+    reader = CdrReader(data)
+    reader.skip_layout()
+    return reader.octets()
+
+
+def _parameter_value(reader):
+    kind = reader.u8()
+    value = bool(reader.u8())
+    integer = reader.i64()
+    double = reader.f64()
+    string = reader.string()
+    byte_array = reader.octets()
+    bool_array = [bool(b) for b in reader.octets()]
+    integers = list(reader.sequence('q'))
+    doubles = list(reader.sequence('d'))
+    strings = reader.strings()
+    return {1: value, 2: integer, 3: double, 4: string, 5: byte_array, 6: bool_array,
+            7: integers, 8: doubles, 9: strings}.get(kind)
+
+
+def _parameters(reader):
+    return {reader.string(): _parameter_value(reader) for _ in range(reader.u32())}
+
+
+def decode_parameter_event(data):
+    """Return ``(stamp_ns, node, new, changed, deleted)``, the last three ``{name: value}``."""
+    reader = CdrReader(data)
+    sec, nanosec = reader.i32(), reader.u32()
+    node = reader.string()
+    new, changed, deleted = _parameters(reader), _parameters(reader), _parameters(reader)
+    return sec * 1_000_000_000 + nanosec, node, new, changed, deleted

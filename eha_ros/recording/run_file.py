@@ -33,13 +33,13 @@ from dataclasses import asdict, dataclass, field
 import json
 import math
 import os
-import struct
 from typing import Dict, Iterator, List, Optional, Tuple
 
 import numpy as np
 
 from .bag_directory import bag_parts, BagDirectoryError, METADATA_FILE
-from .cdr import CdrDecodeError, CdrReader, decode_float64
+from .cdr import (CdrDecodeError, decode_float64, decode_parameter_event,
+                  decode_step_table, decode_uint8_multi_array, step_table_rows)
 from .input_messages import input_topics, InputTopic
 from .mcap_messages import McapReadError, McapStream, read_messages, TopicMessages
 from ..model.actuators import Actuators
@@ -51,9 +51,7 @@ __all__ = [
     'METADATA_NAME', 'OUTPUT_SOURCE_BASE', 'PARAMETER_EVENTS_TOPIC', 'RELOCATED_NAME', 'Run',
     'RunFileError', 'RunInfo', 'SOURCE_COMMAND', 'SOURCE_COMMAND_UNDECODABLE', 'SOURCE_END',
     'SOURCE_FAILED', 'SOURCE_LOAD', 'SOURCE_LOAD_UNDECODABLE', 'SOURCE_MARK',
-    'SOURCE_PARAMETERS', 'STEP_COLUMNS', 'TABLE_PERIOD_S',
-    'decode_parameter_event', 'decode_step_table',
-    'decode_uint8_multi_array', 'describe_topics', 'encode_step_table', 'iter_run',
+    'SOURCE_PARAMETERS', 'TABLE_PERIOD_S', 'describe_topics', 'iter_run',
     'output_keys', 'read_info', 'read_run', 'read_run_info', 'run_parts', 'run_topics',
     'steps_topic', 'undecodable_role',
 ]
@@ -66,7 +64,6 @@ RUN_KEY = 'run'  # the key of the identity JSON in the metadata record
 PARAMETER_EVENTS_TOPIC = '/parameter_events'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 TABLE_PERIOD_S = 0.1
-STEP_COLUMNS = 'source,sequence,step'
 SOURCE_COMMAND, SOURCE_LOAD, SOURCE_PARAMETERS = 0, 1, 2
 SOURCE_MARK, SOURCE_END = 4, 5  # 3 was format 1's "output run" (aligned by position)
 # Format 3: ``(6, count, first)``: steps first .. first + count - 1 failed (no state).
@@ -242,105 +239,6 @@ class RunInfo:
             rows.append(OutputTopic(entry['role'], topic, entry['type'], outputs,
                                     entry.get('actuator', '')))
         return tuple(rows)
-
-
-# -- CDR of the step table, JointState and ParameterEvent ---------------------------------
-
-_HEADER_LE = b'\x00\x01\x00\x00'
-_U32 = struct.Struct('<I')
-
-
-def _label(text):
-    data = text.encode() + b'\x00'
-    return _U32.pack(len(data)) + data + bytes(-len(data) % 4)
-
-
-_ROW_LABEL = _label('row')
-_COLUMN_LABEL = _label(STEP_COLUMNS)
-_TABLE_START = _HEADER_LE + _U32.pack(2) + _ROW_LABEL
-
-
-def _table_middle(count):
-    """Return the bytes of a step table of ``count`` rows between its row count and data."""
-    middle = _U32.pack(3 * count) + _COLUMN_LABEL + struct.pack('<IIII', 3, 3, 0, 3 * count)
-    return middle + bytes(-(len(_TABLE_START) + 4 + len(middle) - 4) % 8 if count else 0)
-
-
-def encode_step_table(rows):
-    """Encode a ``std_msgs/msg/UInt64MultiArray`` step table from ``(source, seq, step)``."""
-    count = len(rows)
-    body = bytearray(_U32.pack(2))
-    body += _ROW_LABEL
-    body += struct.pack('<II', count, 3 * count)
-    body += _COLUMN_LABEL
-    body += struct.pack('<III', 3, 3, 0)  # size, stride; then data_offset
-    body += _U32.pack(3 * count)
-    if count:
-        body += bytes(-len(body) % 8)
-        body += struct.pack('<%dQ' % (3 * count), *(value for row in rows for value in row))
-    return _HEADER_LE + bytes(body)
-
-
-def decode_step_table(data) -> List[Tuple[int, int, int]]:
-    """Decode a step table to a list of ``(source, sequence, step)`` rows."""
-    return [tuple(row) for row in _step_table_rows(data).tolist()]
-
-
-def _step_table_rows(data) -> np.ndarray:
-    """Decode a step table to a uint64 array of rows ``(source, sequence, step)``."""
-    if data[:len(_TABLE_START)] == _TABLE_START:  # as encode_step_table writes it
-        count = _U32.unpack_from(data, len(_TABLE_START))[0]
-        start = len(_TABLE_START) + 8 + len(_COLUMN_LABEL) + 16
-        start += -(start - 4) % 8 if count else 0
-        if data[len(_TABLE_START) + 4:start] == _table_middle(count) and \
-                len(data) >= start + 24 * count:
-            return np.frombuffer(data, '<u8', 3 * count, start).reshape(-1, 3)
-    reader = CdrReader(data)
-    dims = [(reader.string(), reader.u32(), reader.u32()) for _ in range(reader.u32())]
-    reader.u32()  # data_offset
-    count = reader.u32()
-    if count:
-        reader.offset += -(reader.offset - 4) % 8
-    if len(dims) != 2 or dims[1][0] != STEP_COLUMNS or count != 3 * dims[0][1]:
-        raise CdrDecodeError('not an eha_ros step table: layout %r' % (dims,))
-    if reader.offset + 8 * count > len(data):
-        raise CdrDecodeError('payload too short')
-    return np.frombuffer(data, '<u8', count, reader.offset).reshape(-1, 3)
-
-
-def decode_uint8_multi_array(data: bytes) -> bytes:
-    """Return the ``data`` bytes of a ``std_msgs/msg/UInt8MultiArray`` payload."""
-    reader = CdrReader(data)
-    reader.skip_layout()
-    return reader.octets()
-
-
-def _parameter_value(reader):
-    kind = reader.u8()
-    value = bool(reader.u8())
-    integer = reader.i64()
-    double = reader.f64()
-    string = reader.string()
-    byte_array = reader.octets()
-    bool_array = [bool(b) for b in reader.octets()]
-    integers = list(reader.sequence('q'))
-    doubles = list(reader.sequence('d'))
-    strings = reader.strings()
-    return {1: value, 2: integer, 3: double, 4: string, 5: byte_array, 6: bool_array,
-            7: integers, 8: doubles, 9: strings}.get(kind)
-
-
-def _parameters(reader):
-    return {reader.string(): _parameter_value(reader) for _ in range(reader.u32())}
-
-
-def decode_parameter_event(data):
-    """Return ``(stamp_ns, node, new, changed, deleted)``, the last three ``{name: value}``."""
-    reader = CdrReader(data)
-    sec, nanosec = reader.i32(), reader.u32()
-    node = reader.string()
-    new, changed, deleted = _parameters(reader), _parameters(reader), _parameters(reader)
-    return sec * 1_000_000_000 + nanosec, node, new, changed, deleted
 
 
 # -- reading a run ------------------------------------------------------------------------
@@ -726,7 +624,7 @@ class _Windows:
         for topic, buffer in self.buffers.items():  # nothing in this batch: all resolved
             if topic not in messages:
                 buffer.resolved = buffer.count
-        rows = np.concatenate([_step_table_rows(data) for _, data in tables]).astype(np.int64)
+        rows = np.concatenate([step_table_rows(data) for _, data in tables]).astype(np.int64)
         self.rows.append(rows)
         sources = rows[:, 0]
         marks = rows[(sources == SOURCE_MARK) | (sources == SOURCE_END), 2]

@@ -55,13 +55,14 @@ import time
 from typing import Dict, Mapping
 
 from .bag_directory import bag_parts, BagDirectoryWriter
-from .cdr import encode_float64, encode_parameter_event, encode_uint8_multi_array
+from .cdr import (encode_float64, encode_parameter_event, encode_step_table,
+                  encode_uint8_multi_array)
 from .input_messages import is_clean
 from .mcap_reader import finish_truncated_bag
 from .mcap_writer import BagFileGoneError, BagWriter
 from .output_messages import FleetEncoder, run_output_topics
 from .run_file import (
-    describe_topics, encode_step_table, IDENTITY_PARAMETERS, INPUT_SOURCE_BASE, METADATA_NAME,
+    describe_topics, IDENTITY_PARAMETERS, INPUT_SOURCE_BASE, METADATA_NAME,
     OUTPUT_SOURCE_BASE, RELOCATED_NAME, RUN_KEY, run_topics, RunInfo, SOURCE_END,
     SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS, TABLE_PERIOD_S, undecodable_role)
 from .status_levels import ERROR, OK

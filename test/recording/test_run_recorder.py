@@ -19,13 +19,14 @@ from eha_ros.model.actuators import Actuators
 from eha_ros.model.fleet import write_state
 from eha_ros.model.layout import new_arrays
 from eha_ros.model.outputs import OUTPUT_TOPICS, OUTPUTS
-from eha_ros.recording.cdr import CdrDecodeError, decode_joint_state_fields, encode_float64
+from eha_ros.recording.cdr import (
+    CdrDecodeError, decode_joint_state_fields, decode_parameter_event, decode_step_table,
+    encode_float64, encode_step_table, STEP_COLUMNS)
 from eha_ros.recording.mcap_writer import BagWriter
 from eha_ros.recording.output_messages import FleetEncoder
 from eha_ros.recording.run_file import (
-    decode_parameter_event, decode_step_table, encode_step_table,
     FORMAT_VERSION, OUTPUT_SOURCE_BASE, read_run, RunFileError, RunInfo, SOURCE_END,
-    SOURCE_FAILED, SOURCE_MARK, STEP_COLUMNS)
+    SOURCE_FAILED, SOURCE_MARK)
 from eha_ros.recording.run_recorder import run_file_path, RunRecorder
 from eha_ros.ros.diagnostics import ERROR, OK
 from eha_ros.sim.replay import compare, replay_run
