@@ -6,7 +6,7 @@ object ``{"script": NAME, "figures": [...], "notes": [...]}`` (``emit``). Each f
 
 - ``subject``: the group of the page it belongs to, one of ``SUBJECTS``;
 - ``figure``: what is measured, in words;
-- ``value`` and ``unit``: the figure as it stands now (None: not measured); ``text``,
+- ``value`` and ``unit``: the figure as this run measured it (None: not measured); ``text``,
   when set, is shown instead of the value (e.g. ``15000/15000``);
 - ``baseline``: what it is compared with, measured in the same run, as ``{"name",
   "value", "unit"}``, or None;

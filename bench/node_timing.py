@@ -31,7 +31,7 @@ thread: DDS's too), in % of one core.
 
 No subscriber is attached to any output.
 
-A node worker subclasses ``EhaNode`` and wraps ``_tick`` (node.py is unchanged) to record
+A node worker subclasses ``EhaNode`` and wraps ``_tick`` (node.py itself runs as shipped) to record
 each tick's clock reading (the ``now`` it is given), its wall duration and its thread CPU
 time (the wrapper adds about 1 us a tick); the tick period is the difference of successive
 readings. The window opens and closes at a tick, in the
