@@ -1,21 +1,14 @@
 """How many model steps are due at a clock reading: the emulator's clock lock.
 
-A timer does not fire once per model step: rclpy drops late ticks (about 2 % at 1 kHz
-measured here) and a simulator's ``/clock`` may advance several steps at once or pause. So
-each tick asks ``ClockStepper.due(now_ns)`` for the number of steps whose due time has
-passed and runs exactly those. Step ``n`` (after which the model has made ``n`` steps,
-model time ``n/rate``) is due at ``origin + n/rate``; the arithmetic is exact integer
-arithmetic on nanoseconds and the rate as a fraction, so model time equals clock time
-since ``start`` to within one step over any run length, whatever the jitter.
-
-Clock anomalies, counted and handled without touching the model state:
-
-- a clock that jumps back (a simulator restarted, a bag looped): nothing is due until the
-  clock passes its new reading; the model continues from where it is, re-anchored so that
-  model time advances with the clock again (``clock_jumps_back``);
-- a clock that leaps forward more than ``max_steps_per_tick`` steps (a process stopped and
-  resumed, a simulator skipping ahead): only ``max_steps_per_tick`` steps run, the rest are
-  dropped and counted (``skipped_steps``), and the lock re-anchors at the new reading.
+A periodic wake-up does not come once per model step (a thread or a timer wakes late, a
+simulator's ``/clock`` may advance several steps at once or pause), so each tick asks
+``ClockStepper.due(now_ns)`` for the number of steps whose due time has passed and runs
+exactly those. Step ``n`` is due at ``origin + n/rate`` in exact integer arithmetic on
+nanoseconds, the rate as a fraction, so model time equals clock time since ``start`` to
+within one step over any run length. A clock that jumps back (``clock_jumps_back``) or
+leaps forward more than ``max_steps_per_tick`` steps (``skipped_steps``) is counted and
+re-anchors the lock, the model state untouched: docs/conventions.md, "Time stamps in the
+node".
 
 The count of steps done belongs to the caller's model (``model.steps``): ``due(now_ns,
 done)`` takes it, so the lock and the model cannot disagree on how many steps were made
