@@ -22,12 +22,12 @@ from typing import Iterator, List, Optional, TYPE_CHECKING
 import rclpy
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.validate_namespace import validate_namespace
 from rclpy.validate_node_name import validate_node_name
 
 from .stop_signals import StopSignals
 from ..model.parameters import ParameterError
+from ..ros.rclpy_private import RCLError, UnknownROSArgsError
 
 if TYPE_CHECKING:  # the node and the recorder load the kernels: imported by main()
     from ..ros.node import EhaNode
@@ -37,7 +37,7 @@ __all__ = ['check_remapped_names', 'main', 'startup_error', 'STARTUP_ERRORS']
 # What a bad start-up raises: rclpy.init for the ROS arguments and params files (rcl's
 # errors; RCLInvalidROSArgsError is an RCLError), the name checks and the node's creation
 # for its name and namespace, its declarations and checks for the parameters.
-STARTUP_ERRORS = (_rclpy.RCLError, _rclpy.UnknownROSArgsError, NameValidationException,
+STARTUP_ERRORS = (RCLError, UnknownROSArgsError, NameValidationException,
                   ParameterError, ParameterException)
 
 _RCL_LOCATION = re.compile(r', at \S+:\d+')
@@ -156,7 +156,7 @@ def startup_error(error: Exception) -> str:
         if match and len(lines) > 1:
             return f'invalid {match["kind"]} {lines[1].strip()}: {match["rule"]}'
         return text
-    if isinstance(error, _rclpy.UnknownROSArgsError):
+    if isinstance(error, UnknownROSArgsError):
         return 'unknown ROS arguments: ' + text.strip('[]')  # rclpy gives a list
     text = _RCL_LEXER_DETAIL.sub('', _RCL_LOCATION.sub('', text)).replace('. Error: ', ': ')
     if text.endswith(":='"):

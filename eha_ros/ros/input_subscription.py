@@ -6,16 +6,17 @@ executor never wakes for it. rclpy's ``Node.create_subscription`` would hand the
 subscription to the executor, which takes its messages and calls back at its own time:
 the cost the stepping loop is rid of (building and scanning the wait set each message).
 So :class:`TakenSubscription` creates the rcl subscription as ``create_subscription``
-does (``_rclpy.Subscription`` on the node's handle, which puts it in the ROS graph as the
-node's own) without registering it with the node, and takes raw messages from it.
+does (on the node's handle, ``rclpy_private.Subscription``, which puts it in the ROS graph
+as the node's own) without registering it with the node, and takes raw messages from it.
 """
 
 from typing import Iterator, List, Sequence
 
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.type_support import check_is_valid_msg_type
+
+from .rclpy_private import Subscription, WaitSet
 
 __all__ = ['messages_waiting', 'TakenSubscription']
 
@@ -28,9 +29,8 @@ class TakenSubscription:
         check_is_valid_msg_type(msg_type)  # imports the type support
         self._msg_type = msg_type
         with node.handle:
-            self._handle = _rclpy.Subscription(node.handle, msg_type,
-                                               node.resolve_topic_name(topic),
-                                               qos.get_c_qos_profile())
+            self._handle = Subscription(node.handle, msg_type, node.resolve_topic_name(topic),
+                                        qos.get_c_qos_profile())
         self.topic_name = self._handle.get_topic_name()
 
     def take_all(self, limit: int) -> Iterator[bytes]:
@@ -52,7 +52,7 @@ class TakenSubscription:
 
     @property
     def handle(self):
-        """The rcl subscription (``_rclpy.Subscription``)."""
+        """The rcl subscription (``rclpy_private.Subscription``)."""
         return self._handle
 
     def destroy(self) -> None:
@@ -66,7 +66,7 @@ def messages_waiting(subscriptions: Sequence[TakenSubscription], context) -> Lis
     One wait set with a zero timeout (it does not block and takes nothing), in
     ``context`` (the node's): what an executor asks before it takes.
     """
-    wait_set = _rclpy.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, context.handle)
+    wait_set = WaitSet(len(subscriptions), 0, 0, 0, 0, 0, context.handle)
     wait_set.clear_entities()
     for subscription in subscriptions:
         wait_set.add_subscription(subscription.handle)

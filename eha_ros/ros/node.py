@@ -34,6 +34,7 @@ from .parameter_descriptors import (as_declared_type, close_matches, fault_descr
                                     node_descriptors, NODE_PARAMETER_DEFAULTS,
                                     physical_descriptor, preset_descriptor,
                                     UndeclaredParameterError)
+from .rclpy_private import parameter_overrides
 from .. import __version__, MODEL_NAMES
 from ..model.actuators import Actuators, FAULT_PREFIX
 from ..model.command_watchdog import check_watchdog, CommandWatchdog
@@ -252,7 +253,7 @@ class EhaNode(Node):
         # Every physical parameter's default follows from the values given (the rule of
         # Actuators.parameter_values, which eha_sim applies to a params file too).
         given = {name: as_declared_type(override, _type_of(name)).value
-                 for name, override in self._parameter_overrides.items()}
+                 for name, override in parameter_overrides(self).items()}
         defaults = self.actuators.parameter_values(given)
         for name in PARAMETER_INFO:
             self._declare(name, defaults[name], physical_descriptor(name))
@@ -271,12 +272,13 @@ class EhaNode(Node):
         """Declare one parameter; an integer override of a double is the double it means.
 
         The overrides (``-p``, params files, ``parameter_overrides``) are rclpy's
-        ``_parameter_overrides``; the declaration takes its value from there and checks its
-        type against the default's.
+        (``rclpy_private.parameter_overrides``); the declaration takes its value from there
+        and checks its type against the default's.
         """
-        override = self._parameter_overrides.get(name)
+        overrides = parameter_overrides(self)
+        override = overrides.get(name)
         if override is not None:
-            self._parameter_overrides[name] = as_declared_type(override, descriptor.type)
+            overrides[name] = as_declared_type(override, descriptor.type)
         self.declare_parameter(name, default, descriptor)
         self._own_names.append(name)
 
@@ -295,7 +297,7 @@ class EhaNode(Node):
         user meant to change. Any other name is logged (WARN) and ignored: a shared ``/**``
         params file may carry other nodes' parameters.
         """
-        unknown = [name for name in self._parameter_overrides if not self.has_parameter(name)]
+        unknown = [name for name in parameter_overrides(self) if not self.has_parameter(name)]
         meant = close_matches(unknown, self._declared_names())
         misspelt = {name: match for name, match in meant.items() if match is not None}
         if misspelt:

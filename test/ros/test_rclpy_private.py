@@ -1,0 +1,50 @@
+"""What an rclpy upgrade must keep of the private API eha_ros/ros/rclpy_private.py names.
+
+Each test uses one private name as the package does, on the installed rclpy.
+"""
+
+from eha_ros.ros import rclpy_private
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rclpy.type_support import check_is_valid_msg_type
+from std_msgs.msg import Float64
+
+
+def test_a_subscription_on_a_node_handle_takes_counts_and_is_destroyed(context):
+    node = rclpy.create_node('private_probe', context=context)
+    check_is_valid_msg_type(Float64)  # imports the type support, as TakenSubscription does
+    try:
+        with node.handle:
+            subscription = rclpy_private.Subscription(
+                node.handle, Float64, node.resolve_topic_name('probe_topic'),
+                QoSProfile(depth=1).get_c_qos_profile())
+        assert subscription.get_topic_name() == '/probe_topic'
+        assert subscription.get_publisher_count() == 0
+        assert subscription.take_message(Float64, True) is None  # nothing sent: nothing
+        assert isinstance(subscription.pointer, int)
+        wait_set = rclpy_private.WaitSet(1, 0, 0, 0, 0, 0, context.handle)
+        wait_set.clear_entities()
+        wait_set.add_subscription(subscription)
+        wait_set.wait(0)
+        assert list(wait_set.get_ready_entities('subscription')) == []
+        subscription.destroy_when_not_in_use()
+    finally:
+        node.destroy_node()
+
+
+def test_the_overrides_are_the_nodes_own_dict_read_by_its_declarations(context):
+    node = rclpy.create_node('private_probe', context=context, parameter_overrides=[
+        Parameter('gain', value=2)])
+    try:
+        overrides = rclpy_private.parameter_overrides(node)
+        assert overrides['gain'].value == 2
+        overrides['gain'] = Parameter('gain', value=2.0)
+        assert node.declare_parameter('gain', 1.0).value == 2.0
+    finally:
+        node.destroy_node()
+
+
+def test_rcl_start_up_errors_are_exception_types():
+    assert issubclass(rclpy_private.RCLError, Exception)
+    assert issubclass(rclpy_private.UnknownROSArgsError, Exception)
