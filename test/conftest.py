@@ -25,6 +25,22 @@ os.environ.setdefault('PYTHONPYCACHEPREFIX',
 
 
 @pytest.hookimpl(tryfirst=True)
+def pytest_cmdline_main(config):
+    """Distribute a parallel session's tests by work stealing unless ``--dist`` says how.
+
+    The tests' durations range from milliseconds to tens of seconds; with xdist's default
+    (``load``, tests dealt out in batches) a worker can be left with a queue of long ones
+    while the others are idle at the end. ``worksteal`` starts each worker on a contiguous
+    share of the tests (a module's tests stay together, so its module-scoped fixtures are
+    set up once) and moves queued tests to a worker that runs out.
+    """
+    if (getattr(config.option, 'numprocesses', None)
+            and getattr(config.option, 'dist', None) == 'no'
+            and not getattr(config.option, 'distload', False)):
+        config.option.dist = 'worksteal'
+
+
+@pytest.hookimpl(tryfirst=True)
 def pytest_sessionstart(session):
     """Compile the checkout's numba kernels into their cache before any test runs.
 
