@@ -1,31 +1,11 @@
-"""The eha_ros run file: one MCAP file per run, what it holds and how to read it back.
+"""The eha_ros run file: its format's names and constants, and its readers.
 
-A run file is a rosbag2-compatible MCAP file (``eha_ros.recording.mcap_writer``). ``eha_node``
-writes one per run (``eha_ros.recording.run_recorder``), ``eha_sim --mcap`` writes the
-same format offline, and ``eha_replay`` re-runs it (``eha_ros.sim.replay``). The
-format, version :data:`FORMAT_VERSION`, is described in ``docs/run_file.md``; in short:
-
-- one topic per input topic of the node (``eha_ros.recording.input_messages``:
-  ``joint_commands``, ``commands``, ``joint_loads``, ``load_torques``, each actuator's
-  ``command`` and ``load_torque``: every message as received that decodes strictly as
-  its type), and beside each ``<input>/undecodable`` (``std_msgs/msg/UInt8MultiArray``:
-  every other payload, its bytes as received), per output topic of the node
-  (``output_messages.node_output_topics``), ``/diagnostics``, ``/parameter_events`` (one
-  message per applied parameter change) and the step table ``NODE/record/steps``;
-- the run's identity once, as JSON under the key ``run`` of the metadata record
-  ``eha_ros`` (:class:`RunInfo`: node, version, model, preset, rate, dt, sub-steps, sim
-  time, start time, the actuators, topics, the output topics and the parameters at
-  start);
-- the step table (``std_msgs/msg/UInt64MultiArray``, rows ``source,sequence,step``)
-  says at which step each input and parameter change took effect, for every output
-  topic separately which step each of its messages belongs to, which steps failed, and
-  (in every mark) how many steps the node had run.
-
-:func:`read_run` loads a run file into a :class:`Run` (numpy arrays) for replay; it
-also reads files of format 3 (one actuator, inputs ``command`` and ``load_torque`` only),
-format 2 (marks without the node's step count, no failed steps, no undecodable channels)
-and format 1 (before the outputs table and the JSON identity). Other
-formats are refused with a :class:`RunFileError` that says so.
+A run file is a rosbag2-compatible MCAP file (a bag directory of split parts or one
+file) that ``eha_node`` (``eha_ros.recording.run_recorder``) and ``eha_sim --mcap``
+write and ``eha_replay`` re-runs (``eha_ros.sim.replay``). :func:`read_run` loads one
+into a :class:`Run` (numpy arrays), :func:`iter_run` in windows of steps; files of
+formats 1 to :data:`FORMAT_VERSION` are read, others refused with a
+:class:`RunFileError`. The format is described in docs/run_file.md.
 """
 
 import contextlib
@@ -65,7 +45,7 @@ PARAMETER_EVENTS_TOPIC = '/parameter_events'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 TABLE_PERIOD_S = 0.1
 SOURCE_COMMAND, SOURCE_LOAD, SOURCE_PARAMETERS = 0, 1, 2
-SOURCE_MARK, SOURCE_END = 4, 5  # 3 was format 1's "output run" (aligned by position)
+SOURCE_MARK, SOURCE_END = 4, 5  # 3 is format 1's "output run" (aligned by position)
 # Format 3: ``(6, count, first)``: steps first .. first + count - 1 failed (no state).
 SOURCE_FAILED = 6
 # Format 3: an input recorded on its ``undecodable`` channel (not a plain Float64 payload).

@@ -8,43 +8,8 @@
 every message with its role (``command``, an output topic's role from
 ``eha_ros.outputs``...) and its step.
 
-Cost and threading. The hook runs in the node's executor thread at 1 kHz, so a call only
-appends ``(channel, bytes, log time)`` to a queue (and a step-table row where one is
-due); a writer thread drains the queue every ``WRITER_PERIOD_S`` into the bag. Only the
-thread that writes the bag ever closes it: when the queue overflows (``max_queued``),
-the executor thread stops queueing and flags it, and the writer thread closes the file at
-its next batch; every counter is written by one thread only. Writing
-inline would be cheaper in total CPU but puts the bag's chunk commit (compression and
-write, about 4 ms every 0.5 s, measured) inside a model tick; the thread moves it out
-(``bench/recording_cost.py``). ``eha_sim --mcap`` records offline with
-``threaded=False``.
-
-Nothing lost, bounded loss. ``close`` (the node calls it on SIGINT/SIGTERM) writes every
-queued message, the last step table with its end row, and closes the bag with its
-summary and index. After SIGKILL the file is the bag's last commit: at most the queue
-(``WRITER_PERIOD_S``) plus the open chunk (``chunk_seconds``, 0.5 s) are lost.
-
-Failures never reach the node: a file that cannot be created (unwritable ``record_dir``)
-or a write that fails (a full disk, ENOSPC) stops the recording, keeps the file as the
-last complete commit (repaired with ``finish_truncated_bag`` if the failed write tore
-it), and ``diagnostic_status`` reports level ERROR naming the problem; while healthy it
-reports OK with the file, messages written and bytes.
-
-A run file that leaves its path while the node runs (deleted, moved away, or replaced by
-another file) is noticed at the next chunk commit (``BagFileGoneError``, at most
-``chunk_seconds`` later): the recorder copies the open file, which still holds
-everything committed, to a new file beside it (``<name>_2.mcap``, ``_3``...) and goes on
-recording there, so the new file is the whole run, complete and readable on its own; an
-``eha_ros_relocated`` metadata record in it names the old path, what happened and the
-step. ``diagnostic_status`` reports ERROR from then on, naming the problem and the new
-file; if no new file can be made, the recording stops as for any failure.
-
-Inputs: a payload that a strict reader decodes as the input's type
-(``input_messages.is_clean``: a plain ``Float64``, or a ``JointState`` or
-``Float64MultiArray`` with at most its alignment padding after it) goes on the input's
-channel; any other (a wrong length, another encapsulation) on the input's ``undecodable``
-channel, wrapped as the bytes of a ``std_msgs/msg/UInt8MultiArray``, so that strict
-readers decode every message of the file and the bytes are kept as received.
+What a run keeps after SIGINT, SIGKILL, a full disk or a file moved away is described
+in docs/recording.md.
 """
 
 from collections import deque
@@ -106,7 +71,25 @@ def bag_custom_data(info: RunInfo) -> Dict[str, str]:
 
 class RunRecorder:
     """
-    Record one run to ``path`` (see the module documentation).
+    Record one run to ``path``.
+
+    Cost and threading. The hook runs in the node's executor thread at 1 kHz, so a call only
+    appends ``(channel, bytes, log time)`` to a queue (and a step-table row where one is
+    due); a writer thread drains the queue every ``WRITER_PERIOD_S`` into the bag. Only the
+    thread that writes the bag ever closes it: when the queue overflows (``max_queued``),
+    the executor thread stops queueing and flags it, and the writer thread closes the file at
+    its next batch; every counter is written by one thread only. Writing
+    inline would be cheaper in total CPU but puts the bag's chunk commit (compression and
+    write, about 4 ms every 0.5 s, measured) inside a model tick; the thread moves it out
+    (``bench/recording_cost.py``). ``eha_sim --mcap`` records offline with
+    ``threaded=False``.
+
+    Inputs: a payload that a strict reader decodes as the input's type
+    (``input_messages.is_clean``: a plain ``Float64``, or a ``JointState`` or
+    ``Float64MultiArray`` with at most its alignment padding after it) goes on the input's
+    channel; any other (a wrong length, another encapsulation) on the input's ``undecodable``
+    channel, wrapped as the bytes of a ``std_msgs/msg/UInt8MultiArray``, so that strict
+    readers decode every message of the file and the bytes are kept as received.
 
     :param path: a bag directory (``eha_node``: split parts as ``ros2 bag record``
         writes them, ``bag_directory.BagDirectoryWriter``) or, ending in ``.mcap``, one
