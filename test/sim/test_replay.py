@@ -29,6 +29,9 @@ import pytest
 from ros_helpers import node_env, REPO
 from run_windows import check_windows
 
+# The stored run files of the file-format tests (a format 1 and a format 3 file).
+RUN_FILES = os.path.join(os.path.dirname(os.path.dirname(__file__)), 'recording', 'data')
+
 SCENARIO = 'paper_fig4'  # a 20 deg step, then a 2 Hz sinusoidal load from 0.5 s
 
 
@@ -131,7 +134,7 @@ def test_a_run_in_windows_is_the_run_at_once(offline, aircraft, tmp_path):
     cut = tmp_path / 'cut.mcap'
     data = offline['mcap'].read_bytes()
     cut.write_bytes(data[:len(data) // 2])
-    data_dir = os.path.join(os.path.dirname(__file__), 'data')
+    data_dir = RUN_FILES
     for path in (offline['mcap'], cut, aircraft['file'],
                  os.path.join(data_dir, 'format3_offline.mcap')):
         whole, one = check_windows(path)
@@ -146,7 +149,7 @@ def test_a_run_in_windows_is_the_run_at_once(offline, aircraft, tmp_path):
 
 
 def test_a_format_1_file_is_one_window(tmp_path):
-    fixture = os.path.join(os.path.dirname(__file__), 'data', 'format1_offline.mcap')
+    fixture = os.path.join(RUN_FILES, 'format1_offline.mcap')
     (window,) = iter_run(fixture, 10)
     assert window.steps == read_run(fixture).steps == 200
 
@@ -262,7 +265,7 @@ def test_a_run_without_outputs_replays_its_steps_and_fails_with_nothing_compared
 
 
 def test_a_format_1_file_replays_and_says_it_has_no_step_count():
-    fixture = os.path.join(os.path.dirname(__file__), 'data', 'format1_offline.mcap')
+    fixture = os.path.join(RUN_FILES, 'format1_offline.mcap')
     completed = run_cli('eha_ros.cli.replay', fixture)
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'format 1 does not record how many steps the node ran' in completed.stdout
