@@ -35,7 +35,7 @@ from mcap_readers import read_with_all_readers
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
 from rclpy.serialization import deserialize_message, serialize_message
-from ros_helpers import node_env, REPO
+from ros_helpers import node_env, REPO, wait_until
 from rosbag2_rules import check_file
 from sensor_msgs.msg import JointState
 from std_msgs.msg import MultiArrayDimension, MultiArrayLayout, UInt64MultiArray
@@ -315,6 +315,11 @@ def test_an_unknown_or_broken_identity_is_refused_saying_so(tmp_path, record):
         read_run(path)
 
 
+def queued(recorder):
+    """Return how many messages wait in the recorder's queue (its logging status says)."""
+    return int(dict(recorder.diagnostic_status()['values'])['queued'])
+
+
 def test_a_writer_overflow_stops_the_recording_from_the_writer_thread(tmp_path):
     """The caller outruns the writer: the file is closed by the writer, readable, counted."""
     path = tmp_path / 'run.mcap'
@@ -323,11 +328,14 @@ def test_a_writer_overflow_stops_the_recording_from_the_writer_thread(tmp_path):
     recorder.on_input('command', encode_float64(0.1), T0_NS, 0)
     step = 1
     deadline = time.monotonic() + 60.0
-    while recorder.written < 1000:  # paced as the node: the writer keeps up
+    while recorder.written < 1000:  # fed no faster than it writes: the writer keeps up
         assert time.monotonic() < deadline, 'the writer never wrote'
         feed_steps(recorder, step, 10)
         step += 10
-        time.sleep(0.01)
+        # The next steps wait for the writer to take these, however slowly the machine
+        # runs its thread: the queue never nears max_queued here.
+        wait_until(lambda: queued(recorder) == 0, deadline - time.monotonic(),
+                   what='the writer taking the queued messages')
     while recorder.error is None:  # then flooded while the writer is writing
         assert time.monotonic() < deadline, 'the writer never fell behind'
         feed_steps(recorder, step, 500)
