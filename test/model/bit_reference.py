@@ -1,12 +1,11 @@
 """The runs whose every output bit is pinned by ``bit_reference.npz``, and their recorder.
 
-``bit_reference.npz`` was written by THIS module run against commit d26d122, the last
-pure-Python implementation (scalar models in pure Python, the fleet in numpy)::
+``bit_reference.npz`` holds the golden outputs, written by this module::
 
-    git worktree add --detach /tmp/eha_before d26d122
-    PYTHONPATH=/tmp/eha_before python test/model/bit_reference.py test/model/bit_reference.npz
+    PYTHONPATH=<a checkout of the package> python test/model/bit_reference.py FILE
 
-It uses only the public API both implementations share. Runs:
+It uses only the package's public API (``make_model``, ``simulate``, ``FirstOrderFleet``),
+so the same command run on any checkout gives that checkout's outputs to compare. Runs:
 
 - ``paper/<preset>/<model>``: the paper's case (config/scenarios/paper_fig4.yaml through
   ``load_scenario`` and ``simulate``) for both presets and both models, every

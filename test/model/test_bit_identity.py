@@ -1,10 +1,9 @@
-"""Today's model gives bit-identically the outputs of the pure-Python implementation.
+"""The models give, bit for bit, the golden outputs stored in ``bit_reference.npz``.
 
-``bit_reference.npz`` was generated from commit d26d122, the last implementation in pure
-Python (scalar models) and numpy (fleet), by ``bit_reference.py`` (see its docstring for
-the command): the paper's case for both presets and both models, random parameter sets
-driven into every branch, a random per-actuator fleet. Every field of every step must
-match to the bit, and have the same Python type; the fleet and N = 1 must agree too.
+``bit_reference.py`` names the runs and writes them (see its docstring for the command):
+the paper's case for both presets and both models, random parameter sets driven into
+every branch, a random per-actuator fleet. Every field of every step must match to the
+bit, and have the same Python type; the fleet and N = 1 must agree too.
 """
 
 import math
