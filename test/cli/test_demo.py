@@ -10,7 +10,7 @@ from eha_ros.cli.demo import _peak_text, summarize
 from eha_ros.sim.scenario import load_scenario
 from eha_ros.sim.simulation import simulate
 import pytest
-from ros_helpers import node_env, REPO
+from ros_helpers import DOMAIN_ID, node_env, REPO
 
 
 def test_a_run_that_settles_gives_its_settle_time_and_peak_error():
@@ -37,7 +37,8 @@ def run_demo(tmp_path, *args):
     """Run ``eha_demo ARGS`` as a process into ``tmp_path``; return it (text output)."""
     return subprocess.run(
         [sys.executable, '-m', 'eha_ros.cli.demo', '--plot', str(tmp_path / 'demo.png'),
-         '--record-dir', str(tmp_path / 'runs'), *args], cwd=REPO, env=node_env(),
+         '--record-dir', str(tmp_path / 'runs'), '--domain-id', str(DOMAIN_ID), *args],
+        cwd=REPO, env=node_env(),
         capture_output=True, text=True, timeout=240)
 
 
