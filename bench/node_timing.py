@@ -271,7 +271,8 @@ def worker_floor(spec):
     from eha_ros.recording.input_messages import input_topics
     from eha_ros.recording.output_messages import FleetEncoder, node_output_topics
     from eha_ros.ros.input_subscription import TakenSubscription
-    from eha_ros.ros.node import INPUT_QOS, message_class, OUTPUT_QOS
+    from eha_ros.ros.message_types import message_class
+    from eha_ros.ros.node import INPUT_QOS, OUTPUT_QOS
 
     rclpy.init()
     node = rclpy.create_node('eha_floor')

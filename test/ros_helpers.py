@@ -11,7 +11,6 @@ wait is on a condition with a timeout.
 import atexit
 import ctypes
 import fcntl
-import importlib
 import os
 import signal
 import subprocess
@@ -20,6 +19,7 @@ import tempfile
 import time
 
 from eha_ros.ros.dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
+from eha_ros.ros.message_types import message_class
 from rcl_interfaces.srv import GetParameters, SetParameters
 import rclpy
 from rclpy.context import Context
@@ -331,9 +331,3 @@ def clock_locked(array, node=''):
     except KeyError:
         return False
     return values.get(CLOCK_STATE_KEY) == CLOCK_LOCKED
-
-
-def message_class(msg_type):
-    """Return the rclpy message class of ``pkg/msg/Type`` (an outputs-table type)."""
-    package, _, name = msg_type.split('/')
-    return getattr(importlib.import_module(package + '.msg'), name)

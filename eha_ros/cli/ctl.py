@@ -131,9 +131,8 @@ def _joint_state(values: Sequence[str], actuators: List[str], node: str, field: 
 def _print_message(message) -> None:
     if hasattr(message, 'status'):  # a DiagnosticArray
         for status in message.status:
-            level = _DIAGNOSTIC_LEVELS.get(int.from_bytes(bytes(status.level), 'little')
-                                           if isinstance(status.level, bytes)
-                                           else int(status.level), '?')
+            level = _DIAGNOSTIC_LEVELS.get(status.level[0] if isinstance(status.level, bytes)
+                                           else status.level, '?')
             print(f'{level:5} {status.name}: {status.message}')
         return
     if hasattr(message, 'name') and hasattr(message, 'position'):  # a JointState

@@ -9,7 +9,6 @@ and the path of one command through it: docs/architecture.md.
 """
 
 import collections
-import importlib
 import math
 import threading
 import time
@@ -30,6 +29,7 @@ from .diagnostics import (actuator_status, ActuatorCounters, input_status, Input
                           timing_status)
 from .input_subscription import messages_waiting, TakenSubscription
 from .log_throttle import LogThrottle
+from .message_types import message_class
 from .parameter_descriptors import (as_declared_type, close_matches, fault_descriptor,
                                     node_descriptors, NODE_PARAMETER_DEFAULTS,
                                     physical_descriptor, preset_descriptor,
@@ -47,7 +47,7 @@ from ..recording.input_messages import apply_input, COMMAND, input_topics
 from ..recording.output_messages import FleetEncoder, node_output_topics, run_output_topics
 from ..recording.run_file import describe_topics, IDENTITY_PARAMETERS, RunInfo
 
-__all__ = ['EhaNode', 'INPUT_QOS', 'message_class', 'OUTPUT_QOS']
+__all__ = ['EhaNode', 'INPUT_QOS', 'OUTPUT_QOS']
 
 # What a sender of inputs uses: reliable, the ROS default (eha_scenario, the tests).
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -89,12 +89,6 @@ def _type_of(name):
 def _node_of(info):
     """Return the fully qualified name of the node of a graph endpoint (``TopicEndpointInfo``)."""
     return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
-
-
-def message_class(msg_type):
-    """Return the rclpy message class of ``pkg/msg/Type``."""
-    package, _, name = msg_type.split('/')
-    return getattr(importlib.import_module(package + '.msg'), name)
 
 
 class EhaNode(Node):

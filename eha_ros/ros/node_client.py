@@ -15,6 +15,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from .message_types import message_class
 from .private_node import PrivateNode
 
 __all__ = ['NodeClient', 'NodeNotFound', 'topic_of']
@@ -140,10 +141,7 @@ class NodeClient:
 
     def _graph_type(self, name: str):
         """Return the message class of topic ``name`` as the graph gives it."""
-        import importlib
         self._wait(lambda: any(t == name for t, _ in
                                self._ros.node.get_topic_names_and_types()),
                    f'a publisher of {name}')
-        types = dict(self._ros.node.get_topic_names_and_types())[name]
-        package, _, type_name = types[0].split('/')
-        return getattr(importlib.import_module(f'{package}.msg'), type_name)
+        return message_class(dict(self._ros.node.get_topic_names_and_types())[name][0])

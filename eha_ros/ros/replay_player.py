@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 
 from .clock_stepper import ClockStepper
 from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
-from .node import message_class
+from .message_types import message_class
 from .private_node import PrivateNode
 from ..recording.cdr import decode_joint_state_fields
 from ..recording.run_file import iter_run
