@@ -56,6 +56,7 @@ __all__ = [
     'parameter_type',
     'STEP_COLUMNS',
     'step_table_rows',
+    'strict_length',
 ]
 
 # rcl_interfaces/msg/ParameterType constants.
@@ -415,6 +416,10 @@ class CdrReader:
             raise CdrDecodeError('unsupported CDR encapsulation %s' % bytes(data[:4]).hex())
         self.data = data
         self.offset = 4
+        # Where the serializer's size count stands: rmw_fastrtps sizes a message as if an
+        # empty sequence of 64-bit values were followed by their alignment, and rclpy's
+        # serialize_message writes that size (uninitialised bytes at the end).
+        self.sized = 4
 
     def _take(self, unpacker, size):
         """Unpack ``unpacker`` (a ``struct.Struct``) at the next ``size``-aligned offset."""
@@ -424,6 +429,7 @@ class CdrReader:
         except struct.error:
             raise CdrDecodeError('payload too short') from None
         self.offset = offset + unpacker.size
+        self.sized += -(self.sized - 4) % size + unpacker.size
         return value
 
     def u8(self):
@@ -454,12 +460,14 @@ class CdrReader:
             raise CdrDecodeError('bad string length %d' % size)
         text = bytes(self.data[self.offset:end - 1]).decode()
         self.offset = end
+        self.sized += size
         return text
 
     def sequence(self, code):
         """Read a sequence of float64 (``code`` ``'d'``) or int64 (``'q'``): a tuple."""
         count = self.u32()
         if not count:
+            self.sized += -(self.sized - 4) % 8
             return ()
         if 8 * count > len(self.data) - self.offset:  # before a Struct of that size is kept
             raise CdrDecodeError('payload too short')
@@ -478,8 +486,13 @@ class CdrReader:
         self.u32()  # data_offset
 
     def check_end(self):
-        """Refuse a payload with more than its alignment padding (3 bytes) left."""
-        if len(self.data) - self.offset > 3:
+        """Refuse a payload longer than the message read and a serializer's padding.
+
+        The padding: 3 bytes of alignment at the end, or the size rmw_fastrtps counts
+        (``sized``: with the alignment of each empty sequence of 64-bit values), what
+        rclpy's ``serialize_message`` writes.
+        """
+        if len(self.data) > max(self.offset + 3, self.sized):
             raise CdrDecodeError('%d bytes after the message' % (len(self.data) - self.offset))
 
     def octets(self):
@@ -490,6 +503,7 @@ class CdrReader:
             raise CdrDecodeError('bad octet sequence length %d' % count)
         value = bytes(self.data[self.offset:end])
         self.offset = end
+        self.sized += count
         return value
 
 
@@ -502,13 +516,42 @@ def decode_joint_state_fields(data, strict=False):
     :raises CdrDecodeError: if the payload is not such a message.
     """
     reader = CdrReader(data)
+    fields = _read_joint_state(reader)
+    if strict:
+        reader.check_end()
+    return fields
+
+
+def _read_joint_state(reader):
     sec, nanosec = reader.i32(), reader.u32()
     reader.string()
     names = tuple(reader.strings())
     values = tuple(reader.sequence('d') for _ in range(3))
-    if strict:
-        reader.check_end()
     return (sec * 1_000_000_000 + nanosec, names) + values
+
+
+def _read_float64_multi_array(reader):
+    reader.skip_layout()
+    return reader.sequence('d')
+
+
+def strict_length(data, msg_type: str) -> int:
+    """Return the length of the ``JointState`` or ``Float64MultiArray`` payload ``data`` holds.
+
+    What a strict reader reads: the message without the padding a serializer may append
+    after it (``CdrReader.check_end``). ``msg_type``: ``sensor_msgs/msg/JointState`` or
+    ``std_msgs/msg/Float64MultiArray``.
+
+    :raises CdrDecodeError: if the payload is not such a message, or has more bytes after
+        it than that padding.
+    """
+    reader = CdrReader(data)
+    if msg_type == 'sensor_msgs/msg/JointState':
+        _read_joint_state(reader)
+    else:
+        _read_float64_multi_array(reader)
+    reader.check_end()
+    return reader.offset
 
 
 @numba.njit(cache=True)
@@ -587,8 +630,7 @@ def decode_float64_multi_array(data, strict=False):
         if end <= len(data) and not (strict and len(data) - end > 3):
             return _double_run(count).unpack_from(data, 20) if count else ()
     reader = CdrReader(data)  # dimensions, or a payload to refuse: field by field
-    reader.skip_layout()
-    values = reader.sequence('d')
+    values = _read_float64_multi_array(reader)
     if strict:
         reader.check_end()
     return values

@@ -28,16 +28,17 @@ value, alone: the other names and values of the same message still apply. No rcl
 
 import difflib
 import math
-from typing import Dict, NamedTuple, Sequence, Tuple
+from typing import Dict, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .cdr import (CdrDecodeError, decode_float64, decode_float64_multi_array,
-                  decode_joint_state_fields, is_plain_float64, plain_float64_values)
+                  decode_joint_state_fields, is_plain_float64, plain_float64_values,
+                  strict_length)
 from ..model.actuators import Actuators
 
-__all__ = ['apply_input', 'COMMAND', 'InputResult', 'InputTopic', 'input_topics', 'is_clean',
-           'LOAD', 'plain_values']
+__all__ = ['apply_input', 'clean_payload', 'COMMAND', 'InputResult', 'InputTopic',
+           'input_topics', 'LOAD', 'plain_values']
 
 COMMAND, LOAD = 'command', 'load'
 FLOAT64 = 'std_msgs/msg/Float64'
@@ -85,21 +86,22 @@ def input_topics(actuators: Actuators) -> Tuple[InputTopic, ...]:
     return tuple(topics)
 
 
-def is_clean(msg_type: str, data: bytes) -> bool:
-    """Return whether a strict reader decodes ``data`` as a ``msg_type`` message.
+def clean_payload(msg_type: str, data: bytes) -> Optional[bytes]:
+    """Return the payload a strict reader decodes as a ``msg_type`` message, or None.
 
-    A plain little-endian ``Float64`` (``cdr.is_plain_float64``); a ``JointState`` or
-    ``Float64MultiArray`` that decodes with at most its alignment padding (3 bytes) left.
+    A plain little-endian ``Float64`` (``cdr.is_plain_float64``) as it is; a ``JointState``
+    or ``Float64MultiArray`` without what a serializer may append after it beyond 3 bytes
+    of alignment (``cdr.strict_length``: rclpy's ``serialize_message`` leaves up to 8
+    bytes after an empty sequence of doubles, which ``rosbags`` refuses). The values
+    decoded are the same either way; None when the payload is not such a message.
     """
     if msg_type == FLOAT64:
-        return is_plain_float64(data)
-    decode = decode_float64_multi_array if msg_type == FLOAT64_ARRAY else \
-        decode_joint_state_fields
+        return data if is_plain_float64(data) else None
     try:
-        decode(data, strict=True)
+        length = strict_length(data, msg_type)
     except CdrDecodeError:
-        return False
-    return True
+        return None
+    return data if len(data) - length <= 3 else bytes(data[:length])
 
 
 def _not_finite(value):

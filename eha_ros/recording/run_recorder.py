@@ -22,7 +22,7 @@ from typing import Dict, Mapping
 from .bag_directory import bag_parts, BagDirectoryWriter
 from .cdr import (encode_float64, encode_parameter_event, encode_step_table,
                   encode_uint8_multi_array)
-from .input_messages import is_clean
+from .input_messages import clean_payload
 from .mcap_reader import finish_truncated_bag
 from .mcap_writer import BagFileGoneError, BagWriter
 from .output_messages import FleetEncoder, run_output_topics
@@ -84,11 +84,11 @@ class RunRecorder:
     (``bench/recording_cost.py``). ``eha_sim --mcap`` records offline with
     ``threaded=False``.
 
-    Inputs: a payload that a strict reader decodes as the input's type
-    (``input_messages.is_clean``: a plain ``Float64``, or a ``JointState`` or
-    ``Float64MultiArray`` with at most its alignment padding after it) goes on the input's
-    channel; any other (a wrong length, another encapsulation) on the input's ``undecodable``
-    channel, wrapped as the bytes of a ``std_msgs/msg/UInt8MultiArray``, so that strict
+    Inputs: a payload that a strict reader decodes as the input's type goes on the input's
+    channel (``input_messages.clean_payload``: a plain ``Float64``, or a ``JointState`` or
+    ``Float64MultiArray``, without the padding a serializer may append after it); any
+    other (a wrong length, another encapsulation) on the input's ``undecodable`` channel,
+    wrapped as the bytes of a ``std_msgs/msg/UInt8MultiArray``, so that strict
     readers decode every message of the file and the bytes are kept as received.
 
     :param path: a bag directory (``eha_node``: split parts as ``ros2 bag record``
@@ -192,8 +192,9 @@ class RunRecorder:
         if not self._recording(1):
             return
         msg_type, source = self._inputs[role]
-        if is_clean(msg_type, data):
-            sequence = self._emit(self._channels[role], data, receive_time_ns)
+        clean = clean_payload(msg_type, data)
+        if clean is not None:
+            sequence = self._emit(self._channels[role], clean, receive_time_ns)
             self._rows.append((source, sequence, step))
         else:
             sequence = self._emit(self._channels[undecodable_role(role)],

@@ -269,6 +269,44 @@ def test_float64_multi_array_strict_refuses_bytes_after_the_message():
     assert cdr.decode_float64_multi_array(data) == (1.0,)
     with pytest.raises(cdr.CdrDecodeError, match='after the message'):
         cdr.decode_float64_multi_array(data, strict=True)
-    empty = cdr.encode_float64_multi_array([]) + bytes(4)
+    # An empty data sequence: 4 bytes more are the alignment rmw_fastrtps counts after it.
+    empty = cdr.encode_float64_multi_array([])
+    assert cdr.decode_float64_multi_array(empty + bytes(4), strict=True) == ()
     with pytest.raises(cdr.CdrDecodeError, match='after the message'):
-        cdr.decode_float64_multi_array(empty, strict=True)
+        cdr.decode_float64_multi_array(empty + bytes(5), strict=True)
+
+
+def _rclpy_messages():
+    from std_msgs.msg import Float64MultiArray
+    return [
+        JointState(name=['eha'], position=[1.0]),
+        JointState(name=['a', 'bb'], position=[1.0, 2.0]),
+        JointState(name=['eha'], effort=[-3.0]),
+        JointState(name=['eha'], position=[1.0], velocity=[2.0]),
+        JointState(name=['eha'], position=[1.0], velocity=[2.0], effort=[3.0]),
+        JointState(),
+        Float64MultiArray(data=[1.0, 2.0]),
+        Float64MultiArray(),
+    ]
+
+
+@pytest.mark.parametrize('index', range(8))
+def test_strict_decoding_takes_what_rclpy_serializes(index):
+    """The rclpy serializer may append up to 8 bytes: strict decoding takes the message."""
+    message = _rclpy_messages()[index]
+    msg_type = type(message).__module__.split('.')[0] + '/msg/' + type(message).__name__
+    data = serialize_message(message)
+    length = cdr.strict_length(data, msg_type)
+    assert len(data) - 8 <= length <= len(data)
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    read = typestore.deserialize_cdr(data[:length], msg_type)  # rosbags: <= 3 bytes after
+    if msg_type.endswith('JointState'):
+        fields = cdr.decode_joint_state_fields(data, strict=True)
+        assert fields[1] == tuple(read.name) == tuple(message.name)
+        for got, field in zip(fields[2:], ('position', 'velocity', 'effort')):
+            assert got == tuple(getattr(read, field)) == tuple(getattr(message, field))
+    else:
+        values = cdr.decode_float64_multi_array(data, strict=True)
+        assert values == tuple(read.data) == tuple(message.data)
+    with pytest.raises(cdr.CdrDecodeError, match='after the message'):
+        cdr.strict_length(data[:length] + bytes(12), msg_type)

@@ -500,6 +500,30 @@ def test_an_undecodable_input_is_kept_raw_where_strict_readers_decode_it(tmp_pat
     assert undecodable == {'command': 1, 'load_torque': 2}
 
 
+def test_a_joint_state_with_serializer_padding_is_recorded_as_its_message(tmp_path):
+    """The rclpy serialize_message leaves 8 bytes after an empty velocity: still a JointState."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    path = tmp_path / 'run.mcap'
+    data = serialize_message(JointState(name=['eha'], position=[0.25]))
+    recorder = RunRecorder(path, threaded=False)
+    recorder.on_start(info())
+    recorder.on_input('joint_commands', data, T0_NS, 0)
+    feed_steps(recorder, 1, 3)
+    recorder.close()
+    for name, result in read_with_all_readers(path).items():
+        assert result['errors'] == [] and result['complete'], name
+        assert result['topics']['/left_tab/joint_commands']['count'] == 1, name
+        assert '/left_tab/joint_commands/undecodable' not in result['topics'] or \
+            result['topics']['/left_tab/joint_commands/undecodable']['count'] == 0, name
+    run = read_run(path)
+    commands = run.inputs['joint_commands']
+    assert commands.undecodable == [False]
+    assert data.startswith(commands.data[0]) and len(data) - len(commands.data[0]) == 8
+    report = replay_run(run)
+    assert not any(report.rejected.values()) and not any(report.undecodable.values())
+
+
 FOREIGN = b"someone else's file"
 
 
