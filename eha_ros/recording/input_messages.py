@@ -38,7 +38,7 @@ from .cdr import (CdrDecodeError, decode_float64, decode_float64_multi_array,
 from ..model.actuators import Actuators
 
 __all__ = ['apply_input', 'clean_payload', 'COMMAND', 'InputResult', 'InputTopic',
-           'input_topics', 'LOAD', 'plain_values']
+           'input_topics', 'LOAD', 'max_payload_size', 'plain_values']
 
 COMMAND, LOAD = 'command', 'load'
 FLOAT64 = 'std_msgs/msg/Float64'
@@ -64,13 +64,15 @@ class InputTopic(NamedTuple):
 class InputResult(NamedTuple):
     """What a message did: ``accepted`` and ``rejected`` values, ``reason`` of a rejection.
 
-    ``actuators``: the indices of the actuators whose value it set.
+    ``actuators``: the indices of the actuators whose value it set; ``malformed``: the
+    payload is not a message of the topic's type (rejected whole).
     """
 
     accepted: int
     rejected: int
     reason: str = ''
     actuators: Tuple[int, ...] = ()
+    malformed: bool = False
 
 
 def input_topics(actuators: Actuators) -> Tuple[InputTopic, ...]:
@@ -84,6 +86,36 @@ def input_topics(actuators: Actuators) -> Tuple[InputTopic, ...]:
             name = actuators.topic(i, relative)
             topics.append(InputTopic(name, name, FLOAT64, quantity, i))
     return tuple(topics)
+
+
+# The largest input message a node takes (``max_payload_size``): a JointState of up to
+# this many names per actuator (or MIN_JOINT_STATE_NAMES, whichever is more: a sender's
+# joint list may hold other joints too), each name and the frame id of up to
+# MAX_NAME_BYTES; a Float64MultiArray of one value per actuator with a layout of up to
+# MAX_LAYOUT_DIMENSIONS dimensions. Every bound holds the CDR alignment and a serializer's
+# trailing padding.
+NAMES_PER_ACTUATOR = 4
+MIN_JOINT_STATE_NAMES = 64
+MAX_NAME_BYTES = 256
+MAX_LAYOUT_DIMENSIONS = 8
+_STRING = 4 + MAX_NAME_BYTES + 1 + 3  # length, bytes, NUL, alignment
+_DOUBLES = 4 + 4  # count and alignment of a sequence of doubles
+_PADDING = 8  # what a serializer may append (cdr.CdrReader.check_end)
+
+
+def max_payload_size(topic: InputTopic, actuators: int) -> int:
+    """Return the largest payload [bytes] a node of ``actuators`` actuators takes on ``topic``.
+
+    A larger message is refused before it is decoded or recorded (the node counts it as
+    ``oversized``), so that its cost does not grow with its size beyond the transport's.
+    """
+    if topic.msg_type == FLOAT64:
+        return 4 + 8 + _PADDING
+    if topic.msg_type == FLOAT64_ARRAY:
+        layout = 4 + MAX_LAYOUT_DIMENSIONS * (_STRING + 8) + 4
+        return 4 + layout + _DOUBLES + 8 * actuators + _PADDING
+    names = max(MIN_JOINT_STATE_NAMES, NAMES_PER_ACTUATOR * actuators)
+    return 4 + 8 + _STRING + 4 + names * _STRING + 3 * (_DOUBLES + 8 * names) + _PADDING
 
 
 def clean_payload(msg_type: str, data: bytes) -> Optional[bytes]:
@@ -152,7 +184,7 @@ def apply_input(topic: InputTopic, data: bytes, index: Dict[str, int],
                 return InputResult(len(written), len(names) - len(written),
                                    _unknown_names(unknown, index), written)
     except CdrDecodeError as error:
-        return InputResult(0, 1, str(error))
+        return InputResult(0, 1, str(error), malformed=True)
     written = _write(pairs, values)
     if len(written) < len(pairs):
         bad = next(value for _, value in pairs if not math.isfinite(value))

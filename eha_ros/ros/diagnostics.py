@@ -15,7 +15,7 @@ docs/conventions.md.
 
 __all__ = [
     'OK', 'WARN', 'ERROR', 'STALE', 'LATE_TICK_WARN_FRACTION', 'CLOCK_LOCKED',
-    'CLOCK_STATE_KEY', 'CLOCK_WAITING',
+    'CLOCK_STATE_KEY', 'CLOCK_WAITING', 'LOSS_COUNTERS',
     'ActuatorCounters', 'Counters', 'InputCounters',
     'actuator_status', 'input_status', 'timing_status',
 ]
@@ -45,10 +45,21 @@ class Counters:
 
 
 class InputCounters(Counters):
-    """Inputs since start: accepted and rejected commands and loads, rejected parameter sets."""
+    """Inputs since start: accepted and rejected values, messages lost, parameter sets.
 
-    __slots__ = ('commands', 'loads', 'commands_rejected', 'loads_rejected',
-                 'parameters_rejected', 'parameters_applied')
+    Values: ``commands``, ``loads`` accepted, ``*_rejected`` refused (non-finite, unknown
+    name, or a whole message). Messages: ``malformed`` (not a message of the topic's
+    type), ``oversized`` (refused on their size, unread), ``lost`` (reported lost by the
+    middleware on the way), ``unread_at_shutdown`` (queued when the node stopped).
+    """
+
+    __slots__ = ('commands', 'loads', 'commands_rejected', 'loads_rejected', 'malformed',
+                 'oversized', 'lost', 'unread_at_shutdown', 'parameters_rejected',
+                 'parameters_applied')
+
+
+# The message counters of InputCounters whose rise in a window makes the inputs WARN.
+LOSS_COUNTERS = ('malformed', 'oversized', 'lost')
 
 
 class ActuatorCounters(Counters):
@@ -141,6 +152,11 @@ def input_status(node: str, inputs: dict, previous: Optional[dict],
         level = WARN
         problems.append('rejected: ' + ', '.join(
             f'{count} {key.split("_")[0]}' for key, count in rejected.items() if count))
+    messages = {key: _delta(inputs, previous, key) for key in LOSS_COUNTERS}
+    if any(messages.values()):
+        level = WARN
+        problems.append('messages ' + ', '.join(
+            f'{key}: {count}' for key, count in messages.items() if count))
     if unmatched:
         level = WARN
         problems.append(f'{len(unmatched)} publisher(s) cannot connect (QoS)')

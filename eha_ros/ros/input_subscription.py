@@ -16,7 +16,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.type_support import check_is_valid_msg_type
 
-from .rclpy_private import Subscription, WaitSet
+from .rclpy_private import message_lost_event, Subscription, WaitSet
 
 __all__ = ['messages_waiting', 'TakenSubscription']
 
@@ -32,6 +32,7 @@ class TakenSubscription:
             self._handle = Subscription(node.handle, msg_type, node.resolve_topic_name(topic),
                                         qos.get_c_qos_profile())
         self.topic_name = self._handle.get_topic_name()
+        self._lost = message_lost_event(self._handle)
 
     def take_all(self, limit: int) -> Iterator[bytes]:
         """Yield the messages received, as raw CDR, oldest first: at most ``limit``.
@@ -46,6 +47,15 @@ class TakenSubscription:
                 return
             yield taken[0]
 
+    def lost(self) -> int:
+        """Return the messages the middleware reports lost on the way here since creation.
+
+        A reliable sender's messages its own history could no longer keep while this
+        subscription's queue was full, and a best-effort sender's messages missing
+        between two that arrived.
+        """
+        return self._lost.take_event().total_count
+
     def publisher_count(self) -> int:
         """Return the number of publishers matched with the subscription."""
         return self._handle.get_publisher_count()
@@ -57,6 +67,7 @@ class TakenSubscription:
 
     def destroy(self) -> None:
         """Destroy the subscription."""
+        self._lost.destroy_when_not_in_use()
         self._handle.destroy_when_not_in_use()
 
 

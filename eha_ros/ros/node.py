@@ -43,7 +43,7 @@ from ..model.fleet import ActuatorFleet, SATURATION_FLAGS
 from ..model.parameters import PARAMETER_INFO, ParameterError
 from ..model.runnable import check_runnable, MODELS
 from ..recording.cdr import encode_diagnostic_array
-from ..recording.input_messages import apply_input, COMMAND, input_topics
+from ..recording.input_messages import apply_input, COMMAND, input_topics, max_payload_size
 from ..recording.output_messages import FleetEncoder, node_output_topics, run_output_topics
 from ..recording.run_file import describe_topics, IDENTITY_PARAMETERS, RunInfo
 
@@ -59,9 +59,12 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 _INPUT_RELIABILITY = {'best_effort': ReliabilityPolicy.BEST_EFFORT,
                       'reliable': ReliabilityPolicy.RELIABLE}
 DIAGNOSTICS_PERIOD_S = 1.0
-# Inputs kept until a tick takes them: 1 s of a 1 kHz sender, so that a stall of the
-# stepping thread (or a new publisher not yet polled) loses nothing.
-INPUT_DEPTH = 1000
+# The inputs' queues keep every message until a tick takes it (KEEP_ALL, up to the
+# middleware's resource limit): a reliable sender's message is acknowledged once it is in
+# the queue, and when the queue is full the sender keeps it and retries, so that what is
+# lost is lost at the sender and the middleware reports it (message-lost event).
+# The most messages a tick takes from one input.
+TAKE_LIMIT = 1000
 # The part of a step period a tick may spend taking inputs (beyond one message per input).
 INPUT_BUDGET_OF_STEP = 0.5
 INPUT_REFRESH_S = 0.1  # how often the real-time node looks for input topics in use
@@ -133,6 +136,8 @@ class EhaNode(Node):
         self.inputs = InputCounters()
         # The stepping thread's warnings, at most one per WARN_THROTTLE_S each.
         self._rejected_input_log = LogThrottle(WARN_THROTTLE_S)
+        self._oversized_log = LogThrottle(WARN_THROTTLE_S)
+        self._lost_log = LogThrottle(WARN_THROTTLE_S)
         self._input_budget_ns = round(INPUT_BUDGET_OF_STEP * 1e9 / self._rate_hz)
         self._failed_step_log = LogThrottle(WARN_THROTTLE_S)
         self._refused_parameters_log = LogThrottle(WARN_THROTTLE_S)
@@ -158,13 +163,18 @@ class EhaNode(Node):
                                                   event_callbacks=no_events)
         reliability = self.get_parameter('input_reliability').value
         self._input_reliability = reliability
-        input_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=INPUT_DEPTH,
+        input_qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                                reliability=_INPUT_RELIABILITY[reliability],
                                durability=DurabilityPolicy.VOLATILE)
         self._input_topics = input_topics(self.actuators)
         self._takers = [(topic, TakenSubscription(self, message_class(topic.msg_type),
                                                   topic.topic, input_qos))
                         for topic in self._input_topics]
+        self._size_limits = {topic.role: max_payload_size(topic, n)
+                             for topic in self._input_topics}
+        # The messages lost, by '<input role>/<kind>' (what the recorder is told).
+        self._losses = collections.Counter()
+        self._reported_losses = {}
         # The inputs a tick takes from: all of them, except in real time in a node of
         # several actuators: the topics of all actuators, and each actuator's own while it
         # has a publisher or a message waiting (refreshed every INPUT_REFRESH_S), so that a
@@ -225,8 +235,9 @@ class EhaNode(Node):
             self._thread.join()
 
     def destroy_node(self) -> None:
-        """Stop stepping, destroy the input subscriptions, then the node."""
+        """Stop stepping, count the inputs left unread, destroy the subscriptions, the node."""
         self.stop()
+        self._drain_inputs()
         for _, taker in self._takers:
             taker.destroy()
         self._takers = self._live_takers = []
@@ -496,7 +507,13 @@ class EhaNode(Node):
         counters = self.inputs
         deadline_ns = time.monotonic_ns() + self._input_budget_ns
         for topic, taker in self._live_takers:
-            for data in taker.take_all(INPUT_DEPTH):
+            limit = self._size_limits[topic.role]
+            for data in taker.take_all(TAKE_LIMIT):
+                if len(data) > limit:
+                    self._refuse_oversized(topic, taker.topic_name, len(data), limit)
+                    if time.monotonic_ns() >= deadline_ns:
+                        break
+                    continue
                 if recorder is not None:
                     recorder.on_input(topic.role, data, self.get_clock().now().nanoseconds,
                                       steps)
@@ -511,6 +528,7 @@ class EhaNode(Node):
                 else:
                     counters.loads += result.accepted
                     counters.loads_rejected += result.rejected
+                counters.malformed += result.malformed
                 if result.rejected and self._rejected_input_log():
                     self.get_logger().warning(
                         f'{topic.topic}: {result.rejected} value(s) rejected: {result.reason}; '
@@ -518,6 +536,51 @@ class EhaNode(Node):
                         f'{WARN_THROTTLE_S:g} s are counted on /diagnostics, not logged)')
                 if time.monotonic_ns() >= deadline_ns:
                     break
+
+    def _refuse_oversized(self, topic, name, size, limit):
+        """Count and log (throttled) a message of ``topic`` (``name``) refused on its size."""
+        self.inputs.oversized += 1
+        self._losses[f'{topic.role}/oversized'] += 1
+        if self._oversized_log():
+            self.get_logger().warning(
+                f'{name}: a message of {size} bytes refused unread: a node of '
+                f'{len(self.actuators)} actuator(s) takes at most {limit} bytes there '
+                f'(more in the next {WARN_THROTTLE_S:g} s are counted on /diagnostics, '
+                'not logged)')
+
+    def _count_lost(self):
+        """Add the messages the middleware reported lost since the last look."""
+        for topic, taker in self._takers:
+            lost = taker.lost()
+            key = f'{topic.role}/lost'
+            rise = lost - self._losses[key]
+            if rise > 0:
+                self._losses[key] = lost
+                self.inputs.lost += rise
+                if self._lost_log():
+                    self.get_logger().warning(
+                        f'{taker.topic_name}: {rise} message(s) lost on the way (the '
+                        'sender could not keep them while the queue was full)')
+
+    def _report_losses(self):
+        """Hand the loss totals to the recorder when they changed."""
+        losses = {key: count for key, count in self._losses.items() if count}
+        report = getattr(self._recorder, 'on_input_losses', None)
+        if report is not None and losses != self._reported_losses:
+            report(losses, self.get_clock().now().nanoseconds, self.fleet.steps)
+            self._reported_losses = losses
+
+    def _drain_inputs(self):
+        """Count the messages still queued once stepping has stopped: never applied."""
+        for topic, taker in self._takers:
+            unread = sum(1 for _ in taker.take_all(TAKE_LIMIT * 100))
+            if unread:
+                self.inputs.unread_at_shutdown += unread
+                self._losses[f'{topic.role}/unread_at_shutdown'] += unread
+                self.get_logger().warning(
+                    f'{taker.topic_name}: {unread} message(s) received after the last step, '
+                    'not applied')
+        self._count_lost()
 
     def _refresh_live_takers(self):
         """Keep the inputs of all actuators, and those with a publisher or a message waiting.
@@ -653,6 +716,8 @@ class EhaNode(Node):
     # -- diagnostics --------------------------------------------------------------------
 
     def _publish_diagnostics(self):
+        self._count_lost()
+        self._report_losses()
         now_steady = time.monotonic_ns()
         timing = self.stepper.counters.as_dict()
         inputs = self.inputs.as_dict()
@@ -713,6 +778,8 @@ class EhaNode(Node):
         where the run file is.
         """
         self.stop()
+        self._drain_inputs()
+        self._report_losses()
         recorder, self._recorder = self._recorder, None
         if recorder is None:
             return

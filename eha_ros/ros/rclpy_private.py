@@ -1,7 +1,8 @@
 """The parts of rclpy's private API the package uses, in one place.
 
 rclpy has no public way to create a subscription that no executor serves, to ask a
-subscription whether a message waits without taking it, to read a node's parameter
+subscription whether a message waits without taking it, to read its message-lost count
+without an executor, to read a node's parameter
 overrides before declaring them, or to catch rcl's own start-up errors by type. These
 names stand for the private ones that do; test/ros/test_rclpy_private.py checks each of
 them against the installed rclpy, so an rclpy upgrade that moves one fails there, by
@@ -10,12 +11,13 @@ name, rather than inside the node.
 
 from typing import Dict
 
+from rclpy.event_handler import QoSSubscriptionEventType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-__all__ = ['parameter_overrides', 'RCLError', 'Subscription', 'UnknownROSArgsError',
-           'WaitSet']
+__all__ = ['message_lost_event', 'parameter_overrides', 'RCLError', 'Subscription',
+           'UnknownROSArgsError', 'WaitSet']
 
 # rcl's subscription on a node's handle: take_message, get_publisher_count,
 # get_topic_name, destroy_when_not_in_use, pointer.
@@ -34,3 +36,14 @@ def parameter_overrides(node: Node) -> Dict[str, Parameter]:
     is the value declared.
     """
     return node._parameter_overrides
+
+
+def message_lost_event(subscription):
+    """Return rcl's message-lost event of ``subscription`` (a ``Subscription``).
+
+    ``take_event().total_count``: the messages the middleware reports lost on the way to
+    the subscription since it was created; ``destroy_when_not_in_use()`` ends it.
+    """
+    with subscription:
+        return _rclpy.EventHandle(subscription,
+                                  QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST)

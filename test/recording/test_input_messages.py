@@ -56,3 +56,33 @@ def test_plain_values_covers_the_plain_finite_float64_inputs_only():
         plain, values = plain_values(kinds[role], PAYLOADS)
         assert not plain.any() and not values.any(), role
     assert [len(a) for a in plain_values(kinds['load_torque'], [])] == [0, 0]
+
+
+@pytest.mark.parametrize('count', [1, 7, 64])
+def test_the_size_bound_holds_the_largest_message_of_the_stated_rules_and_no_more(count):
+    """Serialized by rclpy: the largest JointState and Float64MultiArray the rules allow."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+    from eha_ros.recording import input_messages as im
+    actuators = Actuators([f'a{i}' for i in range(count)])
+    topics = {topic.role: topic for topic in input_topics(actuators)}
+    names = max(im.MIN_JOINT_STATE_NAMES, im.NAMES_PER_ACTUATOR * count)
+    name = 'n' * im.MAX_NAME_BYTES
+    largest = JointState(name=[name] * names, position=[1.0] * names,
+                         velocity=[1.0] * names, effort=[1.0] * names)
+    largest.header.frame_id = name
+    bound = im.max_payload_size(topics['joint_commands'], count)
+    assert len(serialize_message(largest)) <= bound
+    largest.name.append(name)
+    largest.position.append(1.0)
+    assert len(serialize_message(largest)) > bound
+    dims = [MultiArrayDimension(label=name, size=1, stride=1)] * im.MAX_LAYOUT_DIMENSIONS
+    array = Float64MultiArray(data=[1.0] * count)
+    array.layout.dim = dims
+    bound = im.max_payload_size(topics['commands'], count)
+    assert len(serialize_message(array)) <= bound
+    array.data = [1.0] * (count + 4)
+    assert len(serialize_message(array)) > bound
+    single = topics[actuators.topic(0, 'command')]
+    assert len(serialize_message(Float64(data=1.0))) <= im.max_payload_size(single, count)

@@ -48,3 +48,20 @@ def test_the_overrides_are_the_nodes_own_dict_read_by_its_declarations(context):
 def test_rcl_start_up_errors_are_exception_types():
     assert issubclass(rclpy_private.RCLError, Exception)
     assert issubclass(rclpy_private.UnknownROSArgsError, Exception)
+
+
+def test_a_subscription_message_lost_event_counts_from_zero_and_is_destroyed(context):
+    node = rclpy.create_node('private_probe', context=context)
+    check_is_valid_msg_type(Float64)
+    try:
+        with node.handle:
+            subscription = rclpy_private.Subscription(
+                node.handle, Float64, node.resolve_topic_name('probe_topic'),
+                QoSProfile(depth=1).get_c_qos_profile())
+        event = rclpy_private.message_lost_event(subscription)
+        status = event.take_event()
+        assert status.total_count == 0 and status.total_count_change == 0
+        event.destroy_when_not_in_use()
+        subscription.destroy_when_not_in_use()
+    finally:
+        node.destroy_node()
