@@ -14,7 +14,13 @@ actuator whose timer has reached ``timeout_steps`` = round(``command_timeout_s``
   the load against the bypass damping, as a standby actuator does).
 
 The next accepted command for that actuator leaves the safe state (``bypass``: its faults
-as they were). The node (``eha_ros.ros.node``) and replay (``eha_ros.sim.replay``)
+as they were).
+
+A command counts from when it arrived, not from when the node took it: the node notes
+each with the steps done at its arrival (:func:`arrival_steps_done`: the steps done when
+taken, less its age in whole steps), so that a backlog taken late does not feed the
+timer; one that arrived a timeout ago or more puts the actuator back in the safe state
+before the next step. The node (``eha_ros.ros.node``) and replay (``eha_ros.sim.replay``)
 both step the same :class:`CommandWatchdog`. No rclpy.
 """
 
@@ -25,7 +31,7 @@ import numpy as np
 from .faults import Faults
 from .parameters import ParameterError
 
-__all__ = ['ACTIONS', 'CommandWatchdog', 'check_watchdog']
+__all__ = ['ACTIONS', 'arrival_steps_done', 'CommandWatchdog', 'check_watchdog']
 
 ACTIONS = ('hold', 'bypass', 'center')
 
@@ -40,6 +46,16 @@ def check_watchdog(timeout_s: float, action: str) -> None:
                              timeout_s)
     if action not in ACTIONS:
         raise ParameterError('on_command_loss', ' | '.join(ACTIONS), action)
+
+
+def arrival_steps_done(steps_done: int, age_ns: int, dt: float) -> int:
+    """Return the steps done when a message taken at ``steps_done`` arrived ``age_ns`` ago.
+
+    Its age in whole steps of ``dt`` [s] taken off (none for a negative age), never below 0.
+    """
+    if age_ns <= 0:
+        return steps_done
+    return max(0, steps_done - age_ns // round(dt * 1e9))
 
 
 class CommandWatchdog:
@@ -62,7 +78,7 @@ class CommandWatchdog:
     def commanded(self, actuators: Iterable[int], steps_done: int, fleet) -> None:
         """Note accepted commands for ``actuators``; leave the safe state where engaged."""
         for i in actuators:
-            self.last_command[i] = steps_done
+            self.last_command[i] = max(self.last_command[i], steps_done)
             if self.engaged[i]:
                 self.engaged[i] = False
                 if self._faults[i] is not None:

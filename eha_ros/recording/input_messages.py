@@ -23,7 +23,8 @@ load_torque                                 (``<actuator>/command`` in a node of
 What is rejected, and counted: an undecodable payload, a ``Float64MultiArray`` of the wrong
 length, a ``JointState`` whose ``position`` (``effort``) does not give one value per name
 (empty: the message carries no command), wholly; an unknown name and a NaN or infinite
-value, alone: the other names and values of the same message still apply. No rclpy.
+value, alone: the other names and values of the same message still apply. The node refuses
+a message larger than :func:`max_payload_size` before any of this. No rclpy.
 """
 
 import difflib

@@ -10,7 +10,7 @@ does (on the node's handle, ``rclpy_private.Subscription``, which puts it in the
 as the node's own) without registering it with the node, and takes raw messages from it.
 """
 
-from typing import Iterator, List, Sequence
+from typing import Iterator, List, Sequence, Tuple
 
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -34,18 +34,19 @@ class TakenSubscription:
         self.topic_name = self._handle.get_topic_name()
         self._lost = message_lost_event(self._handle)
 
-    def take_all(self, limit: int) -> Iterator[bytes]:
-        """Yield the messages received, as raw CDR, oldest first: at most ``limit``.
+    def take_all(self, limit: int) -> Iterator[Tuple[bytes, int]]:
+        """Yield ``(raw CDR, arrival time)`` of the messages received, oldest first.
 
-        The bound keeps a tick finite under a flood faster than the taking: what is left
-        stays queued (up to the subscription's depth) for the next tick.
+        At most ``limit``: the bound keeps a tick finite under a flood faster than the
+        taking, and what is left stays queued for the next tick. The arrival time [ns] is
+        the middleware's reception time, on the system clock (``time.time_ns``).
         """
         take = self._handle.take_message
         for _ in range(limit):
             taken = take(self._msg_type, True)
             if taken is None:
                 return
-            yield taken[0]
+            yield taken[0], taken[1]['received_timestamp']
 
     def lost(self) -> int:
         """Return the messages the middleware reports lost on the way here since creation.

@@ -508,7 +508,7 @@ class EhaNode(Node):
         deadline_ns = time.monotonic_ns() + self._input_budget_ns
         for topic, taker in self._live_takers:
             limit = self._size_limits[topic.role]
-            for data in taker.take_all(TAKE_LIMIT):
+            for data, arrived_ns in taker.take_all(TAKE_LIMIT):
                 if len(data) > limit:
                     self._refuse_oversized(topic, taker.topic_name, len(data), limit)
                     if time.monotonic_ns() >= deadline_ns:
