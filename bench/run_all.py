@@ -49,6 +49,8 @@ SCRIPTS = (
      ['--quick', '--domain-id', '{domain}']),
     ('tick_parts', ('node timing',), ['--domain-id', '{domain}'],
      ['--quick', '--domain-id', '{domain}']),
+    ('input_bounds', ('node timing',), ['--domain-id', '{domain}'],
+     ['--quick', '--domain-id', '{domain}']),
     ('recording_cost', ('recording', 'replay/plot'), [], ['--quick']),
     ('plot_envelope', ('replay/plot',), [], ['--quick']),
     ('startup', ('start-up',), ['--domain-id', '{domain}'],

@@ -141,13 +141,21 @@ def _not_finite(value):
     return f'{value!r} is not finite'
 
 
+# The unknown names a rejection names (each cut to NAME_SHOWN characters), the others
+# counted: the reason stays short and cheap whatever a message holds.
+NAMES_SHOWN = 3
+NAME_SHOWN = 64
+
+
 def _unknown_names(unknown, index):
-    """Return the reason for ``unknown`` names: each with the actuator it likely means."""
+    """Return the reason for ``unknown`` names: the first few, with the actuator meant."""
     named = []
-    for name in unknown:
-        meant = difflib.get_close_matches(name, index, n=1)
-        named.append(f'{name!r}' + (f' (did you mean {meant[0]!r}?)' if meant else ''))
-    return 'unknown actuator(s) ' + ', '.join(named)
+    for name in unknown[:NAMES_SHOWN]:
+        meant = difflib.get_close_matches(name[:NAME_SHOWN], index, n=1)
+        shown = repr(name) if len(name) <= NAME_SHOWN else repr(name[:NAME_SHOWN]) + '...'
+        named.append(shown + (f' (did you mean {meant[0]!r}?)' if meant else ''))
+    more = len(unknown) - NAMES_SHOWN
+    return 'unknown actuator(s) ' + ', '.join(named) + (f' and {more} more' if more > 0 else '')
 
 
 def apply_input(topic: InputTopic, data: bytes, index: Dict[str, int],

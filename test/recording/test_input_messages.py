@@ -86,3 +86,16 @@ def test_the_size_bound_holds_the_largest_message_of_the_stated_rules_and_no_mor
     assert len(serialize_message(array)) > bound
     single = topics[actuators.topic(0, 'command')]
     assert len(serialize_message(Float64(data=1.0))) <= im.max_payload_size(single, count)
+
+
+def test_a_rejection_names_a_few_unknown_names_shortened_and_counts_the_rest():
+    from sensor_msgs.msg import JointState
+    from rclpy.serialization import serialize_message
+    topic = input_topics(Actuators(['rudder']))[0]  # joint_commands
+    names = ['ruder'] + ['x' * 300] * 9 + ['rudder']
+    data = serialize_message(JointState(name=names, position=[0.1] * len(names)))
+    commands = np.zeros(1)
+    result = apply_input(topic, data, {'rudder': 0}, commands)
+    assert (result.accepted, result.rejected) == (1, 10) and commands[0] == 0.1
+    assert result.reason == ("unknown actuator(s) 'ruder' (did you mean 'rudder'?), "
+                             f"'{'x' * 64}'..., '{'x' * 64}'... and 7 more")
