@@ -112,8 +112,31 @@ class EhaNode(Node):
         self._declare_parameters()
         self._check_overrides()
         self._read_node_parameters()
+        self._build_actuators(self._values())
+        self._create_counters()
+        self._create_outputs()
+        self._create_inputs()
+        self._add_parameter_callbacks()
+        self._create_timers()
+        if recorder is not None:
+            self.attach_recorder(recorder)
+        names = ', '.join(self.actuators.names)
+        self.get_logger().info(
+            f'{self._model_name} model at {self._rate_hz:g} Hz, {len(self.actuators)} '
+            f'actuator(s) ({names}), '
+            f'{"sim time (/clock)" if self._sim_time else "steady clock"}, '
+            f'inputs {self._input_reliability}, publishing every {self._publish_divider} '
+            'step(s)')
+        if autostart:
+            self.start()
+
+    def _build_actuators(self, values):
+        """Build the fleet and its command watchdog from the start-up ``values``.
+
+        Each actuator's set and faults are refused, naming the parameter, where the
+        model cannot step them.
+        """
         self._pending = collections.deque()  # accepted parameter sets, for the next tick
-        values = self._values()
         sets = self.actuators.parameter_sets(values)
         faults = self.actuators.fault_sets(values)
         dt = 1.0 / self._rate_hz
@@ -132,13 +155,18 @@ class EhaNode(Node):
         self._commands = np.zeros(n)
         self._loads = np.zeros(n)
         self.stepper = ClockStepper(self._rate_hz)
+        self._sim_time = self.get_parameter('use_sim_time').value
+        self._log_substeps(range(n))
+
+    def _create_counters(self):
+        """Start the counters /diagnostics reports and the throttles of the warnings."""
+        n = len(self.actuators)
         self._worst_steps_behind = 0
         self.inputs = InputCounters()
         # The stepping thread's warnings, at most one per WARN_THROTTLE_S each.
         self._rejected_input_log = LogThrottle(WARN_THROTTLE_S)
         self._oversized_log = LogThrottle(WARN_THROTTLE_S)
         self._lost_log = LogThrottle(WARN_THROTTLE_S)
-        self._input_budget_ns = round(INPUT_BUDGET_OF_STEP * 1e9 / self._rate_hz)
         self._failed_step_log = LogThrottle(WARN_THROTTLE_S)
         self._refused_parameters_log = LogThrottle(WARN_THROTTLE_S)
         self.actuator_counters = [ActuatorCounters() for _ in range(n)]
@@ -147,9 +175,12 @@ class EhaNode(Node):
         self.failed_steps = 0  # steps in which every actuator failed
         self._parameter_requests = 0
         self._ros_offset_ns = 0
-        self._sim_time = self.get_parameter('use_sim_time').value
-        self._log_substeps(range(n))
+        # The messages lost, by '<input role>/<kind>' (what the recorder is told).
+        self._losses = collections.Counter()
+        self._reported_losses = {}
 
+    def _create_outputs(self):
+        """Create the output publishers (from the outputs table) and their encoder."""
         self._output_topics = node_output_topics(self.actuators, self._per_actuator_topics)
         no_events = PublisherEventCallbacks(use_default_callbacks=False)
         self._outputs = {topic.role: self.create_publisher(
@@ -161,6 +192,9 @@ class EhaNode(Node):
         self._encode = FleetEncoder(self.actuators, self._output_topics)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', OUTPUT_QOS,
                                                   event_callbacks=no_events)
+
+    def _create_inputs(self):
+        """Create the input subscriptions the stepping thread takes from, and their bounds."""
         reliability = self.get_parameter('input_reliability').value
         self._input_reliability = reliability
         input_qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
@@ -170,11 +204,10 @@ class EhaNode(Node):
         self._takers = [(topic, TakenSubscription(self, message_class(topic.msg_type),
                                                   topic.topic, input_qos))
                         for topic in self._input_topics]
+        n = len(self.actuators)
         self._size_limits = {topic.role: max_payload_size(topic, n)
                              for topic in self._input_topics}
-        # The messages lost, by '<input role>/<kind>' (what the recorder is told).
-        self._losses = collections.Counter()
-        self._reported_losses = {}
+        self._input_budget_ns = round(INPUT_BUDGET_OF_STEP * 1e9 / self._rate_hz)
         # The inputs a tick takes from: all of them, except in real time in a node of
         # several actuators: the topics of all actuators, and each actuator's own while it
         # has a publisher or a message waiting (refreshed every INPUT_REFRESH_S), so that a
@@ -183,10 +216,13 @@ class EhaNode(Node):
         # 6 topics.)
         self._live_takers = list(self._takers)
 
+    def _add_parameter_callbacks(self):
         self.add_pre_set_parameters_callback(self._on_parameter_request)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._accept_parameters)
 
+    def _create_timers(self):
+        """Create the graph look, the live-input refresh and, under sim time, the tick."""
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # What the graph look finds (each swapped whole: the stepping thread reports it).
         self._unmatched, self._wrong_type, self._duplicate_nodes = [], [], 0
@@ -208,15 +244,6 @@ class EhaNode(Node):
                 DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=steady)
         self._next_diagnostics_ns = 0
         self._previous_report = None
-        if recorder is not None:
-            self.attach_recorder(recorder)
-        names = ', '.join(self.actuators.names)
-        self.get_logger().info(
-            f'{self._model_name} model at {self._rate_hz:g} Hz, {n} actuator(s) ({names}), '
-            f'{"sim time (/clock)" if self._sim_time else "steady clock"}, '
-            f'inputs {reliability}, publishing every {self._publish_divider} step(s)')
-        if autostart:
-            self.start()
 
     # -- start and stop -----------------------------------------------------------------
 
