@@ -52,6 +52,7 @@ SCRIPTS = (
     ('input_bounds', ('node timing',), ['--domain-id', '{domain}'],
      ['--quick', '--domain-id', '{domain}']),
     ('recording_cost', ('recording', 'replay/plot'), [], ['--quick']),
+    ('codec_cost', ('recording',), [], ['--quick']),
     ('plot_envelope', ('replay/plot',), [], ['--quick']),
     ('startup', ('start-up',), ['--domain-id', '{domain}'],
      ['--quick', '--domain-id', '{domain}']),
