@@ -133,8 +133,9 @@ def main():
     for name, (ours, theirs), baseline in rows:
         print(f'{name}: {ours:.2f} us, {baseline} {theirs:.2f} us ({ours / theirs:.2f}x)')
     if options.json:
-        emit('codec_cost', [figure('recording', name, ours, 'us', baseline=baseline,
-                               baseline_value=theirs) for name, (ours, theirs), baseline in rows])
+        emit('codec_cost', [
+            figure('recording', name, ours, 'us', baseline=baseline, baseline_value=theirs)
+            for name, (ours, theirs), baseline in rows])
 
 
 if __name__ == '__main__':
