@@ -8,7 +8,7 @@ Each script of ``SCRIPTS`` runs in a subprocess of its own, never two at once, w
 as one JSON object (``bench/figures.py``); its output is shown here as it runs. The
 scripts run with the checkout importable (``PYTHONPATH``; those that time the console
 scripts run them as installed, without it) in one ROS domain claimed for the whole run
-with the test suite's lock files (``test/ros_helpers.py``), so that no test session
+with the test suite's lock files (``test/domain_claims.py``), so that no test session
 shares it (``recording_cost`` claims one of its own through them). Before them the
 checkout's numba kernels are compiled or loaded into their cache (``eha_ros.cli.warm``),
 so that no figure includes a compilation.
@@ -26,7 +26,6 @@ development and the test of this script); ``--only`` runs only the named scripts
 import argparse
 import collections
 import datetime
-import fcntl
 import json
 import os
 import shlex
@@ -40,6 +39,9 @@ from figures import SUBJECTS  # bench/figures.py
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
+sys.path.insert(0, os.path.join(ROOT, 'test'))
+from domain_claims import claim_domain_id  # noqa: E402, I100 (test/domain_claims.py)
+
 # (name, its subjects, its arguments, its arguments with --quick): run in this order.
 SCRIPTS = (
     ('model_cost', ('model',), ['--plot', '{tmp}/model_cost.png'],
@@ -60,11 +62,6 @@ SCRIPTS = (
 )
 SCRIPT_NAMES = tuple(name for name, *_ in SCRIPTS)
 SCRIPT_TIMEOUT_S = 3600.0
-# The test suite's domain locks (test/ros_helpers.py): one file per id, flock'ed by its
-# holder for its lifetime; the ids whose DDS ports stay below Linux's ephemeral range.
-DOMAIN_LOCK_DIR = os.path.join(tempfile.gettempdir(), 'eha_ros_test_domains')
-DOMAIN_IDS = range(1, 102)
-
 HOW_TO_READ = (
     'Every figure below comes from one run of the scripts of `bench/`, one after the '
     'other, on a shared and noisy machine with {cores} cores where other work runs at '
@@ -75,23 +72,6 @@ HOW_TO_READ = (
     'marked **no** and stays on the page as measured. A figure without a target is '
     'measured for what it tells; one without a baseline has nothing measured alike '
     'beside it.')
-
-
-def claim_domain_id():
-    """Return a ROS domain id no test session holds, and the lock file that holds it."""
-    os.makedirs(DOMAIN_LOCK_DIR, exist_ok=True)
-    for domain_id in DOMAIN_IDS:
-        try:
-            handle = open(os.path.join(DOMAIN_LOCK_DIR, f'{domain_id}.lock'), 'a')
-        except PermissionError:  # another user's lock file
-            continue
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        return domain_id, handle
-    raise RuntimeError(f'every ROS domain id of {DOMAIN_IDS} is locked')
 
 
 def machine():

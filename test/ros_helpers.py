@@ -18,6 +18,7 @@ import sys
 import tempfile
 import time
 
+from domain_claims import claim_domain_id
 from eha_ros.ros.dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
 from eha_ros.ros.message_types import message_class
 from rcl_interfaces.srv import GetParameters, SetParameters
@@ -28,7 +29,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 
 __all__ = ['COMMAND_SENDER', 'DOMAIN_ID', 'INPUT_FLOODER', 'NodeProcess', 'RosProbe', 'REPO',
            'STALLING_SUBSCRIBER', 'claim_domain_id', 'clock_locked', 'diagnostic_values',
-           'message_class', 'node_env', 'run_bag_in', 'wait_until']
+           'message_class', 'node_env', 'run_bag_in', 'run_module', 'wait_until']
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # A node that subscribes to command and load_torque and hangs at its first command.
@@ -37,71 +38,6 @@ STALLING_SUBSCRIBER = os.path.join(REPO, 'test', 'stalling_subscriber.py')
 COMMAND_SENDER = os.path.join(REPO, 'test', 'command_sender.py')
 # command and load_torque as fast as it can (python input_flooder.py SECONDS).
 INPUT_FLOODER = os.path.join(REPO, 'test', 'input_flooder.py')
-
-# Where the domain locks live: one file per domain id, seen by every session on the machine.
-DOMAIN_LOCK_DIR = os.path.join(tempfile.gettempdir(), 'eha_ros_test_domains')
-# The domain ids a session may take: those whose DDS ports stay below Linux's ephemeral
-# port range (ROS 2's advice for Linux: 0 to 101); 0, everyone's default, is left alone.
-DOMAIN_IDS = range(1, 102)
-# The DDS specification's port mapping (RTPS 9.6.1.1): domain d's ports start at
-# PB + DG * d, and every port a participant binds lies in that block of DG ports.
-DDS_PORT_BASE = 7400
-DDS_DOMAIN_GAIN = 250
-
-
-def domains_in_use():
-    """Return the domain ids that have a DDS participant on this machine now.
-
-    A participant binds UDP ports in its domain's block of the DDS specification's port
-    mapping (7400 + 250 * id, 250 ports), so a bound port there is a live participant,
-    whoever started it: a node left running by a killed session, a demo, a benchmark.
-    """
-    in_use = set()
-    for table in ('/proc/net/udp', '/proc/net/udp6'):
-        try:
-            with open(table) as rows:
-                next(rows)
-                for row in rows:
-                    port = int(row.split()[1].rpartition(':')[2], 16)
-                    if port >= DDS_PORT_BASE:
-                        in_use.add((port - DDS_PORT_BASE) // DDS_DOMAIN_GAIN)
-        except FileNotFoundError:  # no IPv6 (or no procfs): nothing bound there
-            continue
-    return in_use
-
-
-def claim_domain_id(ids=DOMAIN_IDS, directory=DOMAIN_LOCK_DIR):
-    """Return the first of ``ids`` that is free, and the open file that holds it.
-
-    An id is free when this process can take an exclusive ``flock`` on
-    ``directory/<id>.lock`` and no DDS participant is on the domain (``domains_in_use``,
-    checked once the lock is held). The lock lasts as long as the returned file stays
-    open (for a test process, its lifetime) and the kernel releases it when the process
-    ends however it ends, so no stale lock survives a crash. Another process that claims
-    an id skips every locked one, so no two live processes that claim through this
-    function share a domain, and the port check keeps off a domain that a process which
-    does not claim (or a node a dead session left behind) is on. Node subprocesses do not
-    inherit the descriptor (``subprocess`` closes it) and need not: they end with the
-    claimer (``NodeProcess``).
-    """
-    os.makedirs(directory, exist_ok=True)
-    for domain_id in ids:
-        path = os.path.join(directory, f'{domain_id}.lock')
-        try:
-            handle = open(path, 'a')
-        except PermissionError:  # another user's lock file: not ours to take
-            continue
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        if domain_id in domains_in_use():
-            handle.close()
-            continue
-        return domain_id, handle
-    raise RuntimeError(f'every ROS domain id of {ids} is locked in {directory} or in use')
-
 
 DOMAIN_ID, _DOMAIN_LOCK = claim_domain_id()
 os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_ID)
@@ -122,6 +58,12 @@ def node_env():
     env['PYTHONPATH'] = os.pathsep.join(p for p in (REPO, env.get('PYTHONPATH')) if p)
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+def run_module(module, *args, timeout_s=60.0):
+    """Run ``python -m module args`` to its end, output captured (a CompletedProcess)."""
+    return subprocess.run([sys.executable, '-m', module, *map(str, args)], cwd=REPO,
+                          env=node_env(), capture_output=True, text=True, timeout=timeout_s)
 
 
 def run_bag_in(directory, timeout_s=10.0):

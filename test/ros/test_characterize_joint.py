@@ -20,7 +20,7 @@ from eha_ros.sim.characterization_spec import load_spec
 from eha_ros.sim.characterization_target import ModelTarget
 from eha_ros.sim.scenario import read_params_file
 import pytest
-from ros_helpers import node_env, NodeProcess, REPO, RosProbe
+from ros_helpers import node_env, NodeProcess, REPO, RosProbe, run_module
 from sensor_msgs.msg import JointState
 
 AIRCRAFT = ('left_aileron', 'right_aileron', 'left_elevator', 'right_elevator', 'rudder',
@@ -47,9 +47,7 @@ sequence:
 
 
 def _characterize(*args, timeout_s=90.0):
-    return subprocess.run([sys.executable, '-m', 'eha_ros.cli.characterize', *args],
-                          cwd=REPO, env=node_env(), capture_output=True, text=True,
-                          timeout=timeout_s)
+    return run_module('eha_ros.cli.characterize', *args, timeout_s=timeout_s)
 
 
 def _run_in_background(*args):

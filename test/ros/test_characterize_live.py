@@ -8,8 +8,6 @@ one-line message.
 """
 
 import json
-import subprocess
-import sys
 
 from eha_ros import preset
 from eha_ros.ros.characterization_target import LATE_MAX_KEPT_MS, LATE_SHARE_KEPT, timing_kept
@@ -17,7 +15,7 @@ from eha_ros.sim.characterization import run_sequence
 from eha_ros.sim.characterization_spec import load_spec
 from eha_ros.sim.characterization_target import ModelTarget
 import pytest
-from ros_helpers import node_env, NodeProcess, REPO, RosProbe
+from ros_helpers import NodeProcess, RosProbe, run_module
 
 SPEC = """description: reduced live sequence
 limits:
@@ -45,9 +43,7 @@ sequence:
 
 
 def _characterize(*args, timeout_s=60.0):
-    return subprocess.run([sys.executable, '-m', 'eha_ros.cli.characterize', *args],
-                          cwd=REPO, env=node_env(), capture_output=True, text=True,
-                          timeout=timeout_s)
+    return run_module('eha_ros.cli.characterize', *args, timeout_s=timeout_s)
 
 
 @pytest.fixture
