@@ -11,7 +11,7 @@ CRCs checked, so a file cut short gives every whole record before the cut.
 
 import os
 import struct
-from typing import Dict, Iterable, Iterator, List, Sequence, Tuple
+from typing import Dict, Iterable, Iterator, List, Optional, Sequence, Tuple
 import zlib
 
 import numba
@@ -38,7 +38,7 @@ class McapReadError(ValueError):
 
 
 class TopicMessages:
-    """One topic's messages: ``log_time`` (int64 [ns]) and payloads, in file order.
+    """One topic's messages: ``log_time``, ``publish_time`` (int64 [ns]), payloads, in order.
 
     ``messages[i]`` is ``(log_time, payload bytes)``, as a list of pairs would give it;
     message ``i``'s payload is ``payloads[offsets[i]:offsets[i + 1]]``: the payloads lie
@@ -46,13 +46,18 @@ class TopicMessages:
     messages of a chunk's other topics), so that no selection copies them.
     """
 
-    __slots__ = ('log_time', 'payloads', 'offsets')
+    __slots__ = ('log_time', 'payloads', 'offsets', 'publish_time')
 
-    def __init__(self, log_time: np.ndarray, payloads: bytes, offsets: np.ndarray) -> None:
-        """Keep the arrays (``offsets`` has one element more than ``log_time``)."""
+    def __init__(self, log_time: np.ndarray, payloads: bytes, offsets: np.ndarray,
+                 publish_time: Optional[np.ndarray] = None) -> None:
+        """Keep the arrays (``offsets`` has one element more than ``log_time``).
+
+        ``publish_time`` defaults to ``log_time``.
+        """
         self.log_time = log_time
         self.payloads = payloads
         self.offsets = offsets
+        self.publish_time = log_time if publish_time is None else publish_time
 
     def __len__(self) -> int:
         """Return the number of messages."""
@@ -83,21 +88,23 @@ class TopicMessages:
             return self
         starts, lengths = self.offsets[positions], self.lengths[positions]
         return TopicMessages(self.log_time[positions], _gather(self.payloads, starts, lengths),
-                             _offsets(lengths))
+                             _offsets(lengths), self.publish_time[positions])
 
     def before(self, end: int) -> 'TopicMessages':
         """Return the messages before position ``end`` (their payloads not copied)."""
         if end >= len(self):
             return self
         end = max(0, end)
-        return TopicMessages(self.log_time[:end], self.payloads, self.offsets[:end + 1])
+        return TopicMessages(self.log_time[:end], self.payloads, self.offsets[:end + 1],
+                             self.publish_time[:end])
 
     def since(self, first: int) -> 'TopicMessages':
         """Return the messages from position ``first`` on (their payloads not copied)."""
         if first <= 0:
             return self
         first = min(first, len(self))
-        return TopicMessages(self.log_time[first:], self.payloads, self.offsets[first:])
+        return TopicMessages(self.log_time[first:], self.payloads, self.offsets[first:],
+                             self.publish_time[first:])
 
     @property
     def payload_view(self) -> memoryview:
@@ -114,7 +121,8 @@ class TopicMessages:
             return cls(np.zeros(0, np.int64), b'', np.zeros(1, np.int64))
         return cls(np.concatenate([p.log_time for p in parts]),
                    b''.join([p.payload_view for p in parts]),
-                   _offsets(np.concatenate([p.lengths for p in parts])))
+                   _offsets(np.concatenate([p.lengths for p in parts])),
+                   np.concatenate([p.publish_time for p in parts]))
 
 
 def _offsets(lengths):
@@ -182,7 +190,9 @@ def _by_channel(opcodes, starts, ends, channels, message, header):  # pragma: no
 
 @numba.njit(cache=True)
 def _scan(records, bounds):  # pragma: no cover (compiled; run with NUMBA_DISABLE_JIT=1 to trace)
-    """Return ``(opcodes, body starts, body ends, channel ids, log times)`` of chunks.
+    """Return ``(opcodes, body starts, body ends, channel ids, log times, publish times)``.
+
+    Of the records of chunks.
 
     ``records`` is the chunks' decompressed bytes one after another (uint8), ``bounds``
     where each chunk's bytes end. A record is an opcode (u8), a body length (u64) and the
@@ -196,6 +206,7 @@ def _scan(records, bounds):  # pragma: no cover (compiled; run with NUMBA_DISABL
     ends = np.empty(capacity, np.int64)
     channels = np.zeros(capacity, np.int64)
     log_times = np.zeros(capacity, np.int64)
+    publish_times = np.zeros(capacity, np.int64)
     count = 0
     position = 0
     chunk = 0
@@ -206,7 +217,7 @@ def _scan(records, bounds):  # pragma: no cover (compiled; run with NUMBA_DISABL
             continue
         if position + 9 > limit:
             return opcodes[:count], starts[:count], ends[:count], channels[:count], \
-                log_times[:count], -1
+                log_times[:count], publish_times[:count], -1
         length = 0
         for b in range(8):
             length |= np.int64(records[position + 1 + b]) << (8 * b)
@@ -214,7 +225,7 @@ def _scan(records, bounds):  # pragma: no cover (compiled; run with NUMBA_DISABL
         end = start + length
         if length < 0 or end > limit:
             return opcodes[:count], starts[:count], ends[:count], channels[:count], \
-                log_times[:count], -1
+                log_times[:count], publish_times[:count], -1
         opcode = records[position]
         opcodes[count] = opcode
         starts[count] = start
@@ -225,10 +236,14 @@ def _scan(records, bounds):  # pragma: no cover (compiled; run with NUMBA_DISABL
             for b in range(8):
                 value |= np.int64(records[start + 6 + b]) << (8 * b)
             log_times[count] = value
+            value = 0
+            for b in range(8):
+                value |= np.int64(records[start + 14 + b]) << (8 * b)
+            publish_times[count] = value
         count += 1
         position = end
     return opcodes[:count], starts[:count], ends[:count], channels[:count], \
-        log_times[:count], count
+        log_times[:count], publish_times[:count], count
 
 
 def _decompress(compression: str, records: bytes, size: int, crc: int) -> bytes:
@@ -262,7 +277,8 @@ class _Batch:
         data = records[0] if len(records) == 1 else b''.join(records)
         bounds = np.cumsum([len(chunk) for chunk in records], dtype=np.int64)
         buffer = np.frombuffer(data, np.uint8)
-        opcodes, starts, ends, channels, log_times, count = _scan(buffer, bounds)
+        opcodes, starts, ends, channels, log_times, publish_times, count = _scan(buffer,
+                                                                                 bounds)
         if count < 0:
             raise McapReadError('a chunk record runs past the end of its chunk')
         for k in np.flatnonzero(opcodes == _CHANNEL).tolist():
@@ -276,20 +292,22 @@ class _Batch:
         lengths = ends[messages] - starts[messages] - _MESSAGE_HEADER
         payloads = _gather(data, starts[messages] + _MESSAGE_HEADER, lengths)
         offsets, log_times = _offsets(lengths), log_times[messages]
+        publish_times = publish_times[messages]
         at = 0
         for channel_id in np.flatnonzero(counts).tolist():
             if channel_id not in self.topics:
                 raise McapReadError(f'a message on channel {channel_id}, never defined')
             end = at + int(counts[channel_id])
             self._add(self.topics[channel_id], messages[at:end], TopicMessages(
-                log_times[at:end], payloads, offsets[at:end + 1]))
+                log_times[at:end], payloads, offsets[at:end + 1], publish_times[at:end]))
             at = end
 
-    def message(self, channel_id: int, log_time: int, data: bytes) -> None:
+    def message(self, channel_id: int, log_time: int, publish_time: int, data: bytes) -> None:
         if channel_id not in self.topics:
             raise McapReadError(f'a message on channel {channel_id}, never defined')
         self._add(self.topics[channel_id], np.zeros(1, np.int64), TopicMessages(
-            np.array([log_time], np.int64), data, np.array([0, len(data)], np.int64)))
+            np.array([log_time], np.int64), data, np.array([0, len(data)], np.int64),
+            np.array([publish_time], np.int64)))
 
     def _add(self, topic, order, messages):
         if topic in self.messages:  # two channels of one topic
@@ -439,8 +457,8 @@ class McapStream:
                 channel_id, _ = body.take(_CHANNEL_HEADER)
                 self.topics[channel_id] = body.string()
             else:
-                channel_id, _, log_time, _ = body.take(_MESSAGE_FIELDS)
-                batch.message(channel_id, log_time, data[body.offset:])
+                channel_id, _, log_time, publish_time = body.take(_MESSAGE_FIELDS)
+                batch.message(channel_id, log_time, publish_time, data[body.offset:])
         except (struct.error, UnicodeDecodeError) as error:
             raise McapReadError(f'a record does not parse: {error}') from None
         return batch

@@ -170,3 +170,28 @@ def test_a_record_running_past_its_chunk_is_refused_even_if_the_next_chunk_follo
     assert _scan(records, np.array([39, len(records)]))[-1] == 2  # ends where a chunk does
     assert _scan(records, np.array([20, len(records)]))[-1] == -1  # crosses a chunk's end
     assert _scan(records, np.array([5, len(records)]))[-1] == -1  # even its header
+
+
+def test_publish_times_are_read_beside_log_times(tmp_path):
+    """Written by the mcap package, in chunks and at top level: both times per message."""
+    from mcap.writer import Writer
+    path = tmp_path / 'times.mcap'
+    for chunked in (True, False):
+        with open(path, 'wb') as stream:
+            writer = Writer(stream, use_chunking=chunked)
+            writer.start(profile='ros2', library='test')
+            schema = writer.register_schema('std_msgs/msg/Float64', 'ros2msg', b'float64 data')
+            channel = writer.register_channel('/x', 'cdr', schema)
+            for k in range(5):
+                writer.add_message(channel, 1000 + k, b'%d' % k, 900 + 3 * k, k)
+            writer.finish()
+        with open(path, 'rb') as stream:
+            messages = read_messages(stream)[1]['/x']
+        assert messages.log_time.tolist() == [1000, 1001, 1002, 1003, 1004], chunked
+        assert messages.publish_time.tolist() == [900, 903, 906, 909, 912], chunked
+        taken = messages.take([3, 1])
+        assert taken.publish_time.tolist() == [909, 903]
+        assert messages.since(2).publish_time.tolist() == [906, 909, 912]
+        assert messages.before(2).publish_time.tolist() == [900, 903]
+        joined = TopicMessages.join([messages.before(1), messages.since(4)])
+        assert joined.publish_time.tolist() == [900, 912]
