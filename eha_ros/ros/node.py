@@ -59,12 +59,7 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 _INPUT_RELIABILITY = {'best_effort': ReliabilityPolicy.BEST_EFFORT,
                       'reliable': ReliabilityPolicy.RELIABLE}
 DIAGNOSTICS_PERIOD_S = 1.0
-# The inputs' queues keep every message until a tick takes it (KEEP_ALL, up to the
-# middleware's resource limit): a reliable sender's message is acknowledged once it is in
-# the queue, and when the queue is full the sender keeps it and retries, so that what is
-# lost is lost at the sender and the middleware reports it (message-lost event).
-# The most messages a tick takes from one input.
-TAKE_LIMIT = 1000
+TAKE_LIMIT = 1000  # the most messages a tick takes from one input
 # The part of a step period a tick may spend taking inputs (beyond one message per input).
 INPUT_BUDGET_OF_STEP = 0.5
 INPUT_REFRESH_S = 0.1  # how often the real-time node looks for input topics in use
@@ -197,6 +192,10 @@ class EhaNode(Node):
         """Create the input subscriptions the stepping thread takes from, and their bounds."""
         reliability = self.get_parameter('input_reliability').value
         self._input_reliability = reliability
+        # The queues keep every message until a tick takes it (KEEP_ALL, up to the
+        # middleware's resource limit): a reliable sender's message is acknowledged once
+        # it is in the queue, and while the queue is full the sender keeps it and retries,
+        # so what is lost is lost at the sender, and the middleware reports it.
         input_qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                                reliability=_INPUT_RELIABILITY[reliability],
                                durability=DurabilityPolicy.VOLATILE)
