@@ -1,6 +1,6 @@
 """Check that a run read and replayed in windows is the run read and replayed at once.
 
-``eha_replay`` streams: it reads a run in windows of steps (``run_file.iter_run``) and
+``eha_replay`` streams: it reads a run in windows of steps (``run_stream.iter_run``) and
 replays them one after another (``replay.Replayer``). A window boundary must change
 nothing: the windows, put end to end, hold exactly what ``read_run`` gives (every input
 at its step, every parameter change, every failed step, every output of every step), and
@@ -9,7 +9,8 @@ a verification in windows reports exactly what a verification in one window does
 it: each output topic has one message per output step.
 """
 
-from eha_ros.recording.run_file import iter_run, read_run, run_parts
+from eha_ros.recording.run_file import read_run, run_parts
+from eha_ros.recording.run_stream import iter_run
 from eha_ros.sim.replay import verify_run
 from mcap.reader import make_reader
 import numpy as np

@@ -1,300 +1,47 @@
-"""The eha_ros run file: its format's names and constants, and its readers.
+"""The eha_ros run file's readers: a run's parts, its identity, the run read at once.
 
-A run file is a rosbag2-compatible MCAP file (a bag directory of split parts or one
-file) that ``eha_node`` (``eha_ros.recording.run_recorder``) and ``eha_sim --mcap``
-write and ``eha_replay`` re-runs (``eha_ros.sim.replay``). :func:`read_run` loads one
-into a :class:`Run` (numpy arrays), :func:`iter_run` in windows of steps; files of
-formats 1 to :data:`FORMAT_VERSION` are read, others refused with a
-:class:`RunFileError`. The format is described in docs/run_file.md.
+A run (``eha_ros.recording.run_format``: what it holds, docs/run_file.md: the format) is
+a bag directory of split parts or one file. :func:`run_parts` finds the files of a run,
+:func:`read_info` its identity (:class:`RunInfo`), :func:`read_run` loads it into a
+:class:`Run` (numpy arrays) at once and :func:`load_run` turns messages and step-table
+rows into one; ``eha_ros.recording.run_stream.iter_run`` reads a run in windows of
+steps with them. Files of formats 1 to :data:`FORMAT_VERSION` are read, others refused
+with a :class:`RunFileError`. The names of the format are re-exported here for the
+programs that read runs.
 """
 
 import contextlib
-from dataclasses import asdict, dataclass, field
 import json
-import math
 import os
-from typing import Dict, Iterator, List, Optional, Tuple
+from typing import Dict, List, Tuple
 
 import numpy as np
 
 from .bag_directory import bag_parts, BagDirectoryError, METADATA_FILE
-from .cdr import (CdrDecodeError, decode_float64, decode_parameter_event,
-                  decode_step_table, decode_uint8_multi_array, step_table_rows)
-from .input_messages import input_topics, InputTopic
+from .cdr import (CdrDecodeError, CdrReader, decode_parameter_event, decode_step_table,
+                  decode_uint8_multi_array, step_table_rows)
 from .mcap_messages import McapReadError, McapStream, read_messages, TopicMessages
-from ..model.actuators import Actuators
-from ..model.outputs import Output, output_key, OUTPUT_TOPICS, OutputTopic
+from .run_format import (
+    describe_topics, DIAGNOSTICS_TOPIC, FORMAT_3_INPUT_SOURCES, FORMAT_VERSION, GAP_NAME,
+    IDENTITY_PARAMETERS, INPUT_LOSSES_NAME, INPUT_SOURCE_BASE, InputStream, METADATA_NAME,
+    output_keys, OUTPUT_SOURCE_BASE, PARAMETER_EVENTS_TOPIC, RELOCATED_NAME, Run, RUN_KEY,
+    RunFileError, RunInfo, SOURCE_COMMAND, SOURCE_COMMAND_UNDECODABLE, SOURCE_END,
+    SOURCE_FAILED, SOURCE_LOAD, SOURCE_LOAD_UNDECODABLE, SOURCE_MARK, SOURCE_PARAMETERS,
+    SOURCE_RESUMED, TABLE_PERIOD_S, undecodable_role)
+from .run_format import run_topics, steps_topic
+from ..model.outputs import OUTPUT_TOPICS
 
 __all__ = [
-    'DIAGNOSTICS_TOPIC', 'FORMAT_VERSION', 'IDENTITY_PARAMETERS', 'INPUT_SOURCE_BASE',
-    'InputStream',
-    'METADATA_NAME', 'OUTPUT_SOURCE_BASE', 'PARAMETER_EVENTS_TOPIC', 'RELOCATED_NAME', 'Run',
-    'RunFileError', 'RunInfo', 'SOURCE_COMMAND', 'SOURCE_COMMAND_UNDECODABLE', 'SOURCE_END',
-    'SOURCE_FAILED', 'SOURCE_LOAD', 'SOURCE_LOAD_UNDECODABLE', 'SOURCE_MARK',
-    'SOURCE_PARAMETERS', 'TABLE_PERIOD_S', 'describe_topics', 'iter_run',
-    'output_keys', 'read_info', 'read_run', 'read_run_info', 'run_parts', 'run_topics',
+    'DIAGNOSTICS_TOPIC', 'FORMAT_VERSION', 'GAP_NAME', 'IDENTITY_PARAMETERS',
+    'INPUT_LOSSES_NAME', 'INPUT_SOURCE_BASE', 'InputStream', 'METADATA_NAME',
+    'OUTPUT_SOURCE_BASE', 'PARAMETER_EVENTS_TOPIC', 'RELOCATED_NAME', 'Run', 'RunFileError',
+    'RunInfo', 'SOURCE_COMMAND', 'SOURCE_COMMAND_UNDECODABLE', 'SOURCE_END', 'SOURCE_FAILED',
+    'SOURCE_LOAD', 'SOURCE_LOAD_UNDECODABLE', 'SOURCE_MARK', 'SOURCE_PARAMETERS',
+    'SOURCE_RESUMED', 'TABLE_PERIOD_S', 'RunEnd', 'decode_errors', 'describe_topics',
+    'load_run', 'merge_metadata', 'open_part', 'output_keys', 'part_identity', 'read_info',
+    'read_run', 'read_run_info', 'run_parts', 'run_segments', 'run_topic_names', 'run_topics',
     'steps_topic', 'undecodable_role',
 ]
-
-FORMAT_VERSION = 4
-METADATA_NAME = 'eha_ros'
-# Written when the recorder moved the run to a new file (the old one left its path).
-RELOCATED_NAME = 'eha_ros_relocated'
-RUN_KEY = 'run'  # the key of the identity JSON in the metadata record
-PARAMETER_EVENTS_TOPIC = '/parameter_events'
-DIAGNOSTICS_TOPIC = '/diagnostics'
-TABLE_PERIOD_S = 0.1
-SOURCE_COMMAND, SOURCE_LOAD, SOURCE_PARAMETERS = 0, 1, 2
-SOURCE_MARK, SOURCE_END = 4, 5  # 3 is format 1's "output run" (aligned by position)
-# Format 3: ``(6, count, first)``: steps first .. first + count - 1 failed (no state).
-SOURCE_FAILED = 6
-# Format 3: an input recorded on its ``undecodable`` channel (not a plain Float64 payload).
-SOURCE_COMMAND_UNDECODABLE, SOURCE_LOAD_UNDECODABLE = 7, 8
-# Format 4: input topic i of ``RunInfo.input_topic_table()`` has its rows under source
-# INPUT_SOURCE_BASE + 2*i, and INPUT_SOURCE_BASE + 2*i + 1 for its undecodable channel.
-INPUT_SOURCE_BASE = 1 << 20
-# Format 3 and before: the two inputs of the one actuator, and their raw channels.
-_FORMAT_3_INPUT_SOURCES = {
-    SOURCE_COMMAND: ('command', False), SOURCE_LOAD: ('load_torque', False),
-    SOURCE_COMMAND_UNDECODABLE: ('command', True), SOURCE_LOAD_UNDECODABLE: ('load_torque', True)}
-_FORMAT_3_INPUTS = (InputTopic('command', 'command', 'std_msgs/msg/Float64', 'command', 0),
-                    InputTopic('load_torque', 'load_torque', 'std_msgs/msg/Float64', 'load', 0))
-# Output topic i of ``RunInfo.output_topics`` has its rows under source 16 + i.
-OUTPUT_SOURCE_BASE = 16
-# Node parameters the identity states as its own fields, so ``parameters`` omits them.
-IDENTITY_PARAMETERS = {'model': 'model', 'preset': 'preset', 'rate': 'rate_hz',
-                       'use_sim_time': 'sim_time'}
-
-_UINT8_ARRAY = 'std_msgs/msg/UInt8MultiArray'
-_JOINT_STATE = 'sensor_msgs/msg/JointState'
-
-
-class RunFileError(ValueError):
-    """A file is missing, not an MCAP run file, or corrupt; the message says which."""
-
-
-def _resolve(namespace, relative):
-    return namespace.rstrip('/') + '/' + relative
-
-
-def steps_topic(node: str) -> str:
-    """Return the step table's topic for the node ``node`` (fully qualified name)."""
-    return node.rstrip('/') + '/record/steps'
-
-
-def undecodable_role(role: str) -> str:
-    """Return the role of the raw channel of input ``role`` (its undecodable payloads)."""
-    return role + '_undecodable'
-
-
-def run_topics(node: str, names: Optional[Dict[str, str]] = None,
-               output_topics=OUTPUT_TOPICS,
-               inputs: Tuple[InputTopic, ...] = ()) -> Dict[str, Tuple[str, str]]:
-    """
-    Return ``{role: (topic, type)}`` of every topic of a run of node ``node``.
-
-    Roles: each input topic's of ``inputs`` (default ``command`` and ``load_torque``),
-    their raw channels (``undecodable_role``: the input's topic + ``/undecodable``), the
-    role of each output topic (``joint_states``, ``friction_torque`` ...), ``diagnostics``,
-    ``parameter_events`` and ``steps``. Topic names are the node's default names resolved
-    in its namespace, unless ``names`` (``{role: topic}``, the node's actual, possibly
-    remapped, names) says otherwise.
-    """
-    namespace = node.rsplit('/', 1)[0] or '/'
-    inputs = inputs or _FORMAT_3_INPUTS
-    topics = {topic.role: (_resolve(namespace, topic.topic), topic.msg_type)
-              for topic in inputs}
-    for topic in output_topics:
-        topics[topic.role] = (_resolve(namespace, topic.topic), topic.msg_type)
-    topics['diagnostics'] = (DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray')
-    topics['parameter_events'] = (PARAMETER_EVENTS_TOPIC, 'rcl_interfaces/msg/ParameterEvent')
-    topics['steps'] = (steps_topic(node), 'std_msgs/msg/UInt64MultiArray')
-    names = names or {}
-    for role, topic in names.items():
-        if role in topics:
-            topics[role] = (topic, topics[role][1])
-    for topic in inputs:
-        raw_role = undecodable_role(topic.role)
-        topics[raw_role] = (names.get(raw_role, topics[topic.role][0] + '/undecodable'),
-                            _UINT8_ARRAY)
-    return topics
-
-
-def describe_topics(output_topics) -> List[dict]:
-    """Return the ``RunInfo.output_topics`` entries of ``outputs.OutputTopic`` rows."""
-    return [{'role': t.role, 'topic': t.topic, 'type': t.msg_type, 'actuator': t.actuator,
-             'outputs': [{'name': o.name, 'unit': o.unit, 'attribute': o.attribute,
-                          'field': o.field} for o in t.outputs]} for t in output_topics]
-
-
-@dataclass
-class RunInfo:
-    """What identifies a run, stored once as JSON in the file's ``eha_ros`` metadata.
-
-    ``node`` (fully qualified name), ``version`` (of eha_ros), ``model``, ``preset``,
-    ``rate_hz`` (model steps per second), ``dt_s`` (the model step the model used, as
-    the float it was), ``substeps`` (second-order sub-steps per step), ``sim_time``
-    (the node followed ``/clock``), ``start_time_ns`` (ROS time when recording began; 0
-    under sim time before the first ``/clock``), ``topics`` (``{role: topic}`` of every
-    topic actually used, so remapped names are found), ``output_topics`` (the output
-    topics in step-table order: role, type, actuator and the quantities each carries,
-    from ``eha_ros.outputs``), ``parameters`` (every parameter at start except those
-    stated above: ``IDENTITY_PARAMETERS``), ``actuators`` (the node's actuator names in
-    order; empty before format 4: one actuator, ``joint_name``), ``source`` (``eha_node``
-    or ``eha_sim``) and ``format`` (:data:`FORMAT_VERSION`).
-    """
-
-    node: str
-    version: str
-    model: str
-    preset: str
-    rate_hz: float
-    dt_s: float
-    substeps: int
-    sim_time: bool
-    parameters: Dict[str, object]
-    start_time_ns: int = 0
-    topics: Dict[str, str] = field(default_factory=dict)
-    output_topics: List[dict] = field(default_factory=lambda: describe_topics(OUTPUT_TOPICS))
-    actuators: List[str] = field(default_factory=list)
-    source: str = 'eha_node'
-    format: int = FORMAT_VERSION  # noqa: A003  (the JSON key)
-
-    def to_json(self) -> str:
-        """Return the identity as the JSON text the file stores."""
-        return json.dumps(asdict(self), sort_keys=True, allow_nan=False)
-
-    @classmethod
-    def from_json(cls, text: str) -> 'RunInfo':
-        """Read the identity back, checking every field's type.
-
-        :raises ValueError: if the text is not JSON or a field is missing or mistyped.
-        """
-        data = json.loads(text)
-        if not isinstance(data, dict):
-            raise ValueError('the identity is not a JSON object')
-        types = {'node': str, 'version': str, 'model': str, 'preset': str,
-                 'rate_hz': (int, float), 'dt_s': (int, float), 'substeps': int,
-                 'sim_time': bool, 'parameters': dict, 'start_time_ns': int,
-                 'topics': dict, 'output_topics': list, 'source': str, 'format': int}
-        for key, kind in types.items():
-            if not isinstance(data.get(key), kind) or (
-                    kind is int and isinstance(data.get(key), bool)):
-                raise ValueError(f'identity field {key!r}: missing or not a '
-                                 f'{getattr(kind, "__name__", "number")}')
-        known = {key: data[key] for key in types}
-        actuators = data.get('actuators', [])
-        if not (isinstance(actuators, list) and all(isinstance(a, str) for a in actuators)):
-            raise ValueError("identity field 'actuators': not a list of names")
-        known['actuators'] = actuators
-        known['rate_hz'], known['dt_s'] = float(known['rate_hz']), float(known['dt_s'])
-        return cls(**known)
-
-    def all_parameters(self) -> Dict[str, object]:
-        """Return every parameter at start, the identity's own fields included."""
-        return {**{name: getattr(self, key) for name, key in IDENTITY_PARAMETERS.items()},
-                **self.parameters}
-
-    def actuator_set(self) -> Actuators:
-        """Return the run's ``Actuators`` (before format 4: the one ``joint_name``)."""
-        return Actuators(self.actuators or [self.parameters.get('joint_name', 'eha')])
-
-    def input_topic_table(self) -> Tuple[InputTopic, ...]:
-        """Return the run's input topics (before format 4: ``command``, ``load_torque``)."""
-        if self.format < 4:
-            return _FORMAT_3_INPUTS
-        return input_topics(self.actuator_set())
-
-    def output_topic_table(self) -> Tuple[OutputTopic, ...]:
-        """Return the file's output topics as ``eha_ros.outputs.OutputTopic`` rows.
-
-        ``topic`` is the node's relative name (``topics`` holds the names it used).
-        """
-        defaults = {topic.role: topic.topic for topic in OUTPUT_TOPICS}  # before format 4
-        rows = []
-        for entry in self.output_topics:
-            topic = entry.get('topic', defaults.get(entry['role'], entry['role']))
-            outputs = tuple(Output(o['name'], o['unit'], o['attribute'], topic, entry['type'],
-                                   o['field']) for o in entry['outputs'])
-            rows.append(OutputTopic(entry['role'], topic, entry['type'], outputs,
-                                    entry.get('actuator', '')))
-        return tuple(rows)
-
-
-# -- reading a run ------------------------------------------------------------------------
-
-@dataclass
-class InputStream:
-    """One input role: per message its receive time [ns], steps done then, raw CDR.
-
-    ``data`` is the payload exactly as the node received it; ``undecodable`` says, per
-    message, that it was recorded on the role's ``undecodable`` channel (not a plain
-    ``Float64`` payload; the node decoded it as it decodes any payload, and most such
-    payloads are rejected).
-    """
-
-    receive_time_ns: list = field(default_factory=list)
-    steps_done: list = field(default_factory=list)
-    data: list = field(default_factory=list)
-    undecodable: list = field(default_factory=list)
-
-    def values(self) -> list:
-        """Return (value or None when rejected) per message of a ``Float64`` input."""
-        decoded = []
-        for data in self.data:
-            try:
-                value = decode_float64(data)
-            except CdrDecodeError:
-                value = None
-            decoded.append(value if value is not None and math.isfinite(value) else None)
-        return decoded
-
-
-@dataclass
-class Run:
-    """A run file loaded for replay.
-
-    ``info``: the :class:`RunInfo`; ``parameters``: every parameter at start
-    (``RunInfo.all_parameters``); ``parameter_changes``: ``(steps_done, time_ns, {name:
-    value})`` in order, each first used by step ``steps_done + 1``; ``inputs``:
-    ``{'command': InputStream, 'load_torque': InputStream}`` (only the messages whose
-    step is known); ``output_steps``: the steps every output topic has a message of
-    (int64 array, increasing); ``outputs``: ``{quantity: array}`` for the quantities of
-    the file's output topics (one element per output step), plus ``output_time_ns``
-    (log time of the first output topic's message) and ``stamp_ns`` (the JointState
-    stamp); ``steps``: the last step the file describes completely; ``complete``: the
-    file had its index (False: read by scanning a cut file); ``closed``: the recorder
-    closed it cleanly (its end row is present); ``topics``: ``{role: topic}``
-    (``run_topics``); ``failed_steps``: the steps the node's model refused (int64 array,
-    up to ``steps``); ``node_steps``: the steps the node ran in all, when the file knows
-    it (format 3, closed), else None; ``relocated``: the ``eha_ros_relocated`` record
-    (``previous_path``, ``reason``, ``step``) when the recorder moved the run to this
-    file, else None; ``disagreements``: ``{output key: outputs}`` where two topics carrying
-    the same quantity of the same step differ (none in a sound file); ``first_step``: the
-    steps before the first this holds (0: the run from its start; a window of
-    ``iter_run`` holds steps ``first_step + 1`` to ``steps``).
-
-    Output keys are the quantities' names in a one-actuator run, ``<actuator>/<quantity>``
-    in a run of several (``outputs.output_key``); ``inputs`` has a stream per input topic
-    of the run (``RunInfo.input_topic_table``).
-    """
-
-    path: str
-    info: RunInfo
-    parameters: dict
-    parameter_changes: list
-    inputs: dict
-    output_steps: np.ndarray
-    outputs: dict
-    steps: int
-    complete: bool
-    closed: bool
-    topics: dict
-    failed_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    node_steps: Optional[int] = None
-    relocated: Optional[dict] = None
-    disagreements: Dict[str, int] = field(default_factory=dict)
-    first_step: int = 0
 
 
 def _read_file(path):
@@ -303,7 +50,7 @@ def _read_file(path):
     The file is read record by record (chunk CRCs checked), so a file cut short gives
     every whole record before the cut; ``complete`` says whether its footer was reached.
     """
-    with _open(path) as stream:
+    with open_part(path) as stream:
         try:
             return read_messages(stream)
         except McapReadError as error:
@@ -404,12 +151,12 @@ def run_parts(path) -> List[str]:
         raise RunFileError('%s: %s' % (path, error)) from None
 
 
-def _read_parts(path):
-    """Return ``_read_file``'s (metadata, messages, complete) of every part of a run."""
+def _read_parts(parts):
+    """Return ``_read_file``'s (metadata, messages, complete) of ``parts``, in order."""
     metadata, messages, complete = {}, {}, True
-    for part in run_parts(path):
+    for part in parts:
         part_metadata, part_messages, part_complete = _read_file(part)
-        _merge_metadata(metadata, part_metadata)
+        merge_metadata(metadata, part_metadata)
         for topic, received in part_messages.items():
             messages.setdefault(topic, []).append(received)
         complete = complete and part_complete
@@ -417,15 +164,20 @@ def _read_parts(path):
         complete
 
 
-def _merge_metadata(metadata, part_metadata):
+def merge_metadata(metadata, part_metadata):
+    """Add a later part's metadata records to ``metadata`` (the run's so far).
+
+    Every part repeats the identity (the first is kept); of a moved run's and of the
+    input losses the latest record counts.
+    """
     for name, record in part_metadata.items():
-        metadata.setdefault(name, record)  # every part repeats the identity
-        if name == RELOCATED_NAME:
-            metadata[name] = record  # the latest move
+        metadata.setdefault(name, record)
+        if name in (RELOCATED_NAME, INPUT_LOSSES_NAME):
+            metadata[name] = record
 
 
 @contextlib.contextmanager
-def _decode_errors(path):
+def decode_errors(path):
     """Turn a payload's decoding error (not a file's) into a RunFileError naming ``path``."""
     try:
         yield
@@ -435,90 +187,17 @@ def _decode_errors(path):
         raise RunFileError('%s: a message does not decode: %s' % (path, error)) from None
 
 
-def read_run(path) -> Run:
-    """
-    Load the run at ``path`` (a bag directory, one of its parts, or a file) into a :class:`Run`.
-
-    A file cut short (no index: a copy interrupted, a disk full) is read as far as its
-    records are whole; a file whose recorder was killed holds its last committed chunk.
-    Either way the run is the steps up to the last mark of the step table. Files of
-    format 1 are read too (their outputs aligned with ``joint_states`` by message
-    position, as that format defined them).
-
-    :raises RunFileError: if the file cannot be read, is not MCAP, or is not a run file.
-    """
-    return next(iter_run(path))
-
-
-def read_run_info(path) -> RunInfo:
-    """Return the :class:`RunInfo` of the run at ``path``, reading only its start.
-
-    :raises RunFileError: as :func:`read_run`.
-    """
-    metadata = _identity(run_parts(path)[0])
-    record = metadata.get(METADATA_NAME, {})
-    if RUN_KEY not in record and record.get('format') == '1':
-        return read_run(path).info  # format 1 keeps part of its identity in messages
-    return read_info(path, metadata)
-
-
-def iter_run(path, window_steps: Optional[int] = None) -> Iterator[Run]:
-    """
-    Yield the run at ``path`` as consecutive windows of steps, reading it as they go.
-
-    Each window is a :class:`Run` of steps ``first_step + 1`` to ``steps`` (about
-    ``window_steps`` of them; default: the whole run in one window): the inputs and
-    parameter changes first used by its steps, its failed steps and the outputs of its
-    steps. The file is read a few chunks at a time and what a window used is let go, so
-    memory is bounded by a window and a batch of chunks, whatever the run's length. A
-    window ends at a mark of the step table: every message before a step-table message in
-    the file has its rows in that or an earlier step table (the recorder writes in
-    order), so the steps up to its mark are known completely. ``complete``, ``closed`` and
-    ``node_steps`` are known only when the file is read to its end: the last window
-    holds them (the others say ``complete`` and ``closed`` False). A file of format 1 is
-    read at once (one window).
-
-    :raises RunFileError: as :func:`read_run`.
-    """
-    parts = run_parts(path)
-    metadata = _identity(parts[0])
-    record = metadata.get(METADATA_NAME, {})
-    if RUN_KEY not in record and record.get('format') == '1':
-        metadata, messages, complete = _read_parts(path)
-        with _decode_errors(path):
-            info, rows = _format_1(path, metadata[METADATA_NAME], messages)
-            yield _load(path, info, _topics(info), messages, complete, rows)
-        return
-    windows = _Windows(path, read_info(path, metadata), window_steps)
-    complete = True
-    for part in parts:
-        with _open(part) as stream:
-            reader = McapStream(stream)
-            try:
-                with _decode_errors(path):
-                    for messages, order in reader:
-                        yield from windows.add(messages, order)
-            except McapReadError as error:
-                raise RunFileError('%s is not a readable MCAP file: %s'
-                                   % (part, error)) from None
-            _merge_metadata(metadata, reader.metadata)
-        complete = complete and reader.complete
-    with _decode_errors(path):
-        run = windows.window(final=True, complete=complete)
-    run.relocated = metadata.get(RELOCATED_NAME)
-    yield run
-
-
-def _open(path):
+def open_part(path):
+    """Open a part to read; a failure is a RunFileError naming it."""
     try:
         return open(path, 'rb')
     except OSError as error:
         raise RunFileError('cannot open %s: %s' % (path, error.strerror)) from None
 
 
-def _identity(path):
+def part_identity(path):
     """Return the metadata records of ``path`` before its first message (the identity)."""
-    with _open(path) as stream:
+    with open_part(path) as stream:
         reader = McapStream(stream)
         try:
             next(iter(reader), None)
@@ -527,135 +206,10 @@ def _identity(path):
         return reader.metadata
 
 
-def _topics(info):
+def run_topic_names(info) -> Dict[str, str]:
+    """Return ``{role: topic}`` of every topic of the run ``info`` describes."""
     return {role: topic for role, (topic, _) in run_topics(
         info.node, info.topics, info.output_topic_table(), info.input_topic_table()).items()}
-
-
-class _Buffer:
-    """One topic's messages read and not yet used: those after its first ``base``.
-
-    ``resolved``: the messages (counted from the first) that came before the last step
-    table read, whose rows are therefore known.
-    """
-
-    def __init__(self):
-        self.base = self.count = self.resolved = 0
-        self.parts = []
-
-    def add(self, received):
-        self.parts.append(received)
-        self.count += len(received)
-
-    def messages(self, upto):
-        """Return the messages after ``base`` up to message ``upto`` (counted from 1)."""
-        joined = TopicMessages.join(self.parts)
-        self.parts = [joined]
-        return joined.before(upto - self.base)
-
-    def drop(self, upto):
-        """Let go of the messages up to message ``upto`` (counted from 1)."""
-        if upto > self.base:
-            self.parts = [TopicMessages.join(self.parts).since(upto - self.base)]
-            self.base = upto
-
-
-class _Windows:
-    """The windows of a run read so far (``iter_run``): messages and rows not yet used."""
-
-    def __init__(self, path, info, window_steps):
-        self.path, self.info, self.window_steps = path, info, window_steps
-        self.topics = _topics(info)
-        self.steps_topic = self.topics['steps']
-        self.buffers = {}
-        self.sources = {}  # {step-table source: topic of its messages}
-        if info.format < 4:
-            inputs = {source: undecodable_role(role) if raw else role
-                      for source, (role, raw) in _FORMAT_3_INPUT_SOURCES.items()}
-        else:
-            inputs = {INPUT_SOURCE_BASE + 2 * i + raw:
-                      undecodable_role(topic.role) if raw else topic.role
-                      for i, topic in enumerate(info.input_topic_table()) for raw in (0, 1)}
-        inputs[SOURCE_PARAMETERS] = 'parameter_events'
-        self.outputs = {OUTPUT_SOURCE_BASE + i: topic.role
-                        for i, topic in enumerate(info.output_topic_table())}
-        for source, role in {**inputs, **self.outputs}.items():
-            self.sources[source] = self.topics[role]
-            self.buffers[self.topics[role]] = _Buffer()
-        self.input_sources = np.array(sorted(inputs), np.int64)
-        self.carried = {}  # {output source: its run start (sequence, step) in effect}
-        self.rows = []  # step-table rows not yet used (arrays of (source, sequence, step))
-        self.first = self.mark = 0
-        self.closed = False
-
-    def add(self, messages, order):
-        """Take one batch of a part; yield the windows it completes."""
-        tables = messages.get(self.steps_topic)
-        last_table = int(order[self.steps_topic].max()) if tables is not None else None
-        for topic, received in messages.items():
-            buffer = self.buffers.get(topic)
-            if buffer is None:
-                continue
-            if last_table is not None:  # what came before the last table is resolved
-                buffer.resolved = buffer.count + int(np.count_nonzero(order[topic] < last_table))
-            buffer.add(received)
-        if tables is None:
-            return
-        for topic, buffer in self.buffers.items():  # nothing in this batch: all resolved
-            if topic not in messages:
-                buffer.resolved = buffer.count
-        rows = np.concatenate([step_table_rows(data) for _, data in tables]).astype(np.int64)
-        self.rows.append(rows)
-        sources = rows[:, 0]
-        marks = rows[(sources == SOURCE_MARK) | (sources == SOURCE_END), 2]
-        if len(marks):
-            self.mark = max(self.mark, int(marks.max()))
-        self.closed = self.closed or bool((sources == SOURCE_END).any())
-        if self.window_steps is not None and self.mark - self.first >= self.window_steps:
-            yield self.window()
-
-    def window(self, final=False, complete=False) -> Run:
-        """Return the window of steps ``first + 1`` to the last mark, and let it go.
-
-        Its rows keep their order (the order the node took the inputs of a role from
-        its two channels), their sequences counted from the window's first message.
-        """
-        rows = np.concatenate(self.rows) if self.rows else np.zeros((0, 3), np.int64)
-        sources, mark = rows[:, 0], self.mark
-        # Inputs and changes first used after the mark wait for a later window; so does an
-        # output run start of a message after the last step table (none in a sound file).
-        pending = np.isin(sources, self.input_sources) & (rows[:, 2] >= mark)
-        used = rows.copy()
-        carried, messages = [], {}
-        for source, topic in self.sources.items():
-            buffer = self.buffers[topic]
-            mine = sources == source
-            if source in self.outputs:
-                pending |= mine & (rows[:, 1] > buffer.resolved)
-                if source in self.carried:  # the run the window's first message continues
-                    sequence, step = self.carried[source]
-                    carried.append((source, 1, step + buffer.base + 1 - sequence))
-                starts = rows[mine & ~pending]
-                if len(starts):
-                    self.carried[source] = (int(starts[-1, 1]), int(starts[-1, 2]))
-                upto = buffer.resolved
-            else:
-                taken = rows[mine & ~pending, 1]
-                upto = int(taken.max()) if len(taken) else buffer.base
-            messages[topic] = buffer.messages(upto)
-            used[mine, 1] -= buffer.base
-            buffer.drop(upto)
-        keep = ~pending & (sources != SOURCE_MARK) & (sources != SOURCE_END)
-        end = (SOURCE_END if final and self.closed else SOURCE_MARK, 0, mark)
-        used = np.concatenate([np.array(carried, np.int64).reshape(-1, 3), used[keep],
-                               np.array([end], np.int64)])
-        self.rows = [rows[pending]]
-        run = _load(self.path, self.info, self.topics, messages, complete and final, used,
-                    first_step=self.first)
-        if not final:
-            run.closed = False
-        self.first = mark
-        return run
 
 
 def _message_steps(starts, count):
@@ -677,7 +231,7 @@ def _input_streams(info, topics, messages, rows, steps):
     """
     input_table = info.input_topic_table()
     if info.format < 4:
-        sources = _FORMAT_3_INPUT_SOURCES
+        sources = FORMAT_3_INPUT_SOURCES
     else:
         sources = {INPUT_SOURCE_BASE + 2 * i + raw: (topic.role, bool(raw))
                    for i, topic in enumerate(input_table) for raw in (0, 1)}
@@ -711,7 +265,13 @@ def _input_streams(info, topics, messages, rows, steps):
     return inputs
 
 
-def _load(path, info, topics, messages, complete, rows, first_step=0):
+def load_run(path, info, topics, messages, complete, rows, first_step=0) -> Run:
+    """Return the :class:`Run` of ``messages`` (``{topic: TopicMessages}``) and ``rows``.
+
+    ``rows``: the step-table rows that describe them, an (n, 3) array (sequences counted
+    from the first of ``messages`` of each topic), ending with a mark or end row; the run
+    is the steps up to the last of those (steps ``first_step + 1`` on).
+    """
     from .output_messages import decode_outputs  # it imports this module's decoders
     sources = rows[:, 0]
     ends = sources == SOURCE_END
@@ -778,13 +338,6 @@ def _load(path, info, topics, messages, complete, rows, first_step=0):
                node_steps=node_steps, disagreements=disagreements, first_step=first_step)
 
 
-def output_keys(topic: OutputTopic, actuators: Actuators) -> List[str]:
-    """Return the output keys the messages of ``topic`` carry in a run of ``actuators``."""
-    if topic.actuator or topic.msg_type != _JOINT_STATE:
-        return [output_key(topic.actuator, row.name) for row in topic.outputs]
-    return [actuators.key(i, row.name) for i in range(len(actuators)) for row in topic.outputs]
-
-
 def _unique(values):
     """Return ``np.unique(values, return_index=True)``, at once when they increase."""
     if len(values) < 2 or (values[1:] > values[:-1]).all():  # a sound file's steps
@@ -796,3 +349,188 @@ def _positions(message_steps, wanted):
     """Return the index of the message of each step of ``wanted`` (first one of a step)."""
     steps, first = _unique(message_steps)
     return first[np.searchsorted(steps, wanted)]
+
+
+def run_segments(parts) -> Tuple[dict, List[Tuple[List[str], Dict[str, dict]]]]:
+    """Return ``(identity, segments)`` of a run's ``parts``.
+
+    ``identity``: the first part's metadata records before its first message. A segment
+    is the parts recorded without a gap, ``(parts, {gap record name: record})``: the
+    first holds no gap record, each later one begins at a part that holds gap records
+    no earlier part held (the recorder resumed there after a gap: its step table counts
+    the messages again from that part on).
+    """
+    identity, segments, seen = None, [], set()
+    for part in parts:
+        metadata = part_identity(part)
+        if identity is None:
+            identity = metadata
+        new = {name: record for name, record in metadata.items()
+               if name.startswith(GAP_NAME + '_') and name not in seen}
+        seen.update(new)
+        if new and segments:
+            segments.append(([part], new))
+        elif segments:
+            segments[-1][0].append(part)
+        else:
+            segments.append(([part], {}))
+    return identity, segments
+
+
+def _timing_value(data, node, key):
+    """Return the value ``key`` of ``node``'s timing status in a ``DiagnosticArray``."""
+    reader = CdrReader(data)
+    reader.i32()  # the header's stamp and frame_id
+    reader.u32()
+    reader.string()
+    for _ in range(reader.u32()):
+        reader.u8()
+        name = reader.string()
+        reader.string()
+        reader.string()
+        values = {}
+        for _ in range(reader.u32()):
+            value_key = reader.string()
+            values[value_key] = reader.string()
+        if name == node + ': timing':
+            return values.get(key)
+    return None
+
+
+class RunEnd:
+    """What a reader learns only at the end of a run: the last window's extra facts.
+
+    Fed with every batch of messages (:meth:`messages`) and the metadata of every part
+    (``metadata``, merged by :func:`merge_metadata`); :meth:`scan_gaps` reads the
+    segments after the first, :meth:`finish` sets the facts on the run's last window.
+    """
+
+    def __init__(self, info: RunInfo) -> None:
+        """Start for the run ``info``; nothing read yet."""
+        self.info = info
+        self.topics = run_topic_names(info)
+        self.metadata: Dict[str, dict] = {}
+        self.last_diagnostics = None
+        self.gaps: List[dict] = []
+        self.mark = None  # the last mark after the gaps
+        self.closed = False
+        self.complete = True
+
+    def messages(self, messages) -> None:
+        """Take one batch ``{topic: TopicMessages}``: the node's last timing report."""
+        received = messages.get(self.topics['diagnostics'])
+        if received is not None and len(received):
+            self.last_diagnostics = received[len(received) - 1][1]
+
+    def scan_gaps(self, path, segments, last_mark) -> None:
+        """Read the segments after the first (their step tables only): the gaps."""
+        mark = last_mark
+        steps = self.topics['steps']
+        for parts, records in segments:
+            resumed, segment_mark = None, mark
+            for part in parts:
+                with open_part(part) as stream:
+                    reader = McapStream(stream)
+                    try:
+                        with decode_errors(path):
+                            for messages, _ in reader:
+                                self.messages(messages)
+                                for _, data in messages.get(steps, ()):
+                                    rows = step_table_rows(data)
+                                    sources = rows[:, 0]
+                                    at = np.flatnonzero(sources == SOURCE_RESUMED)
+                                    if resumed is None and len(at):
+                                        resumed = int(rows[at[0], 2])
+                                    ends = (sources == SOURCE_MARK) | (sources == SOURCE_END)
+                                    if ends.any():
+                                        segment_mark = max(segment_mark, int(rows[ends, 2].max()))
+                                    self.closed = self.closed or bool(
+                                        (sources == SOURCE_END).any())
+                    except McapReadError as error:
+                        raise RunFileError('%s is not a readable MCAP file: %s'
+                                           % (part, error)) from None
+                    merge_metadata(self.metadata, reader.metadata)
+                    self.complete = self.complete and reader.complete
+            self.gaps.append({
+                'first_step': mark + 1, 'last_step': mark if resumed is None else resumed,
+                'reason': '; '.join(str(record.get('reason', '')) for _, record in
+                                    sorted(records.items()))})
+            mark = segment_mark
+        self.mark = mark
+
+    def finish(self, run: Run) -> Run:
+        """Set the facts known at the end on ``run``, the run's last window."""
+        run.relocated = self.metadata.get(RELOCATED_NAME)
+        losses = self.metadata.get(INPUT_LOSSES_NAME)
+        if losses is not None:
+            try:
+                totals = json.loads(losses.get('totals', '{}'))
+                run.input_losses = {str(key): int(value) for key, value in totals.items()
+                                    if int(value)}
+            except (ValueError, TypeError, AttributeError) as error:
+                raise RunFileError('%s: the %s record does not parse: %s'
+                                   % (run.path, INPUT_LOSSES_NAME, error)) from None
+        if self.last_diagnostics is not None:
+            with decode_errors(run.path):
+                skipped = _timing_value(self.last_diagnostics, self.info.node, 'skipped_steps')
+            run.skipped_steps = int(skipped) if skipped is not None else 0
+        if self.gaps:
+            run.gaps = self.gaps
+            run.recorded_steps = self.mark
+            run.closed = self.closed
+            run.complete = run.complete and self.complete
+            run.node_steps = self.mark if self.closed and self.info.format >= 3 else None
+        return run
+
+
+def _table_rows(messages, topic):
+    """Return the rows of every step table of ``messages`` on ``topic``, one array."""
+    tables = messages.get(topic)
+    if tables is None or not len(tables):
+        return np.zeros((0, 3), np.int64)
+    return np.concatenate([step_table_rows(data) for _, data in tables]).astype(np.int64)
+
+
+def read_run(path) -> Run:
+    """
+    Load the run at ``path`` (a bag directory, one of its parts, or a file) into a :class:`Run`.
+
+    A file cut short (no index: a copy interrupted, a disk full) is read as far as its
+    records are whole; a file whose recorder was killed holds its last committed chunk.
+    Either way the run is the steps up to the last mark of the step table (before the
+    first recording gap, if any). Files of format 1 are read too (their outputs aligned
+    with ``joint_states`` by message position, as that format defined them). The whole
+    run is in memory at once: ``run_stream.iter_run`` reads it in windows.
+
+    :raises RunFileError: if the file cannot be read, is not MCAP, or is not a run file.
+    """
+    identity, segments = run_segments(run_parts(path))
+    metadata, messages, complete = _read_parts(segments[0][0])
+    record = metadata.get(METADATA_NAME, {})
+    with decode_errors(path):
+        if RUN_KEY not in record and record.get('format') == '1':
+            info, rows = _format_1(path, record, messages)
+        else:
+            info = read_info(path, identity)
+        topics = run_topic_names(info)
+        if info.format != 1:
+            rows = _table_rows(messages, topics['steps'])
+        run = load_run(path, info, topics, messages, complete, rows)
+    end = RunEnd(info)
+    end.metadata = metadata
+    end.messages(messages)
+    if len(segments) > 1:
+        end.scan_gaps(path, segments[1:], run.steps)
+    return end.finish(run)
+
+
+def read_run_info(path) -> RunInfo:
+    """Return the :class:`RunInfo` of the run at ``path``, reading only its start.
+
+    :raises RunFileError: as :func:`read_run`.
+    """
+    metadata = part_identity(run_parts(path)[0])
+    record = metadata.get(METADATA_NAME, {})
+    if RUN_KEY not in record and record.get('format') == '1':
+        return read_run(path).info  # format 1 keeps part of its identity in messages
+    return read_info(path, metadata)

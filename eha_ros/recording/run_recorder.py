@@ -26,7 +26,7 @@ from .input_messages import is_clean
 from .mcap_reader import finish_truncated_bag
 from .mcap_writer import BagFileGoneError, BagWriter
 from .output_messages import FleetEncoder, run_output_topics
-from .run_file import (
+from .run_format import (
     describe_topics, IDENTITY_PARAMETERS, INPUT_SOURCE_BASE, METADATA_NAME,
     OUTPUT_SOURCE_BASE, RELOCATED_NAME, RUN_KEY, run_topics, RunInfo, SOURCE_END,
     SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS, TABLE_PERIOD_S, undecodable_role)

@@ -22,7 +22,7 @@ from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
 from .message_types import message_class
 from .private_node import PrivateNode
 from ..recording.cdr import decode_joint_state_fields
-from ..recording.run_file import iter_run
+from ..recording.run_stream import iter_run
 from ..sim.replay import input_events
 
 __all__ = ['NothingToPublish', 'publish_run']
@@ -217,7 +217,7 @@ def publish_run(path, rate: float = 1.0, clock: bool = False,
                 window_steps: Optional[int] = None) -> str:
     """Publish the recorded inputs of the run at ``path`` into ROS; return a summary line.
 
-    The run is read in windows of about ``window_steps`` steps (``run_file.iter_run``;
+    The run is read in windows of about ``window_steps`` steps (``run_stream.iter_run``;
     default: the run in one window) as it is played, so memory is bounded by a window
     whatever the run's length. Every subscriber must acknowledge the inputs within
     ``ack_timeout_s`` [s]: after the last one (recorded timing), or after each step's

@@ -29,7 +29,8 @@ from ..model.fleet import ActuatorFleet
 from ..model.outputs import OUTPUTS
 from ..model.parameters import PARAMETER_INFO, ParameterError
 from ..recording.input_messages import apply_input, COMMAND, plain_values
-from ..recording.run_file import iter_run, Run
+from ..recording.run_format import Run
+from ..recording.run_stream import iter_run
 
 __all__ = ['BOOL_QUANTITIES', 'compare', 'fault_history', 'input_events', 'QUANTITIES',
            'Replay', 'Replayer', 'replay_run', 'StepRanges', 'Verification', 'verify_run']
@@ -104,7 +105,7 @@ def _overridden(run, sets, overrides):
 
 
 class Replayer:
-    """Re-runs a run window after window (``run_file.iter_run``), its state carried on.
+    """Re-runs a run window after window (``run_stream.iter_run``), its state carried on.
 
     The fleet, the command watchdog, the commands and loads in force, and the fault
     settings go from one window to the next as they went from one step to the next in
@@ -433,7 +434,7 @@ def verify_run(path, model_name: Optional[str] = None,
     """
     Replay the run at ``path`` window by window as it is read; return what it gave.
 
-    ``window_steps``: the steps per window (``run_file.iter_run``; default: the run in one
+    ``window_steps``: the steps per window (``run_stream.iter_run``; default: the run in one
     window); memory is bounded by a window whatever the run's length. ``on_window`` is
     called with each window's :class:`Replay`, in order (an export written as it goes).
     Returns the :class:`Verification` and the last window's :class:`Replay` (with one

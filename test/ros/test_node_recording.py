@@ -22,7 +22,8 @@ from eha_ros.model.layout import KP
 from eha_ros.model.parameters import preset
 from eha_ros.recording.bag_directory import bag_parts, METADATA_FILE
 from eha_ros.recording.cdr import decode_joint_state_fields, encode_float64
-from eha_ros.recording.run_file import iter_run, read_run
+from eha_ros.recording.run_file import read_run
+from eha_ros.recording.run_stream import iter_run
 from eha_ros.ros.replay_player import publish_run
 from eha_ros.sim.replay import input_events
 from mcap_readers import read_with_all_readers, read_with_foxglove

@@ -18,8 +18,9 @@ from eha_ros.model.actuators import Actuators
 from eha_ros.recording.cdr import encode_float64, encode_float64_multi_array
 from eha_ros.recording.input_messages import input_topics
 from eha_ros.recording.mcap_writer import BagWriter
-from eha_ros.recording.run_file import InputStream, iter_run, read_run
+from eha_ros.recording.run_file import InputStream, read_run
 from eha_ros.recording.run_recorder import record_simulation
+from eha_ros.recording.run_stream import iter_run
 from eha_ros.sim.replay import _Inputs, compare, input_events, replay_run, verify_run
 from eha_ros.sim.run_envelope import RunEnvelope
 from eha_ros.sim.scenario import load_scenario
