@@ -33,6 +33,7 @@ index per chunk: splitting bounds it by the part's limits, whatever the run's le
 
 import contextlib
 import errno
+import math
 import os
 import re
 import tempfile
@@ -40,18 +41,45 @@ from typing import List, Optional
 
 import yaml
 
-from .mcap_reader import complete_message_count
+from .mcap_reader import complete_message_count, finish_truncated_bag
 from .mcap_writer import (BagFileGoneError, BagOpenError, BagWriter, ClosingContext,
                           MCAP_MAGIC)
 from .rosbag2_metadata import bag_metadata_yaml, ROOT_KEY
+from ..model.parameters import ParameterError
 
-__all__ = ['BagDirectoryError', 'BagDirectoryWriter', 'METADATA_FILE', 'SPLIT_RETRY_NS',
-           'bag_parts']
+__all__ = ['BagDirectoryError', 'BagDirectoryWriter', 'METADATA_FILE', 'MIN_SPLIT_DURATION_S',
+           'MIN_SPLIT_SIZE_MB', 'SPLIT_LIMITS', 'SPLIT_RETRY_NS', 'bag_parts',
+           'check_split_limit', 'split_limit_rule']
 
 METADATA_FILE = 'metadata.yaml'
 _HEADER_PREFIX_SIZE = len(MCAP_MAGIC) + 1 + 8  # the magic, the opcode and the length
 SPLIT_RETRY_NS = 10**9  # log time between two tries of a split that failed
 _RESERVED_METADATA = 'rosbag2'  # each part's own, written by its BagWriter
+# The smallest split limits a node takes (0: no limit). Every part repeats the run's
+# identity, schemas and channels (tens of kB) and a split creates a file and replaces
+# metadata.yaml with two fsyncs: parts of at least 10 s and 1 MB keep that a small share
+# of the run's bytes and time (and a part is never split before its data is what it
+# repeats, whatever the limits).
+MIN_SPLIT_DURATION_S = 10.0
+MIN_SPLIT_SIZE_MB = 1.0
+SPLIT_LIMITS = {'record_max_duration_s': (MIN_SPLIT_DURATION_S, 's'),
+                'record_max_size_mb': (MIN_SPLIT_SIZE_MB, 'MB')}
+
+
+def split_limit_rule(name: str) -> str:
+    """Return the rule a split limit (``record_max_duration_s``, ...) must follow."""
+    minimum, unit = SPLIT_LIMITS[name]
+    return f'0 (no limit) or a finite number >= {minimum:g} [{unit}]'
+
+
+def check_split_limit(name: str, value: float) -> None:
+    """Refuse a split limit below its minimum (``SPLIT_LIMITS``).
+
+    :raises ParameterError: naming the limit, its rule and the value.
+    """
+    minimum, _ = SPLIT_LIMITS[name]
+    if not (value == 0.0 or (math.isfinite(value) and value >= minimum)):
+        raise ParameterError(name, split_limit_rule(name), value)
 
 
 class BagDirectoryError(ValueError):
@@ -66,20 +94,23 @@ def _part_number(name, bag_name):
 class _Part:
     """What the bag knows of one part: its file name and what it holds."""
 
-    __slots__ = ('name', 'first_ns', 'last_ns', 'count')
+    __slots__ = ('name', 'first_ns', 'last_ns', 'count', 'data_bytes', 'base_size')
 
-    def __init__(self, name):
+    def __init__(self, name, base_size=0):
         self.name = name
         self.first_ns = None
         self.last_ns = None
         self.count = 0
+        self.data_bytes = 0  # the messages' payload bytes
+        self.base_size = base_size  # the file's size when it opened: what every part repeats
 
-    def add(self, log_time_ns):
+    def add(self, log_time_ns, size):
         if self.first_ns is None or log_time_ns < self.first_ns:
             self.first_ns = log_time_ns
         if self.last_ns is None or log_time_ns > self.last_ns:
             self.last_ns = log_time_ns
         self.count += 1
+        self.data_bytes += size
 
     def file_information(self):
         first = self.first_ns or 0
@@ -104,6 +135,15 @@ class BagDirectoryWriter(ClosingContext):
     leaves the open part open with everything, writes the message there, and raises
     ``OSError`` saying so; it is tried again at the first write ``SPLIT_RETRY_NS`` (1 s)
     of log time later, so the writer goes on when space returns.
+
+    A split never costs more than the data it holds: a part is not split before its
+    messages' payloads are at least as many bytes as the part had when it opened (its
+    header, metadata records and summary, which every part repeats), whatever the limits.
+
+    When the open part cannot be written at all (a commit failed on a full disk), the
+    writer can :meth:`suspend` (give the part up as its last commit left it) and later
+    :meth:`resume` in a new part. A closed part that leaves the directory is noticed at
+    the next commit: ``lost_parts`` names it.
     """
 
     def __init__(self, path, *, max_duration_ns: int = 0, max_size_bytes: int = 0,
@@ -145,6 +185,9 @@ class BagDirectoryWriter(ClosingContext):
         self._topic_channels = {}  # topic -> channel id
         self._parts = []  # _Part per part file, in order; the last one is open
         self._split_retry_ns = None  # log time before which a failed split is not retried
+        self._suspended = False  # no open part: given up after a write failed
+        self._unrepaired = None  # the part given up, if it still needs finish_truncated_bag
+        self.lost_parts = []  # closed parts found missing at a commit, in the order found
         self._yaml_stale = False  # metadata.yaml could not be replaced since the last change
         self._closed = False
         try:
@@ -194,7 +237,7 @@ class BagDirectoryWriter(ClosingContext):
             raise
         for topic, msg_type, qos in self._topics:
             part.add_topic(topic, msg_type, qos)
-        self._parts.append(_Part(name))
+        self._parts.append(_Part(name, part.committed_size))
         return part
 
     def _write_metadata_yaml(self):
@@ -227,6 +270,14 @@ class BagDirectoryWriter(ClosingContext):
     def _check_open(self):
         if self._closed:
             raise ValueError('the bag directory %r is closed' % self.path)
+        if self._suspended:
+            raise OSError(errno.EIO, 'the bag directory %r has no open part (suspended after '
+                          'a failed write; resume() opens one)' % self.path)
+
+    @property
+    def suspended(self) -> bool:
+        """Whether the bag has no open part (see :meth:`suspend`)."""
+        return self._suspended
 
     def add_topic(self, topic, msg_type, qos='reliable'):
         """Register a topic in every part; return its channel id (see ``BagWriter``)."""
@@ -241,7 +292,7 @@ class BagDirectoryWriter(ClosingContext):
 
     def _split_due(self, log_time_ns):
         part = self._parts[-1]
-        if part.count == 0:
+        if part.count == 0 or part.data_bytes < part.base_size:
             return False
         if self._split_retry_ns is not None and log_time_ns < self._split_retry_ns:
             return False
@@ -305,18 +356,28 @@ class BagDirectoryWriter(ClosingContext):
                 self._split_retry_ns = log_time_ns + SPLIT_RETRY_NS
             else:
                 self._split_retry_ns = None
+        committed = self._part.committed_size
         try:
             self._part.write(channel, data, log_time_ns, publish_time_ns)
         except OSError:
-            self._count(channel, log_time_ns)  # kept: the next commit writes it
+            self._count(channel, log_time_ns, len(data))  # kept: the next commit writes it
             raise
-        self._count(channel, log_time_ns)
+        self._count(channel, log_time_ns, len(data))
+        if self._part.committed_size != committed:
+            self._check_closed_parts()
         if split_error is not None:
             raise split_error
 
-    def _count(self, channel, log_time_ns):
-        self._parts[-1].add(log_time_ns)
+    def _count(self, channel, log_time_ns, size):
+        self._parts[-1].add(log_time_ns, size)
         self._bag_topics[self._channel_topics[channel]].message_count += 1
+
+    def _check_closed_parts(self):
+        """Note every closed part no longer in the directory (at a commit)."""
+        for part in self._parts[:-1]:
+            if part.name not in self.lost_parts and not os.path.isfile(
+                    os.path.join(self.path, part.name)):
+                self.lost_parts.append(part.name)
 
     def add_metadata(self, name, data):
         """Write a metadata record in the open part and every later one."""
@@ -331,8 +392,9 @@ class BagDirectoryWriter(ClosingContext):
 
         Also replaces ``metadata.yaml`` if that failed at the last split.
         """
-        if not self._closed:
+        if not self._closed and not self._suspended:
             self._part.flush()
+            self._check_closed_parts()
             if self._yaml_stale:
                 self._write_metadata_yaml()
 
@@ -347,7 +409,8 @@ class BagDirectoryWriter(ClosingContext):
         """
         if self._closed:
             return
-        self._part.close()
+        if not self._suspended:
+            self._part.close()
         self._closed = True
         self._write_metadata_yaml()
 
@@ -355,7 +418,64 @@ class BagDirectoryWriter(ClosingContext):
         """Close the open part as it is, writing nothing more (after a failed close)."""
         if not self._closed:
             self._closed = True
-            self._part.abandon()
+            if not self._suspended:
+                self._part.abandon()
+
+    def suspend(self) -> int:
+        """
+        Give the open part up as its last commit left it, after a write failed.
+
+        Returns the messages it held and had not committed: they are lost (the bag's
+        counts say so). The part
+        is repaired with ``finish_truncated_bag`` if the failed commit tore it (now, or
+        at :meth:`resume` if that fails too). The bag then has no open part until
+        :meth:`resume`; :meth:`close` closes it as it is.
+        """
+        if self._closed or self._suspended:
+            return 0
+        part, information = self._part, self._parts[-1]
+        lost = part.uncommitted_counts()
+        for channel, count in lost.items():
+            self._bag_topics[self._channel_topics[channel]].message_count -= count
+            information.count -= count
+        part.abandon()
+        self._suspended = True
+        self._unrepaired = self.part_path
+        self._repair()
+        return sum(lost.values())
+
+    def _repair(self):
+        if self._unrepaired is not None:
+            finish_truncated_bag(self._unrepaired)
+            self._unrepaired = None
+
+    def resume(self, metadata=None) -> str:
+        """
+        Open the next part after :meth:`suspend`, adding the metadata records ``metadata``.
+
+        ``metadata`` (``{name: record}``) is written in the new part and every later one.
+        Returns the new part's file.
+
+        :raises OSError: if the given-up part cannot be repaired or the new part cannot
+            be made (still a full disk): the bag stays suspended.
+        """
+        if self._closed:
+            raise ValueError('the bag directory %r is closed' % self.path)
+        if not self._suspended:
+            raise ValueError('the bag directory %r is not suspended' % self.path)
+        os.makedirs(self.path, exist_ok=True)
+        self._repair()
+        previous = dict(self._metadata)
+        self._metadata.update(metadata or {})
+        try:
+            self._part = self._open_part()
+        except OSError:
+            self._metadata = previous
+            raise
+        self._suspended = False
+        with contextlib.suppress(OSError):  # stale: replaced at the next flush
+            self._write_metadata_yaml()
+        return self.part_path
 
     def file_gone(self) -> Optional[str]:
         """Return what happened to the open part if it left its path, else None."""

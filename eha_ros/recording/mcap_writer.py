@@ -419,6 +419,13 @@ class BagWriter(ClosingContext):
         """Return the size of the file as the last commit left it, in bytes."""
         return self._summary.data_end + sum(len(buffer) for buffer in self._tail)
 
+    def uncommitted_counts(self) -> dict:
+        """Return ``{channel id: messages written and not yet committed}`` (none: empty)."""
+        committed = self._summary.message_counts
+        return {channel: count - committed.get(channel, 0)
+                for channel, count in self._sequences.items()
+                if count > committed.get(channel, 0)}
+
     def _check_open(self):
         if self._closed:
             raise ValueError('the MCAP bag %r is closed' % self.path)

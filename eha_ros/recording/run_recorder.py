@@ -14,6 +14,7 @@ in docs/recording.md.
 
 from collections import deque
 import dataclasses
+import json
 import os
 import threading
 import time
@@ -27,17 +28,18 @@ from .mcap_reader import finish_truncated_bag
 from .mcap_writer import BagFileGoneError, BagWriter
 from .output_messages import FleetEncoder, run_output_topics
 from .run_format import (
-    describe_topics, IDENTITY_PARAMETERS, INPUT_SOURCE_BASE, METADATA_NAME,
-    OUTPUT_SOURCE_BASE, RELOCATED_NAME, RUN_KEY, run_topics, RunInfo, SOURCE_END,
-    SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS, TABLE_PERIOD_S, undecodable_role)
-from .status_levels import ERROR, OK
+    describe_topics, GAP_NAME, IDENTITY_PARAMETERS, INPUT_LOSSES_NAME, INPUT_SOURCE_BASE,
+    METADATA_NAME, OUTPUT_SOURCE_BASE, RELOCATED_NAME, RUN_KEY, run_topics, RunInfo,
+    SOURCE_END, SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS, SOURCE_RESUMED,
+    TABLE_PERIOD_S, undecodable_role)
+from .status_levels import ERROR, OK, WARN
 from .. import __version__
 from ..model.actuators import Actuators
 from ..model.fleet import write_state
 from ..model.layout import new_arrays
 
-__all__ = ['MAX_QUEUED', 'RunRecorder', 'WRITER_PERIOD_S', 'record_simulation', 'run_file_path',
-           'bag_custom_data', 'run_metadata']
+__all__ = ['MAX_QUEUED', 'RESUME_RETRY_S', 'RunRecorder', 'WRITER_PERIOD_S', 'bag_custom_data',
+           'record_simulation', 'run_file_path', 'run_metadata']
 
 WRITER_PERIOD_S = 0.05
 # Messages the writer may fall behind by (about 25 s of a 1 kHz run) before dropping.
@@ -49,6 +51,11 @@ _BAG_INFO_KEYS = ('format', 'source', 'version', 'node', 'model', 'preset', 'rat
                   'dt_s', 'substeps', 'sim_time')
 # Attempts at moving the run to a new file in a row before giving up (each one a new name).
 _RELOCATE_ATTEMPTS = 3
+# Wall time between two tries of opening a new part after a failed write (a full disk).
+RESUME_RETRY_S = 1.0
+# The writer behind by more than this share of ``max_queued``: the status is WARN.
+_BEHIND_WARN_SHARE = 0.1
+_RESUME = object()  # queued at a resume: what was queued before it belongs to the gap
 
 
 def run_metadata(info: RunInfo) -> Dict[str, Dict[str, str]]:
@@ -83,6 +90,14 @@ class RunRecorder:
     write, about 4 ms every 0.5 s, measured) inside a model tick; the thread moves it out
     (``bench/recording_cost.py``). ``eha_sim --mcap`` records offline with
     ``threaded=False``.
+
+    A write that fails in a bag directory (a full disk) does not end the recording: the
+    open part is given up as its last commit left it, what was queued is dropped and
+    counted, and every ``RESUME_RETRY_S`` the writer tries to open a new part. Once it
+    can, the next hook call begins the recording again there: a step-table row
+    ``(SOURCE_RESUMED, gap, steps done)`` and a metadata record ``eha_ros_gap_<gap>``
+    say where, and the step table counts the messages again from that part on
+    (docs/run_file.md, "Gaps"). A single-file run (``eha_sim --mcap``) stops instead.
 
     Inputs: a payload that a strict reader decodes as the input's type
     (``input_messages.is_clean``: a plain ``Float64``, or a ``JointState`` or
@@ -143,11 +158,32 @@ class RunRecorder:
         self.notes = []  # problems met after the failure (closing or repairing the file)
         # (old path, new path, what happened, step) per move to a new file (writer side).
         self.relocations = []
+        # Gaps (a failed write, then a new part). Writer side: how many began and how many
+        # have a new part to go on in, the reason of the last, the tries; the gaps as
+        # (reason, first part after it); whether what is queued is still the gap's.
+        self._gaps_begun = self._gaps_resumable = 0
+        self._gap_reason = None
+        self._next_resume_s = 0.0
+        self.gaps = []
+        self._awaiting_resume = False
+        self._lost_in_gaps_by_writer = 0
+        self.lost_parts = []  # (part, step noticed) of closed parts found missing
+        # Caller side: the gaps it has begun the recording again after, the steps done
+        # when it noticed the last one, what it dropped, the last input losses recorded.
+        self._gaps_restarted = 0
+        self._gap_first_step = None
+        self._lost_in_gaps_by_caller = 0
+        self._input_losses = None
 
     @property
     def dropped(self) -> int:
         """Messages not recorded because of a failure."""
         return self._dropped_by_caller + self._dropped_by_writer
+
+    @property
+    def lost_in_gaps(self) -> int:
+        """Messages not recorded in gaps (a failed write until a new part could be made)."""
+        return self._lost_in_gaps_by_caller + self._lost_in_gaps_by_writer
 
     # -- the hook -----------------------------------------------------------------------
 
@@ -189,7 +225,7 @@ class RunRecorder:
         A payload that a strict reader would not decode as the input's type goes, as its
         bytes, on the role's ``undecodable`` channel.
         """
-        if not self._recording(1):
+        if not self._recording(1, step):
             return
         msg_type, source = self._inputs[role]
         if is_clean(msg_type, data):
@@ -206,7 +242,7 @@ class RunRecorder:
 
         Consecutive failed steps share one row ``(6, count, first)``.
         """
-        if not self._recording(0):
+        if not self._recording(0, step - 1):
             return
         run = self._failed_row
         if run is not None and run[1] + run[2] == step:
@@ -223,7 +259,7 @@ class RunRecorder:
         Published or not, failed or not: a run with nothing published still has its
         marks, and the end row is the number of steps the node ran.
         """
-        if not self._recording(0):
+        if not self._recording(0, steps):
             return
         if steps > self._last_step:
             self._last_step = steps
@@ -243,7 +279,7 @@ class RunRecorder:
         """
         sources = self._output_sources
         recorded = [(role, data) for role, data in payloads.items() if role in sources]
-        if not self._recording(len(recorded)):
+        if not self._recording(len(recorded), step - 1):
             return
         rows, last = self._rows, self._last_output_step
         for role, data in recorded:
@@ -258,12 +294,12 @@ class RunRecorder:
 
     def on_diagnostics(self, data: bytes, time_ns: int, step: int) -> None:
         """Record a published ``/diagnostics`` message."""
-        if self._recording(1):
+        if self._recording(1, step):
             self._emit(self._channels['diagnostics'], data, time_ns)
 
     def on_parameters(self, changes: Mapping[str, object], time_ns: int, step: int) -> None:
         """Record applied parameter changes as a ParameterEvent and its row."""
-        if not self._recording(1):
+        if not self._recording(1, step):
             return
         sec, nanosec = divmod(time_ns, _NS)
         data = encode_parameter_event(sec, nanosec, self._node,
@@ -272,12 +308,31 @@ class RunRecorder:
         self._rows.append((SOURCE_PARAMETERS, sequence, step))
         self._last_step = max(self._last_step, step)
 
+    def on_input_losses(self, totals: Mapping[str, int], time_ns: int, step: int) -> None:
+        """Record the node's input losses: ``{'<role>/<kind>': total since start}``.
+
+        Called when a total changed and once before :meth:`close`. The totals go in the
+        metadata record ``eha_ros_input_losses`` (committed at once by the writer, and
+        repeated in every later part), the last one read counts.
+        """
+        record = {'totals': json.dumps({str(key): int(value) for key, value
+                                        in sorted(totals.items())}),
+                  'step': int(step), 'time_ns': int(time_ns)}
+        self._input_losses = record
+        if self._recording(1, step):
+            self._emit_metadata(INPUT_LOSSES_NAME, record)
+
     def close(self) -> None:
-        """Write everything still queued, the end row, the summary and index; close."""
+        """Write everything still queued, the end row, the summary and index; close.
+
+        In a gap (no part could be made since a write failed) a last try is made; if
+        it fails too the bag is closed as it is (the run ends at its last commit).
+        """
         if self._closed:
             return
         self._closed = True
-        if self._recording(0):
+        ended = self._recording(0)
+        if ended:
             self._write_table(SOURCE_END)
         if self._thread is not None:
             self._stop.set()
@@ -285,6 +340,12 @@ class RunRecorder:
         # From here on only this thread touches the bag.
         self._fail_if_overflowed()
         self._write_queued()
+        if not ended and self.error is None and self._gaps_begun > self._gaps_restarted:
+            self._next_resume_s = 0.0
+            self._try_resume()
+            if self._recording(0):
+                self._write_table(SOURCE_END)
+                self._write_queued()
         for _ in range(_RELOCATE_ATTEMPTS):
             if self._bag is None or self.error is not None:
                 break
@@ -302,9 +363,11 @@ class RunRecorder:
             size = sum(os.path.getsize(part) for part in bag_parts(self.path))
         except (OSError, ValueError):
             size = 0  # not created (the failure says why)
+        queued = len(self._queue)
         values = [('file', os.path.abspath(self._file())), ('messages_written', self.written),
-                  ('bytes', size), ('queued', len(self._queue)),
-                  ('messages_dropped', self.dropped)]
+                  ('bytes', size), ('queued', queued),
+                  ('messages_dropped', self.dropped), ('messages_lost_in_gaps', self.lost_in_gaps),
+                  ('gaps', self._gaps_begun)]
         error = self.error
         if error is None and self._overflow is not None:
             error = self._overflow  # the writer stops the recording at its next batch
@@ -313,15 +376,37 @@ class RunRecorder:
         relocations = list(self.relocations)
         if relocations:
             values.append(('file_lost', os.path.abspath(relocations[0][0])))
+        lost_parts = list(self.lost_parts)
+        if lost_parts:
+            values.append(('parts_lost', ', '.join(part for part, _ in lost_parts)))
+        gaps = list(self.gaps)
         if error is not None:
             level, message = ERROR, 'not recording to %s: %s' % (self.path, error)
             if self.notes:
                 message += '; ' + '; '.join(self.notes)
+        elif self._gaps_begun > self._gaps_restarted:
+            level, message = ERROR, (
+                f'not recording since step {self._gap_first_step}: {self._gap_reason}; a new '
+                f'part is tried every {RESUME_RETRY_S:g} s, the recording resumes there (the '
+                'steps between are a gap of the run)')
+        elif lost_parts:
+            part, step = lost_parts[-1]
+            level, message = ERROR, (
+                f'part {part} of the run {self.path} was deleted (noticed at step {step}): '
+                'the run in the bag is no longer complete')
+        elif gaps:
+            reason, part = gaps[-1]
+            level, message = ERROR, (
+                f'the recording has {len(gaps)} gap(s): the last after {reason}; it resumed '
+                f'in {part}')
         elif relocations:
             old, new, what, step = relocations[-1]
             level, message = ERROR, (
                 f'the run file {old} {what} (noticed at step {step}); recording continues '
                 f'in {new}, which holds the whole run')
+        elif queued > _BEHIND_WARN_SHARE * self._max_queued:
+            level, message = WARN, (f'the writer is {queued} messages behind (it stops '
+                                    f'the recording at {self._max_queued})')
         else:
             level, message = OK, 'recording to ' + self.path
         return {'level': level, 'name': self._node + ': logging', 'message': message,
@@ -330,12 +415,60 @@ class RunRecorder:
 
     # -- writing ------------------------------------------------------------------------
 
-    def _recording(self, messages):
-        """Return whether messages are still recorded; if not, count ``messages`` dropped."""
-        if self._started and self.error is None and self._overflow is None:
+    def _recording(self, messages, done=None):
+        """Return whether messages are still recorded; if not, count ``messages`` dropped.
+
+        In a gap (the caller's side): once the writer has a new part, the recording
+        begins again there (:meth:`_restart`) with ``done`` steps done (the call's own
+        count: what it records is first used by, or is, step ``done + 1``); until then
+        the messages are lost in it.
+        """
+        if not (self._started and self.error is None and self._overflow is None):
+            self._dropped_by_caller += messages
+            return False
+        if self._gaps_begun == self._gaps_restarted:
             return True
-        self._dropped_by_caller += messages
+        if done is not None and done > self._last_step:
+            self._last_step = done
+        if not self._threaded and self._gaps_resumable == self._gaps_restarted:
+            self._try_resume()  # inline: the caller is the writer
+        if self._gaps_resumable > self._gaps_restarted:
+            self._restart()
+            return True
+        if self._gap_first_step is None:
+            self._gap_first_step = self._last_step
+        self._lost_in_gaps_by_caller += messages
         return False
+
+    def _restart(self):
+        """Begin the recording again after a gap: count every channel's messages anew.
+
+        The first message is a step table with the row ``(SOURCE_RESUMED, gap, steps
+        done)`` and a mark; every output topic then gets a run-start row, and the last
+        input losses are recorded again.
+        """
+        self._gaps_restarted = self._gaps_resumable
+        self._gap_first_step = None
+        if self._threaded:
+            self._queue.append(_RESUME)
+        else:
+            self._awaiting_resume = False
+        self._counts = dict.fromkeys(self._counts, 0)
+        self._last_output_step = {}
+        self._failed_row = None
+        self._rows = [(SOURCE_RESUMED, self._gaps_restarted, self._last_step)]
+        self._write_table(SOURCE_MARK)
+        if self._input_losses is not None:
+            self._emit_metadata(INPUT_LOSSES_NAME, self._input_losses)
+
+    def _emit_metadata(self, name, record):
+        """Queue (or write) a metadata record for the bag (committed at once)."""
+        if not self._threaded:
+            self._write(None, (name, record), None)
+        elif self._overflow is None and len(self._queue) < self._max_queued:
+            self._queue.append((None, (name, record), None))
+        else:
+            self._dropped_by_caller += 1
 
     def _emit(self, channel, data, log_time_ns):
         """Queue (or write) one message; return its 1-based sequence on its channel."""
@@ -368,22 +501,85 @@ class RunRecorder:
         self._emit(self._channels['steps'], encode_step_table(rows), self._last_time_ns)
 
     def _write(self, channel, data, log_time_ns):
-        """Write one message to the bag (the writer thread, or inline)."""
+        """Write one message (or, channel None, a metadata record) to the bag.
+
+        In the writer thread, or inline. A write that fails in a bag directory begins a
+        gap (:meth:`_suspend`); elsewhere it stops the recording.
+        """
         if self.error is not None:
             self._dropped_by_writer += 1
             return
+        if self._gaps_begun > self._gaps_resumable or self._awaiting_resume:
+            self._lost_in_gaps_by_writer += 1
+            return
         try:
-            self._bag.write(channel, data, log_time_ns)
+            if channel is None:
+                self._bag.add_metadata(*data)
+            else:
+                self._bag.write(channel, data, log_time_ns)
         except BagFileGoneError as gone:
             self.written += 1  # it is in the bag: the next commit writes it
             if self._relocate(gone.reason):
                 self._flush()
             return
         except OSError as error:
-            self._dropped_by_writer += 1
-            self._fail(error)
+            if self._directory:
+                self._suspend(error)
+            else:
+                self._dropped_by_writer += 1
+                self._fail(error)
             return
-        self.written += 1
+        if channel is not None:
+            self.written += 1
+        if self._directory and len(self._bag.lost_parts) > len(self.lost_parts):
+            self.lost_parts.extend((part, self._last_step) for part
+                                   in self._bag.lost_parts[len(self.lost_parts):])
+
+    def _suspend(self, error):
+        """Begin a gap after the failed write ``error``: give the open part up.
+
+        What the part held uncommitted, the message that failed and everything queued
+        are lost in the gap (counted); the writer tries a new part every
+        ``RESUME_RETRY_S``.
+        """
+        self._gap_reason = str(error)
+        self._gaps_begun += 1
+        self._lost_in_gaps_by_writer += 1
+        queue = self._queue
+        while queue:
+            try:
+                item = queue.popleft()
+            except IndexError:
+                break
+            if item is not _RESUME:
+                self._lost_in_gaps_by_writer += 1
+        try:
+            uncommitted = self._bag.suspend()
+            self.written -= min(self.written, uncommitted)
+            self._lost_in_gaps_by_writer += uncommitted
+        except (OSError, ValueError) as repair_error:
+            self.notes.append('repairing the part given up failed (tried again at the '
+                              'resume): %s' % repair_error)
+        self._next_resume_s = time.monotonic() + RESUME_RETRY_S
+
+    def _try_resume(self):
+        """In a gap: open a new part if the time for a try has come (writer side)."""
+        if self._gaps_begun == self._gaps_resumable or self.error is not None:
+            return
+        now = time.monotonic()
+        if now < self._next_resume_s:
+            return
+        self._next_resume_s = now + RESUME_RETRY_S
+        gap = self._gaps_begun
+        previous = os.path.basename(self._bag.part_path)
+        try:
+            part = self._bag.resume({f'{GAP_NAME}_{gap}': {
+                'reason': self._gap_reason, 'previous_part': previous}})
+        except OSError:
+            return  # still full: the next try in RESUME_RETRY_S
+        self.gaps.append((self._gap_reason, part))
+        self._awaiting_resume = self._threaded
+        self._gaps_resumable = gap
 
     def _flush(self):
         """Commit what the bag holds (after a move to a new file)."""
@@ -445,12 +641,16 @@ class RunRecorder:
                     item = queue.popleft()
                 except IndexError:
                     return
-                write(*item)
+                if item is _RESUME:
+                    self._awaiting_resume = False  # what follows is the new part's
+                else:
+                    write(*item)
             time.sleep(0)  # let the executor thread in between two batches
 
     def _write_loop(self):
         while not self._stop.wait(WRITER_PERIOD_S):
             self._fail_if_overflowed()
+            self._try_resume()
             self._write_queued()
 
     def _fail_if_overflowed(self):

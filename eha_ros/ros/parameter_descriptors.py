@@ -27,6 +27,7 @@ from rclpy.parameter import Parameter
 
 from ..model.faults import FAULT_BOOLEANS, FAULT_CHOICES, FAULT_INFO, FAULT_RANGES, SEED_MAX
 from ..model.parameters import PARAMETER_INFO, PARAMETER_RANGES, parameter_rule
+from ..recording.bag_directory import split_limit_rule
 
 __all__ = ['as_declared_type', 'close_matches', 'MISSPELLING_CUTOFF',
            'NODE_PARAMETER_DEFAULTS', 'fault_descriptor', 'node_descriptors',
@@ -178,14 +179,14 @@ def node_descriptors():
             name='record_max_duration_s', type=ParameterType.PARAMETER_DOUBLE, read_only=True,
             description="a new part of the run's bag directory every this many seconds of "
                         "log time [s] (rosbag2's max_bagfile_duration); 0: no limit",
-            additional_constraints='>= 0 [s]',
+            additional_constraints=split_limit_rule('record_max_duration_s'),
             floating_point_range=[FloatingPointRange(
                 from_value=0.0, to_value=math.inf, step=0.0)]),
         'record_max_size_mb': ParameterDescriptor(
             name='record_max_size_mb', type=ParameterType.PARAMETER_DOUBLE, read_only=True,
             description='a new part when the open one reaches this size [MB] '
                         "(rosbag2's max_bagfile_size); 0: no limit",
-            additional_constraints='>= 0 [MB]',
+            additional_constraints=split_limit_rule('record_max_size_mb'),
             floating_point_range=[FloatingPointRange(
                 from_value=0.0, to_value=math.inf, step=0.0)]),
     }

@@ -19,6 +19,7 @@ from eha_ros.model.actuators import Actuators
 from eha_ros.model.fleet import write_state
 from eha_ros.model.layout import new_arrays
 from eha_ros.model.outputs import OUTPUT_TOPICS, OUTPUTS
+from eha_ros.recording.bag_directory import bag_parts
 from eha_ros.recording.cdr import (
     CdrDecodeError, decode_joint_state_fields, decode_parameter_event, decode_step_table,
     encode_float64, encode_step_table, STEP_COLUMNS)
@@ -28,6 +29,7 @@ from eha_ros.recording.run_file import (
     FORMAT_VERSION, OUTPUT_SOURCE_BASE, read_run, RunFileError, RunInfo, SOURCE_END,
     SOURCE_FAILED, SOURCE_MARK)
 from eha_ros.recording.run_recorder import run_file_path, RunRecorder
+from eha_ros.recording.run_stream import iter_run
 from eha_ros.ros.diagnostics import ERROR, OK
 from eha_ros.sim.replay import compare, replay_run
 from mcap.reader import make_reader
@@ -634,3 +636,116 @@ def fake_fleet_state(step):
     for row in OUTPUTS:
         write_state(*state, row.attribute, getattr(FakeState(step), row.attribute))
     return state
+
+
+def fill_until(recorder, step, condition, what, timeout_s=30.0):
+    """Feed steps (paced as the node's ticks) until ``condition()``; return the next step."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, what
+        feed_steps(recorder, step, 50)
+        recorder.on_steps_done(step + 49, T0_NS + (step + 49) * 1_000_000)
+        step += 50
+        time.sleep(0.002)
+    return step
+
+
+@pytest.mark.parametrize('threaded', [False, True])
+def test_a_full_disk_is_a_gap_and_the_recording_resumes_in_a_new_part(
+        small_filesystem, threaded):
+    mount = small_filesystem('512k')
+    ballast = mount / 'ballast'
+    ballast.write_bytes(bytes(300 * 1024))
+    recorder = RunRecorder(mount / 'run', threaded=threaded, chunk_seconds=0.05)
+    recorder.on_start(info())
+    recorder.on_input('command', encode_float64(0.1), T0_NS, 0)
+    step = fill_until(recorder, 1, lambda: recorder._gaps_begun, 'the disk never filled')
+    status = recorder.diagnostic_status()
+    assert status['level'] == ERROR and 'No space left on device' in status['message']
+    assert 'not recording since step' in status['message']
+    step = fill_until(recorder, step, lambda: recorder.lost_in_gaps > 500,
+                      'nothing lost in the gap')
+    gap_end = step - 1
+    ballast.unlink()  # space returns: a new part within RESUME_RETRY_S
+    step = fill_until(recorder, step, lambda: recorder._gaps_restarted, 'never resumed')
+    resumed_at = step - 1
+    feed_steps(recorder, step, 300)
+    recorder.on_steps_done(step + 299, T0_NS + (step + 299) * 1_000_000)
+    recorder.close()
+    last = step + 299
+    assert recorder.error is None
+    status = recorder.diagnostic_status()
+    assert status['level'] == ERROR and 'gap' in status['message']
+    assert dict(status['values'])['gaps'] == '1'
+    # Every part is a whole file for every reader, and metadata.yaml lists what they hold.
+    parts = bag_parts(mount / 'run')
+    assert len(parts) == 2
+    for part in parts:
+        for name, result in read_with_all_readers(part).items():
+            assert result['errors'] == [] and result['complete'], (part, name)
+    run = read_run(mount / 'run')
+    (gap,) = run.gaps
+    assert 'No space left on device' in gap['reason']
+    # The run is the steps before the gap: every one of them there with its outputs.
+    assert gap['first_step'] == run.steps + 1 and run.steps < gap_end
+    assert run.output_steps.tolist() == list(range(1, run.steps + 1))
+    assert run.outputs['angle'].tolist() == [k * 1e-3 for k in range(1, run.steps + 1)]
+    assert gap_end <= gap['last_step'] <= resumed_at
+    assert run.recorded_steps == last and run.closed and run.node_steps == last
+    windows = list(iter_run(mount / 'run', 97))
+    assert windows[-1].gaps == run.gaps and windows[-1].steps == run.steps
+    assert sum(len(w.output_steps) for w in windows) == run.steps
+
+
+def test_input_losses_are_recorded_at_each_call_and_the_last_totals_read_back(tmp_path):
+    recorder = RunRecorder(tmp_path / 'run')
+    recorder.on_start(info())
+    feed_steps(recorder, 1, 100)
+    recorder.on_input_losses({'command/oversized': 2, 'command/malformed': 0}, T0_NS, 100)
+    feed_steps(recorder, 101, 100)
+    recorder.on_input_losses({'command/oversized': 3, 'joint_commands/queue_overflow': 7},
+                             T0_NS + 10**8, 200)
+    wait_until(lambda: not recorder._queue, 5.0, what='the writer took the queue')
+    # Committed at once, before close: a kill -9 now keeps these totals.
+    with open(bag_parts(tmp_path / 'run')[0], 'rb') as stream:
+        records = [record.metadata for record in make_reader(stream).iter_metadata()
+                   if record.name == 'eha_ros_input_losses']
+    assert json.loads(records[-1]['totals']) == {'command/oversized': 3,
+                                                 'joint_commands/queue_overflow': 7}
+    assert records[-1]['step'] == '200'
+    recorder.close()
+    run = read_run(tmp_path / 'run')
+    assert run.input_losses == {'command/oversized': 3, 'joint_commands/queue_overflow': 7}
+    assert list(iter_run(tmp_path / 'run', 50))[-1].input_losses == run.input_losses
+
+
+def test_a_closed_part_deleted_while_recording_is_reported_at_the_next_commit(tmp_path):
+    recorder = RunRecorder(tmp_path / 'run', threaded=False, chunk_seconds=0.05,
+                           max_duration_s=0.1)
+    recorder.on_start(info())
+    feed_steps(recorder, 1, 400)
+    first = bag_parts(tmp_path / 'run')[0]
+    assert len(bag_parts(tmp_path / 'run')) > 1
+    assert recorder.diagnostic_status()['level'] == OK
+    os.unlink(first)
+    feed_steps(recorder, 401, 100)  # commits (log time passes chunk_seconds)
+    status = recorder.diagnostic_status()
+    assert status['level'] == ERROR
+    assert os.path.basename(first) in status['message'] and 'was deleted' in status['message']
+    assert os.path.basename(first) in dict(status['values'])['parts_lost']
+    recorder.close()
+    with pytest.raises(RunFileError, match='missing'):
+        read_run(tmp_path / 'run')
+
+
+@pytest.mark.parametrize('name, value', [
+    ('record_max_size_mb', 0.001), ('record_max_size_mb', -1.0),
+    ('record_max_duration_s', 0.5), ('record_max_duration_s', float('nan'))])
+def test_split_limits_below_their_minimum_are_refused_with_the_rule(name, value):
+    from eha_ros.model.parameters import ParameterError
+    from eha_ros.recording.bag_directory import check_split_limit, SPLIT_LIMITS
+    with pytest.raises(ParameterError, match=f'parameter {name}: must be 0 '
+                       rf'\(no limit\) or a finite number >= {SPLIT_LIMITS[name][0]:g}'):
+        check_split_limit(name, value)
+    check_split_limit(name, 0.0)
+    check_split_limit(name, SPLIT_LIMITS[name][0])
