@@ -144,105 +144,155 @@ class Replayer:
 
     def advance(self, run: Run) -> 'Replay':
         """Replay the window ``run`` (steps ``run.first_step + 1`` to ``run.steps``)."""
-        fleet, watchdog, forced = self.fleet, self.watchdog, self.forced
-        commands, loads, faults = self.commands, self.loads, self.faults
-        n, first, steps = len(commands), run.first_step, run.steps
-        table, index = self.table, self.actuators.index
-        inputs = _Inputs(run, table)
-        event_steps = inputs.steps.tolist()
-        changes = []  # (steps done, {i: physical changes}, {i: fault changes}, node changes)
-        for step, _, changed in run.parameter_changes:
-            changes.append((step, *self.actuators.split_changes(changed), changed))
-        rejected = dict.fromkeys(run.inputs, 0)
-        undecodable = {role: sum(stream.undecodable) for role, stream in run.inputs.items()}
-        failed = run.failed_steps  # sorted; step s is row s - 1 - first
-        command_used, load_used = np.empty((steps - first, n)), np.empty((steps - first, n))
-        states = {q: np.zeros((steps - first, n), dtype=bool if q in BOOL_QUANTITIES else float)
-                  for q in QUANTITIES}
-        block = max(256, _BLOCK_VALUES // n)
-        ei = pi = 0
+        return _WindowReplay(self, run).replay()
 
-        def apply_event(e):
-            role, data = inputs.role_and_data(e)
-            topic = table[role]
-            result = apply_input(topic, data, index,
-                                 commands if topic.quantity == COMMAND else loads)
-            if result.rejected:
-                rejected[role] += 1
-            if topic.quantity == COMMAND and result.actuators:
-                watchdog.commanded(result.actuators, event_steps[e], fleet)
 
+class _WindowReplay:
+    """One window replayed by a :class:`Replayer`: its cursors and the rows it fills.
+
+    ``k`` is the steps done (row ``k - first`` is model step ``k + 1``), ``ei`` the next
+    input event, ``pi`` the next parameter change. :meth:`replay` goes step by step
+    through what acts before each step, in the node's order (:meth:`apply_due`), then
+    runs as many steps as it can in one compiled call (:meth:`run_block`).
+    """
+
+    def __init__(self, replayer, run):
+        self.replayer, self.run = replayer, run
+        self.fleet, self.watchdog = replayer.fleet, replayer.watchdog
+        self.commands, self.loads = replayer.commands, replayer.loads
+        n, self.first, self.steps = len(self.commands), run.first_step, run.steps
+        self.n = n
+        self.inputs = _Inputs(run, replayer.table)
+        self.event_steps = self.inputs.steps.tolist()
+        # (steps done, {i: physical changes}, {i: fault changes}, node changes)
+        self.changes = [(step, *replayer.actuators.split_changes(changed), changed)
+                        for step, _, changed in run.parameter_changes]
+        self.rejected = dict.fromkeys(run.inputs, 0)
+        self.undecodable = {role: sum(stream.undecodable)
+                            for role, stream in run.inputs.items()}
+        self.failed = run.failed_steps  # sorted; step s is row s - 1 - first
+        rows = self.steps - self.first
+        self.command_used, self.load_used = np.empty((rows, n)), np.empty((rows, n))
+        self.states = {q: np.zeros((rows, n), dtype=bool if q in BOOL_QUANTITIES else float)
+                       for q in QUANTITIES}
+        self.block = max(256, _BLOCK_VALUES // n)
+        self.k, self.ei, self.pi = self.first, 0, 0
+
+    def replay(self) -> 'Replay':
+        """Replay every step of the window; return the :class:`Replay`."""
         began = time.perf_counter()
-        k = first  # steps done: row k - first is model step k + 1
-        while k < steps:
-            # What acts before step k + 1, in the node's order: the inputs, the parameter
-            # and fault changes, the watchdog.
-            while ei < len(event_steps) and event_steps[ei] <= k:
-                apply_event(ei)
-                ei += 1
-            while pi < len(changes) and changes[pi][0] <= k:
-                _, physical, injected, changed = changes[pi]
-                for i, named in physical.items():
-                    fleet.set_params(i, fleet.params[i].replace(**{**named, **forced[i]}))
-                for i, named in injected.items():
-                    faults[i] = faults[i].replace(**named)
-                    watchdog.set_faults(fleet, i, faults[i])
-                if 'command_timeout_s' in changed or 'on_command_loss' in changed:
-                    self.watchdog_config = (
-                        changed.get('command_timeout_s', self.watchdog_config[0]),
-                        changed.get('on_command_loss', self.watchdog_config[1]))
-                    watchdog.configure(*self.watchdog_config)
-                pi += 1
-            watchdog.before_step(k, commands, fleet)
-            f = np.searchsorted(failed, k + 1)
-            if f < len(failed) and failed[f] == k + 1:  # the node refused it: no state
-                command_used[k - first], load_used[k - first] = commands, loads
-                for column in states.values():
-                    column[k - first] = np.nan
-                fleet.steps += 1
-                k += 1
+        while self.k < self.steps:
+            self.apply_due()
+            f = np.searchsorted(self.failed, self.k + 1)
+            if f < len(self.failed) and self.failed[f] == self.k + 1:
+                self.skip_failed_step()
+            else:
+                self.run_block(self.block_end(f))
+        replayer = self.replayer
+        return Replay(self.run, replayer.model_name, self.fleet, time.perf_counter() - began,
+                      self.command_used, self.load_used, self.states, self.rejected,
+                      self.undecodable)
+
+    def apply_event(self, e):
+        """Apply input event ``e`` as the node applied it (``apply_input``)."""
+        role, data = self.inputs.role_and_data(e)
+        topic = self.replayer.table[role]
+        result = apply_input(topic, data, self.replayer.actuators.index,
+                             self.commands if topic.quantity == COMMAND else self.loads)
+        if result.rejected:
+            self.rejected[role] += 1
+        if topic.quantity == COMMAND and result.actuators:
+            self.watchdog.commanded(result.actuators, self.event_steps[e], self.fleet)
+
+    def apply_due(self):
+        """Apply what acts before step ``k + 1``, in the node's order.
+
+        The inputs, the parameter and fault changes, the watchdog.
+        """
+        k, event_steps = self.k, self.event_steps
+        while self.ei < len(event_steps) and event_steps[self.ei] <= k:
+            self.apply_event(self.ei)
+            self.ei += 1
+        while self.pi < len(self.changes) and self.changes[self.pi][0] <= k:
+            self.apply_change(*self.changes[self.pi][1:])
+            self.pi += 1
+        self.watchdog.before_step(k, self.commands, self.fleet)
+
+    def apply_change(self, physical, injected, changed):
+        """Apply one recorded parameter change (the ``--set`` overrides still win)."""
+        fleet, watchdog, replayer = self.fleet, self.watchdog, self.replayer
+        for i, named in physical.items():
+            fleet.set_params(i, fleet.params[i].replace(**{**named, **replayer.forced[i]}))
+        for i, named in injected.items():
+            replayer.faults[i] = replayer.faults[i].replace(**named)
+            watchdog.set_faults(fleet, i, replayer.faults[i])
+        if 'command_timeout_s' in changed or 'on_command_loss' in changed:
+            replayer.watchdog_config = (
+                changed.get('command_timeout_s', replayer.watchdog_config[0]),
+                changed.get('on_command_loss', replayer.watchdog_config[1]))
+            watchdog.configure(*replayer.watchdog_config)
+
+    def skip_failed_step(self):
+        """Step ``k + 1`` failed in the node: it keeps its state, the step has none."""
+        row = self.k - self.first
+        self.command_used[row], self.load_used[row] = self.commands, self.loads
+        for column in self.states.values():
+            column[row] = np.nan
+        self.fleet.steps += 1
+        self.k += 1
+
+    def block_end(self, f):
+        """Return the end of the steps from ``k + 1`` on that one compiled call runs.
+
+        Up to the next thing that needs the fleet between two steps: a change, the
+        failed step ``failed[f]``, the watchdog (its next deadline, and each input while
+        it is on: a command resets it). Inputs alone only set the rows.
+        """
+        k, watchdog = self.k, self.watchdog
+        end = min(self.steps, k + self.block)
+        if self.pi < len(self.changes):
+            end = min(end, self.changes[self.pi][0])
+        if f < len(self.failed):
+            end = min(end, int(self.failed[f]) - 1)
+        due = watchdog.next_due()
+        if due is not None:
+            end = min(end, max(due, k + 1))
+        if (due is not None or watchdog.engaged.any()) and self.ei < len(self.event_steps):
+            end = min(end, max(self.event_steps[self.ei], k + 1))
+        return end
+
+    def hold_inputs(self, end):
+        """Apply the inputs before step ``end + 1``, each row holding the inputs in force."""
+        inputs, event_steps, first = self.inputs, self.event_steps, self.first
+        row = self.k
+        while self.ei < len(event_steps) and event_steps[self.ei] < end:
+            stop = inputs.run_end(self.ei, end)  # the plain inputs from ei on, in one call
+            if stop > self.ei:
+                row = _hold_inputs(self.command_used, self.load_used, self.commands,
+                                   self.loads, self.watchdog.last_command, inputs.steps,
+                                   inputs.actuators, inputs.values, inputs.commands, self.ei,
+                                   stop, row, first)
+                self.ei = stop
                 continue
-            # Then steps k + 1 .. end in one call, up to the next thing that needs the fleet
-            # between two steps: a change, a failed step, the watchdog (its next deadline,
-            # and each input while it is on: a command resets it). Inputs alone only set
-            # the rows.
-            end = min(steps, k + block)
-            if pi < len(changes):
-                end = min(end, changes[pi][0])
-            if f < len(failed):
-                end = min(end, int(failed[f]) - 1)
-            due = watchdog.next_due()
-            if due is not None:
-                end = min(end, max(due, k + 1))
-            if (due is not None or watchdog.engaged.any()) and ei < len(event_steps):
-                end = min(end, max(event_steps[ei], k + 1))
-            row = k
-            while ei < len(event_steps) and event_steps[ei] < end:
-                stop = inputs.run_end(ei, end)  # the plain inputs from ei on, in one call
-                if stop > ei:
-                    row = _hold_inputs(command_used, load_used, commands, loads,
-                                       watchdog.last_command, inputs.steps, inputs.actuators,
-                                       inputs.values, inputs.commands, ei, stop, row, first)
-                    ei = stop
-                    continue
-                command_used[row - first:event_steps[ei] - first] = commands
-                load_used[row - first:event_steps[ei] - first] = loads
-                row = event_steps[ei]
-                apply_event(ei)
-                ei += 1
-            command_used[row - first:end - first] = commands
-            load_used[row - first:end - first] = loads
-            block_rows = slice(k - first, end - first)
-            after = fleet.run(command_used[block_rows], load_used[block_rows])
-            for q in QUANTITIES:
-                states[q][block_rows] = getattr(after, _ATTRIBUTES[q])
-            refused = np.flatnonzero(after.failed_count == n)  # every actuator kept its state
-            for column in states.values():
-                column[k - first + refused] = np.nan
-            k = end
-        wall_time_s = time.perf_counter() - began
-        return Replay(run, self.model_name, fleet, wall_time_s, command_used, load_used,
-                      states, rejected, undecodable)
+            self.command_used[row - first:event_steps[self.ei] - first] = self.commands
+            self.load_used[row - first:event_steps[self.ei] - first] = self.loads
+            row = event_steps[self.ei]
+            self.apply_event(self.ei)
+            self.ei += 1
+        self.command_used[row - first:end - first] = self.commands
+        self.load_used[row - first:end - first] = self.loads
+
+    def run_block(self, end):
+        """Run steps ``k + 1`` to ``end`` in one compiled call and keep their states."""
+        self.hold_inputs(end)
+        rows = slice(self.k - self.first, end - self.first)
+        after = self.fleet.run(self.command_used[rows], self.load_used[rows])
+        for q in QUANTITIES:
+            self.states[q][rows] = getattr(after, _ATTRIBUTES[q])
+        refused = np.flatnonzero(after.failed_count == self.n)  # every actuator kept its state
+        for column in self.states.values():
+            column[self.k - self.first + refused] = np.nan
+        self.k = end
 
 
 class _Inputs:
