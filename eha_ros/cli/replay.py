@@ -7,8 +7,11 @@ Usage::
     eha_replay RUN --publish [--rate FACTOR] [--clock] [--ack-timeout S]
 
 RUN is a run's bag directory (what ``eha_node`` prints) or one ``.mcap`` file. Verify
-(the default) exits 0 only when the run is reproduced bit for bit, 1 saying why not; a
-what-if exits 0; a missing, foreign or corrupt file exits 2. A file of format 3 or later
+(the default) exits 0 only when the run is reproduced bit for bit and complete, 1 saying
+why it is not reproduced, 3 when what the file holds is reproduced but the run is not
+what the node was asked to do (a recording gap, skipped steps, inputs the node lost); a
+what-if exits 0; a usage error, a missing, foreign or corrupt file, or an interrupt
+(Ctrl-C) exits 2 with one line. A file of format 3 or later
 must also end with the node's own step count equal to the steps it describes; one of
 format 1 or 2 does not record that count: the report says so, and a closed one passes on
 its outputs. Every mode reads the run in windows of about :data:`WINDOW_VALUES`
@@ -33,6 +36,8 @@ from ..sim.simulation import CSV_HEADER
 __all__ = ['build_parser', 'main']
 
 PROG = 'eha_replay'
+# Exit statuses of a verification (docs/recording.md, "Replay").
+REPRODUCED, NOT_REPRODUCED, USAGE_ERROR, INCOMPLETE_RUN = 0, 1, 2, 3
 ACK_TIMEOUT_S = 10.0  # --publish: the default wait for the inputs to be acknowledged
 # A verification replays the run in windows of this many steps x actuators (about 1 KB
 # each while a window is replayed: memory bounded whatever the run's length), at least
@@ -51,8 +56,13 @@ def _describe(run):
     if not run.complete:
         lines.append(f'note: the file is cut short (no index): replaying the {run.steps} '
                      'steps it holds completely')
+    elif run.gaps:
+        lines.append(f'note: the recording has {len(run.gaps)} gap(s) (the recorder could not '
+                     f'write, then resumed in a new part): replaying the {run.steps} steps '
+                     'before the first')
     elif not run.closed:
-        lines.append('note: the recorder did not close the file (killed?): replaying the '
+        lines.append('note: the recorder did not close the file (the node was killed, or '
+                     'its disk stayed full to the end): replaying the '
                      f'{run.steps} steps up to its last mark')
     if run.relocated:
         moved = run.relocated
@@ -72,6 +82,33 @@ def _ranges(ranges):
     return text or 'none'
 
 
+def _shortfalls(run):
+    """Return (report lines, how the run is not what the node was asked to do)."""
+    lines, shortfalls = [], []
+    for number, gap in enumerate(run.gaps, 1):
+        first, last = gap['first_step'], gap['last_step']
+        steps = f'steps {first}-{last}' if last > first else f'step {first}'
+        lines.append(f'recording gap {number}: {steps} not recorded (the recorder could not '
+                     f'write: {gap["reason"]}); it resumed in a new part')
+    if run.gaps:
+        after = run.recorded_steps
+        lines.append(f'after the gap(s): steps up to {after} recorded, not replayed (the '
+                     "model's state after a gap is not in the file)")
+        shortfalls.append(f'{len(run.gaps)} recording gap(s) from step '
+                          f'{run.gaps[0]["first_step"]} on')
+    lines.append('skipped steps (clock leaps: steps the clock asked for and the node did not '
+                 f'run): {run.skipped_steps}')
+    if run.skipped_steps:
+        shortfalls.append(f'the node skipped {run.skipped_steps} step(s) (clock leaps)')
+    losses = {key: count for key, count in sorted(run.input_losses.items()) if count}
+    lines.append('inputs lost by the node (role/kind): ' + (', '.join(
+        f'{key} {count}' for key, count in losses.items()) or 'none'))
+    if losses:
+        shortfalls.append(f'the node lost {sum(losses.values())} input message(s) ('
+                          + ', '.join(losses) + ')')
+    return lines, shortfalls
+
+
 def _coverage(verification):
     """Return (report lines, reasons the file does not reproduce the whole run)."""
     run = verification.run
@@ -84,6 +121,9 @@ def _coverage(verification):
     elif run.closed:
         ran = (f'format {run.info.format} does not record how many steps the node ran '
                '(its last mark is the last step with an input, output or change)')
+    elif run.gaps:
+        ran = ('the node ran on past the last mark after the gap(s): the file is not all '
+               'of the run')
     else:
         ran = 'the node ran on past the last mark: the file is not all of the run'
     lines.append(f'covered: {covered}; {ran}')
@@ -143,6 +183,8 @@ def _report(verification, what_if):
                  f'undecodable), {len(verification.parameter_changes)} parameter change(s)')
     coverage, problems = _coverage(verification)
     lines.extend(coverage)
+    shortfall_lines, shortfalls = _shortfalls(run)
+    lines.extend(shortfall_lines)
     faults = fault_history(run, verification.parameter_changes)
     lines.append('faults: ' + ('; '.join(
         f'{"at start" if step == 0 else f"from step {step + 1}"}'
@@ -166,19 +208,24 @@ def _report(verification, what_if):
                             if count) + ')')
     if what_if is not None:
         lines.append(f'what-if done: {mismatches} output values differ from the recording')
-        return lines, 0
+        return lines, REPRODUCED
     if mismatches:
         lines.append(f'MISMATCH: {mismatches} output values differ from the recording')
         problems.insert(0, f'{mismatches} output values differ')
-    elif problems:
+    elif problems or shortfalls:
         if verification.output_steps.count:
             lines.append('outputs: every output bit-identical to the recording')
     else:
         lines.append('result: every output bit-identical to the recording: the run is '
                      f'reproduced (steps 1-{run.steps})')
     if problems:
-        lines.append('result: NOT REPRODUCED: ' + '; '.join(problems))
-    return lines, len(problems)
+        lines.append('result: NOT REPRODUCED: ' + '; '.join(problems + shortfalls))
+        return lines, NOT_REPRODUCED
+    if shortfalls:
+        lines.append(f'result: REPRODUCED what the file holds (steps 1-{run.steps}), but the '
+                     'run is not what the node was asked to do: ' + '; '.join(shortfalls))
+        return lines, INCOMPLETE_RUN
+    return lines, REPRODUCED
 
 
 def build_parser():
@@ -220,12 +267,21 @@ def _check(args):
         raise UsageError(f'--ack-timeout: must be >= 0 (got {args.ack_timeout!r})')
     if args.plot and not args.plot.lower().endswith('.png'):
         raise UsageError(f'--plot {args.plot}: the file name must end in .png')
+    if args.plot and not os.path.isdir(os.path.dirname(os.path.abspath(args.plot))):
+        raise UsageError(f'--plot {args.plot}: its directory does not exist')
 
 
 @contextlib.contextmanager
 def _open_csv(path):
-    """Open ``path`` to write; remove it again if the block fails (no half export)."""
-    with open(path, 'w', encoding='ascii', newline='\n') as stream:
+    """Open ``path`` to write; remove it again if the block fails (no half export).
+
+    :raises UsageError: if it cannot be created (a missing directory...).
+    """
+    try:
+        opened = open(path, 'w', encoding='ascii', newline='\n')
+    except OSError as error:
+        raise UsageError(f'--csv {path}: cannot write it: {error.strerror or error}') from None
+    with opened as stream:
         try:
             yield stream
         except BaseException:
@@ -271,8 +327,8 @@ def _verify(args):
                 export if csv is not None or envelope is not None else None)
         except ParameterError as error:
             raise UsageError(str(error)) from None
-    lines, problems = _report(verification, dict(args.set) if (args.model or args.set)
-                              else None)
+    lines, status = _report(verification, dict(args.set) if (args.model or args.set)
+                            else None)
     compiled = kernels_compiled() - compiled_before
     if compiled:
         lines.insert(next(i for i, line in enumerate(lines) if line.startswith('replay: ')) + 1,
@@ -286,17 +342,29 @@ def _verify(args):
         plot_run(envelope.result(), args.plot,
                  title=f'eha_replay: {replay.model_name}, {info.preset}')
         print(f'wrote {args.plot}')
-    return 1 if problems else 0
+    return status
 
 
 def main(argv=None):
-    """Run ``eha_replay`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
+    """Run ``eha_replay`` with ``argv`` (default ``sys.argv[1:]``); return the exit status.
+
+    Ctrl-C (SIGINT) ends it with ``interrupted`` and status 2, its files closed (a
+    partial ``--csv`` removed).
+    """
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print_error(PROG, 'interrupted')
+        return USAGE_ERROR
+
+
+def _main(argv):
     try:
         args = build_parser().parse_args(argv)
         _check(args)
     except UsageError as error:
         print_error(PROG, error)
-        return 2
+        return USAGE_ERROR
     from ..recording.run_file import read_run_info, RunFileError  # loads the kernels
     try:
         if args.publish:
@@ -307,14 +375,14 @@ def main(argv=None):
                                                 args.ack_timeout, window_steps))
             except NothingToPublish as error:
                 raise UsageError(str(error)) from None
-            return 0
+            except OSError as error:  # not acknowledged: the inputs did not all arrive
+                print_error(PROG, error)
+                return NOT_REPRODUCED
+            return REPRODUCED
         return _verify(args)
-    except (UsageError, RunFileError) as error:
+    except (UsageError, RunFileError, OSError) as error:
         print_error(PROG, error)
-        return 2
-    except OSError as error:
-        print_error(PROG, error)
-        return 1
+        return USAGE_ERROR
 
 
 if __name__ == '__main__':

@@ -38,8 +38,9 @@ from ..model.actuators import Actuators
 from ..model.fleet import write_state
 from ..model.layout import new_arrays
 
-__all__ = ['MAX_QUEUED', 'RESUME_RETRY_S', 'RunRecorder', 'WRITER_PERIOD_S', 'bag_custom_data',
-           'record_simulation', 'run_file_path', 'run_metadata']
+__all__ = ['MAX_QUEUED', 'RESUME_FREE_BYTES', 'RESUME_RETRY_S', 'RunRecorder',
+           'WRITER_PERIOD_S', 'bag_custom_data', 'record_simulation', 'run_file_path',
+           'run_metadata']
 
 WRITER_PERIOD_S = 0.05
 # Messages the writer may fall behind by (about 25 s of a 1 kHz run) before dropping.
@@ -51,8 +52,11 @@ _BAG_INFO_KEYS = ('format', 'source', 'version', 'node', 'model', 'preset', 'rat
                   'dt_s', 'substeps', 'sim_time')
 # Attempts at moving the run to a new file in a row before giving up (each one a new name).
 _RELOCATE_ATTEMPTS = 3
-# Wall time between two tries of opening a new part after a failed write (a full disk).
+# Wall time between two tries of opening a new part after a failed write (a full disk),
+# and the free space a try needs (so that a nearly full disk does not make a new part
+# for every chunk that fails).
 RESUME_RETRY_S = 1.0
+RESUME_FREE_BYTES = 256 * 1024
 # The writer behind by more than this share of ``max_queued``: the status is WARN.
 _BEHIND_WARN_SHARE = 0.1
 _RESUME = object()  # queued at a resume: what was queued before it belongs to the gap
@@ -93,7 +97,8 @@ class RunRecorder:
 
     A write that fails in a bag directory (a full disk) does not end the recording: the
     open part is given up as its last commit left it, what was queued is dropped and
-    counted, and every ``RESUME_RETRY_S`` the writer tries to open a new part. Once it
+    counted, and every ``RESUME_RETRY_S`` the writer tries to open a new part (when the
+    disk has ``RESUME_FREE_BYTES`` free). Once it
     can, the next hook call begins the recording again there: a step-table row
     ``(SOURCE_RESUMED, gap, steps done)`` and a metadata record ``eha_ros_gap_<gap>``
     say where, and the step table counts the messages again from that part on
@@ -573,6 +578,10 @@ class RunRecorder:
         gap = self._gaps_begun
         previous = os.path.basename(self._bag.part_path)
         try:
+            space = os.statvfs(self.path if os.path.isdir(self.path)
+                               else os.path.dirname(os.path.abspath(self.path)))
+            if space.f_bavail * space.f_frsize < RESUME_FREE_BYTES:
+                return
             part = self._bag.resume({f'{GAP_NAME}_{gap}': {
                 'reason': self._gap_reason, 'previous_part': previous}})
         except OSError:
