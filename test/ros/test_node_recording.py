@@ -454,7 +454,10 @@ def test_recording_failures_never_stop_the_emulation(small_filesystem, tmp_path)
         assert unwritable in nodir_message
         # The directory that could not be made is reported with its reason, not ignored.
         assert f'cannot create record_dir {unwritable}: ' in nodir.output()
-        assert int(values['messages_dropped']) > 0
+        # The full disk is a gap the recorder waits out (never ending here: the tmpfs
+        # never has the free space a new part needs); the missing directory stops it.
+        assert 'not recording since step' in message and 'a new part is tried' in message
+        assert int(values['messages_lost_in_gaps']) > 0 and values['gaps'] == '1'
         assert full.stop(signal.SIGTERM) == 0 and nodir.stop(signal.SIGTERM) == 0
     # What the full disk took is a file cut short (its last commit tore): read by scanning
     # (Foxglove's stream reader; eha_replay) up to its last whole record.
@@ -644,4 +647,38 @@ def test_a_deleted_run_file_is_reported_and_the_run_goes_on_in_a_complete_file(t
     completed = replay(bag)
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert f'moved the run to this file at step {run.relocated["step"]}' in completed.stdout
+    assert 'the run is reproduced' in completed.stdout
+
+
+def test_split_limits_below_their_minimum_are_refused_at_start_up(tmp_path):
+    with start_node(tmp_path, '-p', 'record_max_size_mb:=0.001') as node:
+        assert node.wait(30.0) == 2, node.output()
+        output = node.output()
+    assert ('eha_node: invalid start-up parameter: parameter record_max_size_mb: must be 0 '
+            '(no limit) or a finite number >= 1 [MB] (got 0.001)') in output
+    assert 'Traceback' not in output and os.listdir(tmp_path) == []
+
+
+def test_sigint_ends_a_node_splitting_at_the_smallest_limits_within_2_s_complete(tmp_path):
+    """The smallest split limits: parts split, SIGINT is honoured at once, nothing lost."""
+    with start_node(tmp_path, '-p', 'record_max_size_mb:=1.0', '-p',
+                    'record_max_duration_s:=10.0', '-p',
+                    'actuators:=[left_aileron, right_aileron, rudder, elevator]') as node, \
+            RosProbe() as probe:
+        received = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
+        command = probe.publisher(Float64, 'left_aileron/command')
+        probe.wait_for(lambda: len(received) > 100, 30.0, 'joint_states')
+        command.publish(Float64(data=0.1))
+        bag = run_file_in(tmp_path)
+        probe.wait_for(lambda: len(bag_parts(bag)) >= 3, 60.0, 'two splits')
+        began = time.monotonic()
+        assert node.stop(signal.SIGINT, timeout_s=10.0) == 0, node.output()
+        stopped_s = time.monotonic() - began
+    assert stopped_s < 2.0, f'{stopped_s:.2f} s from SIGINT to exit'
+    counts = assert_readers_decode_everything(bag)
+    assert counts['/left_aileron/command'] == 1
+    run = read_run(bag)
+    assert run.closed and len(run.output_steps) == run.steps  # every step, across the parts
+    completed = replay(bag)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'the run is reproduced' in completed.stdout
