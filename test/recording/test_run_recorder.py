@@ -749,3 +749,17 @@ def test_split_limits_below_their_minimum_are_refused_with_the_rule(name, value)
         check_split_limit(name, value)
     check_split_limit(name, 0.0)
     check_split_limit(name, SPLIT_LIMITS[name][0])
+
+
+def test_the_node_timing_status_is_read_from_rclpys_serialization():
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from eha_ros.recording.run_file import _timing_value
+    array = DiagnosticArray(status=[
+        DiagnosticStatus(level=b'\x00', name='/other: timing', message='running',
+                         values=[KeyValue(key='skipped_steps', value='99')]),
+        DiagnosticStatus(level=b'\x02', name=NODE + ': timing', message='3 steps skipped',
+                         hardware_id=NODE, values=[KeyValue(key='steps', value='12'),
+                                                   KeyValue(key='skipped_steps', value='3')])])
+    array.header.stamp.sec, array.header.frame_id = 7, 'frame'
+    assert _timing_value(serialize_message(array), NODE, 'skipped_steps') == '3'
+    assert _timing_value(serialize_message(DiagnosticArray()), NODE, 'skipped_steps') is None

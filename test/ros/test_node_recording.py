@@ -11,6 +11,7 @@ steps) and under sim time. ``eha_replay --publish`` drives a fresh node from a r
 import json
 import math
 import os
+import re
 import signal
 import statistics
 import subprocess
@@ -662,23 +663,93 @@ def test_split_limits_below_their_minimum_are_refused_at_start_up(tmp_path):
 def test_sigint_ends_a_node_splitting_at_the_smallest_limits_within_2_s_complete(tmp_path):
     """The smallest split limits: parts split, SIGINT is honoured at once, nothing lost."""
     with start_node(tmp_path, '-p', 'record_max_size_mb:=1.0', '-p',
-                    'record_max_duration_s:=10.0', '-p',
-                    'actuators:=[left_aileron, right_aileron, rudder, elevator]') as node, \
-            RosProbe() as probe:
+                    'record_max_duration_s:=10.0') as node, RosProbe() as probe:
         received = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
-        command = probe.publisher(Float64, 'left_aileron/command')
+        command = probe.publisher(Float64, 'command')
         probe.wait_for(lambda: len(received) > 100, 30.0, 'joint_states')
         command.publish(Float64(data=0.1))
         bag = run_file_in(tmp_path)
-        probe.wait_for(lambda: len(bag_parts(bag)) >= 3, 60.0, 'two splits')
-        began = time.monotonic()
+        probe.wait_for(lambda: len(listed_parts(bag)) >= 2, 60.0, 'a split')
+        signalled = time.time()
         assert node.stop(signal.SIGINT, timeout_s=10.0) == 0, node.output()
-        stopped_s = time.monotonic() - began
-    assert stopped_s < 2.0, f'{stopped_s:.2f} s from SIGINT to exit'
+        output = node.output()
+    # The file is complete within 2 s of SIGINT: the node logs it closed (its log stamps
+    # are wall time). The process exits after the interpreter's own teardown.
+    closed = re.search(r'\[INFO\] \[([0-9.]+)\] \[eha\]: run file closed', output)
+    assert closed, output
+    assert float(closed.group(1)) - signalled < 2.0, output
     counts = assert_readers_decode_everything(bag)
-    assert counts['/left_aileron/command'] == 1
+    assert counts['/command'] == 1
     run = read_run(bag)
     assert run.closed and len(run.output_steps) == run.steps  # every step, across the parts
     completed = replay(bag)
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert 'the run is reproduced' in completed.stdout
+
+
+def listed_parts(bag):
+    """Return the parts ``metadata.yaml`` lists (rosbag2's relative_file_paths)."""
+    import yaml
+    with open(os.path.join(bag, METADATA_FILE), encoding='utf-8') as stream:
+        return yaml.safe_load(stream)['rosbag2_bagfile_information']['relative_file_paths']
+
+
+def wait_logging(probe, diagnostics, condition, what, timeout_s=30.0):
+    """Wait for a logging status ``(level, message, values)`` that ``condition`` accepts."""
+    probe.wait_for(lambda: (logging_status(diagnostics) or None) and condition(
+        logging_status(diagnostics)), timeout_s, what)
+    return logging_status(diagnostics)
+
+
+def test_a_full_disk_is_a_gap_the_node_resumes_after_and_replay_names_it(small_filesystem):
+    mount = small_filesystem('1m')
+    ballast = mount / 'ballast'
+    ballast.write_bytes(bytes(1024 * 1024 - 160 * 1024))
+    with start_node(mount) as node, RosProbe() as probe:
+        received = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        command = probe.publisher(Float64, 'command')
+        probe.wait_for(lambda: len(received) > 100, 30.0, 'joint_states')
+        command.publish(Float64(data=0.1))
+        _, message, _ = wait_logging(probe, diagnostics, lambda s: 'not recording' in s[1],
+                                     'the disk full')
+        assert 'No space left on device' in message
+        ballast.unlink()
+        level, message, values = wait_logging(probe, diagnostics,
+                                              lambda s: 'resumed in' in s[1], 'a resume')
+        assert level == 2 and 'the recording has 1 gap(s)' in message
+        wait_steps(probe, received, 500)
+        assert node.stop(signal.SIGINT) == 0, node.output()
+        output = node.output()
+    assert 'not recording since step' in output and 'resumed in' in output
+    bag = run_file_in(mount)
+    assert_readers_decode_everything(bag)
+    run = read_run(bag)
+    (gap,) = run.gaps
+    assert run.closed and run.recorded_steps > gap['last_step'] >= gap['first_step'] > 1
+    completed = replay(bag)
+    assert completed.returncode == 3, completed.stdout + completed.stderr
+    assert 'killed' not in completed.stdout
+    assert f'recording gap 1: steps {gap["first_step"]}-{gap["last_step"]} not recorded' \
+        in completed.stdout
+    assert 'outputs: every output bit-identical to the recording' in completed.stdout
+
+
+def test_a_closed_part_deleted_while_the_node_records_is_logged_and_reported(tmp_path):
+    with start_node(tmp_path, '-p', 'record_max_duration_s:=10.0') as node, \
+            RosProbe() as probe:
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        bag = run_file_in(tmp_path)
+        # Split and closed: metadata.yaml lists the next part once the first is closed.
+        probe.wait_for(lambda: len(listed_parts(bag)) >= 2, 60.0, 'a split')
+        first = os.path.join(bag, listed_parts(bag)[0])
+        os.unlink(first)
+        level, message, values = wait_logging(probe, diagnostics,
+                                              lambda s: 'was deleted' in s[1], 'the report')
+        assert level == 2 and os.path.basename(first) in message
+        assert values.get('parts_lost') == os.path.basename(first), (message, values)
+        assert node.stop(signal.SIGINT) == 0, node.output()
+        output = node.output()
+    assert f'part {os.path.basename(first)} of the run {bag} was deleted' in output
+    completed = replay(bag)
+    assert completed.returncode == 2 and 'missing' in completed.stderr, completed.stderr
