@@ -177,8 +177,8 @@ def test_an_export_into_a_missing_directory_is_exit_2_with_the_reason(tmp_path, 
 def test_ctrl_c_is_interrupted_exit_2_with_the_partial_csv_removed(tmp_path):
     run, csv = tmp_path / 'long.mcap', tmp_path / 'long.csv'
     made = subprocess.run([sys.executable, '-m', 'eha_ros.cli.sim', '--duration', '150',
-                           '--load', 'sine:10,2', '--mcap', str(run)], cwd=REPO,
-                          env=node_env(), capture_output=True, text=True, timeout=120)
+                           '--mcap', str(run)], cwd=REPO, env=node_env(),
+                          capture_output=True, text=True, timeout=120)
     assert made.returncode == 0, made.stderr
     process = subprocess.Popen([sys.executable, '-m', 'eha_ros.cli.replay', str(run),
                                 '--csv', str(csv)], cwd=REPO, env=node_env(),
