@@ -30,7 +30,7 @@ from eha_ros.recording.run_file import (
     SOURCE_FAILED, SOURCE_MARK)
 from eha_ros.recording.run_recorder import run_file_path, RunRecorder
 from eha_ros.recording.run_stream import iter_run
-from eha_ros.ros.diagnostics import ERROR, OK
+from eha_ros.ros.diagnostics import ERROR, OK, WARN
 from eha_ros.sim.replay import compare, replay_run
 from mcap.reader import make_reader
 from mcap_readers import read_with_all_readers
@@ -763,3 +763,22 @@ def test_the_node_timing_status_is_read_from_rclpys_serialization():
     array.header.stamp.sec, array.header.frame_id = 7, 'frame'
     assert _timing_value(serialize_message(array), NODE, 'skipped_steps') == '3'
     assert _timing_value(serialize_message(DiagnosticArray()), NODE, 'skipped_steps') is None
+
+
+def test_a_writer_far_behind_is_warn_before_it_overflows(tmp_path, monkeypatch):
+    recorder = RunRecorder(tmp_path / 'run', max_queued=2000)
+    write_queued = recorder._write_queued
+    monkeypatch.setattr(recorder, '_write_queued', lambda: None)  # the writer stalls
+    recorder.on_start(info())
+    step = 1
+    while queued(recorder) + len(OUTPUT_TOPICS) <= 200:  # up to 10 % of max_queued: OK
+        feed_steps(recorder, step, 1)
+        step += 1
+        assert recorder.diagnostic_status()['level'] == OK
+    feed_steps(recorder, step, 1)
+    status = recorder.diagnostic_status()
+    assert status['level'] == WARN
+    assert f'the writer is {queued(recorder)} messages behind' in status['message']
+    monkeypatch.setattr(recorder, '_write_queued', write_queued)
+    recorder.close()
+    assert recorder.error is None and read_run(tmp_path / 'run').steps == step
