@@ -493,3 +493,25 @@ def test_sigkill_at_any_moment_loses_at_most_the_open_chunk(tmp_path, seed):
     assert len(values) >= last_written + 1 - 50  # the open chunk: less than 50 ms
     for part in parts:
         rosbag2_rules.check_file(part)
+
+
+def test_a_split_never_costs_more_than_the_data_it_holds(tmp_path):
+    """A 1-byte size limit: each part still holds more payload bytes than it repeats."""
+    directory = tmp_path / 'run'
+    big_identity = {'eha_ros': {'format': '4', 'run': 'x' * 20_000}}  # as a node's
+    with BagDirectoryWriter(directory, max_size_bytes=1, metadata=big_identity) as bag:
+        channels = add_topics(bag)
+        write_ticks(bag, channels, 0, 20_000)
+    # What every part repeats: a new part's file as its writer opens it (same name length).
+    opened = BagWriter(tmp_path / 'empty.mcap', metadata=big_identity)
+    repeated = os.path.getsize(tmp_path / 'empty.mcap')
+    opened.abandon()
+    parts = bag_parts(directory)
+    assert 1 < len(parts) < 20  # not a part per message
+    for part in parts[:-1]:
+        with open(part, 'rb') as stream:
+            payload = sum(len(message.data) for _, _, message
+                          in make_reader(stream).iter_messages(log_time_order=False))
+        assert payload >= repeated > 20_000, part
+    assert [v for p in parts for v in x_values(p)] == [float(t) for t in range(20_000)]
+    assert_metadata_yaml_matches(directory, closed=True)
