@@ -45,7 +45,7 @@ from ..model.runnable import check_runnable, MODELS
 from ..recording.cdr import encode_diagnostic_array
 from ..recording.input_messages import apply_input, COMMAND, input_topics, max_payload_size
 from ..recording.output_messages import FleetEncoder, node_output_topics, run_output_topics
-from ..recording.run_file import describe_topics, IDENTITY_PARAMETERS, RunInfo
+from ..recording.run_format import describe_topics, IDENTITY_PARAMETERS, RunInfo
 
 __all__ = ['EhaNode', 'INPUT_QOS', 'OUTPUT_QOS']
 

@@ -11,6 +11,7 @@ steps) and under sim time. ``eha_replay --publish`` drives a fresh node from a r
 import json
 import math
 import os
+import re
 import signal
 import statistics
 import subprocess
@@ -22,7 +23,8 @@ from eha_ros.model.layout import KP
 from eha_ros.model.parameters import preset
 from eha_ros.recording.bag_directory import bag_parts, METADATA_FILE
 from eha_ros.recording.cdr import decode_joint_state_fields, encode_float64
-from eha_ros.recording.run_file import iter_run, read_run
+from eha_ros.recording.run_file import read_run
+from eha_ros.recording.run_stream import iter_run
 from eha_ros.ros.replay_player import publish_run
 from eha_ros.sim.replay import input_events
 from mcap_readers import read_with_all_readers, read_with_foxglove
@@ -453,7 +455,10 @@ def test_recording_failures_never_stop_the_emulation(small_filesystem, tmp_path)
         assert unwritable in nodir_message
         # The directory that could not be made is reported with its reason, not ignored.
         assert f'cannot create record_dir {unwritable}: ' in nodir.output()
-        assert int(values['messages_dropped']) > 0
+        # The full disk is a gap the recorder waits out (never ending here: the tmpfs
+        # never has the free space a new part needs); the missing directory stops it.
+        assert 'not recording since step' in message and 'a new part is tried' in message
+        assert int(values['messages_lost_in_gaps']) > 0 and values['gaps'] == '1'
         assert full.stop(signal.SIGTERM) == 0 and nodir.stop(signal.SIGTERM) == 0
     # What the full disk took is a file cut short (its last commit tore): read by scanning
     # (Foxglove's stream reader; eha_replay) up to its last whole record.
@@ -644,3 +649,107 @@ def test_a_deleted_run_file_is_reported_and_the_run_goes_on_in_a_complete_file(t
     assert completed.returncode == 0, completed.stdout + completed.stderr
     assert f'moved the run to this file at step {run.relocated["step"]}' in completed.stdout
     assert 'the run is reproduced' in completed.stdout
+
+
+def test_split_limits_below_their_minimum_are_refused_at_start_up(tmp_path):
+    with start_node(tmp_path, '-p', 'record_max_size_mb:=0.001') as node:
+        assert node.wait(30.0) == 2, node.output()
+        output = node.output()
+    assert ('eha_node: invalid start-up parameter: parameter record_max_size_mb: must be 0 '
+            '(no limit) or a finite number >= 1 [MB] (got 0.001)') in output
+    assert 'Traceback' not in output and os.listdir(tmp_path) == []
+
+
+def test_sigint_ends_a_node_splitting_at_the_smallest_limits_within_2_s_complete(tmp_path):
+    """The smallest split limits: parts split, SIGINT is honoured at once, nothing lost."""
+    with start_node(tmp_path, '-p', 'record_max_size_mb:=1.0', '-p',
+                    'record_max_duration_s:=10.0') as node, RosProbe() as probe:
+        received = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
+        command = probe.publisher(Float64, 'command')
+        probe.wait_for(lambda: len(received) > 100, 30.0, 'joint_states')
+        command.publish(Float64(data=0.1))
+        bag = run_file_in(tmp_path)
+        probe.wait_for(lambda: len(listed_parts(bag)) >= 2, 60.0, 'a split')
+        signalled = time.time()
+        assert node.stop(signal.SIGINT, timeout_s=10.0) == 0, node.output()
+        output = node.output()
+    # The file is complete within 2 s of SIGINT: the node logs it closed (its log stamps
+    # are wall time). The process exits after the interpreter's own teardown.
+    closed = re.search(r'\[INFO\] \[([0-9.]+)\] \[eha\]: run file closed', output)
+    assert closed, output
+    assert float(closed.group(1)) - signalled < 2.0, output
+    counts = assert_readers_decode_everything(bag)
+    assert counts['/command'] == 1
+    run = read_run(bag)
+    assert run.closed and len(run.output_steps) == run.steps  # every step, across the parts
+    completed = replay(bag)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    assert 'the run is reproduced' in completed.stdout
+
+
+def listed_parts(bag):
+    """Return the parts ``metadata.yaml`` lists (rosbag2's relative_file_paths)."""
+    import yaml
+    with open(os.path.join(bag, METADATA_FILE), encoding='utf-8') as stream:
+        return yaml.safe_load(stream)['rosbag2_bagfile_information']['relative_file_paths']
+
+
+def wait_logging(probe, diagnostics, condition, what, timeout_s=30.0):
+    """Wait for a logging status ``(level, message, values)`` that ``condition`` accepts."""
+    probe.wait_for(lambda: (logging_status(diagnostics) or None) and condition(
+        logging_status(diagnostics)), timeout_s, what)
+    return logging_status(diagnostics)
+
+
+def test_a_full_disk_is_a_gap_the_node_resumes_after_and_replay_names_it(small_filesystem):
+    mount = small_filesystem('1m')
+    ballast = mount / 'ballast'
+    ballast.write_bytes(bytes(1024 * 1024 - 160 * 1024))
+    with start_node(mount) as node, RosProbe() as probe:
+        received = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        command = probe.publisher(Float64, 'command')
+        probe.wait_for(lambda: len(received) > 100, 30.0, 'joint_states')
+        command.publish(Float64(data=0.1))
+        _, message, _ = wait_logging(probe, diagnostics, lambda s: 'not recording' in s[1],
+                                     'the disk full')
+        assert 'No space left on device' in message
+        ballast.unlink()
+        level, message, values = wait_logging(probe, diagnostics,
+                                              lambda s: 'resumed in' in s[1], 'a resume')
+        assert level == 2 and 'the recording has 1 gap(s)' in message
+        wait_steps(probe, received, 500)
+        assert node.stop(signal.SIGINT) == 0, node.output()
+        output = node.output()
+    assert 'not recording since step' in output and 'resumed in' in output
+    bag = run_file_in(mount)
+    assert_readers_decode_everything(bag)
+    run = read_run(bag)
+    (gap,) = run.gaps
+    assert run.closed and run.recorded_steps > gap['last_step'] >= gap['first_step'] > 1
+    completed = replay(bag)
+    assert completed.returncode == 3, completed.stdout + completed.stderr
+    assert 'killed' not in completed.stdout
+    assert f'recording gap 1: steps {gap["first_step"]}-{gap["last_step"]} not recorded' \
+        in completed.stdout
+    assert 'outputs: every output bit-identical to the recording' in completed.stdout
+
+
+def test_a_closed_part_deleted_while_the_node_records_is_logged_and_reported(tmp_path):
+    with start_node(tmp_path, '-p', 'record_max_duration_s:=10.0') as node, \
+            RosProbe() as probe:
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        bag = run_file_in(tmp_path)
+        # Split and closed: metadata.yaml lists the next part once the first is closed.
+        probe.wait_for(lambda: len(listed_parts(bag)) >= 2, 60.0, 'a split')
+        first = os.path.join(bag, listed_parts(bag)[0])
+        os.unlink(first)
+        level, message, values = wait_logging(probe, diagnostics,
+                                              lambda s: 'was deleted' in s[1], 'the report')
+        assert level == 2 and os.path.basename(first) in message
+        assert values.get('parts_lost') == os.path.basename(first), (message, values)
+        assert node.stop(signal.SIGINT) == 0, node.output()
+        output = node.output()
+    assert f'part {os.path.basename(first)} of the run {bag} was deleted' in output
+    completed = replay(bag)
+    assert completed.returncode == 2 and 'missing' in completed.stderr, completed.stderr
