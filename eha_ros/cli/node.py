@@ -32,7 +32,7 @@ from ..ros.rclpy_private import RCLError, UnknownROSArgsError
 if TYPE_CHECKING:  # the node and the recorder load the kernels: imported by main()
     from ..ros.node import EhaNode
 
-__all__ = ['check_record_limits', 'check_remapped_names', 'main', 'startup_error',
+__all__ = ['check_remapped_names', 'main', 'startup_error',
            'STARTUP_ERRORS']
 
 # What a bad start-up raises: rclpy.init for the ROS arguments and params files (rcl's
@@ -46,16 +46,6 @@ _RCL_LOCATION = re.compile(r', at \S+:\d+')
 # nothing a user can act on; the rule it quotes before it does.
 _RCL_LEXER_DETAIL = re.compile(r'\. Error: (Expected lexeme type|error not set).*$')
 _NAME_ERROR = re.compile(r'Invalid (?P<kind>[^:]+): (?P<rule>.*):$')
-
-
-def check_record_limits(node: 'EhaNode') -> None:
-    """Refuse split limits below their minimum (``bag_directory.SPLIT_LIMITS``).
-
-    :raises ParameterError: naming the parameter and its rule (a bad start-up, exit 2).
-    """
-    from ..recording.bag_directory import check_split_limit, SPLIT_LIMITS
-    for name in SPLIT_LIMITS:
-        check_split_limit(name, node.get_parameter(name).value)
 
 
 def _record(node: 'EhaNode') -> None:
@@ -245,7 +235,6 @@ def main(args=None) -> int:
             with _stderr_held(STARTUP_ERRORS):
                 stop = StopSignals(args)
                 node = EhaNode(autostart=False)
-            check_record_limits(node)
         except STARTUP_ERRORS as error:
             print(f'eha_node: {startup_error(error)}', file=sys.stderr)
             return 2

@@ -48,14 +48,13 @@ def check_watchdog(timeout_s: float, action: str) -> None:
         raise ParameterError('on_command_loss', ' | '.join(ACTIONS), action)
 
 
-def arrival_steps_done(steps_done: int, age_ns: int, dt: float) -> int:
+def arrival_steps_done(steps_done, age_ns, dt: float):
     """Return the steps done when a message taken at ``steps_done`` arrived ``age_ns`` ago.
 
-    Its age in whole steps of ``dt`` [s] taken off (none for a negative age), never below 0.
+    Its age in whole steps of ``dt`` [s] taken off (none for a negative age), never below
+    0. Integers or arrays of them (the node takes one message, replay many at once).
     """
-    if age_ns <= 0:
-        return steps_done
-    return max(0, steps_done - age_ns // round(dt * 1e9))
+    return np.maximum(0, steps_done - np.maximum(age_ns, 0) // round(dt * 1e9))
 
 
 class CommandWatchdog:

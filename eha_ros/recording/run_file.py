@@ -244,6 +244,7 @@ def _input_streams(info, topics, messages, rows, steps):
         table = rows[mine]
         keep = np.zeros(len(table), dtype=bool)
         times = np.zeros(len(table), dtype=np.int64)
+        ages = np.zeros(len(table), dtype=np.int64)
         data = [None] * len(table)
         undecodable_rows = np.zeros(len(table), dtype=bool)
         for source, undecodable in channels:
@@ -255,10 +256,12 @@ def _input_streams(info, topics, messages, rows, steps):
                 continue
             taken = received.take(table[at, 1] - 1)
             keep[at], times[at], undecodable_rows[at] = True, taken.log_time, undecodable
+            ages[at] = taken.log_time - taken.publish_time
             for k, (_, payload) in zip(at.tolist(), taken):
                 data[k] = decode_uint8_multi_array(payload) if undecodable else payload
         stream = inputs[role]
         stream.receive_time_ns = times[keep].tolist()
+        stream.age_ns = ages[keep].tolist()
         stream.steps_done = table[keep, 2].tolist()
         stream.data = [payload for payload, kept in zip(data, keep.tolist()) if kept]
         stream.undecodable = undecodable_rows[keep].tolist()

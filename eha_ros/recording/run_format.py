@@ -234,16 +234,18 @@ class RunInfo:
 class InputStream:
     """One input role: per message its receive time [ns], steps done then, raw CDR.
 
-    ``data`` is the payload exactly as the node received it; ``undecodable`` says, per
-    message, that it was recorded on the role's ``undecodable`` channel (not a plain
-    ``Float64`` payload; the node decoded it as it decodes any payload, and most such
-    payloads are rejected).
+    ``receive_time_ns``: when the node took it; ``age_ns``: how long before that it arrived
+    (the message's log time less its publish time). ``data`` is the payload exactly as the
+    node received it; ``undecodable`` says, per message, that it was recorded on the
+    role's ``undecodable`` channel (not a plain ``Float64`` payload; the node decoded it
+    as it decodes any payload, and most such payloads are rejected).
     """
 
     receive_time_ns: list = field(default_factory=list)
     steps_done: list = field(default_factory=list)
     data: list = field(default_factory=list)
     undecodable: list = field(default_factory=list)
+    age_ns: list = field(default_factory=list)
 
     def values(self) -> list:
         """Return (value or None when rejected) per message of a ``Float64`` input."""
@@ -281,17 +283,17 @@ class Run:
     steps before the first this holds (0: the run from its start; a window of
     ``iter_run`` holds steps ``first_step + 1`` to ``steps``).
 
-    What the node did not do as asked, known once the file is read to its end (the last
-    window of ``iter_run``; the others leave them empty): ``input_losses``, the node's
-    cumulative ``{'<role>/<kind>': count}`` of inputs it lost (``queue_overflow``,
-    ``oversized``, ``malformed``, ``unread_at_shutdown``; the non-zero ones), as last
-    recorded; ``skipped_steps``, the steps the node's clock lock skipped (clock leaps), as
-    its last recorded timing status says; ``gaps``, the recording gaps, each
-    ``{'first_step', 'last_step', 'reason'}``: steps not recorded because the recorder
-    could not write (a full disk), after which it resumed in a new part. The run is then
-    the steps before the first gap (``steps``), the only ones whose model state the file
-    determines; ``recorded_steps`` is the last mark of the whole file (the steps recorded
-    after the last gap included), None without a gap.
+    What the node did not do as asked, known once the file is read to its end (the last window
+    of ``iter_run``; the others leave them empty): ``input_losses``, the node's cumulative
+    ``{'<role>/<kind>': count}`` of inputs it lost (``lost``: reported lost by the middleware
+    on the way; ``oversized``: refused on their size, unread; the non-zero ones), as last
+    recorded; ``skipped_steps``, the steps the node's clock lock skipped (clock leaps), as its
+    last recorded timing status says; ``gaps``, the recording gaps, each ``{'first_step',
+    'last_step', 'reason'}``: steps not recorded because the recorder could not write (a full
+    disk), after which it resumed in a new part. The run is then the steps before the first gap
+    (``steps``), the only ones whose model state the file determines; ``recorded_steps`` is the
+    last mark of the whole file (the steps recorded after the last gap included), None without
+    a gap.
 
     Output keys are the quantities' names in a one-actuator run, ``<actuator>/<quantity>``
     in a run of several (``outputs.output_key``); ``inputs`` has a stream per input topic

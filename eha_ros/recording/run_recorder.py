@@ -224,9 +224,12 @@ class RunRecorder:
                                             daemon=True)
             self._thread.start()
 
-    def on_input(self, role: str, data: bytes, receive_time_ns: int, step: int) -> None:
+    def on_input(self, role: str, data: bytes, receive_time_ns: int, step: int,
+                 age_ns: int = 0) -> None:
         """Record an input as received (``role``: its input topic's); step = steps done.
 
+        ``receive_time_ns``: when the node took it (the message's log time); ``age_ns``:
+        how long before that it arrived (its publish time is the log time less the age).
         A payload that a strict reader would not decode as the input's type goes, as its
         bytes, on the role's ``undecodable`` channel.
         """
@@ -235,11 +238,13 @@ class RunRecorder:
         msg_type, source = self._inputs[role]
         clean = clean_payload(msg_type, data)
         if clean is not None:
-            sequence = self._emit(self._channels[role], clean, receive_time_ns)
+            sequence = self._emit(self._channels[role], clean, receive_time_ns,
+                                  receive_time_ns - age_ns)
             self._rows.append((source, sequence, step))
         else:
             sequence = self._emit(self._channels[undecodable_role(role)],
-                                  encode_uint8_multi_array(data), receive_time_ns)
+                                  encode_uint8_multi_array(data), receive_time_ns,
+                                  receive_time_ns - age_ns)
             self._rows.append((source + 1, sequence, step))
         self._last_step = max(self._last_step, step)
 
@@ -476,8 +481,11 @@ class RunRecorder:
         else:
             self._dropped_by_caller += 1
 
-    def _emit(self, channel, data, log_time_ns):
-        """Queue (or write) one message; return its 1-based sequence on its channel."""
+    def _emit(self, channel, data, log_time_ns, publish_time_ns=None):
+        """Queue (or write) one message; return its 1-based sequence on its channel.
+
+        ``publish_time_ns`` defaults to the log time.
+        """
         sequence = self._counts[channel] + 1
         self._counts[channel] = sequence
         if log_time_ns > self._last_time_ns:
@@ -485,7 +493,7 @@ class RunRecorder:
         if self._next_table_log_ns is None:
             self._next_table_log_ns = log_time_ns + _TABLE_PERIOD_NS
         if not self._threaded:
-            self._write(channel, data, log_time_ns)
+            self._write(channel, data, log_time_ns, publish_time_ns)
         elif self._overflow is not None:
             self._dropped_by_caller += 1
         elif len(self._queue) >= self._max_queued:
@@ -494,7 +502,7 @@ class RunRecorder:
             self._overflow = 'the writer fell %d messages behind' % self._max_queued
             self._dropped_by_caller += 1
         else:
-            self._queue.append((channel, data, log_time_ns))
+            self._queue.append((channel, data, log_time_ns, publish_time_ns))
         return sequence
 
     def _write_table(self, source):
@@ -506,7 +514,7 @@ class RunRecorder:
         self._next_table_log_ns = self._last_time_ns + _TABLE_PERIOD_NS
         self._emit(self._channels['steps'], encode_step_table(rows), self._last_time_ns)
 
-    def _write(self, channel, data, log_time_ns):
+    def _write(self, channel, data, log_time_ns, publish_time_ns=None):
         """Write one message (or, channel None, a metadata record) to the bag.
 
         In the writer thread, or inline. A write that fails in a bag directory begins a
@@ -522,7 +530,7 @@ class RunRecorder:
             if channel is None:
                 self._bag.add_metadata(*data)
             else:
-                self._bag.write(channel, data, log_time_ns)
+                self._bag.write(channel, data, log_time_ns, publish_time_ns)
         except BagFileGoneError as gone:
             self.written += 1  # it is in the bag: the next commit writes it
             if self._relocate(gone.reason):

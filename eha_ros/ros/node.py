@@ -37,11 +37,12 @@ from .parameter_descriptors import (as_declared_type, close_matches, fault_descr
 from .rclpy_private import parameter_overrides
 from .. import __version__, MODEL_NAMES
 from ..model.actuators import Actuators, FAULT_PREFIX
-from ..model.command_watchdog import check_watchdog, CommandWatchdog
+from ..model.command_watchdog import arrival_steps_done, check_watchdog, CommandWatchdog
 from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet, SATURATION_FLAGS
 from ..model.parameters import PARAMETER_INFO, ParameterError
 from ..model.runnable import check_runnable, MODELS
+from ..recording.bag_directory import check_split_limit, SPLIT_LIMITS
 from ..recording.cdr import encode_diagnostic_array
 from ..recording.input_messages import apply_input, COMMAND, input_topics, max_payload_size
 from ..recording.output_messages import FleetEncoder, node_output_topics, run_output_topics
@@ -352,10 +353,8 @@ class EhaNode(Node):
         if value('input_reliability').value not in _INPUT_RELIABILITY:
             raise ParameterError('input_reliability', 'reliable or best_effort',
                                  value('input_reliability').value)
-        for name in ('record_max_duration_s', 'record_max_size_mb'):
-            if not (math.isfinite(value(name).value) and value(name).value >= 0.0):
-                raise ParameterError(name, 'a finite number >= 0 (0: no limit)',
-                                     value(name).value)
+        for name in SPLIT_LIMITS:
+            check_split_limit(name, value(name).value)
         if not value('record_dir').value.strip():
             raise ParameterError('record_dir', 'a directory, not empty',
                                  value('record_dir').value)
@@ -540,15 +539,21 @@ class EhaNode(Node):
                     if time.monotonic_ns() >= deadline_ns:
                         break
                     continue
+                # How long ago it arrived (the backlog a tick takes late is not fresh);
+                # under sim time every input is taken at its step.
+                age_ns = 0 if self._sim_time else max(0, time.time_ns() - arrived_ns)
                 if recorder is not None:
                     recorder.on_input(topic.role, data, self.get_clock().now().nanoseconds,
-                                      steps)
+                                      steps, age_ns)
                 command = topic.quantity == COMMAND
                 result = apply_input(topic, data, index,
                                      self._commands if command else self._loads)
                 if command:
                     if result.actuators:
-                        self.watchdog.commanded(result.actuators, steps, self.fleet)
+                        self.watchdog.commanded(
+                            result.actuators, int(arrival_steps_done(steps, age_ns,
+                                                                     self.fleet.dt)),
+                            self.fleet)
                     counters.commands += result.accepted
                     counters.commands_rejected += result.rejected
                 else:
@@ -597,15 +602,28 @@ class EhaNode(Node):
             self._reported_losses = losses
 
     def _drain_inputs(self):
-        """Count the messages still queued once stepping has stopped: never applied."""
+        """Record the messages still queued once stepping has stopped: never applied.
+
+        They arrived after the last step, so they act on no step; the run file keeps them
+        (at the last step count, where a reader finds nothing after them) and
+        ``unread_at_shutdown`` counts them.
+        """
+        recorder, steps = self._recorder, self.fleet.steps
         for topic, taker in self._takers:
-            unread = sum(1 for _ in taker.take_all(TAKE_LIMIT * 100))
+            limit, unread = self._size_limits[topic.role], 0
+            for data, _ in taker.take_all(TAKE_LIMIT * 100):
+                if len(data) > limit:
+                    self._refuse_oversized(topic, taker.topic_name, len(data), limit)
+                    continue
+                unread += 1
+                if recorder is not None:
+                    recorder.on_input(topic.role, data, self.get_clock().now().nanoseconds,
+                                      steps)
             if unread:
                 self.inputs.unread_at_shutdown += unread
-                self._losses[f'{topic.role}/unread_at_shutdown'] += unread
-                self.get_logger().warning(
+                self.get_logger().info(
                     f'{taker.topic_name}: {unread} message(s) received after the last step, '
-                    'not applied')
+                    'recorded, not applied')
         self._count_lost()
 
     def _refresh_live_takers(self):

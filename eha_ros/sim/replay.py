@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from .simulation import SimulationResult
-from ..model.command_watchdog import CommandWatchdog
+from ..model.command_watchdog import arrival_steps_done, CommandWatchdog
 from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet
 from ..model.outputs import OUTPUTS
@@ -162,7 +162,7 @@ class _WindowReplay:
         self.commands, self.loads = replayer.commands, replayer.loads
         n, self.first, self.steps = len(self.commands), run.first_step, run.steps
         self.n = n
-        self.inputs = _Inputs(run, replayer.table)
+        self.inputs = _Inputs(run, replayer.table, self.fleet.dt)
         self.event_steps = self.inputs.steps.tolist()
         # (steps done, {i: physical changes}, {i: fault changes}, node changes)
         self.changes = [(step, *replayer.actuators.split_changes(changed), changed)
@@ -202,7 +202,7 @@ class _WindowReplay:
         if result.rejected:
             self.rejected[role] += 1
         if topic.quantity == COMMAND and result.actuators:
-            self.watchdog.commanded(result.actuators, self.event_steps[e], self.fleet)
+            self.watchdog.commanded(result.actuators, int(self.inputs.arrivals[e]), self.fleet)
 
     def apply_due(self):
         """Apply what acts before step ``k + 1``, in the node's order.
@@ -270,8 +270,8 @@ class _WindowReplay:
             if stop > self.ei:
                 row = _hold_inputs(self.command_used, self.load_used, self.commands,
                                    self.loads, self.watchdog.last_command, inputs.steps,
-                                   inputs.actuators, inputs.values, inputs.commands, self.ei,
-                                   stop, row, first)
+                                   inputs.arrivals, inputs.actuators, inputs.values,
+                                   inputs.commands, self.ei, stop, row, first)
                 self.ei = stop
                 continue
             self.command_used[row - first:event_steps[self.ei] - first] = self.commands
@@ -298,14 +298,15 @@ class _WindowReplay:
 class _Inputs:
     """The inputs of a window in the node's order (``input_events``), as arrays.
 
-    ``steps`` (steps done when taken), ``actuators``, ``values`` and ``commands`` (a
+    ``steps`` (steps done when taken), ``arrivals`` (steps done when they arrived: the
+    watchdog's count), ``actuators``, ``values`` and ``commands`` (a
     command, not a load) per event, the last three for the plain ones (``plain_values``),
     which replay holds at once; ``role_and_data(e)`` for the others; ``run_end(e, end)``
     is where the run of plain events from event ``e`` on that acts before step
     ``end + 1`` ends.
     """
 
-    def __init__(self, run, table):
+    def __init__(self, run, table, dt):
         streams = run.inputs
         topics = [table[role] for role in streams]
         lengths = [len(stream.data) for stream in streams.values()]
@@ -313,6 +314,10 @@ class _Inputs:
                  for topic, stream in zip(topics, streams.values())]
         self.order, steps = _input_order(streams)
         order = self.order
+        ages = _joined([stream.age_ns or [0] * len(stream.data)
+                        for stream in streams.values()])
+        # The steps done when each arrived: what the watchdog counts from.
+        self.arrivals = arrival_steps_done(steps, ages, dt)[order]
         self.role_names = list(streams)
         self.roles = np.repeat(np.arange(len(streams)), lengths)
         self.data = [data for stream in streams.values() for data in stream.data]
@@ -337,13 +342,14 @@ class _Inputs:
 
 
 @numba.njit(cache=True)
-def _hold_inputs(command_used, load_used, commands, loads, last_command, steps, actuators,
-                 values, is_command, first_event, stop, row, first):  # pragma: no cover
+def _hold_inputs(command_used, load_used, commands, loads, last_command, steps, arrivals,
+                 actuators, values, is_command, first_event, stop, row,
+                 first):  # pragma: no cover
     """Apply plain events ``first_event`` to ``stop``, holding the inputs in the rows.
 
     What the Python loop does event by event: the rows before an event's step keep the
     inputs in force, then the event sets its actuator's command (noted as the watchdog's
-    last command) or load. Returns the row (steps done) of the last event.
+    last command, at its arrival) or load. Returns the row (steps done) of the last event.
     """
     for e in range(first_event, stop):
         step = steps[e]
@@ -354,7 +360,7 @@ def _hold_inputs(command_used, load_used, commands, loads, last_command, steps, 
         i = actuators[e]
         if is_command[e]:
             commands[i] = values[e]
-            last_command[i] = step
+            last_command[i] = max(last_command[i], arrivals[e])
         else:
             loads[i] = values[e]
     return row

@@ -1,6 +1,6 @@
 """The command watchdog's three safe states, on a real fleet, counted in steps."""
 
-from eha_ros.model.command_watchdog import CommandWatchdog
+from eha_ros.model.command_watchdog import arrival_steps_done, CommandWatchdog
 from eha_ros.model.faults import Faults
 from eha_ros.model.fleet import ActuatorFleet
 from eha_ros.model.parameters import ParameterError, preset
@@ -73,3 +73,46 @@ def test_off_by_default_and_bad_settings_are_refused():
                                   (0.1, 'park', 'on_command_loss')):
         with pytest.raises(ParameterError, match=name):
             watchdog.configure(timeout, action)
+
+
+def test_the_arrival_steps_take_the_age_in_whole_steps_off_and_never_go_below_zero():
+    assert arrival_steps_done(100, 0, DT) == 100
+    assert arrival_steps_done(100, 999_999, DT) == 100  # under one step: the take's
+    assert arrival_steps_done(100, 1_000_000, DT) == 99
+    assert arrival_steps_done(100, 37_500_000, DT) == 63
+    assert arrival_steps_done(100, -5_000_000, DT) == 100  # a clock step back: no age
+    assert arrival_steps_done(10, 10 ** 12, DT) == 0
+    assert arrival_steps_done(np.array([5, 100]), np.array([2_000_000, 0]), DT).tolist() \
+        == [3, 100]
+
+
+def test_a_backlog_taken_late_does_not_feed_the_timer():
+    """The last command arrived at step 100 but was taken at 250: the timer runs from 100."""
+    fleet = ActuatorFleet('first_order', [preset('reversible')], dt=DT)
+    watchdog = CommandWatchdog(1, DT, 0.2, 'hold')  # 200 steps
+    commands = np.array([0.0])
+    engaged = {}
+    for k in range(400):
+        if k == 100:
+            watchdog.commanded([0], k, fleet)
+        if k == 250:  # a command that arrived at step 120, taken now
+            commands[0] = 0.05
+            watchdog.commanded([0], arrival_steps_done(k, 130_000_000, DT), fleet)
+        now = watchdog.before_step(k, commands, fleet)
+        if now:
+            engaged[k] = now
+        fleet.step(commands, np.zeros(1))
+    assert engaged == {320: [0]}  # 200 steps after the arrival at 120, not after 250
+
+
+def test_a_command_older_than_the_timeout_puts_the_actuator_back_before_the_next_step():
+    fleet = ActuatorFleet('first_order', [preset('reversible')], dt=DT)
+    watchdog = CommandWatchdog(1, DT, 0.1, 'hold')  # 100 steps
+    commands = np.array([0.0])
+    assert run(fleet, watchdog, commands, 150) == {100: [0]}
+    held = commands[0]
+    commands[0] = 0.3  # arrived 120 steps ago: stale when taken
+    watchdog.commanded([0], arrival_steps_done(150, 120_000_000, DT), fleet)
+    assert watchdog.before_step(150, commands, fleet) == [0]
+    assert commands[0] == fleet.measured_angle[0] and commands[0] != 0.3
+    assert held == commands[0]

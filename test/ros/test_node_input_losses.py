@@ -2,11 +2,12 @@
 
 Each input message a node receives is applied (or rejected, counted), refused unread on
 its size (counted ``oversized``), reported lost by the middleware (counted ``lost``) or
-left queued at shutdown (counted ``unread_at_shutdown``): the tests send known numbers of
-messages to a real ``eha_node`` over DDS and check that the counts add up to what was
-sent, on ``/diagnostics`` and in the run file.
+left queued at shutdown (recorded after the last step, counted ``unread_at_shutdown``):
+the tests send known numbers of messages to a real ``eha_node`` over DDS and check that
+the counts add up to what was sent, on ``/diagnostics`` and in the run file.
 """
 
+import pathlib
 import signal
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -14,6 +15,7 @@ from eha_ros.model.actuators import Actuators
 from eha_ros.recording.input_messages import input_topics, max_payload_size
 from eha_ros.recording.run_file import read_run
 from eha_ros.ros.node import TAKE_LIMIT
+from mcap_readers import read_with_all_readers
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile
 from ros_helpers import (clock_locked, diagnostic_values, NodeProcess, RosProbe, run_bag_in,
@@ -124,8 +126,8 @@ def test_every_message_of_a_burst_is_applied_or_counted_lost(tmp_path):
     assert len(run.inputs['command'].data) == count(values, 'commands')
 
 
-def test_messages_queued_at_shutdown_are_counted_not_applied(tmp_path):
-    """A sim-time node whose clock never starts takes nothing: SIGINT counts them all."""
+def test_messages_queued_at_shutdown_are_recorded_and_counted_not_applied(tmp_path):
+    """A sim-time node whose clock never starts takes nothing: SIGINT records them all."""
     queued = 40
     with NodeProcess('--params-file', 'config/eha.yaml', '-p', 'use_sim_time:=true',
                      '-p', f'record_dir:={tmp_path}') as node, RosProbe() as probe:
@@ -135,7 +137,15 @@ def test_messages_queued_at_shutdown_are_counted_not_applied(tmp_path):
         assert command.wait_for_all_acked(Duration(seconds=10))
         assert node.stop(signal.SIGINT) == 0, node.output()
         output = node.output()
-    assert f'{queued} message(s) received after the last step, not applied' in output, output
+    assert f'{queued} message(s) received after the last step, recorded, not applied' \
+        in output, output
     assert queued < TAKE_LIMIT
-    run = read_run(run_bag_in(tmp_path))
-    assert run.inputs['command'].data == []
+    path = run_bag_in(tmp_path)
+    run = read_run(path)
+    assert run.inputs['command'].data == [] and not run.input_losses  # they act on no step
+    counts = {}  # yet every reader finds each of them
+    for part in sorted(pathlib.Path(path).glob('*.mcap')):
+        for name, result in read_with_all_readers(part).items():
+            topic = result['topics'].get('/command', {'count': 0})
+            counts[name] = counts.get(name, 0) + topic['count']
+    assert counts == dict.fromkeys(('mcap', 'rosbags', 'foxglove'), queued)

@@ -340,7 +340,8 @@ def test_input_events_are_in_the_nodes_order_and_replay_takes_them_so():
     b = [encode_float64(-1.0)]
     streams = {  # (receive times, steps done, payloads)
         'commands': InputStream([5, 5, 9], [2, 2, 2], c),
-        'a/command': InputStream([5, 3, 7, 9], [2, 2, 1, 2], a),
+        # a[1] arrived 2.5 steps before the node took it (a backlog), the others at once
+        'a/command': InputStream([5, 3, 7, 9], [2, 2, 1, 2], a, age_ns=[0, 2_500_000, 0, 0]),
         'b/load_torque': InputStream([1], [2], b),
     }
     run = SimpleNamespace(inputs=streams)
@@ -349,8 +350,10 @@ def test_input_events_are_in_the_nodes_order_and_replay_takes_them_so():
                 (2, 5, 'a/command', a[0]), (2, 9, 'commands', c[2]), (2, 9, 'a/command', a[3])]
     assert input_events(run) == expected
     # What replay holds at once: the finite Float64s, with their actuator and kind.
-    inputs = _Inputs(run, table)
+    inputs = _Inputs(run, table, 1e-3)
     assert inputs.steps.tolist() == [event[0] for event in expected]
+    # The watchdog counts from the arrival: a[1] (event 2) arrived at 0 steps done.
+    assert inputs.arrivals.tolist() == [1, 2, 0, 2, 2, 2, 2, 2]
     assert [inputs.role_and_data(e) for e in range(len(expected))] == [
         (role, data) for _, _, role, data in expected]
     assert inputs._not_plain.tolist() == [0, 3, 4, 6, 8]
@@ -361,3 +364,35 @@ def test_input_events_are_in_the_nodes_order_and_replay_takes_them_so():
         assert inputs.values[e] == struct.unpack_from('<d', data, 4)[0]
     assert inputs.run_end(1, 3) == 3 and inputs.run_end(5, 3) == 6 and \
         inputs.run_end(1, 2) == 1
+
+
+@pytest.mark.parametrize('age_steps, acts', [(0, True), (80, False)])
+def test_replay_counts_the_watchdog_from_each_commands_recorded_arrival(tmp_path, age_steps,
+                                                                        acts):
+    """A command taken at 100 steps done, with a timeout of 50 steps.
+
+    Fresh, it acts from step 101 until the watchdog engages again at 150 steps done;
+    arrived 80 steps before it was taken, it is stale and the actuator stays held.
+    """
+    from eha_ros import __version__, preset
+    from eha_ros.recording.run_file import RunInfo
+    from eha_ros.recording.run_recorder import RunRecorder
+    path = tmp_path / 'watchdog.mcap'
+    recorder = RunRecorder(path, threaded=False)
+    recorder.on_start(RunInfo(
+        node='/eha', version=__version__, model='first_order', preset='reversible',
+        rate_hz=1000.0, dt_s=0.001, substeps=1, sim_time=False,
+        parameters={'publish_divider': 2 ** 31 - 1, 'command_timeout_s': 0.05,
+                    'on_command_loss': 'hold', **preset('reversible').as_dict()}))
+    recorder.on_input('command', encode_float64(0.1), 100_000_000, 100, age_steps * 10 ** 6)
+    for steps in range(1, 201):
+        recorder.on_steps_done(steps, steps * 1_000_000)
+    recorder.close()
+    run = read_run(path)
+    assert run.inputs['command'].age_ns == [age_steps * 10 ** 6]
+    used = replay_run(run).command[:, 0]  # row r: model step r + 1
+    assert used[40] == 0.0 and used[60] == 0.0  # held at the start angle from step 51
+    if acts:
+        assert (used[100:150] == 0.1).all() and used[150] != 0.1
+    else:
+        assert not (used[100:] == 0.1).any()
