@@ -1,14 +1,26 @@
-"""What the command-line programs share: one usage-error type and argument parsers."""
+"""What the command-line programs share: the exit codes, one usage error, argument parsers.
+
+Every program but ``eha_replay`` and ``eha_node`` runs its work through ``run_program``:
+a ``UsageError`` (bad option, bad input file, start-up failure) prints one line and
+exits ``EXIT_ERROR``, and so does Ctrl-C (``interrupted``), never with a traceback. The
+table of what each program's codes mean is docs/cli.md, "Exit codes".
+"""
 
 import argparse
 import math
 import sys
-from typing import NoReturn, Tuple, Union
+from typing import Callable, NoReturn, Optional, Sequence, Tuple, Type, Union
 
 from ..model.parameters import PARAMETER_INFO
 
-__all__ = ['actuator_parameter_argument', 'ArgumentParser', 'number_argument',
-           'parameter_argument', 'print_error', 'UsageError']
+__all__ = ['actuator_parameter_argument', 'ArgumentParser', 'bounded_number',
+           'EXIT_ERROR', 'EXIT_NO', 'EXIT_OK', 'interrupted', 'number_argument',
+           'parameter_argument', 'print_error', 'run_program', 'UsageError']
+
+# The exit codes: success; the program ran and its answer is no (a spec failed, a run
+# not reproduced, a node refused); a usage error, bad input file, start-up error or
+# interruption.
+EXIT_OK, EXIT_NO, EXIT_ERROR = 0, 1, 2
 
 
 class UsageError(Exception):
@@ -32,6 +44,27 @@ def number_argument(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f'{text!r} is not finite')
     return value
+
+
+def bounded_number(unit: str = '', above: Optional[float] = None,
+                   at_least: Optional[float] = None,
+                   at_most: Optional[float] = None) -> Callable[[str], float]:
+    """Return an argparse type: a finite float ``> above``, ``>= at_least``, ``<= at_most``.
+
+    The message of a value out of range names the bound (``must be > 0 s (got '0')``).
+    """
+    unit = f' {unit}' if unit else ''
+
+    def parse(text: str) -> float:
+        value = number_argument(text)
+        for bound, holds, relation in ((above, lambda b: value > b, '>'),
+                                       (at_least, lambda b: value >= b, '>='),
+                                       (at_most, lambda b: value <= b, '<=')):
+            if bound is not None and not holds(bound):
+                raise argparse.ArgumentTypeError(
+                    f'must be {relation} {bound:g}{unit} (got {text!r})')
+        return value
+    return parse
 
 
 def parameter_argument(text: str) -> Tuple[str, float]:
@@ -69,3 +102,27 @@ def actuator_parameter_argument(text: str) -> Tuple[str, float]:
 def print_error(prog: str, error: Union[str, BaseException]) -> None:
     """Print ``error`` as one line ``PROG: error: ...`` on stderr."""
     print(f'{prog}: error: ' + ' '.join(str(error).split()), file=sys.stderr)
+
+
+def interrupted(prog: str) -> int:
+    """Print ``PROG: error: interrupted`` on stderr; return ``EXIT_ERROR``."""
+    print_error(prog, 'interrupted')
+    return EXIT_ERROR
+
+
+def run_program(prog: str, run: Callable[[Optional[Sequence[str]]], int],
+                argv: Optional[Sequence[str]] = None,
+                errors: Tuple[Type[BaseException], ...] = ()) -> int:
+    """Return ``run(argv)``, or ``EXIT_ERROR`` after one line on stderr if it fails.
+
+    ``UsageError`` and the program's own input errors ``errors`` print their message;
+    Ctrl-C (``KeyboardInterrupt``) prints ``interrupted``. The ``with`` blocks and
+    ``finally`` clauses of ``run`` have closed its files by then.
+    """
+    try:
+        return run(argv)
+    except (UsageError, *errors) as error:
+        print_error(prog, error)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        return interrupted(prog)

@@ -7,8 +7,10 @@ or on a live node, prints the report table against the spec and the equivalent J
 Live, ``--joint NAME`` tests actuator NAME of a node of several (``eha_node --ros-args
 --params-file config/aircraft.yaml``, ``--joint rudder``) through ``joint_commands``,
 ``joint_loads`` and ``joint_states``; a NAME that is not one of the node's actuators is
-bad input. Exit status 0 when every limited figure passes, 1 when one fails or a
-real-time run did not keep its timing (its figures are then not judged), 2 on bad input.
+bad input. Exit status 0 when every limited figure passes, 1 when one fails (a figure
+not measured fails) or a real-time run did not keep its timing (its figures are then not
+judged), 2 on bad input (a frequency at or above the Nyquist frequency of ``--dt``, a
+segment too long for memory included) or Ctrl-C.
 """
 
 import math
@@ -16,10 +18,11 @@ import os
 import sys
 from typing import Optional, Sequence
 
-from .arguments import ArgumentParser, parameter_argument, print_error, UsageError
+from .arguments import (ArgumentParser, bounded_number, EXIT_NO, EXIT_OK, parameter_argument,
+                        run_program, UsageError)
 from .. import MODEL_NAMES
 from ..model.parameters import ParameterError, preset, PRESETS
-from ..sim.characterization import PROCEDURES
+from ..sim.characterization import PROCEDURES, SequenceError
 from ..sim.characterization_jsbsim import fit_actuator, jsbsim_actuator_xml
 from ..sim.characterization_spec import evaluate, format_report, load_spec, results_json
 from ..sim.characterization_spec import SpecError, unjudged
@@ -60,20 +63,24 @@ def _parser():
                         help='offline: the parameter preset (default reversible)')
     parser.add_argument('--set', action='append', type=parameter_argument, default=[],
                         metavar='NAME=VALUE', help='offline: override one parameter (SI)')
-    parser.add_argument('--dt', type=float, default=1.0e-3,
-                        help="sample period [s] (default 0.001; live: the node's period)")
+    parser.add_argument('--dt', type=bounded_number('s', above=0.0, at_most=0.1),
+                        default=1.0e-3,
+                        help="sample period [s] in (0, 0.1] (default 0.001; live: the node's "
+                             'period)')
     parser.add_argument('--namespace', default='',
                         help="live: the node's namespace (the topics below in it)")
     parser.add_argument('--sim-time', action='store_true',
                         help='live: drive /clock in lock-step (node with use_sim_time:=true)')
-    parser.add_argument('--timeout', type=float, default=10.0,
+    parser.add_argument('--timeout', type=bounded_number('s', above=0.0), default=10.0,
                         help='live: seconds to wait for the node and for each answer')
     parser.add_argument('--joint', default=None, metavar='NAME',
                         help='live: drive actuator NAME of the node through joint_commands '
                         'and joint_loads and read it in joint_states by name (default: the '
                         'topics command and load_torque, and the first joint)')
     parser.add_argument('--amplitudes', help='sine-dwell amplitudes [deg], e.g. 0.2,1,5,15')
-    parser.add_argument('--frequencies', help='sine-dwell frequencies [Hz], e.g. 0.1,1,10')
+    parser.add_argument('--frequencies',
+                        help='sine-dwell frequencies [Hz], below the Nyquist frequency '
+                             '1/(2*dt), e.g. 0.1,1,10')
     parser.add_argument('--procedures',
                         help='comma-separated subset of the procedures to run: '
                              + ', '.join(PROCEDURES))
@@ -97,13 +104,25 @@ def _overrides(options):
     return overrides
 
 
+# The options that override a sequence setting.
+_OPTIONS = {'amplitudes_deg': '--amplitudes', 'frequencies_hz': '--frequencies',
+            'procedures': '--procedures'}
+
+
 def _check_dt(options):
-    if not (math.isfinite(options.dt) and 0.0 < options.dt <= 0.1):
-        raise UsageError(f'--dt: must be in (0, 0.1] s (got {options.dt!r})')
     if options.target == 'ros' and abs(options.dt * 1e9 - round(options.dt * 1e9)) > 1e-6:
         raise UsageError(f'--dt: must be a whole number of nanoseconds (got {options.dt!r})')
-    if not (math.isfinite(options.timeout) and options.timeout > 0.0):
-        raise UsageError(f'--timeout: must be > 0 s (got {options.timeout!r})')
+
+
+def _check_sequence(spec, overrides, dt):
+    """Refuse a sequence the sampling at ``dt`` cannot measure (``Sequence.check``)."""
+    try:
+        spec.sequence.check(dt)
+    except SequenceError as error:
+        if error.setting in overrides:
+            raise UsageError(f'{_OPTIONS[error.setting]}: '
+                             + str(error).removeprefix(f'sequence.{error.setting}: ')) from None
+        raise UsageError(f'{spec.path}: {error} (--dt {dt:g})') from None
 
 
 def _make_target(options):
@@ -145,7 +164,9 @@ def run(argv: Optional[Sequence[str]] = None) -> int:
     """Run the program; return the exit status (errors raise)."""
     options = _parser().parse_args(argv)
     _check_dt(options)
-    spec = load_spec(options.spec, _overrides(options))
+    overrides = _overrides(options)
+    spec = load_spec(options.spec, overrides)
+    _check_sequence(spec, overrides, options.dt)
     target = _make_target(options)
     try:
         print(f'{PROG}: {target.description}; spec {spec.path}'
@@ -185,26 +206,18 @@ def run(argv: Optional[Sequence[str]] = None) -> int:
               f'late, the worst {timing["send_late_max_ms"]:.0f} ms): its figures measure '
               "this machine's stalls, not the actuator; run it again on a quieter machine, "
               'or drive the node in lock-step (--sim-time)')
-        return 1
+        return EXIT_NO
     failed = [row[0] for row in rows if row[4] == 'FAIL']
     if failed:
         print(f'{PROG}: FAILED: {", ".join(failed)}')
-        return 1
+        return EXIT_NO
     print(f'{PROG}: passed ({sum(1 for row in rows if row[4])} limited figures)')
-    return 0
+    return EXIT_OK
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Console-script entry point: exit 0 all pass, 1 failed or timing not kept, 2 bad input."""
-    try:
-        status = run(argv)
-    except (UsageError, SpecError, ParameterError, OSError) as error:
-        print_error(PROG, error)
-        status = 2
-    except KeyboardInterrupt:
-        print_error(PROG, 'interrupted')
-        status = 2
-    return status
+    return run_program(PROG, run, argv, (SpecError, SequenceError, ParameterError, OSError))
 
 
 if __name__ == '__main__':

@@ -5,11 +5,12 @@ parameter services and topics (``eha_ros.ros.node_client``), without the ``ros2`
 line. Usage and examples: docs/node.md ("Controlling a running node") and docs/cli.md.
 """
 
-import argparse
 import difflib
-import math
 import sys
 from typing import List, Optional, Sequence
+
+from .arguments import (ArgumentParser, bounded_number, EXIT_NO, EXIT_OK, interrupted,
+                        run_program, UsageError as _Usage)
 
 __all__ = ['build_parser', 'main']
 
@@ -17,20 +18,18 @@ PROG = 'eha_ctl'
 _DIAGNOSTIC_LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 
 
-class _Usage(Exception):
-    """A command line that cannot be carried out; the message says why (exit 2)."""
-
-
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> ArgumentParser:
     """Return the argument parser of ``eha_ctl``."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog=PROG, description=__doc__.split('\n')[0],
         epilog='Exit status: 0 done; 1 the node refused a parameter or fault (the reason is '
-               'printed); 2 bad usage, or no such node or subscriber within --timeout.')
+               'printed), or get named no parameter of it; 2 bad usage, no such node or '
+               'subscriber within --timeout, or Ctrl-C.')
     parser.add_argument('--node', default='/eha', metavar='/NAMESPACE/NAME',
                         help='the node, fully qualified (default /eha); its topics are '
                              "resolved in the node's namespace")
-    parser.add_argument('--timeout', type=float, default=30.0, metavar='S',
+    parser.add_argument('--timeout', type=bounded_number('s', above=0.0), default=30.0,
+                        metavar='S',
                         help='seconds to wait for the node to answer, its start-up included '
                              '(default 30)')
     commands = parser.add_subparsers(dest='what', required=True, metavar='COMMAND')
@@ -62,7 +61,8 @@ def build_parser() -> argparse.ArgumentParser:
                               '/diagnostics, or any topic the graph knows).')
     sub.add_argument('topic', metavar='TOPIC')
     sub.add_argument('--count', type=int, default=0, metavar='N',
-                     help='stop after N messages (default 0: until Ctrl-C)')
+                     help='stop after N >= 0 messages (default 0: until Ctrl-C, which '
+                          'exits 2)')
     return parser
 
 
@@ -159,17 +159,17 @@ def _run(options) -> int:
             for name, value in values.items():
                 print(f'{name}: ' + (f'not a parameter of {options.node}' if value is None
                                      else repr(value)))
-            return 0 if all(value is not None for value in values.values()) else 1
+            return EXIT_OK if all(value is not None for value in values.values()) else EXIT_NO
         if options.what in ('set', 'fault'):
             if options.what == 'set':
                 values = [(name, _yaml_value(name, text))
                           for name, text in map(_split, options.values)]
             else:
                 values = _fault_parameters(options.fields, client.actuators(), options.node)
-            status = 0
+            status = EXIT_OK
             for name, successful, reason in client.set_parameters(values):
                 print(f'{name}: ' + ('set' if successful else f'REFUSED: {reason}'))
-                status = status or (0 if successful else 1)
+                status = status or (EXIT_OK if successful else EXIT_NO)
             return status
         if options.what in ('command', 'load'):
             field = 'position' if options.what == 'command' else 'effort'
@@ -177,7 +177,7 @@ def _run(options) -> int:
             client.send(f'joint_{options.what}s', message)
             print(f'sent joint_{options.what}s: ' + ', '.join(
                 f'{n}={v:.6g}' for n, v in zip(message.name, getattr(message, field))))
-            return 0
+            return EXIT_OK
         left = [options.count]
 
         def handle(message):
@@ -186,30 +186,28 @@ def _run(options) -> int:
             left[0] -= 1
             return left[0] != 0
         client.watch(options.topic, handle)
-        return 0
+        return EXIT_OK
     finally:
         client.close()
 
 
-def main(args: Optional[Sequence[str]] = None) -> int:
-    """Run ``eha_ctl``; return its exit status (0 done, 1 refused, 2 usage or no node)."""
+def _main(args: Optional[Sequence[str]]) -> int:
     options = build_parser().parse_args(args)
-    if not (math.isfinite(options.timeout) and options.timeout > 0.0):
-        print(f'{PROG}: --timeout must be > 0 (got {options.timeout!r})', file=sys.stderr)
-        return 2
     if options.what == 'watch' and options.count < 0:
-        print(f'{PROG}: --count must be >= 0 (got {options.count})', file=sys.stderr)
-        return 2
+        raise _Usage(f'--count must be >= 0 (got {options.count})')
     from rclpy.executors import ExternalShutdownException
     from ..ros.node_client import NodeNotFound
     try:
         return _run(options)
-    except (_Usage, NodeNotFound) as error:
-        print(f'{PROG}: {error}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        print(f'{PROG}: interrupted', file=sys.stderr)
-        return 2 if options.what != 'watch' else 0
+    except NodeNotFound as error:
+        raise _Usage(str(error)) from None
+    except ExternalShutdownException:  # rclpy's SIGINT handler shut the context down
+        return interrupted(PROG)
+
+
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """Run ``eha_ctl``; return its exit status (0 done, 1 refused, 2 usage, no node, Ctrl-C)."""
+    return run_program(PROG, _main, args)
 
 
 if __name__ == '__main__':

@@ -12,7 +12,6 @@ replaying the node's recording through the model (``eha_replay``), which must re
 every output bit for bit. What a healthy run prints and each option: docs/cli.md.
 """
 
-import argparse
 import contextlib
 import dataclasses
 import io
@@ -25,6 +24,8 @@ import tempfile
 import time
 from typing import Optional, Sequence, Tuple, TYPE_CHECKING
 
+from .arguments import ArgumentParser, EXIT_NO, run_program, UsageError
+
 if TYPE_CHECKING:  # the scenario module is imported only when the demo runs
     from ..sim.scenario import Scenario
 
@@ -36,6 +37,9 @@ REAL_TIME_BOUND_MS = 5.0
 _NS = 10 ** 9
 # How long the demo waits for the node to publish: its first start compiles the model.
 NODE_START_TIMEOUT_S = 300.0
+# The ROS domain ids a DDS participant can take (its UDP ports stay below 65536).
+MAX_DOMAIN_ID = 232
+PROG = 'eha_demo'
 
 
 def _stamp_ns(msg):
@@ -167,10 +171,22 @@ def _stop(process, timeout_s=10.0):
         return -signal.SIGKILL
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _domain_id(text):
+    """Parse a ROS domain id in [0, ``MAX_DOMAIN_ID``] for argparse."""
+    import argparse
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        raise argparse.ArgumentTypeError(f'must be in [0, {MAX_DOMAIN_ID}] (got {text!r})')
+    return value
+
+
+def build_parser() -> ArgumentParser:
     """Return the argument parser of ``eha_demo``."""
     from ..sim.config_files import scenario_names
-    parser = argparse.ArgumentParser(prog='eha_demo', description=__doc__.split('\n')[0])
+    parser = ArgumentParser(prog=PROG, description=__doc__.split('\n')[0])
     parser.add_argument('--scenario', default='paper_fig4', metavar='NAME|PATH',
                         help='the scenario: one of %s, or a YAML path (default paper_fig4)'
                         % ', '.join(scenario_names()))
@@ -184,13 +200,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--record-dir', default=os.path.join('out', 'runs'),
                         help='where the node writes its run (a bag directory), replayed at '
                              'the end')
-    parser.add_argument('--domain-id', type=int, default=os.getpid() % 100 + 101,
-                        help='the private ROS domain of the demo (default from the pid)')
+    parser.add_argument('--domain-id', type=_domain_id, default=os.getpid() % 100 + 101,
+                        help='the private ROS domain of the demo, in [0, %d] (default from '
+                             'the pid)' % MAX_DOMAIN_ID)
     return parser
 
 
-def main(args: Optional[Sequence[str]] = None) -> int:
-    """Run the demo; return 0 when the run is reproduced (and held real time, if asked)."""
+def _demo(args: Optional[Sequence[str]]) -> int:
+    """Run the demo; return its exit status (bad input raises ``UsageError``)."""
     options = build_parser().parse_args(args)
     if options.aircraft:
         options.scenario = 'aircraft_manoeuvre'
@@ -198,21 +215,24 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     try:
         scenario = load_scenario(options.scenario)
     except (ScenarioError, FileNotFoundError) as error:
-        print(f'eha_demo: {error}', file=sys.stderr)
-        return 2
+        raise UsageError(str(error)) from None
     if scenario.faults.events:
-        print(f'eha_demo: scenario {scenario.name} schedules faults; play it with '
-              'eha_scenario against a running eha_node', file=sys.stderr)
-        return 2
+        raise UsageError(f'scenario {scenario.name} schedules faults; play it with '
+                         'eha_scenario against a running eha_node')
     os.environ['ROS_DOMAIN_ID'] = str(options.domain_id)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    try:
-        if options.real_time:
-            return _real_time(options, scenario)
-        return _lock_step(options, scenario)
-    except KeyboardInterrupt:
-        print('eha_demo: interrupted', file=sys.stderr)
-        return 2
+    if options.real_time:
+        return _real_time(options, scenario)
+    return _lock_step(options, scenario)
+
+
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """Run the demo; return 0 when the run is reproduced (and held real time, if asked).
+
+    1 when the verdict or the replay fails; 2 on bad input, an output that cannot be
+    written, or Ctrl-C (the node it started is stopped first).
+    """
+    return run_program(PROG, _demo, args, (OSError,))
 
 
 def _lock_step(options, scenario) -> int:
@@ -460,7 +480,9 @@ def _replay(options, runs_before, status):
     from .replay import main as replay
     print(f'  run file: {recorded[0]}; eha_replay re-runs it through the model:')
     replayed = replay([recorded[0]])
-    return status or replayed
+    # Whatever eha_replay's reason (not reproduced, a damaged or unreadable run file),
+    # the demo's answer is no.
+    return status or (EXIT_NO if replayed else 0)
 
 
 def _run_files(directory):

@@ -7,8 +7,6 @@ each per sample naming every actuator; start the node as the scenario says (its
 ``params_file``: ``eha_node --ros-args --params-file config/aircraft.yaml``).
 """
 
-import argparse
-import math
 import sys
 import time
 from typing import List, Optional
@@ -16,75 +14,91 @@ from typing import List, Optional
 import rclpy
 from rclpy.utilities import remove_ros_args
 
+from .arguments import (ArgumentParser, bounded_number, EXIT_NO, EXIT_OK, interrupted,
+                        run_program, UsageError)
 from .stop_signals import StopSignals
+from ..model.limits import MAX_RATE_HZ
 from ..sim.config_files import scenario_names
 
 __all__ = ['main']
 
+PROG = 'eha_scenario'
 
-def main(args: Optional[List[str]] = None) -> int:
-    """Play a scenario; exit 0 at its end, 2 on a bad scenario, 1 if no emulator listens."""
-    argv = remove_ros_args(sys.argv if args is None else args)[1:]
-    parser = argparse.ArgumentParser(prog='eha_scenario', description=__doc__.split('\n')[0])
+
+def _parser() -> ArgumentParser:
+    parser = ArgumentParser(prog=PROG, description=__doc__.split('\n')[0])
     parser.add_argument('scenario', metavar='NAME|PATH',
                         help='a scenario: one of %s, or a YAML path'
                         % ', '.join(scenario_names()))
-    parser.add_argument('--rate', type=float, default=None,
-                        help='samples per second [Hz] (default: 1/dt_s of the scenario)')
+    parser.add_argument('--rate', type=bounded_number('Hz', above=0.0, at_most=MAX_RATE_HZ),
+                        default=None,
+                        help='samples per second [Hz], in (0, %g] (default: 1/dt_s of the '
+                             'scenario)' % MAX_RATE_HZ)
     parser.add_argument('--listeners', nargs='+', default=['eha'], metavar='NODE',
                         help='nodes that must subscribe before playing (default: eha)')
-    parser.add_argument('--wait', type=float, default=30.0,
+    parser.add_argument('--wait', type=bounded_number('s', above=0.0), default=30.0,
                         help='seconds to wait for the emulator to subscribe (default 30)')
-    parser.add_argument('--ack-timeout', type=float, default=5.0, metavar='S',
+    parser.add_argument('--ack-timeout', type=bounded_number('s', above=0.0), default=5.0,
+                        metavar='S',
                         help='seconds to wait at the end for every subscriber to acknowledge '
                              'the last samples (default 5)')
-    options = parser.parse_args(argv)
+    return parser
+
+
+def _play(args: Optional[List[str]]) -> int:
+    """Play the scenario; return the exit status (bad input raises ``UsageError``)."""
+    options = _parser().parse_args(remove_ros_args(sys.argv if args is None else args)[1:])
     from ..ros.scenario_player import ScenarioPlayer  # the scenario's checks load the kernels
     from ..sim.scenario import load_scenario, ScenarioError
     try:
         scenario = load_scenario(options.scenario)
     except (ScenarioError, FileNotFoundError) as error:
-        print(f'eha_scenario: {error}', file=sys.stderr)
-        return 2
-    rate_hz = options.rate or 1.0 / scenario.dt_s
-    if not (math.isfinite(rate_hz) and rate_hz > 0.0):
-        print(f'eha_scenario: --rate must be > 0 (got {rate_hz!r})', file=sys.stderr)
-        return 2
+        raise UsageError(str(error)) from None
+    rate_hz = 1.0 / scenario.dt_s if options.rate is None else options.rate
+    if rate_hz > MAX_RATE_HZ:
+        raise UsageError(f'{scenario.name}: dt_s {scenario.dt_s:g} s is a rate above '
+                         f'{MAX_RATE_HZ:g} Hz; give --rate')
 
     stop = StopSignals(args)
     node = ScenarioPlayer(scenario, rate_hz, options.listeners)
     deadline = time.monotonic() + options.wait
-    status = 0
+    status = EXIT_OK
     try:
         while not (node.done or stop.requested):
             rclpy.spin_once(node, timeout_sec=0.1)
             if node.start_ns is None and time.monotonic() > deadline:
                 node.get_logger().error('no emulator subscribed to %s and %s within %g s' % (
                     *node.input_topics(), options.wait))
-                status = 1
+                status = EXIT_NO
                 break
         if node.done:
             deadline = time.monotonic() + options.ack_timeout
-            while not node.faults_answered() and time.monotonic() < deadline:
+            while not (node.faults_answered() or stop.requested) \
+                    and time.monotonic() < deadline:
                 rclpy.spin_once(node, timeout_sec=0.05)
             refused = (node.refused_faults() if node.faults_answered()
                        else ['the emulator did not answer every fault request'])
             for reason in refused:
                 node.get_logger().error(f'{scenario.name}: fault refused: {reason}')
-                status = 1
+                status = EXIT_NO
             unacknowledged = node.wait_for_delivery(options.ack_timeout)
             if unacknowledged:
                 node.get_logger().error(
                     f'{scenario.name}: the last samples on {", ".join(unacknowledged)} were '
                     f'not acknowledged within {options.ack_timeout:g} s')
-                status = 1
+                status = EXIT_NO
             else:
                 node.get_logger().info(f'{scenario.name} done: {node.samples} samples, '
                                        'every one acknowledged')
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-    return status
+    return interrupted(PROG) if stop.requested else status
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """Play a scenario; exit 0 at its end, 1 if no emulator listens, 2 on bad input or Ctrl-C."""
+    return run_program(PROG, _play, args)
 
 
 if __name__ == '__main__':

@@ -25,7 +25,9 @@ injects a fault at a time, a magnitude ramping over ``~RAMP_S``
 the run options give the base test case (default: the scenario paper_fig4, a scenario of
 one actuator) and the figure sweeps model, preset or inertia, or (``faults``) shows each
 fault of the catalogue beside the healthy run.
-Bad arguments print one line ``eha_sim: error: ...`` and exit with status 2.
+Bad arguments or input files, a run larger than the memory limit
+(``eha_ros.sim.simulation.MAX_RUN_BYTES``), an output that cannot be written and Ctrl-C
+print one line ``eha_sim: error: ...`` and exit with status 2 (docs/cli.md, "Exit codes").
 """
 
 import argparse
@@ -35,8 +37,8 @@ import os
 import sys
 from typing import Optional, Sequence
 
-from .arguments import (actuator_parameter_argument, ArgumentParser, number_argument,
-                        print_error, UsageError)
+from .arguments import (actuator_parameter_argument, ArgumentParser, bounded_number,
+                        EXIT_OK, run_program, UsageError)
 from .. import make_model, MODEL_NAMES
 from ..model.parameters import PRESETS
 from ..sim.config_files import scenario_names
@@ -78,10 +80,11 @@ def build_parser() -> ArgumentParser:
                         help='a scenario: one of %s, or a YAML path; it provides the '
                              'defaults, options override it' % ', '.join(scenario_names()))
     parser.add_argument('--model', choices=MODEL_NAMES, help='default first_order')
-    parser.add_argument('--duration', type=number_argument, metavar='S',
-                        help='simulated time [s], default 1.5')
-    parser.add_argument('--dt', type=number_argument, metavar='S',
-                        help='model step [s], default 1e-3')
+    parser.add_argument('--duration', type=bounded_number('s', above=0.0), metavar='S',
+                        help='simulated time [s], default 1.5; at most what fits in '
+                             'memory (the limit is in the error)')
+    parser.add_argument('--dt', type=bounded_number('s', above=0.0, at_most=1.0),
+                        metavar='S', help='model step [s] in (0, 1], default 1e-3')
     parser.add_argument('--command', type=_profile, metavar='PROFILE',
                         help='command angle [rad, or deg suffix], e.g. step:20deg@0, '
                              'sine:5deg,1, ramp:10deg; default step:20deg')
@@ -137,7 +140,7 @@ def _case(args):
     if not 0.0 < case.dt_s <= 1.0:
         raise UsageError(f'dt: must be in (0, 1] s (got {case.dt_s!r})')
     try:
-        step_count(case.duration_s, case.dt_s)
+        step_count(case.duration_s, case.dt_s, len(case.actuators))
         if case.actuators:
             check_parameter_names(case.actuator_set(), case.parameters)
             case.parameter_sets()
@@ -186,15 +189,20 @@ def _scenario_label(case):
     return '' if case.name == _DEFAULT_NAME else f', scenario: {case.name}'
 
 
-def _print_run(case, result, metrics):
-    """Print the run's summary."""
+def _print_header(case, model):
+    """Print the run's model and length, before it runs (flushed: a long run shows them)."""
+    substeps = (f' ({model.substeps} sub-steps of {model.dt / model.substeps:.3g} s)'
+                if case.model == 'second_order' else '')
+    steps = step_count(case.duration_s, model.dt)
+    print(f'model: {case.model}{substeps}, preset: {case.preset}{_scenario_label(case)}')
+    print(f'steps: {steps} x dt {model.dt:g} s = {steps * model.dt:g} s', flush=True)
+
+
+def _print_metrics(result, metrics):
+    """Print the run's figures and cost."""
     def deg(rad):
         return 'n/a' if rad is None else f'{math.degrees(rad):.4f} deg'
     settle = 'not settled' if metrics.settle_time_s is None else f'{metrics.settle_time_s:.3f} s'
-    substeps = (f' ({result.substeps} sub-steps of {result.dt / result.substeps:.3g} s)'
-                if case.model == 'second_order' else '')
-    print(f'model: {case.model}{substeps}, preset: {case.preset}{_scenario_label(case)}')
-    print(f'steps: {metrics.steps} x dt {result.dt:g} s = {metrics.duration_s:g} s')
     print(f'settle time (2 %): {settle}, overshoot: {deg(metrics.overshoot_rad)}')
     print(f'final angle: {deg(metrics.final_angle_rad)}, '
           f'peak error after the step: {deg(metrics.peak_error_rad)}')
@@ -256,8 +264,9 @@ def _run(args, case):
         raise UsageError('--mcap: a run file does not record fault schedules yet; drop '
                          '--mcap or the faults')
     model = make_model(case.model, case.params(), case.dt_s)
+    _print_header(case, model)
     result = simulate(model, case.command, case.load, case.duration_s, case.faults)
-    _print_run(case, result, run_metrics(result))
+    _print_metrics(result, run_metrics(result))
     for event in case.faults.events:
         ramp = f' over {event.ramp_s:g} s' if event.ramp_s else ''
         print(f'fault: {event.name} = {event.value!r} from {event.time_s:g} s{ramp}')
@@ -300,20 +309,18 @@ def _figure(args, case):
     print(f'wrote {args.plot}')
 
 
+def _main(argv):
+    """Parse, check and run; return the exit status (errors raise)."""
+    args = build_parser().parse_args(argv)
+    case = _case(args)
+    _check_outputs(args)
+    (_figure if args.figure else _run)(args, case)
+    return EXIT_OK
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run ``eha_sim`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
-    try:
-        args = build_parser().parse_args(argv)
-        case = _case(args)
-        _check_outputs(args)
-        (_figure if args.figure else _run)(args, case)
-    except UsageError as error:
-        print_error(PROG, error)
-        return 2
-    except OSError as error:
-        print_error(PROG, error)
-        return 1
-    return 0
+    return run_program(PROG, _main, argv, (OSError,))
 
 
 if __name__ == '__main__':

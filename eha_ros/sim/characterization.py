@@ -38,17 +38,36 @@ if TYPE_CHECKING:  # the targets are not imported at run time (LiveTarget needs 
     from .characterization_target import ModelTarget
     from ..ros.characterization_target import LiveTarget
 
-__all__ = ['Figure', 'PROCEDURES', 'Results', 'Sequence', 'SequenceError', 'figure_names',
-           'run_sequence']
+__all__ = ['BYTES_PER_SAMPLE', 'Figure', 'MAX_SEGMENT_BYTES', 'PROCEDURES', 'Results',
+           'Sequence', 'SequenceError', 'figure_names', 'run_sequence']
 
 # In the order they run: the precise small-signal tests first, from rest; the stall
 # trials, which wind the integrator up, last.
 PROCEDURES = ('threshold', 'hysteresis', 'step', 'frequency', 'rate', 'stall')
 DEG = math.pi / 180.0
+# The memory one played segment may take [bytes], and what it takes per sample: the
+# command, load and time arrays, the target's record and the Python floats it steps
+# through. ``Sequence.check`` refuses a sequence whose longest segment exceeds it.
+MAX_SEGMENT_BYTES = 2 ** 30
+BYTES_PER_SAMPLE = 256
+# The fewest samples a measurement window may have: the sine fit of the dwell (a sine,
+# a cosine, a mean and a drift), the rate's slope window inside its hold, the threshold's
+# creep window inside its settling.
+_MIN_WINDOW_SAMPLES = 8
+# The window [s] over which the threshold ladder measures the creep before each step.
+_CREEP_S = 0.1
 
 
 class SequenceError(ValueError):
-    """A sequence setting that is unknown or out of range; the message names it."""
+    """A sequence setting that is unknown or out of range; the message names it.
+
+    ``setting`` is the name of the setting (``frequencies_hz``), '' if several.
+    """
+
+    def __init__(self, message: str, setting: str = '') -> None:
+        """Keep ``message`` and the ``setting`` it is about."""
+        super().__init__(message)
+        self.setting = setting
 
 
 @dataclass(frozen=True)
@@ -141,6 +160,81 @@ class Sequence:
             raise SequenceError('sequence: rate_from_deg and rate_to_deg must differ')
         return sequence
 
+    def check(self, dt: float) -> None:
+        """Refuse what a target stepping every ``dt`` [s] cannot measure or hold in memory.
+
+        The dwell and phase-lag frequencies must lie below the Nyquist frequency
+        ``1/(2*dt)`` (a sine at or above it is sampled as a lower one, aliased); every
+        segment the procedures play must fit ``MAX_SEGMENT_BYTES``; the measurement
+        windows (the dwell's fit, the rate's slope window within its hold, the threshold
+        creep window within its settling) need ``_MIN_WINDOW_SAMPLES`` samples.
+
+        :raises SequenceError: naming the setting and the bound.
+        """
+        nyquist = 0.5 / dt
+        for name in ('frequencies_hz', 'phase_lag_frequencies_hz'):
+            high = [f for f in getattr(self, name) if f >= nyquist]
+            if high:
+                raise SequenceError(f'sequence.{name}: {high[0]:g} Hz is not below the '
+                                    f'Nyquist frequency {nyquist:g} Hz of dt {dt:g} s',
+                                    name)
+        segments = []  # (setting, samples of one segment it sets)
+        if 'frequency' in self.procedures:
+            for frequency in self.frequencies_hz:
+                n_settle, n_total = _dwell_samples(self, frequency, dt)
+                if n_total - n_settle < _MIN_WINDOW_SAMPLES:
+                    raise SequenceError(
+                        f'sequence.frequencies_hz: the fit at {frequency:g} Hz has '
+                        f'{n_total - n_settle} samples of dt {dt:g} s, fewer than '
+                        f'{_MIN_WINDOW_SAMPLES}; raise measure_periods or measure_min_s',
+                        'frequencies_hz')
+                segments.append(('frequencies_hz', n_total))
+        seconds = {'rate': [('rate_hold_s', self.rate_hold_s)],
+                   'stall': [('stall_ramp_s', self.stall_ramp_s + self.stall_hold_s),
+                             ('stall_recover_s', self.stall_recover_s)],
+                   'threshold': [('threshold_settle_s', self.threshold_settle_s),
+                                 ('threshold_hold_s', self.threshold_hold_s)],
+                   'hysteresis': [('hysteresis_period_s', 2.25 * self.hysteresis_period_s),
+                                  ('threshold_settle_s', self.threshold_settle_s)],
+                   'step': [('step_hold_s', self.step_hold_s),
+                            ('threshold_settle_s', self.threshold_settle_s)]}
+        for procedure, settings in seconds.items():
+            if procedure in self.procedures:
+                segments += [(name, _samples(value, dt)) for name, value in settings]
+        longest = MAX_SEGMENT_BYTES // BYTES_PER_SAMPLE
+        for name, samples in segments:
+            if samples > longest:
+                raise SequenceError(
+                    f'sequence.{name}: a segment of {samples} samples of dt {dt:g} s, '
+                    f'about {samples * BYTES_PER_SAMPLE / 2 ** 30:.3g} GiB; the limit is '
+                    f'{MAX_SEGMENT_BYTES / 2 ** 30:g} GiB, {longest} samples', name)
+        windows = {'rate': ('rate_hold_s', self.rate_hold_s, self.rate_window_s),
+                   'threshold': ('threshold_settle_s', self.threshold_settle_s, _CREEP_S)}
+        for procedure, (name, hold_s, window_s) in windows.items():
+            if procedure in self.procedures and (
+                    _samples(hold_s, dt) < _samples(window_s, dt) + _MIN_WINDOW_SAMPLES):
+                raise SequenceError(
+                    f'sequence.{name}: {hold_s:g} s must exceed its {window_s:g} s window '
+                    f'by {_MIN_WINDOW_SAMPLES} samples of dt {dt:g} s', name)
+
+
+def _samples(seconds, dt):
+    """Return the samples of a segment of ``seconds`` (``_Rig.samples``)."""
+    return max(1, int(round(seconds / dt)))
+
+
+def _dwell_samples(sequence, frequency, dt):
+    """Return ``(settling samples, total samples)`` of the sine dwell at ``frequency``.
+
+    Whole periods: ``max(settle_periods, settle_min_s*f)`` to settle, then
+    ``max(measure_periods, measure_min_s*f)`` to fit.
+    """
+    period = 1.0 / frequency
+    settle = int(math.ceil(max(sequence.settle_periods, sequence.settle_min_s * frequency)))
+    measure = int(math.ceil(max(sequence.measure_periods, sequence.measure_min_s * frequency)))
+    n_settle = int(round(settle * period / dt))
+    return n_settle, n_settle + int(round(measure * period / dt))
+
 
 def _number(name, value):
     if isinstance(value, bool) or not isinstance(value, (int, float)) \
@@ -225,7 +319,7 @@ class _Rig:
         self.load = 0.0
 
     def samples(self, seconds):
-        return max(1, int(round(seconds / self.dt)))
+        return _samples(seconds, self.dt)
 
     def play(self, command_rad, load_nm=None):
         command_rad = np.asarray(command_rad, dtype=float)
@@ -246,13 +340,7 @@ def _frequency_response(rig, sequence, results):
     for amplitude in sequence.amplitudes_deg:
         gains, phases = [], []
         for frequency in sequence.frequencies_hz:
-            period = 1.0 / frequency
-            settle = int(math.ceil(max(sequence.settle_periods, sequence.settle_min_s
-                                       * frequency)))
-            measure = int(math.ceil(max(sequence.measure_periods, sequence.measure_min_s
-                                        * frequency)))
-            n_settle = int(round(settle * period / dt))
-            n_total = n_settle + int(round(measure * period / dt))
+            n_settle, n_total = _dwell_samples(sequence, frequency, dt)
             k = np.arange(n_total)
             w = 2.0 * math.pi * frequency
             record = rig.play(amplitude * DEG * np.sin(w * k * dt), np.zeros(n_total))
@@ -381,7 +469,7 @@ def _ladder(rig, sequence, approach):
     keeps up under dry friction), and whether that exceeds the detection level.
     """
     rows = []
-    n_creep = rig.samples(0.1)
+    n_creep = rig.samples(_CREEP_S)
     for size in sequence.threshold_steps_deg:
         rig.hold(approach, 0.5 * sequence.threshold_settle_s, 0.0)
         settle = rig.hold(0.0, sequence.threshold_settle_s).angle
@@ -475,8 +563,11 @@ def run_sequence(target: Union['ModelTarget', 'LiveTarget'], sequence: Optional[
     ``target`` is a ``ModelTarget`` (offline) or a ``LiveTarget`` (ROS), or anything
     with their ``dt``, ``description``, ``timing()`` and ``play(command, load)``.
     ``progress(name)``, if given, is called before each procedure.
+
+    :raises SequenceError: if the sequence does not suit ``target.dt`` (``Sequence.check``).
     """
     sequence = Sequence() if sequence is None else sequence
+    sequence.check(target.dt)
     rig = _Rig(target)
     results = Results(target.description, target.dt, sequence)
     for name in PROCEDURES:

@@ -21,14 +21,19 @@ def fit_sine(times_s: np.ndarray, values: np.ndarray, frequency_hz: float,
     (a slowly settling integrator, creep under friction) removed. Over whole periods
     the harmonics that the nonlinearities create (rate limit, stick-slip) are orthogonal
     to the fundamental, but not to the drift term: they are fitted too (up to
-    ``harmonics`` times w) so that they cannot leak into it.
+    ``harmonics`` times w) so that they cannot leak into it. Only the harmonics below
+    the Nyquist frequency of the sampling: one at or above it is sampled as a lower
+    frequency (as the fundamental itself, for 3*f = 1/dt - f), and fitting it would
+    take part of the fundamental away.
     """
     w = 2.0 * math.pi * frequency_hz
     t = np.asarray(times_s, dtype=float)
     span = t[-1] - t[0] if len(t) > 1 else 1.0
+    nyquist_hz = 0.5 * (len(t) - 1) / span if len(t) > 1 else math.inf
     columns = [np.sin(w * t), np.cos(w * t), np.ones_like(t), (t - t[0]) / span]
     for n in range(2, harmonics + 1):
-        columns += [np.sin(n * w * t), np.cos(n * w * t)]
+        if n * frequency_hz < nyquist_hz:
+            columns += [np.sin(n * w * t), np.cos(n * w * t)]
     coefficients = np.linalg.lstsq(np.column_stack(columns), np.asarray(values, dtype=float),
                                    rcond=None)[0]
     return complex(coefficients[0], coefficients[1])

@@ -23,11 +23,10 @@ import os
 from typing import Optional
 
 import numpy as np
-import yaml
 
 from .characterization import (Figure, figure_names, PROCEDURES, Results, Sequence,
                                SequenceError)
-from .config_files import config_dir
+from .config_files import config_dir, ConfigFileError, read_yaml
 
 __all__ = ['Limit', 'Spec', 'SpecError', 'evaluate', 'format_report', 'load_spec',
            'results_json', 'spec_path', 'unjudged']
@@ -104,10 +103,9 @@ def load_spec(name_or_path: str, sequence_overrides: Optional[dict] = None) -> S
     """
     path = spec_path(name_or_path)
     try:
-        with open(path) as stream:
-            data = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError) as error:
-        raise SpecError(f'{path}: cannot read: {error}') from None
+        data = read_yaml(path)
+    except ConfigFileError as error:
+        raise SpecError(str(error)) from None
     if not isinstance(data, dict):
         raise SpecError(f'{path}: expected a mapping with {", ".join(_SPEC_KEYS)}')
     unknown = [key for key in data if key not in _SPEC_KEYS]
@@ -141,19 +139,26 @@ def load_spec(name_or_path: str, sequence_overrides: Optional[dict] = None) -> S
 
 
 def _margin(figure: Figure, limit: Limit):
-    """Return the margin (None if the figure or its bound cannot decide)."""
+    """Return the margin, or None if the figure was not measured or its bound cannot decide.
+
+    A bound ``>X`` (the value lies above X: a bandwidth beyond the highest frequency
+    tested) meets ``min`` only when X does, and fails ``max`` when X exceeds it; ``<X``
+    the other way round. What a bound leaves open (``>X`` below ``min``) is not measured:
+    None, which never passes.
+    """
     value, bound = figure.value, figure.bound
     if value is None:
         return None
     margins = []
-    if limit.minimum is not None:
-        if bound == '<':
-            return None if value > limit.minimum else value - limit.minimum
-        margins.append(value - limit.minimum)
-    if limit.maximum is not None:
-        if bound == '>':
-            return None if value < limit.maximum else limit.maximum - value
-        margins.append(limit.maximum - value)
+    for margin, own_side in ((None if limit.minimum is None else value - limit.minimum, '>'),
+                             (None if limit.maximum is None else limit.maximum - value, '<')):
+        if margin is None:
+            continue
+        open_below = bound == own_side and margin < 0.0
+        open_above = bound not in ('', own_side) and margin >= 0.0
+        if open_below or open_above:
+            return None
+        margins.append(margin)
     return min(margins)
 
 
@@ -161,7 +166,8 @@ def evaluate(spec: Spec, figures: dict) -> list:
     """Return one row per figure: name, limit text, measured text, margin, verdict.
 
     Figures without a limit get verdict ``''`` (reported, not judged); a limited figure
-    that could not be measured, or whose bound cannot decide, fails.
+    that could not be measured, or whose bound cannot decide (``_margin``), fails with
+    margin ``-``: the report never passes what it did not measure.
     """
     rows = []
     for name, figure in figures.items():

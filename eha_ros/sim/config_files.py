@@ -1,4 +1,8 @@
-"""Where the package's config files are: the source tree's, else the installed share.
+"""The package's config files: where they are, and reading any YAML input file.
+
+``read_yaml`` is how every program reads a YAML file it is given (scenario, params file,
+acceptance spec): a missing, unreadable, oversized, non-UTF-8 or malformed file raises
+``ConfigFileError``, one line naming the file and the problem.
 
 Code run from a source checkout (``PYTHONPATH=.``, a worktree) uses that checkout's
 ``config/``, not a copy an older install left in the share directory; installed code
@@ -9,8 +13,45 @@ import os
 import sys
 
 from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
+import yaml
 
-__all__ = ['config_dir', 'scenario_names', 'scenario_path']
+__all__ = ['ConfigFileError', 'config_dir', 'MAX_CONFIG_BYTES', 'read_yaml', 'scenario_names',
+           'scenario_path']
+
+# The largest YAML input file read [bytes]: a config file is a few kilobytes; this keeps
+# a wrong path (a recording, a disk image) from being read into memory.
+MAX_CONFIG_BYTES = 16 * 2 ** 20
+
+
+class ConfigFileError(ValueError):
+    """A YAML input file that cannot be read; the message names the file and the problem."""
+
+
+def read_yaml(path: str, loader: type = yaml.SafeLoader):
+    """Return the document of the YAML file ``path``, parsed with ``loader`` (a SafeLoader).
+
+    :raises ConfigFileError: if the file cannot be read, is larger than
+        ``MAX_CONFIG_BYTES``, is not UTF-8 text or is not valid YAML.
+    """
+    try:
+        with open(path, 'rb') as stream:
+            data = stream.read(MAX_CONFIG_BYTES + 1)
+    except OSError as error:
+        raise ConfigFileError(f'{path}: cannot read: {error.strerror or error}') from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigFileError(f'{path}: larger than {MAX_CONFIG_BYTES} bytes: not a config '
+                              'file')
+    try:
+        text = data.decode('utf-8')
+    except UnicodeDecodeError as error:
+        raise ConfigFileError(f'{path}: not UTF-8 text (byte 0x{data[error.start]:02x} at '
+                              f'offset {error.start})') from None
+    try:
+        return yaml.load(text, Loader=loader)
+    except yaml.YAMLError as error:
+        raise ConfigFileError(f'{path}: not valid YAML: {error}') from None
+    except RecursionError:
+        raise ConfigFileError(f'{path}: not valid YAML: nested too deeply') from None
 
 
 def config_dir() -> str:

@@ -18,7 +18,7 @@ from typing import Dict, Mapping, Tuple
 
 import yaml
 
-from .config_files import config_dir, scenario_path
+from .config_files import config_dir, ConfigFileError, read_yaml, scenario_path
 from .fault_schedule import FaultSchedule, FaultScheduleError
 from .profiles import parse_profile, Profile, ProfileError
 from ..model.actuators import Actuators
@@ -176,10 +176,9 @@ def read_params_file(name_or_path: str, near: str = '') -> Tuple[str, Dict[str, 
         raise ScenarioError(f'params_file {text!r}: no such file (looked in '
                             f'{", ".join(dict.fromkeys(candidates))})')
     try:
-        with open(path, encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError) as error:
-        raise ScenarioError(f'params_file {path}: does not parse: {error}') from None
+        document = read_yaml(path)
+    except ConfigFileError as error:
+        raise ScenarioError(f'params_file does not parse: {error}') from None
     sections = [document[key] for key in _SECTIONS
                 if isinstance(document, dict) and key in document]
     if not sections or not all(isinstance(s, dict) and isinstance(
@@ -213,10 +212,9 @@ def load_scenario(name_or_path: str) -> Scenario:
     path = scenario_path(name_or_path)
     name = os.path.splitext(os.path.basename(path))[0]
     try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.load(stream, Loader=_StrictLoader)  # a SafeLoader
-    except yaml.YAMLError as error:
-        raise ScenarioError(f'{path}: not valid YAML: {error}') from None
+        data = read_yaml(path, _StrictLoader)
+    except ConfigFileError as error:
+        raise ScenarioError(str(error)) from None
     if not isinstance(data, dict):
         raise ScenarioError(f'{path}: expected a mapping of {", ".join(_KEYS)}')
     unknown = sorted(set(data) - set(_KEYS))

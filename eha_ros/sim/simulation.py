@@ -23,8 +23,9 @@ if TYPE_CHECKING:  # the model is not imported here: it is handed in
     from .fault_schedule import FaultSchedule
     from ..model.actuator import ActuatorModel
 
-__all__ = ['CSV_COLUMNS', 'CSV_HEADER', 'CSV_OUTPUTS', 'MAX_STEPS', 'RunMetrics', 'SETTLE_BAND',
-           'SimulationResult', 'run_metrics', 'simulate', 'step_count']
+__all__ = ['BYTES_PER_ACTUATOR_STEP', 'BYTES_PER_STEP', 'CSV_COLUMNS', 'CSV_HEADER', 'CSV_OUTPUTS',
+           'MAX_RUN_BYTES', 'MAX_STEPS', 'RunMetrics', 'SETTLE_BAND', 'SimulationResult',
+           'run_metrics', 'simulate', 'step_count']
 
 # The CSV's fixed outputs, in their columns (4 to 11), so a reader by column index finds
 # them; the other CSV outputs of the table (the measured angle) follow them.
@@ -42,26 +43,39 @@ CSV_HEADER = ','.join(CSV_COLUMNS) + '\n'
 _STATE_FIELDS = tuple(row.name for row in OUTPUTS)
 _BOOL_FIELDS = tuple(row.name for row in OUTPUTS if row.is_bool)
 _READ_STATE = attrgetter(*(row.attribute for row in OUTPUTS))
-# A bound on one run's length (ten million steps is about 1 GB of arrays).
-MAX_STEPS = 10_000_000
+# The memory a run may take [bytes], and what it takes per step: ``simulate`` holds each
+# step's inputs and outputs as Python objects (about 0.5 kB) until it packs them into
+# arrays; a fleet run (``fleet_simulation``) writes each actuator's step into arrays (12
+# quantities of 8 bytes, with room). ``step_count`` refuses a run above the limit.
+MAX_RUN_BYTES = 2 ** 30
+BYTES_PER_STEP = 512
+BYTES_PER_ACTUATOR_STEP = 128
+# The most steps of a run of one actuator.
+MAX_STEPS = MAX_RUN_BYTES // BYTES_PER_STEP
 # Settling band: a fraction of the step amplitude.
 SETTLE_BAND = 0.02
 
 
-def step_count(duration_s: float, dt: float) -> int:
+def step_count(duration_s: float, dt: float, fleet_size: int = 0) -> int:
     """Return the number of steps (CSV rows) of a run: round(duration_s/dt), at least 1.
 
+    ``fleet_size``: the actuators of a fleet run (0: ``simulate``, one actuator).
     Raise ``ValueError`` when the duration is not finite and positive, when it is shorter
-    than half a step, or when the run would exceed ``MAX_STEPS``.
+    than half a step, or when the run's arrays would exceed ``MAX_RUN_BYTES``.
     """
     if not (math.isfinite(duration_s) and duration_s > 0.0):
         raise ValueError(f'duration: must be a finite time > 0 s (got {duration_s!r})')
     steps = round(duration_s / dt)
     if steps < 1:
         raise ValueError(f'duration: {duration_s!r} s is shorter than one step of {dt!r} s')
-    if steps > MAX_STEPS:
-        raise ValueError(f'duration: {duration_s!r} s at dt {dt!r} s is {steps} steps; '
-                         f'the limit is {MAX_STEPS}')
+    per_step = fleet_size * BYTES_PER_ACTUATOR_STEP if fleet_size else BYTES_PER_STEP
+    if steps * per_step > MAX_RUN_BYTES:
+        most = MAX_RUN_BYTES // per_step
+        actuators = f' of {fleet_size} actuators' if fleet_size else ''
+        raise ValueError(f'duration: {duration_s!r} s at dt {dt!r} s is {steps} steps{actuators}, '
+                         f'about {steps * per_step / 2 ** 30:.3g} GiB; the limit is '
+                         f'{MAX_RUN_BYTES / 2 ** 30:g} GiB, {most} steps '
+                         f'({most * dt:.6g} s at this dt)')
     return steps
 
 

@@ -13,6 +13,7 @@ from eha_ros.sim.scenario import load_scenario
 from eha_ros.sim.simulation import CSV_COLUMNS
 import numpy as np
 import pytest
+from interrupted_process import assert_interrupted, interrupt_when_working
 from sim_cli_process import eha_sim, PACKAGE_ROOT
 
 
@@ -103,6 +104,11 @@ BAD_ARGUMENTS = [
     (['--dt', '-1e-3'], 'dt'),
     (['--dt', 'nan'], 'dt'),
     (['--duration', '0'], 'duration'),
+    (['--duration', 'inf'], 'not finite'),
+    (['--dt', '2'], 'must be <= 1 s'),
+    # Above the memory limit (MAX_RUN_BYTES), refused before anything is allocated.
+    (['--duration', '1e5'], 'the limit is 1 GiB, 2097152 steps'),
+    (['--scenario', 'aircraft_manoeuvre', '--duration', '2000'], 'steps of 7 actuators'),
     (['--csv', 'no_such_dir/run.csv'], 'no_such_dir'),
     (['--csv', '.'], 'directory'),
     (['--plot', 'run.svg'], '.png'),
@@ -161,6 +167,38 @@ def test_bad_scenario_file_is_one_line(tmp_path):
     run = eha_sim('--scenario', 'broken.yaml', cwd=tmp_path)
     assert run.returncode == 2
     assert len(run.stderr.splitlines()) == 1 and 'broken.yaml' in run.stderr
+
+
+def test_an_undecodable_scenario_or_params_file_is_one_line_naming_it(tmp_path):
+    (tmp_path / 'noise.yaml').write_bytes(bytes(range(128, 256)) * 4)
+    (tmp_path / 'latin1.yaml').write_bytes('eha:\n  ros__parameters:\n    joint_name: '
+                                           'gouverne_\xe9\n'.encode('latin-1'))
+    (tmp_path / 'uses_it.yaml').write_text('params_file: latin1.yaml\ncommand: step:1deg\n')
+    for name, problem in (('noise.yaml', 'noise.yaml: not UTF-8 text (byte 0x80 at offset 0)'),
+                          ('uses_it.yaml', 'latin1.yaml: not UTF-8 text (byte 0xe9')):
+        run = eha_sim('--scenario', name, cwd=tmp_path)
+        assert run.returncode == 2
+        assert run.stdout == '' and len(run.stderr.splitlines()) == 1, run.stderr
+        assert problem in run.stderr
+
+
+def test_the_memory_limit_is_exact_to_the_step(tmp_path):
+    # 2097152 steps of one actuator fit the limit, one more does not. Checked, not run:
+    # the check comes before --figure's missing --plot is reported.
+    run = eha_sim('--duration', 2097.152, '--figure', 'fig4', cwd=tmp_path)
+    assert run.returncode == 2 and 'needs --plot' in run.stderr, run.stderr
+    run = eha_sim('--duration', 2097.153, '--figure', 'fig4', cwd=tmp_path)
+    assert run.returncode == 2 and 'is 2097153 steps' in run.stderr, run.stderr
+
+
+def test_ctrl_c_during_a_run_exits_2_interrupted_and_writes_nothing(tmp_path):
+    # Two million second-order steps: far longer than the test waits for.
+    status, out, err = interrupt_when_working(
+        'eha_ros.cli.sim', ['--model', 'second_order', '--duration', 2000, '--csv', 'run.csv'],
+        lambda out, err: 'steps: 2000000 x dt' in out, cwd=tmp_path)
+    assert_interrupted(status, err, 'eha_sim')
+    assert len(err.splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_library_imports_need_no_matplotlib(tmp_path):

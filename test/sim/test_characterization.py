@@ -21,7 +21,8 @@ the comments), never taken from the procedures' own output:
 import math
 
 from eha_ros import preset
-from eha_ros.sim.characterization import run_sequence, Sequence, SequenceError
+from eha_ros.sim.characterization import (BYTES_PER_SAMPLE, MAX_SEGMENT_BYTES, run_sequence,
+                                          Sequence, SequenceError)
 from eha_ros.sim.characterization_target import ModelTarget
 import pytest
 
@@ -181,3 +182,49 @@ def test_sequence_rejects_unknown_and_bad_settings():
     with pytest.raises(SequenceError, match='frequencies_hz: must be > 0'):
         Sequence.from_dict({'frequencies_hz': [1.0, -2.0]})
     assert Sequence.from_dict({'amplitudes_deg': 2}).amplitudes_deg == (2.0,)
+
+
+@pytest.mark.parametrize('settings, dt, setting, message', [
+    ({'frequencies_hz': (1.0, 500.0)}, 1e-3, 'frequencies_hz',
+     '500 Hz is not below the Nyquist frequency 500 Hz of dt 0.001 s'),
+    ({'phase_lag_frequencies_hz': (60.0,)}, 0.01, 'phase_lag_frequencies_hz',
+     '60 Hz is not below the Nyquist frequency 50 Hz'),
+    ({'frequencies_hz': (1e-9,)}, 1e-3, 'frequencies_hz', 'the limit is 1 GiB'),
+    ({'hysteresis_period_s': 1e4}, 1e-3, 'hysteresis_period_s', 'the limit is 1 GiB'),
+    ({'step_hold_s': 1e4, 'procedures': ('step',)}, 1e-3, 'step_hold_s', 'the limit'),
+    ({'measure_periods': 0.1, 'measure_min_s': 1e-3, 'frequencies_hz': (200.0,)}, 1e-3,
+     'frequencies_hz', 'the fit at 200 Hz has 5 samples'),
+    ({'rate_window_s': 0.5}, 1e-3, 'rate_hold_s', 'must exceed its 0.5 s window'),
+    ({'threshold_settle_s': 0.1}, 1e-3, 'threshold_settle_s', 'must exceed its 0.1 s window'),
+])
+def test_a_sequence_the_step_cannot_measure_or_hold_is_refused(settings, dt, setting,
+                                                               message):
+    sequence = Sequence.from_dict(settings)
+    with pytest.raises(SequenceError, match=message) as raised:
+        sequence.check(dt)
+    assert raised.value.setting == setting
+    # run_sequence refuses it too, before playing anything.
+    target = ModelTarget('first_order', preset('reversible'), dt)
+    with pytest.raises(SequenceError, match=message):
+        run_sequence(target, sequence)
+
+
+def test_the_segment_limit_is_exact_to_the_sample():
+    longest = MAX_SEGMENT_BYTES // BYTES_PER_SAMPLE
+    Sequence(procedures=('step',), step_hold_s=longest * 1e-3).check(1e-3)
+    with pytest.raises(SequenceError, match=f'{longest + 1} samples'):
+        Sequence(procedures=('step',), step_hold_s=(longest + 1) * 1e-3).check(1e-3)
+    # A procedure left out does not count.
+    Sequence(procedures=('rate',), step_hold_s=1e9).check(1e-3)
+
+
+def test_a_dwell_just_below_nyquist_measures_the_sampled_loop():
+    # Near Nyquist the fit has only the fundamental; the frictionless loop's gain there is
+    # far below the -3 dB level, so the bandwidth is a crossing, never a bound above it.
+    params = preset('reversible', static_friction_nm=0.0, dynamic_friction_nm=0.0)
+    results = run_sequence(ModelTarget('first_order', params, 1e-3),
+                           Sequence(procedures=('frequency',), amplitudes_deg=(1.0,),
+                                    frequencies_hz=(0.5, 2.0, 10.0, 100.0, 499.0)))
+    bandwidth = results.figures['bandwidth_hz_at_1deg']
+    assert bandwidth.bound == '' and 2.0 < bandwidth.value < 100.0
+    assert results.frequency[1.0]['gain'][-1] < 0.1

@@ -20,6 +20,17 @@ def test_fit_sine_recovers_gain_and_phase_despite_offset_drift_and_harmonics():
     assert math.atan2(phasor.imag, phasor.real) == pytest.approx(-0.6, abs=1e-3)
 
 
+@pytest.mark.parametrize('frequency_hz', [250.0, 400.0, 499.0])
+def test_fit_sine_near_nyquist_fits_no_aliased_harmonic(frequency_hz):
+    # At 250 Hz sampled every 1 ms the third harmonic (750 Hz) is sampled as -250 Hz:
+    # fitted, it would take half of the fundamental. Only harmonics below 500 Hz count.
+    t = np.arange(1, 1001) * 1e-3
+    signal = 0.8 * np.sin(2.0 * math.pi * frequency_hz * t + 0.3) + 0.1
+    phasor = fit_sine(t, signal, frequency_hz)
+    assert abs(phasor) == pytest.approx(0.8, rel=1e-9)
+    assert math.atan2(phasor.imag, phasor.real) == pytest.approx(0.3, abs=1e-9)
+
+
 def test_crossing_interpolates_in_log_frequency_and_reports_none_otherwise():
     f = np.array([1.0, 10.0])
     assert crossing(f, np.array([0.0, -6.0]), -3.0) == pytest.approx(math.sqrt(10.0))

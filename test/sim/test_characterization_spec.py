@@ -106,7 +106,7 @@ def test_fine_threshold_spec_fails_on_the_threshold_only(capsys):
     (['--set', 'colour=1'], "'colour' is not a parameter"),
     (['--amplitudes', '1,x'], 'expected numbers'),
     (['--procedures', 'rate,bode'], "unknown 'bode'"),
-    (['--dt', '0'], '--dt: must be in'),
+    (['--dt', '0'], "--dt: must be > 0 s (got '0')"),
     (['--target', 'ros', '--set', 'kp_a_per_rad=0.1'], '--set applies to the offline model'),
 ])
 def test_bad_input_exits_2_with_one_line(argv, message, capsys):
@@ -120,3 +120,25 @@ def test_sequence_from_spec_and_command_line_combine(tmp_path):
     text = 'limits: {}\nsequence:\n  amplitudes_deg: [2]\n  step_deg: 3\n'
     spec = load_spec(_write(tmp_path, text), {'amplitudes_deg': [1.0, 4.0]})
     assert spec.sequence == Sequence(amplitudes_deg=(1.0, 4.0), step_deg=3.0)
+
+
+@pytest.mark.parametrize('limit, figure, margin, verdict', [
+    # >X: the value lies above X (a bandwidth beyond the highest frequency tested).
+    ('{min: 3}', Figure(30.0, 'Hz', '>'), '+27', 'pass'),   # above 30, so above 3
+    ('{min: 3}', Figure(3.0, 'Hz', '>'), '+0', 'pass'),
+    ('{min: 50}', Figure(30.0, 'Hz', '>'), '-', 'FAIL'),    # above 30: 50 not measured
+    ('{max: 20}', Figure(30.0, 'Hz', '>'), '-10', 'FAIL'),  # above 30, so above 20
+    ('{max: 50}', Figure(30.0, 'Hz', '>'), '-', 'FAIL'),    # above 30: not measured
+    ('{max: 30}', Figure(30.0, 'Hz', '>'), '-', 'FAIL'),
+    # <X: the value lies below X (a threshold below the smallest step tried).
+    ('{max: 0.05}', Figure(0.005, 'deg', '<'), '+0.045', 'pass'),
+    ('{max: 0.001}', Figure(0.005, 'deg', '<'), '-', 'FAIL'),
+    ('{min: 0.01}', Figure(0.005, 'deg', '<'), '-0.005', 'FAIL'),
+    ('{min: 0.001}', Figure(0.005, 'deg', '<'), '-', 'FAIL'),
+    ('{min: 0.001, max: 0.01}', Figure(0.005, 'deg', '<'), '-', 'FAIL'),
+    ('{min: 3}', Figure(None, 'Hz'), '-', 'FAIL'),
+])
+def test_a_bound_passes_only_what_it_measured(tmp_path, limit, figure, margin, verdict):
+    spec = load_spec(_write(tmp_path, f'limits:\n  bandwidth_hz_at_1deg: {limit}\n'))
+    (row,) = evaluate(spec, {'bandwidth_hz_at_1deg': figure})
+    assert row[3:] == (margin, verdict)
