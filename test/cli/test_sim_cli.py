@@ -11,9 +11,9 @@ from eha_ros.sim.fleet_simulation import csv_columns
 from eha_ros.sim.profiles import parse_profile
 from eha_ros.sim.scenario import load_scenario
 from eha_ros.sim.simulation import CSV_COLUMNS
+from interrupted_process import assert_interrupted, interrupt_when_working
 import numpy as np
 import pytest
-from interrupted_process import assert_interrupted, interrupt_when_working
 from sim_cli_process import eha_sim, PACKAGE_ROOT
 
 
