@@ -4,6 +4,7 @@ import math
 import subprocess
 import sys
 
+from interrupted_process import assert_interrupted, interrupt_when_working
 import pytest
 from ros_helpers import node_env, NodeProcess, REPO, RosProbe
 from sensor_msgs.msg import JointState
@@ -77,6 +78,14 @@ def test_watch_prints_each_message_then_stops_at_its_count(aircraft):
     assert all(line.startswith('t=') and ' rudder=' in line for line in lines)
 
 
+def test_ctrl_c_on_watch_exits_2_interrupted(aircraft):
+    status, out, err = interrupt_when_working(
+        'eha_ros.cli.ctl', ['watch', 'joint_states'],
+        lambda out, err: out.count('\n') >= 2, env=node_env(), cwd=REPO)
+    assert_interrupted(status, err, 'eha_ctl')
+    assert all(line.startswith('t=') for line in out.splitlines()), out
+
+
 def test_no_such_node_exits_2_naming_the_service():
     done = ctl('--node', '/nobody_here', '--timeout', '1', 'get', 'rate')
     assert done.returncode == 2
@@ -85,6 +94,7 @@ def test_no_such_node_exits_2_naming_the_service():
 
 
 @pytest.mark.parametrize('args', [['--timeout', '0', 'get', 'rate'],
+                                  ['--timeout', 'nan', 'get', 'rate'],
                                   ['watch', 'joint_states', '--count', '-1'],
                                   ['fault']])
 def test_bad_usage_exits_2_without_a_traceback(args):

@@ -9,6 +9,7 @@ from eha_ros import make_model
 from eha_ros.cli.demo import _peak_text, summarize
 from eha_ros.sim.scenario import load_scenario
 from eha_ros.sim.simulation import simulate
+from interrupted_process import assert_interrupted, interrupt_when_working
 import pytest
 from ros_helpers import DOMAIN_ID, node_env, REPO
 
@@ -89,10 +90,31 @@ def test_the_real_time_demo_gives_a_verdict_that_matches_its_exit_status(tmp_pat
 
 @pytest.mark.parametrize('args, message', [
     (['--scenario', 'no_such_scenario'], 'not one of aircraft_manoeuvre, paper_fig4'),
+    (['--scenario', 'noise.yaml'], 'noise.yaml: not UTF-8 text (byte 0xfe at offset 0)'),
+    (['--domain-id', '233'], "--domain-id: must be in [0, 232] (got '233')"),
+    (['--domain-id', '-1'], "--domain-id: must be in [0, 232] (got '-1')"),
+    (['--domain-id', 'x'], "--domain-id: 'x' is not an integer"),
 ])
-def test_a_bad_scenario_exits_2_naming_the_shipped_ones(tmp_path, args, message):
-    done = run_demo(tmp_path, *args)
-    assert done.returncode == 2 and message in done.stderr and 'Traceback' not in done.stderr
+def test_bad_input_exits_2_with_one_line_and_starts_nothing(tmp_path, args, message):
+    (tmp_path / 'noise.yaml').write_bytes(b'\xfe\xff' * 64)
+    done = subprocess.run([sys.executable, '-m', 'eha_ros.cli.demo', *args], cwd=tmp_path,
+                          env=node_env(), capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    lines = done.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith('eha_demo: error: '), done.stderr
+    assert message in lines[0]
+    assert sorted(os.listdir(tmp_path)) == ['noise.yaml']
+
+
+def test_ctrl_c_during_the_run_stops_the_node_and_exits_2_interrupted(tmp_path):
+    status, out, err = interrupt_when_working(
+        'eha_ros.cli.demo', ['--plot', tmp_path / 'demo.png', '--record-dir',
+                             tmp_path / 'runs', '--domain-id', DOMAIN_ID],
+        lambda out, err: '/clock started' in out + err, env=node_env(), cwd=REPO)
+    assert_interrupted(status, out + err, 'eha_demo')
+    # The node it started was stopped (SIGINT), and closed its run; no plot was written.
+    assert 'eha_demo: error: interrupted' == err.splitlines()[-1], err
+    assert not (tmp_path / 'demo.png').exists()
 
 
 def test_help_lists_the_scenarios():
