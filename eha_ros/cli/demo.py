@@ -243,12 +243,10 @@ def _lock_step(options, scenario) -> int:
     runs_before = set(_run_files(options.record_dir))
     with tempfile.TemporaryDirectory(prefix='eha_demo_') as scratch:
         offline = os.path.join(scratch, 'offline.mcap')
-        printed = io.StringIO()
-        with contextlib.redirect_stdout(printed):
-            status = sim.main(['--scenario', options.scenario, '--mcap', offline])
-        if status:
-            print(printed.getvalue() + f'eha_demo: eha_sim exited {status}', file=sys.stderr)
-            return 1
+        # The offline run's summary is not the demo's; its errors (a scenario eha_sim
+        # refuses, an unwritable scratch file) are a start-up error of the demo.
+        with contextlib.redirect_stdout(io.StringIO()):
+            sim.run(['--scenario', options.scenario, '--mcap', offline])
         emulator = subprocess.Popen(_node_command(scenario, options.record_dir)
                                     + ['-p', 'use_sim_time:=true'])
         try:

@@ -58,6 +58,10 @@ def _play(args: Optional[List[str]]) -> int:
     if rate_hz > MAX_RATE_HZ:
         raise UsageError(f'{scenario.name}: dt_s {scenario.dt_s:g} s is a rate above '
                          f'{MAX_RATE_HZ:g} Hz; give --rate')
+    try:
+        scenario.check_sampling(1.0 / rate_hz)
+    except ScenarioError as error:
+        raise UsageError(f'{scenario.name} at --rate {rate_hz:g} Hz: {error}') from None
 
     stop = StopSignals(args)
     node = ScenarioPlayer(scenario, rate_hz, options.listeners)

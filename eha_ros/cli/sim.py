@@ -45,7 +45,7 @@ from ..sim.config_files import scenario_names
 from ..sim.profiles import parse_profile, ProfileError
 from ..sim.simulation import run_metrics, simulate, step_count
 
-__all__ = ['build_parser', 'main']
+__all__ = ['build_parser', 'main', 'run']
 
 PROG = 'eha_sim'
 FIGURES = ('inertia_sweep', 'fig4', 'faults')
@@ -141,6 +141,7 @@ def _case(args):
         raise UsageError(f'dt: must be in (0, 1] s (got {case.dt_s!r})')
     try:
         step_count(case.duration_s, case.dt_s, len(case.actuators))
+        case.check_sampling(case.dt_s)
         if case.actuators:
             check_parameter_names(case.actuator_set(), case.parameters)
             case.parameter_sets()
@@ -309,8 +310,8 @@ def _figure(args, case):
     print(f'wrote {args.plot}')
 
 
-def _main(argv):
-    """Parse, check and run; return the exit status (errors raise)."""
+def run(argv: Optional[Sequence[str]] = None) -> int:
+    """Parse, check and run; return the exit status (``UsageError``, ``OSError`` raise)."""
     args = build_parser().parse_args(argv)
     case = _case(args)
     _check_outputs(args)
@@ -320,7 +321,7 @@ def _main(argv):
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run ``eha_sim`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
-    return run_program(PROG, _main, argv, (OSError,))
+    return run_program(PROG, run, argv, (OSError,))
 
 
 if __name__ == '__main__':

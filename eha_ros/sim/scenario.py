@@ -149,6 +149,25 @@ class Scenario:
             return ((self.command, self.load),)
         return tuple((actuator.command, actuator.load) for actuator in self.actuators)
 
+    def check_sampling(self, period_s: float) -> None:
+        """Refuse a sine of the profiles at or above the Nyquist frequency of ``period_s``.
+
+        Sampled every ``period_s`` [s] (the model step, or a player's sample period), a
+        sine of ``1/(2*period_s)`` or more is played as a lower frequency (aliased).
+
+        :raises ScenarioError: naming the actuator (several), the profile and the bound.
+        """
+        nyquist = 0.5 / period_s
+        names = self.names() if self.actuators else ('',)
+        for name, pair in zip(names, self.profiles()):
+            for what, profile in zip(('command', 'load'), pair):
+                for kind, args, _ in profile.terms:
+                    if kind == 'sine' and args[1] >= nyquist:
+                        where = f'actuators.{name}.{what}' if name else what
+                        raise ScenarioError(
+                            f'{where}: a sine of {args[1]:g} Hz is not below the Nyquist '
+                            f'frequency {nyquist:g} Hz of a sample every {period_s:g} s')
+
 
 def read_params_file(name_or_path: str, near: str = '') -> Tuple[str, Dict[str, object]]:
     """Return ``(path, flat values)`` of the ROS params file of the node ``eha``.
@@ -260,10 +279,14 @@ def load_scenario(name_or_path: str) -> Scenario:
             _list_actuators(scenario, data, listed)
         except (ParameterError, ProfileError, TypeError, ValueError) as error:
             raise ScenarioError(f'{path}: {error}') from None
-        return scenario
+    else:
+        try:
+            scenario.faults.check(scenario.model, scenario.params(), scenario.dt_s)
+        except (ParameterError, FaultScheduleError) as error:
+            raise ScenarioError(f'{path}: {error}') from None
     try:
-        scenario.faults.check(scenario.model, scenario.params(), scenario.dt_s)
-    except (ParameterError, FaultScheduleError) as error:
+        scenario.check_sampling(scenario.dt_s)
+    except ScenarioError as error:
         raise ScenarioError(f'{path}: {error}') from None
     return scenario
 

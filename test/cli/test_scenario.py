@@ -21,6 +21,8 @@ def scenario(*args, cwd=REPO):
     (['paper_fig4', '--wait', 'inf'], "--wait: 'inf' is not finite"),
     (['paper_fig4', '--ack-timeout', '-1'], "--ack-timeout: must be > 0 s (got '-1')"),
     (['no_such_scenario'], "scenario 'no_such_scenario': no such file"),
+    (['tracking_sine', '--rate', '2'], 'tracking_sine at --rate 2 Hz: command: a sine of 1 Hz '
+     'is not below the Nyquist frequency 1 Hz of a sample every 0.5 s'),
 ])
 def test_a_bad_option_or_scenario_is_one_line_and_status_2(args, message):
     run = scenario(*args)

@@ -106,6 +106,11 @@ BAD_ARGUMENTS = [
     (['--duration', '0'], 'duration'),
     (['--duration', 'inf'], 'not finite'),
     (['--dt', '2'], 'must be <= 1 s'),
+    # A sine at or above the Nyquist frequency of the step would be played aliased.
+    (['--command', 'sine:1deg,500'], 'command: a sine of 500 Hz is not below the Nyquist '
+     'frequency 500 Hz of a sample every 0.001 s'),
+    (['--load', 'const:1+sine:2,60', '--dt', '0.01'], 'load: a sine of 60 Hz'),
+    (['--scenario', 'tracking_sine', '--dt', '0.5'], 'Nyquist frequency 1 Hz'),
     # Above the memory limit (MAX_RUN_BYTES), refused before anything is allocated.
     (['--duration', '1e5'], 'the limit is 1 GiB, 2097152 steps'),
     (['--scenario', 'aircraft_manoeuvre', '--duration', '2000'], 'steps of 7 actuators'),
@@ -180,6 +185,18 @@ def test_an_undecodable_scenario_or_params_file_is_one_line_naming_it(tmp_path):
         assert run.returncode == 2
         assert run.stdout == '' and len(run.stderr.splitlines()) == 1, run.stderr
         assert problem in run.stderr
+
+
+def test_a_scenario_file_sampling_its_sine_too_slowly_is_refused(tmp_path):
+    (tmp_path / 'fast.yaml').write_text('command: sine:1deg,30\ndt_s: 0.02\n')
+    (tmp_path / 'several.yaml').write_text(
+        'actuators:\n  a: {command: step:1}\n  b:\n    command: step:1\n'
+        '    load: sine:1,700\n')
+    for name, message in (('fast.yaml', 'command: a sine of 30 Hz'),
+                          ('several.yaml', 'actuators.b.load: a sine of 700 Hz')):
+        run = eha_sim('--scenario', name, cwd=tmp_path)
+        assert run.returncode == 2 and len(run.stderr.splitlines()) == 1, run.stderr
+        assert f'{name}: {message} is not below the Nyquist frequency' in run.stderr
 
 
 def test_the_memory_limit_is_exact_to_the_step(tmp_path):
