@@ -103,8 +103,8 @@ def simulate_fleet(model_name: str, names: Sequence[str], params: Sequence,
         if injected != HEALTHY:
             fleet.set_faults(i, injected)
     dt = fleet.dt
-    steps = step_count(duration_s, dt)
     n = fleet.n
+    steps = step_count(duration_s, dt, n)
     command, load = np.empty((steps, n)), np.empty((steps, n))
     for i, (command_profile, load_profile) in enumerate(profiles):
         command[:, i] = [command_profile.value(k * dt) for k in range(steps)]

@@ -66,3 +66,13 @@ def test_ctrl_c_during_the_sequence_exits_2_interrupted_and_writes_nothing(tmp_p
         lambda out, err: 'running threshold' in err, cwd=tmp_path)
     assert_interrupted(status, err, 'eha_characterize')
     assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_during_a_live_run_exits_2_interrupted():
+    from ros_helpers import node_env, NodeProcess, REPO
+    with NodeProcess('--params-file', 'config/eha.yaml') as node:
+        status, out, err = interrupt_when_working(
+            'eha_ros.cli.characterize', ['--target', 'ros', '--spec', 'live', '--timeout', 60],
+            lambda out, err: 'running ' in err, env=node_env(), cwd=REPO)
+        assert node.process.poll() is None, node.output()
+    assert_interrupted(status, err, 'eha_characterize')

@@ -10,7 +10,7 @@ from eha_ros.recording.run_file import read_run
 from eha_ros.sim.fleet_simulation import csv_columns
 from eha_ros.sim.profiles import parse_profile
 from eha_ros.sim.scenario import load_scenario
-from eha_ros.sim.simulation import CSV_COLUMNS
+from eha_ros.sim.simulation import CSV_COLUMNS, MAX_STEPS, step_count
 from interrupted_process import assert_interrupted, interrupt_when_working
 import numpy as np
 import pytest
@@ -270,3 +270,14 @@ def test_a_scenario_of_several_actuators_writes_one_csv_a_plot_and_a_run_file(tm
     what_if = eha_replay('run.mcap', '--set', 'rudder.static_friction_nm=3', cwd=tmp_path)
     assert what_if.returncode == 0, what_if.stdout + what_if.stderr
     assert 'rudder.static_friction_nm=3.0' in what_if.stdout
+
+
+def test_a_fleet_run_is_bounded_by_its_actuators_not_by_one_actuator(tmp_path):
+    # Two actuators for 2.5 million steps: 0.6 GiB as a fleet, within the limit, though
+    # more steps than one actuator's run may take; checked, not run.
+    (tmp_path / 'two.yaml').write_text('actuators:\n  a: {command: step:1}\n'
+                                       '  b: {command: step:2}\n')
+    assert step_count(2500.0, 1e-3, 2) == 2_500_000 > MAX_STEPS
+    run = eha_sim('--scenario', 'two.yaml', '--duration', 2500, '--figure', 'fig4',
+                  cwd=tmp_path)
+    assert run.returncode == 2 and '--figure needs --plot' in run.stderr, run.stderr
