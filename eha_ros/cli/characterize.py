@@ -168,6 +168,10 @@ def run(argv: Optional[Sequence[str]] = None) -> int:
     spec = load_spec(options.spec, overrides)
     _check_sequence(spec, overrides, options.dt)
     target = _make_target(options)
+    shutdown = ()  # live: rclpy's SIGINT handler shuts the context down, an interruption
+    if options.target == 'ros':
+        from rclpy.executors import ExternalShutdownException
+        shutdown = (ExternalShutdownException,)
     try:
         print(f'{PROG}: {target.description}; spec {spec.path}'
               + (f' ({spec.description})' if spec.description else ''), flush=True)
@@ -175,6 +179,8 @@ def run(argv: Optional[Sequence[str]] = None) -> int:
         results = run_sequence(target, spec.sequence,
                                progress=lambda name: print(f'  running {name} ...',
                                                            file=sys.stderr, flush=True))
+    except shutdown:
+        raise KeyboardInterrupt from None
     finally:
         close = getattr(target, 'close', None)
         if close is not None:
