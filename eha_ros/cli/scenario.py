@@ -11,13 +11,8 @@ import sys
 import time
 from typing import List, Optional
 
-import rclpy
-from rclpy.utilities import remove_ros_args
-
 from .arguments import (ArgumentParser, bounded_number, EXIT_NO, EXIT_OK, interrupted,
                         run_program, UsageError)
-from .stop_signals import StopSignals
-from ..model.limits import MAX_RATE_HZ
 from ..sim.config_files import scenario_names
 
 __all__ = ['main']
@@ -26,6 +21,7 @@ PROG = 'eha_scenario'
 
 
 def _parser() -> ArgumentParser:
+    from ..model.limits import MAX_RATE_HZ  # the kernels: loaded once run_program runs
     parser = ArgumentParser(prog=PROG, description=__doc__.split('\n')[0])
     parser.add_argument('scenario', metavar='NAME|PATH',
                         help='a scenario: one of %s, or a YAML path'
@@ -47,6 +43,9 @@ def _parser() -> ArgumentParser:
 
 def _play(args: Optional[List[str]]) -> int:
     """Play the scenario; return the exit status (bad input raises ``UsageError``)."""
+    import rclpy  # here, not at import: a Ctrl-C while rclpy loads is an interruption too
+    from rclpy.utilities import remove_ros_args
+    from .stop_signals import StopSignals
     options = _parser().parse_args(remove_ros_args(sys.argv if args is None else args)[1:])
     from ..ros.scenario_player import ScenarioPlayer  # the scenario's checks load the kernels
     from ..sim.scenario import load_scenario, ScenarioError
@@ -54,6 +53,7 @@ def _play(args: Optional[List[str]]) -> int:
         scenario = load_scenario(options.scenario)
     except (ScenarioError, FileNotFoundError) as error:
         raise UsageError(str(error)) from None
+    from ..model.limits import MAX_RATE_HZ
     rate_hz = 1.0 / scenario.dt_s if options.rate is None else options.rate
     if rate_hz > MAX_RATE_HZ:
         raise UsageError(f'{scenario.name}: dt_s {scenario.dt_s:g} s is a rate above '
