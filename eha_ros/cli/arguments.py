@@ -8,7 +8,9 @@ table of what each program's codes mean is docs/cli.md, "Exit codes".
 
 import argparse
 import math
+import signal
 import sys
+import threading
 from typing import Callable, NoReturn, Optional, Sequence, Tuple, Type, Union
 
 from ..model.parameters import PARAMETER_INFO
@@ -116,13 +118,32 @@ def run_program(prog: str, run: Callable[[Optional[Sequence[str]]], int],
     """Return ``run(argv)``, or ``EXIT_ERROR`` after one line on stderr if it fails.
 
     ``UsageError`` and the program's own input errors ``errors`` print their message;
-    Ctrl-C (``KeyboardInterrupt``) prints ``interrupted``. The ``with`` blocks and
-    ``finally`` clauses of ``run`` have closed its files by then.
+    Ctrl-C (``KeyboardInterrupt``) prints ``interrupted``. A SIGINT raises the
+    ``KeyboardInterrupt`` wherever the program is, inside a library's C call too, which
+    may turn it into an error of its own (rclpy's bindings raise ``RuntimeError``
+    converting a message): whatever ends ``run`` once SIGINT arrived is the interruption.
+    The ``with`` blocks and ``finally`` clauses of ``run`` have closed its files by then.
     """
+    received = []
+
+    def on_sigint(signum, frame):
+        received.append(signum)
+        raise KeyboardInterrupt
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, on_sigint) if main_thread else None
     try:
         return run(argv)
-    except (UsageError, *errors) as error:
-        print_error(prog, error)
-        return EXIT_ERROR
     except KeyboardInterrupt:
         return interrupted(prog)
+    except (UsageError, *errors) as error:
+        if received:
+            return interrupted(prog)
+        print_error(prog, error)
+        return EXIT_ERROR
+    except Exception:
+        if received:
+            return interrupted(prog)
+        raise
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGINT, previous)

@@ -168,7 +168,7 @@ def run(argv: Optional[Sequence[str]] = None) -> int:
     spec = load_spec(options.spec, overrides)
     _check_sequence(spec, overrides, options.dt)
     target = _make_target(options)
-    shutdown = ()  # live: rclpy's SIGINT handler shuts the context down, an interruption
+    shutdown = ()  # live: rclpy's SIGINT/SIGTERM handlers shut the context down
     if options.target == 'ros':
         from rclpy.executors import ExternalShutdownException
         shutdown = (ExternalShutdownException,)

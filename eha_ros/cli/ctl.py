@@ -201,7 +201,7 @@ def _main(args: Optional[Sequence[str]]) -> int:
         return _run(options)
     except NodeNotFound as error:
         raise _Usage(str(error)) from None
-    except ExternalShutdownException:  # rclpy's SIGINT handler shut the context down
+    except ExternalShutdownException:  # rclpy's SIGINT/SIGTERM handlers shut it down
         return interrupted(PROG)
 
 

@@ -2,6 +2,7 @@
 
 import argparse
 import re
+import signal
 
 from eha_ros.cli.arguments import (bounded_number, EXIT_ERROR, EXIT_NO, EXIT_OK, run_program,
                                    UsageError)
@@ -37,3 +38,24 @@ def test_run_program_maps_errors_and_ctrl_c_to_2_and_one_line(capsys):
         assert capsys.readouterr().err == line
     with pytest.raises(ValueError):  # not one of the program's input errors: a bug
         run_program('prog', fails(ValueError('bug')), [], (OSError,))
+
+
+def test_whatever_a_sigint_turns_into_is_the_interruption(capsys):
+    before = signal.getsignal(signal.SIGINT)
+
+    def run(argv):
+        try:
+            signal.raise_signal(signal.SIGINT)  # KeyboardInterrupt here, in a C call...
+        except KeyboardInterrupt:
+            # ... which the library turns into its own error (rclpy's bindings do).
+            raise RuntimeError('Unable to convert call argument') from None
+        return EXIT_OK
+    assert run_program('prog', run, []) == EXIT_ERROR
+    assert capsys.readouterr().err == 'prog: error: interrupted\n'
+    assert signal.getsignal(signal.SIGINT) is before  # restored
+    # Without a SIGINT the same error is a bug: it goes on up.
+
+    def bug(argv):
+        raise RuntimeError('bug')
+    with pytest.raises(RuntimeError, match='bug'):
+        run_program('prog', bug, [])
