@@ -18,7 +18,7 @@ from typing import Dict, Mapping, Tuple
 
 import yaml
 
-from .config_files import config_dir, scenario_path
+from .config_files import config_dir, ConfigFileError, read_yaml, scenario_path
 from .fault_schedule import FaultSchedule, FaultScheduleError
 from .profiles import parse_profile, Profile, ProfileError
 from ..model.actuators import Actuators
@@ -149,6 +149,25 @@ class Scenario:
             return ((self.command, self.load),)
         return tuple((actuator.command, actuator.load) for actuator in self.actuators)
 
+    def check_sampling(self, period_s: float) -> None:
+        """Refuse a sine of the profiles at or above the Nyquist frequency of ``period_s``.
+
+        Sampled every ``period_s`` [s] (the model step, or a player's sample period), a
+        sine of ``1/(2*period_s)`` or more is played as a lower frequency (aliased).
+
+        :raises ScenarioError: naming the actuator (several), the profile and the bound.
+        """
+        nyquist = 0.5 / period_s
+        names = self.names() if self.actuators else ('',)
+        for name, pair in zip(names, self.profiles()):
+            for what, profile in zip(('command', 'load'), pair):
+                for kind, args, _ in profile.terms:
+                    if kind == 'sine' and args[1] >= nyquist:
+                        where = f'actuators.{name}.{what}' if name else what
+                        raise ScenarioError(
+                            f'{where}: a sine of {args[1]:g} Hz is not below the Nyquist '
+                            f'frequency {nyquist:g} Hz of a sample every {period_s:g} s')
+
 
 def read_params_file(name_or_path: str, near: str = '') -> Tuple[str, Dict[str, object]]:
     """Return ``(path, flat values)`` of the ROS params file of the node ``eha``.
@@ -176,10 +195,9 @@ def read_params_file(name_or_path: str, near: str = '') -> Tuple[str, Dict[str, 
         raise ScenarioError(f'params_file {text!r}: no such file (looked in '
                             f'{", ".join(dict.fromkeys(candidates))})')
     try:
-        with open(path, encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError) as error:
-        raise ScenarioError(f'params_file {path}: does not parse: {error}') from None
+        document = read_yaml(path)
+    except ConfigFileError as error:
+        raise ScenarioError(f'params_file does not parse: {error}') from None
     sections = [document[key] for key in _SECTIONS
                 if isinstance(document, dict) and key in document]
     if not sections or not all(isinstance(s, dict) and isinstance(
@@ -213,10 +231,9 @@ def load_scenario(name_or_path: str) -> Scenario:
     path = scenario_path(name_or_path)
     name = os.path.splitext(os.path.basename(path))[0]
     try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.load(stream, Loader=_StrictLoader)  # a SafeLoader
-    except yaml.YAMLError as error:
-        raise ScenarioError(f'{path}: not valid YAML: {error}') from None
+        data = read_yaml(path, _StrictLoader)
+    except ConfigFileError as error:
+        raise ScenarioError(str(error)) from None
     if not isinstance(data, dict):
         raise ScenarioError(f'{path}: expected a mapping of {", ".join(_KEYS)}')
     unknown = sorted(set(data) - set(_KEYS))
@@ -262,10 +279,14 @@ def load_scenario(name_or_path: str) -> Scenario:
             _list_actuators(scenario, data, listed)
         except (ParameterError, ProfileError, TypeError, ValueError) as error:
             raise ScenarioError(f'{path}: {error}') from None
-        return scenario
+    else:
+        try:
+            scenario.faults.check(scenario.model, scenario.params(), scenario.dt_s)
+        except (ParameterError, FaultScheduleError) as error:
+            raise ScenarioError(f'{path}: {error}') from None
     try:
-        scenario.faults.check(scenario.model, scenario.params(), scenario.dt_s)
-    except (ParameterError, FaultScheduleError) as error:
+        scenario.check_sampling(scenario.dt_s)
+    except ScenarioError as error:
         raise ScenarioError(f'{path}: {error}') from None
     return scenario
 

@@ -10,7 +10,8 @@ from eha_ros.recording.run_file import read_run
 from eha_ros.sim.fleet_simulation import csv_columns
 from eha_ros.sim.profiles import parse_profile
 from eha_ros.sim.scenario import load_scenario
-from eha_ros.sim.simulation import CSV_COLUMNS
+from eha_ros.sim.simulation import CSV_COLUMNS, MAX_STEPS, step_count
+from interrupted_process import assert_interrupted, interrupt_when_working
 import numpy as np
 import pytest
 from sim_cli_process import eha_sim, PACKAGE_ROOT
@@ -103,6 +104,16 @@ BAD_ARGUMENTS = [
     (['--dt', '-1e-3'], 'dt'),
     (['--dt', 'nan'], 'dt'),
     (['--duration', '0'], 'duration'),
+    (['--duration', 'inf'], 'not finite'),
+    (['--dt', '2'], 'must be <= 1 s'),
+    # A sine at or above the Nyquist frequency of the step would be played aliased.
+    (['--command', 'sine:1deg,500'], 'command: a sine of 500 Hz is not below the Nyquist '
+     'frequency 500 Hz of a sample every 0.001 s'),
+    (['--load', 'const:1+sine:2,60', '--dt', '0.01'], 'load: a sine of 60 Hz'),
+    (['--scenario', 'tracking_sine', '--dt', '0.5'], 'Nyquist frequency 1 Hz'),
+    # Above the memory limit (MAX_RUN_BYTES), refused before anything is allocated.
+    (['--duration', '1e5'], 'the limit is 1 GiB, 2097152 steps'),
+    (['--scenario', 'aircraft_manoeuvre', '--duration', '2000'], 'steps of 7 actuators'),
     (['--csv', 'no_such_dir/run.csv'], 'no_such_dir'),
     (['--csv', '.'], 'directory'),
     (['--plot', 'run.svg'], '.png'),
@@ -163,6 +174,50 @@ def test_bad_scenario_file_is_one_line(tmp_path):
     assert len(run.stderr.splitlines()) == 1 and 'broken.yaml' in run.stderr
 
 
+def test_an_undecodable_scenario_or_params_file_is_one_line_naming_it(tmp_path):
+    (tmp_path / 'noise.yaml').write_bytes(bytes(range(128, 256)) * 4)
+    (tmp_path / 'latin1.yaml').write_bytes('eha:\n  ros__parameters:\n    joint_name: '
+                                           'gouverne_\xe9\n'.encode('latin-1'))
+    (tmp_path / 'uses_it.yaml').write_text('params_file: latin1.yaml\ncommand: step:1deg\n')
+    for name, problem in (('noise.yaml', 'noise.yaml: not UTF-8 text (byte 0x80 at offset 0)'),
+                          ('uses_it.yaml', 'latin1.yaml: not UTF-8 text (byte 0xe9')):
+        run = eha_sim('--scenario', name, cwd=tmp_path)
+        assert run.returncode == 2
+        assert run.stdout == '' and len(run.stderr.splitlines()) == 1, run.stderr
+        assert problem in run.stderr
+
+
+def test_a_scenario_file_sampling_its_sine_too_slowly_is_refused(tmp_path):
+    (tmp_path / 'fast.yaml').write_text('command: sine:1deg,30\ndt_s: 0.02\n')
+    (tmp_path / 'several.yaml').write_text(
+        'actuators:\n  a: {command: step:1}\n  b:\n    command: step:1\n'
+        '    load: sine:1,700\n')
+    for name, message in (('fast.yaml', 'command: a sine of 30 Hz'),
+                          ('several.yaml', 'actuators.b.load: a sine of 700 Hz')):
+        run = eha_sim('--scenario', name, cwd=tmp_path)
+        assert run.returncode == 2 and len(run.stderr.splitlines()) == 1, run.stderr
+        assert f'{name}: {message} is not below the Nyquist frequency' in run.stderr
+
+
+def test_the_memory_limit_is_exact_to_the_step(tmp_path):
+    # 2097152 steps of one actuator fit the limit, one more does not. Checked, not run:
+    # the check comes before --figure's missing --plot is reported.
+    run = eha_sim('--duration', 2097.152, '--figure', 'fig4', cwd=tmp_path)
+    assert run.returncode == 2 and 'needs --plot' in run.stderr, run.stderr
+    run = eha_sim('--duration', 2097.153, '--figure', 'fig4', cwd=tmp_path)
+    assert run.returncode == 2 and 'is 2097153 steps' in run.stderr, run.stderr
+
+
+def test_ctrl_c_during_a_run_exits_2_interrupted_and_writes_nothing(tmp_path):
+    # Two million second-order steps: far longer than the test waits for.
+    status, out, err = interrupt_when_working(
+        'eha_ros.cli.sim', ['--model', 'second_order', '--duration', 2000, '--csv', 'run.csv'],
+        lambda out, err: 'steps: 2000000 x dt' in out, cwd=tmp_path)
+    assert_interrupted(status, err, 'eha_sim')
+    assert len(err.splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_library_imports_need_no_matplotlib(tmp_path):
     code = ('import sys, eha_ros.cli.sim, eha_ros.sim.simulation, eha_ros.sim.figures; '
             'print("matplotlib" in sys.modules)')
@@ -215,3 +270,14 @@ def test_a_scenario_of_several_actuators_writes_one_csv_a_plot_and_a_run_file(tm
     what_if = eha_replay('run.mcap', '--set', 'rudder.static_friction_nm=3', cwd=tmp_path)
     assert what_if.returncode == 0, what_if.stdout + what_if.stderr
     assert 'rudder.static_friction_nm=3.0' in what_if.stdout
+
+
+def test_a_fleet_run_is_bounded_by_its_actuators_not_by_one_actuator(tmp_path):
+    # Two actuators for 2.5 million steps: 0.6 GiB as a fleet, within the limit, though
+    # more steps than one actuator's run may take; checked, not run.
+    (tmp_path / 'two.yaml').write_text('actuators:\n  a: {command: step:1}\n'
+                                       '  b: {command: step:2}\n')
+    assert step_count(2500.0, 1e-3, 2) == 2_500_000 > MAX_STEPS
+    run = eha_sim('--scenario', 'two.yaml', '--duration', 2500, '--figure', 'fig4',
+                  cwd=tmp_path)
+    assert run.returncode == 2 and '--figure needs --plot' in run.stderr, run.stderr
