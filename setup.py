@@ -17,13 +17,18 @@ setup(
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
         ('share/' + package_name + '/config/acceptance', glob('config/acceptance/*.yaml')),
         ('share/' + package_name + '/config/foxglove', glob('config/foxglove/*.json')),
+        ('share/' + package_name + '/config/flight', glob('config/flight/*.yaml')),
+        ('share/' + package_name + '/config/flight/scenarios',
+         glob('config/flight/scenarios/*.yaml')),
     ],
     # The runtime without the ROS wheels (requirements.txt pins those; a ROS workspace
     # provides rclpy and the messages itself).
     install_requires=['setuptools', 'numpy', 'numba>=0.61,<0.69', 'PyYAML', 'mcap',
                       'zstandard', 'matplotlib', 'control'],
     extras_require={'test': ['pytest', 'pytest-xdist', 'pytest-timeout', 'mcap-ros2-support',
-                             'rosbags', 'scipy', 'flake8']},
+                             'rosbags', 'scipy', 'flake8'],
+                    # The aircraft loop (eha_flight, eha_fdm, eha_autopilot) only.
+                    'flight': ['jsbsim==1.3.*']},
     zip_safe=True,
     maintainer='eha_ros developers',
     maintainer_email='eha_ros@example.com',
@@ -38,6 +43,7 @@ setup(
             'eha_replay = eha_ros.cli.replay:main',
             'eha_characterize = eha_ros.cli.characterize:main',
             'eha_ctl = eha_ros.cli.ctl:main',
+            'eha_flight = eha_ros.cli.flight:main',
         ],
     },
 )

@@ -1,0 +1,73 @@
+"""``eha_flight`` as a user runs it: offline flights, their summary and plots, bad input."""
+
+import os
+import subprocess
+import sys
+
+import eha_ros
+from eha_ros.cli import flight
+from flight_configs import variant
+import pytest
+
+PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(eha_ros.__file__)))
+
+
+def _run(*args, cwd, extra_path=()):
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join(filter(None, [*extra_path, PACKAGE_ROOT,
+                                                      env.get('PYTHONPATH')]))
+    return subprocess.run([sys.executable, '-m', 'eha_ros.cli.flight', *map(str, args)],
+                          cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+
+
+def test_an_offline_faulty_flight_prints_its_effects_and_plots(tmp_path):
+    done = _run('--offline', '--scenario', 'jammed_aileron', '--duration', '3',
+                '--out', tmp_path / 'out', cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    out = done.stdout
+    assert 'scenario jammed_aileron' in out and '3000 steps at 1000 Hz, offline' in out
+    assert 'bank error: RMS' in out and 'peak hinge load' in out
+    assert 'fault effects (healthy -> faulty):' in out
+    assert 'left_aileron (from 0.5 s): travel' in out
+    assert os.path.getsize(tmp_path / 'out' / 'jammed_aileron.png') > 10000
+    assert done.stderr == ''
+
+
+@pytest.mark.parametrize('change, message', [
+    (lambda d: d.update(aircraft='no_such_plane'), "'no_such_plane' is not a JSBSim aircraft"),
+    (lambda d: d['surfaces'].update({'fcs/no-such-pos-rad': {'rudder': 1.0}}),
+     "'fcs/no-such-pos-rad' is not a JSBSim property of the 737"),
+    (lambda d: d['surfaces']['fcs/rudder-pos-rad'].update(tail_wheel=1.0),
+     "'tail_wheel' is not an actuator of the actuators file"),
+    (lambda d: d.update(initial_conditions={'altitude_ft': 30000.0, 'airspeed_kt': 60.0}),
+     'the 737 does not trim at these initial conditions'),
+])
+def test_bad_configuration_is_one_line_and_exit_2(tmp_path, capfd, change, message):
+    path = variant(tmp_path, change)
+    assert flight.main(['--offline', '--config', path, '--out', str(tmp_path)]) == 2
+    out, err = capfd.readouterr()
+    assert out == ''
+    assert err.count('\n') == 1 and err.startswith('eha_flight: error: ') and message in err
+
+
+def test_a_bad_option_is_one_line_and_exit_2(tmp_path):
+    done = _run('--offline', '--scenario', 'no_such_flight', cwd=tmp_path)
+    assert done.returncode == 2
+    assert done.stderr.count('\n') == 1 and "'no_such_flight': no such file" in done.stderr
+    assert 'Traceback' not in done.stderr
+
+
+def test_without_jsbsim_the_flight_tools_say_so_and_the_node_still_starts(tmp_path):
+    # A jsbsim that cannot be imported, first on the path.
+    blocker = tmp_path / 'blocker'
+    blocker.mkdir()
+    (blocker / 'jsbsim.py').write_text("raise ImportError('no jsbsim here')\n")
+    done = _run('--offline', cwd=tmp_path, extra_path=[str(blocker)])
+    assert done.returncode == 2
+    assert done.stderr == ('eha_flight: error: the flight tools need JSBSim: pip install '
+                           "'jsbsim==1.3.*' (or pip install 'eha_ros[flight]')\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(blocker), PACKAGE_ROOT]))
+    for module in ('eha_ros.cli.node', 'eha_ros.cli.demo'):
+        started = subprocess.run([sys.executable, '-m', module, '--help'], cwd=tmp_path,
+                                 env=env, capture_output=True, text=True, timeout=60)
+        assert started.returncode == 0, started.stderr
