@@ -44,6 +44,8 @@ setup(
             'eha_characterize = eha_ros.cli.characterize:main',
             'eha_ctl = eha_ros.cli.ctl:main',
             'eha_flight = eha_ros.cli.flight:main',
+            'eha_fdm = eha_ros.cli.fdm:main',
+            'eha_autopilot = eha_ros.cli.autopilot:main',
         ],
     },
 )

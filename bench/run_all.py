@@ -54,6 +54,8 @@ SCRIPTS = (
     ('startup', ('start-up',), ['--domain-id', '{domain}'],
      ['--quick', '--domain-id', '{domain}']),
     ('demo_fresh', ('demo',), [], ['--quick']),
+    ('flight', ('model', 'node timing'), ['--domain-id', '{domain}'],
+     ['--quick', '--domain-id', '{domain}']),
 )
 SCRIPT_NAMES = tuple(name for name, *_ in SCRIPTS)
 SCRIPT_TIMEOUT_S = 3600.0

@@ -23,6 +23,7 @@ from typing import Optional
 import numpy as np
 
 from .aircraft import Aircraft, STATE_FIELDS, STATE_INDEX
+from .frames import aerospace_angles
 from .law import FlightLaw, LAW_OUTPUTS
 from .scenario import FlightScenario
 from ..model.actuators import Actuators
@@ -30,11 +31,21 @@ from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet
 from ..sim.fault_schedule import FaultSchedule
 
-__all__ = ['fly', 'FlightRun', 'initial_faults', 'references']
+__all__ = ['fly', 'FlightRun', 'imu_fields', 'initial_faults', 'references', 'trim_pitch']
 
 _IMU = (slice(STATE_INDEX['qx'], STATE_INDEX['qw'] + 1),
         slice(STATE_INDEX['p_flu'], STATE_INDEX['r_flu'] + 1),
         slice(STATE_INDEX['ax_flu'], STATE_INDEX['az_flu'] + 1))
+
+
+def imu_fields(state: np.ndarray):
+    """Return (orientation (x, y, z, w), body rates, specific force) of a state: the Imu's."""
+    return state[_IMU[0]], state[_IMU[1]], state[_IMU[2]]
+
+
+def trim_pitch(state: np.ndarray) -> float:
+    """Return the pitch [rad] as the law sees it in ``state`` (from the Imu's orientation)."""
+    return aerospace_angles(state[_IMU[0]])[1]
 
 
 def references(scenario: FlightScenario, t: float, trim_pitch_rad: float):
@@ -76,6 +87,25 @@ class FlightRun:
         self.stall_torque = np.array([p.stall_torque for p in scenario.config.actuator_params])
         self.wall_time_s = 0.0
 
+    _ARRAYS = ('t', 'state_t', 'state', 'command', 'load', 'angle', 'true_angle', 'velocity',
+               'motor_torque', 'law', 'stall_torque')
+
+    def save(self, path: str) -> None:
+        """Write the run's arrays to ``path`` (``.npz``): what ``load`` reads back."""
+        np.savez(path, wall_time_s=self.wall_time_s, trim_pitch_rad=self.trim_pitch_rad,
+                 **{name: getattr(self, name) for name in self._ARRAYS})
+
+    @classmethod
+    def load(cls, path: str, scenario: FlightScenario) -> 'FlightRun':
+        """Return the run ``save`` wrote to ``path``, of ``scenario``."""
+        with np.load(path) as arrays:
+            run = cls(scenario, len(arrays['t']), arrays['angle'].shape[1],
+                      float(arrays['trim_pitch_rad']))
+            for name in cls._ARRAYS:
+                setattr(run, name, arrays[name])
+            run.wall_time_s = float(arrays['wall_time_s'])
+        return run
+
     def field(self, name: str) -> np.ndarray:
         """Return state field ``name`` at the times ``state_t``."""
         return self.state[:, STATE_INDEX[name]]
@@ -112,8 +142,8 @@ def _fly(scenario, aircraft):
     law = FlightLaw(config)
     divider = config.law_divider()
     steps, n = scenario.steps(), fleet.n
-    trim_pitch = float(aircraft.state[STATE_INDEX['theta_rad']])
-    run = FlightRun(scenario, steps, n, trim_pitch)
+    trimmed = trim_pitch(aircraft.state)
+    run = FlightRun(scenario, steps, n, trimmed)
     run.state[0] = state = aircraft.state
     reported = fleet.measured_angle
     commands = law.commands
@@ -124,9 +154,8 @@ def _fly(scenario, aircraft):
             if k in by_step:
                 fleet.set_faults(i, FaultSchedule.apply(fleet.faults[i], by_step[k]))
         if k % divider == 0:
-            bank_ref, pitch_ref = references(scenario, t, trim_pitch)
-            commands = law.update(state[_IMU[0]], state[_IMU[1]], state[_IMU[2]], bank_ref,
-                                  pitch_ref).copy()
+            bank_ref, pitch_ref = references(scenario, t, trimmed)
+            commands = law.update(*imu_fields(state), bank_ref, pitch_ref).copy()
         loads = aircraft.loads(reported)
         fleet.step(commands, loads)
         reported = fleet.measured_angle

@@ -6,14 +6,17 @@ import sys
 
 import eha_ros
 from eha_ros.cli import flight
-from flight_configs import variant
+from eha_ros.ros.dds_heartbeat import PROFILES_VARIABLE
+from flight_configs import scenario_file, variant
 import pytest
+from ros_helpers import DOMAIN_ID
 
 PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(eha_ros.__file__)))
 
 
 def _run(*args, cwd, extra_path=()):
     env = dict(os.environ)
+    env.pop(PROFILES_VARIABLE, None)  # the test probe's, not the programs'
     env['PYTHONPATH'] = os.pathsep.join(filter(None, [*extra_path, PACKAGE_ROOT,
                                                       env.get('PYTHONPATH')]))
     return subprocess.run([sys.executable, '-m', 'eha_ros.cli.flight', *map(str, args)],
@@ -71,3 +74,23 @@ def test_without_jsbsim_the_flight_tools_say_so_and_the_node_still_starts(tmp_pa
         started = subprocess.run([sys.executable, '-m', module, '--help'], cwd=tmp_path,
                                  env=env, capture_output=True, text=True, timeout=60)
         assert started.returncode == 0, started.stderr
+
+
+def test_a_lock_step_flight_over_ros_is_checked_and_replayed(tmp_path):
+    # The three nodes in the session's domain; the node's run recorded under --out, every
+    # input taken at its step, the actuators replayed from it bit for bit.
+    scenario = scenario_file(tmp_path, 'jammed_aileron', lambda d: d.update(
+        duration_s=0.3, bank='step:20deg@0.05', faults={'left_aileron': ['jam=true@0.1']}))
+    done = _run('--scenario', scenario, '--out', tmp_path / 'out', '--domain-id', DOMAIN_ID,
+                cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    out = done.stdout
+    assert 'eha_node + eha_autopilot + eha_fdm, lock-step on /clock' in out
+    assert 'eha_autopilot exit 0, eha_node exit 0' in out
+    assert ('every joint_loads and joint_commands message reached the node before the step '
+            'it was stamped for') in out
+    assert 'left_aileron (from 0.1 s): travel' in out
+    assert 'faults: from step 101 left_aileron: ramp_s=0.0; from step 101 left_aileron: ' \
+        'jam=True' in out
+    assert 'the run is reproduced (steps 1-300)' in out
+    assert os.path.getsize(tmp_path / 'out' / 'scenario.png') > 10000

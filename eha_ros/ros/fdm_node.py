@@ -1,0 +1,348 @@
+"""``eha_fdm``'s node: the JSBSim aircraft flying on the positions ``eha_node`` reports.
+
+Thin: the aircraft, its frames and the hinge loads are ``eha_ros.flight.aircraft``; the
+order of one step is the offline loop's (``flight.loop``). It subscribes to
+``joint_states`` (the positions the aircraft flies on) and ``autopilot/status``, and
+publishes, stamped with the model time:
+
+- ``aircraft/imu`` (``sensor_msgs/Imu``, frame ``base_link``: orientation of FLU in ENU,
+  body rates and specific force in FLU), ``aircraft/odometry`` (``nav_msgs/Odometry``,
+  frame ``odom`` (ENU, origin at the start), child ``base_link``: position, orientation,
+  body-axis velocity and rates), ``aircraft/air_data`` (``std_msgs/Float64MultiArray``,
+  ``AIR_DATA_LABELS``): in lock-step at every law step, in real time at every FDM step;
+- ``joint_loads`` (``sensor_msgs/JointState``: each actuator's hinge load TLD [N*m] as
+  ``effort``), every step.
+
+Two clock modes (docs/flight.md, "The ROS loop"):
+
+- *lock-step*: it owns ``/clock``. It anchors the node's clock at ``ORIGIN_NS``, then for
+  each step k: at a law step it publishes the state and waits for the autopilot's status
+  answering it (the autopilot publishes it once the node has acknowledged its commands);
+  it sets the faults the scenario schedules at step k through the node's
+  ``set_parameters`` (applied before the node's next step); it publishes the loads of
+  step k and the clock of step k + 1, waits for the node's ``joint_states`` of that step,
+  and steps the aircraft on its positions. Deterministic, as fast as the CPU allows.
+- *real time*: the node and the autopilot on their own steady clocks, the FDM at
+  ``fdm_rate`` on the latest ``joint_states``.
+"""
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+import numpy as np
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from .autopilot_node import QOS
+from .clock_stepper import ClockStepper
+from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
+from .input_subscription import TakenSubscription
+from .private_node import PrivateNode
+from ..flight.aircraft import Aircraft, STATE_INDEX
+from ..flight.law import allocation, LAW_OUTPUTS
+from ..flight.loop import FlightRun, trim_pitch
+from ..flight.scenario import FlightScenario
+from ..model.actuators import Actuators
+from ..recording.cdr import decode_joint_state_fields
+from ..sim.fault_schedule import FaultSchedule
+
+__all__ = ['AIR_DATA_LABELS', 'FdmNode', 'ORIGIN_NS']
+
+# The fields of aircraft/air_data, in order (its layout's label lists them): the model
+# time [s], true airspeed [m/s], altitude above sea level [m], alpha and beta [rad],
+# dynamic pressure [Pa], Mach number.
+AIR_DATA_LABELS = ('time_s', 'airspeed_mps', 'altitude_m', 'alpha_rad', 'beta_rad',
+                   'qbar_pa', 'mach')
+# Where the law's three deflections are in the autopilot's status (after its stamp).
+_DEFLECTIONS = tuple(LAW_OUTPUTS.index(name)
+                     for name in ('aileron_rad', 'elevator_rad', 'rudder_rad'))
+# The sim time of step 0 [ns] (the node's stamps start there).
+ORIGIN_NS = 1_000_000_000
+_HEARTBEAT_NS = 2_000_000
+_TIMEOUT_S = 10.0
+_MATCH_TIMEOUT_S = 30.0
+
+
+class FdmNode:
+    """The aircraft as a node on a context of its own (``fly_lock_step``, ``fly_real_time``).
+
+    ``node``: the emulator node's fully qualified name, whose ``set_parameters`` takes the
+    scenario's faults.
+    """
+
+    def __init__(self, scenario: FlightScenario, aircraft: Aircraft, lock_step: bool = True,
+                 node: str = '/eha') -> None:
+        """Create the node's publishers and subscriptions (the clock in lock-step)."""
+        self.scenario = scenario
+        self.aircraft = aircraft
+        self.lock_step = lock_step
+        config = scenario.config
+        self._ros = PrivateNode('eha_fdm', _HEARTBEAT_NS)
+        ros = self.node = self._ros.node
+        self._imu = ros.create_publisher(Imu, 'aircraft/imu', QOS)
+        self._odometry = ros.create_publisher(Odometry, 'aircraft/odometry', QOS)
+        self._air_data = ros.create_publisher(Float64MultiArray, 'aircraft/air_data', QOS)
+        self._loads = ros.create_publisher(JointState, 'joint_loads', QOS)
+        self._clock = ros.create_publisher(Clock, '/clock', QOS) if lock_step else None
+        self._positions = None
+        self._stamp_ns = -1
+        self._status = {}
+        self._locked = False
+        self._timing = node + ': timing'
+        if lock_step:
+            ros.create_subscription(JointState, 'joint_states', self._on_joint_states, QOS,
+                                    raw=True)
+            self._taken = None
+        else:
+            # In real time the node publishes at its rate, the FDM steps at its own: the
+            # FDM takes the latest positions at each step, no executor wakes per message.
+            self._taken = TakenSubscription(ros, JointState, 'joint_states', QOS)
+        ros.create_subscription(Float64MultiArray, 'autopilot/status', self._on_status, QOS)
+        ros.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, QOS)
+        self._parameters = ros.create_client(SetParameters, node + '/set_parameters')
+        self._names = list(config.actuator_names)
+        self._actuators = Actuators(self._names)
+        self._allocation = allocation(config)
+        self._stepper = ClockStepper(config.rate_hz)
+        self._stepper.start(0)
+
+    def _on_joint_states(self, data):
+        stamp, names, positions, velocities, efforts = decode_joint_state_fields(data)
+        if list(names) == self._names:
+            self._stamp_ns = stamp
+            self._positions = (np.array(positions), np.array(velocities), np.array(efforts))
+
+    def _on_status(self, message):
+        self._status[int(message.data[0])] = list(message.data[1:])
+
+    def _on_diagnostics(self, message):
+        for status in message.status:
+            if status.name == self._timing and any(
+                    value.key == CLOCK_STATE_KEY and value.value == CLOCK_LOCKED
+                    for value in status.values):
+                self._locked = True
+
+    def _wait(self, condition, what, timeout_s=_TIMEOUT_S, retry=None):
+        self._ros.spin_until(condition, timeout_s, what, retry=retry, spin_s=0.01,
+                             error=TimeoutError)
+
+    def _publish_state(self, state, stamp_ns):
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        s = {name: float(state[i]) for name, i in STATE_INDEX.items()}
+        imu = Imu()
+        imu.header.stamp.sec, imu.header.stamp.nanosec = sec, nanosec
+        imu.header.frame_id = 'base_link'
+        o = imu.orientation
+        o.x, o.y, o.z, o.w = s['qx'], s['qy'], s['qz'], s['qw']
+        w = imu.angular_velocity
+        w.x, w.y, w.z = s['p_flu'], s['q_flu'], s['r_flu']
+        a = imu.linear_acceleration
+        a.x, a.y, a.z = s['ax_flu'], s['ay_flu'], s['az_flu']
+        odometry = Odometry()
+        odometry.header.stamp = imu.header.stamp
+        odometry.header.frame_id = 'odom'
+        odometry.child_frame_id = 'base_link'
+        p = odometry.pose.pose.position
+        p.x, p.y, p.z = s['east_m'], s['north_m'], s['up_m']
+        odometry.pose.pose.orientation = imu.orientation
+        v = odometry.twist.twist.linear
+        v.x, v.y, v.z = s['u_flu'], s['v_flu'], s['w_flu']
+        odometry.twist.twist.angular = imu.angular_velocity
+        air = Float64MultiArray()
+        air.layout.dim = [MultiArrayDimension(label=','.join(AIR_DATA_LABELS),
+                                              size=len(AIR_DATA_LABELS),
+                                              stride=len(AIR_DATA_LABELS))]
+        air.data = [s[name] for name in AIR_DATA_LABELS]
+        self._imu.publish(imu)
+        self._odometry.publish(odometry)
+        self._air_data.publish(air)
+
+    def _publish_loads(self, loads, stamp_ns):
+        message = JointState()
+        stamp = message.header.stamp
+        stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        message.name = self._names
+        message.effort = [float(v) for v in loads]
+        self._loads.publish(message)
+
+    def _publish_clock(self, time_ns):
+        message = Clock()
+        message.clock.sec, message.clock.nanosec = divmod(time_ns, 1_000_000_000)
+        self._clock.publish(message)
+
+    def _prime_parameters(self):
+        """Wait until the node's ``set_parameters`` answers this client.
+
+        A service found (``service_is_ready``) may not have discovered the client's
+        response reader yet, and a response sent then is lost: an empty request, which
+        changes nothing, is sent until one is answered.
+        """
+        self._wait(self._parameters.service_is_ready, "the node's set_parameters",
+                   _MATCH_TIMEOUT_S)
+        deadline = time.monotonic() + _MATCH_TIMEOUT_S
+        while True:
+            future = self._parameters.call_async(SetParameters.Request())
+            try:
+                self._wait(future.done, "the node's set_parameters", 1.0)
+                return
+            except TimeoutError:
+                if time.monotonic() > deadline:
+                    raise
+
+    def _set_faults(self, changes):
+        """Set ``{parameter: value}`` on the node; wait for its answer; refuse a refusal."""
+        request = SetParameters.Request()
+        request.parameters = [Parameter(name, value=value).to_parameter_msg()
+                              for name, value in changes]
+        future = self._parameters.call_async(request)
+        self._wait(future.done, 'the node to set the faults')
+        for (name, _), result in zip(changes, future.result().results):
+            if not result.successful:
+                raise RuntimeError(f'the node refused {name}: {result.reason}')
+
+    def _fault_changes(self, i, events):
+        """Return the parameter changes of actuator ``i``'s fault ``events`` (in order)."""
+        changes = []
+        for event in events:
+            if event.name != 'ramp_s':
+                changes.append((self._actuators.fault_parameter(i, 'ramp_s'),
+                                float(event.ramp_s)))
+            changes.append((self._actuators.fault_parameter(i, event.name), event.value))
+        return changes
+
+    def _match(self):
+        """Wait for the node and the autopilot to be on the graph."""
+        for publisher, what in ((self._loads, 'the node on joint_loads'),
+                                (self._imu, 'the autopilot on aircraft/imu')):
+            self._wait(lambda p=publisher: p.get_subscription_count() > 0, what,
+                       _MATCH_TIMEOUT_S)
+        if any(self.scenario.faults.values()):
+            self._prime_parameters()
+
+    def fly_lock_step(self) -> FlightRun:
+        """Fly the scenario in lock-step with the node and the autopilot; return the run.
+
+        ``true_angle`` is left NaN: the node's recording holds it (``eha_flight`` fills it).
+
+        :raises TimeoutError: the node or the autopilot stopped answering (named).
+        """
+        scenario, aircraft = self.scenario, self.aircraft
+        config = scenario.config
+        divider = config.law_divider()
+        # The actuators file's own faults the node reads from it, as the offline loop does.
+        events = {}
+        for i, name in enumerate(self._names):
+            schedule = scenario.faults.get(name, FaultSchedule())
+            for step, at_step in schedule.by_step(config.dt).items():
+                events.setdefault(step, []).extend(self._fault_changes(i, at_step))
+        self._wait(lambda: self._clock.get_subscription_count() > 0, 'a /clock subscriber',
+                   _MATCH_TIMEOUT_S)
+        self._match()
+        self._publish_clock(ORIGIN_NS)
+        self._wait(lambda: self._locked, 'the node to take /clock', _MATCH_TIMEOUT_S,
+                   retry=lambda: self._publish_clock(ORIGIN_NS))
+        steps = scenario.steps()
+        n = len(self._names)
+        state = aircraft.state
+        run = FlightRun(scenario, steps, n, trim_pitch(state))
+        run.state[0] = state
+        run.true_angle[:] = np.nan
+        reported = np.zeros(n)
+        law, commands = [0.0] * len(LAW_OUTPUTS), np.zeros(n)
+        step_time = self._stepper.step_time_ns
+        began = time.perf_counter()
+        for k in range(steps):
+            now_ns = ORIGIN_NS + step_time(k)
+            if k % divider == 0:
+                self._publish_state(state, now_ns)
+                # Repeated until answered: the first one may precede the autopilot's
+                # subscription (the graph can still list a stopped autopilot's).
+                self._wait(lambda: now_ns in self._status,
+                           f'the autopilot to answer the state of step {k}',
+                           retry=lambda: self._publish_state(state, now_ns))
+                law = self._status.pop(now_ns)
+                commands = self._allocation @ np.array([law[i] for i in _DEFLECTIONS])
+            if k in events:
+                self._set_faults(events[k])
+            loads = aircraft.loads(reported)
+            self._publish_loads(loads, now_ns)
+            target = ORIGIN_NS + step_time(k + 1)
+            self._publish_clock(target)
+            self._wait(lambda: self._stamp_ns >= target, f'the node to publish step {k + 1}',
+                       retry=lambda: self._publish_clock(target))
+            reported, velocity, effort = self._positions
+            aircraft.step(reported)
+            if (k + 1) % divider == 0 or k + 1 == steps:
+                state = aircraft.read_state()
+                run.state[(k + divider) // divider] = state
+            run.command[k], run.load[k], run.angle[k] = commands, loads, reported
+            run.velocity[k], run.motor_torque[k] = velocity, effort
+            run.law[k] = law
+        run.wall_time_s = time.perf_counter() - began
+        return run
+
+    def fly_real_time(self) -> FlightRun:
+        """Fly the scenario in real time: the FDM at its own rate on the latest positions.
+
+        The run's rows are the FDM's steps (``dt`` = 1/``fdm_rate``); the faults are set
+        at their times on the FDM's clock. Returns the run (``law`` from the latest status).
+        """
+        scenario, aircraft = self.scenario, self.aircraft
+        dt = aircraft.dt
+        steps = int(round(scenario.duration_s / dt))
+        n = len(self._names)
+        self._match()
+        self._wait(lambda: self._take_positions() is not None, 'joint_states',
+                   _MATCH_TIMEOUT_S)
+        run = FlightRun(scenario, steps, n, trim_pitch(aircraft.state))
+        run.dt = dt
+        run.t = (np.arange(steps) + 1.0) * dt
+        run.state = np.empty((steps + 1, len(STATE_INDEX)))
+        run.state_t = np.arange(steps + 1) * dt
+        run.state[0] = state = aircraft.state
+        run.true_angle[:] = np.nan
+        pending = sorted((event.time_s, i, event) for i, name in enumerate(self._names)
+                         for event in scenario.faults.get(name, FaultSchedule()).events)
+        law = [0.0] * len(LAW_OUTPUTS)
+        period_ns = round(dt * 1e9)
+        began = time.monotonic_ns()
+        for k in range(steps):
+            due = began + k * period_ns
+            while time.monotonic_ns() < due:
+                self._ros.executor.spin_once(timeout_sec=max(0.0, (due - time.monotonic_ns())
+                                                             * 1e-9))
+            t_s = k * dt
+            while pending and pending[0][0] <= t_s:
+                _, i, event = pending.pop(0)
+                self._set_faults(self._fault_changes(i, [event]))
+            now_ns = ORIGIN_NS + k * period_ns
+            self._publish_state(state, now_ns)
+            reported, velocity, effort = self._take_positions()
+            loads = aircraft.loads(reported)
+            self._publish_loads(loads, now_ns)
+            aircraft.step(reported)
+            state = aircraft.read_state()
+            run.state[k + 1] = state
+            if self._status:
+                law = self._status[max(self._status)]
+                self._status.clear()
+            run.command[k] = self._allocation @ np.array([law[i] for i in _DEFLECTIONS])
+            run.load[k], run.angle[k] = loads, reported
+            run.velocity[k], run.motor_torque[k] = velocity, effort
+            run.law[k] = law
+        run.wall_time_s = (time.monotonic_ns() - began) * 1e-9
+        return run
+
+    def _take_positions(self):
+        """Take the positions waiting (real time); return the latest, or None."""
+        for data in self._taken.take_all(QOS.depth):
+            self._on_joint_states(data)
+        return self._positions
+
+    def close(self) -> None:
+        """Destroy the node and its context."""
+        self._ros.close()
