@@ -62,7 +62,6 @@ _DEFLECTIONS = tuple(LAW_OUTPUTS.index(name)
                      for name in ('aileron_rad', 'elevator_rad', 'rudder_rad'))
 # The sim time of step 0 [ns] (the node's stamps start there).
 ORIGIN_NS = 1_000_000_000
-_HEARTBEAT_NS = 2_000_000
 _TIMEOUT_S = 10.0
 _MATCH_TIMEOUT_S = 30.0
 
@@ -81,7 +80,8 @@ class FdmNode:
         self.aircraft = aircraft
         self.lock_step = lock_step
         config = scenario.config
-        self._ros = PrivateNode('eha_fdm', _HEARTBEAT_NS)
+        # Default heartbeats: this node never waits for an acknowledgement.
+        self._ros = PrivateNode('eha_fdm')
         ros = self.node = self._ros.node
         self._imu = ros.create_publisher(Imu, 'aircraft/imu', QOS)
         self._odometry = ros.create_publisher(Odometry, 'aircraft/odometry', QOS)
@@ -89,6 +89,7 @@ class FdmNode:
         self._loads = ros.create_publisher(JointState, 'joint_loads', QOS)
         self._clock = ros.create_publisher(Clock, '/clock', QOS) if lock_step else None
         self._positions = None
+        self._state_messages = None
         self._stamp_ns = -1
         self._status = {}
         self._locked = False
@@ -130,32 +131,39 @@ class FdmNode:
         self._ros.spin_until(condition, timeout_s, what, retry=retry, spin_s=0.01,
                              error=TimeoutError)
 
+    def _messages(self):
+        """Return the state's three messages, made once and refilled at each publish."""
+        if self._state_messages is None:
+            imu = Imu()
+            imu.header.frame_id = 'base_link'
+            odometry = Odometry()
+            odometry.header.frame_id = 'odom'
+            odometry.child_frame_id = 'base_link'
+            air = Float64MultiArray()
+            air.layout.dim = [MultiArrayDimension(label=','.join(AIR_DATA_LABELS),
+                                                  size=len(AIR_DATA_LABELS),
+                                                  stride=len(AIR_DATA_LABELS))]
+            self._state_messages = imu, odometry, air
+        return self._state_messages
+
     def _publish_state(self, state, stamp_ns):
-        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        s = {name: float(state[i]) for name, i in STATE_INDEX.items()}
-        imu = Imu()
-        imu.header.stamp.sec, imu.header.stamp.nanosec = sec, nanosec
-        imu.header.frame_id = 'base_link'
+        imu, odometry, air = self._messages()
+        s = dict(zip(STATE_INDEX, state.tolist()))
+        stamp = imu.header.stamp
+        stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         o = imu.orientation
         o.x, o.y, o.z, o.w = s['qx'], s['qy'], s['qz'], s['qw']
         w = imu.angular_velocity
         w.x, w.y, w.z = s['p_flu'], s['q_flu'], s['r_flu']
         a = imu.linear_acceleration
         a.x, a.y, a.z = s['ax_flu'], s['ay_flu'], s['az_flu']
-        odometry = Odometry()
-        odometry.header.stamp = imu.header.stamp
-        odometry.header.frame_id = 'odom'
-        odometry.child_frame_id = 'base_link'
+        odometry.header.stamp = stamp
         p = odometry.pose.pose.position
         p.x, p.y, p.z = s['east_m'], s['north_m'], s['up_m']
-        odometry.pose.pose.orientation = imu.orientation
+        odometry.pose.pose.orientation = o
         v = odometry.twist.twist.linear
         v.x, v.y, v.z = s['u_flu'], s['v_flu'], s['w_flu']
-        odometry.twist.twist.angular = imu.angular_velocity
-        air = Float64MultiArray()
-        air.layout.dim = [MultiArrayDimension(label=','.join(AIR_DATA_LABELS),
-                                              size=len(AIR_DATA_LABELS),
-                                              stride=len(AIR_DATA_LABELS))]
+        odometry.twist.twist.angular = w
         air.data = [s[name] for name in AIR_DATA_LABELS]
         self._imu.publish(imu)
         self._odometry.publish(odometry)

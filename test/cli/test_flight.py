@@ -94,3 +94,15 @@ def test_a_lock_step_flight_over_ros_is_checked_and_replayed(tmp_path):
         'jam=True' in out
     assert 'the run is reproduced (steps 1-300)' in out
     assert os.path.getsize(tmp_path / 'out' / 'scenario.png') > 10000
+
+
+def test_a_real_time_flight_over_ros_runs_and_replays(tmp_path):
+    # The nodes on their own clocks, the FDM at 120 Hz: nothing is exact, but the flight
+    # is flown and summarized, and the node's recording replays bit for bit.
+    done = _run('--real-time', '--scenario', 'bank_doublet', '--duration', '1.5', '--out',
+                tmp_path / 'out', '--domain-id', DOMAIN_ID, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    out = done.stdout
+    assert 'eha_node + eha_autopilot + eha_fdm, real time' in out
+    assert 'bank error: RMS' in out and 'eha_node exit 0' in out
+    assert 'every output bit-identical to the recording: the run is reproduced' in out
