@@ -185,6 +185,7 @@ def _ros(options, scenario, aircraft) -> int:
     try:
         fdm = FdmNode(scenario, aircraft, lock_step=lock_step)
         run = fdm.fly_lock_step() if lock_step else fdm.fly_real_time()
+        timing = fdm.node_timing
     except (TimeoutError, RuntimeError) as error:
         print_error(PROG, error)
         return 1
@@ -194,6 +195,8 @@ def _ros(options, scenario, aircraft) -> int:
         statuses = (_stop(autopilot), _stop(node))
     print(f'  flown in {run.wall_time_s:.2f} s: {len(run.t) * run.dt / run.wall_time_s:.2f} '
           f'model s per wall s; eha_autopilot exit {statuses[0]}, eha_node exit {statuses[1]}')
+    print('  late ticks of eha_node: ' + ('no timing report seen' if timing is None else
+                                          f'{timing[0]} by its last report ({timing[1]} steps)'))
     recorded = sorted(_run_dirs(options.out) - before)
     if len(recorded) != 1:
         print(f'{PROG}: expected one new run in {options.out}, found {recorded}',

@@ -94,6 +94,8 @@ class FdmNode:
         self._status = {}
         self._locked = False
         self._timing = node + ': timing'
+        # (late ticks, steps) of the node's last timing report on /diagnostics, or None.
+        self.node_timing = None
         if lock_step:
             ros.create_subscription(JointState, 'joint_states', self._on_joint_states, QOS,
                                     raw=True)
@@ -122,10 +124,13 @@ class FdmNode:
 
     def _on_diagnostics(self, message):
         for status in message.status:
-            if status.name == self._timing and any(
-                    value.key == CLOCK_STATE_KEY and value.value == CLOCK_LOCKED
-                    for value in status.values):
+            if status.name != self._timing:
+                continue
+            values = {value.key: value.value for value in status.values}
+            if values.get(CLOCK_STATE_KEY) == CLOCK_LOCKED:
                 self._locked = True
+            if 'late_ticks' in values and 'steps' in values:
+                self.node_timing = (int(values['late_ticks']), int(values['steps']))
 
     def _wait(self, condition, what, timeout_s=_TIMEOUT_S, retry=None):
         self._ros.spin_until(condition, timeout_s, what, retry=retry, spin_s=0.01,
