@@ -106,3 +106,16 @@ def test_a_real_time_flight_over_ros_runs_and_replays(tmp_path):
     assert 'eha_node + eha_autopilot + eha_fdm, real time' in out
     assert 'bank error: RMS' in out and 'eha_node exit 0' in out
     assert 'every output bit-identical to the recording: the run is reproduced' in out
+
+
+@pytest.mark.parametrize('program', ['fdm', 'autopilot'])
+def test_the_nodes_refuse_a_bad_start_up_in_one_line(program, tmp_path, capfd):
+    module = __import__(f'eha_ros.cli.{program}', fromlist=['main'])
+    assert module.main(['--scenario', 'no_such_flight']) == 2
+    path = variant(tmp_path, lambda d: d['hinge'].pop('rudder'))
+    assert module.main(['--config', path]) == 2
+    out, err = capfd.readouterr()
+    lines = err.splitlines()
+    assert out == '' and len(lines) == 2
+    assert lines[0].startswith(f'eha_{program}: error: ') and 'no_such_flight' in lines[0]
+    assert "no model for actuator 'rudder'" in lines[1]
