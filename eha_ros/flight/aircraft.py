@@ -162,18 +162,9 @@ class Aircraft:
         self._setters = [setters[s.prop] for s in config.surfaces]
         hinges = [config.hinge[name] for name in config.actuator_names]
         self._qbar = manager.get_node('aero/qbar-psf').get_double_value
-        self._incidence = [manager.get_node(h.incidence.prop).get_double_value for h in hinges]
-        self._incidence_sign = np.array([h.incidence.sign for h in hinges])
-        # TLD_i = -r_i*qbar*S_i*c_i*(ch0_i + cha_i*alpha_i + chd_i*r_i*theta_i).
-        self._hinge_ratio = np.array([h.ratio for h in hinges])
-        self._hinge_scale = np.array([-h.ratio * h.area_m2 * h.chord_m for h in hinges]) * PSF
-        self._hinge_ch0 = np.array([h.ch0 for h in hinges])
-        self._hinge_cha = np.array([h.ch_alpha_per_rad for h in hinges])
-        self._hinge_chd = np.array([h.ch_delta_per_rad * h.ratio for h in hinges])
-        # One tuple per actuator, the loads' loop in plain floats (quicker than numpy at 7).
-        self._hinge_rows = list(zip(self._hinge_scale.tolist(), self._hinge_ch0.tolist(),
-                                    self._hinge_cha.tolist(), self._incidence_sign.tolist(),
-                                    self._incidence, self._hinge_chd.tolist()))
+        # Per actuator: its hinge model's load and its incidence's sign and getter.
+        self._hinges = [(h.load_torque, h.incidence.sign,
+                         manager.get_node(h.incidence.prop).get_double_value) for h in hinges]
         self._run = fdm.run
         self._origin = (fdm['position/lat-geod-rad'], fdm['position/long-gc-rad'],
                         fdm['position/h-sl-meters'])
@@ -250,10 +241,9 @@ class Aircraft:
         The hinge model of each surface (``config.HingeModel``) at the present qbar and
         incidence of the aircraft, delta = ratio*angle.
         """
-        qbar = self._qbar()
-        return np.array([qbar * scale * (ch0 + cha * sign * incidence() + chd * angle)
-                         for (scale, ch0, cha, sign, incidence, chd), angle in zip(
-                             self._hinge_rows, angles.tolist())])
+        qbar = self._qbar() * PSF
+        return np.array([load(qbar, sign * incidence(), angle) for (load, sign, incidence), angle
+                         in zip(self._hinges, angles.tolist())])
 
     def read_state(self) -> np.ndarray:
         """Read the present state (``STATE_FIELDS``) into ``state``; return it (new array)."""

@@ -87,25 +87,6 @@ class FlightRun:
         self.stall_torque = np.array([p.stall_torque for p in scenario.config.actuator_params])
         self.wall_time_s = 0.0
 
-    _ARRAYS = ('t', 'state_t', 'state', 'command', 'load', 'angle', 'true_angle', 'velocity',
-               'motor_torque', 'law', 'stall_torque')
-
-    def save(self, path: str) -> None:
-        """Write the run's arrays to ``path`` (``.npz``): what ``load`` reads back."""
-        np.savez(path, wall_time_s=self.wall_time_s, trim_pitch_rad=self.trim_pitch_rad,
-                 **{name: getattr(self, name) for name in self._ARRAYS})
-
-    @classmethod
-    def load(cls, path: str, scenario: FlightScenario) -> 'FlightRun':
-        """Return the run ``save`` wrote to ``path``, of ``scenario``."""
-        with np.load(path) as arrays:
-            run = cls(scenario, len(arrays['t']), arrays['angle'].shape[1],
-                      float(arrays['trim_pitch_rad']))
-            for name in cls._ARRAYS:
-                setattr(run, name, arrays[name])
-            run.wall_time_s = float(arrays['wall_time_s'])
-        return run
-
     def field(self, name: str) -> np.ndarray:
         """Return state field ``name`` at the times ``state_t``."""
         return self.state[:, STATE_INDEX[name]]
