@@ -33,6 +33,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -63,6 +64,7 @@ _DEFLECTIONS = tuple(LAW_OUTPUTS.index(name)
 # The sim time of step 0 [ns] (the node's stamps start there).
 ORIGIN_NS = 1_000_000_000
 _TIMEOUT_S = 10.0
+_LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 _MATCH_TIMEOUT_S = 30.0
 
 
@@ -102,8 +104,9 @@ class FdmNode:
             self._taken = None
         else:
             # In real time the node publishes at its rate, the FDM steps at its own: the
-            # FDM takes the latest positions at each step, no executor wakes per message.
-            self._taken = TakenSubscription(ros, JointState, 'joint_states', QOS)
+            # FDM takes the latest positions at each step (a history of one: the newest),
+            # no executor wakes per message.
+            self._taken = TakenSubscription(ros, JointState, 'joint_states', _LATEST)
         ros.create_subscription(Float64MultiArray, 'autopilot/status', self._on_status, QOS)
         ros.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, QOS)
         self._parameters = ros.create_client(SetParameters, node + '/set_parameters')
@@ -352,7 +355,7 @@ class FdmNode:
 
     def _take_positions(self):
         """Take the positions waiting (real time); return the latest, or None."""
-        for data in self._taken.take_all(QOS.depth):
+        for data in self._taken.take_all(_LATEST.depth):
             self._on_joint_states(data)
         return self._positions
 
