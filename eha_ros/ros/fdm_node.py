@@ -249,7 +249,8 @@ class FdmNode:
         scenario, aircraft = self.scenario, self.aircraft
         config = scenario.config
         divider = config.law_divider()
-        # The actuators file's own faults the node reads from it, as the offline loop does.
+        # The scenario's faults as the node's parameter changes, by step. Faults the
+        # actuators file sets the node reads from that file itself (the offline loop too).
         events = {}
         for i, name in enumerate(self._names):
             schedule = scenario.faults.get(name, FaultSchedule())
