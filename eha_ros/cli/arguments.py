@@ -8,6 +8,7 @@ table of what each program's codes mean is docs/cli.md, "Exit codes".
 
 import argparse
 import math
+import os
 import signal
 import sys
 import threading
@@ -16,8 +17,9 @@ from typing import Callable, NoReturn, Optional, Sequence, Tuple, Type, Union
 from ..model.parameters import PARAMETER_INFO
 
 __all__ = ['actuator_parameter_argument', 'ArgumentParser', 'bounded_number',
-           'EXIT_ERROR', 'EXIT_NO', 'EXIT_OK', 'interrupted', 'number_argument',
-           'parameter_argument', 'print_error', 'run_program', 'UsageError']
+           'default_domain_id', 'domain_id_argument', 'EXIT_ERROR', 'EXIT_NO', 'EXIT_OK',
+           'interrupted', 'MAX_DOMAIN_ID', 'number_argument', 'parameter_argument',
+           'print_error', 'run_program', 'UsageError']
 
 # The exit codes: success; the program ran and its answer is no (a spec failed, a run
 # not reproduced, a node refused); a usage error, bad input file, start-up error or
@@ -99,6 +101,26 @@ def actuator_parameter_argument(text: str) -> Tuple[str, float]:
         raise argparse.ArgumentTypeError(f'{text!r}: expected [ACTUATOR.]NAME=VALUE')
     physical, value = parameter_argument(physical + sep + value_text)
     return f'{actuator}.{physical}', value
+
+
+# The ROS domain ids a DDS participant can take (its UDP ports stay below 65536).
+MAX_DOMAIN_ID = 232
+
+
+def domain_id_argument(text: str) -> int:
+    """Parse a ROS domain id in [0, ``MAX_DOMAIN_ID``] for argparse."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        raise argparse.ArgumentTypeError(f'must be in [0, {MAX_DOMAIN_ID}] (got {text!r})')
+    return value
+
+
+def default_domain_id() -> int:
+    """Return the private ROS domain a program takes by default: 101 to 200, by its pid."""
+    return os.getpid() % 100 + 101
 
 
 def print_error(prog: str, error: Union[str, BaseException]) -> None:

@@ -24,7 +24,8 @@ import tempfile
 import time
 from typing import Optional, Sequence, Tuple, TYPE_CHECKING
 
-from .arguments import ArgumentParser, EXIT_NO, run_program, UsageError
+from .arguments import (ArgumentParser, default_domain_id, domain_id_argument, EXIT_NO,
+                        MAX_DOMAIN_ID, run_program, UsageError)
 
 if TYPE_CHECKING:  # the scenario module is imported only when the demo runs
     from ..sim.scenario import Scenario
@@ -37,8 +38,6 @@ REAL_TIME_BOUND_MS = 5.0
 _NS = 10 ** 9
 # How long the demo waits for the node to publish: its first start compiles the model.
 NODE_START_TIMEOUT_S = 300.0
-# The ROS domain ids a DDS participant can take (its UDP ports stay below 65536).
-MAX_DOMAIN_ID = 232
 PROG = 'eha_demo'
 
 
@@ -171,18 +170,6 @@ def _stop(process, timeout_s=10.0):
         return -signal.SIGKILL
 
 
-def _domain_id(text):
-    """Parse a ROS domain id in [0, ``MAX_DOMAIN_ID``] for argparse."""
-    import argparse
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
-    if not 0 <= value <= MAX_DOMAIN_ID:
-        raise argparse.ArgumentTypeError(f'must be in [0, {MAX_DOMAIN_ID}] (got {text!r})')
-    return value
-
-
 def build_parser() -> ArgumentParser:
     """Return the argument parser of ``eha_demo``."""
     from ..sim.config_files import scenario_names
@@ -200,7 +187,7 @@ def build_parser() -> ArgumentParser:
     parser.add_argument('--record-dir', default=os.path.join('out', 'runs'),
                         help='where the node writes its run (a bag directory), replayed at '
                              'the end')
-    parser.add_argument('--domain-id', type=_domain_id, default=os.getpid() % 100 + 101,
+    parser.add_argument('--domain-id', type=domain_id_argument, default=default_domain_id(),
                         help='the private ROS domain of the demo, in [0, %d] (default from '
                              'the pid)' % MAX_DOMAIN_ID)
     return parser

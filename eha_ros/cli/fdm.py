@@ -42,7 +42,15 @@ def build_parser():
 
 
 def main(args: Optional[Sequence[str]] = None) -> int:
-    """Fly the scenario; return 0, 1 if a node stopped answering, 2 for a bad start-up."""
+    """Fly the scenario; return 0, 1 if a node stopped answering, 2 for a bad start-up.
+
+    Ctrl-C: ``interrupted``, 2 (``arguments.run_program``).
+    """
+    from .arguments import run_program
+    return run_program(PROG, _main, args)
+
+
+def _main(args):
     try:
         options = build_parser().parse_args(args)
         scenario = flight_scenario(options)

@@ -26,7 +26,8 @@ import subprocess
 import sys
 from typing import Optional, Sequence
 
-from .arguments import ArgumentParser, number_argument, print_error, UsageError
+from .arguments import (ArgumentParser, default_domain_id, domain_id_argument, MAX_DOMAIN_ID,
+                        number_argument, print_error, run_program, UsageError)
 
 __all__ = ['add_flight_arguments', 'build_parser', 'flight_scenario', 'main']
 
@@ -76,13 +77,21 @@ def build_parser() -> ArgumentParser:
     parser.add_argument('--out', default=os.path.join('out', 'flight'), metavar='DIR',
                         help="where the node's run (a bag directory) and the plot go "
                              '(default out/flight)')
-    parser.add_argument('--domain-id', type=int, default=os.getpid() % 100 + 101,
-                        help='the private ROS domain of the flight (default from the pid)')
+    parser.add_argument('--domain-id', type=domain_id_argument, default=default_domain_id(),
+                        help='the private ROS domain of the flight, in [0, %d] (default '
+                             'from the pid)' % MAX_DOMAIN_ID)
     return parser
 
 
 def main(args: Optional[Sequence[str]] = None) -> int:
-    """Fly the scenario; return 0, 1 if the run failed its checks, 2 for a bad start-up."""
+    """Fly the scenario; return 0, 1 if the run failed its checks, 2 for a bad start-up.
+
+    Ctrl-C: ``interrupted``, 2 (``arguments.run_program``).
+    """
+    return run_program(PROG, _main, args)
+
+
+def _main(args):
     try:
         options = build_parser().parse_args(args)
         if options.offline and options.real_time:
@@ -100,9 +109,6 @@ def main(args: Optional[Sequence[str]] = None) -> int:
         if options.offline:
             return _offline(options, scenario, aircraft)
         return _ros(options, scenario, aircraft)
-    except KeyboardInterrupt:
-        print(f'{PROG}: interrupted', file=sys.stderr)
-        return 2
     finally:
         aircraft.close()
 

@@ -356,7 +356,7 @@ class FdmNode:
 
     def _take_positions(self):
         """Take the positions waiting (real time); return the latest, or None."""
-        for data in self._taken.take_all(_LATEST.depth):
+        for data, _ in self._taken.take_all(_LATEST.depth):
             self._on_joint_states(data)
         return self._positions
 

@@ -8,6 +8,7 @@ import eha_ros
 from eha_ros.cli import flight
 from eha_ros.ros.dds_heartbeat import PROFILES_VARIABLE
 from flight_configs import scenario_file, variant
+from interrupted_process import assert_interrupted, interrupt_when_working
 import pytest
 from ros_helpers import DOMAIN_ID
 
@@ -119,3 +120,10 @@ def test_the_nodes_refuse_a_bad_start_up_in_one_line(program, tmp_path, capfd):
     assert out == '' and len(lines) == 2
     assert lines[0].startswith(f'eha_{program}: error: ') and 'no_such_flight' in lines[0]
     assert "no model for actuator 'rudder'" in lines[1]
+
+
+def test_ctrl_c_during_an_offline_flight_exits_2_interrupted(tmp_path):
+    status, out, err = interrupt_when_working(
+        'eha_ros.cli.flight', ['--offline', '--duration', '600', '--out', tmp_path],
+        lambda out, err: 'actuators,' in out)
+    assert_interrupted(status, err, 'eha_flight')
