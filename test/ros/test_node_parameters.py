@@ -110,8 +110,10 @@ def test_the_recorder_hook_gets_inputs_as_received_outputs_and_parameter_changes
     assert info.model == 'first_order' and info.rate_hz == 1000.0
     assert 'rate' not in info.parameters  # stored once, as rate_hz
     assert info.topics['joint_states'] == '/joint_states'
-    role, data, _, step = next(args for name, args in recorder.calls if name == 'on_input')
+    role, data, _, step, age_ns = next(args for name, args in recorder.calls
+                                       if name == 'on_input')
     assert role == 'command' and bytes(data)[:12] == encode_float64(0.25)
+    assert age_ns >= 0  # how long before it was taken the middleware had it
     assert decode_float64(data) == 0.25
     outputs = [args for name, args in recorder.calls if name == 'on_step']
     # Every step's payloads under the roles of the outputs table (and actuator_states, the
