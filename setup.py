@@ -16,14 +16,17 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
         ('share/' + package_name + '/config/acceptance', glob('config/acceptance/*.yaml')),
+        ('share/' + package_name + '/config/campaigns', glob('config/campaigns/*.yaml')),
         ('share/' + package_name + '/config/foxglove', glob('config/foxglove/*.json')),
     ],
     # The runtime without the ROS wheels (requirements.txt pins those; a ROS workspace
     # provides rclpy and the messages itself).
     install_requires=['setuptools', 'numpy', 'numba>=0.61,<0.69', 'PyYAML', 'mcap',
                       'zstandard', 'matplotlib', 'control'],
+    # eha_campaign alone needs Dask and pyarrow (pip install 'eha_ros[campaign]').
     extras_require={'test': ['pytest', 'pytest-xdist', 'pytest-timeout', 'mcap-ros2-support',
-                             'rosbags', 'scipy', 'flake8']},
+                             'rosbags', 'scipy', 'flake8'],
+                    'campaign': ['dask', 'distributed', 'pyarrow']},
     zip_safe=True,
     maintainer='eha_ros developers',
     maintainer_email='eha_ros@example.com',
@@ -38,6 +41,7 @@ setup(
             'eha_replay = eha_ros.cli.replay:main',
             'eha_characterize = eha_ros.cli.characterize:main',
             'eha_ctl = eha_ros.cli.ctl:main',
+            'eha_campaign = eha_ros.cli.campaign:main',
         ],
     },
 )

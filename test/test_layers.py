@@ -1,8 +1,8 @@
 """The package's layers: every import of a module points to its own layer or one below.
 
 The layers, bottom up (docs/architecture.md): the physics (``model``), the file formats
-(``recording``), the offline simulator (``sim``), the ROS layer (``ros``) and the
-programs (``cli``). The package root holds ``__init__`` only, which may import the
+(``recording``), the offline simulator (``sim``), the campaigns (``campaign``), the ROS
+layer (``ros``) and the programs (``cli``). The package root holds ``__init__`` only, which may import the
 physics. Every import counts, a function's own included; an import under ``if
 TYPE_CHECKING:`` is a type annotation's and does not run.
 """
@@ -13,7 +13,7 @@ import os
 import pytest
 
 PACKAGE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'eha_ros')
-LAYERS = ('model', 'recording', 'sim', 'ros', 'cli')
+LAYERS = ('model', 'recording', 'sim', 'campaign', 'ros', 'cli')
 
 
 def modules():

@@ -29,7 +29,7 @@ from .characterization import (Figure, figure_names, PROCEDURES, Results, Sequen
                                SequenceError)
 from .config_files import config_dir
 
-__all__ = ['Limit', 'Spec', 'SpecError', 'evaluate', 'format_report', 'load_spec',
+__all__ = ['Limit', 'Spec', 'SpecError', 'evaluate', 'format_report', 'load_spec', 'margin',
            'results_json', 'spec_path', 'unjudged']
 
 _SPEC_KEYS = ('description', 'limits', 'sequence')
@@ -140,8 +140,8 @@ def load_spec(name_or_path: str, sequence_overrides: Optional[dict] = None) -> S
     return Spec(path, str(data.get('description', '')), limits, sequence)
 
 
-def _margin(figure: Figure, limit: Limit):
-    """Return the margin (None if the figure or its bound cannot decide)."""
+def margin(figure: Figure, limit: Limit) -> Optional[float]:
+    """Return the margin of ``figure`` to ``limit`` (None if it or its bound cannot decide)."""
     value, bound = figure.value, figure.bound
     if value is None:
         return None
@@ -170,10 +170,10 @@ def evaluate(spec: Spec, figures: dict) -> list:
         if limit is None:
             rows.append((name, '', measured + f' {figure.unit}', '', ''))
             continue
-        margin = _margin(figure, limit)
-        verdict = 'pass' if margin is not None and margin >= 0.0 else 'FAIL'
+        found = margin(figure, limit)
+        verdict = 'pass' if found is not None and found >= 0.0 else 'FAIL'
         rows.append((name, limit.text(figure.unit), measured + f' {figure.unit}',
-                     '-' if margin is None else f'{margin:+.4g}', verdict))
+                     '-' if found is None else f'{found:+.4g}', verdict))
     return rows
 
 

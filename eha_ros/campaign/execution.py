@@ -1,0 +1,165 @@
+"""Running a campaign on Dask: a chunk of samples is one task, its rows stored as it ends.
+
+By default a ``distributed.LocalCluster`` of one single-threaded worker process per
+core is started for the campaign and stopped after it; with ``scheduler`` the campaign
+runs on an existing cluster (``dask scheduler`` and ``dask worker`` processes, which
+must be able to import eha_ros). The driver keeps a bounded number of chunks in flight
+and writes each chunk's rows to the store as it completes, so its memory stays flat
+whatever the number of samples, and an interrupted campaign keeps every finished chunk.
+A worker lost with a chunk is Dask's to retry elsewhere.
+"""
+
+from dataclasses import dataclass
+import logging
+import os
+import time
+from typing import Callable, Optional
+
+from .campaign_file import Campaign
+from .run_kinds import RUN_KINDS
+from .store import ResultStore
+
+__all__ = ['CampaignRun', 'execute_chunk', 'Progress', 'run_campaign', 'SchedulerError']
+
+
+class SchedulerError(RuntimeError):
+    """The Dask scheduler given cannot be reached; the message says which and why."""
+
+
+@dataclass
+class Progress:
+    """Where a campaign is: samples done (of this run and before), the rate, the rest."""
+
+    done: int
+    total: int
+    done_before: int
+    elapsed_s: float
+
+    @property
+    def rate(self) -> float:
+        """Samples per second of this run (0 before the first chunk)."""
+        ran = self.done - self.done_before
+        return ran / self.elapsed_s if self.elapsed_s > 0 and ran else 0.0
+
+    @property
+    def remaining_s(self) -> Optional[float]:
+        """The estimated seconds left at this run's rate (None before the first chunk)."""
+        return (self.total - self.done) / self.rate if self.rate else None
+
+
+@dataclass
+class CampaignRun:
+    """What one run of a campaign did: samples run now and before, errors, time, where."""
+
+    ran: int
+    done_before: int
+    errors: int
+    elapsed_s: float
+    workers: int
+    address: str
+
+    @property
+    def rate(self) -> float:
+        """Samples per second of this run."""
+        return self.ran / self.elapsed_s if self.elapsed_s > 0 else 0.0
+
+
+def execute_chunk(campaign: Campaign, start: int, end: int) -> list:
+    """Run samples ``start`` to ``end`` (excluded) of ``campaign``: the Dask task."""
+    return RUN_KINDS[campaign.run].run_chunk(campaign, start, end)
+
+
+def _key(campaign: Campaign, start: int) -> str:
+    """Return the task key of a chunk: the campaign's fingerprint and its first sample."""
+    return f'eha-campaign-{campaign.fingerprint}-{start}'
+
+
+def _dashboard_available() -> bool:
+    try:
+        import bokeh  # noqa: F401  (distributed serves its dashboard with bokeh)
+    except ImportError:
+        return False
+    return True
+
+
+class _Cluster:
+    """A Dask client: on a LocalCluster started here, or on the scheduler given."""
+
+    def __init__(self, workers: Optional[int], scheduler: Optional[str]) -> None:
+        from distributed import Client, LocalCluster
+        self.cluster = None
+        dashboard = _dashboard_available()
+        if scheduler:
+            try:
+                self.client = Client(scheduler, timeout=10, set_as_default=False)
+            except (OSError, TimeoutError, ValueError) as error:
+                raise SchedulerError(f'--scheduler {scheduler}: cannot connect: '
+                                     f'{" ".join(str(error).split())}') from None
+            if workers:
+                self.client.wait_for_workers(workers, timeout=60)
+        else:
+            self.cluster = LocalCluster(
+                n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                processes=True, dashboard_address=':0' if dashboard else None,
+                silence_logs=logging.ERROR)
+            self.client = Client(self.cluster, set_as_default=False)
+        self.dashboard = self.client.dashboard_link if dashboard else None
+
+    def worker_count(self) -> int:
+        return len(self.client.scheduler_info(n_workers=-1)['workers'])
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def run_campaign(campaign: Campaign, out: str, workers: Optional[int] = None,
+                 scheduler: Optional[str] = None, resume: bool = False,
+                 progress: Optional[Callable[[Progress], None]] = None,
+                 started: Optional[Callable[[str, int, Optional[str]], None]] = None
+                 ) -> CampaignRun:
+    """Run the chunks of ``campaign`` that ``out`` does not hold yet; return what ran.
+
+    ``progress(Progress)`` is called after each chunk is stored; ``started(address,
+    workers, dashboard link or None)`` once the cluster is up.
+
+    :raises StoreError: ``out`` cannot take these results (``ResultStore``).
+    :raises SchedulerError: ``scheduler`` cannot be reached.
+    """
+    from distributed import as_completed
+    kind = RUN_KINDS[campaign.run]
+    store = ResultStore(out, campaign, kind.metrics(campaign), resume)
+    todo = [chunk for chunk in campaign.chunks() if chunk[0] not in store.done]
+    before = campaign.total - sum(end - start for start, end in todo)
+    cluster = _Cluster(workers, scheduler)
+    try:
+        count = cluster.worker_count()
+        if started is not None:
+            started(cluster.client.scheduler.address, count, cluster.dashboard)
+        began = time.perf_counter()
+        in_flight = max(2, 2 * count)
+        pending = iter(todo)
+        first = [cluster.client.submit(execute_chunk, campaign, start, end, pure=False,
+                                       key=_key(campaign, start))
+                 for (start, end), _ in zip(pending, range(in_flight))]
+        futures = as_completed(first, loop=cluster.client.loop)
+        done, errors = before, 0
+        for future in futures:
+            rows = future.result()
+            start = rows[0]['sample']
+            store.write_chunk(start, rows)
+            done += len(rows)
+            errors += sum(row['status'] != 'ok' for row in rows)
+            future.release()
+            following = next(pending, None)
+            if following is not None:
+                futures.add(cluster.client.submit(execute_chunk, campaign, *following,
+                                                  pure=False, key=_key(campaign, following[0])))
+            if progress is not None:
+                progress(Progress(done, campaign.total, before, time.perf_counter() - began))
+        elapsed = time.perf_counter() - began
+        return CampaignRun(done - before, before, errors, elapsed, count,
+                           cluster.client.scheduler.address)
+    finally:
+        cluster.close()

@@ -1,0 +1,298 @@
+"""The report of a campaign's results: pass rate, worst cases, influential parameters, plots.
+
+- **Pass rate**: the samples that ran (status ``ok``) and passed every limited metric,
+  with the Wilson score interval at 95 % (exact enough at any count, never outside
+  [0, 1]); the same for each limited metric alone, and per value of each grid name.
+- **Worst cases**: for each limited metric, the sample with the smallest margin and its
+  varied values.
+- **Influential parameters**: for each metric, Spearman's rank correlation with each
+  numeric varied name (the ranks' Pearson correlation, ties ranked by their mean), the
+  largest in magnitude first.
+- **Plots** (``write_plots``): ``histograms.png`` (each limited metric's distribution
+  and its limit), ``scatter.png`` (each limited metric against its most influential
+  name) and, for a campaign varying faults, ``fault_map.png`` (the fault's magnitude
+  against its onset coloured by the outcome, or without an onset, against each limited
+  metric coloured by whether it passed there).
+"""
+
+import math
+import os
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from .store import read_meta, read_results
+
+__all__ = ['format_summary', 'load_report', 'rank_correlation', 'Report', 'wilson_interval',
+           'write_plots']
+
+Z95 = 1.959963984540054
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z95) -> Tuple[float, float]:
+    """Return the Wilson score interval of a proportion (95 % by default); (0, 1) if none."""
+    if trials == 0:
+        return 0.0, 1.0
+    p = successes / trials
+    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z / (1 + z * z / trials) * math.sqrt(p * (1 - p) / trials
+                                                + z * z / (4 * trials * trials))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _ranks(values: np.ndarray) -> np.ndarray:
+    """Return the ranks of ``values`` (1..n), ties given the mean of their ranks."""
+    order = np.argsort(values, kind='stable')
+    ranks = np.empty(len(values))
+    sorted_values = values[order]
+    start = 0
+    for end in range(1, len(values) + 1):
+        if end == len(values) or sorted_values[end] != sorted_values[start]:
+            ranks[order[start:end]] = 0.5 * (start + end - 1) + 1.0
+            start = end
+    return ranks
+
+
+def rank_correlation(x: np.ndarray, y: np.ndarray) -> float:
+    """Return Spearman's rank correlation of ``x`` and ``y`` over the pairs both finite.
+
+    NaN when fewer than three pairs remain or one of them is constant.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    keep = np.isfinite(x) & np.isfinite(y)
+    if keep.sum() < 3:
+        return math.nan
+    rx, ry = _ranks(x[keep]), _ranks(y[keep])
+    if rx.std() == 0.0 or ry.std() == 0.0:
+        return math.nan
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+class Report:
+    """A results directory read for its report: the rows as columns, the campaign's facts."""
+
+    def __init__(self, directory: str) -> None:
+        """Read ``directory``'s campaign description and every finished row."""
+        self.directory = directory
+        self.meta = read_meta(directory)
+        table = read_results(directory)
+        self.columns = {name: table.column(name).to_pylist() for name in table.column_names}
+        self.count = table.num_rows
+        self.ok = np.array([s == 'ok' for s in self.columns['status']])
+        self.passed = np.array(self.columns['passed'], dtype=bool) & self.ok
+        self.metrics = [(m['name'], m['limit']) for m in self.meta['metrics']]
+        self.limited = [name for name, limit in self.metrics if limit is not None]
+
+    def array(self, name: str) -> np.ndarray:
+        """Return column ``name`` as floats (NaN where missing); strings give NaN."""
+        values = self.columns[name]
+        if values and all(isinstance(v, str) for v in values):
+            return np.full(len(values), math.nan)
+        return np.array([math.nan if v is None else float(v) for v in values])
+
+    def numeric_varied(self) -> List[str]:
+        """Return the varied names whose values are numbers and not all equal."""
+        names = []
+        for name in self.meta['varied']:
+            values = self.array(name)
+            finite = values[np.isfinite(values)]
+            if finite.size and finite.min() != finite.max():
+                names.append(name)
+        return names
+
+    def influence(self, metric: str) -> List[Tuple[str, float]]:
+        """Return ``(varied name, rank correlation)`` for ``metric``, largest |rho| first."""
+        y = np.where(self.ok, self.array(metric), math.nan)
+        found = [(name, rank_correlation(self.array(name), y)) for name in self.numeric_varied()]
+        found = [(name, rho) for name, rho in found if math.isfinite(rho)]
+        return sorted(found, key=lambda item: -abs(item[1]))
+
+    def varied_text(self, row: int) -> str:
+        """Return sample ``row``'s varied values, ``name=value`` separated by spaces."""
+        parts = []
+        for name, info in self.meta['varied'].items():
+            value = self.columns[name][row]
+            text = f'{value:.4g}' if isinstance(value, float) else str(value)
+            parts.append(f'{name}={text}' + ('x' if info['relative'] else ''))
+        return ' '.join(parts)
+
+
+def load_report(directory: str) -> Report:
+    """Return the ``Report`` of a results directory (``StoreError`` if it is none)."""
+    return Report(directory)
+
+
+def _rate_text(successes, trials):
+    low, high = wilson_interval(successes, trials)
+    share = successes / trials if trials else math.nan
+    return (f'{successes}/{trials} = {100 * share:.1f} % '
+            f'(95 % CI {100 * low:.1f}-{100 * high:.1f} %)')
+
+
+def _limit_text(limit):
+    if limit['min'] is not None and limit['max'] is not None:
+        return f'{limit["min"]:g}..{limit["max"]:g}'
+    return f'>= {limit["min"]:g}' if limit['min'] is not None else f'<= {limit["max"]:g}'
+
+
+def format_summary(report: Report) -> str:
+    """Return the report's text: counts, pass rates, per grid value, worst cases, influence."""
+    meta = report.meta
+    ran = int(report.ok.sum())
+    lines = [f'campaign {meta["name"]} ({meta["run"]}): {meta["description"]}',
+             f'samples: {report.count} of {meta["total"]} done, {ran} ran, '
+             f'{report.count - ran} failed to run (their error is in the store)']
+    errors = [e for e, ok in zip(report.columns['error'], report.ok) if not ok]
+    if errors:
+        common = max(set(errors), key=errors.count)
+        lines.append(f'  most common error ({errors.count(common)}x): {common}')
+    limits = dict(report.metrics)
+    if not report.limited:
+        lines.append('no metric has a limit: nothing judged')
+    else:
+        lines.append(f'pass rate: {_rate_text(int(report.passed.sum()), ran)}')
+        lines.append('\nper limited metric (fail rate):')
+        for name in report.limited:
+            failing = int(sum(ok and name in items.split(',') for ok, items in
+                              zip(report.ok, report.columns['failed_items'])))
+            lines.append(f'  {name} {_limit_text(limits[name])}: {_rate_text(failing, ran)}')
+        for grid_name in meta['grid']:
+            lines.append(f'\nby {grid_name}:')
+            lines.extend(_by_value(report, grid_name))
+        lines.append('\nworst cases (smallest margin):')
+        for name in report.limited:
+            margins = np.where(report.ok, report.array('margin.' + name), math.nan)
+            if not np.isfinite(margins).any():
+                lines.append(f'  {name}: no sample could be judged')
+                continue
+            row = int(np.nanargmin(margins))
+            lines.append(f'  {name}: {report.array(name)[row]:.4g} (margin {margins[row]:+.4g})'
+                         f' at sample {report.columns["sample"][row]}: '
+                         f'{report.varied_text(row)}')
+    lines.append('\nmost influential (Spearman rank correlation):')
+    for name, _ in report.metrics:
+        if report.limited and name not in report.limited:
+            continue
+        found = report.influence(name)[:3]
+        text = ', '.join(f'{varied} {rho:+.2f}' for varied, rho in found) or '-'
+        lines.append(f'  {name}: {text}')
+    return '\n'.join(lines)
+
+
+def _by_value(report: Report, name: str) -> List[str]:
+    lines = []
+    values = report.columns[name]
+    for value in dict.fromkeys(values):
+        rows = [i for i, v in enumerate(values) if v == value and report.ok[i]]
+        passed = int(sum(report.passed[i] for i in rows))
+        failing: Dict[str, int] = {}
+        for i in rows:
+            for item in filter(None, report.columns['failed_items'][i].split(',')):
+                failing[item] = failing.get(item, 0) + 1
+        worst = ', '.join(f'{item} {count}/{len(rows)}' for item, count in
+                          sorted(failing.items(), key=lambda kv: -kv[1]))
+        lines.append(f'  {value}: pass {_rate_text(passed, len(rows))}'
+                     + (f'; failing: {worst}' if worst else ''))
+    return lines
+
+
+def _grid(count):
+    columns = min(3, count)
+    return columns, int(math.ceil(count / columns))
+
+
+def write_plots(report: Report, directory: str) -> List[str]:
+    """Write the report's plots as PNG files in ``directory``; return their paths."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    os.makedirs(directory, exist_ok=True)
+    limits = dict(report.metrics)
+    shown = report.limited or [name for name, _ in report.metrics]
+    paths = []
+    if shown:
+        columns, rows = _grid(len(shown))
+        figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.0 * rows),
+                                    squeeze=False)
+        for ax, name in zip(axes.flat, shown):
+            values = report.array(name)[report.ok]
+            values = values[np.isfinite(values)]
+            if values.size:
+                ax.hist(values, bins=min(30, max(5, values.size // 4)), color='C0')
+            for key in ('min', 'max'):
+                if limits[name] is not None and limits[name][key] is not None:
+                    ax.axvline(limits[name][key], color='C3', ls='--', label=f'{key} limit')
+            ax.set_title(name, fontsize=8)
+            ax.set_ylabel('samples', fontsize=8)
+            ax.tick_params(labelsize=7)
+        for ax in list(axes.flat)[len(shown):]:
+            ax.set_visible(False)
+        figure.suptitle(f'{report.meta["name"]}: metrics against their limits (red)')
+        figure.tight_layout()
+        paths.append(_save(figure, directory, 'histograms.png'))
+        figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.0 * rows),
+                                    squeeze=False)
+        for ax, name in zip(axes.flat, shown):
+            influence = report.influence(name)
+            if not influence:
+                ax.set_visible(False)
+                continue
+            varied, rho = influence[0]
+            colours = np.where(report.passed, 'C2', 'C3')[report.ok]
+            ax.scatter(report.array(varied)[report.ok], report.array(name)[report.ok], s=8,
+                       c=colours)
+            ax.set_xlabel(f'{varied} (rho {rho:+.2f})', fontsize=8)
+            ax.set_ylabel(name, fontsize=8)
+            ax.tick_params(labelsize=7)
+        for ax in list(axes.flat)[len(shown):]:
+            ax.set_visible(False)
+        figure.suptitle('each metric against its most influential parameter '
+                        '(green: sample passed)')
+        figure.tight_layout()
+        paths.append(_save(figure, directory, 'scatter.png'))
+    fault_map = _fault_map(report, plt)
+    if fault_map is not None:
+        paths.append(_save(fault_map, directory, 'fault_map.png'))
+    return paths
+
+
+def _fault_map(report: Report, plt) -> Optional[object]:
+    """Return the fault map figure, or None when the campaign varies no fault magnitude."""
+    numeric = report.numeric_varied()
+    faults = [name for name in numeric if 'fault.' in name and not name.endswith('onset_s')]
+    if not faults:
+        return None
+    magnitude = faults[0]
+    onsets = [name for name in numeric if name.endswith('fault.onset_s')]
+    x = report.array(magnitude)
+    figure, ax = plt.subplots(figsize=(7.5, 4.5))
+    if onsets:
+        y = report.array(onsets[0])
+        for passed, colour, label in ((True, 'C2', 'passed'), (False, 'C3', 'failed')):
+            keep = report.ok & (report.passed == passed)
+            ax.scatter(x[keep], y[keep], c=colour, s=14, label=label)
+        ax.scatter(x[~report.ok], y[~report.ok], c='k', marker='x', s=14, label='did not run')
+        ax.set_ylabel(onsets[0] + ' [s]')
+        ax.legend(fontsize=8)
+    else:
+        items = report.limited
+        for row, item in enumerate(items):
+            failing = np.array([item in f.split(',') for f in report.columns['failed_items']])
+            for bad, colour in ((False, 'C2'), (True, 'C3')):
+                keep = report.ok & (failing == bad)
+                ax.scatter(x[keep], np.full(keep.sum(), row), c=colour, s=12)
+        ax.set_yticks(range(len(items)))
+        ax.set_yticklabels(items, fontsize=7)
+    ax.set_xlabel(magnitude)
+    ax.set_title(f'{report.meta["name"]}: outcome by fault magnitude (green pass, red fail)',
+                 fontsize=9)
+    figure.tight_layout()
+    return figure
+
+
+def _save(figure, directory, name):
+    import matplotlib.pyplot as plt
+    path = os.path.join(directory, name)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path

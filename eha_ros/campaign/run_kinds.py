@@ -1,0 +1,483 @@
+"""What one sample of a campaign runs: a registry of run kinds, one entry each.
+
+A run kind reads its own keys of the campaign file (``load``: checks the varied names
+and their distributions against what they vary), names its metrics and their limits
+(``metrics``) and runs a chunk of samples as one fleet (``run_chunk``), returning one
+row per sample: ``sample``, ``status`` (``ok`` or ``error``), ``error`` (the failure's
+message), ``passed``, ``failed_items`` (the limited metrics that failed), the varied
+values as drawn, each metric's value (NaN when not measured) and its margin to its
+limit (``margin.<metric>``; >= 0 passes, NaN when it cannot decide).
+
+- ``acceptance``: the acceptance test (``eha_characterize`` offline) against a spec,
+  of the default actuator or one actuator of a params file; a chunk is one fleet
+  playing every sample's sequence in lock-step (``fleet_rig``).
+- ``scenario``: a scenario file (``eha_sim --scenario``), every actuator of it; a chunk
+  is one fleet of every sample's actuators, faults injected at each sample's onset.
+- ``flight`` and ``identify``: not yet (they need ``eha_flight --offline`` and
+  ``eha_identify``).
+"""
+
+from dataclasses import dataclass
+import math
+import os
+import time
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from .campaign_file import Campaign, CampaignError, check_distribution, physical_or_fault
+from .sampling import samples
+from ..model.actuators import Actuators
+from ..model.faults import Faults, HEALTHY
+from ..model.fleet import ActuatorFleet
+from ..model.outputs import OUTPUTS
+from ..model.parameters import EhaParameters, PARAMETER_INFO, ParameterError, preset
+from ..sim.characterization_spec import Limit, load_spec, margin, SpecError
+
+__all__ = ['Metric', 'RUN_KINDS', 'RunKind']
+
+ONSET = 'fault.onset_s'
+ACTUATOR = 'actuator'
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One metric of a row: its name and its limit (None: reported, not judged)."""
+
+    name: str
+    limit: Optional[Limit] = None
+
+
+class RunKind:
+    """One kind of run: its keys, how it validates and runs a chunk of samples."""
+
+    name = ''
+    keys: Tuple[str, ...] = ()
+    unavailable = ''
+
+    def load(self, campaign: Campaign, data: dict) -> object:
+        """Return the kind's settings from the file's ``data``; check every varied name."""
+        raise NotImplementedError
+
+    def metrics(self, campaign: Campaign) -> List[Metric]:
+        """Return the metrics of a row, in order."""
+        raise NotImplementedError
+
+    def run_chunk(self, campaign: Campaign, start: int, end: int) -> List[dict]:
+        """Run samples ``start`` to ``end`` (excluded) as one fleet; return their rows."""
+        raise NotImplementedError
+
+
+class _NotYet(RunKind):
+    def __init__(self, name, program):
+        self.name = name
+        self.unavailable = f'not yet: it needs {program}, which is not built yet'
+
+
+def _figure_value(figure):
+    return math.nan if figure is None or figure.value is None else float(figure.value)
+
+
+def _row(index, values, metrics, status='ok', error=''):
+    """Return a row with every metric and margin column (NaN until measured)."""
+    row = {'sample': index, 'status': status, 'error': error, 'passed': False,
+           'failed_items': ''}
+    row.update(values)
+    for metric in metrics:
+        row[metric.name] = math.nan
+        if metric.limit is not None:
+            row['margin.' + metric.name] = math.nan
+    return row
+
+
+def _judge(row, metrics, figures):
+    """Fill in a row's metrics, margins and verdict from ``figures`` (name -> Figure)."""
+    failed = []
+    for metric in metrics:
+        figure = figures.get(metric.name)
+        row[metric.name] = _figure_value(figure)
+        if metric.limit is None:
+            continue
+        found = None if figure is None else margin(figure, metric.limit)
+        row['margin.' + metric.name] = math.nan if found is None else float(found)
+        if found is None or found < 0.0:
+            failed.append(metric.name)
+    row['passed'] = not failed
+    row['failed_items'] = ','.join(failed)
+
+
+def _resolve(value, distribution, base):
+    """Return the value to set: the drawn one, times the base value when relative."""
+    return value * base if distribution.relative else value
+
+
+def _distributions(campaign):
+    return {**campaign.grid, **campaign.vary}
+
+
+def _apply(params: EhaParameters, faults: Faults, changes: Dict[str, object]):
+    """Return ``params`` and ``faults`` with ``changes`` (physical or ``fault.`` names)."""
+    physical = {k: v for k, v in changes.items() if k in PARAMETER_INFO}
+    fault = {k[len('fault.'):]: v for k, v in changes.items() if k.startswith('fault.')}
+    return params.replace(**physical), faults.replace(**fault)
+
+
+def _checked(model, dt, params, faults):
+    """Raise ``ParameterError`` when the model cannot run ``params`` with ``faults``."""
+    ActuatorFleet(model, params, n=1, dt=dt).set_faults(0, faults)
+
+
+def _base_value(name, params, faults):
+    if name.startswith('fault.'):
+        return getattr(faults, name[len('fault.'):])
+    return getattr(params, name)
+
+
+@dataclass
+class _AcceptanceSettings:
+    spec: object
+    model: str
+    dt: float
+    names: Tuple[str, ...]
+    params: Dict[str, EhaParameters]
+    faults: Dict[str, Faults]
+
+
+class Acceptance(RunKind):
+    """The acceptance test against a spec, each sample one actuator of a fleet."""
+
+    name = 'acceptance'
+    keys = ('spec', 'sequence', 'params_file', 'preset', 'parameters', 'model', 'dt_s')
+
+    def load(self, campaign, data):
+        """Read the spec, the base actuators and check the distributions against them."""
+        from ..sim.scenario import read_params_file, ScenarioError
+        path = campaign.path
+        try:
+            spec = load_spec(str(data.get('spec', 'default')), data.get('sequence') or {})
+        except SpecError as error:
+            raise CampaignError(f'{path}: spec: {error}') from None
+        given, names = {}, ('eha',)
+        if data.get('params_file') is not None:
+            try:
+                _, given = read_params_file(data['params_file'],
+                                            os.path.dirname(path))
+            except ScenarioError as error:
+                raise CampaignError(f'{path}: {error}') from None
+            names = tuple(given.get('actuators') or (given.get('joint_name', 'eha'),))
+        overrides = data.get('parameters') or {}
+        if not isinstance(overrides, dict):
+            raise CampaignError(f'{path}: parameters: must be a mapping of name: value')
+        unknown = [k for k in overrides if k not in PARAMETER_INFO]
+        if unknown:
+            raise CampaignError(f'{path}: parameters: unknown parameter {unknown[0]!r}; '
+                                f'parameters are {", ".join(PARAMETER_INFO)}')
+        model = data.get('model', given.get('model', 'first_order'))
+        dt = data.get('dt_s', 1.0 / float(given['rate']) if 'rate' in given else 1.0e-3)
+        if model not in ('first_order', 'second_order'):
+            raise CampaignError(f'{path}: model: must be first_order or second_order')
+        if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 0 < dt <= 0.1:
+            raise CampaignError(f'{path}: dt_s: must be in (0, 0.1] s (got {dt!r})')
+        try:
+            if len(names) > 1 or data.get('params_file') is not None:
+                actuators = Actuators(names)
+                values = {**given, **({'preset': data['preset']} if 'preset' in data else {})}
+                values.update({f'{a}.{k}' if actuators.prefixed else k: v
+                               for a in names for k, v in overrides.items()})
+                params = dict(zip(names, actuators.parameter_sets(
+                    actuators.parameter_values(values))))
+                faults = dict(zip(names, actuators.fault_sets(values)))
+            else:
+                params = {'eha': preset(str(data.get('preset', 'reversible')), **overrides)}
+                faults = {'eha': HEALTHY}
+            for name in names:
+                _checked(model, float(dt), params[name], faults[name])
+        except ParameterError as error:
+            raise CampaignError(f'{path}: {error}') from None
+        settings = _AcceptanceSettings(spec, model, float(dt), names, params, faults)
+        self._check_names(campaign, settings)
+        return settings
+
+    def _check_names(self, campaign, settings):
+        path = campaign.path
+        distributions = _distributions(campaign)
+        tested = list(settings.names)
+        if ACTUATOR in distributions:
+            chosen = distributions[ACTUATOR]
+            if chosen.kind != 'list' or chosen.relative:
+                raise CampaignError(f'{path}: {ACTUATOR}: takes a list of actuator names')
+            missing = [a for a in chosen.values if a not in settings.names]
+            if missing:
+                raise CampaignError(f'{path}: {ACTUATOR}: {missing[0]!r} is not an actuator '
+                                    f'of the params file ({", ".join(settings.names)})')
+            tested = list(dict.fromkeys(chosen.values))
+        elif len(settings.names) > 1:
+            raise CampaignError(f'{path}: the params file has {len(settings.names)} actuators:'
+                                f' vary or grid {ACTUATOR} (a list of them) says which a '
+                                'sample tests')
+        for name, distribution in distributions.items():
+            key = ('grid.' if name in campaign.grid else 'vary.') + name
+            if name == ACTUATOR:
+                continue
+            if name == ONSET:
+                raise CampaignError(f'{path}: {key}: an acceptance test injects its faults '
+                                    'from the start; fault onsets are for scenario runs')
+            if not physical_or_fault(name):
+                raise CampaignError(f'{path}: {key}: unknown name; an acceptance campaign '
+                                    'varies a physical parameter (' + ', '.join(PARAMETER_INFO)
+                                    + '), fault.<field> or actuator')
+            bases = [_base_value(name, settings.params[a], settings.faults[a]) for a in tested]
+            check_distribution(path, key, name, distribution, bases)
+
+    def metrics(self, campaign):
+        """Every figure the spec's sequence measures, with its limit if it has one."""
+        from ..sim.characterization import figure_names
+        spec = campaign.settings.spec
+        return [Metric(name, spec.limits.get(name)) for name in figure_names(spec.sequence)]
+
+    def run_chunk(self, campaign, start, end):
+        """Check each sample's sets; play every runnable one in one fleet in lock-step."""
+        from ..sim.characterization import run_sequence
+        from .fleet_rig import run_sequences
+        settings = campaign.settings
+        metrics = self.metrics(campaign)
+        distributions = _distributions(campaign)
+        rows, runnable = [], []
+        for index, values in zip(range(start, end), samples(campaign, start, end)):
+            row = _row(index, values, metrics)
+            rows.append(row)
+            actuator = values.get(ACTUATOR, settings.names[0])
+            params, faults = settings.params[actuator], settings.faults[actuator]
+            changes = {name: _resolve(value, distributions[name],
+                                      _base_value(name, params, faults))
+                       for name, value in values.items() if name != ACTUATOR}
+            try:
+                params, faults = _apply(params, faults, changes)
+                _checked(settings.model, settings.dt, params, faults)
+            except ParameterError as error:
+                row.update(status='error', error=str(error))
+                continue
+            runnable.append((row, params, faults))
+        sequence = settings.spec.sequence
+        outcomes = run_sequences(settings.model, settings.dt, [r[1] for r in runnable],
+                                 [r[2] for r in runnable],
+                                 lambda target: run_sequence(target, sequence))
+        for (row, _, _), outcome in zip(runnable, outcomes):
+            if isinstance(outcome, Exception):
+                row.update(status='error', error=f'{type(outcome).__name__}: {outcome}')
+            else:
+                _judge(row, metrics, outcome.figures)
+        return rows
+
+
+@dataclass
+class _ScenarioSettings:
+    scenario: object
+    names: Tuple[str, ...]
+    params: Tuple[EhaParameters, ...]
+    faults: Tuple[Faults, ...]
+    limits: Dict[str, Limit]
+
+
+_SCENARIO_METRICS = ('peak_error_rad', 'rms_error_rad', 'final_angle_rad', 'settle_time_s',
+                     'overshoot_rad')
+
+
+class ScenarioRun(RunKind):
+    """A scenario file's run, every actuator of it; faults at each sample's onset."""
+
+    name = 'scenario'
+    keys = ('scenario', 'limits')
+
+    def load(self, campaign, data):
+        """Read the scenario and the limits; check the distributions against its actuators."""
+        from ..sim.scenario import load_scenario, ScenarioError
+        path = campaign.path
+        if 'scenario' not in data:
+            raise CampaignError(f'{path}: scenario: missing (a scenario name or file)')
+        try:
+            scenario = load_scenario(str(data['scenario']))
+        except (ScenarioError, FileNotFoundError) as error:
+            raise CampaignError(f'{path}: scenario: {error}') from None
+        if scenario.faults:
+            raise CampaignError(f'{path}: scenario {scenario.name}: has a faults schedule; '
+                                'a campaign varies its faults itself (fault.<field>, '
+                                f'{ONSET})')
+        try:
+            params, faults = scenario.parameter_sets(), scenario.fault_sets()
+        except ParameterError as error:
+            raise CampaignError(f'{path}: scenario {scenario.name}: {error}') from None
+        names = scenario.names()
+        metric_names = [m.name for m in self._metrics(names)]
+        limits = {}
+        raw = data.get('limits') or {}
+        if not isinstance(raw, dict):
+            raise CampaignError(f'{path}: limits: must be a mapping of metric: {{min, max}}')
+        for name, bounds in raw.items():
+            targets = [f'{a}.{name}' for a in names] if len(names) > 1 and \
+                name in _SCENARIO_METRICS else [name]
+            if any(t not in metric_names for t in targets):
+                raise CampaignError(f'{path}: limits: unknown metric {name!r}; metrics are '
+                                    + ', '.join(metric_names))
+            if not isinstance(bounds, dict) or not bounds or set(bounds) - {'min', 'max'}:
+                raise CampaignError(f'{path}: limits.{name}: expected {{min: X}} and/or '
+                                    '{max: Y}')
+            for key, value in bounds.items():
+                if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                        or not math.isfinite(value):
+                    raise CampaignError(f'{path}: limits.{name}.{key}: must be a finite '
+                                        f'number (got {value!r})')
+            for target in targets:
+                limits[target] = Limit(bounds.get('min'), bounds.get('max'))
+        settings = _ScenarioSettings(scenario, names, params, faults, limits)
+        self._check_names(campaign, settings)
+        return settings
+
+    def _check_names(self, campaign, settings):
+        path = campaign.path
+        names = settings.names
+        for name, distribution in _distributions(campaign).items():
+            key = ('grid.' if name in campaign.grid else 'vary.') + name
+            if name == ONSET:
+                self._check_onset(path, key, distribution, settings.scenario.duration_s)
+                continue
+            indices, own = self._target(name, names)
+            if indices is None:
+                prefixed = ' (or <actuator>.<name>, actuators ' + ', '.join(names) + ')' \
+                    if len(names) > 1 else ''
+                raise CampaignError(f'{path}: {key}: unknown name; a scenario campaign varies '
+                                    'a physical parameter (' + ', '.join(PARAMETER_INFO)
+                                    + f'), fault.<field>{prefixed} or {ONSET}')
+            bases = [_base_value(own, settings.params[i], settings.faults[i]) for i in indices]
+            check_distribution(path, key, own, distribution, bases)
+
+    @staticmethod
+    def _check_onset(path, key, distribution, duration):
+        if distribution.relative:
+            raise CampaignError(f'{path}: {key}: an onset cannot be relative')
+        for value in distribution.extremes():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not 0.0 <= value < duration:
+                raise CampaignError(f'{path}: {key}: {distribution.text()} leaves the rule '
+                                    f'of {ONSET}: must be in [0, {duration:g}) s, the '
+                                    f"scenario's duration (got {value!r})")
+
+    @staticmethod
+    def _target(name, names):
+        """Return (actuator indices, physical or fault name) that ``name`` varies."""
+        if physical_or_fault(name):
+            return list(range(len(names))), name
+        actuator, dot, rest = name.partition('.')
+        if len(names) > 1 and dot and actuator in names and physical_or_fault(rest):
+            return [names.index(actuator)], rest
+        return None, name
+
+    @staticmethod
+    def _metrics(names):
+        if len(names) == 1:
+            return [Metric(m) for m in _SCENARIO_METRICS]
+        return [Metric(f'{a}.{m}') for a in names for m in _SCENARIO_METRICS]
+
+    def metrics(self, campaign):
+        """Return the tracking metrics of every actuator (prefixed with several), with limits."""
+        limits = campaign.settings.limits
+        return [Metric(m.name, limits.get(m.name))
+                for m in self._metrics(campaign.settings.names)]
+
+    def run_chunk(self, campaign, start, end):
+        """Run every runnable sample's actuators in one fleet; faults at their onsets."""
+        from ..sim.fleet_simulation import FleetResult
+        from ..sim.simulation import run_metrics, step_count
+        settings = campaign.settings
+        scenario, names = settings.scenario, settings.names
+        per = len(names)
+        metrics = self.metrics(campaign)
+        distributions = _distributions(campaign)
+        rows, runnable = [], []
+        for index, values in zip(range(start, end), samples(campaign, start, end)):
+            row = _row(index, values, metrics)
+            rows.append(row)
+            changes = [{} for _ in names]
+            for name, value in values.items():
+                if name == ONSET:
+                    continue
+                indices, own = self._target(name, names)
+                for i in indices:
+                    base = _base_value(own, settings.params[i], settings.faults[i])
+                    changes[i][own] = _resolve(value, distributions[name], base)
+            try:
+                sets = [_apply(settings.params[i], settings.faults[i], changes[i])
+                        for i in range(per)]
+                for params, faults in sets:
+                    _checked(scenario.model, scenario.dt_s, params, faults)
+            except ParameterError as error:
+                row.update(status='error', error=str(error))
+                continue
+            runnable.append((row, sets, float(values.get(ONSET, 0.0))))
+        if not runnable:
+            return rows
+        fleet = ActuatorFleet(scenario.model, [p for r in runnable for p, _ in r[1]],
+                              dt=scenario.dt_s)
+        dt = fleet.dt
+        steps = step_count(scenario.duration_s, dt)
+        column = np.empty((steps, per)), np.empty((steps, per))
+        for i, (command, load) in enumerate(scenario.profiles()):
+            column[0][:, i] = [command.value(k * dt) for k in range(steps)]
+            column[1][:, i] = [load.value(k * dt) for k in range(steps)]
+        commands = np.tile(column[0], (1, len(runnable)))
+        loads = np.tile(column[1], (1, len(runnable)))
+        # The faults of a sample go in at its onset's step: the fleet runs in segments
+        # between the onsets (the kernel gives the same bits however a run is cut).
+        onsets = {}
+        for j, (_, sets, onset) in enumerate(runnable):
+            onsets.setdefault(min(int(round(onset / dt)), steps - 1), []).append(j)
+        began = time.perf_counter()
+        parts, done = [], 0
+        for at in sorted(onsets) + [steps]:
+            if at > done:
+                parts.append(fleet.run(commands[done:at], loads[done:at]))
+                done = at
+            for j in onsets.get(at, ()):
+                for i, (_, faults) in enumerate(runnable[j][1]):
+                    if faults != HEALTHY:
+                        fleet.set_faults(j * per + i, faults)
+        wall = time.perf_counter() - began
+        states = {row.name: np.concatenate([getattr(p, row.attribute) for p in parts])
+                  for row in OUTPUTS}
+        failed = np.concatenate([p.failed for p in parts])
+        result = FleetResult([f'{j}.{a}' for j in range(len(runnable)) for a in names],
+                             fleet.name, dt, max(fleet.substeps), wall, commands, loads, states)
+        for j, (row, _, _) in enumerate(runnable):
+            broken = [names[i] for i in range(per) if failed[:, j * per + i].any()]
+            if broken:
+                row.update(status='error', error='the model gave a non-finite state ('
+                           + ', '.join(broken) + ')')
+                continue
+            figures = {}
+            for i, actuator in enumerate(names):
+                run = result.result(j * per + i)
+                found = run_metrics(run)
+                prefix = f'{actuator}.' if per > 1 else ''
+                values = {'peak_error_rad': found.peak_error_rad,
+                          'rms_error_rad': float(np.sqrt(np.mean((run.command - run.angle)
+                                                                 ** 2))),
+                          'final_angle_rad': found.final_angle_rad,
+                          'settle_time_s': found.settle_time_s,
+                          'overshoot_rad': found.overshoot_rad}
+                for name, value in values.items():
+                    figures[prefix + name] = _Value(value)
+            _judge(row, metrics, figures)
+        return rows
+
+
+@dataclass
+class _Value:
+    """A scenario metric as a figure the spec's ``margin`` reads (no bound)."""
+
+    value: Optional[float]
+    bound: str = ''
+
+
+RUN_KINDS = {kind.name: kind for kind in (
+    Acceptance(), ScenarioRun(), _NotYet('flight', 'eha_flight --offline'),
+    _NotYet('identify', 'eha_identify'))}
