@@ -12,6 +12,9 @@ A worker lost with a chunk is Dask's to retry elsewhere.
 from dataclasses import dataclass
 import logging
 import os
+import queue
+import signal
+import threading
 import time
 from typing import Callable, Optional
 
@@ -19,7 +22,11 @@ from .campaign_file import Campaign
 from .run_kinds import RUN_KINDS
 from .store import ResultStore
 
-__all__ = ['CampaignRun', 'execute_chunk', 'Progress', 'run_campaign', 'SchedulerError']
+__all__ = ['CampaignRun', 'execute_chunk', 'POLL_S', 'Progress', 'run_campaign',
+           'SchedulerError']
+
+# The longest the driver waits for a chunk before it asks ``stop()`` again [s].
+POLL_S = 0.2
 
 
 class SchedulerError(RuntimeError):
@@ -98,10 +105,20 @@ class _Cluster:
             if workers:
                 self.client.wait_for_workers(workers, timeout=60)
         else:
-            self.cluster = LocalCluster(
-                n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                processes=True, dashboard_address=':0' if dashboard else None,
-                silence_logs=logging.ERROR)
+            # The worker processes start with SIGINT ignored (a disposition a new process
+            # inherits, where Python then installs no KeyboardInterrupt): a Ctrl-C on the
+            # terminal reaches the whole process group, and only the driver is to act on
+            # it, stopping the workers itself.
+            main = threading.current_thread() is threading.main_thread()
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+            try:
+                self.cluster = LocalCluster(
+                    n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                    processes=True, dashboard_address=':0' if dashboard else None,
+                    silence_logs=logging.ERROR)
+            finally:
+                if main:
+                    signal.signal(signal.SIGINT, previous)
             self.client = Client(self.cluster, set_as_default=False)
         self.dashboard = self.client.dashboard_link if dashboard else None
 
@@ -117,49 +134,64 @@ class _Cluster:
 def run_campaign(campaign: Campaign, out: str, workers: Optional[int] = None,
                  scheduler: Optional[str] = None, resume: bool = False,
                  progress: Optional[Callable[[Progress], None]] = None,
-                 started: Optional[Callable[[str, int, Optional[str]], None]] = None
-                 ) -> CampaignRun:
+                 started: Optional[Callable[[str, int, Optional[str]], None]] = None,
+                 stop: Callable[[], bool] = lambda: False) -> CampaignRun:
     """Run the chunks of ``campaign`` that ``out`` does not hold yet; return what ran.
 
     ``progress(Progress)`` is called after each chunk is stored; ``started(address,
-    workers, dashboard link or None)`` once the cluster is up.
+    workers, dashboard link or None)`` once the cluster is up. ``stop()`` is asked
+    between chunks and at least every ``POLL_S`` while waiting: once it is True the
+    chunks under way are cancelled (the stored ones stay) and ``KeyboardInterrupt`` is
+    raised.
 
     :raises StoreError: ``out`` cannot take these results (``ResultStore``).
     :raises SchedulerError: ``scheduler`` cannot be reached.
     """
-    from distributed import as_completed
     kind = RUN_KINDS[campaign.run]
     store = ResultStore(out, campaign, kind.metrics(campaign), resume)
     todo = [chunk for chunk in campaign.chunks() if chunk[0] not in store.done]
     before = campaign.total - sum(end - start for start, end in todo)
     cluster = _Cluster(workers, scheduler)
+    finished: 'queue.Queue' = queue.Queue()
+    running = set()
     try:
         count = cluster.worker_count()
         if started is not None:
             started(cluster.client.scheduler.address, count, cluster.dashboard)
         began = time.perf_counter()
-        in_flight = max(2, 2 * count)
         pending = iter(todo)
-        first = [cluster.client.submit(execute_chunk, campaign, start, end, pure=False,
-                                       key=_key(campaign, start))
-                 for (start, end), _ in zip(pending, range(in_flight))]
-        futures = as_completed(first, loop=cluster.client.loop)
+
+        def submit():
+            chunk = next(pending, None)
+            if chunk is not None:
+                future = cluster.client.submit(execute_chunk, campaign, *chunk, pure=False,
+                                               key=_key(campaign, chunk[0]))
+                running.add(future)
+                future.add_done_callback(finished.put)
+
+        for _ in range(max(2, 2 * count)):
+            submit()
         done, errors = before, 0
-        for future in futures:
+        while running:
+            if stop():
+                raise KeyboardInterrupt
+            try:
+                future = finished.get(timeout=POLL_S)
+            except queue.Empty:
+                continue
+            running.discard(future)
             rows = future.result()
-            start = rows[0]['sample']
-            store.write_chunk(start, rows)
+            future.release()
+            store.write_chunk(rows[0]['sample'], rows)
             done += len(rows)
             errors += sum(row['status'] != 'ok' for row in rows)
-            future.release()
-            following = next(pending, None)
-            if following is not None:
-                futures.add(cluster.client.submit(execute_chunk, campaign, *following,
-                                                  pure=False, key=_key(campaign, following[0])))
+            submit()
             if progress is not None:
                 progress(Progress(done, campaign.total, before, time.perf_counter() - began))
         elapsed = time.perf_counter() - began
         return CampaignRun(done - before, before, errors, elapsed, count,
                            cluster.client.scheduler.address)
     finally:
+        if running:
+            cluster.client.cancel(list(running))
         cluster.close()

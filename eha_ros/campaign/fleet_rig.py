@@ -19,6 +19,7 @@ from typing import Callable, List, Optional, Sequence
 
 import numpy as np
 
+from ..model.actuator import InputError
 from ..model.faults import Faults, HEALTHY
 from ..model.fleet import ActuatorFleet
 from ..model.parameters import EhaParameters
@@ -58,8 +59,15 @@ class _Lockstep:
         self.live = set(live)
 
     def play(self, i: int, command: np.ndarray, load: np.ndarray) -> Record:
-        """Ask for a segment of actuator ``i``; return its record once it is played."""
+        """Ask for a segment of actuator ``i``; return its record once it is played.
+
+        :raises InputError: a command or load is not finite (this sample only).
+        """
         request = _Request(command, load)
+        if request.command.shape != request.load.shape or request.command.ndim != 1:
+            raise ValueError('command and load: expected two arrays of one shape')
+        if not (np.isfinite(request.command).all() and np.isfinite(request.load).all()):
+            raise InputError('commands and loads: must be finite')
         with self.condition:
             if len(request.command):
                 self.pending[i] = request
@@ -92,13 +100,7 @@ class _Lockstep:
         for i, request in self.pending.items():
             commands[:, i] = request.command[request.played:request.played + length]
             loads[:, i] = request.load[request.played:request.played + length]
-        try:
-            steps = self.fleet.run(commands, loads)
-        except Exception as error:  # inputs that are not finite: every segment ends
-            for request in self.pending.values():
-                request.error, request.done = error, True
-            self.pending.clear()
-            return
+        steps = self.fleet.run(commands, loads)  # finite: ``play`` refuses the others
         angle, velocity, effort = steps.angle, steps.velocity, steps.motor_torque
         failed = steps.failed
         first_step = self.fleet.steps - length + 1
@@ -144,6 +146,8 @@ def run_sequences(model: str, dt: float, params: Sequence[EhaParameters],
     returned, or the exception it raised.
     """
     n = len(params)
+    if not n:
+        return []
     fleet = ActuatorFleet(model, list(params), dt=dt)
     for i, injected in enumerate(faults):
         if injected != HEALTHY:

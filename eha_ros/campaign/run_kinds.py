@@ -428,9 +428,13 @@ class ScenarioRun(RunKind):
         loads = np.tile(column[1], (1, len(runnable)))
         # The faults of a sample go in at its onset's step: the fleet runs in segments
         # between the onsets (the kernel gives the same bits however a run is cut).
+        # As in a scenario's fault schedule: at the step that starts at the onset, never
+        # when that is past the run's end.
         onsets = {}
         for j, (_, sets, onset) in enumerate(runnable):
-            onsets.setdefault(min(int(round(onset / dt)), steps - 1), []).append(j)
+            at = int(round(onset / dt))
+            if at < steps:
+                onsets.setdefault(at, []).append(j)
         began = time.perf_counter()
         parts, done = [], 0
         for at in sorted(onsets) + [steps]:
