@@ -2,8 +2,8 @@
 
 The layers, bottom up (docs/architecture.md): the physics (``model``), the file formats
 (``recording``), the offline simulator (``sim``), the campaigns (``campaign``), the ROS
-layer (``ros``) and the programs (``cli``). The package root holds ``__init__`` only, which may import the
-physics. Every import counts, a function's own included; an import under ``if
+layer (``ros``) and the programs (``cli``). The package root holds ``__init__`` only,
+which may import the physics. Every import counts, a function's own included; an import under ``if
 TYPE_CHECKING:`` is a type annotation's and does not run.
 """
 

@@ -46,7 +46,7 @@ def test_the_grid_covers_every_point_samples_times(tmp_path):
     assert campaign.total == 3 * 3 * 2
     points = Counter((v['fault.friction_factor'], v['torque_motor_gain_nm_per_a'])
                      for v in samples(campaign, 0, campaign.total))
-    assert points == {point: 3 for point in itertools.product([1.0, 2.0, 4.0], [0.9, 1.1])}
+    assert points == dict.fromkeys(itertools.product([1.0, 2.0, 4.0], [0.9, 1.1]), 3)
     # The samples of one grid point are contiguous, the last grid name varying fastest.
     first = samples(campaign, 0, 6)
     assert [v['torque_motor_gain_nm_per_a'] for v in first] == [0.9] * 3 + [1.1] * 3
