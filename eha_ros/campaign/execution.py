@@ -151,6 +151,8 @@ def run_campaign(campaign: Campaign, out: str, workers: Optional[int] = None,
     store = ResultStore(out, campaign, kind.metrics(campaign), resume)
     todo = [chunk for chunk in campaign.chunks() if chunk[0] not in store.done]
     before = campaign.total - sum(end - start for start, end in todo)
+    if not todo:  # a finished campaign resumed: no cluster to start
+        return CampaignRun(0, before, 0, 0.0, 0, '')
     cluster = _Cluster(workers, scheduler)
     finished: 'queue.Queue' = queue.Queue()
     running = set()

@@ -114,7 +114,11 @@ def _run(options):
               + (dashboard or 'off (install bokeh to have it)'), flush=True)
 
     result = run_campaign(campaign, out, options.workers, options.scheduler, options.resume,
-                          _ProgressLine(sys.stderr), started)
+                          _ProgressLine(sys.stderr), started, _StopRequest())
+    if not result.ran:
+        print(f'{PROG}: nothing to run: {out} holds every sample')
+        print(f'{PROG}: the report: {PROG} report {out}')
+        return 0
     print(f'{PROG}: ran {result.ran} samples in {result.elapsed_s:.1f} s '
           f'({result.rate:.2f} samples/s on {result.workers} workers)'
           + (f', {result.done_before} done before' if result.done_before else '')
@@ -133,13 +137,25 @@ def _report(options):
     return 0
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
+class _StopRequest:
+    """SIGINT and SIGTERM as a request the campaign's driver checks between two waits.
+
+    Raising ``KeyboardInterrupt`` at any point could land inside Dask's client; the driver
+    asks ``requested`` instead and stops where it is safe (finished chunks stored).
+    """
+
+    def __init__(self):
+        self.received = []
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, lambda received, frame: self.received.append(received))
+
+    def __call__(self) -> bool:
+        """Return True once SIGINT or SIGTERM arrived."""
+        return bool(self.received)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Console-script entry point: exit 0 when done, 2 on bad input or when interrupted."""
-    signal.signal(signal.SIGTERM, _interrupt)
     try:
         options = _parser().parse_args(argv)
         from ..campaign.campaign_file import CampaignError
