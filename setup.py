@@ -17,6 +17,8 @@ setup(
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
         ('share/' + package_name + '/config/acceptance', glob('config/acceptance/*.yaml')),
         ('share/' + package_name + '/config/campaigns', glob('config/campaigns/*.yaml')),
+        ('share/' + package_name + '/config/campaigns/specs',
+         glob('config/campaigns/specs/*.yaml')),
         ('share/' + package_name + '/config/foxglove', glob('config/foxglove/*.json')),
     ],
     # The runtime without the ROS wheels (requirements.txt pins those; a ROS workspace

@@ -17,7 +17,7 @@
 
 import math
 import os
-from typing import Dict, List, Optional, Tuple
+from typing import List, Optional, Tuple
 
 import numpy as np
 
@@ -159,6 +159,13 @@ def format_summary(report: Report) -> str:
         for grid_name in meta['grid']:
             lines.append(f'\nby {grid_name}:')
             lines.extend(_by_value(report, grid_name))
+            sweep = 'fault.' in grid_name and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool)
+                for v in meta['grid'][grid_name])
+            if sweep and len(meta['grid'][grid_name]) > 2:
+                lines.append(f'where each limited metric fails along {grid_name} '
+                             "(in the grid's order):")
+                lines.extend(_failure_onsets(report, grid_name))
         lines.append('\nworst cases (smallest margin):')
         for name in report.limited:
             margins = np.where(report.ok, report.array('margin.' + name), math.nan)
@@ -179,20 +186,57 @@ def format_summary(report: Report) -> str:
     return '\n'.join(lines)
 
 
+def _failing(report: Report, item: str) -> np.ndarray:
+    """Return, per row, whether the row ran and limited metric ``item`` failed there."""
+    return report.ok & np.array([item in items.split(',')
+                                 for items in report.columns['failed_items']])
+
+
 def _by_value(report: Report, name: str) -> List[str]:
+    """Return one line per value of grid ``name``: its pass rate, its most failed item."""
     lines = []
     values = report.columns[name]
-    for value in dict.fromkeys(values):
-        rows = [i for i, v in enumerate(values) if v == value and report.ok[i]]
-        passed = int(sum(report.passed[i] for i in rows))
-        failing: Dict[str, int] = {}
-        for i in rows:
-            for item in filter(None, report.columns['failed_items'][i].split(',')):
-                failing[item] = failing.get(item, 0) + 1
-        worst = ', '.join(f'{item} {count}/{len(rows)}' for item, count in
-                          sorted(failing.items(), key=lambda kv: -kv[1]))
-        lines.append(f'  {value}: pass {_rate_text(passed, len(rows))}'
-                     + (f'; failing: {worst}' if worst else ''))
+    for value in report.meta['grid'][name]:
+        rows = np.array([v == value for v in values]) & report.ok
+        if not rows.any():
+            continue
+        counts = {item: int((_failing(report, item) & rows).sum()) for item in report.limited}
+        worst = max(counts, key=counts.get) if counts else None
+        text = f'; most failed: {worst} {counts[worst]}/{rows.sum()}' \
+            if worst is not None and counts[worst] else ''
+        rate = _rate_text(int(report.passed[rows].sum()), int(rows.sum()))
+        lines.append(f'  {value}: pass {rate}{text}')
+    return lines
+
+
+def _failure_onsets(report: Report, name: str) -> List[str]:
+    """Return per limited metric the first value of grid ``name`` where it fails.
+
+    And the value from which it fails in every sample (the grid's values in the file's
+    order, from the healthy end to the severe one, as a sweep lists them).
+    """
+    values = report.columns[name]
+    order = report.meta['grid'][name]
+    others = [other for other in report.meta['grid'] if other != name]
+    lines = []
+    for item in report.limited:
+        failing = _failing(report, item)
+        first, every = None, None
+        for position, value in enumerate(order):
+            rows = np.array([v == value for v in values]) & report.ok
+            if first is None and (failing & rows).any():
+                where = sorted({str(report.columns[other][i]) for other in others
+                                for i in np.nonzero(failing & rows)[0]})
+                first = f'{value}' + (f' ({", ".join(where)})' if where else '')
+            later = np.array([v in order[position:] for v in values]) & report.ok
+            if every is None and later.any() and (failing[later]).all():
+                every = value
+        if first is None:
+            lines.append(f'  {item}: never fails')
+        else:
+            lines.append(f'  {item}: first fails at {first}; '
+                         + (f'fails in every sample from {every} on' if every is not None
+                            else 'some sample passes at every value'))
     return lines
 
 

@@ -153,8 +153,12 @@ class Acceptance(RunKind):
         """Read the spec, the base actuators and check the distributions against them."""
         from ..sim.scenario import read_params_file, ScenarioError
         path = campaign.path
+        spec_name = str(data.get('spec', 'default'))
+        beside = os.path.join(os.path.dirname(path), spec_name)
         try:
-            spec = load_spec(str(data.get('spec', 'default')), data.get('sequence') or {})
+            # A spec path is relative to the campaign file (config/campaigns/specs/...).
+            spec = load_spec(beside if os.path.isfile(beside) else spec_name,
+                             data.get('sequence') or {})
         except SpecError as error:
             raise CampaignError(f'{path}: spec: {error}') from None
         given, names = {}, ('eha',)

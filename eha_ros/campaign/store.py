@@ -75,7 +75,8 @@ class ResultStore:
             'fingerprint': campaign.fingerprint, 'campaign': campaign.path,
             'name': campaign.name, 'description': campaign.description, 'run': campaign.run,
             'samples': campaign.samples, 'total': campaign.total, 'seed': campaign.seed,
-            'chunk_size': campaign.chunk_size, 'grid': list(campaign.grid),
+            'chunk_size': campaign.chunk_size,
+            'grid': {name: list(d.values) for name, d in campaign.grid.items()},
             'varied': {name: {'kind': d.kind, 'relative': d.relative}
                        for name, d in {**campaign.grid, **campaign.vary}.items()},
             'metrics': [{'name': m.name, 'limit': _limit(m.limit)} for m in metrics],
