@@ -9,6 +9,6 @@ params_file: aircraft.yaml
 seed: 1
 chunk_size: 14
 grid:
-  fault.supply_factor: [1.0, 0.95, 0.9, 0.85, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3]
+  fault.supply_factor: [1.0, 0.98, 0.96, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2]
   actuator: [left_aileron, right_aileron, left_elevator, right_elevator, rudder,
              left_spoiler, right_spoiler]

@@ -159,7 +159,7 @@ def format_summary(report: Report) -> str:
         for grid_name in meta['grid']:
             lines.append(f'\nby {grid_name}:')
             lines.extend(_by_value(report, grid_name))
-            sweep = 'fault.' in grid_name and all(
+            sweep = 'fault.' in grid_name and not grid_name.endswith('onset_s') and all(
                 isinstance(v, (int, float)) and not isinstance(v, bool)
                 for v in meta['grid'][grid_name])
             if sweep and len(meta['grid'][grid_name]) > 2:
@@ -304,10 +304,10 @@ def _fault_map(report: Report, plt) -> Optional[object]:
     """Return the fault map figure, or None when the campaign varies no fault magnitude."""
     numeric = report.numeric_varied()
     faults = [name for name in numeric if 'fault.' in name and not name.endswith('onset_s')]
-    if not faults:
+    onsets = [name for name in numeric if name.endswith('fault.onset_s')]
+    if not faults or not (onsets or report.limited):
         return None
     magnitude = faults[0]
-    onsets = [name for name in numeric if name.endswith('fault.onset_s')]
     x = report.array(magnitude)
     figure, ax = plt.subplots(figsize=(7.5, 4.5))
     if onsets:
@@ -319,17 +319,31 @@ def _fault_map(report: Report, plt) -> Optional[object]:
         ax.set_ylabel(onsets[0] + ' [s]')
         ax.legend(fontsize=8)
     else:
+        # Without an onset: each limited metric at each magnitude, coloured by the share
+        # of the samples there (the other varied values: actuators, tolerances) failing it.
         items = report.limited
+        magnitudes = sorted({float(v) for v in x[report.ok] if np.isfinite(v)})
+        points = []
         for row, item in enumerate(items):
-            failing = np.array([item in f.split(',') for f in report.columns['failed_items']])
-            for bad, colour in ((False, 'C2'), (True, 'C3')):
-                keep = report.ok & (failing == bad)
-                ax.scatter(x[keep], np.full(keep.sum(), row), c=colour, s=12)
+            failing = _failing(report, item)
+            for value in magnitudes:
+                here = report.ok & (x == value)
+                points.append((value, row, failing[here].mean()))
+        xs, ys, shares = (np.array(column) for column in zip(*points))
+        drawn = ax.scatter(xs, ys, c=shares, cmap='RdYlGn_r', vmin=0.0, vmax=1.0, s=40,
+                           marker='s')
+        figure.colorbar(drawn, ax=ax, label='share of the samples failing it')
         ax.set_yticks(range(len(items)))
         ax.set_yticklabels(items, fontsize=7)
     ax.set_xlabel(magnitude)
     ax.set_title(f'{report.meta["name"]}: outcome by fault magnitude (green pass, red fail)',
                  fontsize=9)
+    positive = x[report.ok & (x > 0)]
+    if positive.size and positive.max() / positive.min() > 100:  # a sweep over decades
+        if (x[report.ok] > 0).all():
+            ax.set_xscale('log')
+        else:
+            ax.set_xscale('symlog', linthresh=float(positive.min()))
     figure.tight_layout()
     return figure
 

@@ -41,7 +41,11 @@ def _count(text):
 
 
 def _parser():
-    parser = ArgumentParser(prog=PROG, description=__doc__.split('\n')[0])
+    parser = ArgumentParser(
+        prog=PROG, description=__doc__.split('\n')[0],
+        epilog='Exit status: 0 done; 2 a bad campaign file, option or results directory, an '
+               'unreachable scheduler, or interrupted (the finished chunks are kept: '
+               '--resume runs the rest). docs/campaigns.md has the file format.')
     commands = parser.add_subparsers(dest='command', metavar='{run,report}')
     commands.required = True
     run = commands.add_parser('run', help='run a campaign file')
