@@ -22,15 +22,21 @@ from .campaign_file import Campaign
 from .run_kinds import RUN_KINDS
 from .store import ResultStore
 
-__all__ = ['CampaignRun', 'execute_chunk', 'POLL_S', 'Progress', 'run_campaign',
+__all__ = ['CampaignRun', 'ChunkError', 'execute_chunk', 'POLL_S', 'Progress', 'run_campaign',
            'SchedulerError']
 
 # The longest the driver waits for a chunk before it asks ``stop()`` again [s].
 POLL_S = 0.2
+# How long ``--workers`` waits for a scheduler's workers to join [s].
+WORKERS_TIMEOUT_S = 60.0
 
 
 class SchedulerError(RuntimeError):
     """The Dask scheduler given cannot be reached; the message says which and why."""
+
+
+class ChunkError(RuntimeError):
+    """A chunk that Dask could not run (its workers lost too often, an import failing)."""
 
 
 @dataclass
@@ -103,7 +109,14 @@ class _Cluster:
                 raise SchedulerError(f'--scheduler {scheduler}: cannot connect: '
                                      f'{" ".join(str(error).split())}') from None
             if workers:
-                self.client.wait_for_workers(workers, timeout=60)
+                try:
+                    self.client.wait_for_workers(workers, timeout=WORKERS_TIMEOUT_S)
+                except TimeoutError:
+                    count = len(self.client.scheduler_info(n_workers=-1)['workers'])
+                    self.client.close()
+                    raise SchedulerError(f'--scheduler {scheduler}: {count} workers after '
+                                         f'{WORKERS_TIMEOUT_S:g} s, not the {workers} of '
+                                         '--workers') from None
         else:
             # The worker processes start with SIGINT ignored (a disposition a new process
             # inherits, where Python then installs no KeyboardInterrupt): a Ctrl-C on the
@@ -146,6 +159,7 @@ def run_campaign(campaign: Campaign, out: str, workers: Optional[int] = None,
 
     :raises StoreError: ``out`` cannot take these results (``ResultStore``).
     :raises SchedulerError: ``scheduler`` cannot be reached.
+    :raises ChunkError: Dask could not run a chunk (the stored ones stay).
     """
     kind = RUN_KINDS[campaign.run]
     store = ResultStore(out, campaign, kind.metrics(campaign), resume)
@@ -182,6 +196,10 @@ def run_campaign(campaign: Campaign, out: str, workers: Optional[int] = None,
             except queue.Empty:
                 continue
             running.discard(future)
+            if future.status != 'finished':
+                error = future.exception()
+                raise ChunkError(f'a chunk failed on the cluster ({future.key}): '
+                                 f'{type(error).__name__}: {error}')
             rows = future.result()
             future.release()
             store.write_chunk(rows[0]['sample'], rows)

@@ -272,7 +272,7 @@ def write_plots(report: Report, directory: str) -> List[str]:
         for ax in list(axes.flat)[len(shown):]:
             ax.set_visible(False)
         figure.suptitle(f'{report.meta["name"]}: metrics against their limits (red)')
-        figure.tight_layout()
+        figure.tight_layout(rect=(0, 0, 1, 0.97))
         paths.append(_save(figure, directory, 'histograms.png'))
         figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.0 * rows),
                                     squeeze=False)
@@ -292,7 +292,7 @@ def write_plots(report: Report, directory: str) -> List[str]:
             ax.set_visible(False)
         figure.suptitle('each metric against its most influential parameter '
                         '(green: sample passed)')
-        figure.tight_layout()
+        figure.tight_layout(rect=(0, 0, 1, 0.97))
         paths.append(_save(figure, directory, 'scatter.png'))
     fault_map = _fault_map(report, plt)
     if fault_map is not None:

@@ -12,7 +12,8 @@ the scheduler at ``--scheduler tcp://HOST:PORT``, and stores one row per sample 
 (default ``campaign_results/<campaign name>``) as each chunk finishes; ``--resume``
 runs only the samples DIR does not hold yet. A sample that fails records its error and
 the campaign goes on. ``report`` prints the summary of DIR and writes its plots (default
-``DIR/plots``). Exit status 0 when the command did its work, 2 on bad input (one line
+``DIR/plots``). Exit status 0 when the command did its work, 1 when the cluster could
+not run a chunk or a file could not be written, 2 on bad input (one line
 ``eha_campaign: error: ...``) or when interrupted (finished chunks are kept).
 """
 
@@ -43,9 +44,10 @@ def _count(text):
 def _parser():
     parser = ArgumentParser(
         prog=PROG, description=__doc__.split('\n')[0],
-        epilog='Exit status: 0 done; 2 a bad campaign file, option or results directory, an '
-               'unreachable scheduler, or interrupted (the finished chunks are kept: '
-               '--resume runs the rest). docs/campaigns.md has the file format.')
+        epilog='Exit status: 0 done; 1 a chunk the cluster could not run, a file not '
+               'written; 2 a bad campaign file, option or results directory, an unreachable '
+               'scheduler, or interrupted (the finished chunks are kept: --resume runs the '
+               'rest). docs/campaigns.md has the file format.')
     commands = parser.add_subparsers(dest='command', metavar='{run,report}')
     commands.required = True
     run = commands.add_parser('run', help='run a campaign file')
@@ -158,17 +160,30 @@ class _StopRequest:
         return bool(self.received)
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Console-script entry point: exit 0 when done, 2 on bad input or when interrupted."""
+class _Failed(Exception):
+    """A campaign that could not go on (exit status 1); the message says why."""
+
+
+def _command(options):
+    """Run the subcommand; its errors as ``UsageError`` (bad input) or ``_Failed``."""
+    from ..campaign.campaign_file import CampaignError
+    from ..campaign.execution import ChunkError, SchedulerError
+    from ..campaign.store import StoreError
     try:
-        options = _parser().parse_args(argv)
-        from ..campaign.campaign_file import CampaignError
-        from ..campaign.execution import SchedulerError
-        from ..campaign.store import StoreError
-        try:
-            return (_run if options.command == 'run' else _report)(options)
-        except (CampaignError, SchedulerError, StoreError, OSError) as error:
-            raise UsageError(str(error)) from None
+        return (_run if options.command == 'run' else _report)(options)
+    except (CampaignError, SchedulerError, StoreError) as error:
+        raise UsageError(str(error)) from None
+    except (ChunkError, OSError) as error:
+        raise _Failed(str(error)) from None
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Console-script entry point: 0 done, 1 a chunk or file failed, 2 bad input or interrupted."""
+    try:
+        return _command(_parser().parse_args(argv))
+    except _Failed as error:
+        print_error(PROG, error)
+        return 1
     except UsageError as error:
         print_error(PROG, error)
         return 2
