@@ -27,6 +27,8 @@ __all__ = ['CampaignRun', 'ChunkError', 'execute_chunk', 'POLL_S', 'Progress', '
 
 # The longest the driver waits for a chunk before it asks ``stop()`` again [s].
 POLL_S = 0.2
+# How long the driver tries to reach a scheduler given [s] (one answers within ms).
+CONNECT_TIMEOUT_S = 5.0
 # How long ``--workers`` waits for a scheduler's workers to join [s].
 WORKERS_TIMEOUT_S = 60.0
 
@@ -104,7 +106,7 @@ class _Cluster:
         dashboard = _dashboard_available()
         if scheduler:
             try:
-                self.client = Client(scheduler, timeout=10, set_as_default=False)
+                self.client = Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
             except (OSError, TimeoutError, ValueError) as error:
                 raise SchedulerError(f'--scheduler {scheduler}: cannot connect: '
                                      f'{" ".join(str(error).split())}') from None
