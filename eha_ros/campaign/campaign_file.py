@@ -89,8 +89,8 @@ class Campaign:
     file order; ``samples`` is the number of draws (per grid point with a grid),
     ``total`` every sample of the campaign. ``settings`` is what the run kind made of
     its own keys (``RunKind.load``); ``fingerprint`` identifies the campaign's samples and
-    results (the file's content, the sample count and the chunk size), so that a
-    resumed store belongs to the same campaign.
+    results (the file's content, what it reads from the files it names, the sample count
+    and the chunk size), so that a resumed store belongs to the same campaign.
     """
 
     path: str
@@ -122,9 +122,12 @@ class Campaign:
 
     @property
     def fingerprint(self) -> str:
-        """A digest of the file's content, the sample count and the chunk size."""
+        """A digest of the file's content, the files it names, the count and chunk size."""
+        from .run_kinds import RUN_KINDS
         text = json.dumps({'campaign': self.raw, 'samples': self.samples,
-                           'chunk_size': self.chunk_size}, sort_keys=True, default=str)
+                           'chunk_size': self.chunk_size,
+                           'settings': RUN_KINDS[self.run].identity(self)},
+                          sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def chunks(self) -> List[Tuple[int, int]]:

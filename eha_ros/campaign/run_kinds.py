@@ -63,6 +63,14 @@ class RunKind:
         """Return the metrics of a row, in order."""
         raise NotImplementedError
 
+    def identity(self, campaign: Campaign) -> str:
+        """Return what the rows depend on beyond the campaign file, as text.
+
+        The spec, scenario and params file it names are read from other files: a
+        resumed campaign must find them as they were (``Campaign.fingerprint``).
+        """
+        raise NotImplementedError
+
     def run_chunk(self, campaign: Campaign, start: int, end: int) -> List[dict]:
         """Run samples ``start`` to ``end`` (excluded) as one fleet; return their rows."""
         raise NotImplementedError
@@ -233,6 +241,12 @@ class Acceptance(RunKind):
             bases = [_base_value(name, settings.params[a], settings.faults[a]) for a in tested]
             check_distribution(path, key, name, distribution, bases)
 
+    def identity(self, campaign):
+        """Return the spec's limits and sequence, the model, the step, the actuators' sets."""
+        settings = campaign.settings
+        return repr((settings.spec.limits, settings.spec.sequence, settings.model,
+                     settings.dt, settings.names, settings.params, settings.faults))
+
     def metrics(self, campaign):
         """Every figure the spec's sequence measures, with its limit if it has one."""
         from ..sim.characterization import figure_names
@@ -381,6 +395,13 @@ class ScenarioRun(RunKind):
         if len(names) == 1:
             return [Metric(m) for m in _SCENARIO_METRICS]
         return [Metric(f'{a}.{m}') for a in names for m in _SCENARIO_METRICS]
+
+    def identity(self, campaign):
+        """Return the scenario's model, step, duration, actuators, sets, profiles, limits."""
+        settings = campaign.settings
+        scenario = settings.scenario
+        return repr((scenario.model, scenario.dt_s, scenario.duration_s, settings.names,
+                     settings.params, settings.faults, scenario.profiles(), settings.limits))
 
     def metrics(self, campaign):
         """Return the tracking metrics of every actuator (prefixed with several), with limits."""

@@ -39,6 +39,24 @@ def test_the_fingerprint_follows_the_samples_and_the_chunking(tmp_path):
     assert again.fingerprint != first.fingerprint
 
 
+def test_the_fingerprint_follows_the_spec_the_campaign_names(tmp_path):
+    spec = tmp_path / 'spec.yaml'
+    spec.write_text('limits:\n  no_load_rate_deg_s: {min: 250}\n')
+    text = 'run: acceptance\nspec: spec.yaml\nsamples: 3\nvary: {kp_a_per_rad: {list: [0.05]}}\n'
+    path = write_campaign(tmp_path, text)
+    first = load_campaign(path).fingerprint
+    assert load_campaign(path).fingerprint == first
+    spec.write_text('limits:\n  no_load_rate_deg_s: {min: 260}\n')
+    assert load_campaign(path).fingerprint != first
+
+
+def test_every_shipped_campaign_loads():
+    for name in ('aircraft_tolerances', 'fault_friction', 'fault_leakage', 'fault_supply',
+                 'supply_loss_onset'):
+        campaign = load_campaign(name)
+        assert campaign.total >= 49 and campaign.description
+
+
 def test_an_unknown_parameter_is_refused_by_name(tmp_path):
     message = _refused(tmp_path, _acceptance(['static_frictoin_nm: {uniform: [1, 2]}']))
     assert 'vary.static_frictoin_nm: unknown name' in message
