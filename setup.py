@@ -16,6 +16,9 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
         ('share/' + package_name + '/config/acceptance', glob('config/acceptance/*.yaml')),
+        ('share/' + package_name + '/config/campaigns', glob('config/campaigns/*.yaml')),
+        ('share/' + package_name + '/config/campaigns/specs',
+         glob('config/campaigns/specs/*.yaml')),
         ('share/' + package_name + '/config/foxglove', glob('config/foxglove/*.json')),
         ('share/' + package_name + '/config/flight', glob('config/flight/*.yaml')),
         ('share/' + package_name + '/config/flight/scenarios',
@@ -25,10 +28,13 @@ setup(
     # provides rclpy and the messages itself).
     install_requires=['setuptools', 'numpy', 'numba>=0.61,<0.69', 'PyYAML', 'mcap',
                       'zstandard', 'matplotlib', 'control'],
+    # Each tool's own extras: pip install 'eha_ros[flight]', 'eha_ros[campaign]'.
     extras_require={'test': ['pytest', 'pytest-xdist', 'pytest-timeout', 'mcap-ros2-support',
                              'rosbags', 'scipy', 'flake8'],
                     # The aircraft loop (eha_flight, eha_fdm, eha_autopilot) only.
-                    'flight': ['jsbsim==1.3.*']},
+                    'flight': ['jsbsim==1.3.*'],
+                    # The campaigns (eha_campaign) only.
+                    'campaign': ['dask', 'distributed', 'pyarrow']},
     zip_safe=True,
     maintainer='eha_ros developers',
     maintainer_email='eha_ros@example.com',
@@ -46,6 +52,7 @@ setup(
             'eha_flight = eha_ros.cli.flight:main',
             'eha_fdm = eha_ros.cli.fdm:main',
             'eha_autopilot = eha_ros.cli.autopilot:main',
+            'eha_campaign = eha_ros.cli.campaign:main',
         ],
     },
 )

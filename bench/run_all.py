@@ -61,6 +61,7 @@ SCRIPTS = (
     ('demo_fresh', ('demo',), [], ['--quick']),
     ('flight', ('model', 'node timing'), ['--domain-id', '{domain}'],
      ['--quick', '--domain-id', '{domain}']),
+    ('campaign', ('campaign',), [], ['--quick']),
 )
 SCRIPT_NAMES = tuple(name for name, *_ in SCRIPTS)
 SCRIPT_TIMEOUT_S = 3600.0

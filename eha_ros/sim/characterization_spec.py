@@ -28,7 +28,7 @@ from .characterization import (Figure, figure_names, PROCEDURES, Results, Sequen
                                SequenceError)
 from .config_files import config_dir, ConfigFileError, read_yaml
 
-__all__ = ['Limit', 'Spec', 'SpecError', 'evaluate', 'format_report', 'load_spec',
+__all__ = ['Limit', 'Spec', 'SpecError', 'evaluate', 'format_report', 'load_spec', 'margin',
            'results_json', 'spec_path', 'unjudged']
 
 _SPEC_KEYS = ('description', 'limits', 'sequence')
@@ -138,7 +138,7 @@ def load_spec(name_or_path: str, sequence_overrides: Optional[dict] = None) -> S
     return Spec(path, str(data.get('description', '')), limits, sequence)
 
 
-def _margin(figure: Figure, limit: Limit):
+def margin(figure: Figure, limit: Limit) -> Optional[float]:
     """Return the margin, or None if the figure was not measured or its bound cannot decide.
 
     A bound ``>X`` (the value lies above X: a bandwidth beyond the highest frequency
@@ -166,7 +166,7 @@ def evaluate(spec: Spec, figures: dict) -> list:
     """Return one row per figure: name, limit text, measured text, margin, verdict.
 
     Figures without a limit get verdict ``''`` (reported, not judged); a limited figure
-    that could not be measured, or whose bound cannot decide (``_margin``), fails with
+    that could not be measured, or whose bound cannot decide (``margin``), fails with
     margin ``-``: the report never passes what it did not measure.
     """
     rows = []
@@ -176,10 +176,10 @@ def evaluate(spec: Spec, figures: dict) -> list:
         if limit is None:
             rows.append((name, '', measured + f' {figure.unit}', '', ''))
             continue
-        margin = _margin(figure, limit)
-        verdict = 'pass' if margin is not None and margin >= 0.0 else 'FAIL'
+        found = margin(figure, limit)
+        verdict = 'pass' if found is not None and found >= 0.0 else 'FAIL'
         rows.append((name, limit.text(figure.unit), measured + f' {figure.unit}',
-                     '-' if margin is None else f'{margin:+.4g}', verdict))
+                     '-' if found is None else f'{found:+.4g}', verdict))
     return rows
 
 
