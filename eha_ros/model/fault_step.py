@@ -10,8 +10,8 @@ actuator's step is the blocks' arithmetic unchanged. Per step, on the faulted pa
   (``GP' = GP/(1 + GP*Cl/GQ)``, ``Ceq' = CM + (GP'/GQ)*Disp^2``);
 - the loop sees the measured angle (``sensed_angle``), the servo current gets the valve
   bias and the oscillation (``current_offset``) or is replaced (``forced_current``);
-- after the step, the sensor is sampled for the next one (``sense``) and the fault state
-  stored (``store_faults``).
+- after the step, the surface is placed behind the backlash (``backlash_surface``), the
+  sensor sampled for the next step and the fault state stored (``store_faults``).
 """
 
 import math
@@ -20,17 +20,17 @@ from ._jit import njit
 from .friction import friction_case, must_stop
 from .layout import (
     DELTA, DRIFT, FAULT_DT, MEASURED, OSCILLATION_AT_SENSOR,
-    OSCILLATION_SOLID, PHASE, PRESENT, RUNAWAY, SAMPLE, SEED, SENSOR_FROZEN, SENSOR_MODE,
-    SENSOR_OFFSET, TARGET)
+    OSCILLATION_SOLID, PHASE, PRESENT, RUNAWAY, SAMPLE, SEED, SENSOR_AT_MOTOR, SENSOR_FROZEN,
+    SENSOR_MODE, SENSOR_OFFSET, SURFACE, TARGET)
 from .servo_valve import valve_pressure
 
-__all__ = ['NO_FAULT_VALUES', 'bypass_speed', 'current_offset', 'fault_inputs',
+__all__ = ['NO_FAULT_VALUES', 'backlash_surface', 'bypass_speed', 'current_offset', 'fault_inputs',
            'forced_current', 'gaussian', 'jammed', 'scaled_constants', 'sensed_angle',
            'spool_contact', 'store_faults']
 
 _TWO_PI = 2.0 * math.pi
 # What ``fault_inputs`` returns for a healthy actuator (it is not called for one).
-NO_FAULT_VALUES = (1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+NO_FAULT_VALUES = (1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 _WORD = 0xFFFFFFFF
 
 
@@ -56,7 +56,7 @@ def fault_inputs(floats, i: int) -> tuple:
 
     ``(friction_factor, valve_bias_a, torque_motor_factor, supply_factor, Cl,
     oscillation_amplitude, oscillation_hz, sensor_bias_rad, sensor_drift_rad_per_s,
-    sensor_noise_rad, A*sin(phase))``, each magnitude ramped by one step.
+    sensor_noise_rad, backlash_rad, A*sin(phase))``, each magnitude ramped by one step.
     """
     amplitude = _ramped(floats, i, 5)
     oscillation = amplitude * math.sin(floats[PHASE, i]) if amplitude != 0.0 else 0.0
@@ -64,7 +64,7 @@ def fault_inputs(floats, i: int) -> tuple:
             _ramped(floats, i, 2), _ramped(floats, i, 3),
             _ramped(floats, i, 4), amplitude, _ramped(floats, i, 6),
             _ramped(floats, i, 7), _ramped(floats, i, 8),
-            _ramped(floats, i, 9), oscillation)
+            _ramped(floats, i, 9), _ramped(floats, i, 10), oscillation)
 
 
 @njit
@@ -90,7 +90,7 @@ def current_offset(values: tuple, floats, i: int) -> float:
     """Return the current [A] added to the PID output: the bias, and a liquid OFC there."""
     if values[5] != 0.0 and floats[OSCILLATION_AT_SENSOR, i] == 0.0 and \
             floats[OSCILLATION_SOLID, i] == 0.0:
-        return values[1] + values[10]
+        return values[1] + values[11]
     return values[1]
 
 
@@ -110,7 +110,7 @@ def forced_current(values: tuple, floats, i: int, current_max: float, spool_max:
         return True, drive, int(runaway), drive
     if values[5] != 0.0 and floats[OSCILLATION_SOLID, i] != 0.0 and \
             floats[OSCILLATION_AT_SENSOR, i] == 0.0:
-        value = values[10] + values[1]
+        value = values[11] + values[1]
         if value > current_max:
             return True, current_max, 1, current_max
         if value < -current_max:
@@ -188,36 +188,59 @@ def gaussian(seed: int, sample: int) -> float:
 
 
 @njit
-def store_faults(floats, flags, i: int, angle: float, values: tuple) -> None:
-    """Store actuator ``i``'s fault state after a step of angle theta [rad].
+def backlash_surface(surface: float, angle: float, load: float, gap: float) -> float:
+    """Return the surface's angle [rad] behind a backlash of width ``gap`` [rad].
+
+    The surface sits within ``gap/2`` of the motor's angle theta. Inside the gap it is
+    not driven and, with no inertia and no friction of its own, its load puts it at
+    once against the side the load pushes it to: TLD > 0 (resisting theta > 0) at
+    ``theta - gap/2``, TLD < 0 at ``theta + gap/2``, so the motor carries the whole load.
+    With no load it stays where it is until the motor reaches it.
+    """
+    half = 0.5 * gap
+    if load > 0.0:
+        return angle - half
+    if load < 0.0:
+        return angle + half
+    return min(max(surface, angle - half), angle + half)
+
+
+@njit
+def store_faults(floats, flags, i: int, angle: float, load: float, values: tuple) -> None:
+    """Store actuator ``i``'s fault state after a step of angle theta [rad] under TLD.
 
     The count of faulted steps (the noise's index), the ramped magnitudes, the
-    oscillation's phase advanced by 2*pi*f*dt, the drift
-    integrated, and the sensor's sample of theta for the next step: held at onset when
-    frozen, the oscillation itself for a solid OFC at the sensor, else theta plus bias,
-    drift, seeded noise and a liquid OFC.
+    oscillation's phase advanced by 2*pi*f*dt, the drift integrated, the surface behind
+    the backlash (``backlash_surface``), and the sensor's sample for the next step: held
+    at onset when frozen, the oscillation itself for a solid OFC at the sensor, else the
+    sensed angle (the surface's, or theta with the sensor on the motor) plus bias, drift,
+    seeded noise and a liquid OFC, kept as its offset from theta.
     """
     dt = floats[FAULT_DT, i]
     floats[SAMPLE, i] += 1.0
-    for j in range(10):
+    for j in range(11):
         floats[PRESENT + j, i] = values[j]
     phase = floats[PHASE, i] + _TWO_PI * values[6] * dt  # the increment is <= pi
     floats[PHASE, i] = phase - _TWO_PI if phase >= _TWO_PI else phase
     drift = floats[DRIFT, i] + values[8] * dt
     floats[DRIFT, i] = drift
+    surface = backlash_surface(floats[SURFACE, i], angle, load, values[10])
+    floats[SURFACE, i] = surface
     at_sensor = values[5] != 0.0 and floats[OSCILLATION_AT_SENSOR, i] != 0.0
     if floats[SENSOR_FROZEN, i] != 0.0:
         flags[SENSOR_MODE, i] = 2
         return
     if at_sensor and floats[OSCILLATION_SOLID, i] != 0.0:
-        floats[MEASURED, i] = values[10]
+        floats[MEASURED, i] = values[11]
         flags[SENSOR_MODE, i] = 2
         return
     offset = values[7] + drift
+    if surface != angle and floats[SENSOR_AT_MOTOR, i] == 0.0:
+        offset += surface - angle
     if values[9] != 0.0:
         offset += values[9] * gaussian(int(floats[SEED, i]), int(floats[SAMPLE, i]))
     if at_sensor:
-        offset += values[10]
+        offset += values[11]
     if offset == 0.0 and values[9] == 0.0 and not at_sensor:
         floats[SENSOR_OFFSET, i] = 0.0
         floats[MEASURED, i] = angle

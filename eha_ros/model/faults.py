@@ -48,6 +48,10 @@ FAULT_INFO = {
                'bypass/float: motor ports short-circuited, no hydraulic torque'),
     'bypass_damping_nm_s_per_rad': ('N*m*s/rad', '(0, 1e6]',
                                     'viscous torque per speed of the motor in bypass'),
+    'backlash_rad': ('rad', '[0, 0.2]',
+                     'backlash: play of this width between the motor and the surface'),
+    'sensor_at': ('', 'surface or motor',
+                  'where the position sensor sits: on the surface or on the motor'),
     'seed': ('1', '[0, 4294967295]', 'seed of the sensor noise (replay is exact)'),
     'ramp_s': ('s', '[0, 1e6]',
                'a magnitude change moves linearly to its new value over this time'),
@@ -56,12 +60,13 @@ FAULT_INFO = {
 # Magnitudes that ramp, in the order of their rows and columns in ``layout``.
 RAMPED = ('friction_factor', 'valve_bias_a', 'torque_motor_factor', 'supply_factor',
           'leakage_m3_per_s_pa', 'oscillation_amplitude', 'oscillation_hz',
-          'sensor_bias_rad', 'sensor_drift_rad_per_s', 'sensor_noise_rad')
+          'sensor_bias_rad', 'sensor_drift_rad_per_s', 'sensor_noise_rad', 'backlash_rad')
 # The rules, machine-readable (for parameter descriptors): the booleans, the choices,
 # and name -> (low, high, low included, high included) for the real-valued fields;
 # ``runaway`` is -1, 0 or +1 and ``seed`` an integer in [0, SEED_MAX].
 FAULT_BOOLEANS = ('jam', 'spool_stuck', 'sensor_frozen', 'bypass')
-FAULT_CHOICES = {'oscillation_mode': ('liquid', 'solid'), 'oscillation_at': ('current', 'sensor')}
+FAULT_CHOICES = {'oscillation_mode': ('liquid', 'solid'), 'oscillation_at': ('current', 'sensor'),
+                 'sensor_at': ('surface', 'motor')}
 FAULT_RANGES = {
     'friction_factor': (0.0, 1000.0, True, True),
     'valve_bias_a': (-1.0, 1.0, True, True),
@@ -74,6 +79,7 @@ FAULT_RANGES = {
     'sensor_drift_rad_per_s': (-10.0, 10.0, True, True),
     'sensor_noise_rad': (0.0, 1.0, True, True),
     'bypass_damping_nm_s_per_rad': (0.0, 1e6, False, True),
+    'backlash_rad': (0.0, 0.2, True, True),
     'ramp_s': (0.0, 1e6, True, True),
 }
 SEED_MAX = 2 ** 32 - 1
@@ -107,6 +113,8 @@ class Faults:
     sensor_frozen: bool = False
     bypass: bool = False
     bypass_damping_nm_s_per_rad: float = 20.0
+    backlash_rad: float = 0.0
+    sensor_at: str = 'surface'
     seed: int = 0
     ramp_s: float = 0.0
 
@@ -131,7 +139,8 @@ class Faults:
         """Return the names of the faults that differ from the healthy actuator.
 
         The settings of a fault (``oscillation_hz``, ``oscillation_mode``,
-        ``oscillation_at``, ``bypass_damping_nm_s_per_rad``, ``seed``, ``ramp_s``) are
+        ``oscillation_at``, ``bypass_damping_nm_s_per_rad``, ``sensor_at``, ``seed``,
+        ``ramp_s``) are
         not faults themselves; the oscillation is active when its amplitude and frequency
         are both non-zero.
         """
@@ -146,7 +155,7 @@ class Faults:
 
 
 _SETTINGS = frozenset(('oscillation_hz', 'oscillation_mode', 'oscillation_at',
-                       'bypass_damping_nm_s_per_rad', 'seed', 'ramp_s'))
+                       'bypass_damping_nm_s_per_rad', 'sensor_at', 'seed', 'ramp_s'))
 _DEFAULTS = {f.name: f.default for f in fields(Faults)}
 
 

@@ -152,7 +152,7 @@ def first_order_step(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
                     params[p, DISP] * pressure, friction, pressure, current, flapper, stuck,
                     aiding, current_saturated, spool_on_stop, pressure_saturated, end_stop)
         if faulted:
-            store_faults(floats, flags, i, angle, values)
+            store_faults(floats, flags, i, angle, load, values)
     return failed
 
 

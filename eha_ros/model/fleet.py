@@ -23,7 +23,7 @@ from .layout import (
     AIDING, ANGLE, CURRENT, CURRENT_SATURATED, END_STOP, ERROR, FAILED, FAULTED, FLAPPER,
     FRICTION, INTEGRAL, MEASURED, MOTOR_TORQUE, new_arrays, NO_FAILED_AFTER, NO_FLAGS_AFTER,
     NO_FLOATS_AFTER, place_faults, PRESSURE, PRESSURE_SATURATED, SPOOL, SPOOL_ON_STOP, STUCK,
-    SUBSTEPS, VELOCITY)
+    SUBSTEPS, SURFACE, VELOCITY)
 from .limits import check_faults, check_step
 from .parameters import EhaParameters, ParameterError
 from .second_order import SecondOrderModel
@@ -203,6 +203,14 @@ class ActuatorFleet:
         return _state_array('measured_angle', self._floats, self._flags)
 
     @property
+    def surface_angle(self) -> np.ndarray:
+        """The surface's angle [rad] behind the backlash, shape (n,): theta without one.
+
+        A new array (the surface is kept only for a faulted actuator).
+        """
+        return _state_array('surface_angle', self._floats, self._flags)
+
+    @property
     def state_arrays(self) -> Tuple[np.ndarray, np.ndarray]:
         """The kernel's own ``(floats, flags)``, rows as in ``layout`` (live, not copies).
 
@@ -303,7 +311,8 @@ class StateSource(NamedTuple):
 
     ``kind``: ``FLOAT`` (row ``row`` of floats), ``BOOL`` or ``FLAG`` (row ``row`` of
     flags, seen as bool or as the int8), ``MEASURED`` (floats row ``row`` (theta) where
-    flags row ``faulted_row`` is 0, else floats row ``measured_row``: the sensor's sample).
+    flags row ``faulted_row`` is 0, else floats row ``measured_row``: the sensor's sample,
+    or the surface behind the backlash).
     """
 
     kind: int
@@ -329,6 +338,8 @@ def state_source(name: str) -> StateSource:
                            _FLAG_ATTRIBUTES[name])
     if name == 'measured_angle':
         return StateSource(StateSource.MEASURED, ANGLE, MEASURED, FAULTED)
+    if name == 'surface_angle':
+        return StateSource(StateSource.MEASURED, ANGLE, SURFACE, FAULTED)
     raise AttributeError(name)
 
 

@@ -7,7 +7,8 @@ A model step works on three arrays, one column (state) or row (parameters) per a
   error: the derivative term is then 0). Then the faults' state: the measured angle
   (what the loop and the published position see), the sensor's offset from the true
   angle, the accumulated sensor drift [rad], the oscillation's phase [rad], the count
-  of faulted steps since reset (the index of the seeded noise), the present value of
+  of faulted steps since reset (the index of the seeded noise), the surface's angle
+  behind the backlash (theta without one; kept only while faulted), the present value of
   each ramped fault magnitude (``faults.RAMPED``, rows ``PRESENT`` on), then the faults
   injected (``fault_column``): the model step, the booleans and choices, the noise
   seed, and the target and per-step increment of each ramped magnitude (rows
@@ -47,16 +48,17 @@ __all__ = ['FLAG_ROWS', 'FLOAT_ROWS', 'KERNEL_ARGUMENTS', 'NO_FAILED_AFTER', 'NO
 
 # Rows of ``floats``.
 ANGLE, VELOCITY, SPOOL, INTEGRAL, ERROR, MOTOR_TORQUE, FRICTION, PRESSURE, CURRENT, \
-    FLAPPER, MEASURED, SENSOR_OFFSET, DRIFT, PHASE, SAMPLE = range(15)
-PRESENT = 15  # the present values of ``faults.RAMPED``, one row each
+    FLAPPER, MEASURED, SENSOR_OFFSET, DRIFT, PHASE, SAMPLE, SURFACE = range(16)
+PRESENT = 16  # the present values of ``faults.RAMPED``, one row each
 # The faults injected: the model step dt [s], runaway (-1/0/+1), jam, spool stuck,
 # bypass (0/1), the bypass damping CB [N*m*s/rad], sensor frozen, oscillation solid
-# (0/1: liquid), at the sensor (0/1: at the current), the noise seed; then the target of
-# each ``faults.RAMPED`` magnitude and its increment per step.
+# (0/1: liquid), at the sensor (0/1: at the current), the noise seed, the position
+# sensor on the motor (0/1: on the surface); then the target of each ``faults.RAMPED``
+# magnitude and its increment per step.
 FAULT_DT, RUNAWAY, JAM, SPOOL_STUCK, BYPASS, BYPASS_DAMPING, SENSOR_FROZEN, \
-    OSCILLATION_SOLID, OSCILLATION_AT_SENSOR, SEED = range(
-        PRESENT + len(RAMPED), PRESENT + len(RAMPED) + 10)
-TARGET = SEED + 1
+    OSCILLATION_SOLID, OSCILLATION_AT_SENSOR, SEED, SENSOR_AT_MOTOR = range(
+        PRESENT + len(RAMPED), PRESENT + len(RAMPED) + 11)
+TARGET = SENSOR_AT_MOTOR + 1
 DELTA = TARGET + len(RAMPED)
 FLOAT_ROWS = DELTA + len(RAMPED)
 # Rows of ``flags``.
@@ -144,7 +146,7 @@ def fault_column(faults: Faults, present: tuple, dt: float) -> tuple:
                      faults.bypass_damping_nm_s_per_rad, float(faults.sensor_frozen),
                      float(faults.oscillation_mode == 'solid'),
                      float(faults.oscillation_at == 'sensor'), float(faults.seed),
-                     *targets, *deltas]
+                     float(faults.sensor_at == 'motor'), *targets, *deltas]
 
 
 def place_faults(floats: np.ndarray, flags: np.ndarray, i: int, faults: Faults, dt: float,
@@ -154,7 +156,8 @@ def place_faults(floats: np.ndarray, flags: np.ndarray, i: int, faults: Faults, 
     A ramp starts from the present values (at once when ``faults.ramp_s`` is 0, or at
     ``restart``, a reset: then the sample count and the phase restart at 0 too). A
     sensor drift of 0 clears the accumulated drift; an actuator left with no fault and
-    no ramp under way gets its healthy sensor back (measured angle = theta).
+    no ramp under way gets its healthy sensor back (measured angle = theta); the surface
+    starts from theta when the actuator was healthy.
     """
     if restart or faults.ramp_s == 0.0:
         for j, name in enumerate(RAMPED):
@@ -162,16 +165,16 @@ def place_faults(floats: np.ndarray, flags: np.ndarray, i: int, faults: Faults, 
     if restart:
         floats[SAMPLE, i] = floats[PHASE, i] = floats[DRIFT, i] = 0.0
         floats[SENSOR_OFFSET, i] = 0.0
-        floats[MEASURED, i] = floats[ANGLE, i]
+        floats[MEASURED, i] = floats[SURFACE, i] = floats[ANGLE, i]
         flags[SENSOR_MODE, i] = 0
     present = tuple(float(v) for v in floats[PRESENT:PRESENT + len(RAMPED), i])
     faulted, rows = fault_column(faults, present, dt)
     floats[FAULT_DT:, i] = rows
     if faults.sensor_drift_rad_per_s == 0.0:
         floats[DRIFT, i] = 0.0
-    if not flags[FAULTED, i]:  # from healthy: the sensor starts from theta
+    if not flags[FAULTED, i]:  # from healthy: the sensor and the surface start from theta
         floats[SENSOR_OFFSET, i] = 0.0
-        floats[MEASURED, i] = floats[ANGLE, i]
+        floats[MEASURED, i] = floats[SURFACE, i] = floats[ANGLE, i]
         flags[SENSOR_MODE, i] = 0
     flags[FAULTED, i] = faulted
 

@@ -75,6 +75,12 @@ def test_faults_at_runtime_are_validated_reported_and_replay_bit_for_bit(tmp_pat
                        'the true angle at command - bias')
         probe.wait_for(lambda: 'sensor_bias_rad' in actuator(diagnostics)[2]['active_faults'],
                        10.0, 'the bias on /diagnostics')
+
+        # Backlash set at runtime, through a reversal of the command: replayed too.
+        assert probe.set_parameters('/eha', {'fault.backlash_rad': 0.01})[0].successful
+        command.publish(Float64(data=0.1))
+        count = len(states)
+        probe.wait_for(lambda: len(states) > count + 300, 10.0, '300 steps with backlash')
         assert node.stop(signal.SIGINT) == 0, node.output()
     path = run_bag_in(tmp_path)
     completed = replay(path)
@@ -84,6 +90,7 @@ def test_faults_at_runtime_are_validated_reported_and_replay_bit_for_bit(tmp_pat
     # The report says which faults the run had, and from which step.
     (faults,) = [line for line in completed.stdout.splitlines() if line.startswith('faults:')]
     assert 'jam=True' in faults and 'jam=False' in faults and 'sensor_bias_rad=0.02' in faults
+    assert 'backlash_rad=0.01' in faults
 
 
 def test_one_actuator_fault_leaves_the_others_healthy(tmp_path):
