@@ -23,7 +23,9 @@ setup(
     install_requires=['setuptools', 'numpy', 'numba>=0.61,<0.69', 'PyYAML', 'mcap',
                       'zstandard', 'matplotlib', 'control'],
     extras_require={'test': ['pytest', 'pytest-xdist', 'pytest-timeout', 'mcap-ros2-support',
-                             'rosbags', 'scipy', 'flake8']},
+                             'rosbags', 'scipy', 'cma', 'flake8'],
+                    # eha_identify: the optimisers (eha_node and eha_demo never import them).
+                    'health': ['scipy', 'cma']},
     zip_safe=True,
     maintainer='eha_ros developers',
     maintainer_email='eha_ros@example.com',
@@ -38,6 +40,7 @@ setup(
             'eha_replay = eha_ros.cli.replay:main',
             'eha_characterize = eha_ros.cli.characterize:main',
             'eha_ctl = eha_ros.cli.ctl:main',
+            'eha_identify = eha_ros.cli.identify:main',
         ],
     },
 )

@@ -13,7 +13,7 @@ import os
 import pytest
 
 PACKAGE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'eha_ros')
-LAYERS = ('model', 'recording', 'sim', 'ros', 'cli')
+LAYERS = ('model', 'recording', 'sim', 'health', 'ros', 'cli')
 
 
 def modules():

@@ -16,11 +16,11 @@ def test_flake8_with_the_ament_configuration():
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-def test_the_model_sim_and_recording_layers_never_import_rclpy():
+def test_the_model_sim_recording_and_health_layers_never_import_rclpy():
     # Import every module of those layers in a fresh interpreter: rclpy must not be loaded,
     # directly or through anything they import.
     modules = sorted(
-        f'eha_ros.{layer}.{name[:-3]}' for layer in ('model', 'sim', 'recording')
+        f'eha_ros.{layer}.{name[:-3]}' for layer in ('model', 'sim', 'recording', 'health')
         for name in os.listdir(os.path.join(ROOT, 'eha_ros', layer)) if name.endswith('.py'))
     code = ('import importlib, sys\n'
             f'for name in {modules!r}:\n'

@@ -282,6 +282,26 @@ class ActuatorFleet:
         self.steps += steps
         return FleetSteps(floats, flags, failed)
 
+    def advance(self, commands_rad: np.ndarray, loads_nm: np.ndarray) -> int:
+        """Advance every actuator K steps as ``run`` does, keeping only the last state.
+
+        ``commands_rad`` and ``loads_nm``: C-contiguous float64 arrays of shape (K, n),
+        finite (a non-finite row ends the call before its step, as in ``run``). For a
+        caller that reads the state every few steps (a population evaluated over a
+        run): no copy of the state after each step. Returns how many actuators the last
+        step failed.
+        """
+        if commands_rad.shape != loads_nm.shape or commands_rad.shape[1:] != (self.n,):
+            raise ValueError(f'inputs: expected two arrays of shape (K, {self.n}) '
+                             f'(got {commands_rad.shape} and {loads_nm.shape})')
+        if self._any_failed:
+            self.failed.fill(False)
+        failed = self._kernel(self._floats, self._flags, self._params, commands_rad, loads_nm,
+                              0, NO_FLOATS_AFTER, NO_FLAGS_AFTER, NO_FAILED_AFTER)[0]
+        self._any_failed = failed > 0
+        self.steps += len(commands_rad)
+        return max(int(failed), 0)
+
     def _inputs(self, values):
         """Return ``values`` as one step's row of inputs: shape (1, 1) or (1, n), float64."""
         array = np.ascontiguousarray(values, dtype=float)
