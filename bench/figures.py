@@ -21,7 +21,8 @@ Non-finite numbers are written as None (JSON has no NaN).
 import json
 import math
 
-SUBJECTS = ('model', 'node timing', 'recording', 'replay/plot', 'start-up', 'demo')
+SUBJECTS = ('model', 'node timing', 'recording', 'replay/plot', 'start-up', 'demo',
+            'prognostics')
 
 
 def _finite(value):

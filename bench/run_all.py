@@ -59,6 +59,7 @@ SCRIPTS = (
     ('startup', ('start-up',), ['--domain-id', '{domain}'],
      ['--quick', '--domain-id', '{domain}']),
     ('demo_fresh', ('demo',), [], ['--quick']),
+    ('identification', ('prognostics',), [], ['--quick']),
 )
 SCRIPT_NAMES = tuple(name for name, *_ in SCRIPTS)
 SCRIPT_TIMEOUT_S = 3600.0

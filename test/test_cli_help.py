@@ -7,8 +7,8 @@ PROGRAMS = console_scripts()
 
 
 def test_every_console_script_is_documented():
-    assert set(PROGRAMS) == {'eha_characterize', 'eha_ctl', 'eha_demo', 'eha_node',
-                             'eha_replay', 'eha_scenario', 'eha_sim'}
+    assert set(PROGRAMS) == {'eha_characterize', 'eha_ctl', 'eha_demo', 'eha_identify',
+                             'eha_node', 'eha_replay', 'eha_scenario', 'eha_sim'}
 
 
 @pytest.mark.parametrize('program', sorted(PROGRAMS))
