@@ -23,9 +23,10 @@ setup(
     install_requires=['setuptools', 'numpy', 'numba>=0.61,<0.69', 'PyYAML', 'mcap',
                       'zstandard', 'matplotlib', 'control'],
     extras_require={'test': ['pytest', 'pytest-xdist', 'pytest-timeout', 'mcap-ros2-support',
-                             'rosbags', 'scipy', 'cma', 'flake8'],
-                    # eha_identify: the optimisers (eha_node and eha_demo never import them).
-                    'health': ['scipy', 'cma']},
+                             'rosbags', 'scipy', 'cma', 'progpy', 'flake8'],
+                    # eha_identify's optimisers and the ProgPy model (eha_node and eha_demo
+                    # never import them).
+                    'health': ['scipy', 'cma', 'progpy']},
     zip_safe=True,
     maintainer='eha_ros developers',
     maintainer_email='eha_ros@example.com',

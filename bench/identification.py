@@ -11,7 +11,11 @@ error; backlash within 10 %, the others within 5 %), whether every verdict is ri
 the supply, not identified), and the wall and CPU time of the fit (target <= 10 s on
 the 2-core machine; the fit runs on one core, so on a loaded machine the CPU time is
 the figure to read). Then the two optimisers, CMA-ES and differential evolution, on the same
-runs. ``--quick``: a few single faults only, CMA-ES only.
+runs. Last, friction growing over three runs (1.5, 2.0, 2.5 at 0, 10, 20 h): each run
+fitted, the three estimates tracked by ProgPy (``health.progpy_model.track``: its UKF
+and Monte Carlo predictor), the predicted time to the failed threshold (3.0, at 30 h)
+against the truth, 10 h, and ProgPy's time against the fits'. ``--quick``: a few single
+faults only, CMA-ES only.
 """
 
 import argparse
@@ -85,6 +89,30 @@ def run_case(directory, injected, optimiser='cma'):
             'rms': result.residual['measured_angle']['rms']}
 
 
+def progpy_figures(directory, figures):
+    """Fit three runs of growing friction, track them with ProgPy, predict the failure."""
+    from eha_ros.health.identification import identify
+    from eha_ros.health.progpy_model import track
+    times, values, sigmas, fit_s = [0.0, 10.0, 20.0], [], [], 0.0
+    for friction in (1.5, 2.0, 2.5):
+        result = identify(truth(directory, [f'friction_factor={friction}']))
+        values.append(result.estimates['friction_factor']['value'])
+        sigmas.append(result.estimates['friction_factor']['uncertainty'])
+        fit_s += result.wall_time_s
+    began = time.perf_counter()
+    tracked = track('friction_factor', times, values, sigmas, rate_noise=1e-3,
+                    horizon=100.0)
+    progpy_s = time.perf_counter() - began
+    predicted = tracked['time_to_failure']
+    print(f'ProgPy: time to failure {predicted} h (truth 10 h), {progpy_s:.2f} s; '
+          f'the three fits {fit_s:.2f} s')
+    figures.append(figure('prognostics', 'ProgPy time to failure after 3 fits (truth 10 h)',
+                          predicted, 'h', target='within 10 %',
+                          met=predicted is not None and abs(predicted - 10.0) <= 1.0))
+    figures.append(figure('prognostics', 'ProgPy UKF + Monte Carlo (200 samples)', progpy_s,
+                          's', baseline='the three fleet fits', baseline_value=fit_s))
+
+
 def label(injected):
     return ', '.join(f'{name}={value:g}' for name, value in injected.items())
 
@@ -131,6 +159,7 @@ def main():
                 figures.append(figure(
                     'prognostics', f'fit time, {label(injected)}, CMA-ES', cma['wall_s'], 's',
                     baseline='differential evolution', baseline_value=de['wall_s']))
+            progpy_figures(directory, figures)
         right = sum(row['right'] for row in rows)
         slowest = max(row['wall_s'] for row in rows)
         slowest_cpu = max(row['cpu_s'] for row in rows)
