@@ -32,7 +32,7 @@ import numpy as np
 from .measured import MeasuredRun
 from .verdicts import healthy_range, HEALTHY_VALUES, resolution, verdict
 from ..model.faults import FAULT_INFO, Faults
-from ..model.fleet import ActuatorFleet, state_source, StateSource
+from ..model.fleet import ActuatorFleet
 
 __all__ = ['CONFOUNDED', 'Identification', 'SEARCH', 'identify', 'Population']
 
@@ -108,8 +108,6 @@ class Population:
         order = np.argsort(onsets, kind='stable')
         order = order[onsets[order] > 0]
         pending = 0  # the next member of ``order`` whose faults are due
-        floats, flags = fleet.state_arrays
-        sources = [state_source(c) for c in self.channels]
         out = np.empty((len(self.channels), n, len(self.samples)))
         step = 0
         for j, sample in enumerate(self.samples):
@@ -125,8 +123,8 @@ class Population:
                     i = int(order[pending])
                     fleet.set_faults(i, fault_sets[i])
                     pending += 1
-            for c, source in enumerate(sources):
-                out[c, :, j] = _read(source, floats, flags)
+            for c, channel in enumerate(self.channels):
+                out[c, :, j] = getattr(fleet, channel)
         self.evaluations += n
         return np.concatenate(list(out), axis=1)
 
@@ -139,16 +137,8 @@ class Population:
         return residuals
 
     def costs(self, population: np.ndarray) -> np.ndarray:
-        """Return the cost of each candidate, ``population`` of shape (D, S) or (S, D)."""
+        """Return the cost of each candidate, ``population`` of shape (S, D)."""
         return np.sum(self.residuals([self.faults(u) for u in population]) ** 2, axis=1)
-
-
-def _read(source: StateSource, floats: np.ndarray, flags: np.ndarray) -> np.ndarray:
-    """Return the state array ``source`` points to (``fleet.state_source``), shape (n,)."""
-    if source.kind == StateSource.MEASURED:
-        return np.where(flags[source.faulted_row] != 0, floats[source.measured_row],
-                        floats[source.row])
-    return floats[source.row]
 
 
 def _range(channel: str, values: np.ndarray) -> float:

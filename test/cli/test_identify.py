@@ -103,10 +103,10 @@ def test_without_the_optimiser_library_it_says_so_in_one_line(runs):
                                         'pip install eha_ros[health] (or pip install cma)')
 
 
-def test_the_node_and_the_demo_never_load_the_health_layer_or_its_optimisers():
+def test_the_node_and_the_demo_never_load_the_health_layer_or_its_libraries():
     code = ('import sys\n'
             'import eha_ros.cli.node, eha_ros.cli.demo\n'
-            'loaded = [m for m in ("cma", "eha_ros.health") if m in sys.modules]\n'
+            'loaded = [m for m in ("cma", "progpy", "eha_ros.health") if m in sys.modules]\n'
             'assert not loaded, loaded\n')
     completed = subprocess.run([sys.executable, '-c', code], cwd=REPO, env=node_env(),
                                capture_output=True, text=True, timeout=60)
