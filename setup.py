@@ -30,11 +30,14 @@ setup(
                       'zstandard', 'matplotlib', 'control'],
     # Each tool's own extras: pip install 'eha_ros[flight]', 'eha_ros[campaign]'.
     extras_require={'test': ['pytest', 'pytest-xdist', 'pytest-timeout', 'mcap-ros2-support',
-                             'rosbags', 'scipy', 'flake8'],
+                             'rosbags', 'scipy', 'cma', 'progpy', 'flake8'],
                     # The aircraft loop (eha_flight, eha_fdm, eha_autopilot) only.
                     'flight': ['jsbsim==1.3.*'],
                     # The campaigns (eha_campaign) only.
-                    'campaign': ['dask', 'distributed', 'pyarrow']},
+                    'campaign': ['dask', 'distributed', 'pyarrow'],
+                    # eha_identify's optimisers and the ProgPy model (eha_node and eha_demo
+                    # never import them).
+                    'health': ['scipy', 'cma', 'progpy']},
     zip_safe=True,
     maintainer='eha_ros developers',
     maintainer_email='eha_ros@example.com',
@@ -53,6 +56,7 @@ setup(
             'eha_fdm = eha_ros.cli.fdm:main',
             'eha_autopilot = eha_ros.cli.autopilot:main',
             'eha_campaign = eha_ros.cli.campaign:main',
+            'eha_identify = eha_ros.cli.identify:main',
         ],
     },
 )

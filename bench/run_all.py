@@ -62,6 +62,7 @@ SCRIPTS = (
     ('flight', ('model', 'node timing'), ['--domain-id', '{domain}'],
      ['--quick', '--domain-id', '{domain}']),
     ('campaign', ('campaign',), [], ['--quick']),
+    ('identification', ('prognostics',), [], ['--quick']),
 )
 SCRIPT_NAMES = tuple(name for name, *_ in SCRIPTS)
 SCRIPT_TIMEOUT_S = 3600.0

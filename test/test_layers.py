@@ -14,7 +14,7 @@ import os
 import pytest
 
 PACKAGE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'eha_ros')
-LAYERS = ('model', 'recording', 'sim', 'flight', 'campaign', 'ros', 'cli')
+LAYERS = ('model', 'recording', 'sim', 'flight', 'health', 'campaign', 'ros', 'cli')
 
 
 def modules():

@@ -23,7 +23,7 @@ from .layout import (
     AIDING, ANGLE, CURRENT, CURRENT_SATURATED, END_STOP, ERROR, FAILED, FAULTED, FLAPPER,
     FRICTION, INTEGRAL, MEASURED, MOTOR_TORQUE, new_arrays, NO_FAILED_AFTER, NO_FLAGS_AFTER,
     NO_FLOATS_AFTER, place_faults, PRESSURE, PRESSURE_SATURATED, SPOOL, SPOOL_ON_STOP, STUCK,
-    SUBSTEPS, VELOCITY)
+    SUBSTEPS, SURFACE, VELOCITY)
 from .limits import check_faults, check_step
 from .parameters import EhaParameters, ParameterError
 from .second_order import SecondOrderModel
@@ -203,6 +203,14 @@ class ActuatorFleet:
         return _state_array('measured_angle', self._floats, self._flags)
 
     @property
+    def surface_angle(self) -> np.ndarray:
+        """The surface's angle [rad] behind the backlash, shape (n,): theta without one.
+
+        A new array (the surface is kept only for a faulted actuator).
+        """
+        return _state_array('surface_angle', self._floats, self._flags)
+
+    @property
     def state_arrays(self) -> Tuple[np.ndarray, np.ndarray]:
         """The kernel's own ``(floats, flags)``, rows as in ``layout`` (live, not copies).
 
@@ -274,6 +282,26 @@ class ActuatorFleet:
         self.steps += steps
         return FleetSteps(floats, flags, failed)
 
+    def advance(self, commands_rad: np.ndarray, loads_nm: np.ndarray) -> int:
+        """Advance every actuator K steps as ``run`` does, keeping only the last state.
+
+        ``commands_rad`` and ``loads_nm``: C-contiguous float64 arrays of shape (K, n),
+        finite (a non-finite row ends the call before its step, as in ``run``). For a
+        caller that reads the state every few steps (a population evaluated over a
+        run): no copy of the state after each step. Returns how many actuators the last
+        step failed.
+        """
+        if commands_rad.shape != loads_nm.shape or commands_rad.shape[1:] != (self.n,):
+            raise ValueError(f'inputs: expected two arrays of shape (K, {self.n}) '
+                             f'(got {commands_rad.shape} and {loads_nm.shape})')
+        if self._any_failed:
+            self.failed.fill(False)
+        failed = self._kernel(self._floats, self._flags, self._params, commands_rad, loads_nm,
+                              0, NO_FLOATS_AFTER, NO_FLAGS_AFTER, NO_FAILED_AFTER)[0]
+        self._any_failed = failed > 0
+        self.steps += len(commands_rad)
+        return max(int(failed), 0)
+
     def _inputs(self, values):
         """Return ``values`` as one step's row of inputs: shape (1, 1) or (1, n), float64."""
         array = np.ascontiguousarray(values, dtype=float)
@@ -303,7 +331,8 @@ class StateSource(NamedTuple):
 
     ``kind``: ``FLOAT`` (row ``row`` of floats), ``BOOL`` or ``FLAG`` (row ``row`` of
     flags, seen as bool or as the int8), ``MEASURED`` (floats row ``row`` (theta) where
-    flags row ``faulted_row`` is 0, else floats row ``measured_row``: the sensor's sample).
+    flags row ``faulted_row`` is 0, else floats row ``measured_row``: the sensor's sample,
+    or the surface behind the backlash).
     """
 
     kind: int
@@ -329,6 +358,8 @@ def state_source(name: str) -> StateSource:
                            _FLAG_ATTRIBUTES[name])
     if name == 'measured_angle':
         return StateSource(StateSource.MEASURED, ANGLE, MEASURED, FAULTED)
+    if name == 'surface_angle':
+        return StateSource(StateSource.MEASURED, ANGLE, SURFACE, FAULTED)
     raise AttributeError(name)
 
 
