@@ -89,7 +89,9 @@ def test_the_real_time_demo_gives_a_verdict_that_matches_its_exit_status(tmp_pat
 
 
 @pytest.mark.parametrize('args, message', [
-    (['--scenario', 'no_such_scenario'], 'not one of aircraft_manoeuvre, paper_fig4'),
+    (['--scenario', 'no_such_scenario'], 'not one of ' + ', '.join(sorted(
+        name[:-len('.yaml')] for name in os.listdir(os.path.join(REPO, 'config', 'scenarios'))
+        if name.endswith('.yaml')))),
     (['--scenario', 'noise.yaml'], 'noise.yaml: not UTF-8 text (byte 0xfe at offset 0)'),
     (['--domain-id', '233'], "--domain-id: must be in [0, 232] (got '233')"),
     (['--domain-id', '-1'], "--domain-id: must be in [0, 232] (got '-1')"),

@@ -249,14 +249,16 @@ def test_publish_drives_a_fresh_node_with_the_recorded_timing(real_time_run, tmp
     assert played.closed and played.complete  # SIGTERM closes the file as SIGINT does
     first, second = original.inputs['command'], played.inputs['command']
     assert second.data == first.data
-    # Timing: the times from the first input halved, within 30 ms (DDS and sleep jitter)
-    # for the median input. The player sleeps to absolute deadlines, so one stall of this
-    # shared machine (seen: 0.34 s) delays the input it falls on, not the others; a
-    # player ignoring --rate would be off by half the recorded time from the second input
-    # on (0.17 s there, more for each later one).
-    a = [t - first.receive_time_ns[0] for t in first.receive_time_ns]
-    b = [t - second.receive_time_ns[0] for t in second.receive_time_ns]
-    assert len(a) > 10 and statistics.median(abs(x / 2 - y) for x, y in zip(a, b)) < 30e6
+    # Timing: each input's time in the new run less its recorded time halved is the same
+    # offset for all, within 30 ms (DDS and sleep jitter) for the median input. The
+    # player sleeps to absolute deadlines, so one stall of this shared machine (seen:
+    # 0.34 s), or the first input's re-sending once the node's reader has matched the
+    # player (a late joiner), delays the input it falls on, not the others: the offset is
+    # taken as the median, not from the first input. A player ignoring --rate would drift
+    # by half the recorded time (0.17 s from the second input on, more for each later one).
+    offsets = [y - x / 2 for x, y in zip(first.receive_time_ns, second.receive_time_ns)]
+    offset = statistics.median(offsets)
+    assert len(offsets) > 10 and statistics.median(abs(d - offset) for d in offsets) < 30e6
     # Following: at the end of each held command both actuators have come to rest on it.
     # At rest the position loop's static stiffness G = Disp*GP*GM*Kp/KFB [N*m/rad] holds
     # the load against the static friction, so |Com - theta| <= (|TLD| + FR(TFRs0))/G,
