@@ -13,10 +13,8 @@ import math
 import os
 from typing import Dict, Mapping, Optional, Tuple
 
-import yaml
-
 from ..model.parameters import EhaParameters, ParameterError
-from ..sim.config_files import config_dir
+from ..sim.config_files import config_dir, ConfigFileError, read_yaml
 from ..sim.scenario import read_params_file, ScenarioError
 
 __all__ = ['AngleSource', 'FlightConfig', 'FlightConfigError', 'flight_config_names',
@@ -182,6 +180,25 @@ def _number(path, key, value, low=-math.inf, positive=False):
     return float(value)
 
 
+def read_mapping(path: str, keys) -> dict:
+    """Return the mapping the YAML file ``path`` holds, each of its keys one of ``keys``.
+
+    :raises FlightConfigError: naming the file and what is wrong (``read_yaml``'s rules:
+        unreadable, too large, not UTF-8, not YAML; not a mapping; an unknown key).
+    """
+    try:
+        data = read_yaml(path)
+    except ConfigFileError as error:
+        raise FlightConfigError(str(error)) from None
+    if not isinstance(data, dict):
+        raise FlightConfigError(f'{path}: expected a mapping of {", ".join(keys)}')
+    unknown = sorted(set(data) - set(keys), key=str)
+    if unknown:
+        raise FlightConfigError(f'{path}: unknown key {unknown[0]!r}; keys are '
+                                + ', '.join(keys))
+    return data
+
+
 def load_flight_config(name_or_path: str = DEFAULT_CONFIG) -> FlightConfig:
     """Read and check a flight params file (a path, or a name in config/flight).
 
@@ -192,17 +209,7 @@ def load_flight_config(name_or_path: str = DEFAULT_CONFIG) -> FlightConfig:
     :raises FlightConfigError: naming the file and the key.
     """
     path = flight_config_path(name_or_path)
-    try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError) as error:
-        raise FlightConfigError(f'{path}: does not parse: {error}') from None
-    if not isinstance(data, dict):
-        raise FlightConfigError(f'{path}: expected a mapping of {", ".join(_KEYS)}')
-    unknown = sorted(set(data) - set(_KEYS))
-    if unknown:
-        raise FlightConfigError(f'{path}: unknown key {unknown[0]!r}; keys are '
-                                + ', '.join(_KEYS))
+    data = read_mapping(path, _KEYS)
     aircraft = data.get('aircraft')
     if not isinstance(aircraft, str) or not aircraft.strip():
         raise FlightConfigError(f'{path}: aircraft: must be the name of a JSBSim aircraft')

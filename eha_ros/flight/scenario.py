@@ -14,9 +14,8 @@ import math
 import os
 from typing import Dict
 
-import yaml
-
-from .config import DEFAULT_CONFIG, FlightConfig, FlightConfigError, load_flight_config
+from .config import (DEFAULT_CONFIG, FlightConfig, FlightConfigError, load_flight_config,
+                     read_mapping)
 from ..model.parameters import ParameterError
 from ..sim.config_files import config_dir
 from ..sim.fault_schedule import FaultSchedule, FaultScheduleError
@@ -73,17 +72,7 @@ def load_flight_scenario(name_or_path: str, config: str = '') -> FlightScenario:
     :raises FlightConfigError: naming the file and the key.
     """
     path = _path(name_or_path)
-    try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError) as error:
-        raise FlightConfigError(f'{path}: does not parse: {error}') from None
-    if not isinstance(data, dict):
-        raise FlightConfigError(f'{path}: expected a mapping of {", ".join(_KEYS)}')
-    unknown = sorted(set(data) - set(_KEYS))
-    if unknown:
-        raise FlightConfigError(f'{path}: unknown key {unknown[0]!r}; keys are '
-                                + ', '.join(_KEYS))
+    data = read_mapping(path, _KEYS)
     flight = load_flight_config(config or str(data.get('config', DEFAULT_CONFIG)))
     duration = data.get('duration_s', 10.0)
     if isinstance(duration, bool) or not isinstance(duration, (int, float)) or \

@@ -127,3 +127,18 @@ def test_ctrl_c_during_an_offline_flight_exits_2_interrupted(tmp_path):
         'eha_ros.cli.flight', ['--offline', '--duration', '600', '--out', tmp_path],
         lambda out, err: 'actuators,' in out)
     assert_interrupted(status, err, 'eha_flight')
+
+
+@pytest.mark.parametrize('content, message', [
+    (b'\xfe\xff' * 32, 'not UTF-8 text (byte 0xfe at offset 0)'),
+    (b'aircraft: [unclosed', 'not valid YAML'),
+    (b'- a list', 'expected a mapping of'),
+])
+def test_an_unreadable_flight_file_is_one_line_and_exit_2(tmp_path, capfd, content, message):
+    for option in ('--config', '--scenario'):
+        path = tmp_path / 'bad.yaml'
+        path.write_bytes(content)
+        assert flight.main(['--offline', option, str(path), '--out', str(tmp_path)]) == 2
+        out, err = capfd.readouterr()
+        assert out == '' and err.count('\n') == 1, err
+        assert err.startswith(f'eha_flight: error: {path}: ') and message in err, err
