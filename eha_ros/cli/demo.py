@@ -17,7 +17,6 @@ import dataclasses
 import io
 import math
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -26,6 +25,7 @@ from typing import Optional, Sequence, Tuple, TYPE_CHECKING
 
 from .arguments import (ArgumentParser, default_domain_id, domain_id_argument, EXIT_NO,
                         MAX_DOMAIN_ID, run_program, UsageError)
+from .child_processes import stop_child
 
 if TYPE_CHECKING:  # the scenario module is imported only when the demo runs
     from ..sim.scenario import Scenario
@@ -159,17 +159,6 @@ def _summarize_actuators(scenario, record):
                  _peak_text(settle, peak)))
 
 
-def _stop(process, timeout_s=10.0):
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-    try:
-        return process.wait(timeout_s)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
-        return -signal.SIGKILL
-
-
 def build_parser() -> ArgumentParser:
     """Return the argument parser of ``eha_demo``."""
     from ..sim.config_files import scenario_names
@@ -238,9 +227,9 @@ def _lock_step(options, scenario) -> int:
                                     + ['-p', 'use_sim_time:=true'])
         try:
             print('eha_demo: ' + publish_run(offline, clock=True))
-            node_status = _stop(emulator)
+            node_status = stop_child(emulator)
         finally:
-            _stop(emulator)
+            stop_child(emulator)
         reference = read_run(offline)
     print(f'eha_node exit {node_status}')
     recorded = sorted(set(_run_files(options.record_dir)) - runs_before)
@@ -353,13 +342,13 @@ def _real_time(options, scenario) -> int:
         player_status = player.wait(1.0)
         marker = len(diagnostics)
         spin_until(lambda: len(diagnostics) > marker, 3.0)  # the latest counters
-        node_status = _stop(emulator)
+        node_status = stop_child(emulator)
         status = 0 if (player_status, node_status) == (0, 0) else 1
         print(f'eha_scenario exit {player_status}, eha_node exit {node_status}')
     finally:
         for process in (player, emulator):
             if process is not None:
-                _stop(process)
+                stop_child(process)
         node.destroy_node()
         rclpy.try_shutdown()
 

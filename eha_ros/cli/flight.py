@@ -21,13 +21,13 @@ status 2; a run that fails its checks exits 1.
 """
 
 import os
-import signal
 import subprocess
 import sys
 from typing import Optional, Sequence
 
 from .arguments import (ArgumentParser, default_domain_id, domain_id_argument, MAX_DOMAIN_ID,
                         number_argument, print_error, run_program, UsageError)
+from .child_processes import stop_child
 
 __all__ = ['add_flight_arguments', 'build_parser', 'flight_scenario', 'main']
 
@@ -148,17 +148,6 @@ def _report(options, scenario, run) -> None:
     print(f'  plot: {plot}')
 
 
-def _stop(process, timeout_s=10.0):
-    """Stop a child with SIGINT (SIGKILL after ``timeout_s``); return its exit status."""
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-    try:
-        return process.wait(timeout_s)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        return process.wait()
-
-
 def _run_dirs(directory):
     """Return the bag directories (the node's runs) in ``directory``."""
     if not os.path.isdir(directory):
@@ -198,7 +187,7 @@ def _ros(options, scenario, aircraft) -> int:
     finally:
         if fdm is not None:
             fdm.close()
-        statuses = (_stop(autopilot), _stop(node))
+        statuses = (stop_child(autopilot), stop_child(node))
     print(f'  flown in {run.wall_time_s:.2f} s: {len(run.t) * run.dt / run.wall_time_s:.2f} '
           f'model s per wall s; eha_autopilot exit {statuses[0]}, eha_node exit {statuses[1]}')
     print('  late ticks of eha_node: ' + ('no timing report seen' if timing is None else

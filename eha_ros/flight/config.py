@@ -14,7 +14,7 @@ import os
 from typing import Dict, Mapping, Optional, Tuple
 
 from ..model.parameters import EhaParameters, ParameterError
-from ..sim.config_files import config_dir, ConfigFileError, read_yaml
+from ..sim.config_files import config_names, config_path, ConfigFileError, read_yaml
 from ..sim.scenario import read_params_file, ScenarioError
 
 __all__ = ['AngleSource', 'FlightConfig', 'FlightConfigError', 'flight_config_names',
@@ -154,8 +154,7 @@ class FlightConfig:
 
 def flight_config_names() -> list:
     """Return the names of the shipped flight params files (config/flight), sorted."""
-    directory = os.path.join(config_dir(), 'flight')
-    return sorted(f[:-5] for f in os.listdir(directory) if f.endswith('.yaml'))
+    return config_names('flight')
 
 
 def flight_config_path(name_or_path: str) -> str:
@@ -163,13 +162,10 @@ def flight_config_path(name_or_path: str) -> str:
 
     :raises FlightConfigError: neither a file nor a shipped name.
     """
-    if os.path.isfile(name_or_path):
-        return name_or_path
-    path = os.path.join(config_dir(), 'flight', name_or_path + '.yaml')
-    if not os.path.isfile(path):
-        raise FlightConfigError(f'flight config {name_or_path!r}: no such file, and not one of '
-                                + ', '.join(flight_config_names()))
-    return path
+    try:
+        return config_path(name_or_path, 'flight', 'flight config')
+    except FileNotFoundError as error:
+        raise FlightConfigError(str(error)) from None
 
 
 def _number(path, key, value, low=-math.inf, positive=False):

@@ -17,7 +17,7 @@ from typing import Dict
 from .config import (DEFAULT_CONFIG, FlightConfig, FlightConfigError, load_flight_config,
                      read_mapping)
 from ..model.parameters import ParameterError
-from ..sim.config_files import config_dir
+from ..sim.config_files import config_names, config_path
 from ..sim.fault_schedule import FaultSchedule, FaultScheduleError
 from ..sim.profiles import parse_profile, Profile, ProfileError
 
@@ -48,20 +48,19 @@ class FlightScenario:
         return int(round(self.duration_s / self.config.dt))
 
 
+_FOLDER = os.path.join('flight', 'scenarios')
+
+
 def flight_scenario_names() -> list:
     """Return the names of the shipped flight scenarios, sorted."""
-    directory = os.path.join(config_dir(), 'flight', 'scenarios')
-    return sorted(f[:-5] for f in os.listdir(directory) if f.endswith('.yaml'))
+    return config_names(_FOLDER)
 
 
 def _path(name_or_path):
-    if os.path.isfile(name_or_path):
-        return name_or_path
-    path = os.path.join(config_dir(), 'flight', 'scenarios', name_or_path + '.yaml')
-    if not os.path.isfile(path):
-        raise FlightConfigError(f'flight scenario {name_or_path!r}: no such file, and not one '
-                                'of ' + ', '.join(flight_scenario_names()))
-    return path
+    try:
+        return config_path(name_or_path, _FOLDER, 'flight scenario')
+    except FileNotFoundError as error:
+        raise FlightConfigError(str(error)) from None
 
 
 def load_flight_scenario(name_or_path: str, config: str = '') -> FlightScenario:

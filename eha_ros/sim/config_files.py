@@ -70,18 +70,31 @@ def config_dir() -> str:
                             + ', '.join(candidates))
 
 
+def config_names(folder: str) -> list:
+    """Return the names of the shipped YAML files in ``config/<folder>``, sorted."""
+    directory = os.path.join(config_dir(), folder)
+    return sorted(f[:-5] for f in os.listdir(directory) if f.endswith('.yaml'))
+
+
+def config_path(name_or_path: str, folder: str, what: str) -> str:
+    """Return a file given as a path, or as the name of a shipped one in ``config/<folder>``.
+
+    :raises FileNotFoundError: neither, naming ``what`` it is and the shipped names.
+    """
+    if os.path.isfile(name_or_path):
+        return name_or_path
+    path = os.path.join(config_dir(), folder, name_or_path + '.yaml')
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f'{what} {name_or_path!r}: no such file, and not one of '
+                                + ', '.join(config_names(folder)))
+    return path
+
+
 def scenario_names() -> list:
     """Return the names of the shipped scenarios (config/scenarios), sorted."""
-    directory = os.path.join(config_dir(), 'scenarios')
-    return sorted(f[:-5] for f in os.listdir(directory) if f.endswith('.yaml'))
+    return config_names('scenarios')
 
 
 def scenario_path(name_or_path: str) -> str:
     """Return the path of a scenario given as a file path or a name in config/scenarios."""
-    if os.path.isfile(name_or_path):
-        return name_or_path
-    path = os.path.join(config_dir(), 'scenarios', name_or_path + '.yaml')
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f'scenario {name_or_path!r}: no such file, and not one of '
-                                + ', '.join(scenario_names()))
-    return path
+    return config_path(name_or_path, 'scenarios', 'scenario')
