@@ -132,5 +132,9 @@ def test_the_command_watchdog_centers_on_command_loss_and_resumes(tmp_path):
         assert node.stop(signal.SIGINT) == 0, node.output()
     path = run_bag_in(tmp_path)
     completed = replay(path)
-    assert completed.returncode == 0, completed.stdout + completed.stderr
+    # The sender stopped mid-stream (SIGSTOP) may leave a sample the middleware reports
+    # lost: then the run is reproduced but not what the node was asked (eha_replay: 3).
+    lost = 'inputs lost by the node (role/kind): none' not in completed.stdout
+    assert completed.returncode == (3 if lost else 0), completed.stdout + completed.stderr
+    assert 'every output bit-identical to the recording' in completed.stdout
     check_windows(path)
