@@ -1,7 +1,10 @@
 """``eha_node``: run the ``eha`` emulator node until SIGINT or SIGTERM, recording the run.
 
 Run as ``eha_node --ros-args --params-file config/eha.yaml`` (``ros2 run eha_ros eha_node``).
-Topics, parameters and QoS: docs/node.md; the node itself: ``eha_ros.ros.node``.
+``eha_managed_node`` runs it as a managed (lifecycle) node, unconfigured until a lifecycle
+manager configures and activates it through ``/eha/change_state``; each configure opens a
+run file, each cleanup closes it. Topics, parameters, QoS and states: docs/node.md; the
+node itself: ``eha_ros.ros.node``.
 
 A bad start-up exits with status 2 and one line on stderr naming what is wrong, never a
 traceback: ROS arguments and params files rcl cannot parse (rcl's message, without its
@@ -75,6 +78,12 @@ def _record(node: 'EhaNode') -> None:
         node.get_logger().info(f'recording the run to {recorder.path}')
     else:
         node.get_logger().error(f'not recording: {recorder.error}')
+
+
+def _record_if_asked(node: 'EhaNode') -> None:
+    """Attach the recorder (``_record``) when the parameter ``record`` is true."""
+    if node.get_parameter('record').value:
+        _record(node)
 
 
 def check_remapped_names(args: Optional[List[str]] = None) -> None:
@@ -167,9 +176,9 @@ def startup_error(error: Exception) -> str:
     return 'invalid ROS arguments: ' + text.replace('failed to initialize rcl: ', '', 1)
 
 
-USAGE = """usage: eha_node [-h] [--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r RULE] ...]
+USAGE = """usage: {prog} [-h] [--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r RULE] ...]
 
-Run the eha actuator emulator node until SIGINT or SIGTERM, recording the run.
+{what}
 
 Everything is set through ROS arguments: parameters with -p NAME:=VALUE or
 --params-file FILE (e.g. config/eha.yaml, config/aircraft.yaml), the namespace with
@@ -195,14 +204,24 @@ def _wants_help(args: List[str]) -> bool:
     return False
 
 
-def usage() -> str:
-    """Return the text of ``eha_node --help``."""
+_WHAT = {
+    False: 'Run the eha actuator emulator node until SIGINT or SIGTERM, recording the run.',
+    True: 'Run the eha actuator emulator as a managed (lifecycle) node until SIGINT or\n'
+          'SIGTERM: unconfigured until /eha/change_state configures it (parameters\n'
+          'checked, actuators built, run file opened), stepping while active; each\n'
+          'cleanup closes the run file. States and services: docs/node.md.',
+}
+
+
+def usage(managed: bool = False) -> str:
+    """Return the text of ``eha_node --help`` (``eha_managed_node --help``)."""
     from ..ros.parameter_descriptors import NODE_PARAMETER_DEFAULTS
     derived = {'actuators': '[joint_name]',
                'per_actuator_topics': 'true for one actuator, false for several'}
     parameters = '\n'.join(f'  {name}: {derived.get(name, repr(value))}'
                            for name, value in NODE_PARAMETER_DEFAULTS.items())
-    return USAGE.format(parameters=parameters)
+    return USAGE.format(prog='eha_managed_node' if managed else 'eha_node',
+                        what=_WHAT[managed], parameters=parameters)
 
 
 def _process_age_s() -> Optional[float]:
@@ -216,15 +235,17 @@ def _process_age_s() -> Optional[float]:
         return None
 
 
-def main(args=None) -> int:
+def main(args=None, managed: bool = False) -> int:
     """Run the ``eha`` node until SIGINT or SIGTERM; return the exit status.
 
     A bad start-up (ROS arguments, params file, node name or namespace, parameter value or
     name) prints one line naming what is wrong and returns 2. ``-h``/``--help`` prints the
-    usage and returns 0 without starting a node.
+    usage and returns 0 without starting a node. ``managed``: a lifecycle node (its
+    parameter values are checked at each configure instead, a refused one logged).
     """
+    program = 'eha_managed_node' if managed else 'eha_node'
     if _wants_help(sys.argv if args is None else args):
-        print(usage(), end='')
+        print(usage(managed), end='')
         return 0
     began = time.monotonic()
     from ..ros.node import EhaNode, SPIN_TIMEOUT_S  # loads the kernels (numba's cache)
@@ -234,17 +255,19 @@ def main(args=None) -> int:
             check_remapped_names(args)
             with _stderr_held(STARTUP_ERRORS):
                 stop = StopSignals(args)
-                node = EhaNode(autostart=False)
+                node = EhaNode(autostart=False, managed=managed,
+                               on_configure=_record_if_asked if managed else None)
         except STARTUP_ERRORS as error:
-            print(f'eha_node: {startup_error(error)}', file=sys.stderr)
+            print(f'{program}: {startup_error(error)}', file=sys.stderr)
             return 2
-        if node.get_parameter('record').value:
-            _record(node)
-        node.start()
+        if not managed:
+            _record_if_asked(node)
+            node.start()
         age = _process_age_s()
         node.get_logger().info(
-            'ready in %.3f s (%.3f s since the process started): the clock runs'
-            % (time.monotonic() - began, age if age is not None else float('nan')))
+            'ready in %.3f s (%.3f s since the process started): %s'
+            % (time.monotonic() - began, age if age is not None else float('nan'),
+               'unconfigured' if managed else 'the clock runs'))
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.requested and rclpy.ok():

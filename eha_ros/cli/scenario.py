@@ -5,6 +5,11 @@ publishes: ``eha_ros.ros.scenario_player``. A scenario of several actuators
 (``aircraft_manoeuvre``) is played on ``joint_commands`` and ``joint_loads``, one message
 each per sample naming every actuator; start the node as the scenario says (its
 ``params_file``: ``eha_node --ros-args --params-file config/aircraft.yaml``).
+
+``--managed`` is a small lifecycle manager for a managed emulator (``eha_managed_node``):
+it configures the node if unconfigured, resets it (``--reset``) or begins a take
+(``--take NAME``: a bag directory of its own, beginning with a reset), activates it,
+plays the scenario, then deactivates it and ends the take.
 """
 
 import sys
@@ -34,6 +39,16 @@ def _parser() -> ArgumentParser:
                         help='nodes that must subscribe before playing (default: eha)')
     parser.add_argument('--wait', type=bounded_number('s', above=0.0), default=30.0,
                         help='seconds to wait for the emulator to subscribe (default 30)')
+    parser.add_argument('--managed', action='store_true',
+                        help='drive a managed emulator (eha_managed_node): configure if '
+                             'unconfigured, activate, play, deactivate')
+    parser.add_argument('--reset', action='store_true',
+                        help='with --managed: reset the actuators to their initial '
+                             'conditions before playing')
+    parser.add_argument('--take', metavar='NAME',
+                        help='with --managed: record the case as the take NAME (a bag '
+                             'directory in the record_dir of the emulator; begins with a '
+                             'reset)')
     parser.add_argument('--ack-timeout', type=bounded_number('s', above=0.0), default=5.0,
                         metavar='S',
                         help='seconds to wait at the end for every subscriber to acknowledge '
@@ -63,11 +78,29 @@ def _play(args: Optional[List[str]]) -> int:
     except ScenarioError as error:
         raise UsageError(f'{scenario.name} at --rate {rate_hz:g} Hz: {error}') from None
 
+    if (options.reset or options.take is not None) and not options.managed:
+        raise UsageError('--reset and --take drive a managed emulator: give --managed')
+    if options.take is not None:
+        from ..recording.takes import check_take_name
+        try:
+            check_take_name(options.take)
+        except ValueError as error:
+            raise UsageError(f'--take: {error}') from None
+
     stop = StopSignals(args)
-    node = ScenarioPlayer(scenario, rate_hz, options.listeners)
-    deadline = time.monotonic() + options.wait
+    node = ScenarioPlayer(scenario, rate_hz, options.listeners, held=options.managed)
     status = EXIT_OK
     try:
+        if options.managed:
+            from ..ros.lifecycle_client import EmulatorRig, RigError
+            rig = EmulatorRig(node, timeout_s=options.wait)
+            try:
+                node.get_logger().info(rig.bring_up(options.reset, options.take))
+            except RigError as error:
+                node.get_logger().error(str(error))
+                return EXIT_NO
+            node.held = False
+        deadline = time.monotonic() + options.wait
         while not (node.done or stop.requested):
             rclpy.spin_once(node, timeout_sec=0.1)
             if node.start_ns is None and time.monotonic() > deadline:
@@ -94,6 +127,12 @@ def _play(args: Optional[List[str]]) -> int:
             else:
                 node.get_logger().info(f'{scenario.name} done: {node.samples} samples, '
                                        'every one acknowledged')
+        if options.managed and not stop.requested:
+            try:
+                node.get_logger().info(rig.wind_down(take=options.take is not None))
+            except RigError as error:
+                node.get_logger().error(str(error))
+                status = EXIT_NO
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

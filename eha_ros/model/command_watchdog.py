@@ -104,8 +104,17 @@ class CommandWatchdog:
         due = (steps_done - self.last_command >= self.timeout_steps) & ~self.engaged
         if not due.any():
             return []
-        engaged = np.flatnonzero(due).tolist()
-        for i in engaged:
+        return self._engage(np.flatnonzero(due).tolist(), commands, fleet)
+
+    def engage_all(self, commands: np.ndarray, fleet) -> List[int]:
+        """Put every actuator not in the safe state in it now (the node deactivated).
+
+        Its action applies whether the timeout is on or off; return the actuators engaged.
+        """
+        return self._engage(np.flatnonzero(~self.engaged).tolist(), commands, fleet)
+
+    def _engage(self, actuators, commands, fleet):
+        for i in actuators:
             self.engaged[i] = True
             if self.action == 'hold':
                 commands[i] = fleet.measured_angle[i]
@@ -114,7 +123,19 @@ class CommandWatchdog:
             else:
                 self._faults[i] = fleet.faults[i]
                 fleet.set_faults(i, self._faults[i].replace(bypass=True))
-        return engaged
+        return actuators
+
+    def restart(self, steps_done: int, fleet) -> None:
+        """Start again as at construction, counting from ``steps_done``: none engaged.
+
+        An actuator the watchdog bypasses gets its own faults back.
+        """
+        for i in np.flatnonzero(self.engaged).tolist():
+            if self._faults[i] is not None:
+                fleet.set_faults(i, self._faults[i])
+                self._faults[i] = None
+        self.engaged[:] = False
+        self.last_command[:] = steps_done
 
     def set_faults(self, fleet, i: int, faults: Faults) -> None:
         """Inject ``faults`` in actuator ``i``, keeping the watchdog's bypass while engaged."""

@@ -194,6 +194,21 @@ class ActuatorFleet:
             place_faults(self._floats, self._flags, i, faults, self.dt, restart=True)
         self.steps = 0
 
+    def restart(self) -> None:
+        """Put every actuator back at its initial conditions, its faults injected afresh.
+
+        As a fleet just built and then given its faults: at rest at angle 0, no previous
+        step, every integrator and friction state zero, and each fault's ramp and onset
+        counted from the next step. The step count goes on.
+        """
+        faults, steps = self._faults, self.steps
+        self._faults = [HEALTHY] * self.n
+        self.reset()
+        for i, injected in enumerate(faults):
+            if injected != HEALTHY:
+                self.set_faults(i, injected)
+        self.steps = steps
+
     @property
     def measured_angle(self) -> np.ndarray:
         """The measured angle [rad] of each actuator, shape (n,): theta where healthy.

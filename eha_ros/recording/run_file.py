@@ -22,10 +22,10 @@ from .cdr import (CdrDecodeError, CdrReader, decode_parameter_event, decode_step
                   decode_uint8_multi_array, step_table_rows)
 from .mcap_messages import McapReadError, McapStream, read_messages, TopicMessages
 from .run_format import (
-    describe_topics, DIAGNOSTICS_TOPIC, FORMAT_3_INPUT_SOURCES, FORMAT_VERSION, GAP_NAME,
-    IDENTITY_PARAMETERS, INPUT_LOSSES_NAME, INPUT_SOURCE_BASE, InputStream, METADATA_NAME,
-    output_keys, OUTPUT_SOURCE_BASE, PARAMETER_EVENTS_TOPIC, RELOCATED_NAME, Run, RUN_KEY,
-    RunFileError, RunInfo, SOURCE_COMMAND, SOURCE_COMMAND_UNDECODABLE, SOURCE_END,
+    describe_topics, DIAGNOSTICS_TOPIC, EVENT_SOURCES, FORMAT_3_INPUT_SOURCES, FORMAT_VERSION,
+    GAP_NAME, IDENTITY_PARAMETERS, INPUT_LOSSES_NAME, INPUT_SOURCE_BASE, InputStream,
+    METADATA_NAME, output_keys, OUTPUT_SOURCE_BASE, PARAMETER_EVENTS_TOPIC, RELOCATED_NAME, Run,
+    RUN_KEY, RunFileError, RunInfo, SOURCE_COMMAND, SOURCE_COMMAND_UNDECODABLE, SOURCE_END,
     SOURCE_FAILED, SOURCE_LOAD, SOURCE_LOAD_UNDECODABLE, SOURCE_MARK, SOURCE_PARAMETERS,
     SOURCE_RESUMED, TABLE_PERIOD_S, undecodable_role)
 from .run_format import run_topics, steps_topic
@@ -297,6 +297,14 @@ def load_run(path, info, topics, messages, complete, rows, first_step=0) -> Run:
     if info.format >= 3:
         for _, count, step in rows[sources == SOURCE_FAILED].tolist():
             failed.extend(range(step, min(step + count, steps + 1)))
+    events = []
+    if info.format >= 4:
+        is_input = sources >= INPUT_SOURCE_BASE
+        before = np.cumsum(is_input) - is_input  # the input rows before each row
+        for r in np.flatnonzero(np.isin(sources, list(EVENT_SOURCES))).tolist():
+            if rows[r, 2] < steps:
+                events.append((int(rows[r, 2]), EVENT_SOURCES[int(sources[r])],
+                               int(rows[r, 1]), int(before[r])))
     run_starts = {index: rows[sources == OUTPUT_SOURCE_BASE + index, 1:].tolist()
                   for index in range(len(output_topics))}
 
@@ -338,7 +346,8 @@ def load_run(path, info, topics, messages, complete, rows, first_step=0) -> Run:
                parameter_changes=changes, inputs=inputs, output_steps=output_steps,
                outputs=outputs, steps=steps, complete=complete, closed=closed, topics=topics,
                failed_steps=np.array(sorted(set(failed)), dtype=np.int64),
-               node_steps=node_steps, disagreements=disagreements, first_step=first_step)
+               node_steps=node_steps, disagreements=disagreements, first_step=first_step,
+               events=events)
 
 
 def _unique(values):

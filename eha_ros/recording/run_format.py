@@ -23,14 +23,15 @@ from ..model.actuators import Actuators
 from ..model.outputs import Output, output_key, OUTPUT_TOPICS, OutputTopic
 
 __all__ = [
-    'DIAGNOSTICS_TOPIC', 'FORMAT_3_INPUT_SOURCES', 'FORMAT_3_INPUTS', 'FORMAT_VERSION',
-    'GAP_NAME', 'IDENTITY_PARAMETERS', 'INPUT_LOSSES_NAME', 'INPUT_SOURCE_BASE',
-    'InputStream', 'METADATA_NAME', 'OUTPUT_SOURCE_BASE', 'PARAMETER_EVENTS_TOPIC',
-    'RELOCATED_NAME', 'RUN_KEY', 'Run', 'RunFileError', 'RunInfo', 'SOURCE_COMMAND',
-    'SOURCE_COMMAND_UNDECODABLE', 'SOURCE_END', 'SOURCE_FAILED', 'SOURCE_LOAD',
-    'SOURCE_LOAD_UNDECODABLE', 'SOURCE_MARK', 'SOURCE_PARAMETERS', 'SOURCE_RESUMED',
-    'TABLE_PERIOD_S', 'describe_topics', 'output_keys', 'run_topics', 'steps_topic',
-    'undecodable_role',
+    'DIAGNOSTICS_TOPIC', 'EVENT_KINDS', 'EVENT_SOURCES', 'FORMAT_3_INPUTS',
+    'FORMAT_3_INPUT_SOURCES', 'FORMAT_VERSION', 'GAP_NAME', 'IDENTITY_PARAMETERS',
+    'INPUT_LOSSES_NAME', 'INPUT_SOURCE_BASE', 'InputStream', 'METADATA_NAME',
+    'OUTPUT_SOURCE_BASE', 'PARAMETER_EVENTS_TOPIC', 'RELOCATED_NAME', 'RUN_KEY', 'Run',
+    'RunFileError', 'RunInfo', 'SOURCE_ACTIVATED', 'SOURCE_COMMAND',
+    'SOURCE_COMMAND_UNDECODABLE', 'SOURCE_DEACTIVATED', 'SOURCE_END', 'SOURCE_FAILED',
+    'SOURCE_LOAD', 'SOURCE_LOAD_UNDECODABLE', 'SOURCE_MARK', 'SOURCE_PARAMETERS',
+    'SOURCE_RESET', 'SOURCE_RESUMED', 'TABLE_PERIOD_S', 'describe_topics', 'output_keys',
+    'run_topics', 'steps_topic', 'undecodable_role',
 ]
 
 FORMAT_VERSION = 4
@@ -65,6 +66,14 @@ IDENTITY_PARAMETERS = {'model': 'model', 'preset': 'preset', 'rate': 'rate_hz',
 # ``step`` steps done; the steps after the last mark before it up to ``step`` are not
 # recorded (docs/run_file.md, "Gaps").
 SOURCE_RESUMED = 9
+# ``(10, time_ns, step)``, ``(11, ...)``, ``(12, ...)``: the node reset its actuators
+# (``model.reset``), deactivated (every actuator to the watchdog's safe state, stepping
+# stops, inputs not applied until the next activation) or activated, with ``step`` steps
+# done. Each acts after the input rows before it in the table and before those after it.
+SOURCE_RESET, SOURCE_DEACTIVATED, SOURCE_ACTIVATED = 10, 11, 12
+EVENT_SOURCES = {SOURCE_RESET: 'reset', SOURCE_DEACTIVATED: 'deactivate',
+                 SOURCE_ACTIVATED: 'activate'}
+EVENT_KINDS = {kind: source for source, kind in EVENT_SOURCES.items()}
 # A part that begins a recording again after a gap holds the record ``eha_ros_gap_<gap>``
 # (``reason``, ``previous_part``), and so does every later part.
 GAP_NAME = 'eha_ros_gap'
@@ -295,6 +304,11 @@ class Run:
     last mark of the whole file (the steps recorded after the last gap included), None without
     a gap.
 
+    ``events``: the node's resets and lifecycle transitions, ``(steps done, kind, time_ns,
+    inputs before)`` in order, ``kind`` one of ``EVENT_SOURCES``' (``reset``,
+    ``deactivate``, ``activate``), ``inputs before`` the input messages of the run (in the
+    node's order, ``sim.replay.input_events``) taken before it.
+
     Output keys are the quantities' names in a one-actuator run, ``<actuator>/<quantity>``
     in a run of several (``outputs.output_key``); ``inputs`` has a stream per input topic
     of the run (``RunInfo.input_topic_table``).
@@ -320,6 +334,7 @@ class Run:
     gaps: List[dict] = field(default_factory=list)
     recorded_steps: Optional[int] = None
     skipped_steps: int = 0
+    events: List[Tuple[int, str, int, int]] = field(default_factory=list)
 
 
 def output_keys(topic: OutputTopic, actuators: Actuators) -> List[str]:

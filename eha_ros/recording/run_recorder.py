@@ -28,9 +28,9 @@ from .mcap_reader import finish_truncated_bag
 from .mcap_writer import BagFileGoneError, BagWriter
 from .output_messages import FleetEncoder, run_output_topics
 from .run_format import (
-    describe_topics, GAP_NAME, IDENTITY_PARAMETERS, INPUT_LOSSES_NAME, INPUT_SOURCE_BASE,
-    METADATA_NAME, OUTPUT_SOURCE_BASE, RELOCATED_NAME, RUN_KEY, run_topics, RunInfo,
-    SOURCE_END, SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS, SOURCE_RESUMED,
+    describe_topics, EVENT_KINDS, GAP_NAME, IDENTITY_PARAMETERS, INPUT_LOSSES_NAME,
+    INPUT_SOURCE_BASE, METADATA_NAME, OUTPUT_SOURCE_BASE, RELOCATED_NAME, RUN_KEY, run_topics,
+    RunInfo, SOURCE_END, SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS, SOURCE_RESUMED,
     TABLE_PERIOD_S, undecodable_role)
 from .status_levels import ERROR, OK, WARN
 from .. import __version__
@@ -318,6 +318,12 @@ class RunRecorder:
         sequence = self._emit(self._channels['parameter_events'], data, time_ns)
         self._rows.append((SOURCE_PARAMETERS, sequence, step))
         self._last_step = max(self._last_step, step)
+
+    def on_event(self, kind: str, time_ns: int, step: int) -> None:
+        """Record a reset or lifecycle transition (``EVENT_KINDS``) with ``step`` steps done."""
+        if self._recording(0, step):
+            self._rows.append((EVENT_KINDS[kind], int(time_ns), step))
+            self._last_step = max(self._last_step, step)
 
     def on_input_losses(self, totals: Mapping[str, int], time_ns: int, step: int) -> None:
         """Record the node's input losses: ``{'<role>/<kind>': total since start}``.

@@ -14,7 +14,7 @@ from .cdr import step_table_rows
 from .mcap_messages import McapReadError, McapStream, TopicMessages
 from .run_file import (decode_errors, load_run, merge_metadata, open_part, read_info,
                        read_run, run_parts, run_segments, run_topic_names, RunEnd)
-from .run_format import (FORMAT_3_INPUT_SOURCES, INPUT_SOURCE_BASE, METADATA_NAME,
+from .run_format import (EVENT_SOURCES, FORMAT_3_INPUT_SOURCES, INPUT_SOURCE_BASE, METADATA_NAME,
                          OUTPUT_SOURCE_BASE, Run, RUN_KEY, RunFileError, SOURCE_END,
                          SOURCE_MARK, SOURCE_PARAMETERS, undecodable_role)
 
@@ -119,7 +119,8 @@ class _Windows:
         for source, role in {**inputs, **self.outputs}.items():
             self.sources[source] = self.topics[role]
             self.buffers[self.topics[role]] = _Buffer()
-        self.input_sources = np.array(sorted(inputs), np.int64)
+        # What acts between two steps: waits with the inputs for the window of its step.
+        self.input_sources = np.array(sorted([*inputs, *EVENT_SOURCES]), np.int64)
         self.carried = {}  # {output source: its run start (sequence, step) in effect}
         self.rows = []  # step-table rows not yet used (arrays of (source, sequence, step))
         self.first = self.mark = 0

@@ -50,12 +50,14 @@ class InputCounters(Counters):
     Values: ``commands``, ``loads`` accepted, ``*_rejected`` refused (non-finite, unknown
     name, or a whole message). Messages: ``malformed`` (not a message of the topic's
     type), ``oversized`` (refused on their size, unread), ``lost`` (reported lost by the
-    middleware on the way), ``unread_at_shutdown`` (queued when the node stopped).
+    middleware on the way), ``unread_at_shutdown`` (queued when the node stopped),
+    ``taken_inactive`` (taken while the managed node was inactive: not applied, not
+    recorded).
     """
 
     __slots__ = ('commands', 'loads', 'commands_rejected', 'loads_rejected', 'malformed',
-                 'oversized', 'lost', 'unread_at_shutdown', 'parameters_rejected',
-                 'parameters_applied')
+                 'oversized', 'lost', 'unread_at_shutdown', 'taken_inactive',
+                 'parameters_rejected', 'parameters_applied')
 
 
 # The message counters of InputCounters whose rise in a window makes the inputs WARN.
@@ -81,7 +83,8 @@ def _status(level, name, message, hardware_id, values):
 def timing_status(node: str, timing: dict, previous: Optional[dict], window_s: float, *,
                   model: str, rate_hz: float, substeps: int, sim_time: bool, started: bool,
                   failed_steps: int = 0, previous_failed_steps: int = 0,
-                  model_steps: Optional[int] = None, worst_steps_behind: int = 0) -> dict:
+                  model_steps: Optional[int] = None, worst_steps_behind: int = 0,
+                  active: bool = True) -> dict:
     """Return the timing status.
 
     :param node: the node's fully qualified name (status name prefix and hardware id).
@@ -95,6 +98,7 @@ def timing_status(node: str, timing: dict, previous: Optional[dict], window_s: f
         ``previous_failed_steps`` one window earlier.
     :param model_steps: the model's count of steps done (default ``timing['steps']``).
     :param worst_steps_behind: the most steps the model was behind the clock after a tick.
+    :param active: False while a managed node is inactive (not stepping).
     """
     if model_steps is not None:
         timing = dict(timing, steps=model_steps)
@@ -106,7 +110,9 @@ def timing_status(node: str, timing: dict, previous: Optional[dict], window_s: f
     steps = _delta(timing, previous, 'steps')
     tick_rate = ticks / window_s if window_s > 0 else 0.0
     step_rate = steps / window_s if window_s > 0 else 0.0
-    if skipped or failed:
+    if not active:
+        level, message = OK, 'inactive: not stepping'
+    elif skipped or failed:
         level = ERROR
         message = (f'{skipped} steps skipped (clock leap)' if skipped
                    else f'{failed} model steps failed')
@@ -132,6 +138,7 @@ def timing_status(node: str, timing: dict, previous: Optional[dict], window_s: f
         ('clock_jumps_back', timing['clock_jumps_back']),
         ('skipped_steps', timing['skipped_steps']), ('failed_steps', failed_steps),
         ('worst_steps_behind', worst_steps_behind),
+        ('lifecycle_state', 'active' if active else 'inactive'),
     ]
     return _status(level, f'{node}: timing', message, node, values)
 

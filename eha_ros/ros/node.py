@@ -3,13 +3,18 @@
 ``EhaNode`` declares and validates its parameters, takes its inputs straight from their
 subscriptions, steps the fleet on the steady clock (a thread of its own) or on
 ``/clock``, publishes the outputs as CDR bytes, reports on ``/diagnostics`` and hands
-every input, parameter change and step to an optional recorder. What it publishes and
-takes, its parameters, QoS, stepping and diagnostics: docs/node.md; the recorder hook
-and the path of one command through it: docs/architecture.md.
+every input, parameter change and step to an optional recorder. It is a lifecycle node:
+managed, it waits for ``~/change_state`` (configure, activate, deactivate, cleanup);
+unmanaged, it configures and activates itself at start. Its services reset the actuators,
+clear their faults and record takes (a bag directory per test case). What it publishes
+and takes, its parameters, QoS, stepping, states, services and diagnostics:
+docs/node.md; the recorder hook and the path of one command through it:
+docs/architecture.md.
 """
 
 import collections
 import math
+import os
 import threading
 import time
 
@@ -20,9 +25,11 @@ from rcl_interfaces.srv import ListParameters
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks
-from rclpy.exceptions import ParameterNotDeclaredException
-from rclpy.node import Node
+from rclpy.exceptions import ParameterException, ParameterNotDeclaredException
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_srvs.srv import Trigger
 
 from .clock_stepper import ClockStepper
 from .diagnostics import (actuator_status, ActuatorCounters, input_status, InputCounters,
@@ -34,19 +41,22 @@ from .parameter_descriptors import (as_declared_type, close_matches, fault_descr
                                     node_descriptors, NODE_PARAMETER_DEFAULTS,
                                     physical_descriptor, preset_descriptor,
                                     UndeclaredParameterError)
-from .rclpy_private import parameter_overrides
+from .rclpy_private import parameter_overrides, RCLError
 from .. import __version__, MODEL_NAMES
 from ..model.actuators import Actuators, FAULT_PREFIX
 from ..model.command_watchdog import arrival_steps_done, check_watchdog, CommandWatchdog
 from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet, SATURATION_FLAGS
 from ..model.parameters import PARAMETER_INFO, ParameterError
+from ..model.reset import reset_actuators
 from ..model.runnable import check_runnable, MODELS
 from ..recording.bag_directory import check_split_limit, SPLIT_LIMITS
 from ..recording.cdr import encode_diagnostic_array
 from ..recording.input_messages import apply_input, COMMAND, input_topics, max_payload_size
 from ..recording.output_messages import FleetEncoder, node_output_topics, run_output_topics
 from ..recording.run_format import describe_topics, IDENTITY_PARAMETERS, RunInfo
+from ..recording.run_recorder import RunRecorder
+from ..recording.takes import check_take_name, RecorderTee, TakeRecorder
 
 __all__ = ['EhaNode', 'INPUT_QOS', 'OUTPUT_QOS']
 
@@ -66,6 +76,9 @@ INPUT_BUDGET_OF_STEP = 0.5
 INPUT_REFRESH_S = 0.1  # how often the real-time node looks for input topics in use
 WARN_THROTTLE_S = 1.0
 SPIN_TIMEOUT_S = 0.1  # the longest a stop request waits when nothing else wakes the node
+INACTIVE_PERIOD_S = 0.1  # how often an inactive node takes (and drops) its inputs
+# The longest a service waits for the stepping thread to act between two steps.
+BETWEEN_STEPS_TIMEOUT_S = 2.0
 _NS = 10 ** 9
 # Node parameters a tick applies (recorded as changes; replay applies them too).
 _RUNTIME_NODE_PARAMETERS = ('publish_divider', 'command_timeout_s', 'on_command_loss')
@@ -90,32 +103,83 @@ def _node_of(info):
     return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
 
 
-class EhaNode(Node):
+class _BetweenSteps:
+    """An action a service hands the stepping thread, to run between two steps."""
+
+    def __init__(self, action):
+        self.action, self.result, self.error = action, None, None
+        self.done, self.cancelled, self.lock = threading.Event(), False, threading.Lock()
+
+    def run(self):
+        with self.lock:
+            if self.cancelled:
+                return
+            try:
+                self.result = self.action()
+            except ValueError as error:
+                self.error = error
+            self.done.set()
+
+
+class EhaNode(LifecycleNode):
     """Emulated EHAs: parameters, inputs, clock-locked stepping of all actuators, outputs.
 
-    Raises ``ParameterError`` (naming the parameter) or an rclpy ``ParameterException``
-    when the start-up parameters are invalid. In real time the stepping thread starts
-    with ``start`` (at construction unless ``autostart`` is False, so that a recorder can
-    be attached first); ``stop`` or ``destroy_node`` ends it.
+    Unmanaged (the default), it configures and activates itself: it raises
+    ``ParameterError`` (naming the parameter) or an rclpy ``ParameterException`` when the
+    start-up parameters are invalid, and in real time the stepping thread starts with
+    ``start`` (at construction unless ``autostart`` is False, so that a recorder can be
+    attached first); ``stop`` or ``destroy_node`` ends it. ``managed``: a lifecycle node
+    that starts unconfigured, its transitions through ``~/change_state``;
+    ``on_configure(node)`` is called at each successful configure (the command line
+    attaches its recorder there). A misspelt parameter name raises at construction
+    either way.
     """
 
-    def __init__(self, recorder=None, autostart: bool = True, **node_kwargs) -> None:
-        """Declare and validate the parameters, build the actuators, wire topics."""
-        super().__init__('eha', **node_kwargs)
-        self._recorder = None
+    def __init__(self, recorder=None, autostart: bool = True, managed: bool = False,
+                 on_configure=None, **node_kwargs) -> None:
+        """Declare the parameters; unmanaged, configure and activate (see the class)."""
+        super().__init__('eha', enable_communication_interface=managed, **node_kwargs)
+        self._managed = managed
+        self._on_configure = on_configure
+        self._run_recorder = self._take = self._recorder = None
         self._thread = None
         self._stopping = threading.Event()
+        self._configured = self._active = self._reanchor = False
+        self._between_steps = collections.deque()
+        self._parameter_requests = 0
         self._declare_parameters()
         self._check_overrides()
+        self._add_parameter_callbacks()
+        self._diagnostics = self.create_publisher(
+            DiagnosticArray, '/diagnostics', OUTPUT_QOS,
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        self._create_services()
+        if managed:
+            self._guard_change_state()
+            self._configure_error = ''
+            self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_unconfigured_status,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.get_logger().info('managed: unconfigured until ~/change_state configures it')
+            return
+        self._configure()
+        if recorder is not None:
+            self.attach_recorder(recorder)
+        self._active = True
+        self._log_configuration()
+        if autostart:
+            self.start()
+
+    def _configure(self):
+        """Validate the parameters, build the actuators, create the topics and timers."""
         self._read_node_parameters()
         self._build_actuators(self._values())
         self._create_counters()
         self._create_outputs()
         self._create_inputs()
-        self._add_parameter_callbacks()
         self._create_timers()
-        if recorder is not None:
-            self.attach_recorder(recorder)
+        self._configured = True
+
+    def _log_configuration(self):
         names = ', '.join(self.actuators.names)
         self.get_logger().info(
             f'{self._model_name} model at {self._rate_hz:g} Hz, {len(self.actuators)} '
@@ -123,8 +187,6 @@ class EhaNode(Node):
             f'{"sim time (/clock)" if self._sim_time else "steady clock"}, '
             f'inputs {self._input_reliability}, publishing every {self._publish_divider} '
             'step(s)')
-        if autostart:
-            self.start()
 
     def _build_actuators(self, values):
         """Build the fleet and its command watchdog from the start-up ``values``.
@@ -171,23 +233,27 @@ class EhaNode(Node):
         self.failed_steps = 0  # steps in which every actuator failed
         self._parameter_requests = 0
         self._ros_offset_ns = 0
+        self._next_diagnostics_ns = 0
         # The messages lost, by '<input role>/<kind>' (what the recorder is told).
         self._losses = collections.Counter()
         self._reported_losses = {}
 
     def _create_outputs(self):
-        """Create the output publishers (from the outputs table) and their encoder."""
+        """Create the output publishers (from the outputs table) and their encoder.
+
+        Managed, they are lifecycle publishers (enabled while active); either way only
+        the stepping publishes on them, so nothing is published while inactive.
+        """
         self._output_topics = node_output_topics(self.actuators, self._per_actuator_topics)
         no_events = PublisherEventCallbacks(use_default_callbacks=False)
-        self._outputs = {topic.role: self.create_publisher(
+        create = self.create_lifecycle_publisher if self._managed else self.create_publisher
+        self._outputs = {topic.role: create(
             message_class(topic.msg_type), topic.topic, OUTPUT_QOS,
             event_callbacks=no_events) for topic in self._output_topics}
         # The bytes straight to rcl (what Publisher.publish does for bytes, without its
         # type check and handle guard: the publishers live until the stepping thread ends).
         self._publish = [publisher.handle.publish_raw for publisher in self._outputs.values()]
         self._encode = FleetEncoder(self.actuators, self._output_topics)
-        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', OUTPUT_QOS,
-                                                  event_callbacks=no_events)
 
     def _create_inputs(self):
         """Create the input subscriptions the stepping thread takes from, and their bounds."""
@@ -226,12 +292,13 @@ class EhaNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # What the graph look finds (each swapped whole: the stepping thread reports it).
         self._unmatched, self._wrong_type, self._duplicate_nodes = [], [], 0
-        self._graph_check = self.create_timer(DIAGNOSTICS_PERIOD_S, self._check_graph,
-                                              clock=steady)
+        timers = self._own_timers = [
+            self.create_timer(DIAGNOSTICS_PERIOD_S, self._check_graph, clock=steady)]
+        self._sim_wake = self._clock_jumps = None
         if not self._sim_time and self.actuators.prefixed:
             self._refresh_live_takers()
-            self._live_check = self.create_timer(INPUT_REFRESH_S, self._refresh_live_takers,
-                                                 clock=steady)
+            timers.append(self.create_timer(INPUT_REFRESH_S, self._refresh_live_takers,
+                                            clock=steady))
         if self._sim_time:
             # Every /clock update wakes a guard condition: its callback runs the tick, and
             # sees the very first /clock (an rcl ROS-time timer misses it).
@@ -240,17 +307,20 @@ class EhaNode(Node):
                 JumpThreshold(min_forward=Duration(nanoseconds=1),
                               min_backward=Duration(nanoseconds=-1), on_clock_change=True),
                 post_callback=lambda jump: self._sim_wake.trigger())
-            self._diagnostics_timer = self.create_timer(
-                DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=steady)
-        self._next_diagnostics_ns = 0
+            timers.append(self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics,
+                                            clock=steady))
+        if self._managed:
+            timers.append(self.create_timer(INACTIVE_PERIOD_S, self._on_inactive_tick,
+                                            clock=steady))
         self._previous_report = None
 
     # -- start and stop -----------------------------------------------------------------
 
     def start(self) -> None:
         """Start stepping: the real-time thread (under sim time the /clock does it)."""
-        if self._sim_time or self._thread is not None:
+        if not self._active or self._sim_time or self._thread is not None:
             return
+        self._stopping.clear()
         self._thread = threading.Thread(target=self._run_real_time, name='eha_steps',
                                         daemon=True)
         self._thread.start()
@@ -258,17 +328,300 @@ class EhaNode(Node):
     def stop(self) -> None:
         """Stop the stepping thread (within one step period) and wait for it."""
         self._stopping.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join()
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join()
+            self._thread = None
 
     def destroy_node(self) -> None:
         """Stop stepping, count the inputs left unread, destroy the subscriptions, the node."""
         self.stop()
-        self._drain_inputs()
+        if self._configured:
+            self._drain_inputs()
+            self._destroy_inputs()
+        super().destroy_node()
+
+    def _destroy_inputs(self):
         for _, taker in self._takers:
             taker.destroy()
         self._takers = self._live_takers = []
-        super().destroy_node()
+
+    # -- lifecycle ----------------------------------------------------------------------
+
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        """Configure: validate the parameters, build the actuators, open the run file.
+
+        A refused parameter leaves the node unconfigured, the reason logged (ERROR) and
+        on /diagnostics.
+        """
+        try:
+            self._configure()
+        except (ParameterError, ParameterException) as error:
+            self._configure_error = 'configure refused: ' + ' '.join(str(error).split())
+            self.get_logger().error(self._configure_error)
+            self._publish_unconfigured_status()
+            return TransitionCallbackReturn.FAILURE
+        self._configure_error = ''
+        if self._on_configure is not None:
+            self._on_configure(self)
+        self._log_configuration()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _guard_change_state(self):
+        """Answer a ``~/change_state`` request rcl cannot carry out as refused, not raise.
+
+        rclpy lets rcl's error on an unknown transition (id 0, a label of no transition
+        from the state) out of the service callback, which ends the executor's spin.
+        """
+        service = self._service_change_state
+        change = service.callback
+
+        def guarded(request, response):
+            try:
+                return change(request, response)
+            except (RCLError, RuntimeError) as error:
+                state = self._state_machine.current_state[1]
+                self.get_logger().warning(
+                    f'transition {request.transition.label or request.transition.id!r} '
+                    f'refused in state {state}: ' + ' '.join(str(error).split()))
+                response.success = False
+                return response
+        service.callback = guarded
+
+    def _publish_unconfigured_status(self):
+        """While unconfigured: the lifecycle status on /diagnostics (why, if refused)."""
+        if self._configured:
+            return
+        node = self.get_fully_qualified_name()
+        now = self.get_clock().now().nanoseconds
+        self._diagnostics.publish(encode_diagnostic_array(*divmod(now, _NS), [
+            {'level': 2 if self._configure_error else 0, 'name': f'{node}: lifecycle',
+             'hardware_id': node, 'message': self._configure_error or 'unconfigured',
+             'values': [('lifecycle_state', 'unconfigured')]}]))
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        """Activate: the outputs enabled, stepping from the clock's next reading."""
+        result = super().on_activate(state)
+        if result == TransitionCallbackReturn.SUCCESS:
+            self._record_event('activate')
+            self.get_logger().info(f'active: stepping from step {self.fleet.steps + 1}')
+            self._active = True
+            self._reanchor = True
+            self.start()
+        return result
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        """Deactivate: stepping stops, every actuator in the command watchdog's safe state."""
+        self._deactivate()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        """Clean up: the run file closed complete, the topics and timers destroyed."""
+        self._teardown()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        """Shut down from any state: deactivated and cleaned up, the run file complete."""
+        if self._active:
+            self._deactivate()
+        if self._configured:
+            self._teardown()
+        return super().on_shutdown(state)
+
+    def on_error(self, state) -> TransitionCallbackReturn:
+        """After a transition raised: cleaned up, back to unconfigured."""
+        self.on_shutdown(state)
+        return TransitionCallbackReturn.SUCCESS
+
+    def _deactivate(self):
+        """Stop stepping; what arrived before is taken (recorded, applied); the safe state."""
+        self.stop()
+        self._take_inputs()
+        self._apply_pending()
+        self._active = False
+        self.watchdog.engage_all(self._commands, self.fleet)
+        self._record_event('deactivate')
+        self.get_logger().info(
+            f'inactive after step {self.fleet.steps}: the actuators in the safe state '
+            f'({self.watchdog.action}), inputs taken and dropped until activated')
+
+    def _teardown(self):
+        self.close_recorder()
+        self._destroy_inputs()
+        for publisher in self._outputs.values():
+            if self._managed:
+                self.destroy_lifecycle_publisher(publisher)
+            else:
+                self.destroy_publisher(publisher)
+        self._outputs, self._publish = {}, []
+        for timer in self._own_timers:
+            self.destroy_timer(timer)
+        if self._sim_wake is not None:
+            self._clock_jumps.unregister()
+            self.destroy_guard_condition(self._sim_wake)
+        self._configured = False
+
+    def _on_inactive_tick(self):
+        """While inactive: take and drop the inputs, apply parameters and service actions."""
+        if self._active:
+            return
+        self._drop_inputs()
+        self._apply_pending()
+        self._run_between_steps()
+        if self._recorder is not None:
+            self._recorder.on_steps_done(self.fleet.steps, self.get_clock().now().nanoseconds)
+        now = time.monotonic_ns()
+        if not self._sim_time and now >= self._next_diagnostics_ns:
+            self._next_diagnostics_ns = now + int(DIAGNOSTICS_PERIOD_S * _NS)
+            self._publish_diagnostics()
+
+    def _drop_inputs(self):
+        """Take every queued input and count it, applying and recording none (inactive)."""
+        for topic, taker in self._takers:
+            limit = self._size_limits[topic.role]
+            for data, _ in taker.take_all(TAKE_LIMIT * 100):
+                if len(data) > limit:
+                    self._refuse_oversized(topic, taker.topic_name, len(data), limit)
+                else:
+                    self.inputs.taken_inactive += 1
+        self._count_lost()
+
+    def _record_event(self, kind):
+        if self._recorder is not None:
+            self._recorder.on_event(kind, self.get_clock().now().nanoseconds, self.fleet.steps)
+
+    # -- services: reset, clear faults, takes -------------------------------------------
+
+    def _create_services(self):
+        for name, callback in (('~/reset', self._on_reset),
+                               ('~/clear_faults', self._on_clear_faults),
+                               ('~/start_take', self._on_start_take),
+                               ('~/stop_take', self._on_stop_take)):
+            self.create_service(Trigger, name, callback)
+
+    def _run_on_stepping(self, action):
+        """Run ``action()`` between two steps; return its result (raise its ValueError).
+
+        Where nothing steps beside the executor (inactive, or sim time: the tick runs in
+        the executor) at once, else handed to the stepping thread's next tick.
+        """
+        request = _BetweenSteps(action)
+        if self._thread is None:
+            request.run()
+        else:
+            self._between_steps.append(request)
+            if not request.done.wait(BETWEEN_STEPS_TIMEOUT_S):
+                with request.lock:
+                    if not request.done.is_set():
+                        request.cancelled = True
+                        raise ValueError('the stepping thread did not take the request within '
+                                         f'{BETWEEN_STEPS_TIMEOUT_S:g} s')
+        if request.error is not None:
+            raise request.error
+        return request.result
+
+    def _run_between_steps(self):
+        while self._between_steps:
+            self._between_steps.popleft().run()
+
+    def _answer(self, response, action):
+        """Fill a Trigger ``response`` from ``action()``: its message, or the refusal's."""
+        if not self._configured:
+            response.success, response.message = False, 'not configured'
+            return response
+        try:
+            response.message = action()
+            response.success = True
+        except ValueError as error:
+            response.success, response.message = False, str(error)
+        level = self.get_logger().info if response.success else self.get_logger().warning
+        level(response.message)
+        return response
+
+    def _on_reset(self, request, response):
+        """``~/reset``: the actuators back at their initial conditions (``model.reset``)."""
+        return self._answer(response, lambda: self._run_on_stepping(self._reset))
+
+    def _reset(self):
+        reset_actuators(self.fleet, self.watchdog, self._commands, self._loads)
+        self._record_event('reset')
+        return (f'reset: every actuator at its initial conditions from step '
+                f'{self.fleet.steps + 1}')
+
+    def _on_clear_faults(self, request, response):
+        """``~/clear_faults``: every fault parameter of every actuator set healthy."""
+        def clear():
+            parameters = [Parameter(self.actuators.fault_parameter(i, name), value=healthy)
+                          for i in range(len(self.actuators))
+                          for name, healthy in HEALTHY.as_dict().items()]
+            result = self.set_parameters_atomically(parameters)
+            if not result.successful:
+                raise ValueError(f'faults not cleared: {result.reason}')
+            return 'faults cleared: every actuator healthy from the next step'
+        return self._answer(response, clear)
+
+    def _on_start_take(self, request, response):
+        """``~/start_take``: reset, then record a take in ``record_dir/<take_name>``."""
+        def start():
+            if self._take is not None:
+                raise ValueError(f'a take is being recorded: {self._take.path}')
+            path = self._take_path()
+            return self._run_on_stepping(lambda: self._start_take(path))
+        return self._answer(response, start)
+
+    def _take_path(self):
+        directory = self.get_parameter('record_dir').value
+        name = self.get_parameter('take_name').value
+        if name:
+            path = os.path.join(directory, check_take_name(name))
+            if os.path.exists(path):
+                raise ValueError(f'take {path} exists: set take_name to a new name')
+            return path
+        n = 1
+        while os.path.exists(os.path.join(directory, f'take_{n}')):
+            n += 1
+        return os.path.join(directory, f'take_{n}')
+
+    def _start_take(self, path):
+        """Reset and attach a take's recorder (between two steps)."""
+        self._reset()
+        value = self.get_parameter
+        take = TakeRecorder(RunRecorder(path, max_duration_s=value('record_max_duration_s').value,
+                                        max_size_mb=value('record_max_size_mb').value),
+                            self.fleet.steps, self._losses)
+        take.on_start(self.run_info())
+        if take.error is not None:
+            take.close()
+            raise ValueError(f'take not recorded: {take.error}')
+        self._take = take
+        self._hook_recorders()
+        return f'take {path}: recording from step {self.fleet.steps + 1}'
+
+    def _on_stop_take(self, request, response):
+        """``~/stop_take``: the take's file closed complete; the node steps on."""
+        def stop():
+            take = self._run_on_stepping(self._detach_take)
+            take.close()
+            if take.error is not None:
+                raise ValueError(f'take {take.path}: {take.error}')
+            return f'take {take.path}: closed after step {self.fleet.steps}'
+        return self._answer(response, stop)
+
+    def _detach_take(self):
+        take = self._take
+        if take is None:
+            raise ValueError('no take is being recorded')
+        losses = {key: count for key, count in self._losses.items() if count}
+        take.on_input_losses(losses, self.get_clock().now().nanoseconds, self.fleet.steps)
+        take.on_steps_done(self.fleet.steps, self.get_clock().now().nanoseconds)
+        self._take = None
+        self._hook_recorders()
+        return take
+
+    def _hook_recorders(self):
+        """Hand the hooks to the whole run's recorder and the take's, when there is one."""
+        run, take = self._run_recorder, self._take
+        self._recorder = run if take is None else RecorderTee(run, take)
 
     # -- parameters ---------------------------------------------------------------------
 
@@ -695,10 +1048,13 @@ class EhaNode(Node):
 
     def _on_tick_sim_time(self):
         """Sim-time tick: anchor at the first /clock reading, then follow it."""
+        if not self._active:
+            return
         now = self.get_clock().now().nanoseconds
-        if not self.stepper.started:
+        if not self.stepper.started or self._reanchor:
             if now <= 0:
                 return
+            self._reanchor = False
             self.stepper.start(now, self.fleet.steps)
             self.get_logger().info(f'/clock started at {now * 1e-9:.9f} s')
             return
@@ -713,6 +1069,7 @@ class EhaNode(Node):
         """One tick, its effects in order: inputs, parameters, the due steps, the lock."""
         self._take_inputs()
         self._apply_pending()
+        self._run_between_steps()
         self._run_steps(self.stepper.due(now, self.fleet.steps))
         behind = self.stepper.steps_at(now) - self.fleet.steps
         if behind > self._worst_steps_behind:
@@ -778,7 +1135,8 @@ class EhaNode(Node):
                 sim_time=self._sim_time, started=self.stepper.started,
                 failed_steps=self.failed_steps,
                 previous_failed_steps=previous['failed_steps'] if previous else 0,
-                model_steps=fleet.steps, worst_steps_behind=self._worst_steps_behind),
+                model_steps=fleet.steps, worst_steps_behind=self._worst_steps_behind,
+                active=self._active),
             input_status(node, inputs, previous and previous['inputs'], self._unmatched,
                          self._wrong_type, self._duplicate_nodes),
         ]
@@ -813,7 +1171,8 @@ class EhaNode(Node):
     def attach_recorder(self, recorder) -> None:
         """Hand every input, output and parameter change from now on to ``recorder``."""
         recorder.on_start(self.run_info())
-        self._recorder = recorder
+        self._run_recorder = recorder
+        self._hook_recorders()
 
     def close_recorder(self) -> None:
         """Stop stepping, then detach and close the recorder, if any (at shutdown).
@@ -822,9 +1181,13 @@ class EhaNode(Node):
         where the run file is.
         """
         self.stop()
+        if not self._configured:
+            return
         self._drain_inputs()
         self._report_losses()
-        recorder, self._recorder = self._recorder, None
+        if self._take is not None:
+            self._detach_take().close()
+        recorder, self._run_recorder, self._recorder = self._run_recorder, None, None
         if recorder is None:
             return
         recorder.close()

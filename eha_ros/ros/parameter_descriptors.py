@@ -56,6 +56,7 @@ NODE_PARAMETER_DEFAULTS = {
     'record_dir': 'eha_runs',
     'record_max_duration_s': 600.0,
     'record_max_size_mb': 0.0,
+    'take_name': '',
 }
 
 
@@ -189,6 +190,11 @@ def node_descriptors():
             additional_constraints=split_limit_rule('record_max_size_mb'),
             floating_point_range=[FloatingPointRange(
                 from_value=0.0, to_value=math.inf, step=0.0)]),
+        'take_name': ParameterDescriptor(
+            name='take_name', type=ParameterType.PARAMETER_STRING,
+            description='the bag directory in record_dir of the next take (~/start_take); '
+                        'empty: take_<n>, the first free n',
+            additional_constraints='a directory name, not a path'),
     }
 
 

@@ -16,7 +16,9 @@ command) and ``joint_loads`` (effort = each one's load), one message each per sa
 as a flight-control computer commands its surfaces. Topics are relative (``--ros-args
 -r __ns:=/left_tab``). Publishers are reliable, keep last 10 (the ROS default). It does
 not configure the emulator: start ``eha_node`` with the scenario's model, preset and
-parameters (``config/aircraft.yaml`` for ``aircraft_manoeuvre``).
+parameters (``config/aircraft.yaml`` for ``aircraft_manoeuvre``); with ``--managed`` it
+drives a managed emulator through the case (``lifecycle_client.EmulatorRig``) and plays
+once it is active (``held`` until then).
 """
 
 import time
@@ -44,13 +46,15 @@ class ScenarioPlayer(Node):
     """Publishes a scenario's profiles once the emulator listens; ``done`` when finished."""
 
     def __init__(self, scenario: 'Scenario', rate_hz: float,
-                 listeners: Iterable[str] = ('eha',)) -> None:
+                 listeners: Iterable[str] = ('eha',), held: bool = False) -> None:
         """Create the publishers and the steady-clock timer at ``rate_hz``.
 
         Playing starts once every node named in ``listeners`` (in this namespace)
-        subscribes to both inputs and every known subscriber is matched.
+        subscribes to both inputs and every known subscriber is matched, and, if
+        ``held``, once ``held`` is set False.
         """
         super().__init__('eha_scenario')
+        self.held = held
         self.scenario = scenario
         self.listeners = frozenset(listeners)
         self.done = False
@@ -108,7 +112,7 @@ class ScenarioPlayer(Node):
         return self._command.topic_name, self._load.topic_name
 
     def _on_tick(self):
-        if self.done or not self.emulator_listening():
+        if self.held or self.done or not self.emulator_listening():
             return
         now = time.monotonic_ns()
         if self.start_ns is None:

@@ -11,8 +11,11 @@ the watchdog is on each input) run in one compiled call (``ActuatorFleet.run``),
 inputs set row by row beforehand: the same steps, in the same order, as one call each.
 A step in which the node's model refused every actuator (a failed step of the step
 table) is not run: the node kept its state there, and so does the replay (the step has
-no state: NaN). ``compare`` sets every recorded output beside the replayed step
-it belongs to.
+no state: NaN). The node's resets and lifecycle transitions (``Run.events``) act where
+the node did them, between the inputs taken before and after: a reset puts the actuators
+back at their initial conditions (``model.reset``), a deactivation puts each in the
+command watchdog's safe state. ``compare`` sets every recorded output beside the
+replayed step it belongs to.
 """
 
 from concurrent.futures import ThreadPoolExecutor
@@ -28,6 +31,7 @@ from ..model.faults import HEALTHY
 from ..model.fleet import ActuatorFleet
 from ..model.outputs import OUTPUTS
 from ..model.parameters import PARAMETER_INFO, ParameterError
+from ..model.reset import reset_actuators
 from ..recording.input_messages import apply_input, COMMAND, plain_values
 from ..recording.run_format import Run
 from ..recording.run_stream import iter_run
@@ -176,7 +180,7 @@ class _WindowReplay:
         self.states = {q: np.zeros((rows, n), dtype=bool if q in BOOL_QUANTITIES else float)
                        for q in QUANTITIES}
         self.block = max(256, _BLOCK_VALUES // n)
-        self.k, self.ei, self.pi = self.first, 0, 0
+        self.k, self.ei, self.pi, self.vi = self.first, 0, 0, 0
 
     def replay(self) -> 'Replay':
         """Replay every step of the window; return the :class:`Replay`."""
@@ -209,14 +213,31 @@ class _WindowReplay:
 
         The inputs, the parameter and fault changes, the watchdog.
         """
-        k, event_steps = self.k, self.event_steps
-        while self.ei < len(event_steps) and event_steps[self.ei] <= k:
-            self.apply_event(self.ei)
-            self.ei += 1
+        k, event_steps, events = self.k, self.event_steps, self.run.events
+        while True:
+            due = self.vi < len(events) and events[self.vi][0] <= k
+            before = events[self.vi][3] if due else len(event_steps)
+            while self.ei < before and event_steps[self.ei] <= k:
+                self.apply_event(self.ei)
+                self.ei += 1
+            if not due:
+                break
+            self.apply_node_event(events[self.vi][1])
+            self.vi += 1
         while self.pi < len(self.changes) and self.changes[self.pi][0] <= k:
             self.apply_change(*self.changes[self.pi][1:])
             self.pi += 1
         self.watchdog.before_step(k, self.commands, self.fleet)
+
+    def apply_node_event(self, kind):
+        """Apply a reset or lifecycle transition of the node (``Run.events``).
+
+        An activation changes nothing in the model: the node took no input while inactive.
+        """
+        if kind == 'reset':
+            reset_actuators(self.fleet, self.watchdog, self.commands, self.loads)
+        elif kind == 'deactivate':
+            self.watchdog.engage_all(self.commands, self.fleet)
 
     def apply_change(self, physical, injected, changed):
         """Apply one recorded parameter change (the ``--set`` overrides still win)."""
@@ -252,6 +273,8 @@ class _WindowReplay:
         end = min(self.steps, k + self.block)
         if self.pi < len(self.changes):
             end = min(end, self.changes[self.pi][0])
+        if self.vi < len(self.run.events):
+            end = min(end, self.run.events[self.vi][0])
         if f < len(self.failed):
             end = min(end, int(self.failed[f]) - 1)
         due = watchdog.next_due()
@@ -441,7 +464,8 @@ class Verification:
     ``node_steps``, ``relocated``); ``model_name``, ``substeps``, ``dt``: the replay's;
     ``output_steps`` and ``failed_steps``: :class:`StepRanges`; ``inputs``, ``rejected``,
     ``undecodable``: ``{input role: messages}``; ``parameter_changes``: every recorded
-    change (as ``Run.parameter_changes``); ``report``: ``{output key: (max |replayed -
+    change (as ``Run.parameter_changes``); ``events``: every reset and lifecycle
+    transition (as ``Run.events``); ``report``: ``{output key: (max |replayed -
     recorded|, outputs that differ)}`` (as :func:`compare`); ``disagreements`` as
     ``Run.disagreements``; ``wall_time_s``: the replay's stepping time (the windows' own),
     ``total_s``: the whole verification's wall time, reading the file and stepping (which
@@ -457,6 +481,7 @@ class Verification:
         self.rejected: Dict[str, int] = {}
         self.undecodable: Dict[str, int] = {}
         self.parameter_changes: list = []
+        self.events: list = []
         self.report: Dict[str, Tuple[float, int]] = {}
         self.disagreements: Dict[str, int] = {}
         self.wall_time_s = self.total_s = 0.0
@@ -473,6 +498,7 @@ class Verification:
             self.rejected[role] = self.rejected.get(role, 0) + replay.rejected[role]
             self.undecodable[role] = self.undecodable.get(role, 0) + replay.undecodable[role]
         self.parameter_changes.extend(run.parameter_changes)
+        self.events.extend(run.events)
         for key, (deviation, count) in compare(replay).items():
             worst, total = self.report.get(key, (0.0, 0))
             self.report[key] = (max(worst, deviation), total + count)
