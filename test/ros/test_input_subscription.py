@@ -65,8 +65,8 @@ def test_a_one_actuator_node_polls_every_input_topic(context):
     try:
         assert live_roles(node) == ALL | {'command', 'load_torque'}
         # no refresh, and none of the sim-time set-up (the executor's diagnostics timer,
-        # the /clock wake-up): the stepping thread ticks and reports alone
-        for sim_time_only in ('_live_check', '_diagnostics_timer', '_sim_wake'):
-            assert not hasattr(node, sim_time_only), sim_time_only
+        # the /clock wake-up): the stepping thread ticks and reports alone; the one timer
+        # is the graph look's
+        assert node._sim_wake is None and len(node._own_timers) == 1
     finally:
         node.destroy_node()
