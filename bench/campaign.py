@@ -1,5 +1,7 @@
 """Samples per second of an acceptance campaign: 1 and 2 Dask workers, and without Dask.
 
+And of the shipped flight campaign on 2 workers.
+
 Usage: ``python bench/campaign.py [--quick] [--samples N] [--json]``
 
 The campaign is the shipped ``aircraft_tolerances`` (the acceptance test of the seven
@@ -17,7 +19,11 @@ sample count set for each part; all parts run in this one process, one after the
   counted from the cluster's start to the last chunk stored (the cluster's start-up
   on its own line); the 2-worker run is the long one (``--samples``, default 10 000:
   the campaign of the performance page), and the driver's resident memory is sampled
-  after every chunk it stores (its growth from the first chunk to the last).
+  after every chunk it stores (its growth from the first chunk to the last);
+- **flight campaign, 2 workers**: ``run_campaign`` of the shipped ``flight_faults``
+  (128 closed-loop offline flights of 12 s, JSBSim and the seven actuators, chunks of 8
+  flown one after the other; with ``--quick`` its first two onsets only, 32 flights),
+  counted from the cluster's start.
 
 BLAS runs single-threaded here as Dask runs it in its workers (its nanny's
 ``OMP_NUM_THREADS=1`` and friends), so the loops and the workers do the same work.
@@ -41,6 +47,8 @@ from figures import emit, figure  # noqa: E402, I100 (bench/figures.py)
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 CAMPAIGN = 'aircraft_tolerances'
+FLIGHT_CAMPAIGN = 'flight_faults'
+QUICK_FLIGHT_ONSETS = 2
 LOOP_SAMPLES, QUICK_LOOP_SAMPLES = 200, 40
 ONE_WORKER_SAMPLES, QUICK_ONE_WORKER_SAMPLES = 400, 60
 TWO_WORKER_SAMPLES, QUICK_TWO_WORKER_SAMPLES = 10_000, 120
@@ -115,6 +123,25 @@ def on_cluster(count, workers):
     return run.ran, wall, up[0], growth
 
 
+def flight_on_cluster(quick):
+    """Run the flight campaign on a 2-worker LocalCluster; return (n, s)."""
+    import yaml
+
+    from eha_ros.campaign.campaign_file import campaign_path, load_campaign
+    from eha_ros.campaign.execution import run_campaign
+    with open(campaign_path(FLIGHT_CAMPAIGN), encoding='utf-8') as stream:
+        data = yaml.safe_load(stream)
+    if quick:
+        data['grid']['fault.onset_s'] = data['grid']['fault.onset_s'][:QUICK_FLIGHT_ONSETS]
+    with tempfile.TemporaryDirectory() as directory:
+        path = os.path.join(directory, FLIGHT_CAMPAIGN + '.yaml')
+        with open(path, 'w', encoding='utf-8') as stream:
+            yaml.safe_dump(data, stream)
+        began = time.perf_counter()
+        run = run_campaign(load_campaign(path), os.path.join(directory, 'out'), workers=2)
+    return run.ran, time.perf_counter() - began
+
+
 def main():
     """Measure the four parts and print their rates (and the JSON figures)."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
@@ -140,6 +167,9 @@ def main():
     print(f'2 workers: {n_two} samples in {t_two:.1f} s = {n_two / t_two:.2f} samples/s '
           f'(cluster up after {up_two:.1f} s); driver memory grew {growth / 1e6:.1f} MB '
           'from the first chunk stored to the last', flush=True)
+    n_flight, t_flight = flight_on_cluster(quick)
+    print(f'flight campaign, 2 workers: {n_flight} flights in {t_flight:.1f} s = '
+          f'{n_flight / t_flight:.2f} samples/s', flush=True)
     if options.json:
         rate_seq, rate_scalar = n_seq / t_seq, n_scalar / t_scalar
         rate_one, rate_two = n_one / t_one, n_two / t_two
@@ -157,6 +187,8 @@ def main():
             figure('campaign', 'LocalCluster start-up, 2 workers', up_two, 's'),
             figure('campaign', "driver's memory growth over the 2-worker run", growth / 1e6,
                    'MB'),
+            figure('campaign', f'flight campaign ({n_flight} offline flights), 2 workers: '
+                   'samples/s', n_flight / t_flight, 'samples/s'),
         ], [('campaign', 'Each part runs the shipped aircraft_tolerances campaign, BLAS '
              'single-threaded as in a Dask worker; rates count the cluster start-up.')])
 

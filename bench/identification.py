@@ -58,33 +58,18 @@ def truth(directory, faults):
     return read_measured(path)
 
 
-def verdicts_right(result, injected):
-    """Return True when every verdict is what the injected faults make it."""
-    from eha_ros.health.verdicts import verdict
-    for name, judged in result.verdicts.items():
-        if name in injected:
-            expected = verdict(name, injected[name])[0]
-        elif name in ('jam', 'spool_stuck'):
-            expected = 'healthy'
-        else:
-            if name == 'supply_factor' and judged['verdict'] == 'not identified':
-                continue
-            expected = 'healthy'
-        if judged['verdict'] != expected:
-            return False
-    return True
-
-
 def run_case(directory, injected, optimiser='cma'):
     """Identify the manoeuvre with ``injected`` ({name: value}); return the case's row."""
     from eha_ros.health.identification import identify
+    from eha_ros.health.verdicts import verdicts_right
     run = truth(directory, [f'{name}={value}' for name, value in injected.items()])
     began = time.process_time()
     result = identify(run, optimiser=optimiser)
     cpu_s = time.process_time() - began
     errors = {name: abs(result.estimates[name]['value'] - value) / abs(value)
               for name, value in injected.items()}
-    return {'injected': injected, 'errors': errors, 'right': verdicts_right(result, injected),
+    return {'injected': injected, 'errors': errors,
+            'right': verdicts_right(result.verdicts, injected),
             'wall_s': result.wall_time_s, 'cpu_s': cpu_s,
             'rms': result.residual['measured_angle']['rms']}
 

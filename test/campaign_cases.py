@@ -3,6 +3,11 @@
 The acceptance campaign plays a shortened sequence (two amplitudes, two frequencies,
 two threshold steps, a coarse stall bisection) so that a sample takes a fraction of a
 second; the scenario campaign sweeps a supply loss over its onset on the paper's case.
+The flight campaign flies the bank doublet with the left aileron's supply loss at an
+onset, and a rudder oscillation at 600 Hz in half the samples, above half the loop's
+1000 Hz rate: those samples fail alone. The identify campaign identifies the healthy
+actuator and a friction of 2.0 on the manoeuvre, and gives half its samples a dynamic
+friction above the static one (TFRd0 <= TFRs0 broken): those fail alone.
 """
 
 import math
@@ -46,6 +51,32 @@ chunk_size: {chunk_size}
 vary:
   fault.supply_factor: {{uniform: [0.05, 1.0]}}
   fault.onset_s: {{uniform: [0.0, 1.2]}}
+"""
+
+FLIGHT = """\
+description: a supply loss of the left aileron in the bank doublet
+run: flight
+scenario: bank_doublet
+limits:
+  bank_settled_error_deg: {{max: 2.0}}
+samples: {samples}
+seed: 5
+chunk_size: {chunk_size}
+grid:
+  rudder.fault.oscillation_hz: [0.0, 600.0]
+vary:
+  left_aileron.fault.supply_factor: {{uniform: [0.0, 1.0]}}
+  left_aileron.fault.onset_s: {{uniform: [0.0, 11.0]}}
+"""
+
+IDENTIFY = """\
+description: the healthy actuator and a friction of 2.0, identified
+run: identify
+seed: 4
+chunk_size: {chunk_size}
+grid:
+  fault.friction_factor: [1.0, 2.0]
+  dynamic_friction_nm: {{list: [1.0, 100.0], relative: true}}
 """
 
 

@@ -272,8 +272,6 @@ def load_campaign(name_or_path: str, samples: Optional[int] = None) -> Campaign:
         raise CampaignError(f'{path}: run: must be one of {", ".join(RUN_KINDS)} '
                             f'(got {run!r})')
     kind = RUN_KINDS[run]
-    if kind.unavailable:
-        raise CampaignError(f'{path}: run: {run}: {kind.unavailable}')
     keys = _COMMON_KEYS + kind.keys
     unknown = [key for key in data if key not in keys]
     if unknown:

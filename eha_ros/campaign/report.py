@@ -10,9 +10,10 @@
   largest in magnitude first.
 - **Plots** (``write_plots``): ``histograms.png`` (each limited metric's distribution
   and its limit), ``scatter.png`` (each limited metric against its most influential
-  name) and, for a campaign varying faults, ``fault_map.png`` (the fault's magnitude
-  against its onset coloured by the outcome, or without an onset, against each limited
-  metric coloured by whether it passed there).
+  name) and, for a campaign varying faults, ``fault_map.png`` (each fault's magnitude
+  against its onset coloured by the outcome, the other faults healthy, or without an
+  onset, the first fault's against each limited metric coloured by the share failing
+  it there).
 """
 
 import math
@@ -22,6 +23,7 @@ from typing import List, Optional, Tuple
 import numpy as np
 
 from .store import read_meta, read_results
+from ..model.faults import HEALTHY
 
 __all__ = ['format_summary', 'load_report', 'rank_correlation', 'Report', 'wilson_interval',
            'write_plots']
@@ -300,6 +302,37 @@ def write_plots(report: Report, directory: str) -> List[str]:
     return paths
 
 
+def _field_default(name: str) -> float:
+    """Return the healthy value of fault name ``[<actuator>.]fault.<field>`` as a number."""
+    return float(getattr(HEALTHY, name.split('fault.', 1)[1]))
+
+
+def _onset_of(name: str, onsets: List[str]) -> str:
+    """Return the onset that times fault ``name``: its actuator's, else the common one."""
+    own = name.split('fault.', 1)[0] + 'fault.onset_s'
+    return own if own in onsets else ('fault.onset_s' if 'fault.onset_s' in onsets
+                                      else onsets[0])
+
+
+def _cells(x, y, failing):
+    """Return the distinct (x, y) points and the share of their samples ``failing``."""
+    cells = {}
+    for point, fails in zip(zip(x.tolist(), y.tolist()), failing.tolist()):
+        cells.setdefault(point, []).append(fails)
+    points = sorted(cells)
+    return (np.array([p[0] for p in points]), np.array([p[1] for p in points]),
+            np.array([np.mean(cells[p]) for p in points]))
+
+
+def _log_scale(ax, x):
+    positive = x[x > 0]
+    if positive.size and positive.max() / positive.min() > 100:  # a sweep over decades
+        if (x > 0).all():
+            ax.set_xscale('log')
+        else:
+            ax.set_xscale('symlog', linthresh=float(positive.min()))
+
+
 def _fault_map(report: Report, plt) -> Optional[object]:
     """Return the fault map figure, or None when the campaign varies no fault magnitude."""
     numeric = report.numeric_varied()
@@ -307,44 +340,83 @@ def _fault_map(report: Report, plt) -> Optional[object]:
     onsets = [name for name in numeric if name.endswith('fault.onset_s')]
     if not faults or not (onsets or report.limited):
         return None
+    if onsets:
+        return _onset_map(report, plt, faults[:_MAP_PANELS], onsets)
     magnitude = faults[0]
     x = report.array(magnitude)
     figure, ax = plt.subplots(figsize=(7.5, 4.5))
-    if onsets:
-        y = report.array(onsets[0])
-        for passed, colour, label in ((True, 'C2', 'passed'), (False, 'C3', 'failed')):
-            keep = report.ok & (report.passed == passed)
-            ax.scatter(x[keep], y[keep], c=colour, s=14, label=label)
-        ax.scatter(x[~report.ok], y[~report.ok], c='k', marker='x', s=14, label='did not run')
-        ax.set_ylabel(onsets[0] + ' [s]')
-        ax.legend(fontsize=8)
-    else:
-        # Without an onset: each limited metric at each magnitude, coloured by the share
-        # of the samples there (the other varied values: actuators, tolerances) failing it.
-        items = report.limited
-        magnitudes = sorted({float(v) for v in x[report.ok] if np.isfinite(v)})
-        points = []
-        for row, item in enumerate(items):
-            failing = _failing(report, item)
-            for value in magnitudes:
-                here = report.ok & (x == value)
-                points.append((value, row, failing[here].mean()))
-        xs, ys, shares = (np.array(column) for column in zip(*points))
-        drawn = ax.scatter(xs, ys, c=shares, cmap='RdYlGn_r', vmin=0.0, vmax=1.0, s=40,
-                           marker='s')
-        figure.colorbar(drawn, ax=ax, label='share of the samples failing it')
-        ax.set_yticks(range(len(items)))
-        ax.set_yticklabels(items, fontsize=7)
+    # Without an onset: each limited metric at each magnitude, coloured by the share
+    # of the samples there (the other varied values: actuators, tolerances) failing it.
+    items = report.limited
+    magnitudes = sorted({float(v) for v in x[report.ok] if np.isfinite(v)})
+    points = []
+    for row, item in enumerate(items):
+        failing = _failing(report, item)
+        for value in magnitudes:
+            here = report.ok & (x == value)
+            points.append((value, row, failing[here].mean()))
+    xs, ys, shares = (np.array(column) for column in zip(*points))
+    drawn = ax.scatter(xs, ys, c=shares, cmap='RdYlGn_r', vmin=0.0, vmax=1.0, s=40,
+                       marker='s')
+    figure.colorbar(drawn, ax=ax, label='share of the samples failing it')
+    ax.set_yticks(range(len(items)))
+    ax.set_yticklabels(items, fontsize=7)
     ax.set_xlabel(magnitude)
     ax.set_title(f'{report.meta["name"]}: outcome by fault magnitude (green pass, red fail)',
                  fontsize=9)
-    positive = x[report.ok & (x > 0)]
-    if positive.size and positive.max() / positive.min() > 100:  # a sweep over decades
-        if (x[report.ok] > 0).all():
-            ax.set_xscale('log')
-        else:
-            ax.set_xscale('symlog', linthresh=float(positive.min()))
+    _log_scale(ax, x[report.ok])
     figure.tight_layout()
+    return figure
+
+
+# The most fault magnitudes the map draws against their onsets, one panel each.
+_MAP_PANELS = 4
+
+
+def _onset_map(report: Report, plt, faults: List[str], onsets: List[str]):
+    """Return one panel per fault: its magnitude x its onset, coloured by the outcome.
+
+    A panel shows the samples where the other faults are at their healthy values (all
+    of them if none is), each point the share of its samples failing (one sample: pass
+    green, fail red).
+    """
+    columns = min(2, len(faults))
+    rows = int(math.ceil(len(faults) / columns))
+    figure, axes = plt.subplots(rows, columns, figsize=(6.2 * columns, 4.2 * rows),
+                                squeeze=False)
+    failing = report.ok & ~report.passed
+    drawn = None
+    for ax, magnitude in zip(axes.flat, faults):
+        others = report.ok.copy()
+        for other in faults:
+            if other != magnitude:
+                others &= report.array(other) == _field_default(other)
+        keep = others if others.any() else report.ok
+        x, onset = report.array(magnitude), _onset_of(magnitude, onsets)
+        y = report.array(onset)
+        if keep.any():
+            xs, ys, shares = _cells(x[keep], y[keep], failing[keep])
+            drawn = ax.scatter(xs, ys, c=shares, cmap='RdYlGn_r', vmin=0.0, vmax=1.0,
+                               s=30, marker='s')
+        if (~report.ok).any():
+            ax.scatter(x[~report.ok], y[~report.ok], c='k', marker='x', s=14,
+                       label='did not run')
+            ax.legend(fontsize=8)
+        alone = ' (the other faults healthy)' if others.any() and len(faults) > 1 else ''
+        ax.set_xlabel(magnitude + alone, fontsize=8)
+        ax.set_ylabel(onset + ' [s]', fontsize=8)
+        if all(isinstance(v, bool) for v in report.columns[magnitude]):
+            ax.set_xticks([0.0, 1.0])
+            ax.set_xticklabels(['false', 'true'])
+            ax.set_xlim(-0.5, 1.5)
+        else:
+            _log_scale(ax, x[keep])
+    for ax in list(axes.flat)[len(faults):]:
+        ax.set_visible(False)
+    if drawn is not None:
+        figure.colorbar(drawn, ax=list(axes.flat), label='share of the samples failing')
+    figure.suptitle(f'{report.meta["name"]}: outcome by fault magnitude and onset '
+                    '(green pass, red fail)', fontsize=10)
     return figure
 
 

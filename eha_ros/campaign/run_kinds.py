@@ -2,143 +2,45 @@
 
 A run kind reads its own keys of the campaign file (``load``: checks the varied names
 and their distributions against what they vary), names its metrics and their limits
-(``metrics``) and runs a chunk of samples as one fleet (``run_chunk``), returning one
-row per sample: ``sample``, ``status`` (``ok`` or ``error``), ``error`` (the failure's
-message), ``passed``, ``failed_items`` (the limited metrics that failed), the varied
-values as drawn, each metric's value (NaN when not measured) and its margin to its
-limit (``margin.<metric>``; >= 0 passes, NaN when it cannot decide).
+(``metrics``) and runs a chunk of samples (``run_chunk``: as one fleet where the kind
+can), returning one row per sample (``run_rows``: the sample, its status and error,
+its verdict, the varied values as drawn, each metric and its margin to its limit).
 
 - ``acceptance``: the acceptance test (``eha_characterize`` offline) against a spec,
   of the default actuator or one actuator of a params file; a chunk is one fleet
   playing every sample's sequence in lock-step (``fleet_rig``).
 - ``scenario``: a scenario file (``eha_sim --scenario``), every actuator of it; a chunk
   is one fleet of every sample's actuators, faults injected at each sample's onset.
-- ``flight`` and ``identify``: not yet (they need ``eha_flight --offline`` and
-  ``eha_identify``).
+- ``flight`` (``flight_kind``): a flight scenario flown offline (``eha_flight
+  --offline``'s loop), each sample's parameters and faults at their onsets; a chunk is
+  its samples flown one after the other.
+- ``identify`` (``identify_kind``): the identification manoeuvre simulated with each
+  sample's degradations and seeded sensor noise, then identified (``eha_identify``);
+  a chunk is its samples one after the other.
 """
 
 from dataclasses import dataclass
-import math
 import os
 import time
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, Tuple
 
 import numpy as np
 
-from .campaign_file import Campaign, CampaignError, check_distribution, physical_or_fault
+from .campaign_file import CampaignError, check_distribution, physical_or_fault
+from .flight_kind import FlightKind
+from .identify_kind import IdentifyKind
+from .run_rows import (ACTUATOR, actuator_target, all_distributions, apply_changes,
+                       base_value, check_onset, checked, judge, Metric, new_row, ONSET,
+                       read_limits, resolve, RunKind, Value)
 from .sampling import samples
 from ..model.actuators import Actuators
 from ..model.faults import Faults, HEALTHY
 from ..model.fleet import ActuatorFleet
 from ..model.outputs import OUTPUTS
 from ..model.parameters import EhaParameters, PARAMETER_INFO, ParameterError, preset
-from ..sim.characterization_spec import Limit, load_spec, margin, SpecError
+from ..sim.characterization_spec import Limit, load_spec, SpecError
 
-__all__ = ['Metric', 'RUN_KINDS', 'RunKind']
-
-ONSET = 'fault.onset_s'
-ACTUATOR = 'actuator'
-
-
-@dataclass(frozen=True)
-class Metric:
-    """One metric of a row: its name and its limit (None: reported, not judged)."""
-
-    name: str
-    limit: Optional[Limit] = None
-
-
-class RunKind:
-    """One kind of run: its keys, how it validates and runs a chunk of samples."""
-
-    name = ''
-    keys: Tuple[str, ...] = ()
-    unavailable = ''
-
-    def load(self, campaign: Campaign, data: dict) -> object:
-        """Return the kind's settings from the file's ``data``; check every varied name."""
-        raise NotImplementedError
-
-    def metrics(self, campaign: Campaign) -> List[Metric]:
-        """Return the metrics of a row, in order."""
-        raise NotImplementedError
-
-    def identity(self, campaign: Campaign) -> str:
-        """Return what the rows depend on beyond the campaign file, as text.
-
-        The spec, scenario and params file it names are read from other files: a
-        resumed campaign must find them as they were (``Campaign.fingerprint``).
-        """
-        raise NotImplementedError
-
-    def run_chunk(self, campaign: Campaign, start: int, end: int) -> List[dict]:
-        """Run samples ``start`` to ``end`` (excluded) as one fleet; return their rows."""
-        raise NotImplementedError
-
-
-class _NotYet(RunKind):
-    def __init__(self, name, program):
-        self.name = name
-        self.unavailable = f'not yet: it needs {program}, which is not built yet'
-
-
-def _figure_value(figure):
-    return math.nan if figure is None or figure.value is None else float(figure.value)
-
-
-def _row(index, values, metrics, status='ok', error=''):
-    """Return a row with every metric and margin column (NaN until measured)."""
-    row = {'sample': index, 'status': status, 'error': error, 'passed': False,
-           'failed_items': ''}
-    row.update(values)
-    for metric in metrics:
-        row[metric.name] = math.nan
-        if metric.limit is not None:
-            row['margin.' + metric.name] = math.nan
-    return row
-
-
-def _judge(row, metrics, figures):
-    """Fill in a row's metrics, margins and verdict from ``figures`` (name -> Figure)."""
-    failed = []
-    for metric in metrics:
-        figure = figures.get(metric.name)
-        row[metric.name] = _figure_value(figure)
-        if metric.limit is None:
-            continue
-        found = None if figure is None else margin(figure, metric.limit)
-        row['margin.' + metric.name] = math.nan if found is None else float(found)
-        if found is None or found < 0.0:
-            failed.append(metric.name)
-    row['passed'] = not failed
-    row['failed_items'] = ','.join(failed)
-
-
-def _resolve(value, distribution, base):
-    """Return the value to set: the drawn one, times the base value when relative."""
-    return value * base if distribution.relative else value
-
-
-def _distributions(campaign):
-    return {**campaign.grid, **campaign.vary}
-
-
-def _apply(params: EhaParameters, faults: Faults, changes: Dict[str, object]):
-    """Return ``params`` and ``faults`` with ``changes`` (physical or ``fault.`` names)."""
-    physical = {k: v for k, v in changes.items() if k in PARAMETER_INFO}
-    fault = {k[len('fault.'):]: v for k, v in changes.items() if k.startswith('fault.')}
-    return params.replace(**physical), faults.replace(**fault)
-
-
-def _checked(model, dt, params, faults):
-    """Raise ``ParameterError`` when the model cannot run ``params`` with ``faults``."""
-    ActuatorFleet(model, params, n=1, dt=dt).set_faults(0, faults)
-
-
-def _base_value(name, params, faults):
-    if name.startswith('fault.'):
-        return getattr(faults, name[len('fault.'):])
-    return getattr(params, name)
+__all__ = ['ACTUATOR', 'Metric', 'ONSET', 'RUN_KINDS', 'RunKind']
 
 
 @dataclass
@@ -203,7 +105,7 @@ class Acceptance(RunKind):
                 params = {'eha': preset(str(data.get('preset', 'reversible')), **overrides)}
                 faults = {'eha': HEALTHY}
             for name in names:
-                _checked(model, float(dt), params[name], faults[name])
+                checked(model, float(dt), params[name], faults[name])
         except ParameterError as error:
             raise CampaignError(f'{path}: {error}') from None
         settings = _AcceptanceSettings(spec, model, float(dt), names, params, faults)
@@ -212,7 +114,7 @@ class Acceptance(RunKind):
 
     def _check_names(self, campaign, settings):
         path = campaign.path
-        distributions = _distributions(campaign)
+        distributions = all_distributions(campaign)
         tested = list(settings.names)
         if ACTUATOR in distributions:
             chosen = distributions[ACTUATOR]
@@ -238,7 +140,7 @@ class Acceptance(RunKind):
                 raise CampaignError(f'{path}: {key}: unknown name; an acceptance campaign '
                                     'varies a physical parameter (' + ', '.join(PARAMETER_INFO)
                                     + '), fault.<field> or actuator')
-            bases = [_base_value(name, settings.params[a], settings.faults[a]) for a in tested]
+            bases = [base_value(name, settings.params[a], settings.faults[a]) for a in tested]
             check_distribution(path, key, name, distribution, bases)
 
     def identity(self, campaign):
@@ -259,19 +161,19 @@ class Acceptance(RunKind):
         from .fleet_rig import run_sequences
         settings = campaign.settings
         metrics = self.metrics(campaign)
-        distributions = _distributions(campaign)
+        distributions = all_distributions(campaign)
         rows, runnable = [], []
         for index, values in zip(range(start, end), samples(campaign, start, end)):
-            row = _row(index, values, metrics)
+            row = new_row(index, values, metrics)
             rows.append(row)
             actuator = values.get(ACTUATOR, settings.names[0])
             params, faults = settings.params[actuator], settings.faults[actuator]
-            changes = {name: _resolve(value, distributions[name],
-                                      _base_value(name, params, faults))
+            changes = {name: resolve(value, distributions[name],
+                                     base_value(name, params, faults))
                        for name, value in values.items() if name != ACTUATOR}
             try:
-                params, faults = _apply(params, faults, changes)
-                _checked(settings.model, settings.dt, params, faults)
+                params, faults = apply_changes(params, faults, changes)
+                checked(settings.model, settings.dt, params, faults)
             except ParameterError as error:
                 row.update(status='error', error=str(error))
                 continue
@@ -284,7 +186,7 @@ class Acceptance(RunKind):
             if isinstance(outcome, Exception):
                 row.update(status='error', error=f'{type(outcome).__name__}: {outcome}')
             else:
-                _judge(row, metrics, outcome.figures)
+                judge(row, metrics, outcome.figures)
         return rows
 
 
@@ -327,26 +229,10 @@ class ScenarioRun(RunKind):
             raise CampaignError(f'{path}: scenario {scenario.name}: {error}') from None
         names = scenario.names()
         metric_names = [m.name for m in self._metrics(names)]
-        limits = {}
-        raw = data.get('limits') or {}
-        if not isinstance(raw, dict):
-            raise CampaignError(f'{path}: limits: must be a mapping of metric: {{min, max}}')
-        for name, bounds in raw.items():
-            targets = [f'{a}.{name}' for a in names] if len(names) > 1 and \
-                name in _SCENARIO_METRICS else [name]
-            if any(t not in metric_names for t in targets):
-                raise CampaignError(f'{path}: limits: unknown metric {name!r}; metrics are '
-                                    + ', '.join(metric_names))
-            if not isinstance(bounds, dict) or not bounds or set(bounds) - {'min', 'max'}:
-                raise CampaignError(f'{path}: limits.{name}: expected {{min: X}} and/or '
-                                    '{max: Y}')
-            for key, value in bounds.items():
-                if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                        or not math.isfinite(value):
-                    raise CampaignError(f'{path}: limits.{name}.{key}: must be a finite '
-                                        f'number (got {value!r})')
-            for target in targets:
-                limits[target] = Limit(bounds.get('min'), bounds.get('max'))
+        limits = read_limits(
+            path, data.get('limits'), metric_names,
+            lambda name: [f'{a}.{name}' for a in names] if len(names) > 1
+            and name in _SCENARIO_METRICS else [name])
         settings = _ScenarioSettings(scenario, names, params, faults, limits)
         self._check_names(campaign, settings)
         return settings
@@ -354,41 +240,21 @@ class ScenarioRun(RunKind):
     def _check_names(self, campaign, settings):
         path = campaign.path
         names = settings.names
-        for name, distribution in _distributions(campaign).items():
+        for name, distribution in all_distributions(campaign).items():
             key = ('grid.' if name in campaign.grid else 'vary.') + name
             if name == ONSET:
-                self._check_onset(path, key, distribution, settings.scenario.duration_s)
+                check_onset(path, key, distribution, settings.scenario.duration_s,
+                            "the scenario's duration")
                 continue
-            indices, own = self._target(name, names)
+            indices, own = actuator_target(name, names)
             if indices is None:
                 prefixed = ' (or <actuator>.<name>, actuators ' + ', '.join(names) + ')' \
                     if len(names) > 1 else ''
                 raise CampaignError(f'{path}: {key}: unknown name; a scenario campaign varies '
                                     'a physical parameter (' + ', '.join(PARAMETER_INFO)
                                     + f'), fault.<field>{prefixed} or {ONSET}')
-            bases = [_base_value(own, settings.params[i], settings.faults[i]) for i in indices]
+            bases = [base_value(own, settings.params[i], settings.faults[i]) for i in indices]
             check_distribution(path, key, own, distribution, bases)
-
-    @staticmethod
-    def _check_onset(path, key, distribution, duration):
-        if distribution.relative:
-            raise CampaignError(f'{path}: {key}: an onset cannot be relative')
-        for value in distribution.extremes():
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not 0.0 <= value < duration:
-                raise CampaignError(f'{path}: {key}: {distribution.text()} leaves the rule '
-                                    f'of {ONSET}: must be in [0, {duration:g}) s, the '
-                                    f"scenario's duration (got {value!r})")
-
-    @staticmethod
-    def _target(name, names):
-        """Return (actuator indices, physical or fault name) that ``name`` varies."""
-        if physical_or_fault(name):
-            return list(range(len(names))), name
-        actuator, dot, rest = name.partition('.')
-        if len(names) > 1 and dot and actuator in names and physical_or_fault(rest):
-            return [names.index(actuator)], rest
-        return None, name
 
     @staticmethod
     def _metrics(names):
@@ -417,24 +283,24 @@ class ScenarioRun(RunKind):
         scenario, names = settings.scenario, settings.names
         per = len(names)
         metrics = self.metrics(campaign)
-        distributions = _distributions(campaign)
+        distributions = all_distributions(campaign)
         rows, runnable = [], []
         for index, values in zip(range(start, end), samples(campaign, start, end)):
-            row = _row(index, values, metrics)
+            row = new_row(index, values, metrics)
             rows.append(row)
             changes = [{} for _ in names]
             for name, value in values.items():
                 if name == ONSET:
                     continue
-                indices, own = self._target(name, names)
+                indices, own = actuator_target(name, names)
                 for i in indices:
-                    base = _base_value(own, settings.params[i], settings.faults[i])
-                    changes[i][own] = _resolve(value, distributions[name], base)
+                    base = base_value(own, settings.params[i], settings.faults[i])
+                    changes[i][own] = resolve(value, distributions[name], base)
             try:
-                sets = [_apply(settings.params[i], settings.faults[i], changes[i])
+                sets = [apply_changes(settings.params[i], settings.faults[i], changes[i])
                         for i in range(per)]
                 for params, faults in sets:
-                    _checked(scenario.model, scenario.dt_s, params, faults)
+                    checked(scenario.model, scenario.dt_s, params, faults)
             except ParameterError as error:
                 row.update(status='error', error=str(error))
                 continue
@@ -494,19 +360,10 @@ class ScenarioRun(RunKind):
                           'settle_time_s': found.settle_time_s,
                           'overshoot_rad': found.overshoot_rad}
                 for name, value in values.items():
-                    figures[prefix + name] = _Value(value)
-            _judge(row, metrics, figures)
+                    figures[prefix + name] = Value(value)
+            judge(row, metrics, figures)
         return rows
 
 
-@dataclass
-class _Value:
-    """A scenario metric as a figure the spec's ``margin`` reads (no bound)."""
-
-    value: Optional[float]
-    bound: str = ''
-
-
 RUN_KINDS = {kind.name: kind for kind in (
-    Acceptance(), ScenarioRun(), _NotYet('flight', 'eha_flight --offline'),
-    _NotYet('identify', 'eha_identify'))}
+    Acceptance(), ScenarioRun(), FlightKind(), IdentifyKind())}

@@ -1,7 +1,8 @@
 """A flight's summary in numbers and its plot; a faulty flight against its healthy twin.
 
 ``summary(run)`` gives the figures ``eha_flight`` prints: the bank and pitch tracking
-errors (RMS and peak, at the law's updates), each surface's travel and peak rate, each
+errors (RMS and peak, at the law's updates, and settled: the largest over the last
+``SETTLE_WINDOW_S`` of each hold of the reference), each surface's travel and peak rate, each
 actuator's peak hinge load against its stall torque. ``fault_effects(faulty, healthy)``
 states each fault's effect: per faulted actuator its travel and peak rate in both runs,
 the tracking errors, the time to reach 90 % of the first bank or pitch reference step,
@@ -17,8 +18,11 @@ import numpy as np
 
 from .loop import FlightRun
 
-__all__ = ['fault_effects', 'format_effects', 'format_summary', 'plot_flight', 'step_times',
-           'summary']
+__all__ = ['fault_effects', 'format_effects', 'format_summary', 'plot_flight',
+           'settled_error', 'SETTLE_WINDOW_S', 'step_times', 'summary']
+
+# The end of each hold of a reference where its error counts as settled [s].
+SETTLE_WINDOW_S = 1.0
 
 
 def _errors(run: FlightRun, axis: str):
@@ -26,11 +30,28 @@ def _errors(run: FlightRun, axis: str):
     return float(np.sqrt(np.mean(error ** 2))), float(np.max(np.abs(error)))
 
 
+def settled_error(run: FlightRun, axis: str, window_s: float = SETTLE_WINDOW_S) -> float:
+    """Return the largest tracking error [deg] over the last ``window_s`` of each hold.
+
+    A hold of the reference lasts from one of its changes to the next (or the run's
+    start or end); a hold shorter than ``window_s`` counts whole.
+    """
+    ref = run.law_output(f'{axis}_ref_rad')
+    error = np.abs(run.law_output(f'{axis}_rad') - ref)
+    changes = list(np.flatnonzero(np.abs(np.diff(ref)) > 1e-9) + 1)
+    window = max(1, int(round(window_s / run.dt)))
+    worst = 0.0
+    for start, end in zip([0] + changes, changes + [len(ref)]):
+        worst = max(worst, float(np.max(error[max(start, end - window):end])))
+    return math.degrees(worst)
+
+
 def summary(run: FlightRun) -> Dict[str, object]:
     """Return the figures of one flight (angles in deg, rates in deg/s, loads in N*m)."""
     figures = {}
     for axis in ('bank', 'pitch'):
         figures[f'{axis}_rms_error_deg'], figures[f'{axis}_peak_error_deg'] = _errors(run, axis)
+        figures[f'{axis}_settled_error_deg'] = settled_error(run, axis)
     surfaces = {}
     for i, name in enumerate(run.names):
         angle = np.degrees(run.true_angle[:, i])

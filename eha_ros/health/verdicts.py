@@ -1,4 +1,4 @@
-"""The healthy range of each identified degradation, and the verdict on an estimate.
+"""The healthy range of each identified degradation, the verdict on an estimate, the right one.
 
 ``THRESHOLDS[name] = (degraded, failed)`` in the catalogue's units (``faults.FAULT_INFO``):
 an estimate is ``degraded`` from the first threshold on and ``failed`` from the second,
@@ -8,9 +8,10 @@ set against the loop's own scales, with the default parameters (docs/prognostics
 "Verdicts"): the static dead band, the loop's stiffness, the stall torque.
 """
 
-from typing import Dict, Tuple
+from typing import Dict, Mapping, Tuple
 
-__all__ = ['HEALTHY_VALUES', 'THRESHOLDS', 'healthy_range', 'resolution', 'verdict']
+__all__ = ['expected_verdicts', 'HEALTHY_VALUES', 'THRESHOLDS', 'healthy_range',
+           'resolution', 'verdict', 'verdicts_right']
 
 HEALTHY_VALUES = {'friction_factor': 1.0, 'leakage_m3_per_s_pa': 0.0, 'supply_factor': 1.0,
                   'valve_bias_a': 0.0, 'torque_motor_factor': 1.0, 'sensor_bias_rad': 0.0,
@@ -72,3 +73,37 @@ def verdict(name: str, value: object) -> Tuple[str, str]:
     if level >= degraded:
         return 'degraded', f'{sign}>= {degraded:g}'
     return 'healthy', healthy_range(name)
+
+
+_DISCRETE = ('jam', 'spool_stuck')
+
+
+def expected_verdicts(injected: Mapping[str, object]) -> Dict[str, Tuple[str, ...]]:
+    """Return, per identified name, the verdicts that are right for the injected truth.
+
+    ``injected``: the degradations of the run (name: value; the others healthy). Each
+    continuous one is right at the verdict its thresholds give its true value; a supply
+    that is healthy may also be ``not identified`` (the run shows the supply only once
+    its stall torque nears the manoeuvre's load). A jam or a stuck spool injected is
+    ``failed`` and makes every other estimate ``not identified`` (the run is dominated
+    by it); without one, both are ``healthy``.
+    """
+    discrete = [name for name in _DISCRETE if injected.get(name)]
+    right = {}
+    for name in HEALTHY_VALUES:
+        if discrete:
+            right[name] = ('failed',) if name in discrete else ('not identified',)
+        elif name in _DISCRETE:
+            right[name] = ('healthy',)
+        else:
+            judged = verdict(name, injected.get(name, HEALTHY_VALUES[name]))[0]
+            right[name] = (judged, 'not identified') if (
+                name == 'supply_factor' and judged == 'healthy') else (judged,)
+    return right
+
+
+def verdicts_right(verdicts: Mapping[str, Mapping[str, str]],
+                   injected: Mapping[str, object]) -> bool:
+    """Return True when every verdict (``Identification.verdicts``) is a right one."""
+    right = expected_verdicts(injected)
+    return all(verdicts[name]['verdict'] in right[name] for name in right if name in verdicts)

@@ -52,9 +52,9 @@ def test_the_fingerprint_follows_the_spec_the_campaign_names(tmp_path):
 
 def test_every_shipped_campaign_loads():
     for name in ('aircraft_tolerances', 'fault_friction', 'fault_leakage', 'fault_supply',
-                 'supply_loss_onset'):
+                 'supply_loss_onset', 'flight_faults', 'identification_accuracy'):
         campaign = load_campaign(name)
-        assert campaign.total >= 49 and campaign.description
+        assert campaign.total >= 17 and campaign.description
 
 
 def test_an_unknown_parameter_is_refused_by_name(tmp_path):
@@ -103,8 +103,6 @@ def test_zero_samples_are_refused(tmp_path):
 @pytest.mark.parametrize('text, expected', [
     ('run: acceptance\nsamples: 2\nvary: {kp_a_per_rad: {uniform: [0.04, 0.06]}}\n'
      'colour: red\n', "unknown key 'colour'"),
-    ('run: flight\nsamples: 2\n', 'flight: not yet'),
-    ('run: identify\nsamples: 2\n', 'identify: not yet'),
     ('run: jump\n', 'run: must be one of acceptance, scenario, flight, identify'),
     ('run: acceptance\nsamples: 2\n', 'nothing varies'),
     ('run: acceptance\nsamples: 2\nvary: {kp_a_per_rad: {uniform: [0.06, 0.04]}}\n',
