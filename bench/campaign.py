@@ -22,7 +22,7 @@ sample count set for each part; all parts run in this one process, one after the
   after every chunk it stores (its growth from the first chunk to the last);
 - **flight campaign, 2 workers**: ``run_campaign`` of the shipped ``flight_faults``
   (128 closed-loop offline flights of 12 s, JSBSim and the seven actuators, chunks of 8
-  flown one after the other; with ``--quick`` its first two onsets only, 32 flights),
+  flown one after the other; with ``--quick`` its first onset only, 16 flights),
   counted from the cluster's start.
 
 BLAS runs single-threaded here as Dask runs it in its workers (its nanny's
@@ -48,7 +48,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 CAMPAIGN = 'aircraft_tolerances'
 FLIGHT_CAMPAIGN = 'flight_faults'
-QUICK_FLIGHT_ONSETS = 2
+QUICK_FLIGHT_ONSETS = 1
 LOOP_SAMPLES, QUICK_LOOP_SAMPLES = 200, 40
 ONE_WORKER_SAMPLES, QUICK_ONE_WORKER_SAMPLES = 400, 60
 TWO_WORKER_SAMPLES, QUICK_TWO_WORKER_SAMPLES = 10_000, 120
@@ -189,8 +189,9 @@ def main():
                    'MB'),
             figure('campaign', f'flight campaign ({n_flight} offline flights), 2 workers: '
                    'samples/s', n_flight / t_flight, 'samples/s'),
-        ], [('campaign', 'Each part runs the shipped aircraft_tolerances campaign, BLAS '
-             'single-threaded as in a Dask worker; rates count the cluster start-up.')])
+        ], [('campaign', 'The acceptance parts run the shipped aircraft_tolerances campaign, '
+             'the flight part flight_faults; BLAS single-threaded as in a Dask worker; rates '
+             'count the cluster start-up.')])
 
 
 if __name__ == '__main__':

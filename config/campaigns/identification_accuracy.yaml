@@ -4,8 +4,10 @@
 # CSV eha_sim --csv writes and identified from that file alone: the cases of
 # docs/prognostics.md, "Accuracy" (each degradation at a degraded and a failed
 # magnitude, a jam, a stuck spool, the healthy actuator). A sample passes when every
-# verdict is right and the fit explains the run down to the noise (residual at most
-# 3e-4 rad); the errors of the estimates are in the store and the report.
+# verdict is right, the injected degradation is estimated within 5 % of its value
+# (relative_error) and the fit explains the run down to the noise (residual at most
+# 3e-4 rad): the targets test/health/test_identification.py holds the fit to (which
+# allows backlash 10 %). Every estimate and its error are in the store.
 #   eha_campaign run identification_accuracy
 #   eha_campaign report campaign_results/identification_accuracy
 description: identification of single degradations on the manoeuvre, estimates and verdicts
@@ -13,6 +15,7 @@ run: identify
 scenario: identification
 sensor_noise_rad: 1.0e-4
 limits:
+  relative_error: {max: 0.05}
   residual_rms_rad: {max: 3.0e-4}
 seed: 3
 chunk_size: 2

@@ -21,9 +21,11 @@ estimate (``estimate.<name>``, a discrete fault 1 or 0), its error against the t
 (``error.<name>``, estimate - truth, in the catalogue's units) and whether its verdict is
 right (``verdict_right.<name>``, 1 or 0, limited to >= 1: a sample passes when every
 verdict is right, ``failed_items`` names the wrong ones; ``verdicts.expected_verdicts``
-says which are right); ``residual_rms_rad``, the fit's residual. The campaign's
-``limits`` may add limits on the estimates and errors. A chunk is its samples run
-one after the other (each fit is a search of fleets of its own).
+says which are right); ``relative_error``, the largest relative error of the injected
+continuous degradations (|estimate - truth| / |truth|; 0 when none is injected, the
+healthy actuator or a discrete fault alone); ``residual_rms_rad``, the fit's residual.
+The campaign's ``limits`` may limit any of them but the verdicts. A chunk is its
+samples run one after the other (each fit is a search of fleets of its own).
 """
 
 from dataclasses import dataclass
@@ -71,7 +73,7 @@ class _IdentifySettings:
 def _metric_names():
     names = [f'estimate.{name}' for name in IDENTIFIED]
     names += [f'error.{name}' for name in IDENTIFIED]
-    return names + ['residual_rms_rad']
+    return names + ['relative_error', 'residual_rms_rad']
 
 
 class IdentifyKind(RunKind):
@@ -155,9 +157,10 @@ class IdentifyKind(RunKind):
     def metrics(self, campaign):
         """Return the estimates, their errors, the verdicts right (limited) and the residual."""
         limits = campaign.settings.limits
-        found = [Metric(name, limits.get(name)) for name in _metric_names()[:-1]]
+        names = _metric_names()
+        found = [Metric(name, limits.get(name)) for name in names[:-2]]
         found += [Metric(f'verdict_right.{name}', _RIGHT) for name in HEALTHY_VALUES]
-        return found + [Metric('residual_rms_rad', limits.get('residual_rms_rad'))]
+        return found + [Metric(name, limits.get(name)) for name in names[-2:]]
 
     def truth(self, campaign, index, values) -> Tuple[object, Dict[str, object], list]:
         """Return (the truth's parameters, the injected degradations, the fault specs).
@@ -244,11 +247,14 @@ def _figures(result, injected) -> Dict[str, Value]:
     """Return the row's figures of an ``Identification`` against the ``injected`` truth."""
     truth = Faults(**injected)
     right = expected_verdicts(injected)
-    figures = {}
+    figures, relative = {}, [0.0]
     for name in IDENTIFIED:
-        estimate = float(result.estimates[name]['value'])
+        estimate, true = float(result.estimates[name]['value']), float(getattr(truth, name))
         figures[f'estimate.{name}'] = Value(estimate)
-        figures[f'error.{name}'] = Value(estimate - float(getattr(truth, name)))
+        figures[f'error.{name}'] = Value(estimate - true)
+        if name in injected and name in SEARCH:
+            relative.append(abs(estimate - true) / (abs(true) or 1.0))
+    figures['relative_error'] = Value(max(relative))
     for name, verdicts in right.items():
         figures[f'verdict_right.{name}'] = Value(
             1.0 if result.verdicts[name]['verdict'] in verdicts else 0.0)

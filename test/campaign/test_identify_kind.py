@@ -33,6 +33,8 @@ def test_the_rows_are_the_same_whatever_the_workers_and_the_friction_is_found(tm
     assert friction['fault.friction_factor'] == 2.0
     assert friction['estimate.friction_factor'] == pytest.approx(2.0, rel=0.05)
     assert friction['error.friction_factor'] == friction['estimate.friction_factor'] - 2.0
+    assert friction['relative_error'] == abs(friction['error.friction_factor']) / 2.0
+    assert healthy['relative_error'] == 0.0  # nothing injected
     assert healthy['estimate.friction_factor'] == pytest.approx(1.0, rel=0.05)
     for row in (healthy, friction):
         assert row['status'] == 'ok' and row['passed'] is True
