@@ -14,7 +14,7 @@ parameters and its faults:
   ``jam=true@0.5``), ``fault.ramp_s`` the ramp of its magnitudes.
 
 A sample whose parameters or fault schedule the model cannot run, or whose flight
-fails, records its error. The metrics are the flight report's
+fails or gives a non-finite error, records its error. The metrics are the flight report's
 (``flight.report.summary``): the bank and pitch tracking errors, RMS, peak and settled
 (the largest over the last second of each hold of the reference), in degrees, judged
 against the campaign's ``limits``. One JSBSim aircraft flies one flight at a time, so
@@ -23,6 +23,7 @@ trimmed aircraft).
 """
 
 from dataclasses import dataclass, replace
+import math
 from typing import Dict, List, Tuple
 
 from .campaign_file import CampaignError, check_distribution
@@ -173,6 +174,11 @@ class FlightKind(RunKind):
                 figures = summary(fly(flight))
             except Exception as error:  # the sample's failure, recorded; the others go on
                 row.update(status='error', error=f'{type(error).__name__}: {error}')
+                continue
+            broken = [name for name in FLIGHT_METRICS if not math.isfinite(figures[name])]
+            if broken:
+                row.update(status='error', error='the flight gave a non-finite '
+                           + ', '.join(broken))
                 continue
             judge(row, metrics, {name: Value(float(figures[name])) for name in FLIGHT_METRICS})
         return rows
