@@ -87,7 +87,7 @@ def judge(row, metrics, figures):
             continue
         found = None if figure is None else margin(figure, metric.limit)
         row['margin.' + metric.name] = math.nan if found is None else float(found)
-        if found is None or found < 0.0:
+        if found is None or not found >= 0.0:  # NaN: it cannot decide, never passes
             failed.append(metric.name)
     row['passed'] = not failed
     row['failed_items'] = ','.join(failed)

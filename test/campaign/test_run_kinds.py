@@ -6,6 +6,8 @@ from campaign_cases import ACCEPTANCE, rows_of, SCENARIO, write_campaign
 from eha_ros import make_model
 from eha_ros.campaign.campaign_file import load_campaign
 from eha_ros.campaign.run_kinds import RUN_KINDS
+from eha_ros.campaign.run_rows import judge, Metric, new_row, Value
+from eha_ros.sim.characterization_spec import Limit
 from eha_ros.sim.fault_schedule import FaultSchedule
 from eha_ros.sim.simulation import run_metrics, simulate
 import pyarrow as pa
@@ -74,3 +76,12 @@ def test_a_jammed_rudder_stays_at_zero_and_the_other_surfaces_do_not_notice(tmp_
     others = [name for name in healthy if name.startswith(('left_', 'right_'))]
     assert others and all(healthy[name] == jammed[name] or (
         math.isnan(healthy[name]) and math.isnan(jammed[name])) for name in others)
+
+
+def test_a_metric_that_is_not_a_number_never_passes_its_limit():
+    metrics = [Metric('peak_error_rad', Limit(None, 0.02)), Metric('rms_error_rad')]
+    row = new_row(0, {}, metrics)
+    judge(row, metrics, {'peak_error_rad': Value(math.nan), 'rms_error_rad': Value(0.1)})
+    assert row['passed'] is False and row['failed_items'] == 'peak_error_rad'
+    judge(row, metrics, {'peak_error_rad': Value(0.01), 'rms_error_rad': Value(math.nan)})
+    assert row['passed'] is True and row['margin.peak_error_rad'] == 0.02 - 0.01
