@@ -36,7 +36,7 @@ PROG = 'eha_flight'
 
 def add_flight_arguments(parser) -> None:
     """Add ``--scenario``, ``--config`` and ``--duration``, which the flight programs share."""
-    from ..flight.scenario import flight_scenario_names
+    from ..sim.config_files import flight_scenario_names  # no model kernels for --help
     parser.add_argument('--scenario', default='bank_doublet', metavar='NAME|PATH',
                         help='the flight scenario: one of %s, or a YAML path (default '
                              'bank_doublet)' % ', '.join(flight_scenario_names()))

@@ -17,7 +17,7 @@ from typing import Dict
 from .config import (DEFAULT_CONFIG, FlightConfig, FlightConfigError, load_flight_config,
                      read_mapping)
 from ..model.parameters import ParameterError
-from ..sim.config_files import config_names, config_path
+from ..sim.config_files import config_path, flight_scenario_names, FLIGHT_SCENARIOS
 from ..sim.fault_schedule import FaultSchedule, FaultScheduleError
 from ..sim.profiles import parse_profile, Profile, ProfileError
 
@@ -48,17 +48,9 @@ class FlightScenario:
         return int(round(self.duration_s / self.config.dt))
 
 
-_FOLDER = os.path.join('flight', 'scenarios')
-
-
-def flight_scenario_names() -> list:
-    """Return the names of the shipped flight scenarios, sorted."""
-    return config_names(_FOLDER)
-
-
 def _path(name_or_path):
     try:
-        return config_path(name_or_path, _FOLDER, 'flight scenario')
+        return config_path(name_or_path, FLIGHT_SCENARIOS, 'flight scenario')
     except FileNotFoundError as error:
         raise FlightConfigError(str(error)) from None
 

@@ -810,6 +810,8 @@ class EhaNode(LifecycleNode):
                 return SetParametersResult(successful=False, reason=(
                     f"{p.name} is the actuators' default at start, read-only at runtime: "
                     f'set <actuator>.{p.name} ({", ".join(self.actuators.names)})'))
+        if not self._configured:
+            return SetParametersResult(successful=True)  # configure checks them all
         try:
             sets, faults, _ = self._changes(parameters)
             for i in set(sets) | set(faults):
@@ -821,7 +823,7 @@ class EhaNode(LifecycleNode):
 
     def _accept_parameters(self, parameters):
         """Post-set: queue the validated set; the next tick applies it between two steps."""
-        if not parameters:
+        if not parameters or not self._configured:
             return
         self.inputs.parameters_applied += 1
         sets, faults, watchdog = self._changes(parameters)

@@ -15,12 +15,13 @@ import sys
 from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 import yaml
 
-__all__ = ['ConfigFileError', 'config_dir', 'MAX_CONFIG_BYTES', 'read_yaml', 'scenario_names',
-           'scenario_path']
+__all__ = ['ConfigFileError', 'config_dir', 'FLIGHT_SCENARIOS', 'flight_scenario_names',
+           'MAX_CONFIG_BYTES', 'read_yaml', 'scenario_names', 'scenario_path']
 
 # The largest YAML input file read [bytes]: a config file is a few kilobytes; this keeps
 # a wrong path (a recording, a disk image) from being read into memory.
 MAX_CONFIG_BYTES = 16 * 2 ** 20
+FLIGHT_SCENARIOS = os.path.join('flight', 'scenarios')  # the flight scenarios' folder
 
 
 class ConfigFileError(ValueError):
@@ -93,6 +94,11 @@ def config_path(name_or_path: str, folder: str, what: str) -> str:
 def scenario_names() -> list:
     """Return the names of the shipped scenarios (config/scenarios), sorted."""
     return config_names('scenarios')
+
+
+def flight_scenario_names() -> list:
+    """Return the names of the shipped flight scenarios (config/flight/scenarios), sorted."""
+    return config_names(FLIGHT_SCENARIOS)
 
 
 def scenario_path(name_or_path: str) -> str:

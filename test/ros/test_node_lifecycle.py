@@ -91,6 +91,10 @@ def test_every_transition_does_what_its_state_says_and_wrong_ones_are_refused(tm
         answer = _trigger(probe, 'reset')
         assert not answer.success and answer.message == 'not configured'
         assert _bags(runs) == []
+        # Parameters set while unconfigured are the ones configure checks and uses.
+        results = probe.set_parameters('/eha', {'command_timeout_s': 30.0,
+                                                'fault.seed': 3})
+        assert all(result.successful for result in results)
 
         assert _change(probe, 'configure')
         assert _state(probe) == 'inactive'
@@ -154,6 +158,8 @@ def test_every_transition_does_what_its_state_says_and_wrong_ones_are_refused(tm
     # (The deactivation came after the last step: it acts on none, as an input would.)
     assert [kind for _, kind, _, _ in run.events] == ['activate', 'reset']
     assert run.parameters['fault.friction_factor'] == 1.0
+    assert run.parameters['command_timeout_s'] == 30.0
+    assert run.parameters['fault.seed'] == 3
     changed = [changes for _, _, changes in run.parameter_changes]
     assert {'fault.friction_factor': 1.5} in changed
     assert any(c.get('fault.friction_factor') == 1.0 for c in changed)  # cleared
