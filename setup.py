@@ -28,16 +28,18 @@ setup(
     # provides rclpy and the messages itself).
     install_requires=['setuptools', 'numpy', 'numba>=0.61,<0.69', 'PyYAML', 'mcap',
                       'zstandard', 'matplotlib', 'control'],
-    # Each tool's own extras: pip install 'eha_ros[flight]', 'eha_ros[campaign]'.
+    # Each tool's own extras: pip install 'eha_ros[flight]', 'eha_ros[campaign]', 'eha_ros[live]'.
     extras_require={'test': ['pytest', 'pytest-xdist', 'pytest-timeout', 'mcap-ros2-support',
-                             'rosbags', 'scipy', 'cma', 'progpy', 'flake8'],
+                             'rosbags', 'scipy', 'cma', 'progpy', 'flake8', 'websockets'],
                     # The aircraft loop (eha_flight, eha_fdm, eha_autopilot) only.
                     'flight': ['jsbsim==1.3.*'],
                     # The campaigns (eha_campaign) only.
                     'campaign': ['dask', 'distributed', 'pyarrow'],
                     # eha_identify's optimisers and the ProgPy model (eha_node and eha_demo
                     # never import them).
-                    'health': ['scipy', 'cma', 'progpy']},
+                    'health': ['scipy', 'cma', 'progpy'],
+                    # The live view (eha_live) only.
+                    'live': ['foxglove-sdk>=0.30']},
     zip_safe=True,
     maintainer='eha_ros developers',
     maintainer_email='eha_ros@example.com',
@@ -57,6 +59,7 @@ setup(
             'eha_autopilot = eha_ros.cli.autopilot:main',
             'eha_campaign = eha_ros.cli.campaign:main',
             'eha_identify = eha_ros.cli.identify:main',
+            'eha_live = eha_ros.cli.live:main',
         ],
     },
 )

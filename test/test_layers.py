@@ -5,11 +5,14 @@ The layers, bottom up (docs/architecture.md): the physics (``model``), the file 
 campaigns (``campaign``), the ROS layer (``ros``) and the programs (``cli``). The package
 root holds ``__init__`` only, which may import the physics. Every import counts, a
 function's own included; an import under ``if TYPE_CHECKING:`` is a type annotation's and
-does not run.
+does not run. Each tool's extra libraries (setup.py's extras) are imported by that
+tool's modules only, and the node and the demo load none of them.
 """
 
 import ast
 import os
+import subprocess
+import sys
 
 import pytest
 
@@ -55,6 +58,19 @@ def imported(module, path):
     return [name for name in names if name == 'eha_ros' or name.startswith('eha_ros.')]
 
 
+def imported_libraries(path):
+    """Return the top-level names of every module ``path`` imports (any scope)."""
+    with open(path, encoding='utf-8') as stream:
+        tree = ast.parse(stream.read())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and not node.level:
+            names.add(node.module.split('.')[0])
+        elif isinstance(node, ast.Import):
+            names.update(alias.name.split('.')[0] for alias in node.names)
+    return names
+
+
 def layer_of(name):
     """Return the index of the layer of module ``name`` (-1: the package root)."""
     parts = name.split('.')
@@ -81,3 +97,36 @@ def test_the_check_sees_an_upward_import(tmp_path):
     path = tmp_path / 'probe.py'
     path.write_text('def f():\n    from ..ros.node import EhaNode\n')
     assert layer_of(imported('eha_ros.recording.probe', str(path))[0]) == LAYERS.index('ros')
+
+
+# Each extra's libraries (setup.py extras_require) and the modules that may import them.
+EXTRAS = {
+    'flight': (('jsbsim',), ('eha_ros.flight.aircraft',)),
+    'campaign': (('dask', 'distributed', 'pyarrow'), ('eha_ros.campaign.',)),
+    'health': (('scipy', 'cma', 'progpy'), ('eha_ros.health.',)),
+    'live': (('foxglove',), ('eha_ros.recording.live_server',)),
+}
+
+
+@pytest.mark.parametrize('extra', sorted(EXTRAS))
+def test_an_extras_libraries_are_imported_by_its_tool_only(extra):
+    libraries, allowed = EXTRAS[extra]
+    importers = {module: sorted(imported_libraries(path) & set(libraries))
+                 for module, path in MODULES.items()}
+    strays = {module: found for module, found in importers.items()
+              if found and not module.startswith(allowed)}
+    assert not strays, f'{extra} libraries imported outside its tool: {strays}'
+    assert any(importers[module] for module in importers if module.startswith(allowed))
+
+
+def test_the_node_and_the_demo_load_no_extra():
+    # scipy aside: numba imports it whenever it is installed.
+    libraries = sorted(name for names, _ in EXTRAS.values() for name in names
+                       if name != 'scipy')
+    code = ('import sys\n'
+            'import eha_ros.cli.node, eha_ros.cli.demo, eha_ros.ros.node, eha_ros.cli.live\n'
+            f'print(" ".join(m for m in {libraries!r} if m in sys.modules))\n')
+    done = subprocess.run([sys.executable, '-c', code], cwd=os.path.dirname(PACKAGE),
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == []
