@@ -22,7 +22,7 @@ import json
 import math
 
 SUBJECTS = ('model', 'node timing', 'recording', 'replay/plot', 'start-up', 'demo',
-            'campaign', 'prognostics')
+            'campaign', 'prognostics', 'live view')
 
 
 def _finite(value):

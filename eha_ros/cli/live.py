@@ -101,8 +101,7 @@ def _serve(options, server) -> int:
               flush=True)
         print(f'{PROG}: in Foxglove: Open connection, Foxglove WebSocket, {server.url}; '
               'layout config/foxglove/eha_live.json', flush=True)
-        while not stop:
-            live.spin_once(0.1)
+        live.serve(lambda: bool(stop))
         server.close()
         print(f'{PROG}: passed {sum(live.sent)} of {sum(live.received)} messages received',
               flush=True)

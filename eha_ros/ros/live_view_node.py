@@ -1,13 +1,18 @@
 """The live view's bridge: a running node's topics, raw, to a Foxglove WebSocket server.
 
-:class:`LiveViewNode` asks the emulator node for its actuators (its parameters), then
-advertises the topics ``recording.live_topics`` lists on a
+:class:`LiveViewNode` advertises the topics ``recording.live_topics`` lists for the
+node (:func:`node_topics` asks the node for its actuators) on a
 ``recording.live_server.LiveServer`` and subscribes to a ROS topic only while a
 Foxglove client subscribes to its channel, so an idle live view adds no reader to the
-node's writers. Each message is taken raw (the CDR bytes, no decoding) and passed on,
-at most ``max_rate_hz`` a second per topic (``live_topics.RateLimit``). The
-subscriptions are best effort: they match the node's reliable writers without
-acknowledging, so the node never waits for or re-sends to the live view.
+node's writers. The subscriptions are best effort (they match the node's reliable
+writers without acknowledging: the node never waits for, or re-sends to, the live view)
+and no executor serves them: :meth:`LiveViewNode.poll`, called by the program's loop
+every :attr:`LiveViewNode.period_s`, takes their raw CDR messages itself
+(``input_subscription.TakenSubscription``, as the node takes its inputs) and passes them
+on undecoded, stamped with the middleware's reception time. With ``max_rate_hz`` > 0 a
+topic keeps a history of one, so a poll takes at most its newest message, and at most
+``max_rate_hz`` of them a second go on (``live_topics.RateLimit``): what reaches Python
+is the rate shown, not the node's 1 kHz. With 0, every message goes on.
 """
 
 import os
@@ -17,6 +22,7 @@ from typing import List, Optional
 
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from .input_subscription import TakenSubscription
 from .message_types import message_class
 from .node_client import NodeClient
 from .private_node import PrivateNode
@@ -26,8 +32,13 @@ from ..recording.live_topics import live_topics, LiveTopic, RateLimit
 
 __all__ = ['LiveViewNode', 'node_topics']
 
-_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                  reliability=ReliabilityPolicy.BEST_EFFORT)
+# The polls' period bounds [s]: at most this late to a watch change or a stop request,
+# and no busier than a poll a millisecond.
+MAX_PERIOD_S = 0.1
+MIN_PERIOD_S = 0.001
+# Without a rate limit: a poll each 10 ms, and room for that many messages of 1 kHz.
+EVERY_MESSAGE_PERIOD_S = 0.01
+EVERY_MESSAGE_DEPTH = 1000
 
 
 def node_topics(node: str, timeout_s: float) -> List[LiveTopic]:
@@ -60,16 +71,21 @@ class LiveViewNode:
         self.received = [0] * len(self.topics)
         self.sent = [0] * len(self.topics)
         self._limits = [RateLimit(max_rate_hz) for _ in self.topics]
-        self._subscriptions = [None] * len(self.topics)
+        if max_rate_hz:
+            self.period_s = min(MAX_PERIOD_S, max(MIN_PERIOD_S, 1.0 / max_rate_hz))
+            depth = 1
+        else:
+            self.period_s, depth = EVERY_MESSAGE_PERIOD_S, EVERY_MESSAGE_DEPTH
+        self._qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                               reliability=ReliabilityPolicy.BEST_EFFORT)
+        self._subscriptions: List[Optional[TakenSubscription]] = [None] * len(self.topics)
         self._requests = queue.SimpleQueue()
-        self._wake = self._ros.node.create_guard_condition(self._follow_clients)
         server.on_watch = self._on_watch
         server.advertise(self.topics)
 
     def _on_watch(self, index: int, watched: bool) -> None:
-        """From the server's thread: queue the change for the executor's thread."""
+        """From the server's thread: queue the change for the next poll."""
         self._requests.put((index - self._first, watched))
-        self._wake.trigger()
 
     def _follow_clients(self) -> None:
         """Subscribe to the topics clients now watch; drop those nobody watches."""
@@ -83,36 +99,43 @@ class LiveViewNode:
             subscription = self._subscriptions[index]
             if watched and subscription is None:
                 topic = self.topics[index]
-                self._subscriptions[index] = self._ros.node.create_subscription(
-                    message_class(topic.msg_type), topic.name, self._forward(index), _QOS,
-                    raw=True)
+                self._subscriptions[index] = TakenSubscription(
+                    self._ros.node, message_class(topic.msg_type), topic.name, self._qos)
             elif not watched and subscription is not None:
-                self._ros.node.destroy_subscription(subscription)
+                subscription.destroy()
                 self._subscriptions[index] = None
 
-    def _forward(self, index: int):
-        """Return the callback of topic ``index``: count, rate-limit and pass on."""
-        limit, server, channel = self._limits[index], self.server, self._first + index
-        received, sent = self.received, self.sent
+    def poll(self) -> None:
+        """Follow the clients' subscriptions; pass on what the watched topics received."""
+        self._follow_clients()
+        depth = self._qos.depth
+        for index, subscription in enumerate(self._subscriptions):
+            if subscription is None:
+                continue
+            limit, channel = self._limits[index], self._first + index
+            for data, received_ns in subscription.take_all(depth):
+                self.received[index] += 1
+                if limit.passes(received_ns):
+                    self.sent[index] += 1
+                    self.server.publish(channel, data, received_ns)
 
-        def forward(data: bytes) -> None:
-            now_ns = time.time_ns()
-            received[index] += 1
-            if limit.passes(now_ns):
-                sent[index] += 1
-                server.publish(channel, data, now_ns)
-        return forward
+    def serve(self, stop) -> None:
+        """Poll every ``period_s`` until ``stop()`` is true."""
+        due = time.monotonic()
+        while not stop():
+            self.poll()
+            due = max(due + self.period_s, time.monotonic())
+            time.sleep(max(0.0, due - time.monotonic()))
 
     def subscribed(self) -> List[str]:
         """Return the names of the ROS topics subscribed now."""
         return [topic.name for topic, subscription in zip(self.topics, self._subscriptions)
                 if subscription is not None]
 
-    def spin_once(self, timeout_s: float) -> None:
-        """Run the callbacks ready within ``timeout_s``."""
-        self._ros.executor.spin_once(timeout_sec=timeout_s)
-
     def close(self) -> None:
-        """Destroy the node and its context (the server stays the caller's)."""
+        """Destroy the subscriptions, the node and its context (the server is the caller's)."""
         self.server.on_watch = None
+        for subscription in self._subscriptions:
+            if subscription is not None:
+                subscription.destroy()
         self._ros.close()
