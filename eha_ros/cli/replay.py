@@ -2,7 +2,7 @@
 
 Usage::
 
-    eha_replay RUN [--csv OUT.csv] [--plot OUT.png]
+    eha_replay RUN [--csv OUT.csv] [--plot OUT.png] [--actuator NAME] [--start S] [--end S]
     eha_replay RUN --model second_order [--set NAME=VALUE ...] [--csv ...] [--plot ...]
     eha_replay RUN --publish [--rate FACTOR] [--clock] [--ack-timeout S]
 
@@ -17,10 +17,14 @@ format 1 or 2 does not record that count: the report says so, and a closed one p
 its outputs. Every mode reads the run in windows of about :data:`WINDOW_VALUES`
 actuator-steps, so its memory does not grow with the run. The modes, the report and the
 exit rules: docs/recording.md, "Replay" and "Publishing a run back"; the usage:
-docs/cli.md, "eha_replay".
+docs/cli.md, "eha_replay". The export (``--csv``, ``--plot``) is one actuator's, its
+rows those of model time ``--start`` to ``--end`` if given; a run of several actuators
+names it in every CSV column of its own (``rudder/angle``, ``outputs.output_key``) and
+in the plot's title, and the plot's legend tells the true angle from the measured one.
 """
 
 import contextlib
+import dataclasses
 import math
 import os
 import sys
@@ -29,9 +33,9 @@ from .arguments import actuator_parameter_argument, ArgumentParser, number_argum
     print_error, UsageError
 from .warm import kernels_compiled
 from .. import MODEL_NAMES
-from ..model.outputs import OUTPUTS
+from ..model.outputs import output_key, OUTPUTS
 from ..model.parameters import ParameterError
-from ..sim.simulation import CSV_HEADER
+from ..sim.simulation import CSV_COLUMNS
 
 __all__ = ['build_parser', 'main']
 
@@ -242,7 +246,14 @@ def build_parser():
     parser.add_argument('--csv', metavar='FILE', help='write the replayed run as CSV')
     parser.add_argument('--plot', metavar='FILE.png', help='plot the replayed run')
     parser.add_argument('--actuator', metavar='NAME',
-                        help='--csv/--plot: the actuator to export (a run of several)')
+                        help='--csv/--plot: the actuator to export (a run of several: its '
+                             'name is in the CSV columns and the plot title)')
+    parser.add_argument('--start', type=number_argument, metavar='S',
+                        help='--csv/--plot: export from model time S [s] on (default: the '
+                             "run's start)")
+    parser.add_argument('--end', type=number_argument, metavar='S',
+                        help="--csv/--plot: export up to model time S [s] (default: the run's "
+                             'end)')
     parser.add_argument('--publish', action='store_true',
                         help='publish the recorded inputs into ROS with their timing')
     parser.add_argument('--rate', type=number_argument, default=1.0, metavar='FACTOR',
@@ -265,6 +276,14 @@ def _check(args):
         raise UsageError(f'--rate: must be > 0 (got {args.rate!r})')
     if not args.ack_timeout >= 0.0:
         raise UsageError(f'--ack-timeout: must be >= 0 (got {args.ack_timeout!r})')
+    if (args.start is not None or args.end is not None) and not (args.csv or args.plot):
+        raise UsageError('--start and --end choose the rows of --csv/--plot: add one')
+    if args.start is not None and args.start < 0.0:
+        raise UsageError(f'--start: must be >= 0 s of model time (got {args.start:g})')
+    if args.end is not None and not args.end > 0.0:
+        raise UsageError(f'--end: must be > 0 s of model time (got {args.end:g})')
+    if args.start is not None and args.end is not None and not args.start < args.end:
+        raise UsageError(f'--start {args.start:g} s must be before --end {args.end:g} s')
     if args.plot and not args.plot.lower().endswith('.png'):
         raise UsageError(f'--plot {args.plot}: the file name must end in .png')
     if args.plot and not os.path.isdir(os.path.dirname(os.path.abspath(args.plot))):
@@ -295,7 +314,37 @@ def _window_steps(actuators):
     return max(MIN_WINDOW_STEPS, WINDOW_VALUES // len(actuators))
 
 
+def csv_header(label: str) -> str:
+    """Return the export's CSV header: ``eha_sim``'s columns, named for actuator ``label``.
+
+    ``label``: the actuator's prefix of output keys (``Actuators.label``), empty for a
+    run's only actuator, whose columns keep ``eha_sim``'s names; ``t`` is everyone's.
+    """
+    return ','.join(name if name == 't' else output_key(label, name)
+                    for name in CSV_COLUMNS) + '\n'
+
+
+def _in_window(result, start, end):
+    """Return the rows of ``result`` with ``start <= t <= end`` (None: no bound)."""
+    if start is None and end is None:
+        return result
+    t = result.t
+    keep = (t >= (start if start is not None else -math.inf)) & (
+        t <= (end if end is not None else math.inf))
+    return dataclasses.replace(result, **{name: values[keep]
+                                          for name, values in result.arrays().items()})
+
+
+def _check_window(args, duration_s):
+    """Refuse a window that is not within the run's model time [0, ``duration_s``]."""
+    for option, value in (('--start', args.start), ('--end', args.end)):
+        if value is not None and value > duration_s:
+            raise UsageError(f'{option} {value:g} s: after the end of the run '
+                             f'({duration_s:g} s of model time)')
+
+
 def _verify(args):
+    import numpy as np
     from ..sim.replay import verify_run
     from ..recording.run_file import read_run_info
     from ..sim.run_envelope import RunEnvelope
@@ -309,17 +358,25 @@ def _verify(args):
                          + ', '.join(actuators.names) + ')')
     actuator = actuators.index.get(args.actuator, 0)
     envelope = RunEnvelope() if args.plot else None
+    exported = [None]  # the run's steps before the first row exported
     with contextlib.ExitStack() as files:
         csv = files.enter_context(_open_csv(args.csv)) if args.csv else None
         if csv is not None:
-            csv.write(CSV_HEADER)
+            csv.write(csv_header(actuators.label(actuator)))
 
         def export(replay):  # each window, as it is replayed
-            result = replay.result(actuator)
+            whole = replay.result(actuator)
+            result = _in_window(whole, args.start, args.end)
+            if not len(result.t):
+                return
+            # the run's steps before this window's first row exported
+            before = replay.run.first_step + int(np.argmax(whole.t >= result.t[0]))
+            if exported[0] is None:
+                exported[0] = before
             if csv is not None:
                 result.write_csv_rows(csv)
-            if envelope is not None:
-                envelope.add(result, replay.run.first_step)
+            if envelope is not None:  # its steps count from the export's first row
+                envelope.add(result, before - exported[0])
         compiled_before = kernels_compiled()
         try:
             verification, replay = verify_run(
@@ -327,6 +384,12 @@ def _verify(args):
                 export if csv is not None or envelope is not None else None)
         except ParameterError as error:
             raise UsageError(str(error)) from None
+        if csv is not None or envelope is not None:
+            _check_window(args, verification.run.steps * verification.dt)
+            if exported[0] is None:
+                raise UsageError(f'--start/--end: no model step of the run ends between '
+                                 f'{args.start or 0.0:g} s and {args.end:g} s (a step is '
+                                 f'{verification.dt:g} s)')
     lines, status = _report(verification, dict(args.set) if (args.model or args.set)
                             else None)
     compiled = kernels_compiled() - compiled_before
@@ -339,8 +402,11 @@ def _verify(args):
         print(f'wrote {args.csv}')
     if args.plot:
         from ..sim.figures import plot_run
+        name = f', actuator {actuators.names[actuator]}' if actuators.prefixed else ''
+        window = (f', t {args.start or 0.0:g} to {args.end:g} s' if args.end is not None
+                  else f', t from {args.start:g} s' if args.start is not None else '')
         plot_run(envelope.result(), args.plot,
-                 title=f'eha_replay: {replay.model_name}, {info.preset}')
+                 title=f'eha_replay: {replay.model_name}, {info.preset}{name}{window}')
         print(f'wrote {args.plot}')
     return status
 

@@ -5,8 +5,10 @@ Three sources give the same ``MeasuredRun``: a run file or bag directory (``eha_
 recorded outputs at their steps), and a CSV of a rig or of ``eha_sim --csv`` (columns
 ``t`` [s], ``command`` [rad], ``load_torque`` [N*m], ``measured_angle`` [rad], and
 ``current`` [A], ``pressure`` [Pa] when present; one row per sample, uniform in time,
-the command and load of row k held over the step that ends at ``t[k]``). Anything that
-cannot be fitted is a ``MeasuredRunError`` with a one-line reason.
+the command and load of row k held over the step that ends at ``t[k]``; or these
+columns of one actuator named ``<actuator>/<column>``, as ``eha_replay --csv`` exports
+one actuator of a run of several). Anything that cannot be fitted is a
+``MeasuredRunError`` with a one-line reason.
 """
 
 import csv
@@ -106,18 +108,36 @@ def read_measured(path: str, params: Optional[EhaParameters] = None) -> Measured
     return run
 
 
+def _actuator_prefix(path: str, header) -> str:
+    """Return ``<actuator>/`` of a CSV of one actuator's named columns, else ''.
+
+    :raises MeasuredRunError: the columns of several actuators.
+    """
+    if 'measured_angle' in header:
+        return ''
+    actuators = sorted({name[:-len('/measured_angle')] for name in header
+                        if name.endswith('/measured_angle')})
+    if len(actuators) > 1:
+        raise MeasuredRunError(f'{path}: columns of several actuators ({", ".join(actuators)})'
+                               ': give a CSV of one')
+    return f'{actuators[0]}/' if actuators else ''
+
+
 def _read_csv(path: str, params: Optional[EhaParameters]) -> MeasuredRun:
     """Read a CSV of a rig or of ``eha_sim --csv``."""
     try:
         with open(path, newline='') as stream:
             reader = csv.reader(stream)
             header = [name.strip() for name in next(reader, [])]
-            missing = [name for name in CSV_NEEDED if name not in header]
+            prefix = _actuator_prefix(path, header)
+            named = {name: name if name == 't' else prefix + name
+                     for name in CSV_NEEDED + CSV_USED}
+            missing = [named[name] for name in CSV_NEEDED if named[name] not in header]
             if missing:
                 raise MeasuredRunError(f'{path}: missing column(s) {", ".join(missing)} '
                                        f'(needed: {", ".join(CSV_NEEDED)})')
-            wanted = [name for name in CSV_NEEDED + CSV_USED if name in header]
-            index = [header.index(name) for name in wanted]
+            wanted = [name for name in CSV_NEEDED + CSV_USED if named[name] in header]
+            index = [header.index(named[name]) for name in wanted]
             rows = []
             for number, row in enumerate(reader, start=2):
                 if not row:

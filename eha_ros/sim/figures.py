@@ -71,14 +71,19 @@ def _legend(ax):
 def plot_run(result: SimulationResult, path: str, title: str = 'eha_sim run') -> None:
     """Write a PNG of one ``SimulationResult``: angle, velocity, torques, pressure.
 
-    Panels: angle theta and command Com [deg]; velocity omega [deg/s]; torques T12, TFR
-    and TLD [N*m]; pressure P12 [MPa], shaded where friction holds the actuator (stuck).
+    Panels: the true angle theta, the measured angle (what the position sensor reads, the
+    outputs table's ``measured_angle``) and command Com [deg]; velocity omega [deg/s];
+    torques T12, TFR and TLD [N*m]; pressure P12 [MPa], shaded where friction holds the
+    actuator (stuck).
     """
     figure, (angle_ax, speed_ax, torque_ax, pressure_ax) = _figure(4, (1.4, 1, 1, 1), title)
     t = result.t
     angle_ax.plot(t, np.degrees(result.command), color='0.5', ls='--', lw=1.2,
                   label='command Com')
-    angle_ax.plot(t, np.degrees(result.angle), color='tab:blue', lw=1.6, label='angle θ')
+    angle_ax.plot(t, np.degrees(result.angle), color='tab:blue', lw=1.6,
+                  label='true angle θ')
+    angle_ax.plot(t, np.degrees(result.measured_angle), color='tab:cyan', ls=':', lw=1.4,
+                  label='measured angle')
     angle_ax.set_ylabel('angle [deg]')
     _legend(angle_ax)
     speed_ax.plot(t, np.degrees(result.velocity), color='tab:green', lw=1.2)
