@@ -172,6 +172,25 @@ def test_max_rate_spaces_the_messages_by_its_interval(running):
     assert all(t - times[0] >= k * 20_000_000 for k, t in enumerate(times))
 
 
+def test_a_namespaced_node_of_several_actuators_is_served_as_its_parameters_say():
+    """Two actuators in /left_tab: no per-actuator output topics by default."""
+    with NodeProcess('-r', '__ns:=/left_tab', '-p', 'actuators:=[aileron, rudder]') as node:
+        with live('--node', '/left_tab/eha', '--max-rate', '0') as server:
+            with FoxgloveClient(url_of(server, timeout_s=120.0)) as client:
+                wanted = ['/left_tab/joint_states', '/left_tab/rudder/command']
+                channels = client.wait_for_channels(wanted, 30.0)
+                client.subscribe(['/left_tab/joint_states'])
+                _, _, data = next(client.messages(60.0))
+            assert server.stop(signal.SIGTERM) == 0, server.output()
+            assert 'serving 11 topics of /left_tab/eha' in server.output()
+        assert node.stop() == 0
+    assert '/left_tab/rudder/truth/angle' not in channels  # per_actuator_topics false
+    assert '/left_tab/rudder/load_torque' in channels and '/diagnostics' in channels
+    _, names, positions, _, _ = decode_joint_state_fields(data)
+    assert names == ('aileron', 'rudder')
+    assert len(positions) == 2
+
+
 def _run_live(*args, timeout_s=60.0):
     return subprocess.run([sys.executable, '-m', 'eha_ros.cli.live', *args], cwd=REPO,
                           env=node_env(), capture_output=True, text=True, timeout=timeout_s)
