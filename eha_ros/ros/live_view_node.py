@@ -127,11 +127,6 @@ class LiveViewNode:
             due = max(due + self.period_s, time.monotonic())
             time.sleep(max(0.0, due - time.monotonic()))
 
-    def subscribed(self) -> List[str]:
-        """Return the names of the ROS topics subscribed now."""
-        return [topic.name for topic, subscription in zip(self.topics, self._subscriptions)
-                if subscription is not None]
-
     def close(self) -> None:
         """Destroy the subscriptions, the node and its context (the server is the caller's)."""
         self.server.on_watch = None
