@@ -195,6 +195,9 @@ def _report(verification, what_if):
         f'{" " + actuator if actuator else ""}: '
         + ', '.join(f'{name}={value!r}' for name, value in changed.items())
         for step, actuator, changed in faults) if faults else 'none'))
+    if verification.events:
+        lines.append('resets and lifecycle transitions: ' + ', '.join(
+            f'{kind} before step {step + 1}' for step, kind, _, _ in verification.events))
     lines.append(f'replay: {wall_s:.3f} s stepping, {speed:.1f} x real time; with reading '
                  f'the file {total_s:.3f} s, {total_speed:.1f} x real time in all '
                  f'({verification.windows} window(s))')

@@ -157,6 +157,9 @@ def test_every_transition_does_what_its_state_says_and_wrong_ones_are_refused(tm
     run = read_run(str(first))
     # (The deactivation came after the last step: it acts on none, as an input would.)
     assert [kind for _, kind, _, _ in run.events] == ['activate', 'reset']
+    (reset_step,) = [step for step, kind, _, _ in run.events if kind == 'reset']
+    assert (f'resets and lifecycle transitions: activate before step 1, reset before step '
+            f'{reset_step + 1}') in replayed.stdout
     assert run.parameters['fault.friction_factor'] == 1.0
     assert run.parameters['command_timeout_s'] == 30.0
     assert run.parameters['fault.seed'] == 3
