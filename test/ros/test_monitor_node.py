@@ -1,0 +1,134 @@
+"""``eha_monitor`` beside a real ``eha_node`` over DDS, a fault set at runtime by parameter.
+
+The node runs as a process, the monitor as another (``eha_ros.cli.monitor``); the probe
+drives the node with a triangle command from a thread of its own, collects the node's
+``joint_states`` and the monitor's ``/diagnostics``, and sets ``fault.jam`` (or
+``fault.runaway``) through the node's parameters. The truth of the onset is the node's
+own output: a jammed actuator's angle is held exactly from the step the jam took effect
+(``docs/faults.md``), a runaway's leaves the command at its full slew. The bound: the jam
+is reported ``jam_window_s`` after the surface stopped (the triangle's 0.4 rad/s moves
+the twin by ``jam_motion_rad`` in 25 ms, inside that window); the runaway within 40 ms
+of its onset (docs/prognostics.md, "Monitoring a live actuator").
+"""
+
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from eha_ros.health.monitor import MonitorThresholds
+from eha_ros.recording.status_levels import ERROR
+import pytest
+from ros_helpers import diagnostic_values, NodeProcess, RosProbe
+from sensor_msgs.msg import JointState
+
+AMPLITUDE, PERIOD = 0.2, 2.0  # the triangle: 0.4 rad/s between its reversals
+STATUS = ': health eha'
+THRESHOLDS = MonitorThresholds()
+
+
+def triangle(t):
+    """Return the triangle command at ``t`` [s]: 0 at t = 0, rising first."""
+    phase = (t / PERIOD + 0.25) % 1.0
+    return AMPLITUDE * (4.0 * phase - 1.0 if phase < 0.5 else 3.0 - 4.0 * phase)
+
+
+class Sender:
+    """Publish the triangle on ``joint_commands`` at 200 Hz from a thread and probe of its own."""
+
+    def __init__(self):
+        """Create the probe and the publisher; match the node and the monitor."""
+        self.probe = RosProbe('sender')
+        self.publisher = self.probe.node.create_publisher(JointState, 'joint_commands', 10)
+        self.probe.wait_for(lambda: self.publisher.get_subscription_count() >= 2, 30.0,
+                            'the node and the monitor on joint_commands')
+        self.start = time.monotonic()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run)
+        self._thread.start()
+
+    def phase(self):
+        """Return where the triangle is within its period, in [0, 1)."""
+        return ((time.monotonic() - self.start) / PERIOD) % 1.0
+
+    def _run(self):
+        while not self._stop.is_set():
+            message = JointState(name=['eha'],
+                                 position=[triangle(time.monotonic() - self.start)])
+            self.publisher.publish(message)
+            self._stop.wait(0.005)  # the publishing rate, not a wait for anything
+
+    def close(self):
+        """Stop the thread and close the probe."""
+        self._stop.set()
+        self._thread.join(10.0)
+        self.probe.close()
+
+
+def _stamp(message):
+    return message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+
+
+def _monitor_statuses(arrays):
+    statuses = []
+    for array in list(arrays):
+        try:
+            statuses.append(diagnostic_values(array, STATUS))
+        except KeyError:
+            continue
+    return statuses
+
+
+@pytest.mark.parametrize('fault', ['jam', 'runaway'])
+def test_the_monitor_names_a_fault_set_at_runtime_within_its_bound(fault):
+    with NodeProcess() as node, \
+            NodeProcess(module='eha_ros.cli.monitor', args=['--node', '/eha']) as monitor, \
+            RosProbe() as probe:
+        states = probe.collect(JointState, 'joint_states', qos=1000)
+        arrays = probe.collect(DiagnosticArray, '/diagnostics', qos=100)
+        sender = Sender()
+        try:
+            # Two seconds of healthy motion: no failure reported. (The level may be WARN
+            # there: on a loaded machine a late tick of the node runs steps on a command
+            # the monitor took as newer, a residual of the twin's speed times the delay.)
+            probe.wait_for(lambda: len(_monitor_statuses(arrays)) >= 5, 30.0,
+                           'statuses of the monitor')
+            healthy_until = time.monotonic() + 2.0
+            probe.wait_for(lambda: time.monotonic() > healthy_until, 5.0, 'healthy motion')
+            before = _monitor_statuses(arrays)
+            assert before and not any(values['failure'] for _, _, values in before), [
+                s for s in before if s[2]['failure']][:1]
+            # Set the fault mid-ramp (away from the triangle's reversals).
+            probe.wait_for(lambda: 0.05 < sender.phase() % 0.5 < 0.15, 5.0, 'mid-ramp')
+            count = len(states)
+            value = True if fault == 'jam' else 1
+            results = probe.set_parameters('/eha', {f'fault.{fault}': value})
+            assert all(r.successful for r in results), results
+
+            def reported():
+                statuses = _monitor_statuses(arrays)
+                return statuses and statuses[-1][2]['failure'] != ''
+            probe.wait_for(reported, 10.0, f'the monitor reporting the {fault}')
+            probe.wait_for(lambda: len(states) > count + 300, 10.0, 'joint_states after')
+        except AssertionError as error:
+            raise AssertionError(f'{error}\n{node.output()}\n{monitor.output()}') from None
+        finally:
+            sender.close()
+        level, message, values = _monitor_statuses(arrays)[-1]
+        assert level == ERROR and values['failure'] == fault, message
+        assert message.startswith(f'{fault} detected'), message
+        detected = float(values['failure_time_s'])
+        after = states[count - 1:]
+        positions = [s.position[0] for s in after]
+        if fault == 'jam':
+            # The onset: the first step whose angle repeats the one before, held from then.
+            first = next(i for i in range(1, len(after)) if positions[i] == positions[i - 1])
+            assert all(p == positions[first] for p in positions[first:])
+            onset = _stamp(after[first])
+            bound = THRESHOLDS.jam_window_s + 0.002
+        else:
+            # The onset: the first step moving up faster than the triangle ever does.
+            first = next(i for i in range(1, len(after))
+                         if (positions[i] - positions[i - 1]) / 1e-3 > 1.0)
+            onset = _stamp(after[first]) - 1e-3
+            bound = 0.04
+        assert onset <= detected <= onset + bound, (onset, detected, message)
