@@ -57,6 +57,7 @@ setup(
             'eha_autopilot = eha_ros.cli.autopilot:main',
             'eha_campaign = eha_ros.cli.campaign:main',
             'eha_identify = eha_ros.cli.identify:main',
+            'eha_monitor = eha_ros.cli.monitor:main',
         ],
     },
 )

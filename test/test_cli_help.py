@@ -8,8 +8,8 @@ PROGRAMS = console_scripts()
 
 def test_every_console_script_is_documented():
     assert set(PROGRAMS) == {'eha_autopilot', 'eha_campaign', 'eha_characterize', 'eha_ctl',
-                             'eha_demo', 'eha_fdm', 'eha_flight', 'eha_identify', 'eha_node',
-                             'eha_replay', 'eha_scenario', 'eha_sim'}
+                             'eha_demo', 'eha_fdm', 'eha_flight', 'eha_identify',
+                             'eha_monitor', 'eha_node', 'eha_replay', 'eha_scenario', 'eha_sim'}
 
 
 @pytest.mark.parametrize('program', sorted(PROGRAMS))

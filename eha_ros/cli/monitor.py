@@ -125,10 +125,10 @@ def main(args: Optional[Sequence[str]] = None) -> int:
 
 
 def _main(args):
+    from ..model.parameters import ParameterError
     try:
         options = build_parser().parse_args(args)
         setup = monitor_setup(options)
-        from ..model.parameters import ParameterError
         from ..ros.monitor_node import MonitorNode
         node = MonitorNode(**setup)
     except (UsageError, ParameterError, ValueError) as error:
