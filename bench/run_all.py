@@ -63,6 +63,8 @@ SCRIPTS = (
      ['--quick', '--domain-id', '{domain}']),
     ('campaign', ('campaign',), [], ['--quick']),
     ('identification', ('prognostics',), [], ['--quick']),
+    ('monitor', ('prognostics',), ['--domain-id', '{domain}'],
+     ['--quick', '--domain-id', '{domain}']),
 )
 SCRIPT_NAMES = tuple(name for name, *_ in SCRIPTS)
 SCRIPT_TIMEOUT_S = 3600.0

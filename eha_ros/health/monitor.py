@@ -15,10 +15,11 @@ an estimator (docs/prognostics.md, "Monitoring a live actuator"):
   residual beyond ``runaway_residual_rad`` and of the motion's sign, for
   ``runaway_confirm_s``.
 - **oscillatory failure (OFC)**: the residual, high-passed at a quarter of
-  ``ofc_min_hz``, crosses ``+ofc_amplitude_rad`` and ``-ofc_amplitude_rad`` in turn (a
-  Schmitt trigger) four times, the three half-periods between in [1/(2 ofc_max_hz),
-  1/(2 ofc_min_hz)] and agreeing within ``ofc_tolerance``: a line at f is found at most
-  2.5 periods after it shows in the residual.
+  ``ofc_min_hz``, crosses ``+level`` and ``-level`` in turn (a Schmitt trigger; the
+  level ``ofc_amplitude_rad`` plus the residual a command timing error of
+  ``command_timing_s`` makes at the twin's speed) four times, the three half-periods
+  between in [1/(2 ofc_max_hz), 1/(2 ofc_min_hz)] and agreeing within ``ofc_tolerance``:
+  a line at f is found at most 2.5 periods after it shows in the residual.
 
 A failure once detected stays reported (``failures``: each kind with its time, the
 first one first). The slow degradations ``ESTIMATED`` (friction growth, internal
@@ -79,6 +80,7 @@ _CORRELATION_S = 0.02
 
 # name -> what it is, with its unit: the node's parameter descriptors and the docs.
 THRESHOLD_INFO = {
+    'settle_s': 'nothing is detected nor estimated this long after the first sample [s]',
     'residual_warn_rad': 'the residual rms [rad] from which the level is WARN',
     'residual_error_rad': 'the residual rms [rad] from which the level is ERROR',
     'residual_window_s': 'the time the residual rms is taken over [s]',
@@ -107,7 +109,9 @@ class ThresholdError(ValueError):
 class MonitorThresholds:
     """The monitor's thresholds; SI units as the names say (node parameters of the same name).
 
-    ``residual_warn_rad``, ``residual_error_rad``: the residual's rms over
+    ``settle_s``: the twins start at the first sample's angle with the rest of their
+    state at rest, so for this long nothing is detected, estimated nor counted in the
+    residual's rms. ``residual_warn_rad``, ``residual_error_rad``: the residual's rms over
     ``residual_window_s`` from which the level is WARN, ERROR. The detectors' (module
     docstring): ``jam_*``, ``still_rad``, ``runaway_*``, ``ofc_*``.
     ``estimate_memory_s``: the forgetting time of the estimator's sums of squares;
@@ -117,6 +121,7 @@ class MonitorThresholds:
     faster the twin moves: a timing error t makes a residual of speed * t).
     """
 
+    settle_s: float = 0.5
     residual_warn_rad: float = 0.01
     residual_error_rad: float = 0.05
     residual_window_s: float = 0.1
@@ -130,7 +135,7 @@ class MonitorThresholds:
     ofc_amplitude_rad: float = 5e-4
     ofc_min_hz: float = 2.0
     ofc_max_hz: float = 50.0
-    ofc_tolerance: float = 0.25
+    ofc_tolerance: float = 0.5
     estimate_memory_s: float = 10.0
     estimate_noise_rad: float = 1e-4
     command_timing_s: float = 0.002
@@ -169,8 +174,8 @@ class HealthStatus:
     ``level`` (``status_levels``: OK, WARN, ERROR) and ``message``; ``time_s`` of the
     last sample; ``residual_rad`` (last) and ``residual_rms_rad``; ``failures``: ``[(kind,
     detected at [s])]``, the first detected first; ``oscillation_hz``: the frequency of a
-    detected OFC; ``estimates``: ``{name: (value, standard deviation, identified,
-    verdict)}`` (verdict ``not identified`` until it is).
+    detected OFC (from its latest three half-periods); ``estimates``: ``{name: (value,
+    standard deviation, identified, verdict)}`` (verdict ``not identified`` until it is).
     """
 
     level: int
@@ -230,10 +235,11 @@ class HealthMonitor:
         self._sums = np.zeros(n)
         self._weight = 0.0
         self._previous_twin = 0.0
+        self._timing_residual = 0.0
         self._best = int(np.argmin(self._preference))
         self._inputs = (np.zeros((1, n)), np.zeros((1, n)))
         self._started = False
-        self._t = math.nan
+        self._t = self._first = math.nan
         self._residual = 0.0
         self._mean_square = 0.0
         self.failures: List[Tuple[str, float]] = []
@@ -262,7 +268,7 @@ class HealthMonitor:
             raise ValueError(f'sample at t={t!r}: every value must be finite')
         if not self._started:
             self._started = True
-            self._t = t
+            self._t = self._first = t
             self.twin.angle[:] = measured
             self._previous_twin = measured
             self._recent.append((t, measured))
@@ -282,13 +288,18 @@ class HealthMonitor:
         self.twin.advance(commands, loads)
         residuals = measured - self.twin.measured_angle
         th = self.thresholds
-        if self.names and not self.failures and self._mean_square < th.residual_error_rad ** 2:
+        settled = t - self._first >= th.settle_s - 1e-9
+        # The best twin's speed: a command timing error of command_timing_s makes a
+        # residual of that speed times it.
+        twin = measured - float(residuals[self._best])
+        speed = (twin - self._previous_twin) / (steps * self.dt)
+        self._timing_residual = abs(speed) * th.command_timing_s
+        if (settled and self.names and not self.failures
+                and self._mean_square < th.residual_error_rad ** 2):
             forget = self._forget ** steps
-            # Each sample weighs as the inverse of its variance: the noise, and what a
-            # command timing error of command_timing_s makes of the twin's speed.
-            twin = self.twin.measured_angle[self._best]
-            speed = (twin - self._previous_twin) / (steps * self.dt)
-            weight = 1.0 / (th.estimate_noise_rad ** 2 + (speed * th.command_timing_s) ** 2)
+            # Each sample weighs as the inverse of its variance: the noise and the
+            # timing's residual.
+            weight = 1.0 / (th.estimate_noise_rad ** 2 + self._timing_residual ** 2)
             self._sums *= forget
             self._sums += weight * residuals * residuals
             self._weight = forget * self._weight + 1.0
@@ -296,14 +307,16 @@ class HealthMonitor:
         residual = float(residuals[self._best])
         self._previous_twin = measured - residual
         self._residual = residual
-        weight = min(1.0, self._rms_weight * steps)
-        self._mean_square += weight * (residual * residual - self._mean_square)
-        self._detect(t, command, measured, measured - residual, residual, steps)
+        if settled:
+            weight = min(1.0, self._rms_weight * steps)
+            self._mean_square += weight * (residual * residual - self._mean_square)
+        self._detect(t, command, measured, measured - residual, residual, steps, settled)
 
     def _detect(self, t: float, command: float, measured: float, twin: float,
-                residual: float, steps: int) -> None:
-        """Run the three detectors on the sample at ``t``."""
+                residual: float, steps: int, armed: bool) -> None:
+        """Run the three detectors on the sample at ``t`` (reporting only if ``armed``)."""
         th = self.thresholds
+        report = self._report if armed else (lambda kind, at: False)
         # Runaway: away from the command at speed, the residual of the motion's sign.
         recent = self._recent
         recent.append((t, measured))
@@ -318,7 +331,7 @@ class HealthMonitor:
             if math.isnan(self._runaway_since):
                 self._runaway_since = t
             if t - self._runaway_since >= th.runaway_confirm_s - 1e-9:
-                self._report('runaway', t)
+                report('runaway', t)
         else:
             self._runaway_since = math.nan
         # Jam: the surface still since it last moved, the twin gone on since then.
@@ -327,12 +340,12 @@ class HealthMonitor:
         elif (t - self._still_since >= th.jam_window_s - 1e-9
               and abs(twin - self._still_twin) > th.jam_motion_rad
               and abs(residual) > th.jam_residual_rad):
-            self._report('jam', t)
+            report('jam', t)
         # OFC: a Schmitt trigger on the high-passed residual, its half-periods regular.
         self._filtered = self._high_pass ** steps * (
             self._filtered + residual - self._previous_residual)
         self._previous_residual = residual
-        level = th.ofc_amplitude_rad
+        level = th.ofc_amplitude_rad + self._timing_residual
         side = 1 if self._filtered > level else (-1 if self._filtered < -level else 0)
         longest = 1.0 / (2.0 * th.ofc_min_hz)
         if self._crossings and t - self._crossings[-1] > longest * (1.0 + th.ofc_tolerance):
@@ -346,12 +359,17 @@ class HealthMonitor:
                 if (halves.min() >= shortest * (1.0 - th.ofc_tolerance)
                         and halves.max() <= longest * (1.0 + th.ofc_tolerance)
                         and halves.max() <= halves.min() * (1.0 + th.ofc_tolerance)):
-                    if self._report('oscillation', t):
+                    if report('oscillation', t) or self._has_failure('oscillation'):
+                        # Found now, or found before: the latest three half-periods.
                         self.oscillation_hz = 1.0 / (2.0 * float(halves.mean()))
+
+    def _has_failure(self, kind: str) -> bool:
+        """Return whether failure ``kind`` is reported."""
+        return any(k == kind for k, _ in self.failures)
 
     def _report(self, kind: str, t: float) -> bool:
         """Add failure ``kind`` detected at ``t`` unless reported already; True if new."""
-        if any(k == kind for k, _ in self.failures):
+        if self._has_failure(kind):
             return False
         self.failures.append((kind, float(t)))
         return True

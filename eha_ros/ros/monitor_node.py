@@ -7,10 +7,11 @@ and ``joint_states`` (``position``: the measured angles, stamped with the time o
 step), the ``sensor_msgs/JointState`` topics of ``eha_node`` and of a real actuator
 driven through ``topic_based_ros2_control``, keeping the joints it monitors by name. It
 takes their raw messages itself every ``1/poll_hz`` s (no executor wakes per message)
-and feeds them to the monitors in time order: a command or a load from the time it
-arrived until the next one, each ``joint_states`` one sample at its stamp. The stamps
-and the arrival times are compared on the system clock: a node in real time (not on
-``/clock``), or a rig whose clock is the monitor's.
+and feeds them to the monitors in time order: a command or a load from its header stamp
+(from the time it arrived when the stamp is zero) until the next one, each
+``joint_states`` one sample at its stamp. The stamps and the arrival times are compared
+on the system clock: a node in real time (not on ``/clock``), or a rig whose clock is
+the monitor's.
 
 It publishes, at ``status_rate_hz`` and at once when a failure is detected:
 
@@ -48,8 +49,8 @@ from ..recording.cdr import CdrDecodeError, decode_joint_state_fields
 __all__ = ['MonitorNode', 'NODE_NAME', 'topic_namespace']
 
 NODE_NAME = 'eha_monitor'
-# What the subscriptions keep between two polls (a poll every 5 ms takes 5 states at
-# 1 kHz); reliable, as eha_node's outputs and inputs are.
+# What the subscriptions keep between two polls (a poll every 20 ms takes 20 states at
+# 1 kHz; the queue holds 10 polls); reliable, as eha_node's outputs and inputs are.
 _QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                   reliability=ReliabilityPolicy.RELIABLE)
 _TAKE_LIMIT = 2000
@@ -71,7 +72,7 @@ class MonitorNode:
     def __init__(self, node: str = '/eha',
                  params: Dict[str, EhaParameters] = None, rate_hz: float = 1000.0,
                  thresholds: MonitorThresholds = MonitorThresholds(), estimate: bool = True,
-                 status_rate_hz: float = 10.0, poll_hz: float = 200.0) -> None:
+                 status_rate_hz: float = 10.0, poll_hz: float = 50.0) -> None:
         """Create the monitors, the node, its subscriptions, publishers and timers."""
         params = params or {'eha': EhaParameters()}
         self.names: List[str] = list(params)
@@ -124,9 +125,10 @@ class MonitorNode:
     def poll(self) -> None:
         """Take the messages waiting, feed them in time order; publish a new failure.
 
-        A command or a load counts from the time it arrived, a state at its stamp (the
-        node's step, on the same system clock in real time): so a state published late,
-        in a burst, still gets the command its step had.
+        A state counts at its stamp (the node's step, on the system clock in real time),
+        a command or a load from its stamp, or from when it arrived if it has none: so a
+        state published late, in a burst, still gets the command its step had, and a
+        monitor starved of CPU for a while still puts each command where it belongs.
         """
         events = []
         for order, (kind, subscription) in enumerate(self._inputs):
@@ -140,8 +142,8 @@ class MonitorNode:
                 if len(values) != len(names):
                     self.rejected += 1
                     continue
-                events.append((stamp if kind == 'state' else received, order, kind, stamp,
-                               names, values))
+                at = stamp if kind == 'state' or stamp > 0 else received
+                events.append((at, order, kind, stamp, names, values))
         events.sort(key=lambda event: (event[0], event[1]))
         for _, _, kind, stamp, names, values in events:
             for name, value in zip(names, values):

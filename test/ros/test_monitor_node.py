@@ -33,14 +33,18 @@ def triangle(t):
 
 
 class Sender:
-    """Publish the triangle on ``joint_commands`` at 200 Hz from a thread and probe of its own."""
+    """Publish the triangle on ``joint_commands`` at 200 Hz from a thread and probe of its own.
+
+    Each command is stamped with the time it is sent, as a ros2_control driver stamps
+    them: the monitor places it by that stamp.
+    """
 
     def __init__(self):
-        """Create the probe and the publisher; match the node and the monitor."""
+        """Create the probe and the publisher; match the node."""
         self.probe = RosProbe('sender')
         self.publisher = self.probe.node.create_publisher(JointState, 'joint_commands', 10)
-        self.probe.wait_for(lambda: self.publisher.get_subscription_count() >= 2, 30.0,
-                            'the node and the monitor on joint_commands')
+        self.probe.wait_for(lambda: self.publisher.get_subscription_count() >= 1, 30.0,
+                            'the node on joint_commands')
         self.start = time.monotonic()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run)
@@ -54,6 +58,7 @@ class Sender:
         while not self._stop.is_set():
             message = JointState(name=['eha'],
                                  position=[triangle(time.monotonic() - self.start)])
+            message.header.stamp = self.probe.node.get_clock().now().to_msg()
             self.publisher.publish(message)
             self._stop.wait(0.005)  # the publishing rate, not a wait for anything
 
@@ -78,57 +83,74 @@ def _monitor_statuses(arrays):
     return statuses
 
 
+def _monitored(probe, sender, states, arrays, fault, node, monitor):
+    """Two healthy seconds with the monitor, then the fault; return the states before it."""
+    try:
+        probe.wait_for(lambda: len(_monitor_statuses(arrays)) >= 5, 30.0,
+                       'statuses of the monitor')
+        sender.probe.wait_for(lambda: sender.publisher.get_subscription_count() >= 2, 30.0,
+                              'the monitor on joint_commands')
+        # Two seconds of healthy motion: no failure reported. (The level may be WARN
+        # there: on a loaded machine a late tick of the node runs steps on a command the
+        # monitor took as newer, a residual of the twin's speed times the delay.)
+        healthy_until = time.monotonic() + 2.0
+        probe.wait_for(lambda: time.monotonic() > healthy_until, 5.0, 'healthy motion')
+        before = _monitor_statuses(arrays)
+        assert before and not any(values['failure'] for _, _, values in before), [
+            s for s in before if s[2]['failure']][:1]
+        # Set the fault mid-ramp (away from the triangle's reversals).
+        probe.wait_for(lambda: 0.05 < sender.phase() % 0.5 < 0.15, 5.0, 'mid-ramp')
+        count = len(states)
+        results = probe.set_parameters('/eha', {f'fault.{fault}': True if fault == 'jam'
+                                                else 1})
+        assert all(r.successful for r in results), results
+        probe.wait_for(lambda: (_monitor_statuses(arrays)[-1][2]['failure'] != ''), 10.0,
+                       f'the monitor reporting the {fault}')
+        reported = len(states)
+        probe.wait_for(lambda: len(states) > reported + 200, 10.0, 'joint_states after')
+        return count
+    except AssertionError as error:
+        raise AssertionError(f'{error}\n{node.output()}\n{monitor.output()}') from None
+
+
 @pytest.mark.parametrize('fault', ['jam', 'runaway'])
 def test_the_monitor_names_a_fault_set_at_runtime_within_its_bound(fault):
-    with NodeProcess() as node, \
-            NodeProcess(module='eha_ros.cli.monitor', args=['--node', '/eha']) as monitor, \
-            RosProbe() as probe:
+    # The node follows the triangle before the monitor starts beside it (as a monitor
+    # joins a running actuator): a command the node's reader missed while it matched
+    # the sender would be a surface that did not move, which is what a jam is.
+    with NodeProcess() as node, RosProbe() as probe:
         states = probe.collect(JointState, 'joint_states', qos=1000)
         arrays = probe.collect(DiagnosticArray, '/diagnostics', qos=100)
         sender = Sender()
         try:
-            # Two seconds of healthy motion: no failure reported. (The level may be WARN
-            # there: on a loaded machine a late tick of the node runs steps on a command
-            # the monitor took as newer, a residual of the twin's speed times the delay.)
-            probe.wait_for(lambda: len(_monitor_statuses(arrays)) >= 5, 30.0,
-                           'statuses of the monitor')
-            healthy_until = time.monotonic() + 2.0
-            probe.wait_for(lambda: time.monotonic() > healthy_until, 5.0, 'healthy motion')
-            before = _monitor_statuses(arrays)
-            assert before and not any(values['failure'] for _, _, values in before), [
-                s for s in before if s[2]['failure']][:1]
-            # Set the fault mid-ramp (away from the triangle's reversals).
-            probe.wait_for(lambda: 0.05 < sender.phase() % 0.5 < 0.15, 5.0, 'mid-ramp')
-            count = len(states)
-            value = True if fault == 'jam' else 1
-            results = probe.set_parameters('/eha', {f'fault.{fault}': value})
-            assert all(r.successful for r in results), results
-
-            def reported():
-                statuses = _monitor_statuses(arrays)
-                return statuses and statuses[-1][2]['failure'] != ''
-            probe.wait_for(reported, 10.0, f'the monitor reporting the {fault}')
-            probe.wait_for(lambda: len(states) > count + 300, 10.0, 'joint_states after')
-        except AssertionError as error:
-            raise AssertionError(f'{error}\n{node.output()}\n{monitor.output()}') from None
+            probe.wait_for(lambda: states and abs(states[-1].position[0]) > 0.05, 30.0,
+                           'the node following the command')
+            with NodeProcess(module='eha_ros.cli.monitor', args=['--node', '/eha']) as monitor:
+                count = _monitored(probe, sender, states, arrays, fault, node, monitor)
         finally:
             sender.close()
-        level, message, values = _monitor_statuses(arrays)[-1]
-        assert level == ERROR and values['failure'] == fault, message
-        assert message.startswith(f'{fault} detected'), message
-        detected = float(values['failure_time_s'])
-        after = states[count - 1:]
-        positions = [s.position[0] for s in after]
-        if fault == 'jam':
-            # The onset: the first step whose angle repeats the one before, held from then.
-            first = next(i for i in range(1, len(after)) if positions[i] == positions[i - 1])
-            assert all(p == positions[first] for p in positions[first:])
-            onset = _stamp(after[first])
-            bound = THRESHOLDS.jam_window_s + 0.002
-        else:
-            # The onset: the first step moving up faster than the triangle ever does.
-            first = next(i for i in range(1, len(after))
-                         if (positions[i] - positions[i - 1]) / 1e-3 > 1.0)
-            onset = _stamp(after[first]) - 1e-3
-            bound = 0.04
-        assert onset <= detected <= onset + bound, (onset, detected, message)
+    level, message, values = _monitor_statuses(arrays)[-1]
+    assert level == ERROR and values['failure'] == fault, message
+    assert message.startswith(f'{fault} detected'), message
+    detected = float(values['failure_time_s'])
+    after = states[count - 1:]
+    positions = [s.position[0] for s in after]
+    if fault == 'jam':
+        # The onset: the first step of the angle held to the end (the jam's step: its
+        # angle is the one before).
+        first = len(positions) - 1
+        while first > 0 and positions[first - 1] == positions[-1]:
+            first -= 1
+        assert 0 < first < len(positions) - 100, positions[:50]
+        onset = _stamp(after[first])
+        bound = THRESHOLDS.jam_window_s + 0.002
+    else:
+        # The onset: the first step moving up faster than the triangle ever does (by the
+        # stamps: the probe may miss a message).
+        first = next((i for i in range(1, len(after))
+                      if positions[i] - positions[i - 1]
+                      > 1.0 * (_stamp(after[i]) - _stamp(after[i - 1]))), None)
+        assert first is not None, positions[:50]
+        onset = _stamp(after[first - 1])
+        bound = 0.04
+    assert onset <= detected <= onset + bound, (onset, detected, message)
