@@ -21,9 +21,13 @@ The bounds are the detectors' own (docs/prognostics.md, "Monitoring a live actua
 """
 
 import math
+import os
+import subprocess
+import sys
 
 from eha_ros import make_model
-from eha_ros.health.monitor import GRID, HealthMonitor, MonitorThresholds, ThresholdError
+from eha_ros.health.monitor import (GRID, HealthMonitor, MonitorThresholds, THRESHOLD_INFO,
+                                    ThresholdError)
 from eha_ros.model.parameters import EhaParameters
 from eha_ros.recording.status_levels import ERROR, OK, WARN
 from eha_ros.sim.fault_schedule import FaultSchedule
@@ -31,6 +35,7 @@ from eha_ros.sim.profiles import parse_profile
 from eha_ros.sim.simulation import simulate
 import pytest
 
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 NOISE = ['sensor_noise_rad=1e-4', 'seed=3']
 DT = 1e-3
 TH = MonitorThresholds()
@@ -156,3 +161,27 @@ def test_a_sample_that_is_not_finite_or_a_bad_threshold_is_refused():
         TH.replace(residual_error_rad=0.001)
     with pytest.raises(ThresholdError, match='jam_speed: not a threshold'):
         TH.replace(jam_speed=1.0)
+
+
+def test_the_monitor_runs_from_the_runtime_dependencies_alone():
+    # scipy, cma and progpy are eha_identify's (the health extra): with them made
+    # unimportable (None in sys.modules), the command, the node and a monitor still work.
+    code = ("import sys; sys.modules.update(dict.fromkeys(('scipy', 'cma', 'progpy')))\n"
+            'import eha_ros.cli.monitor as cli, eha_ros.ros.monitor_node\n'
+            "setup = cli.monitor_setup(cli.build_parser().parse_args(['--params', "
+            "'aircraft.yaml', '--actuator', 'rudder']))\n"
+            'from eha_ros.health.monitor import HealthMonitor\n'
+            "monitor = HealthMonitor(setup['params']['rudder'])\n"
+            'for k in range(1, 600): monitor.update(k * 1e-3, 0.01, 0.0, 0.0)\n'
+            'print(monitor.status().time_s)')
+    done = subprocess.run([sys.executable, '-c', code], cwd=REPO, capture_output=True,
+                          text=True, timeout=120, env=dict(os.environ, PYTHONPATH=REPO))
+    assert done.returncode == 0, done.stderr
+    assert float(done.stdout) == pytest.approx(0.599)
+
+
+def test_the_page_lists_every_threshold_with_its_default():
+    with open(os.path.join(REPO, 'docs', 'prognostics.md'), encoding='utf-8') as stream:
+        page = stream.read()
+    for name, value in TH.as_dict().items():
+        assert f'| `{name}` | {value:g} | {THRESHOLD_INFO[name]} |' in page, name
