@@ -167,12 +167,12 @@ def detections():
     noise = ['sensor_noise_rad=1e-4', 'seed=3']
     speed = 0.2
     cases = [
-        ('jam on a 0.2 rad/s ramp', 'jam', f'ramp:{speed}@0.2', 'const:0', 1.5,
+        ('a jam on a 0.2 rad/s ramp', 'jam', f'ramp:{speed}@0.2', 'const:0', 1.5,
          ['jam=true@1.0'], max(th.jam_window_s, th.jam_motion_rad / speed,
                                th.jam_residual_rad / speed) + 0.003),
-        ('runaway (+1) from rest', 'runaway', 'const:0.1', 'const:0', 1.3,
+        ('a runaway (+1) from rest', 'runaway', 'const:0.1', 'const:0', 1.3,
          ['runaway=1@1.0'], 0.04),
-        ('OFC 2 mA at 8 Hz in the current', 'oscillation', 'sine:5deg,0.5@0',
+        ('an OFC of 2 mA at 8 Hz in the current', 'oscillation', 'sine:5deg,0.5@0',
          'sine:20,0.2@0', 2.0, ['oscillation_hz=8', 'oscillation_amplitude=0.002@1.0'],
          3.0 / 8.0),
     ]
@@ -220,7 +220,7 @@ def main():
         met = latency is not None and 0.0 < latency <= bound
         missed |= not met
         print(f'{name}: detected after {latency} s (bound {bound:.3f} s)')
-        figures.append(figure('prognostics', f'eha_monitor detects a {name}',
+        figures.append(figure('prognostics', f'eha_monitor detects {name}',
                               None if latency is None else 1e3 * latency, 'ms',
                               target=f'<= {1e3 * bound:.0f} ms', met=met))
     if options.json:
