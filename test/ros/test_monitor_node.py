@@ -84,7 +84,11 @@ def _monitor_statuses(arrays):
 
 
 def _monitored(probe, sender, states, arrays, fault, node, monitor):
-    """Two healthy seconds with the monitor, then the fault; return the states before it."""
+    """Two healthy seconds with the monitor, then the fault; return when it was set [s].
+
+    The probe may lag the node (it takes its joint_states one callback at a time): what
+    it holds is selected by the states' stamps, never by how many it has.
+    """
     try:
         probe.wait_for(lambda: len(_monitor_statuses(arrays)) >= 5, 30.0,
                        'statuses of the monitor')
@@ -100,15 +104,15 @@ def _monitored(probe, sender, states, arrays, fault, node, monitor):
             s for s in before if s[2]['failure']][:1]
         # Set the fault mid-ramp (away from the triangle's reversals).
         probe.wait_for(lambda: 0.05 < sender.phase() % 0.5 < 0.15, 5.0, 'mid-ramp')
-        count = len(states)
+        set_at = probe.node.get_clock().now().nanoseconds * 1e-9
         results = probe.set_parameters('/eha', {f'fault.{fault}': True if fault == 'jam'
                                                 else 1})
         assert all(r.successful for r in results), results
         probe.wait_for(lambda: (_monitor_statuses(arrays)[-1][2]['failure'] != ''), 10.0,
                        f'the monitor reporting the {fault}')
-        reported = len(states)
-        probe.wait_for(lambda: len(states) > reported + 200, 10.0, 'joint_states after')
-        return count
+        probe.wait_for(lambda: _stamp(states[-1]) > set_at + 0.5, 20.0,
+                       'joint_states half a second past the fault')
+        return set_at
     except AssertionError as error:
         raise AssertionError(f'{error}\n{node.output()}\n{monitor.output()}') from None
 
@@ -126,14 +130,14 @@ def test_the_monitor_names_a_fault_set_at_runtime_within_its_bound(fault):
             probe.wait_for(lambda: states and abs(states[-1].position[0]) > 0.05, 30.0,
                            'the node following the command')
             with NodeProcess(module='eha_ros.cli.monitor', args=['--node', '/eha']) as monitor:
-                count = _monitored(probe, sender, states, arrays, fault, node, monitor)
+                set_at = _monitored(probe, sender, states, arrays, fault, node, monitor)
         finally:
             sender.close()
     level, message, values = _monitor_statuses(arrays)[-1]
     assert level == ERROR and values['failure'] == fault, message
     assert message.startswith(f'{fault} detected'), message
     detected = float(values['failure_time_s'])
-    after = states[count - 1:]
+    after = [s for s in states if _stamp(s) > set_at - 0.1]
     positions = [s.position[0] for s in after]
     if fault == 'jam':
         # The onset: the first step of the angle held to the end (the jam's step: its
