@@ -133,7 +133,7 @@ class MonitorThresholds:
     runaway_residual_rad: float = 0.02
     runaway_confirm_s: float = 0.005
     ofc_amplitude_rad: float = 5e-4
-    ofc_min_hz: float = 2.0
+    ofc_min_hz: float = 3.0
     ofc_max_hz: float = 50.0
     ofc_tolerance: float = 0.5
     estimate_memory_s: float = 10.0
@@ -356,8 +356,7 @@ class HealthMonitor:
             if len(self._crossings) == 4:
                 halves = np.diff(self._crossings)
                 shortest = 1.0 / (2.0 * th.ofc_max_hz)
-                if (halves.min() >= shortest * (1.0 - th.ofc_tolerance)
-                        and halves.max() <= longest * (1.0 + th.ofc_tolerance)
+                if (halves.min() >= shortest and halves.max() <= longest
                         and halves.max() <= halves.min() * (1.0 + th.ofc_tolerance)):
                     if report('oscillation', t) or self._has_failure('oscillation'):
                         # Found now, or found before: the latest three half-periods.
@@ -423,7 +422,7 @@ class HealthMonitor:
             elif rms >= th.residual_warn_rad:
                 level = max(level, WARN)
                 message = '; '.join([f'residual {rms:.3g} rad rms'] + problems)
-            message = message or 'ok'
+            message = message or ('ok' if self._started else 'waiting for samples')
         return HealthStatus(level=level, message=message, time_s=float(self._t),
                             residual_rad=self._residual, residual_rms_rad=rms,
                             failures=list(self.failures), oscillation_hz=self.oscillation_hz,

@@ -9,7 +9,8 @@ driven through ``topic_based_ros2_control``, keeping the joints it monitors by n
 takes their raw messages itself every ``1/poll_hz`` s (no executor wakes per message)
 and feeds them to the monitors in time order: a command or a load from its header stamp
 (from the time it arrived when the stamp is zero) until the next one, each
-``joint_states`` one sample at its stamp. The stamps and the arrival times are compared
+``joint_states`` one sample at its stamp, from the actuator's first command on (before
+it, the twin would have nothing to follow). The stamps and the arrival times are compared
 on the system clock: a node in real time (not on ``/clock``), or a rig whose clock is
 the monitor's.
 
@@ -78,7 +79,7 @@ class MonitorNode:
         self.names: List[str] = list(params)
         self.monitors = {name: HealthMonitor(p, 1.0 / rate_hz, thresholds, estimate)
                          for name, p in params.items()}
-        self._commands = dict.fromkeys(self.names, 0.0)
+        self._commands = dict.fromkeys(self.names)  # None until the first command
         self._loads = dict.fromkeys(self.names, 0.0)
         self._reported = dict.fromkeys(self.names, 0)
         self._ros = PrivateNode(NODE_NAME)
@@ -153,7 +154,7 @@ class MonitorNode:
                     self._commands[name] = value
                 elif kind == 'load':
                     self._loads[name] = value
-                else:
+                elif self._commands[name] is not None:
                     self.monitors[name].update(stamp * 1e-9, self._commands[name],
                                                self._loads[name], value)
                     self.samples += 1

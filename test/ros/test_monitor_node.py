@@ -2,13 +2,16 @@
 
 The node runs as a process, the monitor as another (``eha_ros.cli.monitor``); the probe
 drives the node with a triangle command from a thread of its own, collects the node's
-``joint_states`` and the monitor's ``/diagnostics``, and sets ``fault.jam`` (or
-``fault.runaway``) through the node's parameters. The truth of the onset is the node's
-own output: a jammed actuator's angle is held exactly from the step the jam took effect
-(``docs/faults.md``), a runaway's leaves the command at its full slew. The bound: the jam
-is reported ``jam_window_s`` after the surface stopped (the triangle's 0.4 rad/s moves
-the twin by ``jam_motion_rad`` in 25 ms, inside that window); the runaway within 40 ms
-of its onset (docs/prognostics.md, "Monitoring a live actuator").
+``joint_states``, ``/parameter_events`` and the monitor's ``/diagnostics``, and sets
+``fault.jam``, ``fault.runaway`` or an OFC at the sensor (5 Hz, 10 mrad) through the
+node's parameters. The truth of the onset is the node's own output: a jammed actuator's
+angle is held exactly from the step the jam took effect (``docs/faults.md``), a
+runaway's leaves the command at its full slew; the OFC's onset is the first step after
+the node accepted its amplitude, which its parameter event stamps (so the latency is
+measured from no later than the onset). The bounds: the jam is reported
+``jam_window_s`` after the surface stopped (the triangle's 0.4 rad/s moves the twin by
+``jam_motion_rad`` in 25 ms, inside that window); the runaway within 40 ms of its onset;
+the OFC within three periods (docs/prognostics.md, "Monitoring a live actuator").
 """
 
 import threading
@@ -18,12 +21,18 @@ from diagnostic_msgs.msg import DiagnosticArray
 from eha_ros.health.monitor import MonitorThresholds
 from eha_ros.recording.status_levels import ERROR
 import pytest
+from rcl_interfaces.msg import ParameterEvent
 from ros_helpers import diagnostic_values, NodeProcess, RosProbe
 from sensor_msgs.msg import JointState
 
 AMPLITUDE, PERIOD = 0.2, 2.0  # the triangle: 0.4 rad/s between its reversals
 STATUS = ': health eha'
 THRESHOLDS = MonitorThresholds()
+OFC_HZ = 5.0
+# Each fault's parameters, set in this order (the OFC's frequency before its amplitude).
+FAULTS = {'jam': {'fault.jam': True}, 'runaway': {'fault.runaway': 1},
+          'oscillation': {'fault.oscillation_at': 'sensor', 'fault.oscillation_hz': OFC_HZ,
+                          'fault.oscillation_amplitude': 0.01}}
 
 
 def triangle(t):
@@ -105,8 +114,7 @@ def _monitored(probe, sender, states, arrays, fault, node, monitor):
         # Set the fault mid-ramp (away from the triangle's reversals).
         probe.wait_for(lambda: 0.05 < sender.phase() % 0.5 < 0.15, 5.0, 'mid-ramp')
         set_at = probe.node.get_clock().now().nanoseconds * 1e-9
-        results = probe.set_parameters('/eha', {f'fault.{fault}': True if fault == 'jam'
-                                                else 1})
+        results = probe.set_parameters('/eha', FAULTS[fault])
         assert all(r.successful for r in results), results
         probe.wait_for(lambda: (_monitor_statuses(arrays)[-1][2]['failure'] != ''), 10.0,
                        f'the monitor reporting the {fault}')
@@ -117,7 +125,7 @@ def _monitored(probe, sender, states, arrays, fault, node, monitor):
         raise AssertionError(f'{error}\n{node.output()}\n{monitor.output()}') from None
 
 
-@pytest.mark.parametrize('fault', ['jam', 'runaway'])
+@pytest.mark.parametrize('fault', sorted(FAULTS))
 def test_the_monitor_names_a_fault_set_at_runtime_within_its_bound(fault):
     # The node follows the triangle before the monitor starts beside it (as a monitor
     # joins a running actuator): a command the node's reader missed while it matched
@@ -125,6 +133,7 @@ def test_the_monitor_names_a_fault_set_at_runtime_within_its_bound(fault):
     with NodeProcess() as node, RosProbe() as probe:
         states = probe.collect(JointState, 'joint_states', qos=1000)
         arrays = probe.collect(DiagnosticArray, '/diagnostics', qos=100)
+        events = probe.collect(ParameterEvent, '/parameter_events', qos=100)
         sender = Sender()
         try:
             probe.wait_for(lambda: states and abs(states[-1].position[0]) > 0.05, 30.0,
@@ -148,6 +157,14 @@ def test_the_monitor_names_a_fault_set_at_runtime_within_its_bound(fault):
         assert 0 < first < len(positions) - 100, positions[:50]
         onset = _stamp(after[first])
         bound = THRESHOLDS.jam_window_s + 0.002
+    elif fault == 'oscillation':
+        # The onset is not in the outputs: it is the first step after the node accepted
+        # the amplitude, which its /parameter_events stamps (no later than the onset).
+        event = next(e for e in events if e.node == '/eha' and any(
+            p.name == 'fault.oscillation_amplitude' and p.value.double_value > 0.0
+            for p in e.changed_parameters))
+        onset, bound = event.stamp.sec + 1e-9 * event.stamp.nanosec, 3.0 / OFC_HZ
+        assert abs(float(values['oscillation_hz']) - OFC_HZ) < 0.15 * OFC_HZ, values
     else:
         # The onset: the first step moving up faster than the triangle ever does (by the
         # stamps: the probe may miss a message).
