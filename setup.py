@@ -61,6 +61,7 @@ setup(
             'eha_campaign = eha_ros.cli.campaign:main',
             'eha_identify = eha_ros.cli.identify:main',
             'eha_live = eha_ros.cli.live:main',
+            'eha_monitor = eha_ros.cli.monitor:main',
         ],
     },
 )

@@ -65,6 +65,8 @@ SCRIPTS = (
     ('identification', ('prognostics',), [], ['--quick']),
     ('live_view', ('live view',), ['--domain-id', '{domain}'],
      ['--quick', '--domain-id', '{domain}']),
+    ('monitor', ('prognostics',), ['--domain-id', '{domain}'],
+     ['--quick', '--domain-id', '{domain}']),
 )
 SCRIPT_NAMES = tuple(name for name, *_ in SCRIPTS)
 SCRIPT_TIMEOUT_S = 3600.0
