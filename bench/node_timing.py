@@ -441,13 +441,14 @@ def worker_node(spec):
         raise RuntimeError('the stepping thread did not close the window')
     sent = _stop_inputs(inputs) if inputs else None
     _spin_until(executor, time.monotonic_ns() + _NS // 5)  # the inputs still on the way
+    stepping_thread = node._thread.native_id  # the node lets go of its thread at stop
     node.stop()
 
     first, last = window.first, window.last
     timing = {k: last['timing'][k] - first['timing'][k] for k in first['timing']}
     window_s = (window.starts[-1] - window.starts[0]) * 1e-9
     threads = {tid: cpu1[tid] - cpu0.get(tid, 0.0) for tid in cpu1}
-    stepping = threads.pop(node._thread.native_id, 0.0)
+    stepping = threads.pop(stepping_thread, 0.0)
     executor_cpu = threads.pop(threading.get_native_id(), 0.0)
     result = window.stats()
     result.update({
