@@ -11,12 +11,12 @@ It subscribes to ``aircraft/imu`` and publishes ``joint_commands`` and
 print one line ``eha_autopilot: error: ...`` and exit with status 2.
 """
 
-import signal
 import sys
 from typing import Optional, Sequence
 
 from .arguments import print_error, UsageError
 from .flight import add_flight_arguments, flight_scenario
+from .stop_signals import StopRequest
 
 __all__ = ['build_parser', 'main']
 
@@ -42,13 +42,11 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     except (UsageError, ValueError, OSError) as error:
         print_error(PROG, error)
         return 2
-    stop = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda received, frame: stop.append(received))
+    stop = StopRequest()
     from ..ros.autopilot_node import AutopilotNode
     node = AutopilotNode(scenario, lock_step=not options.real_time)
     try:
-        while not stop:
+        while not stop.requested:
             node.spin_once(0.05)
     finally:
         node.close()

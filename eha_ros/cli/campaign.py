@@ -19,12 +19,12 @@ not run a chunk or a file could not be written, 2 on bad input (one line
 
 import math
 import os
-import signal
 import sys
 import time
 from typing import Optional, Sequence
 
 from .arguments import ArgumentParser, print_error, UsageError
+from .stop_signals import StopRequest
 
 __all__ = ['main']
 
@@ -120,7 +120,7 @@ def _run(options):
               + (dashboard or 'off (install bokeh to have it)'), flush=True)
 
     result = run_campaign(campaign, out, options.workers, options.scheduler, options.resume,
-                          _ProgressLine(sys.stderr), started, _StopRequest())
+                          _ProgressLine(sys.stderr), started, StopRequest())
     if not result.ran:
         print(f'{PROG}: nothing to run: {out} holds every sample')
         print(f'{PROG}: the report: {PROG} report {out}')
@@ -141,23 +141,6 @@ def _report(options):
     for path in write_plots(report, options.plots or os.path.join(options.directory, 'plots')):
         print(f'wrote {path}')
     return 0
-
-
-class _StopRequest:
-    """SIGINT and SIGTERM as a request the campaign's driver checks between two waits.
-
-    Raising ``KeyboardInterrupt`` at any point could land inside Dask's client; the driver
-    asks ``requested`` instead and stops where it is safe (finished chunks stored).
-    """
-
-    def __init__(self):
-        self.received = []
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(signum, lambda received, frame: self.received.append(received))
-
-    def __call__(self) -> bool:
-        """Return True once SIGINT or SIGTERM arrived."""
-        return bool(self.received)
 
 
 class _Failed(Exception):

@@ -15,12 +15,12 @@ print one line ``eha_live: error: ...`` and exit 2. docs/live_view.md.
 """
 
 import os
-import signal
 import sys
 from typing import Optional, Sequence
 
 from .arguments import (ArgumentParser, bounded_number, domain_id_argument, EXIT_OK,
                         MAX_DOMAIN_ID, run_program, UsageError)
+from .stop_signals import StopRequest
 
 __all__ = ['build_parser', 'main']
 
@@ -92,16 +92,14 @@ def _serve(options, server) -> int:
         topics = node_topics(options.node, options.timeout)
     except (NodeNotFound, MessageDefinitionNotFoundError) as error:
         raise UsageError(str(error)) from None
-    stop = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda received, frame: stop.append(received))
+    stop = StopRequest()
     live = LiveViewNode(server, topics, options.max_rate)
     try:
         print(f'{PROG}: serving {len(topics)} topics of {options.node} on {server.url}',
               flush=True)
         print(f'{PROG}: in Foxglove: Open connection, Foxglove WebSocket, {server.url}; '
               'layout config/foxglove/eha_live.json', flush=True)
-        live.serve(lambda: bool(stop))
+        live.serve(stop)
         server.close()
         print(f'{PROG}: passed {sum(live.sent)} of {sum(live.received)} messages received',
               flush=True)

@@ -18,11 +18,11 @@ threshold or actuator, or a params file that does not parse print one line
 ``eha_monitor: error: ...`` and exit with status 2.
 """
 
-import signal
 import sys
 from typing import Dict, Optional, Sequence, Tuple
 
 from .arguments import bounded_number, print_error, UsageError
+from .stop_signals import StopRequest
 
 __all__ = ['build_parser', 'main', 'monitor_setup']
 
@@ -134,12 +134,10 @@ def _main(args):
     except (UsageError, ParameterError, ValueError) as error:
         print_error(PROG, error)
         return 2
-    stop = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda received, frame: stop.append(received))
+    stop = StopRequest()
     print(f'{PROG}: monitoring {", ".join(node.names)} of {options.node}', flush=True)
     try:
-        while not stop:
+        while not stop.requested:
             node.spin_once(0.05)
     finally:
         node.close()
