@@ -19,7 +19,7 @@ from ..model.parameters import PARAMETER_INFO
 __all__ = ['actuator_parameter_argument', 'ArgumentParser', 'bounded_number',
            'default_domain_id', 'domain_id_argument', 'EXIT_ERROR', 'EXIT_NO', 'EXIT_OK',
            'interrupted', 'MAX_DOMAIN_ID', 'number_argument', 'parameter_argument',
-           'print_error', 'run_program', 'UsageError']
+           'print_error', 'run_program', 'UsageError', 'wants_help']
 
 # The exit codes: success; the program ran and its answer is no (a spec failed, a run
 # not reproduced, a node refused); a usage error, bad input file, start-up error or
@@ -121,6 +121,19 @@ def domain_id_argument(text: str) -> int:
 def default_domain_id() -> int:
     """Return the private ROS domain a program takes by default: 101 to 200, by its pid."""
     return os.getpid() % 100 + 101
+
+
+def wants_help(args: Sequence[str]) -> bool:
+    """Return whether ``-h`` or ``--help`` stands in ``args[1:]`` before any ``--ros-args``.
+
+    A ROS program answers it before loading rclpy.
+    """
+    for word in args[1:]:
+        if word == '--ros-args':
+            return False
+        if word in ('-h', '--help'):
+            return True
+    return False
 
 
 def print_error(prog: str, error: Union[str, BaseException]) -> None:

@@ -28,6 +28,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.validate_namespace import validate_namespace
 from rclpy.validate_node_name import validate_node_name
 
+from .arguments import wants_help
 from .stop_signals import StopSignals
 from ..model.parameters import ParameterError
 from ..ros.rclpy_private import RCLError, UnknownROSArgsError
@@ -194,16 +195,6 @@ Exit status: 0 after SIGINT or SIGTERM; 2 for a bad start-up (one line names the
 """
 
 
-def _wants_help(args: List[str]) -> bool:
-    """Return whether ``-h`` or ``--help`` stands before any ``--ros-args``."""
-    for word in args[1:]:
-        if word == '--ros-args':
-            return False
-        if word in ('-h', '--help'):
-            return True
-    return False
-
-
 _WHAT = {
     False: 'Run the eha actuator emulator node until SIGINT or SIGTERM, recording the run.',
     True: 'Run the eha actuator emulator as a managed (lifecycle) node until SIGINT or\n'
@@ -244,7 +235,7 @@ def main(args=None, managed: bool = False) -> int:
     parameter values are checked at each configure instead, a refused one logged).
     """
     program = 'eha_managed_node' if managed else 'eha_node'
-    if _wants_help(sys.argv if args is None else args):
+    if wants_help(sys.argv if args is None else args):
         print(usage(managed), end='')
         return 0
     began = time.monotonic()

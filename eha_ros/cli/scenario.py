@@ -17,7 +17,8 @@ import time
 from typing import List, Optional
 
 from .arguments import (ArgumentParser, bounded_number, EXIT_NO, EXIT_OK, interrupted,
-                        run_program, UsageError)
+                        run_program, UsageError, wants_help)
+from ..model.step_bounds import MAX_RATE_HZ
 from ..sim.config_files import scenario_names
 
 __all__ = ['main']
@@ -26,7 +27,6 @@ PROG = 'eha_scenario'
 
 
 def _parser() -> ArgumentParser:
-    from ..model.limits import MAX_RATE_HZ  # the kernels: loaded once run_program runs
     parser = ArgumentParser(prog=PROG, description=__doc__.split('\n')[0])
     parser.add_argument('scenario', metavar='NAME|PATH',
                         help='a scenario: one of %s, or a YAML path'
@@ -58,6 +58,9 @@ def _parser() -> ArgumentParser:
 
 def _play(args: Optional[List[str]]) -> int:
     """Play the scenario; return the exit status (bad input raises ``UsageError``)."""
+    if wants_help(sys.argv if args is None else args):
+        _parser().print_help()
+        return EXIT_OK
     import rclpy  # here, not at import: a Ctrl-C while rclpy loads is an interruption too
     from rclpy.utilities import remove_ros_args
     from .stop_signals import StopSignals
@@ -68,7 +71,6 @@ def _play(args: Optional[List[str]]) -> int:
         scenario = load_scenario(options.scenario)
     except (ScenarioError, FileNotFoundError) as error:
         raise UsageError(str(error)) from None
-    from ..model.limits import MAX_RATE_HZ
     rate_hz = 1.0 / scenario.dt_s if options.rate is None else options.rate
     if rate_hz > MAX_RATE_HZ:
         raise UsageError(f'{scenario.name}: dt_s {scenario.dt_s:g} s is a rate above '

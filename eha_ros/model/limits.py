@@ -18,15 +18,13 @@ from .faults import Faults
 from .layout import new_arrays, NO_FAILED_AFTER, NO_FLAGS_AFTER, NO_FLOATS_AFTER, STEP
 from .parameters import (distance_from_default, EhaParameters, most_extreme,
                          PARAMETER_INFO, ParameterError)
+from .step_bounds import MAX_RATE_HZ, MAX_STEP_S, MIN_STEP_S
 
 __all__ = ['COMMAND_LIMIT_RAD', 'LOAD_LIMIT_NM', 'MAX_RATE_HZ', 'MAX_SPOOL_STEPS', 'MAX_STEP_S',
            'MAX_SUBSTEPS', 'MAX_SUBSTEPS_PER_S', 'MIN_STEP_S', 'check_faults', 'check_row',
            'check_spool',
            'check_realtime_step', 'check_step', 'max_substeps', 'substep_count']
 
-MAX_RATE_HZ = 100_000.0
-MIN_STEP_S = 1.0 / MAX_RATE_HZ  # 1e-5, exactly the double 1e-5
-MAX_STEP_S = 1.0
 MAX_SUBSTEPS = 10_000
 MAX_SUBSTEPS_PER_S = 1.0e7
 MAX_SPOOL_STEPS = 1.0e8
