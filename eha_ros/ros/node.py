@@ -612,8 +612,9 @@ class EhaNode(LifecycleNode):
         if take is None:
             raise ValueError('no take is being recorded')
         losses = {key: count for key, count in self._losses.items() if count}
-        take.on_input_losses(losses, self.get_clock().now().nanoseconds, self.fleet.steps)
-        take.on_steps_done(self.fleet.steps, self.get_clock().now().nanoseconds)
+        now = self.get_clock().now().nanoseconds
+        take.on_input_losses(losses, now, self.fleet.steps)
+        take.on_steps_done(self.fleet.steps, now)
         self._take = None
         self._hook_recorders()
         return take
