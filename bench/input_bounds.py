@@ -5,13 +5,18 @@ Usage: ``python bench/input_bounds.py [--quick] [--domain-id 79] [--json]``
 Two measures, each against a node of one actuator (``config/eha.yaml``, no recording):
 
 - **the cost of refusing an oversized message**: an ``EhaNode`` in this process, on sim
-  time with no ``/clock`` (so nothing but the calls below takes its inputs), gets
-  ``MESSAGES`` messages from a publisher in another process; then its input take
+  time with no ``/clock`` (so nothing but the calls below takes its inputs), set up as
+  ``eha_node`` sets its process up (``eha_ros.ros.input_process``), gets ``MESSAGES``
+  messages from a publisher in another process; then its input take
   (``EhaNode._take_inputs``, the tick's first part) is called until all are taken, and
-  the time per message is the total over the count. Once for a ``Float64MultiArray`` of
-  ``OVERSIZED_VALUES`` doubles on ``commands`` (refused on its size), once for the
-  largest ``JointState`` the node takes on ``joint_commands`` (``max_payload_size``: the
-  baseline, decoded and applied), once for a ``Float64`` on ``command``.
+  the time per message is the total over the count. For a ``Float64MultiArray`` of
+  ``OVERSIZED_VALUES`` doubles on ``commands`` (refused on its size) the baseline is the
+  transport's own cost for the same bytes: a bare rclpy subscription on ``commands`` in
+  the same process, matched to the same publisher, its messages taken raw
+  (``take_message(msg_type, raw=True)``, what rclpy's executor calls) and dropped, in
+  ``ROUNDS`` rounds taken in turn with the node's (which one goes first alternates).
+  Beside it, the largest ``JointState`` the node takes on ``joint_commands``
+  (``max_payload_size``: decoded and applied) and a ``Float64`` on ``command``.
 - **the worst tick under a flood**: ``eha_node`` in real time, with a publisher in
   another process sending the largest accepted ``JointState`` as fast as it can for
   ``FLOOD_S`` s; the worst tick latency of the node's ``/diagnostics`` windows during the
@@ -32,6 +37,7 @@ ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)
 
 MESSAGES = 200
+ROUNDS = 3
 OVERSIZED_VALUES = 200_000  # 1.6 MB
 FLOOD_S = 4.0
 QUIET_S = 3.0
@@ -45,6 +51,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from eha_ros.recording.input_messages import (MAX_NAME_BYTES, MIN_JOINT_STATE_NAMES)
 kind, count, duration = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
+readers = int(sys.argv[5])
 rclpy.init()
 node = rclpy.create_node('input_bounds_publisher')
 if kind == 'oversized':
@@ -57,7 +64,7 @@ else:
     topic, message = 'command', Float64(data=0.01)
 qos = QoSProfile(history=HistoryPolicy.KEEP_ALL) if count else QoSProfile(depth=10)
 publisher = node.create_publisher(type(message), topic, qos)
-while publisher.get_subscription_count() == 0:
+while publisher.get_subscription_count() < readers:
     time.sleep(0.01)
 time.sleep(0.5)
 if count:
@@ -85,39 +92,76 @@ def _env(domain_id):
     return env
 
 
-def _publisher(kind, count, duration, domain_id):
+def _publisher(kind, count, duration, domain_id, readers=1):
     return subprocess.Popen([sys.executable, '-c', PUBLISHER, kind, str(count), str(duration),
-                             str(OVERSIZED_VALUES)], env=_env(domain_id),
+                             str(OVERSIZED_VALUES), str(readers)], env=_env(domain_id),
                             stdout=subprocess.PIPE, text=True)
 
 
-def take_costs(messages, domain_id):
-    """Return ``{kind: us per message}`` of the node's input take, for each kind."""
+def _sent(kind, messages, domain_id, readers=1):
+    """Have ``messages`` of ``kind`` sent to ``readers`` subscriptions and acknowledged."""
+    process = _publisher(kind, messages, 0, domain_id, readers)
+    if process.stdout.readline().strip() != 'acked':
+        raise RuntimeError(f'{kind}: the subscriptions did not acknowledge every message')
+    process.wait(30)
+
+
+def take_costs(messages, rounds, domain_id):
+    """Return ``{kind: us per message}`` of the node's input take, and the transport's.
+
+    ``transport``: the bare rclpy subscription's raw take of the oversized message.
+    """
     os.environ.update(_env(domain_id))
+    from eha_ros.ros.input_process import keep_freed_heap, set_reader_profile
+    keep_freed_heap()
+    profile = set_reader_profile()
     import rclpy
     from rclpy.parameter import Parameter
+    from rclpy.qos import HistoryPolicy, QoSProfile
+    from std_msgs.msg import Float64MultiArray
     from eha_ros.ros.node import EhaNode
     rclpy.init()
     node = EhaNode(autostart=False, parameter_overrides=[
         Parameter('use_sim_time', value=True), Parameter('record', value=False)])
+    bare = rclpy.create_node('input_bounds_bare')
+    raw = bare.create_subscription(Float64MultiArray, 'commands', lambda _: None,
+                                   QoSProfile(history=HistoryPolicy.KEEP_ALL), raw=True)
+
+    def node_take(counter):
+        before, taken_s = getattr(node.inputs, counter), 0.0
+        while getattr(node.inputs, counter) - before < messages:
+            began = time.perf_counter()
+            node._take_inputs()
+            taken_s += time.perf_counter() - began
+        return taken_s
+
+    def transport_take():
+        taken, taken_s = 0, 0.0
+        while taken < messages:
+            began = time.perf_counter()
+            taken += raw.handle.take_message(Float64MultiArray, True) is not None
+            taken_s += time.perf_counter() - began
+        return taken_s
+
+    totals = {'oversized': 0.0, 'transport': 0.0}
     costs = {}
     try:
-        for kind, counter in (('oversized', 'oversized'), ('largest', 'commands'),
-                              ('float64', 'commands')):
-            before = getattr(node.inputs, counter)
-            process = _publisher(kind, messages, 0, domain_id)
-            if process.stdout.readline().strip() != 'acked':
-                raise RuntimeError(f'{kind}: the node did not acknowledge every message')
-            taken_s = 0.0
-            while getattr(node.inputs, counter) - before < messages:
-                began = time.perf_counter()
-                node._take_inputs()
-                taken_s += time.perf_counter() - began
-            process.wait(30)
-            costs[kind] = taken_s / messages * 1e6
+        for round_ in range(rounds):
+            _sent('oversized', messages, domain_id, readers=2)
+            takes = [('oversized', lambda: node_take('oversized')),
+                     ('transport', transport_take)]
+            for kind, take in takes[::1 if round_ % 2 == 0 else -1]:
+                totals[kind] += take()
+        costs = {kind: total / (rounds * messages) * 1e6 for kind, total in totals.items()}
+        for kind in ('largest', 'float64'):
+            _sent(kind, messages, domain_id)
+            costs[kind] = node_take('commands') / messages * 1e6
     finally:
+        bare.destroy_node()
         node.destroy_node()
         rclpy.shutdown()
+        if profile is not None:
+            os.remove(profile)
     return costs
 
 
@@ -178,9 +222,10 @@ def main():
     parser.add_argument('--json', action='store_true', help='print the figures as JSON')
     options = parser.parse_args()
     messages = 20 if options.quick else MESSAGES
-    costs = take_costs(messages, options.domain_id)
+    costs = take_costs(messages, 1 if options.quick else ROUNDS, options.domain_id)
     size_mb = OVERSIZED_VALUES * 8 / 1e6
     print(f'take, per message: oversized ({size_mb:g} MB) {costs["oversized"]:.1f} us, '
+          f'its raw take by a bare rclpy subscription {costs["transport"]:.1f} us, '
           f'largest accepted JointState {costs["largest"]:.1f} us, '
           f'Float64 {costs["float64"]:.1f} us')
     ticks = {kind: flood_ticks(kind, options.domain_id) for kind in ('largest', 'oversized')}
@@ -191,8 +236,11 @@ def main():
         subject = 'node timing'
         emit('input_bounds', [
             figure(subject, f'refusing an oversized message ({size_mb:g} MB), per message',
-                   costs['oversized'], 'us', baseline='the largest accepted JointState',
-                   baseline_value=costs['largest']),
+                   costs['oversized'], 'us',
+                   baseline='the same bytes taken raw by a bare rclpy subscription',
+                   baseline_value=costs['transport']),
+            figure(subject, 'taking the largest accepted JointState, per message',
+                   costs['largest'], 'us'),
             figure(subject, 'taking a Float64 input, per message', costs['float64'], 'us'),
             *(figure(subject, f'worst tick during a flood of the {kind} message',
                      ticks[kind][1], 'ms', baseline='worst tick, quiet',

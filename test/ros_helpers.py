@@ -27,7 +27,8 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-__all__ = ['COMMAND_SENDER', 'DOMAIN_ID', 'INPUT_FLOODER', 'NodeProcess', 'RosProbe', 'REPO',
+__all__ = ['COMMAND_SENDER', 'DOMAIN_ID', 'INPUT_FLOODER', 'JOINT_COMMAND_FLOODER',
+           'NodeProcess', 'RosProbe', 'REPO',
            'STALLING_SUBSCRIBER', 'claim_domain_id', 'clock_locked', 'diagnostic_values',
            'message_class', 'node_env', 'run_bag_in', 'run_module', 'wait_until']
 
@@ -38,6 +39,9 @@ STALLING_SUBSCRIBER = os.path.join(REPO, 'test', 'stalling_subscriber.py')
 COMMAND_SENDER = os.path.join(REPO, 'test', 'command_sender.py')
 # command and load_torque as fast as it can (python input_flooder.py SECONDS).
 INPUT_FLOODER = os.path.join(REPO, 'test', 'input_flooder.py')
+# The largest accepted JointState on joint_commands as fast as it can
+# (python joint_command_flooder.py SECONDS).
+JOINT_COMMAND_FLOODER = os.path.join(REPO, 'test', 'joint_command_flooder.py')
 
 DOMAIN_ID, _DOMAIN_LOCK = claim_domain_id()
 os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_ID)

@@ -6,11 +6,9 @@ Unconfigured until a lifecycle manager (``ros2 lifecycle set /eha configure``,
 and what each does: docs/node.md.
 """
 
-import sys
+from .node import exit_now, main as node_main
 
-from .node import main as node_main
-
-__all__ = ['main']
+__all__ = ['main', 'run']
 
 
 def main(args=None) -> int:
@@ -18,5 +16,10 @@ def main(args=None) -> int:
     return node_main(args, managed=True)
 
 
+def run() -> None:
+    """Run the ``eha_managed_node`` program: ``main``, then ``exit_now`` with its status."""
+    exit_now(main())
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    run()

@@ -15,6 +15,7 @@ rclpy's validators), and every invalid parameter value, type or misspelt name
 """
 
 import contextlib
+import gc
 import os
 import re
 import sys
@@ -30,12 +31,13 @@ from rclpy.validate_node_name import validate_node_name
 
 from .stop_signals import StopSignals
 from ..model.parameters import ParameterError
+from ..ros.input_process import keep_freed_heap, set_reader_profile
 from ..ros.rclpy_private import RCLError, UnknownROSArgsError
 
 if TYPE_CHECKING:  # the node and the recorder load the kernels: imported by main()
     from ..ros.node import EhaNode
 
-__all__ = ['check_remapped_names', 'main', 'startup_error',
+__all__ = ['check_remapped_names', 'exit_now', 'main', 'run', 'startup_error',
            'STARTUP_ERRORS']
 
 # What a bad start-up raises: rclpy.init for the ROS arguments and params files (rcl's
@@ -250,6 +252,8 @@ def main(args=None, managed: bool = False) -> int:
     began = time.monotonic()
     from ..ros.node import EhaNode, SPIN_TIMEOUT_S  # loads the kernels (numba's cache)
     node = None
+    keep_freed_heap()
+    profile = set_reader_profile()  # before rclpy.init creates the participant
     try:
         try:
             check_remapped_names(args)
@@ -270,6 +274,10 @@ def main(args=None, managed: bool = False) -> int:
                'unconfigured' if managed else 'the clock runs'))
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        # What start-up made (the modules, the compiled kernels, the node) is kept for the
+        # process's life: frozen, the collector no longer walks it, in a tick nor at exit
+        # (where walking it took seconds after a flood).
+        gc.freeze()
         while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -279,8 +287,28 @@ def main(args=None, managed: bool = False) -> int:
             node.close_recorder()
             node.destroy_node()
         rclpy.try_shutdown()
+        if profile is not None:
+            os.remove(profile)
     return 0
 
 
+def exit_now(status: int) -> None:
+    """End the process with ``status`` once ``main`` has closed everything, without teardown.
+
+    By then the run file is closed and rclpy shut down; what the interpreter's own
+    teardown would add is freeing every object one by one, which after a flood takes
+    seconds on a busy machine and would hold up the exit that SIGINT asked for.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        if stream is not None:
+            stream.flush()
+    os._exit(status)
+
+
+def run() -> None:
+    """Run the ``eha_node`` program: ``main``, then :func:`exit_now` with its status."""
+    exit_now(main())
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    run()

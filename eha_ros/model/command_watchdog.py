@@ -19,9 +19,11 @@ as they were).
 A command counts from when it arrived, not from when the node took it: the node notes
 each with the steps done at its arrival (:func:`arrival_steps_done`: the steps done when
 taken, less its age in whole steps), so that a backlog taken late does not feed the
-timer; one that arrived a timeout ago or more puts the actuator back in the safe state
-before the next step. The node (``eha_ros.ros.node``) and replay (``eha_ros.sim.replay``)
-both step the same :class:`CommandWatchdog`. No rclpy.
+timer; one that arrived a timeout ago or more is stale when taken: it does not take an
+actuator out of the safe state (its value gives way to the safe state's command), so a
+backlog of stale commands leaves the actuator where the watchdog put it, engaged once.
+The node (``eha_ros.ros.node``) and replay (``eha_ros.sim.replay``) both step the same
+:class:`CommandWatchdog`. No rclpy.
 """
 
 from typing import Iterable, List, Optional
@@ -66,6 +68,7 @@ class CommandWatchdog:
         self.last_command = np.zeros(n, dtype=np.int64)  # steps done at each last command
         self.engaged = np.zeros(n, dtype=bool)
         self._faults = [None] * n  # an actuator's own faults while the watchdog bypasses it
+        self._safe_command = np.zeros(n)  # each engaged actuator's command in the safe state
         self.configure(timeout_s, action)
 
     def configure(self, timeout_s: float, action: str) -> None:
@@ -74,11 +77,25 @@ class CommandWatchdog:
         self.timeout_s, self.action = timeout_s, action
         self.timeout_steps = max(1, round(timeout_s / self._dt)) if timeout_s > 0.0 else 0
 
-    def commanded(self, actuators: Iterable[int], steps_done: int, fleet) -> None:
-        """Note accepted commands for ``actuators``; leave the safe state where engaged."""
+    def commanded(self, actuators: Iterable[int], steps_done: int, fleet,
+                  commands: Optional[np.ndarray] = None,
+                  taken_steps: Optional[int] = None) -> None:
+        """Note accepted commands for ``actuators``; leave the safe state where engaged.
+
+        ``steps_done``: the steps done at the command's arrival; ``taken_steps``: when it
+        was taken (default: the same). A command that arrived ``timeout_steps`` or more
+        before it was taken is stale: an engaged actuator stays in the safe state, its
+        entry of ``commands`` set back to the safe state's command.
+        """
+        stale = (self.timeout_steps and taken_steps is not None
+                 and taken_steps - steps_done >= self.timeout_steps)
         for i in actuators:
             self.last_command[i] = max(self.last_command[i], steps_done)
             if self.engaged[i]:
+                if stale:
+                    if commands is not None:
+                        commands[i] = self._safe_command[i]
+                    continue
                 self.engaged[i] = False
                 if self._faults[i] is not None:
                     fleet.set_faults(i, self._faults[i])
@@ -123,6 +140,7 @@ class CommandWatchdog:
             else:
                 self._faults[i] = fleet.faults[i]
                 fleet.set_faults(i, self._faults[i].replace(bypass=True))
+            self._safe_command[i] = commands[i]
         return actuators
 
     def restart(self, steps_done: int, fleet) -> None:

@@ -281,6 +281,7 @@ class EhaNode(LifecycleNode):
         # (Under sim time every input must be taken at its step; a one-actuator node has
         # 6 topics.)
         self._live_takers = list(self._takers)
+        self._drained = False  # the queues are drained once, at the stop (_drain_inputs)
 
     def _add_parameter_callbacks(self):
         self.add_pre_set_parameters_callback(self._on_parameter_request)
@@ -908,7 +909,7 @@ class EhaNode(LifecycleNode):
                         self.watchdog.commanded(
                             result.actuators, int(arrival_steps_done(steps, age_ns,
                                                                      self.fleet.dt)),
-                            self.fleet)
+                            self.fleet, self._commands, steps)
                     counters.commands += result.accepted
                     counters.commands_rejected += result.rejected
                 else:
@@ -961,24 +962,32 @@ class EhaNode(LifecycleNode):
 
         They arrived after the last step, so they act on no step; the run file keeps them
         (at the last step count, where a reader finds nothing after them) and
-        ``unread_at_shutdown`` counts them.
+        ``unread_at_shutdown`` counts them. Once, and only what had arrived when it began
+        (the first message of each topic that arrived later ends that topic's drain), so
+        that a sender still flooding does not hold the shutdown up.
         """
+        if self._drained:
+            return
+        self._drained = True
         recorder, steps = self._recorder, self.fleet.steps
+        began_ns = time.time_ns()  # the arrival times' clock (take_all)
         for topic, taker in self._takers:
             limit, unread = self._size_limits[topic.role], 0
-            for data, _ in taker.take_all(TAKE_LIMIT * 100):
+            for data, arrived_ns in taker.take_all(TAKE_LIMIT * 100):
                 if len(data) > limit:
                     self._refuse_oversized(topic, taker.topic_name, len(data), limit)
-                    continue
-                unread += 1
-                if recorder is not None:
-                    recorder.on_input(topic.role, data, self.get_clock().now().nanoseconds,
-                                      steps)
+                else:
+                    unread += 1
+                    if recorder is not None:
+                        recorder.on_input(topic.role, data,
+                                          self.get_clock().now().nanoseconds, steps)
+                if arrived_ns > began_ns:
+                    break
             if unread:
                 self.inputs.unread_at_shutdown += unread
                 self.get_logger().info(
                     f'{taker.topic_name}: {unread} message(s) received after the last step, '
-                    'recorded, not applied')
+                    + ('recorded, ' if recorder is not None else '') + 'not applied')
         self._count_lost()
 
     def _refresh_live_takers(self):

@@ -206,7 +206,8 @@ class _WindowReplay:
         if result.rejected:
             self.rejected[role] += 1
         if topic.quantity == COMMAND and result.actuators:
-            self.watchdog.commanded(result.actuators, int(self.inputs.arrivals[e]), self.fleet)
+            self.watchdog.commanded(result.actuators, int(self.inputs.arrivals[e]), self.fleet,
+                                    self.commands, int(self.event_steps[e]))
 
     def apply_due(self):
         """Apply what acts before step ``k + 1``, in the node's order.

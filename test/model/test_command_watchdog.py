@@ -116,3 +116,24 @@ def test_a_command_older_than_the_timeout_puts_the_actuator_back_before_the_next
     assert watchdog.before_step(150, commands, fleet) == [0]
     assert commands[0] == fleet.measured_angle[0] and commands[0] != 0.3
     assert held == commands[0]
+
+
+@pytest.mark.parametrize('action', ['hold', 'center', 'bypass'])
+def test_a_stale_command_leaves_an_engaged_actuator_in_the_safe_state_a_fresh_one_resumes(
+        action):
+    """A command that arrived a timeout or more before it was taken does not resume it."""
+    fleet = ActuatorFleet('first_order', [preset('reversible')], dt=DT)
+    watchdog = CommandWatchdog(1, DT, 0.1, action)
+    commands = np.array([0.2])
+    assert run(fleet, watchdog, commands, 120) == {100: [0]}
+    safe, faults = commands[0], fleet.faults[0]
+    # Taken at 120 steps done, arrived at 20: 100 steps old, the timeout exactly.
+    commands[0] = 0.3  # what apply_input wrote
+    watchdog.commanded([0], 20, fleet, commands, taken_steps=120)
+    assert watchdog.engaged[0] and commands[0] == safe and fleet.faults[0] == faults
+    assert watchdog.before_step(120, commands, fleet) == []  # engaged once, not again
+    # 99 steps old: fresh; it resumes normal operation with its own value.
+    commands[0] = 0.3
+    watchdog.commanded([0], 21, fleet, commands, taken_steps=120)
+    assert not watchdog.engaged[0] and commands[0] == 0.3
+    assert fleet.faults[0] == Faults()
