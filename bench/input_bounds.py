@@ -21,13 +21,19 @@ Two measures, each against a node of one actuator (``config/eha.yaml``, no recor
   another process sending the largest accepted ``JointState`` as fast as it can for
   ``FLOOD_S`` s; the worst tick latency of the node's ``/diagnostics`` windows during the
   flood, against the worst of the windows before it (quiet, the baseline), and the same
-  for a flood of the oversized message.
+  for a flood of the oversized message (no recording: the input path alone).
+- **SIGINT during a flood**: the same flood of the largest message, the node recording
+  its run; ``STOP_BEFORE_END_S`` before the flood ends, SIGINT, and the time until the
+  node has exited, its run file closed (target ``STOP_TARGET_S``).
 """
 
 import argparse
 import os
+import shutil
+import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 from figures import emit, figure  # bench/figures.py
@@ -40,6 +46,8 @@ MESSAGES = 200
 ROUNDS = 3
 OVERSIZED_VALUES = 200_000  # 1.6 MB
 FLOOD_S = 4.0
+STOP_BEFORE_END_S = 0.5  # the SIGINT, this long before the flood ends
+STOP_TARGET_S = 2.0
 QUIET_S = 3.0
 
 PUBLISHER = r"""
@@ -165,15 +173,21 @@ def take_costs(messages, rounds, domain_id):
     return costs
 
 
-def flood_ticks(kind, domain_id):
-    """Return ``(quiet worst, flood worst)`` tick latency [ms] of a real-time eha_node."""
+def flood_run(kind, domain_id, record=False):
+    """Return the worst tick latency [ms] quiet and under a flood, and the stop time [s].
+
+    A real-time ``eha_node``, ``record``: recording its run (into a temporary
+    directory); the stop time: from a SIGINT during the flood to the node's exit.
+    """
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.executors import SingleThreadedExecutor
     os.environ.update(_env(domain_id))
+    record_dir = tempfile.mkdtemp(prefix='input_bounds_')
     node_process = subprocess.Popen(
         [sys.executable, '-m', 'eha_ros.cli.node', '--ros-args', '--params-file',
-         os.path.join(ROOT, 'config', 'eha.yaml'), '-p', 'record:=false'],
+         os.path.join(ROOT, 'config', 'eha.yaml'), '-p', f'record:={str(record).lower()}',
+         '-p', f'record_dir:={record_dir}'],
         env=_env(domain_id), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -202,17 +216,23 @@ def flood_ticks(kind, domain_id):
         publisher = _publisher(kind, 0, FLOOD_S, domain_id)
         publisher.stdout.readline()  # 'flooding'
         flood_from = time.monotonic()
-        spin_for(FLOOD_S + 1.5)
+        spin_for(FLOOD_S - STOP_BEFORE_END_S)
+        signalled = time.monotonic()  # the flood still on
+        node_process.send_signal(signal.SIGINT)
+        node_process.wait(30)
+        stop_s = time.monotonic() - signalled
         publisher.wait(30)
     finally:
-        node_process.terminate()
-        node_process.wait(30)
+        if node_process.poll() is None:
+            node_process.kill()
+            node_process.wait(30)
         executor.shutdown()
         listener.destroy_node()
         rclpy.shutdown(context=context)
+        shutil.rmtree(record_dir, ignore_errors=True)
     quiet = [worst for at, worst in windows if quiet_from <= at < flood_from]
-    flood = [worst for at, worst in windows if flood_from + 1.0 <= at]
-    return max(quiet), max(flood)
+    flood = [worst for at, worst in windows if flood_from + 1.0 <= at < signalled]
+    return max(quiet), max(flood), stop_s
 
 
 def main():
@@ -228,10 +248,12 @@ def main():
           f'its raw take by a bare rclpy subscription {costs["transport"]:.1f} us, '
           f'largest accepted JointState {costs["largest"]:.1f} us, '
           f'Float64 {costs["float64"]:.1f} us')
-    ticks = {kind: flood_ticks(kind, options.domain_id) for kind in ('largest', 'oversized')}
-    for kind, (quiet, flood) in ticks.items():
+    ticks = {kind: flood_run(kind, options.domain_id) for kind in ('largest', 'oversized')}
+    for kind, (quiet, flood, _) in ticks.items():
         print(f'worst tick: quiet {quiet:.2f} ms, during a flood of the {kind} message '
               f'{flood:.2f} ms')
+    stop_s = flood_run('largest', options.domain_id, record=True)[2]
+    print(f'SIGINT during a flood of the largest message, recording: exited in {stop_s:.2f} s')
     if options.json:
         subject = 'node timing'
         emit('input_bounds', [
@@ -245,6 +267,9 @@ def main():
             *(figure(subject, f'worst tick during a flood of the {kind} message',
                      ticks[kind][1], 'ms', baseline='worst tick, quiet',
                      baseline_value=ticks[kind][0]) for kind in ('largest', 'oversized')),
+            figure(subject, 'SIGINT during a flood of the largest message, recording: until '
+                   'the node exits, its run file closed', stop_s, 's',
+                   target=f'<= {STOP_TARGET_S:g} s', met=stop_s <= STOP_TARGET_S),
         ])
 
 

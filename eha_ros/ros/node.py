@@ -71,6 +71,10 @@ _INPUT_RELIABILITY = {'best_effort': ReliabilityPolicy.BEST_EFFORT,
                       'reliable': ReliabilityPolicy.RELIABLE}
 DIAGNOSTICS_PERIOD_S = 1.0
 TAKE_LIMIT = 1000  # the most messages a tick takes from one input
+# At the stop: how long the queued inputs are recorded, and how often a take that found
+# nothing is tried again while the wait set says a message waits (_drain_inputs).
+DRAIN_RECORD_S = 0.5
+DRAIN_RETRIES = 5
 # The part of a step period a tick may spend taking inputs (beyond one message per input).
 INPUT_BUDGET_OF_STEP = 0.5
 INPUT_REFRESH_S = 0.1  # how often the real-time node looks for input topics in use
@@ -964,31 +968,53 @@ class EhaNode(LifecycleNode):
         (at the last step count, where a reader finds nothing after them) and
         ``unread_at_shutdown`` counts them. Once, and only what had arrived when it began
         (the first message of each topic that arrived later ends that topic's drain), so
-        that a sender still flooding does not hold the shutdown up.
+        that a sender still flooding does not hold the shutdown up; and those taken after
+        ``DRAIN_RECORD_S`` are counted, not recorded (a full queue of the largest message
+        takes seconds to record on a busy machine): ``<role>/unrecorded_at_shutdown`` in
+        the loss totals the run file keeps.
         """
         if self._drained:
             return
         self._drained = True
         recorder, steps = self._recorder, self.fleet.steps
         began_ns = time.time_ns()  # the arrival times' clock (take_all)
+        record_until = time.monotonic() + DRAIN_RECORD_S
+        taken_ns = self.get_clock().now().nanoseconds
         for topic, taker in self._takers:
-            limit, unread = self._size_limits[topic.role], 0
-            for data, arrived_ns in taker.take_all(TAKE_LIMIT * 100):
+            limit, unread, unrecorded = self._size_limits[topic.role], 0, 0
+            for data, arrived_ns in self._drain_taker(taker):
                 if len(data) > limit:
                     self._refuse_oversized(topic, taker.topic_name, len(data), limit)
                 else:
                     unread += 1
-                    if recorder is not None:
-                        recorder.on_input(topic.role, data,
-                                          self.get_clock().now().nanoseconds, steps)
+                    if recorder is not None and time.monotonic() < record_until:
+                        recorder.on_input(topic.role, data, taken_ns, steps)
+                    elif recorder is not None:
+                        unrecorded += 1
                 if arrived_ns > began_ns:
                     break
             if unread:
                 self.inputs.unread_at_shutdown += unread
                 self.get_logger().info(
                     f'{taker.topic_name}: {unread} message(s) received after the last step, '
-                    + ('recorded, ' if recorder is not None else '') + 'not applied')
+                    + ('recorded, ' if recorder is not None and not unrecorded else '')
+                    + (f'{unrecorded} of them not recorded (counted), ' if unrecorded else '')
+                    + 'not applied')
+            if unrecorded:
+                self._losses[f'{topic.role}/unrecorded_at_shutdown'] += unrecorded
         self._count_lost()
+
+    def _drain_taker(self, taker):
+        """Yield the queued messages of ``taker`` as ``take_all`` does, to the queue's end.
+
+        A take returns nothing when the middleware's reader lock stays busy (a sender
+        still sending, ``input_process``) as when the queue is empty: the wait set tells
+        them apart, a few times over.
+        """
+        for _ in range(DRAIN_RETRIES):
+            yield from taker.take_all(TAKE_LIMIT * 100)
+            if not messages_waiting([taker], self.context)[0]:
+                return
 
     def _refresh_live_takers(self):
         """Keep the inputs of all actuators, and those with a publisher or a message waiting.

@@ -45,14 +45,22 @@ def replay(path):
                           env=node_env(), capture_output=True, text=True, timeout=120)
 
 
+def commands_taken(diagnostics):
+    """Return the ``commands`` count of each ``<node>: inputs`` report so far."""
+    return [int(diagnostic_values(array, ': inputs')[2]['commands']) for array in diagnostics]
+
+
 def test_sigint_during_a_flood_ends_the_node_within_2_s_its_run_file_complete(tmp_path):
     with NodeProcess('--params-file', 'config/eha.yaml',
                      '-p', f'record_dir:={tmp_path}') as node, RosProbe() as probe:
         states = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
         probe.wait_for(lambda: len(states) > 100, 30.0, 'the node publishing')
         with flooding(60.0) as flooder:
             wait_for_line(flooder, r'\bstart \d+\n', 30.0, probe)
-            probe.spin(1.0)  # the flood under way: the queue full, the sender retrying
+            # The flood under way: the node has taken some of it, the rest queues.
+            probe.wait_for(lambda: diagnostics and commands_taken(diagnostics)[-1] > 0, 30.0,
+                           'the node taking the flood')
             signalled, signalled_wall = time.monotonic(), time.time()
             node.process.send_signal(signal.SIGINT)
             status = node.wait(30.0)
@@ -66,14 +74,21 @@ def test_sigint_during_a_flood_ends_the_node_within_2_s_its_run_file_complete(tm
     run = read_run(path)
     assert run.closed and run.steps == run.node_steps
     assert len(run.inputs['joint_commands'].data) > 0  # the flood reached the node
+    # Every message taken at the stop is recorded or, past the drain's recording time,
+    # counted in the file; replay reproduces the run and names what was not recorded.
+    unrecorded = run.input_losses.get('joint_commands/unrecorded_at_shutdown', 0)
+    assert set(run.input_losses) <= {'joint_commands/unrecorded_at_shutdown'}, run.input_losses
+    counted = re.search(r'/joint_commands: (\d+) message\(s\) received after the last step',
+                        output)
+    assert counted and int(counted[1]) >= unrecorded, output
     completed = replay(path)
-    assert completed.returncode == 0, completed.stdout + completed.stderr
-    assert 'the run is reproduced' in completed.stdout
-
-
-def commands_taken(diagnostics):
-    """Return the ``commands`` count of each ``<node>: inputs`` report so far."""
-    return [int(diagnostic_values(array, ': inputs')[2]['commands']) for array in diagnostics]
+    if unrecorded:
+        assert completed.returncode == 3, completed.stdout + completed.stderr
+        assert (f'the node lost {unrecorded} input message(s) '
+                '(joint_commands/unrecorded_at_shutdown)') in completed.stdout
+    else:
+        assert completed.returncode == 0, completed.stdout + completed.stderr
+        assert 'the run is reproduced' in completed.stdout
 
 
 def test_after_a_flood_and_silence_the_watchdog_trips_within_its_timeout(tmp_path):
