@@ -17,6 +17,10 @@ Two measures, each against a node of one actuator (``config/eha.yaml``, no recor
   ``ROUNDS`` rounds taken in turn with the node's (which one goes first alternates).
   Beside it, the largest ``JointState`` the node takes on ``joint_commands``
   (``max_payload_size``: decoded and applied) and a ``Float64`` on ``command``.
+- **the worst input take under a flood**: the ``EhaNode`` again, in real time, its take
+  timed with the stepping thread's CPU clock (a preemption does not count), quiet and
+  while the largest accepted ``JointState`` floods it (as below): against the take's
+  bound, ``INPUT_BUDGET_OF_STEP`` of a step period and the one message it finishes.
 - **the worst tick under a flood**: ``eha_node`` in real time, with a publisher in
   another process sending the largest accepted ``JointState`` as fast as it can for
   ``FLOOD_S`` s; the worst tick latency of the node's ``/diagnostics`` windows during the
@@ -28,6 +32,7 @@ Two measures, each against a node of one actuator (``config/eha.yaml``, no recor
 """
 
 import argparse
+import gc
 import os
 import shutil
 import signal
@@ -119,10 +124,6 @@ def take_costs(messages, rounds, domain_id):
 
     ``transport``: the bare rclpy subscription's raw take of the oversized message.
     """
-    os.environ.update(_env(domain_id))
-    from eha_ros.ros.input_process import keep_freed_heap, set_reader_profile
-    keep_freed_heap()
-    profile = set_reader_profile()
     import rclpy
     from rclpy.parameter import Parameter
     from rclpy.qos import HistoryPolicy, QoSProfile
@@ -168,9 +169,57 @@ def take_costs(messages, rounds, domain_id):
         bare.destroy_node()
         node.destroy_node()
         rclpy.shutdown()
-        if profile is not None:
-            os.remove(profile)
     return costs
+
+
+def take_cpu(domain_id):
+    """Return the worst thread CPU [ms] of one tick's input take, quiet and under a flood.
+
+    An ``EhaNode`` in this process in real time (no recording), its take
+    (``EhaNode._take_inputs``, called by the stepping thread) timed with the thread's CPU
+    clock, which a preemption does not advance: what the take itself does in a tick.
+    """
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from eha_ros.ros.node import EhaNode
+    rclpy.init()
+    node = EhaNode(autostart=False, parameter_overrides=[Parameter('record', value=False)])
+    takes = []  # (steady time, thread CPU [ns])
+    take = node._take_inputs
+
+    def timed_take():
+        began = time.thread_time_ns()
+        take()
+        takes.append((time.monotonic(), time.thread_time_ns() - began))
+    node._take_inputs = timed_take
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def spin_for(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+    try:
+        node.start()
+        gc.freeze()  # as eha_node does once started
+        spin_for(1.0)
+        quiet_from = time.monotonic()
+        spin_for(QUIET_S)
+        publisher = _publisher('largest', 0, FLOOD_S, domain_id)
+        publisher.stdout.readline()  # 'flooding'
+        flood_from = time.monotonic()
+        spin_for(FLOOD_S)
+        flood_to = time.monotonic()
+        publisher.wait(30)
+    finally:
+        node.stop()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown()
+    quiet = [cpu for at, cpu in takes if quiet_from <= at < flood_from]
+    flood = [cpu for at, cpu in takes if flood_from + 1.0 <= at < flood_to]
+    return max(quiet) * 1e-6, max(flood) * 1e-6
 
 
 def flood_run(kind, domain_id, record=False):
@@ -242,12 +291,26 @@ def main():
     parser.add_argument('--json', action='store_true', help='print the figures as JSON')
     options = parser.parse_args()
     messages = 20 if options.quick else MESSAGES
-    costs = take_costs(messages, 1 if options.quick else ROUNDS, options.domain_id)
+    os.environ.update(_env(options.domain_id))
+    from eha_ros.ros.input_process import keep_freed_heap, set_reader_profile
+    from eha_ros.ros.node import INPUT_BUDGET_OF_STEP
+    keep_freed_heap()  # as eha_node sets its process up
+    profile = set_reader_profile()
+    try:
+        costs = take_costs(messages, 1 if options.quick else ROUNDS, options.domain_id)
+        take_quiet_ms, take_flood_ms = take_cpu(options.domain_id)
+    finally:
+        if profile is not None:
+            os.remove(profile)
     size_mb = OVERSIZED_VALUES * 8 / 1e6
     print(f'take, per message: oversized ({size_mb:g} MB) {costs["oversized"]:.1f} us, '
           f'its raw take by a bare rclpy subscription {costs["transport"]:.1f} us, '
           f'largest accepted JointState {costs["largest"]:.1f} us, '
           f'Float64 {costs["float64"]:.1f} us')
+    # The take's bound: its budget (config/eha.yaml: 1 kHz) and the message it finishes.
+    take_bound_ms = INPUT_BUDGET_OF_STEP * 1.0 + costs['largest'] * 1e-3
+    print(f'worst input take, thread CPU: quiet {take_quiet_ms:.3f} ms, during a flood of the '
+          f'largest message {take_flood_ms:.3f} ms (bound {take_bound_ms:.3f} ms)')
     ticks = {kind: flood_run(kind, options.domain_id) for kind in ('largest', 'oversized')}
     for kind, (quiet, flood, _) in ticks.items():
         print(f'worst tick: quiet {quiet:.2f} ms, during a flood of the {kind} message '
@@ -264,6 +327,11 @@ def main():
             figure(subject, 'taking the largest accepted JointState, per message',
                    costs['largest'], 'us'),
             figure(subject, 'taking a Float64 input, per message', costs['float64'], 'us'),
+            figure(subject, 'worst input take of a tick during a flood of the largest '
+                   'message, thread CPU', take_flood_ms, 'ms',
+                   baseline='worst input take, quiet', baseline_value=take_quiet_ms,
+                   target=f'<= {take_bound_ms:.3g} ms (half a step period and one message)',
+                   met=take_flood_ms <= take_bound_ms),
             *(figure(subject, f'worst tick during a flood of the {kind} message',
                      ticks[kind][1], 'ms', baseline='worst tick, quiet',
                      baseline_value=ticks[kind][0]) for kind in ('largest', 'oversized')),

@@ -23,15 +23,17 @@ from sensor_msgs.msg import JointState
 STOP_S = 2.0  # the longest SIGINT may take to end the node, its run file complete
 STEP_NS = 1_000_000  # config/eha.yaml: 1 kHz
 TRANSIT_S = 0.5  # the longest the messages in flight at the flood's end take to arrive
+FLOOD_MESSAGES = 3000  # more than a 0.2 s backlog at any take rate, fewer than the queue
 
 
 def stamp_ns(msg):
     return msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
 
 
-def flooding(seconds):
-    """Start the flooder; return it once it has started sending."""
-    return NodeProcess(script=JOINT_COMMAND_FLOODER, args=[str(seconds)])
+def flooding(seconds, count=None):
+    """Start the flooder (for ``seconds``, at most ``count`` messages)."""
+    return NodeProcess(script=JOINT_COMMAND_FLOODER,
+                       args=[str(seconds), *([str(count)] if count else [])])
 
 
 def wait_for_line(process, pattern, timeout_s, probe):
@@ -100,14 +102,17 @@ def test_after_a_flood_and_silence_the_watchdog_trips_within_its_timeout(tmp_pat
         states = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
         diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
         probe.wait_for(lambda: len(states) > 100, 30.0, 'the node publishing')
-        with flooding(2.0) as flooder:
+        # A flood bounded in count, so that the node takes its backlog within the test's
+        # time on a busy machine (a few hundred messages a second at worst).
+        with flooding(2.0, FLOOD_MESSAGES) as flooder:
             end = wait_for_line(flooder, r'\bend (\d+) (\d+)\n', 60.0, probe)
             flood_end_ns, sent = int(end[1]), int(end[2])
-            # Silence: two reports (1 s windows) after the flood's end with no command
-            # taken between them, the flooder still up (what it sent is delivered).
-            probe.wait_for(lambda: len([d for d in diagnostics if stamp_ns(d) > flood_end_ns])
-                           >= 3 and len(set(commands_taken(diagnostics)[-2:])) == 1, 60.0,
-                           'no command taken for a report window after the flood')
+            # Silence: every message sent taken, then a report (1 s window) with no
+            # command taken, the flooder still up (what it sent is delivered).
+            probe.wait_for(lambda: diagnostics and commands_taken(diagnostics)[-1] >= sent,
+                           60.0, 'the node taking the whole flood')
+            reports = len(diagnostics)
+            probe.wait_for(lambda: len(diagnostics) > reports + 1, 10.0, 'a report after it')
             assert flooder.process.poll() is None
         assert node.stop(signal.SIGINT) == 0, node.output()
         output = node.output()
