@@ -5,24 +5,40 @@ Usage: ``python bench/input_bounds.py [--quick] [--domain-id 79] [--json]``
 Two measures, each against a node of one actuator (``config/eha.yaml``, no recording):
 
 - **the cost of refusing an oversized message**: an ``EhaNode`` in this process, on sim
-  time with no ``/clock`` (so nothing but the calls below takes its inputs), gets
-  ``MESSAGES`` messages from a publisher in another process; then its input take
+  time with no ``/clock`` (so nothing but the calls below takes its inputs), set up as
+  ``eha_node`` sets its process up (``eha_ros.ros.input_process``), gets ``MESSAGES``
+  messages from a publisher in another process; then its input take
   (``EhaNode._take_inputs``, the tick's first part) is called until all are taken, and
-  the time per message is the total over the count. Once for a ``Float64MultiArray`` of
-  ``OVERSIZED_VALUES`` doubles on ``commands`` (refused on its size), once for the
-  largest ``JointState`` the node takes on ``joint_commands`` (``max_payload_size``: the
-  baseline, decoded and applied), once for a ``Float64`` on ``command``.
+  the time per message is the total over the count. For a ``Float64MultiArray`` of
+  ``OVERSIZED_VALUES`` doubles on ``commands`` (refused on its size) the baseline is the
+  transport's own cost for the same bytes: a bare rclpy subscription on ``commands`` in
+  the same process, matched to the same publisher, its messages taken raw
+  (``take_message(msg_type, raw=True)``, what rclpy's executor calls) and dropped, in
+  ``ROUNDS`` rounds taken in turn with the node's (which one goes first alternates).
+  Beside it, the largest ``JointState`` the node takes on ``joint_commands``
+  (``max_payload_size``: decoded and applied) and a ``Float64`` on ``command``.
+- **the worst input take under a flood**: the ``EhaNode`` again, in real time, its take
+  timed with the stepping thread's CPU clock (a preemption does not count), quiet and
+  while the largest accepted ``JointState`` floods it (as below): against the take's
+  bound, ``INPUT_BUDGET_OF_STEP`` of a step period and the one message it finishes.
 - **the worst tick under a flood**: ``eha_node`` in real time, with a publisher in
   another process sending the largest accepted ``JointState`` as fast as it can for
   ``FLOOD_S`` s; the worst tick latency of the node's ``/diagnostics`` windows during the
   flood, against the worst of the windows before it (quiet, the baseline), and the same
-  for a flood of the oversized message.
+  for a flood of the oversized message (no recording: the input path alone).
+- **SIGINT during a flood**: the same flood of the largest message, the node recording
+  its run; ``STOP_BEFORE_END_S`` before the flood ends, SIGINT, and the time until the
+  node has exited, its run file closed (target ``STOP_TARGET_S``).
 """
 
 import argparse
+import gc
 import os
+import shutil
+import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 from figures import emit, figure  # bench/figures.py
@@ -32,8 +48,11 @@ ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)
 
 MESSAGES = 200
+ROUNDS = 3
 OVERSIZED_VALUES = 200_000  # 1.6 MB
 FLOOD_S = 4.0
+STOP_BEFORE_END_S = 0.5  # the SIGINT, this long before the flood ends
+STOP_TARGET_S = 2.0
 QUIET_S = 3.0
 
 PUBLISHER = r"""
@@ -45,6 +64,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from eha_ros.recording.input_messages import (MAX_NAME_BYTES, MIN_JOINT_STATE_NAMES)
 kind, count, duration = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
+readers = int(sys.argv[5])
 rclpy.init()
 node = rclpy.create_node('input_bounds_publisher')
 if kind == 'oversized':
@@ -57,7 +77,7 @@ else:
     topic, message = 'command', Float64(data=0.01)
 qos = QoSProfile(history=HistoryPolicy.KEEP_ALL) if count else QoSProfile(depth=10)
 publisher = node.create_publisher(type(message), topic, qos)
-while publisher.get_subscription_count() == 0:
+while publisher.get_subscription_count() < readers:
     time.sleep(0.01)
 time.sleep(0.5)
 if count:
@@ -85,51 +105,138 @@ def _env(domain_id):
     return env
 
 
-def _publisher(kind, count, duration, domain_id):
+def _publisher(kind, count, duration, domain_id, readers=1):
     return subprocess.Popen([sys.executable, '-c', PUBLISHER, kind, str(count), str(duration),
-                             str(OVERSIZED_VALUES)], env=_env(domain_id),
+                             str(OVERSIZED_VALUES), str(readers)], env=_env(domain_id),
                             stdout=subprocess.PIPE, text=True)
 
 
-def take_costs(messages, domain_id):
-    """Return ``{kind: us per message}`` of the node's input take, for each kind."""
-    os.environ.update(_env(domain_id))
+def _sent(kind, messages, domain_id, readers=1):
+    """Have ``messages`` of ``kind`` sent to ``readers`` subscriptions and acknowledged."""
+    process = _publisher(kind, messages, 0, domain_id, readers)
+    if process.stdout.readline().strip() != 'acked':
+        raise RuntimeError(f'{kind}: the subscriptions did not acknowledge every message')
+    process.wait(30)
+
+
+def take_costs(messages, rounds, domain_id):
+    """Return ``{kind: us per message}`` of the node's input take, and the transport's.
+
+    ``transport``: the bare rclpy subscription's raw take of the oversized message.
+    """
     import rclpy
     from rclpy.parameter import Parameter
+    from rclpy.qos import HistoryPolicy, QoSProfile
+    from std_msgs.msg import Float64MultiArray
     from eha_ros.ros.node import EhaNode
     rclpy.init()
     node = EhaNode(autostart=False, parameter_overrides=[
         Parameter('use_sim_time', value=True), Parameter('record', value=False)])
+    bare = rclpy.create_node('input_bounds_bare')
+    raw = bare.create_subscription(Float64MultiArray, 'commands', lambda _: None,
+                                   QoSProfile(history=HistoryPolicy.KEEP_ALL), raw=True)
+
+    def node_take(counter):
+        before, taken_s = getattr(node.inputs, counter), 0.0
+        while getattr(node.inputs, counter) - before < messages:
+            began = time.perf_counter()
+            node._take_inputs()
+            taken_s += time.perf_counter() - began
+        return taken_s
+
+    def transport_take():
+        taken, taken_s = 0, 0.0
+        while taken < messages:
+            began = time.perf_counter()
+            taken += raw.handle.take_message(Float64MultiArray, True) is not None
+            taken_s += time.perf_counter() - began
+        return taken_s
+
+    totals = {'oversized': 0.0, 'transport': 0.0}
     costs = {}
     try:
-        for kind, counter in (('oversized', 'oversized'), ('largest', 'commands'),
-                              ('float64', 'commands')):
-            before = getattr(node.inputs, counter)
-            process = _publisher(kind, messages, 0, domain_id)
-            if process.stdout.readline().strip() != 'acked':
-                raise RuntimeError(f'{kind}: the node did not acknowledge every message')
-            taken_s = 0.0
-            while getattr(node.inputs, counter) - before < messages:
-                began = time.perf_counter()
-                node._take_inputs()
-                taken_s += time.perf_counter() - began
-            process.wait(30)
-            costs[kind] = taken_s / messages * 1e6
+        for round_ in range(rounds):
+            _sent('oversized', messages, domain_id, readers=2)
+            takes = [('oversized', lambda: node_take('oversized')),
+                     ('transport', transport_take)]
+            for kind, take in takes[::1 if round_ % 2 == 0 else -1]:
+                totals[kind] += take()
+        costs = {kind: total / (rounds * messages) * 1e6 for kind, total in totals.items()}
+        for kind in ('largest', 'float64'):
+            _sent(kind, messages, domain_id)
+            costs[kind] = node_take('commands') / messages * 1e6
     finally:
+        bare.destroy_node()
         node.destroy_node()
         rclpy.shutdown()
     return costs
 
 
-def flood_ticks(kind, domain_id):
-    """Return ``(quiet worst, flood worst)`` tick latency [ms] of a real-time eha_node."""
+def take_cpu(domain_id):
+    """Return the worst thread CPU [ms] of one tick's input take, quiet and under a flood.
+
+    An ``EhaNode`` in this process in real time (no recording), its take
+    (``EhaNode._take_inputs``, called by the stepping thread) timed with the thread's CPU
+    clock, which a preemption does not advance: what the take itself does in a tick.
+    """
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from eha_ros.ros.node import EhaNode
+    rclpy.init()
+    node = EhaNode(autostart=False, parameter_overrides=[Parameter('record', value=False)])
+    takes = []  # (steady time, thread CPU [ns])
+    take = node._take_inputs
+
+    def timed_take():
+        began = time.thread_time_ns()
+        take()
+        takes.append((time.monotonic(), time.thread_time_ns() - began))
+    node._take_inputs = timed_take
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def spin_for(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+    try:
+        node.start()
+        gc.freeze()  # as eha_node does once started
+        spin_for(1.0)
+        quiet_from = time.monotonic()
+        spin_for(QUIET_S)
+        publisher = _publisher('largest', 0, FLOOD_S, domain_id)
+        publisher.stdout.readline()  # 'flooding'
+        flood_from = time.monotonic()
+        spin_for(FLOOD_S)
+        flood_to = time.monotonic()
+        publisher.wait(30)
+    finally:
+        node.stop()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown()
+    quiet = [cpu for at, cpu in takes if quiet_from <= at < flood_from]
+    flood = [cpu for at, cpu in takes if flood_from + 1.0 <= at < flood_to]
+    return max(quiet) * 1e-6, max(flood) * 1e-6
+
+
+def flood_run(kind, domain_id, record=False):
+    """Return the worst tick latency [ms] quiet and under a flood, and the stop time [s].
+
+    A real-time ``eha_node``, ``record``: recording its run (into a temporary
+    directory); the stop time: from a SIGINT during the flood to the node's exit.
+    """
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.executors import SingleThreadedExecutor
     os.environ.update(_env(domain_id))
+    record_dir = tempfile.mkdtemp(prefix='input_bounds_')
     node_process = subprocess.Popen(
         [sys.executable, '-m', 'eha_ros.cli.node', '--ros-args', '--params-file',
-         os.path.join(ROOT, 'config', 'eha.yaml'), '-p', 'record:=false'],
+         os.path.join(ROOT, 'config', 'eha.yaml'), '-p', f'record:={str(record).lower()}',
+         '-p', f'record_dir:={record_dir}'],
         env=_env(domain_id), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -158,17 +265,23 @@ def flood_ticks(kind, domain_id):
         publisher = _publisher(kind, 0, FLOOD_S, domain_id)
         publisher.stdout.readline()  # 'flooding'
         flood_from = time.monotonic()
-        spin_for(FLOOD_S + 1.5)
+        spin_for(FLOOD_S - STOP_BEFORE_END_S)
+        signalled = time.monotonic()  # the flood still on
+        node_process.send_signal(signal.SIGINT)
+        node_process.wait(30)
+        stop_s = time.monotonic() - signalled
         publisher.wait(30)
     finally:
-        node_process.terminate()
-        node_process.wait(30)
+        if node_process.poll() is None:
+            node_process.kill()
+            node_process.wait(30)
         executor.shutdown()
         listener.destroy_node()
         rclpy.shutdown(context=context)
+        shutil.rmtree(record_dir, ignore_errors=True)
     quiet = [worst for at, worst in windows if quiet_from <= at < flood_from]
-    flood = [worst for at, worst in windows if flood_from + 1.0 <= at]
-    return max(quiet), max(flood)
+    flood = [worst for at, worst in windows if flood_from + 1.0 <= at < signalled]
+    return max(quiet), max(flood), stop_s
 
 
 def main():
@@ -178,25 +291,53 @@ def main():
     parser.add_argument('--json', action='store_true', help='print the figures as JSON')
     options = parser.parse_args()
     messages = 20 if options.quick else MESSAGES
-    costs = take_costs(messages, options.domain_id)
+    os.environ.update(_env(options.domain_id))
+    from eha_ros.ros.input_process import keep_freed_heap, set_reader_profile
+    from eha_ros.ros.node import INPUT_BUDGET_OF_STEP
+    keep_freed_heap()  # as eha_node sets its process up
+    profile = set_reader_profile()
+    try:
+        costs = take_costs(messages, 1 if options.quick else ROUNDS, options.domain_id)
+        take_quiet_ms, take_flood_ms = take_cpu(options.domain_id)
+    finally:
+        if profile is not None:
+            os.remove(profile)
     size_mb = OVERSIZED_VALUES * 8 / 1e6
     print(f'take, per message: oversized ({size_mb:g} MB) {costs["oversized"]:.1f} us, '
+          f'its raw take by a bare rclpy subscription {costs["transport"]:.1f} us, '
           f'largest accepted JointState {costs["largest"]:.1f} us, '
           f'Float64 {costs["float64"]:.1f} us')
-    ticks = {kind: flood_ticks(kind, options.domain_id) for kind in ('largest', 'oversized')}
-    for kind, (quiet, flood) in ticks.items():
+    # The take's bound: its budget (config/eha.yaml: 1 kHz) and the message it finishes.
+    take_bound_ms = INPUT_BUDGET_OF_STEP * 1.0 + costs['largest'] * 1e-3
+    print(f'worst input take, thread CPU: quiet {take_quiet_ms:.3f} ms, during a flood of the '
+          f'largest message {take_flood_ms:.3f} ms (bound {take_bound_ms:.3f} ms)')
+    ticks = {kind: flood_run(kind, options.domain_id) for kind in ('largest', 'oversized')}
+    for kind, (quiet, flood, _) in ticks.items():
         print(f'worst tick: quiet {quiet:.2f} ms, during a flood of the {kind} message '
               f'{flood:.2f} ms')
+    stop_s = flood_run('largest', options.domain_id, record=True)[2]
+    print(f'SIGINT during a flood of the largest message, recording: exited in {stop_s:.2f} s')
     if options.json:
         subject = 'node timing'
         emit('input_bounds', [
             figure(subject, f'refusing an oversized message ({size_mb:g} MB), per message',
-                   costs['oversized'], 'us', baseline='the largest accepted JointState',
-                   baseline_value=costs['largest']),
+                   costs['oversized'], 'us',
+                   baseline='the same bytes taken raw by a bare rclpy subscription',
+                   baseline_value=costs['transport']),
+            figure(subject, 'taking the largest accepted JointState, per message',
+                   costs['largest'], 'us'),
             figure(subject, 'taking a Float64 input, per message', costs['float64'], 'us'),
+            figure(subject, 'worst input take of a tick during a flood of the largest '
+                   'message, thread CPU', take_flood_ms, 'ms',
+                   baseline='worst input take, quiet', baseline_value=take_quiet_ms,
+                   target=f'<= {take_bound_ms:.3g} ms (half a step period and one message)',
+                   met=take_flood_ms <= take_bound_ms),
             *(figure(subject, f'worst tick during a flood of the {kind} message',
                      ticks[kind][1], 'ms', baseline='worst tick, quiet',
                      baseline_value=ticks[kind][0]) for kind in ('largest', 'oversized')),
+            figure(subject, 'SIGINT during a flood of the largest message, recording: until '
+                   'the node exits, its run file closed', stop_s, 's',
+                   target=f'<= {STOP_TARGET_S:g} s', met=stop_s <= STOP_TARGET_S),
         ])
 
 
