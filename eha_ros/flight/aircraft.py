@@ -25,6 +25,7 @@ import tempfile
 from typing import Optional, Sequence
 import xml.etree.ElementTree as ElementTree
 
+import numba
 import numpy as np
 
 from .config import FlightConfig, FlightConfigError
@@ -49,9 +50,44 @@ CHANNELS_ON = 'eha/fcs-channels-on'
 FT = 0.3048
 PSF = 47.88025898033584
 EARTH_RADIUS_M = 6378137.0
+# What ``_read_state`` reads, in its order.
+_STATE_PROPERTIES = (
+    'simulation/sim-time-sec', 'attitude/phi-rad', 'attitude/theta-rad', 'attitude/psi-rad',
+    'position/lat-geod-rad', 'position/long-gc-rad', 'position/h-sl-meters',
+    'velocities/p-rad_sec', 'velocities/q-rad_sec', 'velocities/r-rad_sec',
+    'accelerations/a-pilot-x-ft_sec2', 'accelerations/a-pilot-y-ft_sec2',
+    'accelerations/a-pilot-z-ft_sec2', 'velocities/u-fps', 'velocities/v-fps',
+    'velocities/w-fps', 'velocities/vt-fps', 'aero/alpha-rad', 'aero/beta-rad',
+    'aero/qbar-psf', 'velocities/mach')
 _INITIAL = {'altitude_ft': 'ic/h-sl-ft', 'airspeed_kt': 'ic/vc-kts', 'mach': 'ic/mach',
             'heading_deg': 'ic/psi-true-deg', 'gamma_deg': 'ic/gamma-deg',
             'latitude_deg': 'ic/lat-geod-deg', 'longitude_deg': 'ic/long-gc-deg'}
+
+
+@numba.njit(cache=True)
+def _affine(offsets, matrix, x):
+    """Return offsets + matrix @ x (compiled: a few actuators cost no array calls)."""
+    out = np.empty(offsets.shape[0])
+    for j in range(offsets.shape[0]):
+        total = 0.0
+        for i in range(x.shape[0]):
+            total += matrix[j, i] * x[i]
+        out[j] = offsets[j] + total
+    return out
+
+
+@numba.njit(cache=True)
+def _hinge_loads(qbar, incidences, source, coefficients, angles):
+    """Return qbar*(k0 + k_alpha*incidences[source] + k_theta*angles) per actuator.
+
+    ``coefficients`` (3, actuators): each actuator's ``HingeModel.load_coefficients``,
+    k_alpha signed by its incidence's sign.
+    """
+    out = np.empty(angles.shape[0])
+    for i in range(angles.shape[0]):
+        out[i] = qbar * (coefficients[0, i] + coefficients[1, i] * incidences[source[i]]
+                         + coefficients[2, i] * angles[i])
+    return out
 
 
 @contextlib.contextmanager
@@ -156,15 +192,23 @@ class Aircraft:
             for name, weight in surface.weights:
                 self._mix[j, index[name]] += weight * ratios[index[name]]
         self._offsets = np.array([self.trimmed[s.prop] for s in config.surfaces])
-        setters = {}
-        for surface in config.surfaces:
-            setters[surface.prop] = manager.get_node(surface.prop).set_double_value
-        self._setters = [setters[s.prop] for s in config.surfaces]
+        self._setters = [manager.get_node(s.prop).set_double_value for s in config.surfaces]
         hinges = [config.hinge[name] for name in config.actuator_names]
         self._qbar = manager.get_node('aero/qbar-psf').get_double_value
-        # Per actuator: its hinge model's load and its incidence's sign and getter.
-        self._hinges = [(h.load_torque, h.incidence.sign,
-                         manager.get_node(h.incidence.prop).get_double_value) for h in hinges]
+        # The incidence properties, each read once a step; per actuator its hinge model's
+        # coefficients (k_alpha signed by its incidence's sign) and which incidence.
+        incidences = sorted({h.incidence.prop for h in hinges})
+        self._incidence_getters = [manager.get_node(prop).get_double_value
+                                   for prop in incidences]
+        self._incidences = np.empty(len(incidences))
+        self._incidence_of = np.array([incidences.index(h.incidence.prop) for h in hinges],
+                                      dtype=np.int64)
+        coefficients = []
+        for h in hinges:
+            k0, k_alpha, k_theta = h.load_coefficients()
+            coefficients.append((k0, k_alpha * h.incidence.sign, k_theta))
+        self._coefficients = np.ascontiguousarray(np.array(coefficients).T)
+        self._readers = [manager.get_node(prop).get_double_value for prop in _STATE_PROPERTIES]
         self._run = fdm.run
         self._origin = (fdm['position/lat-geod-rad'], fdm['position/long-gc-rad'],
                         fdm['position/h-sl-meters'])
@@ -219,7 +263,7 @@ class Aircraft:
 
     def surfaces(self, angles: Sequence[float]) -> np.ndarray:
         """Return each surface property's value for actuator angles ``angles`` [rad]."""
-        return self._offsets + self._mix @ np.asarray(angles, dtype=float)
+        return _affine(self._offsets, self._mix, np.ascontiguousarray(angles, dtype=float))
 
     def write_surfaces(self, angles: Sequence[float]) -> None:
         """Write every surface property from actuator angles ``angles`` [rad]."""
@@ -241,9 +285,11 @@ class Aircraft:
         The hinge model of each surface (``config.HingeModel``) at the present qbar and
         incidence of the aircraft, delta = ratio*angle.
         """
-        qbar = self._qbar() * PSF
-        return np.array([load(qbar, sign * incidence(), angle) for (load, sign, incidence), angle
-                         in zip(self._hinges, angles.tolist())])
+        incidences = self._incidences
+        for j, getter in enumerate(self._incidence_getters):
+            incidences[j] = getter()
+        return _hinge_loads(self._qbar() * PSF, incidences, self._incidence_of,
+                            self._coefficients, np.ascontiguousarray(angles, dtype=float))
 
     def read_state(self) -> np.ndarray:
         """Read the present state (``STATE_FIELDS``) into ``state``; return it (new array)."""
@@ -251,26 +297,16 @@ class Aircraft:
         return self.state
 
     def _read_state(self) -> np.ndarray:
-        fdm = self.fdm
-        phi, theta, psi = (fdm['attitude/phi-rad'], fdm['attitude/theta-rad'],
-                           fdm['attitude/psi-rad'])
-        lat, lon, height = (fdm['position/lat-geod-rad'], fdm['position/long-gc-rad'],
-                            fdm['position/h-sl-meters'])
+        (time_s, phi, theta, psi, lat, lon, height, p, q, r, ax, ay, az, u, v, w, vt, alpha,
+         beta, qbar, mach) = [read() for read in self._readers]
         lat0, lon0, height0 = self._origin
         values = (
-            fdm['simulation/sim-time-sec'],
-            *orientation_enu_flu(phi, theta, psi),
-            *frd_to_flu((fdm['velocities/p-rad_sec'], fdm['velocities/q-rad_sec'],
-                         fdm['velocities/r-rad_sec'])),
-            *frd_to_flu((fdm['accelerations/a-pilot-x-ft_sec2'] * FT,
-                         fdm['accelerations/a-pilot-y-ft_sec2'] * FT,
-                         fdm['accelerations/a-pilot-z-ft_sec2'] * FT)),
+            time_s, *orientation_enu_flu(phi, theta, psi),
+            *frd_to_flu((p, q, r)), *frd_to_flu((ax * FT, ay * FT, az * FT)),
             (lon - lon0) * EARTH_RADIUS_M * math.cos(lat0), (lat - lat0) * EARTH_RADIUS_M,
             height - height0,
-            *frd_to_flu((fdm['velocities/u-fps'] * FT, fdm['velocities/v-fps'] * FT,
-                         fdm['velocities/w-fps'] * FT)),
-            fdm['velocities/vt-fps'] * FT, height, fdm['aero/alpha-rad'],
-            fdm['aero/beta-rad'], fdm['aero/qbar-psf'] * PSF, fdm['velocities/mach'],
+            *frd_to_flu((u * FT, v * FT, w * FT)),
+            vt * FT, height, alpha, beta, qbar * PSF, mach,
             phi, theta, psi)
         return np.array(values, dtype=float)
 

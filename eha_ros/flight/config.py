@@ -71,9 +71,20 @@ class HingeModel:
         return qbar_pa * self.area_m2 * self.chord_m * (
             self.ch0 + self.ch_alpha_per_rad * alpha_rad + self.ch_delta_per_rad * delta_rad)
 
+    def load_coefficients(self) -> Tuple[float, float, float]:
+        """Return (k0, k_alpha, k_theta): TLD = qbar*(k0 + k_alpha*alpha + k_theta*theta).
+
+        The hinge moment through the ratio, per unit of dynamic pressure: k0 =
+        -ratio*S*c*Ch0, k_alpha = -ratio*S*c*Cha, k_theta = -ratio*S*c*Chd*ratio.
+        """
+        scale = -self.ratio * self.area_m2 * self.chord_m
+        return (scale * self.ch0, scale * self.ch_alpha_per_rad,
+                scale * self.ch_delta_per_rad * self.ratio)
+
     def load_torque(self, qbar_pa: float, alpha_rad: float, theta_rad: float) -> float:
         """Return the actuator's TLD [N*m] at actuator angle ``theta_rad``."""
-        return -self.ratio * self.hinge_moment(qbar_pa, alpha_rad, self.ratio * theta_rad)
+        k0, k_alpha, k_theta = self.load_coefficients()
+        return qbar_pa * (k0 + k_alpha * alpha_rad + k_theta * theta_rad)
 
 
 @dataclass(frozen=True)

@@ -120,6 +120,7 @@ def _fly(scenario, aircraft):
             fleet.set_faults(i, faults)
     events = {i: scenario.faults[name].by_step(config.dt)
               for i, name in enumerate(config.actuator_names) if name in scenario.faults}
+    fault_steps = {step for by_step in events.values() for step in by_step}
     law = FlightLaw(config)
     divider = config.law_divider()
     steps, n = scenario.steps(), fleet.n
@@ -127,16 +128,18 @@ def _fly(scenario, aircraft):
     run = FlightRun(scenario, steps, n, trimmed)
     run.state[0] = state = aircraft.state
     reported = fleet.measured_angle
-    commands = law.commands
     began = time.perf_counter()
     for k in range(steps):
-        t = k * config.dt
-        for i, by_step in events.items():
-            if k in by_step:
-                fleet.set_faults(i, FaultSchedule.apply(fleet.faults[i], by_step[k]))
+        if k in fault_steps:
+            for i, by_step in events.items():
+                if k in by_step:
+                    fleet.set_faults(i, FaultSchedule.apply(fleet.faults[i], by_step[k]))
         if k % divider == 0:
-            bank_ref, pitch_ref = references(scenario, t, trimmed)
+            bank_ref, pitch_ref = references(scenario, k * config.dt, trimmed)
             commands = law.update(*imu_fields(state), bank_ref, pitch_ref).copy()
+            # Held until the law's next update: the rows of the steps until then.
+            run.command[k:k + divider] = commands
+            run.law[k:k + divider] = [law.outputs[name] for name in LAW_OUTPUTS]
         loads = aircraft.loads(reported)
         fleet.step(commands, loads)
         reported = fleet.measured_angle
@@ -144,9 +147,8 @@ def _fly(scenario, aircraft):
         if (k + 1) % divider == 0 or k + 1 == steps:
             state = aircraft.read_state()
             run.state[(k + 1 + divider - 1) // divider] = state
-        run.command[k], run.load[k], run.angle[k] = commands, loads, reported
+        run.load[k], run.angle[k] = loads, reported
         run.true_angle[k], run.velocity[k] = fleet.angle, fleet.velocity
         run.motor_torque[k] = fleet.motor_torque
-        run.law[k] = [law.outputs[name] for name in LAW_OUTPUTS]
     run.wall_time_s = time.perf_counter() - began
     return run

@@ -21,7 +21,8 @@ from .faults import Faults, HEALTHY
 from .first_order import FirstOrderModel
 from .layout import (
     AIDING, ANGLE, CURRENT, CURRENT_SATURATED, END_STOP, ERROR, FAILED, FAULTED, FLAPPER,
-    FRICTION, INTEGRAL, MEASURED, MOTOR_TORQUE, new_arrays, NO_FAILED_AFTER, NO_FLAGS_AFTER,
+    FRICTION, INTEGRAL, MEASURED, measured_angles, MOTOR_TORQUE, new_arrays, NO_FAILED_AFTER,
+    NO_FLAGS_AFTER,
     NO_FLOATS_AFTER, place_faults, PRESSURE, PRESSURE_SATURATED, SPOOL, SPOOL_ON_STOP, STUCK,
     SUBSTEPS, SURFACE, VELOCITY)
 from .limits import check_faults, check_step
@@ -215,7 +216,7 @@ class ActuatorFleet:
 
         A new array (the sensor's sample is kept only for a faulted actuator).
         """
-        return _state_array('measured_angle', self._floats, self._flags)
+        return measured_angles(self._floats, self._flags)
 
     @property
     def surface_angle(self) -> np.ndarray:

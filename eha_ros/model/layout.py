@@ -43,8 +43,8 @@ from .servo_valve import spool_constants
 
 __all__ = ['FLAG_ROWS', 'FLOAT_ROWS', 'KERNEL_ARGUMENTS', 'NO_FAILED_AFTER', 'NO_FLAGS_AFTER',
            'NO_FLOATS_AFTER', 'PARAMETER_COLUMNS', 'STATE_TYPES', 'all_finite', 'fault_column',
-           'keep_step', 'measured_angle', 'new_arrays', 'parameter_row', 'place_faults',
-           'state_tuple', 'step_kernel', 'store_state']
+           'keep_step', 'measured_angle', 'measured_angles', 'new_arrays', 'parameter_row',
+           'place_faults', 'state_tuple', 'step_kernel', 'store_state']
 
 # Rows of ``floats``.
 ANGLE, VELOCITY, SPOOL, INTEGRAL, ERROR, MOTOR_TORQUE, FRICTION, PRESSURE, CURRENT, \
@@ -267,6 +267,16 @@ NO_FAILED_AFTER = np.zeros(0, dtype=np.int64)
 def measured_angle(floats: np.ndarray, flags: np.ndarray, i: int) -> float:
     """Return actuator ``i``'s measured angle [rad]: theta itself while it is healthy."""
     return floats[MEASURED, i] if flags[FAULTED, i] else floats[ANGLE, i]
+
+
+@njit
+def measured_angles(floats: np.ndarray, flags: np.ndarray) -> np.ndarray:
+    """Return every actuator's measured angle [rad] (``measured_angle``), a new array."""
+    n = floats.shape[1]
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = measured_angle(floats, flags, i)
+    return out
 
 
 @njit
