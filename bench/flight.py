@@ -8,6 +8,12 @@ Usage: ``python bench/flight.py [--quick] [--domain-id N] [--json]``
 2. Lock-step over ROS (``eha_flight --scenario bank_doublet --duration LOCK_STEP_S``: three
    processes' worth of nodes, the FDM owning ``/clock``): the model seconds per wall
    second it prints for the flight itself (start-up aside). Target: at least real time.
+   Its floor, measured in the same run: a bare rclpy ping-pong between two processes
+   (``--echo``: an rclpy node whose executor answers each ``/clock``-sized ``ping`` with
+   a seven-joint ``JointState`` ``pong``, what the actuator node's least work per
+   lock-step step is; this process waits for each answer on a wait set, as the FDM
+   does), for ``PING_PONG_S``: round trips per wall second / 1000, the fastest a loop
+   of one exchange per 1 kHz step could run here with nothing else to do.
 3. Real time: ``eha_node`` (config/aircraft.yaml at 1 kHz), ``eha_autopilot --real-time``
    and ``eha_fdm --real-time`` (the FDM at 120 Hz) for ``REAL_TIME_S``; the CPU time
    (user + system) each of ``eha_fdm`` and ``eha_node`` spent while the FDM flew, from
@@ -19,8 +25,10 @@ JSON object on the last line (``bench/figures.py``).
 """
 
 import argparse
+import itertools
 import os
 import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -34,6 +42,9 @@ sys.path.insert(0, ROOT)
 OFFLINE_S, QUICK_OFFLINE_S = 12.0, 2.0
 LOCK_STEP_S, QUICK_LOCK_STEP_S = 2.0, 0.3
 REAL_TIME_S, QUICK_REAL_TIME_S = 10.0, 3.0
+PING_PONG_S, QUICK_PING_PONG_S = 5.0, 1.0
+ECHO_NAMES = ['left_aileron', 'right_aileron', 'left_elevator', 'right_elevator', 'rudder',
+              'left_spoiler', 'right_spoiler']
 OFFLINE_TARGET = 50.0
 _FLOWN = re.compile(r'flown in ([0-9.]+) s: ([0-9.]+) model s per wall s')
 _TICK_S = os.sysconf('SC_CLK_TCK')
@@ -69,6 +80,88 @@ def lock_step(duration_s, domain_id):
         raise RuntimeError(f'eha_flight exited {done.returncode}: '
                            + (done.stderr.strip().splitlines() or [''])[-1])
     return float(match.group(2))
+
+
+def echo():
+    """Answer each ``ping`` (a ``Clock``) with a ``pong`` (a ``JointState``) until SIGINT.
+
+    A plain rclpy node spun by its executor: a callback per ping, a publish per pong.
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from eha_ros.ros.autopilot_node import QOS
+    rclpy.init()
+    node = rclpy.create_node('eha_bench_echo')
+    pong = node.create_publisher(JointState, 'pong', QOS)
+    zeros = [0.0] * len(ECHO_NAMES)
+
+    def answer(message):
+        reply = JointState(name=ECHO_NAMES, position=zeros, velocity=zeros, effort=zeros)
+        reply.header.stamp = message.clock
+        pong.publish(reply)
+    node.create_subscription(Clock, 'ping', answer, QOS)
+    try:  # rclpy's own signal handler ends the spin
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
+def ping_pong(duration_s, domain_id):
+    """Return the round trips per wall second of a ping-pong with an ``echo`` process."""
+    os.environ['ROS_DOMAIN_ID'] = str(domain_id)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from eha_ros.recording.cdr import decode_joint_state_fields, encode_time
+    from eha_ros.ros.autopilot_node import QOS
+    from eha_ros.ros.input_subscription import TakenSubscription
+    from eha_ros.ros.private_node import PrivateNode
+    from eha_ros.ros.rclpy_private import WaitSet
+    child = subprocess.Popen([sys.executable, os.path.abspath(__file__), '--echo'],
+                             env=_env(domain_id))
+    ros = PrivateNode('eha_bench_ping')
+    try:
+        ping = ros.node.create_publisher(Clock, 'ping', QOS)
+        pong = TakenSubscription(ros.node, JointState, 'pong', QOS)
+        wait_set = WaitSet(1, 0, 0, 0, 0, 0, ros.context.handle)
+        deadline = time.monotonic() + 60.0
+        while ping.get_subscription_count() == 0 or pong.publisher_count() == 0:
+            if time.monotonic() > deadline or child.poll() is not None:
+                raise RuntimeError('ping-pong: the echo process did not match')
+            time.sleep(0.01)
+
+        def exchange(sequence):
+            ping.publish(encode_time(sequence, 0))
+            for waits in itertools.count():
+                for data, _ in pong.take_all(10):
+                    if decode_joint_state_fields(data)[0] == sequence * 1_000_000_000:
+                        return
+                if waits > 100:  # 10 s of 100 ms waits
+                    raise RuntimeError('ping-pong: the echo process stopped answering')
+                wait_set.clear_entities()
+                wait_set.add_subscription(pong.handle)
+                wait_set.wait(100_000_000)
+        for sequence in range(1, 101):  # the first pings may precede the echo's match
+            ping.publish(encode_time(sequence, 0))
+            time.sleep(0.01)
+        exchange(101)
+        sequence, began = 101, time.monotonic()
+        while time.monotonic() - began < duration_s:
+            sequence += 1
+            exchange(sequence)
+        rate = (sequence - 101) / (time.monotonic() - began)
+        pong.destroy()
+        return rate
+    finally:
+        ros.close()
+        child.send_signal(signal.SIGINT)
+        try:
+            child.wait(30)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
 
 
 def _cpu_s(pid):
@@ -114,7 +207,11 @@ def main():
     parser.add_argument('--quick', action='store_true')
     parser.add_argument('--domain-id', type=int, default=os.getpid() % 100 + 101)
     parser.add_argument('--json', action='store_true')
+    parser.add_argument('--echo', action='store_true', help=argparse.SUPPRESS)
     options = parser.parse_args()
+    if options.echo:
+        echo()
+        return
     quick = options.quick
     figures = []
     speed = offline(QUICK_OFFLINE_S if quick else OFFLINE_S)
@@ -124,8 +221,14 @@ def main():
                           met=speed >= OFFLINE_TARGET))
     speed = lock_step(QUICK_LOCK_STEP_S if quick else LOCK_STEP_S, options.domain_id)
     print(f'lock-step ROS loop: {speed:.2f} model s per wall s')
+    trips = ping_pong(QUICK_PING_PONG_S if quick else PING_PONG_S, options.domain_id)
+    print(f'bare rclpy ping-pong: {trips:.0f} round trips per s ({trips / 1000:.2f}x a 1 kHz '
+          'lock-step)')
     figures.append(figure('node timing', 'aircraft loop in lock-step over ROS (eha_flight): '
-                          'model s per wall s', speed, 'x', target='>= 1x', met=speed >= 1.0))
+                          'model s per wall s', speed, 'x',
+                          baseline='a bare rclpy two-process ping-pong, one round trip per '
+                                   '1 kHz step: its floor', baseline_value=trips / 1000,
+                          target='>= 1x', met=speed >= 1.0))
     fdm_s, node_s, wall_s = real_time(QUICK_REAL_TIME_S if quick else REAL_TIME_S,
                                       options.domain_id)
     print(f'real time, {wall_s:.1f} s of flight: eha_fdm {fdm_s:.2f} s CPU, eha_node '
@@ -134,8 +237,13 @@ def main():
                           'CPU (1 kHz, 7 EHAs)', fdm_s / wall_s, 'cores', baseline='eha_node',
                           baseline_value=node_s / wall_s, target='<= 1x',
                           met=fdm_s <= node_s))
+    notes = [('node timing', 'The lock-step floor: a bare rclpy node (executor, one '
+              'callback and one publish per message) answering a Clock with a 7-joint '
+              'JointState, the other process publishing raw CDR and waiting on a wait set; '
+              'its round trips per second / 1000 are the model s per wall s a 1 kHz '
+              'lock-step of one exchange per step and no work could reach.')]
     if options.json:
-        emit('flight', figures)
+        emit('flight', figures, notes)
 
 
 if __name__ == '__main__':

@@ -213,6 +213,7 @@ class Aircraft:
         self._origin = (fdm['position/lat-geod-rad'], fdm['position/long-gc-rad'],
                         fdm['position/h-sl-meters'])
         self.write_surfaces(np.zeros(len(index)))
+        self.loads(np.zeros(len(index)))  # its compiled part loaded here, not in flight
         self.state = self._read_state()
 
     def _gate(self, path):

@@ -47,9 +47,12 @@ __all__ = [
     'encode_diagnostic_array',
     'encode_float64',
     'encode_float64_multi_array',
+    'encode_imu',
     'encode_joint_state',
+    'encode_odometry',
     'encode_parameter_event',
     'encode_step_table',
+    'encode_time',
     'encode_uint8_multi_array',
     'is_plain_float64',
     'plain_float64_values',
@@ -636,11 +639,61 @@ def decode_float64_multi_array(data, strict=False):
     return values
 
 
-def encode_float64_multi_array(values):
-    """Encode ``std_msgs/msg/Float64MultiArray`` with no dimensions and ``values`` as data."""
-    body = bytearray(_U32.pack(0) + _U32.pack(0))
+def encode_float64_multi_array(values, label=None):
+    """Encode ``std_msgs/msg/Float64MultiArray`` with ``values`` as data.
+
+    No dimensions, or with ``label`` one: that label, size and stride ``len(values)``.
+    """
+    if label is None:
+        body = bytearray(_U32.pack(0))
+    else:
+        body = bytearray(_U32.pack(1))
+        _put_string(body, label)
+        body += _ZEROS[:-len(body) % 4]
+        body += struct.pack('<II', len(values), len(values))
+    body += _U32.pack(0)  # data_offset
     _put_doubles(body, values)
     return _HEADER_LE + body
+
+
+def encode_time(sec, nanosec):
+    """Encode ``builtin_interfaces/msg/Time``, which ``rosgraph_msgs/msg/Clock`` is."""
+    return _HEADER_LE + _TIME.pack(sec, nanosec)
+
+
+def _fixed_doubles(sec, nanosec, frames, values):
+    """Return a header (stamp, ``frames[0]``), the other strings, then ``values`` (doubles)."""
+    body = bytearray()
+    _put_header(body, sec, nanosec, frames[0])
+    for frame in frames[1:]:
+        _put_string(body, frame)
+    body += _ZEROS[:-len(body) % 8]
+    body += _double_run(len(values)).pack(*values)
+    return _HEADER_LE + body
+
+
+_NO_COVARIANCE_3 = (0.0,) * 9
+_NO_COVARIANCE_6 = (0.0,) * 36
+
+
+def encode_imu(sec, nanosec, frame_id, orientation, angular_velocity, linear_acceleration):
+    """Encode ``sensor_msgs/msg/Imu``, every covariance zero (unset).
+
+    ``orientation`` (x, y, z, w); ``angular_velocity`` and ``linear_acceleration`` (x, y, z).
+    """
+    return _fixed_doubles(sec, nanosec, (frame_id,), (
+        *orientation, *_NO_COVARIANCE_3, *angular_velocity, *_NO_COVARIANCE_3,
+        *linear_acceleration, *_NO_COVARIANCE_3))
+
+
+def encode_odometry(sec, nanosec, frame_id, child_frame_id, position, orientation, linear,
+                    angular):
+    """Encode ``nav_msgs/msg/Odometry``, both covariances zero (unset).
+
+    ``position``, ``linear`` and ``angular`` (x, y, z); ``orientation`` (x, y, z, w).
+    """
+    return _fixed_doubles(sec, nanosec, (frame_id, child_frame_id), (
+        *position, *orientation, *_NO_COVARIANCE_6, *linear, *angular, *_NO_COVARIANCE_6))
 
 
 def decode_float64(data):

@@ -33,8 +33,9 @@ from ..flight.scenario import FlightScenario
 __all__ = ['AutopilotNode', 'STATUS_LABELS', 'stamp_ns']
 
 STATUS_LABELS = ('imu_stamp_ns',) + LAW_OUTPUTS
-# The heartbeat of the lock-step node's writers: its waits for acknowledgements are short.
-_HEARTBEAT_NS = 2_000_000
+# The heartbeat of the lock-step node's writers: its waits for acknowledgements are short
+# (with a node whose readers answer a heartbeat at once, eha_flight's, under a millisecond).
+_HEARTBEAT_NS = 500_000
 _ACK_TIMEOUT = Duration(seconds=10)
 _MATCH_S = 30.0
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

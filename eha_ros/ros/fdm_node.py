@@ -26,6 +26,7 @@ Two clock modes (docs/flight.md, "The ROS loop"):
   ``fdm_rate`` on the latest ``joint_states``.
 """
 
+import struct
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -34,21 +35,25 @@ import numpy as np
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 
 from .autopilot_node import QOS
 from .clock_stepper import ClockStepper
 from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
 from .input_subscription import TakenSubscription
 from .private_node import PrivateNode
+from .rclpy_private import WaitSet
 from ..flight.aircraft import Aircraft, STATE_INDEX
 from ..flight.law import allocation, LAW_OUTPUTS
 from ..flight.loop import FlightRun, trim_pitch
 from ..flight.scenario import FlightScenario
 from ..model.actuators import Actuators
-from ..recording.cdr import decode_joint_state_fields
+from ..recording.cdr import (decode_float64_multi_array, decode_joint_state_fields,
+                             encode_float64_multi_array, encode_imu, encode_odometry,
+                             encode_time, joint_state_template)
 from ..sim.fault_schedule import FaultSchedule
 
 __all__ = ['AIR_DATA_LABELS', 'FdmNode', 'ORIGIN_NS']
@@ -66,6 +71,11 @@ ORIGIN_NS = 1_000_000_000
 _TIMEOUT_S = 10.0
 _LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 _MATCH_TIMEOUT_S = 30.0
+# The longest one wait set wait [ns]: a Ctrl-C is seen between two.
+_WAIT_SLICE_NS = 10_000_000
+# The most messages of one subscription taken at once.
+_TAKE_LIMIT = 100
+_STAMP = struct.Struct('<iI')
 
 
 class FdmNode:
@@ -91,26 +101,32 @@ class FdmNode:
         self._loads = ros.create_publisher(JointState, 'joint_loads', QOS)
         self._clock = ros.create_publisher(Clock, '/clock', QOS) if lock_step else None
         self._positions = None
-        self._state_messages = None
         self._stamp_ns = -1
         self._status = {}
         self._locked = False
         self._timing = node + ': timing'
         # (late ticks, steps) of the node's last timing report on /diagnostics, or None.
         self.node_timing = None
-        if lock_step:
-            ros.create_subscription(JointState, 'joint_states', self._on_joint_states, QOS,
-                                    raw=True)
-            self._taken = None
-        else:
-            # In real time the node publishes at its rate, the FDM steps at its own: the
-            # FDM takes the latest positions at each step (a history of one: the newest),
-            # no executor wakes per message.
-            self._taken = TakenSubscription(ros, JointState, 'joint_states', _LATEST)
-        ros.create_subscription(Float64MultiArray, 'autopilot/status', self._on_status, QOS)
-        ros.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, QOS)
+        # The inputs are taken by the flight loop itself, no executor: in lock-step it waits
+        # on a wait set of these three alone; in real time the node publishes at its
+        # rate, the FDM steps at its own and takes the latest positions at each step (a
+        # history of one: the newest) and whatever else came.
+        self._subscriptions = (
+            (TakenSubscription(ros, JointState, 'joint_states', QOS if lock_step else _LATEST),
+             self._on_joint_states),
+            (TakenSubscription(ros, Float64MultiArray, 'autopilot/status', QOS),
+             lambda data: self._on_status(decode_float64_multi_array(data))),
+            (TakenSubscription(ros, DiagnosticArray, '/diagnostics', QOS),
+             lambda data: self._on_diagnostics(deserialize_message(data, DiagnosticArray))))
+        self._wait_set = WaitSet(len(self._subscriptions), 0, 0, 0, 0, 0,
+                                 self._ros.context.handle)
         self._parameters = ros.create_client(SetParameters, node + '/set_parameters')
         self._names = list(config.actuator_names)
+        # joint_loads as CDR bytes: a template whose stamp and efforts each step fills in.
+        self._loads_template, fields = joint_state_template(self._names,
+                                                            (0, 0, len(self._names)))
+        self._loads_at = fields[0][0]
+        self._loads_packer = struct.Struct('<%dd' % len(self._names))
         self._actuators = Actuators(self._names)
         self._allocation = allocation(config)
         self._stepper = ClockStepper(config.rate_hz)
@@ -122,8 +138,8 @@ class FdmNode:
             self._stamp_ns = stamp
             self._positions = (np.array(positions), np.array(velocities), np.array(efforts))
 
-    def _on_status(self, message):
-        self._status[int(message.data[0])] = list(message.data[1:])
+    def _on_status(self, data):
+        self._status[int(data[0])] = list(data[1:])
 
     def _on_diagnostics(self, message):
         for status in message.status:
@@ -135,60 +151,60 @@ class FdmNode:
             if 'late_ticks' in values and 'steps' in values:
                 self.node_timing = (int(values['late_ticks']), int(values['steps']))
 
-    def _wait(self, condition, what, timeout_s=_TIMEOUT_S, retry=None):
-        self._ros.spin_until(condition, timeout_s, what, retry=retry, spin_s=0.01,
-                             error=TimeoutError)
+    def _take(self):
+        """Take every message waiting on the three subscriptions; hand each to its handler."""
+        for subscription, handle in self._subscriptions:
+            for data, _ in subscription.take_all(_TAKE_LIMIT):
+                handle(data)
 
-    def _messages(self):
-        """Return the state's three messages, made once and refilled at each publish."""
-        if self._state_messages is None:
-            imu = Imu()
-            imu.header.frame_id = 'base_link'
-            odometry = Odometry()
-            odometry.header.frame_id = 'odom'
-            odometry.child_frame_id = 'base_link'
-            air = Float64MultiArray()
-            air.layout.dim = [MultiArrayDimension(label=','.join(AIR_DATA_LABELS),
-                                                  size=len(AIR_DATA_LABELS),
-                                                  stride=len(AIR_DATA_LABELS))]
-            self._state_messages = imu, odometry, air
-        return self._state_messages
+    def _wait(self, condition, what, timeout_s=_TIMEOUT_S, retry=None, retry_period_s=0.1):
+        """Take the inputs until ``condition()``, waiting on their wait set between takes.
+
+        ``retry()`` every ``retry_period_s``. :raises TimeoutError: past ``timeout_s``.
+        """
+        wait_set = self._wait_set
+        deadline = time.monotonic() + timeout_s
+        next_retry = time.monotonic() + retry_period_s
+        while True:
+            self._take()
+            if condition():
+                return
+            now = time.monotonic()
+            if now > deadline:
+                raise TimeoutError(f'timed out after {timeout_s:g} s waiting for {what}')
+            if retry is not None and now > next_retry:
+                retry()
+                next_retry = now + retry_period_s
+            wait_set.clear_entities()
+            for subscription, _ in self._subscriptions:
+                wait_set.add_subscription(subscription.handle)
+            wait_set.wait(_WAIT_SLICE_NS)
+
+    def _spin(self, condition, what, timeout_s=_TIMEOUT_S):
+        """Spin the executor (a service's answer) until ``condition()``, within ``timeout_s``."""
+        self._ros.spin_until(condition, timeout_s, what, spin_s=0.01, error=TimeoutError)
 
     def _publish_state(self, state, stamp_ns):
-        imu, odometry, air = self._messages()
         s = dict(zip(STATE_INDEX, state.tolist()))
-        stamp = imu.header.stamp
-        stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        o = imu.orientation
-        o.x, o.y, o.z, o.w = s['qx'], s['qy'], s['qz'], s['qw']
-        w = imu.angular_velocity
-        w.x, w.y, w.z = s['p_flu'], s['q_flu'], s['r_flu']
-        a = imu.linear_acceleration
-        a.x, a.y, a.z = s['ax_flu'], s['ay_flu'], s['az_flu']
-        odometry.header.stamp = stamp
-        p = odometry.pose.pose.position
-        p.x, p.y, p.z = s['east_m'], s['north_m'], s['up_m']
-        odometry.pose.pose.orientation = o
-        v = odometry.twist.twist.linear
-        v.x, v.y, v.z = s['u_flu'], s['v_flu'], s['w_flu']
-        odometry.twist.twist.angular = w
-        air.data = [s[name] for name in AIR_DATA_LABELS]
-        self._imu.publish(imu)
-        self._odometry.publish(odometry)
-        self._air_data.publish(air)
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        orientation = (s['qx'], s['qy'], s['qz'], s['qw'])
+        rates = (s['p_flu'], s['q_flu'], s['r_flu'])
+        self._imu.publish(encode_imu(sec, nanosec, 'base_link', orientation, rates,
+                                     (s['ax_flu'], s['ay_flu'], s['az_flu'])))
+        self._odometry.publish(encode_odometry(
+            sec, nanosec, 'odom', 'base_link', (s['east_m'], s['north_m'], s['up_m']),
+            orientation, (s['u_flu'], s['v_flu'], s['w_flu']), rates))
+        self._air_data.publish(encode_float64_multi_array(
+            [s[name] for name in AIR_DATA_LABELS], ','.join(AIR_DATA_LABELS)))
 
     def _publish_loads(self, loads, stamp_ns):
-        message = JointState()
-        stamp = message.header.stamp
-        stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        message.name = self._names
-        message.effort = [float(v) for v in loads]
-        self._loads.publish(message)
+        message = bytearray(self._loads_template)
+        _STAMP.pack_into(message, 4, *divmod(stamp_ns, 1_000_000_000))
+        self._loads_packer.pack_into(message, self._loads_at, *loads.tolist())
+        self._loads.publish(bytes(message))
 
     def _publish_clock(self, time_ns):
-        message = Clock()
-        message.clock.sec, message.clock.nanosec = divmod(time_ns, 1_000_000_000)
-        self._clock.publish(message)
+        self._clock.publish(encode_time(*divmod(time_ns, 1_000_000_000)))
 
     def _prime_parameters(self):
         """Wait until the node's ``set_parameters`` answers this client.
@@ -197,13 +213,13 @@ class FdmNode:
         response reader yet, and a response sent then is lost: an empty request, which
         changes nothing, is sent until one is answered.
         """
-        self._wait(self._parameters.service_is_ready, "the node's set_parameters",
+        self._spin(self._parameters.service_is_ready, "the node's set_parameters",
                    _MATCH_TIMEOUT_S)
         deadline = time.monotonic() + _MATCH_TIMEOUT_S
         while True:
             future = self._parameters.call_async(SetParameters.Request())
             try:
-                self._wait(future.done, "the node's set_parameters", 1.0)
+                self._spin(future.done, "the node's set_parameters", 1.0)
                 return
             except TimeoutError:
                 if time.monotonic() > deadline:
@@ -215,7 +231,7 @@ class FdmNode:
         request.parameters = [Parameter(name, value=value).to_parameter_msg()
                               for name, value in changes]
         future = self._parameters.call_async(request)
-        self._wait(future.done, 'the node to set the faults')
+        self._spin(future.done, 'the node to set the faults')
         for (name, _), result in zip(changes, future.result().results):
             if not result.successful:
                 raise RuntimeError(f'the node refused {name}: {result.reason}')
@@ -329,9 +345,10 @@ class FdmNode:
         began = time.monotonic_ns()
         for k in range(steps):
             due = began + k * period_ns
-            while time.monotonic_ns() < due:
-                self._ros.executor.spin_once(timeout_sec=max(0.0, (due - time.monotonic_ns())
-                                                             * 1e-9))
+            early_ns = due - time.monotonic_ns()
+            if early_ns > 0:
+                time.sleep(early_ns * 1e-9)
+            self._take()
             t_s = k * dt
             while pending and pending[0][0] <= t_s:
                 _, i, event = pending.pop(0)
@@ -355,11 +372,12 @@ class FdmNode:
         return run
 
     def _take_positions(self):
-        """Take the positions waiting (real time); return the latest, or None."""
-        for data, _ in self._taken.take_all(_LATEST.depth):
-            self._on_joint_states(data)
+        """Take the inputs waiting (real time); return the latest positions, or None."""
+        self._take()
         return self._positions
 
     def close(self) -> None:
-        """Destroy the node and its context."""
+        """Destroy the subscriptions, the node and its context."""
+        for subscription, _ in self._subscriptions:
+            subscription.destroy()
         self._ros.close()

@@ -10,8 +10,10 @@ import pytest
 from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import get_typestore, Stores
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Bool, Float64, Float64MultiArray, MultiArrayDimension
 
 ROSBAGS = get_typestore(Stores.ROS2_JAZZY)
 
@@ -102,6 +104,46 @@ def test_joint_state(names, positions, velocities, efforts, length):
 def test_joint_state_unicode_frame_and_names():
     data = cdr.encode_joint_state(-1, 5, 'Ruder\u00e4', ['\u03b4_tab'], [1.0], [], [])
     assert_exact_payload(data, joint_state(-1, 5, 'Ruder\u00e4', ['\u03b4_tab'], [1.0], [], []))
+
+
+def test_imu_odometry_and_clock():
+    imu = Imu()
+    imu.header.stamp.sec, imu.header.stamp.nanosec = 12, 345
+    imu.header.frame_id = 'base_link'
+    o, w, a = imu.orientation, imu.angular_velocity, imu.linear_acceleration
+    o.x, o.y, o.z, o.w = 0.1, -0.2, 0.3, 0.9
+    w.x, w.y, w.z = 1.5, -2.5, 3.5
+    a.x, a.y, a.z = 0.25, -9.81, 1e-300
+    assert_exact_payload(cdr.encode_imu(12, 345, 'base_link', (0.1, -0.2, 0.3, 0.9),
+                                        (1.5, -2.5, 3.5), (0.25, -9.81, 1e-300)), imu)
+    odometry = Odometry()
+    odometry.header.stamp.sec, odometry.header.stamp.nanosec = 7, 999999999
+    odometry.header.frame_id, odometry.child_frame_id = 'odom', 'base_link_x'
+    p = odometry.pose.pose
+    p.position.x, p.position.y, p.position.z = 1.0, -2.0, 3.0
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = 0.5, 0.5, -0.5, 0.5
+    t = odometry.twist.twist
+    t.linear.x, t.linear.y, t.linear.z = 230.0, -1.0, 2.0
+    t.angular.x, t.angular.y, t.angular.z = 0.01, -0.02, 0.03
+    assert_exact_payload(cdr.encode_odometry(7, 999999999, 'odom', 'base_link_x',
+                                             (1.0, -2.0, 3.0), (0.5, 0.5, -0.5, 0.5),
+                                             (230.0, -1.0, 2.0), (0.01, -0.02, 0.03)),
+                         odometry)
+    clock = Clock()
+    clock.clock.sec, clock.clock.nanosec = 2, 1000000
+    assert_exact_payload(cdr.encode_time(2, 1000000), clock)
+
+
+@pytest.mark.parametrize('label, values', [('a,bc,def', [1.0, -2.0, 3.5]), ('x', []),
+                                           (None, [0.5])])
+def test_float64_multi_array_with_a_labelled_dimension(label, values):
+    message = Float64MultiArray(data=values)
+    if label is not None:
+        message.layout.dim = [MultiArrayDimension(label=label, size=len(values),
+                                                  stride=len(values))]
+    data = cdr.encode_float64_multi_array(values, label)
+    assert_exact_payload(data, message)
+    assert cdr.decode_float64_multi_array(data, strict=True) == tuple(values)
 
 
 def test_diagnostic_array():
