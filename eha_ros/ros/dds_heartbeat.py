@@ -27,7 +27,7 @@ _PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
 _READER = """
   <data_reader profile_name="eha_prompt_acknowledgement" is_default_profile="true">
     <times>
-      <heartbeatResponseDelay><sec>0</sec><nanosec>{nanosec}</nanosec></heartbeatResponseDelay>
+      <heartbeatResponseDelay><sec>{sec}</sec><nanosec>{nanosec}</nanosec></heartbeatResponseDelay>
     </times>
   </data_reader>"""
 
@@ -40,7 +40,10 @@ def write_heartbeat_profile(period_ns: int, response_delay_ns: Optional[int] = N
     creates its participant (or passes it to a child process), and removes the file when
     done.
     """
-    reader = '' if response_delay_ns is None else _READER.format(nanosec=int(response_delay_ns))
+    reader = ''
+    if response_delay_ns is not None:
+        sec, nanosec = divmod(int(response_delay_ns), 1_000_000_000)
+        reader = _READER.format(sec=sec, nanosec=nanosec)
     with tempfile.NamedTemporaryFile('w', suffix='.xml', prefix='eha_dds_',
                                      delete=False) as profile:
         profile.write(_PROFILE.format(nanosec=int(period_ns), reader=reader))
