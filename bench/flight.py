@@ -17,8 +17,9 @@ Usage: ``python bench/flight.py [--quick] [--domain-id N] [--json]``
 3. Real time: ``eha_node`` (config/aircraft.yaml at 1 kHz), ``eha_autopilot --real-time``
    and ``eha_fdm --real-time`` (the FDM at 120 Hz) for ``REAL_TIME_S``; the CPU time
    (user + system) each of ``eha_fdm`` and ``eha_node`` spent while the FDM flew, from
-   ``/proc/PID/stat`` when the FDM says it starts and from ``os.wait4`` (the FDM) or
-   ``/proc`` (the node) when it ends. Target: the FDM's at most the node's.
+   ``/proc/PID/stat`` when the FDM says it starts flying and when it says it flew (its
+   node closed; its summary and its interpreter's exit after that not counted). Target:
+   the FDM's at most the node's.
 
 ``--quick`` flies shorter (rougher figures); ``--json`` also prints the figures as one
 JSON object on the last line (``bench/figures.py``).
@@ -189,13 +190,16 @@ def real_time(duration_s, domain_id):
             raise RuntimeError('eha_fdm did not start flying: ' + line + fdm.stderr.read())
         began = time.monotonic()
         fdm_start, node_start = _cpu_s(fdm.pid), _cpu_s(node.pid)
-        _, status, usage = os.wait4(fdm.pid, 0)
-        node_end = _cpu_s(node.pid)
+        line = fdm.stdout.readline()
+        if not line.startswith('eha_fdm: flew'):
+            fdm.wait(60)
+            raise RuntimeError(f'eha_fdm exited {fdm.returncode}: {line}{fdm.stderr.read()}')
+        fdm_end, node_end = _cpu_s(fdm.pid), _cpu_s(node.pid)
         wall_s = time.monotonic() - began
-        fdm.returncode = os.waitstatus_to_exitcode(status)
-        if fdm.returncode != 0:
+        fdm.stdout.read()
+        if fdm.wait(60) != 0:
             raise RuntimeError(f'eha_fdm exited {fdm.returncode}: {fdm.stderr.read()}')
-        return usage.ru_utime + usage.ru_stime - fdm_start, node_end - node_start, wall_s
+        return fdm_end - fdm_start, node_end - node_start, wall_s
     finally:
         for process in (autopilot, node):
             process.terminate()

@@ -348,7 +348,6 @@ class FdmNode:
             early_ns = due - time.monotonic_ns()
             if early_ns > 0:
                 time.sleep(early_ns * 1e-9)
-            self._take()
             t_s = k * dt
             while pending and pending[0][0] <= t_s:
                 _, i, event = pending.pop(0)
