@@ -34,7 +34,8 @@ from .verdicts import healthy_range, HEALTHY_VALUES, resolution, verdict
 from ..model.faults import FAULT_INFO, Faults
 from ..model.fleet import ActuatorFleet
 
-__all__ = ['CONFOUNDED', 'Identification', 'SEARCH', 'identify', 'Population']
+__all__ = ['CONFOUNDED', 'Identification', 'NOISE_SEED', 'SEARCH', 'identify', 'Population',
+           'sensor_noise']
 
 # name -> (low, high): the box searched, in the catalogue's units, inside its ranges.
 SEARCH = {
@@ -52,6 +53,8 @@ CONFOUNDED = 0.95
 # A discrete fault is kept when its cost is below this fraction of the continuous fit's.
 DISCRETE_GAIN = 0.5
 _ONSET_S = 0.1  # the grid of onsets tried for a jam or a stuck spool
+NOISE_SEED = 1  # the seed of the sensor noise every candidate is simulated with
+_REWEIGHTINGS = 2  # the refinements, each after the channels are weighed anew
 
 
 class Population:
@@ -64,9 +67,15 @@ class Population:
     """
 
     def __init__(self, run: MeasuredRun, names: Sequence[str] = tuple(SEARCH),
-                 model: str = 'first_order', every_s: float = 0.005) -> None:
-        """Keep ``run``'s samples ``every_s`` [s] apart and their channels' weights."""
+                 model: str = 'first_order', every_s: float = 0.005,
+                 noise_rad: Optional[float] = None) -> None:
+        """Keep ``run``'s samples ``every_s`` [s] apart and their channels' weights.
+
+        ``noise_rad``: the position sensor's noise, default ``sensor_noise(run)``; every
+        candidate is simulated with it (``noise``).
+        """
         self.run = run
+        self.noise_rad = sensor_noise(run) if noise_rad is None else float(noise_rad)
         self.names = tuple(names)
         self.model = model
         self.low = np.array([SEARCH[n][0] for n in self.names])
@@ -81,6 +90,29 @@ class Population:
             np.full(len(keep), 1.0 / _range(c, self.signals[c])) for c in self.channels])
         self.evaluations = 0
 
+    def weigh(self, u: np.ndarray) -> Dict[str, float]:
+        """Weigh each channel by the inverse of its residual's rms at candidate ``u``.
+
+        The residual a channel keeps at the truth is its noise floor, which is not its
+        range's share: the sensor noise enters the loop, so the current and the pressure
+        carry it amplified, and a stick-slip or a stall the noise moves by a few
+        milliseconds leaves spikes of megapascals. Weighed by its own floor each channel
+        counts as its information (the cost becomes the likelihood with one unknown
+        variance per channel), and none buys a better fit of its spikes with a worse
+        fit of the others. Returns the rms of each channel (its unit).
+        """
+        predicted = self.simulate([self.faults(u)])[0]
+        count, rms, weights = len(self.samples), {}, []
+        for c, channel in enumerate(self.channels):
+            error = predicted[c * count:(c + 1) * count] - self.signals[channel]
+            error = error[np.isfinite(error)]
+            rms[channel] = float(np.sqrt(np.mean(error ** 2))) if len(error) else math.inf
+            floor = _FLOOR * _range(channel, self.signals[channel])
+            weights.append(np.full(count, 1.0 / min(max(rms[channel], floor),
+                                                    _range(channel, self.signals[channel]))))
+        self.weights = np.concatenate(weights)
+        return rms
+
     def values(self, u: np.ndarray) -> Dict[str, float]:
         """Return the degradations ``{name: value}`` of one candidate ``u``."""
         x = self.low + self.span * np.clip(u, 0.0, 1.0)
@@ -88,7 +120,20 @@ class Population:
 
     def faults(self, u: np.ndarray, **fixed: object) -> Faults:
         """Return the ``Faults`` of candidate ``u`` (with ``fixed`` fields added)."""
-        return Faults(**self.values(u), **fixed)
+        return self.noise(**self.values(u), **fixed)
+
+    def noise(self, **fields: object) -> Faults:
+        """Return ``Faults(**fields)`` with the run's sensor noise, seeded by ``NOISE_SEED``.
+
+        The noise is inside the loop (the controller sees the measured angle), and in a
+        loop with friction or backlash it changes the mean response, not only the
+        measurement: it dithers the stick-slip and the play. A candidate simulated
+        without it is the truth of a noiseless run, and the fit of a noisy one moves
+        friction and backlash off their values to make up the difference. Every
+        candidate has the same seed (common random numbers), so the costs of two
+        candidates differ by their degradations alone.
+        """
+        return Faults(**fields, sensor_noise_rad=self.noise_rad, seed=NOISE_SEED)
 
     def simulate(self, fault_sets: Sequence[Faults],
                  onsets: Optional[Sequence[int]] = None) -> np.ndarray:
@@ -101,8 +146,8 @@ class Population:
         run, n = self.run, len(fault_sets)
         fleet = ActuatorFleet(self.model, run.params, n=n, dt=run.dt)
         onsets = np.zeros(n, dtype=np.int64) if onsets is None else np.asarray(onsets)
-        for i in np.flatnonzero(onsets == 0):
-            fleet.set_faults(int(i), fault_sets[i])
+        for i in range(n):  # the run's noise from the start, each set from its onset
+            fleet.set_faults(i, fault_sets[i] if onsets[i] == 0 else self.noise())
         commands = np.repeat(run.command[:, None], n, axis=1)
         loads = np.repeat(run.load[:, None], n, axis=1)
         order = np.argsort(onsets, kind='stable')
@@ -141,6 +186,20 @@ class Population:
         return np.sum(self.residuals([self.faults(u) for u in population]) ** 2, axis=1)
 
 
+def sensor_noise(run: MeasuredRun) -> float:
+    """Return the standard deviation [rad] of the white noise on ``run``'s measured angle.
+
+    From the second differences of successive samples: the noise's are 6 times its
+    variance, the loop's own motion between two milliseconds is far smaller, and their
+    median absolute deviation (x1.4826, a normal's) ignores the steps and the stops.
+    """
+    angle = run.signals['measured_angle']
+    if len(angle) < 3:
+        return 0.0
+    second = np.diff(angle, 2)
+    return float(1.4826 * np.median(np.abs(second - np.median(second))) / math.sqrt(6.0))
+
+
 def _range(channel: str, values: np.ndarray) -> float:
     """Return a channel's range (its weight's inverse), at least ``_SMALLEST[channel]``."""
     return max(float(np.ptp(values)) if len(values) else 0.0, _SMALLEST[channel])
@@ -149,6 +208,9 @@ def _range(channel: str, values: np.ndarray) -> float:
 # The least range a channel is weighted by: a run that barely moves is not weighted as
 # if its few micro-radians were the signal.
 _SMALLEST = {'measured_angle': 1e-3, 'current': 1e-4, 'pressure': 1e5}
+# The least residual rms a channel is weighed by, as a fraction of its range: a channel
+# fitted exactly (a run without noise) is not weighted without bound.
+_FLOOR = 1e-6
 
 
 @dataclass
@@ -201,20 +263,28 @@ class Identification:
 
 def identify(run: MeasuredRun, names: Sequence[str] = tuple(SEARCH), seed: int = 0,
              optimiser: str = 'cma', popsize: int = 16, maxiter: int = 60,
-             model: str = 'first_order', discrete: bool = True) -> Identification:
+             model: str = 'first_order', discrete: bool = True,
+             noise_rad: Optional[float] = None) -> Identification:
     """Fit ``names`` (and, with ``discrete``, a jam or a stuck spool) to ``run``.
 
     ``optimiser``: ``cma`` (CMA-ES) or ``de`` (scipy's differential evolution), about
     ``popsize`` members per generation (DE: a multiple of D), at most ``maxiter``
-    generations, each one fleet; ``seed`` makes the fit repeatable.
+    generations, each one fleet; ``seed`` makes the fit repeatable. ``noise_rad``: the
+    position sensor's noise the candidates are simulated with (default: estimated from
+    the run, ``sensor_noise``).
     """
     started = time.perf_counter()
-    population = Population(run, names, model)
+    population = Population(run, names, model, noise_rad=noise_rad)
     if optimiser == 'cma':
         best, description = _cma(population, seed, popsize, maxiter)
     else:
         best, description = _differential_evolution(population, seed, popsize, maxiter)
-    u = _refine(population, np.clip(best, 0.0, 1.0))
+    # The search weighs the channels by their ranges; the refinement by their noise
+    # floors, each taken at the best point so far (``Population.weigh``), twice.
+    u = np.clip(best, 0.0, 1.0)
+    for _ in range(_REWEIGHTINGS):
+        population.weigh(u)
+        u = _refine(population, u)
     best = population.residuals([population.faults(u)])[0]
     cost = float(best @ best)
     jacobian, stepped = _jacobian(population, u)
@@ -254,7 +324,7 @@ def identify(run: MeasuredRun, names: Sequence[str] = tuple(SEARCH), seed: int =
             judged, threshold = verdict(name, estimate['value'])
         verdicts[name] = {'verdict': judged, 'threshold': threshold}
     if fixed:
-        predicted = population.simulate([Faults(**{next(iter(fixed)): True})],
+        predicted = population.simulate([population.noise(**{next(iter(fixed)): True})],
                                         [int(round(next(iter(fixed.values())) / run.dt))])[0]
     else:
         predicted = population.simulate([population.faults(u)])[0]
@@ -426,7 +496,8 @@ def _discrete(population: Population, continuous_cost: float
     steps = len(run.command)
     every = max(1, int(round(_ONSET_S / run.dt)))
     onsets = list(range(0, steps - every, every))
-    sets = [Faults(jam=True)] * len(onsets) + [Faults(spool_stuck=True)] * len(onsets)
+    sets = ([population.noise(jam=True)] * len(onsets)
+            + [population.noise(spool_stuck=True)] * len(onsets))
     residuals = population.residuals(sets, onsets + onsets)
     costs = np.sum(residuals ** 2, axis=1)
     k = int(np.argmin(costs))
