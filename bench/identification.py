@@ -6,7 +6,8 @@ Each case is the manoeuvre (``config/scenarios/identification.yaml``, 18 s) simu
 offline by ``eha_sim``'s ``simulate`` with faults injected and seeded sensor noise of
 1e-4 rad, written as the CSV ``eha_sim --csv`` writes and identified from that file
 alone. Per case: the estimate of each injected degradation against its truth (relative
-error; backlash within 10 %, the others within 5 %), whether every verdict is right
+error; backlash within 10 %, the others within 5 %; each field of a case of several
+faults a figure of its own), whether every verdict is right (the wrong ones named)
 (the injected one degraded or failed as its thresholds say, the others healthy or, for
 the supply, not identified), and the wall and CPU time of the fit (target <= 10 s on
 the 2-core machine; the fit runs on one core, so on a loaded machine the CPU time is
@@ -40,6 +41,7 @@ QUICK = [('friction_factor', 2.0), ('leakage_m3_per_s_pa', 6e-14), ('backlash_ra
 MULTIPLE = [{'friction_factor': 2.0, 'leakage_m3_per_s_pa': 6e-14, 'backlash_rad': 3e-3},
             {'torque_motor_factor': 0.8, 'valve_bias_a': 5e-4, 'sensor_bias_rad': 5e-3}]
 DISCRETE = [('jam', 8.0), ('spool_stuck', 9.0)]
+LIMITS = {'backlash_rad': 0.10}  # the relative error targets; the others 5 %
 
 
 def truth(directory, faults):
@@ -61,15 +63,17 @@ def truth(directory, faults):
 def run_case(directory, injected, optimiser='cma'):
     """Identify the manoeuvre with ``injected`` ({name: value}); return the case's row."""
     from eha_ros.health.identification import identify
-    from eha_ros.health.verdicts import verdicts_right
+    from eha_ros.health.verdicts import expected_verdicts
     run = truth(directory, [f'{name}={value}' for name, value in injected.items()])
     began = time.process_time()
     result = identify(run, optimiser=optimiser)
     cpu_s = time.process_time() - began
     errors = {name: abs(result.estimates[name]['value'] - value) / abs(value)
               for name, value in injected.items()}
-    return {'injected': injected, 'errors': errors,
-            'right': verdicts_right(result.verdicts, injected),
+    right = expected_verdicts(injected)
+    wrong = [f'{name} {judged["verdict"]}' for name, judged in result.verdicts.items()
+             if judged['verdict'] not in right[name]]
+    return {'injected': injected, 'errors': errors, 'right': not wrong, 'wrong': wrong,
             'wall_s': result.wall_time_s, 'cpu_s': cpu_s,
             'rms': result.residual['measured_angle']['rms']}
 
@@ -115,15 +119,18 @@ def main():
         for injected in cases:
             row = run_case(directory, injected)
             rows.append(row)
-            worst = max(row['errors'].values())
-            limit = 0.10 if 'backlash_rad' in injected and len(injected) == 1 else 0.05
-            print(f'{label(injected)}: error {100 * worst:.2f} %, verdicts '
-                  f'{"right" if row["right"] else "WRONG"}, {row["wall_s"]:.2f} s '
-                  f'(CPU {row["cpu_s"]:.2f} s), '
+            errors = ', '.join(f'{name} {100 * error:.2f} %'
+                               for name, error in row['errors'].items())
+            print(f'{label(injected)}: error {errors}, verdicts '
+                  f'{"right" if row["right"] else "WRONG: " + ", ".join(row["wrong"])}, '
+                  f'{row["wall_s"]:.2f} s (CPU {row["cpu_s"]:.2f} s), '
                   f'residual {row["rms"]:.2e} rad', flush=True)
-            figures.append(figure(
-                'prognostics', f'estimate error, {label(injected)}', 100 * worst, '%',
-                target=f'<= {100 * limit:g} %', met=worst <= limit))
+            for name, error in row['errors'].items():
+                limit = LIMITS.get(name, 0.05)
+                title = f'estimate error, {label(injected)}' if len(injected) == 1 else \
+                    f'estimate error of {name}, {label(injected)}'
+                figures.append(figure('prognostics', title, 100 * error, '%',
+                                      target=f'<= {100 * limit:g} %', met=error <= limit))
         if not options.quick:
             from eha_ros.health.identification import identify
             for name, onset_s in DISCRETE:

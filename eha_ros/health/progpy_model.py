@@ -27,6 +27,9 @@ from .verdicts import HEALTHY_VALUES, THRESHOLDS
 __all__ = ['DegradationModel', 'track']
 
 _MAGNITUDE = ('valve_bias_a', 'sensor_bias_rad')
+# The Monte Carlo futures' steps in a horizon: the time to failure is found to within
+# horizon/_STEPS, after the step at which the damage reaches 1.
+_STEPS = 2000
 
 
 class DegradationModel(PrognosticsModel):
@@ -97,7 +100,8 @@ def track(name: str, times: Sequence[float], values: Sequence[float],
     unit): the estimates of ``name`` from successive runs. ProgPy's
     ``UnscentedKalmanFilter`` takes them in turn, the rate's random walk of
     ``rate_noise`` damage per time unit per square-root time unit; its ``MonteCarlo``
-    predictor then runs ``samples`` futures from the last state for at most ``horizon``.
+    predictor then runs ``samples`` futures from the last state for at most ``horizon``,
+    in steps of ``horizon``/2000.
     Returns ``{'damage', 'rate'`` (the filtered state's means, damage per time unit),
     ``'rate_sd'``, ``'time_to_failure'`` (the median time from the last estimate to the
     failed threshold; None when fewer than half the samples reach it within the
@@ -122,7 +126,7 @@ def track(name: str, times: Sequence[float], values: Sequence[float],
         estimator.estimate(float(t), {}, {'damage': damage}, dt=float(t) - estimator.t)
     np.random.seed(seed)
     prediction = MonteCarlo(model).predict(
-        estimator.x, n_samples=samples, dt=max(horizon / 500.0, 1e-9), horizon=horizon,
+        estimator.x, n_samples=samples, dt=max(horizon / _STEPS, 1e-9), horizon=horizon,
         save_freq=horizon, t0=float(times[-1]))
     events = [t for t in prediction.time_of_event.key('failed') if t is not None]
     reached = len(events) / samples

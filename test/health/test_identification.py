@@ -8,8 +8,10 @@ backlash), the targets of docs/prognostics.md, "Accuracy".
 """
 
 from eha_ros import make_model
-from eha_ros.health.identification import identify, Population, SEARCH
+from eha_ros.health.identification import identify, Population, SEARCH, sensor_noise
 from eha_ros.health.measured import MeasuredRun, read_measured
+from eha_ros.health.progpy_model import track
+from eha_ros.health.verdicts import THRESHOLDS, verdicts_right
 from eha_ros.model.faults import Faults
 from eha_ros.sim.fault_schedule import FaultSchedule
 from eha_ros.sim.profiles import parse_profile
@@ -24,13 +26,13 @@ HEALTHY = {'friction_factor': 1.0, 'leakage_m3_per_s_pa': 0.0, 'supply_factor': 
            'backlash_rad': 0.0}
 
 
-def truth_run(tmp_path, faults, command=None, load=None, duration_s=None):
+def truth_run(tmp_path, faults, command=None, load=None, duration_s=None, noise=NOISE):
     """Write the manoeuvre (or the given profiles) with ``faults`` as a CSV; read it."""
     case = load_scenario('identification')
     model = make_model(case.model, case.params(), case.dt_s)
     result = simulate(model, parse_profile(command) if command else case.command,
                       parse_profile(load) if load else case.load,
-                      duration_s or case.duration_s, FaultSchedule.parse(faults + NOISE))
+                      duration_s or case.duration_s, FaultSchedule.parse(faults + noise))
     path = tmp_path / 'truth.csv'
     result.write_csv(str(path))
     return read_measured(str(path))
@@ -67,6 +69,60 @@ def test_a_single_degradation_is_estimated_within_its_target_with_the_right_verd
     assert_others_healthy(result, name)
     # The fit explains the run down to the sensor noise.
     assert result.residual['measured_angle']['rms'] < 3e-4
+
+
+def test_a_failed_supply_is_not_taken_for_leakage(tmp_path):
+    # At 0.6 the stall torque is below the manoeuvre's 35 N*m load: the load drives the
+    # surface back, and the noise in the loop moves the stall's pressure transients by
+    # milliseconds. Weighed by its range the pressure's spikes outweighed the angle and
+    # bought a leakage of about 5e-14 (degraded) on a run without any.
+    result = identify(truth_run(tmp_path, ['supply_factor=0.6']))
+    assert result.estimates['supply_factor']['value'] == pytest.approx(0.6, rel=0.05)
+    assert result.verdicts['supply_factor']['verdict'] == 'failed'
+    assert_others_healthy(result, 'supply_factor')
+
+
+def test_friction_leakage_and_backlash_at_once_are_each_within_their_targets(tmp_path):
+    # Friction and backlash both make a dead zone in the slow ramp, and the sensor noise
+    # inside the loop dithers both: the fit must simulate its candidates with that
+    # noise to find each at its value.
+    injected = {'friction_factor': 2.0, 'leakage_m3_per_s_pa': 6e-14, 'backlash_rad': 3e-3}
+    result = identify(truth_run(tmp_path, [f'{k}={v}' for k, v in injected.items()]))
+    for name, value in injected.items():
+        tolerance = 0.10 if name == 'backlash_rad' else 0.05
+        assert result.estimates[name]['value'] == pytest.approx(value, rel=tolerance), name
+        assert result.estimates[name]['identified'], name
+    assert verdicts_right(result.verdicts, injected), result.verdicts
+
+
+@pytest.mark.parametrize('noise', [1e-4, 3e-4])
+def test_the_sensor_noise_is_estimated_from_the_measured_angle(tmp_path, noise):
+    run = truth_run(tmp_path, ['friction_factor=2.0'], duration_s=6.0,
+                    noise=[f'sensor_noise_rad={noise}', 'seed=5'])
+    assert sensor_noise(run) == pytest.approx(noise, rel=0.05)
+    assert Population(run).noise_rad == sensor_noise(run)
+
+
+def test_a_run_without_noise_is_fitted_without_it(tmp_path):
+    run = truth_run(tmp_path, ['friction_factor=2.0'], duration_s=6.0, noise=[])
+    assert sensor_noise(run) < 1e-8  # rounding of the CSV's numbers alone
+
+
+def test_three_fits_of_growing_friction_predict_its_time_to_failure(tmp_path):
+    # Friction grows linearly, 1.5, 2.0, 2.5 at 0, 10 and 20 h: it reaches its failed
+    # threshold (3.0) at 30 h, 10 h after the last run. Each run fitted, the three
+    # estimates tracked by ProgPy: the prediction within 10 % of 10 h.
+    assert THRESHOLDS['friction_factor'][1] == 3.0
+    values, sigmas = [], []
+    for friction in (1.5, 2.0, 2.5):
+        estimate = identify(truth_run(tmp_path, [f'friction_factor={friction}'])
+                            ).estimates['friction_factor']
+        values.append(estimate['value'])
+        sigmas.append(estimate['uncertainty'])
+    tracked = track('friction_factor', [0.0, 10.0, 20.0], values, sigmas, rate_noise=1e-3,
+                    horizon=100.0)
+    assert tracked['reached'] == 1.0
+    assert tracked['time_to_failure'] == pytest.approx(10.0, rel=0.1)
 
 
 @pytest.mark.parametrize('name, onset_s', [('jam', 8.0), ('spool_stuck', 9.0)])

@@ -52,3 +52,14 @@ def test_a_degradation_that_does_not_grow_has_no_time_to_failure():
                    [1e-15] * len(times), rate_noise=1e-4, horizon=100.0)
     assert result['time_to_failure'] is None
     assert result['rate'] == pytest.approx(0.0, abs=1e-3)
+
+
+def test_the_time_to_failure_is_found_to_a_fraction_of_the_horizon():
+    # Exact estimates of a linear growth: 1.5, 2.0, 2.5 at 0, 10, 20 h reach the failed
+    # 3.0 at 30 h, 10 h after the last. The Monte Carlo steps are a 2000th of the
+    # horizon: the event is found to within a step or two (the futures' rates spread).
+    horizon = 100.0
+    result = track('friction_factor', [0.0, 10.0, 20.0], [1.5, 2.0, 2.5], [1e-3] * 3,
+                   rate_noise=1e-4, horizon=horizon)
+    assert result['rate'] * 2.0 == pytest.approx(0.05, rel=1e-3)
+    assert result['time_to_failure'] == pytest.approx(10.0, abs=2 * horizon / 2000)
