@@ -32,7 +32,7 @@ import numpy as np
 from .measured import MeasuredRun
 from .verdicts import healthy_range, HEALTHY_VALUES, resolution, verdict
 from ..model.faults import FAULT_INFO, Faults
-from ..model.fleet import ActuatorFleet
+from ..model.fleet import ActuatorFleet, state_source, StateSource
 
 __all__ = ['CONFOUNDED', 'Identification', 'NOISE_SEED', 'SEARCH', 'identify', 'Population',
            'sensor_noise']
@@ -53,8 +53,9 @@ CONFOUNDED = 0.95
 # A discrete fault is kept when its cost is below this fraction of the continuous fit's.
 DISCRETE_GAIN = 0.5
 _ONSET_S = 0.1  # the grid of onsets tried for a jam or a stuck spool
-NOISE_SEED = 1  # the seed of the sensor noise every candidate is simulated with
+NOISE_SEED = 1  # the seed of the sensor noise every candidate's loop is given
 _REWEIGHTINGS = 2  # the refinements, each after the channels are weighed anew
+_REALISATIONS = 5  # the noise realisations the fit is refined with (a noisy run)
 
 
 class Population:
@@ -72,10 +73,20 @@ class Population:
         """Keep ``run``'s samples ``every_s`` [s] apart and their channels' weights.
 
         ``noise_rad``: the position sensor's noise, default ``sensor_noise(run)``; every
-        candidate is simulated with it (``noise``).
+        candidate is simulated with it, inside its loop (``command``).
         """
         self.run = run
         self.noise_rad = sensor_noise(run) if noise_rad is None else float(noise_rad)
+        # The noise is inside the loop (the controller sees the measured angle), and in
+        # a loop with friction or backlash it changes the mean response, not only the
+        # measurement: it dithers the stick-slip and the play. A candidate simulated
+        # without it is the truth of a noiseless run, and the fit of a noisy one moves
+        # friction and backlash off their values to make up the difference. The loop
+        # sees Com - (theta + n), so each candidate is given the command minus a noise
+        # n of the run's level: the same error, and its angle without the noise. Every
+        # candidate has the same n (common random numbers, seed ``NOISE_SEED``), so the
+        # costs of two candidates differ by their degradations alone.
+        self.reseed(NOISE_SEED)
         self.names = tuple(names)
         self.model = model
         self.low = np.array([SEARCH[n][0] for n in self.names])
@@ -89,6 +100,11 @@ class Population:
         self.weights = np.concatenate([
             np.full(len(keep), 1.0 / _range(c, self.signals[c])) for c in self.channels])
         self.evaluations = 0
+
+    def reseed(self, seed: int) -> None:
+        """Give every candidate's loop the noise realisation ``seed`` (``command``)."""
+        noise = np.random.default_rng(seed).standard_normal(len(self.run.command))
+        self.command = self.run.command - self.noise_rad * noise
 
     def weigh(self, u: np.ndarray) -> Dict[str, float]:
         """Weigh each channel by the inverse of its residual's rms at candidate ``u``.
@@ -120,20 +136,7 @@ class Population:
 
     def faults(self, u: np.ndarray, **fixed: object) -> Faults:
         """Return the ``Faults`` of candidate ``u`` (with ``fixed`` fields added)."""
-        return self.noise(**self.values(u), **fixed)
-
-    def noise(self, **fields: object) -> Faults:
-        """Return ``Faults(**fields)`` with the run's sensor noise, seeded by ``NOISE_SEED``.
-
-        The noise is inside the loop (the controller sees the measured angle), and in a
-        loop with friction or backlash it changes the mean response, not only the
-        measurement: it dithers the stick-slip and the play. A candidate simulated
-        without it is the truth of a noiseless run, and the fit of a noisy one moves
-        friction and backlash off their values to make up the difference. Every
-        candidate has the same seed (common random numbers), so the costs of two
-        candidates differ by their degradations alone.
-        """
-        return Faults(**fields, sensor_noise_rad=self.noise_rad, seed=NOISE_SEED)
+        return Faults(**self.values(u), **fixed)
 
     def simulate(self, fault_sets: Sequence[Faults],
                  onsets: Optional[Sequence[int]] = None) -> np.ndarray:
@@ -141,37 +144,61 @@ class Population:
 
         Every set is one member of one fleet, advanced from sample to sample in one
         kernel call each; member i's faults are injected at step ``onsets[i]`` (default
-        0: from the start).
+        0: from the start). At each sample the kernel's rows the channels live in are
+        copied (``fleet.state_arrays``, ``state_source``), the channels made of them at
+        the end.
         """
         run, n = self.run, len(fault_sets)
         fleet = ActuatorFleet(self.model, run.params, n=n, dt=run.dt)
         onsets = np.zeros(n, dtype=np.int64) if onsets is None else np.asarray(onsets)
-        for i in range(n):  # the run's noise from the start, each set from its onset
-            fleet.set_faults(i, fault_sets[i] if onsets[i] == 0 else self.noise())
-        commands = np.repeat(run.command[:, None], n, axis=1)
+        for i in np.flatnonzero(onsets == 0):
+            fleet.set_faults(int(i), fault_sets[i])
+        commands = np.repeat(self.command[:, None], n, axis=1)
         loads = np.repeat(run.load[:, None], n, axis=1)
-        order = np.argsort(onsets, kind='stable')
-        order = order[onsets[order] > 0]
-        pending = 0  # the next member of ``order`` whose faults are due
-        out = np.empty((len(self.channels), n, len(self.samples)))
-        step = 0
-        for j, sample in enumerate(self.samples):
-            end = int(sample) + 1
-            while step < end:
-                stop = end
-                if pending < len(order):
-                    stop = min(end, int(onsets[order[pending]]))
-                if stop > step:
-                    fleet.advance(commands[step:stop], loads[step:stop])
-                    step = stop
-                while pending < len(order) and onsets[order[pending]] == step:
-                    i = int(order[pending])
-                    fleet.set_faults(i, fault_sets[i])
-                    pending += 1
-            for c, channel in enumerate(self.channels):
-                out[c, :, j] = getattr(fleet, channel)
+        due: Dict[int, List[int]] = {}
+        for i in np.flatnonzero(onsets > 0):
+            due.setdefault(int(onsets[i]), []).append(int(i))
+        sources = [state_source(channel) for channel in self.channels]
+        float_rows, flag_rows = set(), set()
+        for source in sources:
+            if source.kind == StateSource.MEASURED:
+                float_rows |= {source.row, source.measured_row}
+                flag_rows.add(source.faulted_row)
+            elif source.kind == StateSource.FLOAT:
+                float_rows.add(source.row)
+            else:
+                flag_rows.add(source.row)
+        float_rows, flag_rows = sorted(float_rows), sorted(flag_rows)
+        floats, flags = fleet.state_arrays
+        taken_floats = np.empty((len(self.samples), len(float_rows), n))
+        taken_flags = np.empty((len(self.samples), len(flag_rows), n), dtype=flags.dtype)
+        ends = self.samples + 1
+        stops = np.union1d(ends, np.array(sorted(due), dtype=np.int64))
+        j, step = 0, 0
+        for stop in stops:
+            stop = int(stop)
+            if stop > step:
+                fleet.advance(commands[step:stop], loads[step:stop])
+                step = stop
+            for i in due.get(step, ()):
+                fleet.set_faults(i, fault_sets[i])
+            while j < len(ends) and ends[j] == step:
+                taken_floats[j] = floats[float_rows]
+                taken_flags[j] = flags[flag_rows]
+                j += 1
+        out = []
+        for source in sources:
+            if source.kind == StateSource.FLOAT:
+                values = taken_floats[:, float_rows.index(source.row)]
+            elif source.kind == StateSource.MEASURED:
+                values = np.where(taken_flags[:, flag_rows.index(source.faulted_row)] != 0,
+                                  taken_floats[:, float_rows.index(source.measured_row)],
+                                  taken_floats[:, float_rows.index(source.row)])
+            else:
+                values = taken_flags[:, flag_rows.index(source.row)].astype(float)
+            out.append(values.T)  # (n, samples)
         self.evaluations += n
-        return np.concatenate(list(out), axis=1)
+        return np.concatenate(out, axis=1)
 
     def residuals(self, fault_sets: Sequence[Faults],
                   onsets: Optional[Sequence[int]] = None) -> np.ndarray:
@@ -285,10 +312,23 @@ def identify(run: MeasuredRun, names: Sequence[str] = tuple(SEARCH), seed: int =
     for _ in range(_REWEIGHTINGS):
         population.weigh(u)
         u = _refine(population, u)
+    # The noise the candidates' loops are given is one realisation, not the run's own:
+    # the fit is refined again with others, and the estimate is the mean of the fits,
+    # their spread the part of its error that the noise makes (it adds to the
+    # curvature's, which sees only the residuals of one realisation).
+    fits = [u]
+    if population.noise_rad > 0.0:
+        for k in range(1, _REALISATIONS):
+            population.reseed(NOISE_SEED + k)
+            fits.append(_refine(population, u))
+        population.reseed(NOISE_SEED)
+    u = np.mean(fits, axis=0)
+    spread = np.cov(np.array(fits).T, ddof=1).reshape(len(u), len(u)) if len(fits) > 1 \
+        else np.zeros((len(u), len(u)))
     best = population.residuals([population.faults(u)])[0]
     cost = float(best @ best)
     jacobian, stepped = _jacobian(population, u)
-    covariance, correlation = _covariance(jacobian, best, len(population.names))
+    covariance, correlation = _covariance(jacobian, best, len(population.names), spread)
     sigma = np.sqrt(np.maximum(np.diag(covariance), 0.0)) * population.span
     values = population.values(u)
     fixed, discrete_notes = {}, []
@@ -324,7 +364,7 @@ def identify(run: MeasuredRun, names: Sequence[str] = tuple(SEARCH), seed: int =
             judged, threshold = verdict(name, estimate['value'])
         verdicts[name] = {'verdict': judged, 'threshold': threshold}
     if fixed:
-        predicted = population.simulate([population.noise(**{next(iter(fixed)): True})],
+        predicted = population.simulate([Faults(**{next(iter(fixed)): True})],
                                         [int(round(next(iter(fixed.values())) / run.dt))])[0]
     else:
         predicted = population.simulate([population.faults(u)])[0]
@@ -447,18 +487,19 @@ def _refine(population: Population, u: np.ndarray, iterations: int = 6) -> np.nd
     return u
 
 
-def _covariance(jacobian: np.ndarray, residual: np.ndarray, dimension: int
-                ) -> Tuple[np.ndarray, np.ndarray]:
+def _covariance(jacobian: np.ndarray, residual: np.ndarray, dimension: int,
+                spread: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """Return the covariance of ``u`` and the correlation matrix of the estimates.
 
     The residuals' information ``J^T J / s^2`` plus the search box as a uniform prior
     (variance 1/12 in ``u``), so that a degradation the run does not show gets the
-    box's spread rather than none.
+    box's spread rather than none; its inverse plus ``spread``, the covariance of the
+    fits with other noise realisations.
     """
     dof = max(len(residual) - dimension, 1)
     variance = max(float(residual @ residual) / dof, 1e-12)
     information = jacobian.T @ jacobian / variance + 12.0 * np.eye(dimension)
-    covariance = np.linalg.inv(information)
+    covariance = np.linalg.inv(information) + spread
     deviation = np.sqrt(np.diag(covariance))
     correlation = covariance / np.outer(deviation, deviation)
     return covariance, correlation
@@ -496,8 +537,7 @@ def _discrete(population: Population, continuous_cost: float
     steps = len(run.command)
     every = max(1, int(round(_ONSET_S / run.dt)))
     onsets = list(range(0, steps - every, every))
-    sets = ([population.noise(jam=True)] * len(onsets)
-            + [population.noise(spool_stuck=True)] * len(onsets))
+    sets = [Faults(jam=True)] * len(onsets) + [Faults(spool_stuck=True)] * len(onsets)
     residuals = population.residuals(sets, onsets + onsets)
     costs = np.sum(residuals ** 2, axis=1)
     k = int(np.argmin(costs))

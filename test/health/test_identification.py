@@ -100,12 +100,17 @@ def test_the_sensor_noise_is_estimated_from_the_measured_angle(tmp_path, noise):
     run = truth_run(tmp_path, ['friction_factor=2.0'], duration_s=6.0,
                     noise=[f'sensor_noise_rad={noise}', 'seed=5'])
     assert sensor_noise(run) == pytest.approx(noise, rel=0.05)
-    assert Population(run).noise_rad == sensor_noise(run)
+    population = Population(run)
+    assert population.noise_rad == sensor_noise(run)
+    # The loop of every candidate is given a noise of that level in its command.
+    assert np.std(run.command - population.command) == pytest.approx(
+        population.noise_rad, rel=0.05)
 
 
 def test_a_run_without_noise_is_fitted_without_it(tmp_path):
     run = truth_run(tmp_path, ['friction_factor=2.0'], duration_s=6.0, noise=[])
     assert sensor_noise(run) < 1e-8  # rounding of the CSV's numbers alone
+    assert np.max(np.abs(Population(run).command - run.command)) < 1e-7
 
 
 def test_three_fits_of_growing_friction_predict_its_time_to_failure(tmp_path):
@@ -159,7 +164,8 @@ def test_a_slow_sine_cannot_separate_leakage_and_says_so(tmp_path):
 
 
 def test_the_population_is_one_fleet_and_a_member_is_the_scalar_model(tmp_path):
-    # Each candidate of a population gives what the model alone gives with its faults.
+    # Each candidate of a population gives what the model alone gives with its faults,
+    # on the population's command (the run's, less the noise its loop is given).
     run = truth_run(tmp_path, [], duration_s=1.0)
     population = Population(run)
     rng = np.random.default_rng(0)
@@ -169,7 +175,7 @@ def test_the_population_is_one_fleet_and_a_member_is_the_scalar_model(tmp_path):
         model = make_model('first_order', run.params, run.dt)
         model.faults = population.faults(u)
         angles = np.array([model.step(c, t).measured_angle
-                           for c, t in zip(run.command, run.load)])
+                           for c, t in zip(population.command, run.load)])
         assert np.array_equal(row[:len(population.samples)], angles[population.samples])
 
 
