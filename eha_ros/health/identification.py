@@ -7,13 +7,18 @@ kernel call per stretch between two samples; an evolution strategy searches the
 bounded space ``SEARCH`` one generation (one fleet) at a time, and a
 Gauss-Newton refinement from its best point, with its Jacobian evaluated as one fleet
 too, ends the fit. The cost is the sum of squared residuals of the measured angle, and
-of the current and pressure when the run has them, each divided by its channel's range.
+of the current and pressure when the run has them, each divided by its channel's range
+in the search and by its noise floor in the refinement (``Population.weigh``). Every
+candidate's loop is given the run's sensor noise (``sensor_noise``) through its command,
+one realisation for all; the refinement is repeated with a few, their mean the
+estimate.
 The optimiser is CMA-ES (``cma``) by default, differential evolution on request: both
 were measured on the same runs (docs/prognostics.md, "The optimiser").
 
 Uncertainty and identifiability come from the same Jacobian J of the weighted residuals:
 the covariance ``(J^T J/s^2 + 12 I)^-1`` with ``s^2`` the residual variance (the search
-box as a uniform prior), one standard deviation per estimate, and the correlation of
+box as a uniform prior) plus the spread of the fits with the other noise realisations,
+one standard deviation per estimate, and the correlation of
 each pair: a pair correlated beyond
 ``CONFOUNDED`` is reported as not separable by this run, and an estimate whose
 deviation exceeds a tenth of its margin to the degraded threshold
@@ -55,7 +60,7 @@ DISCRETE_GAIN = 0.5
 _ONSET_S = 0.1  # the grid of onsets tried for a jam or a stuck spool
 NOISE_SEED = 1  # the seed of the sensor noise every candidate's loop is given
 _REWEIGHTINGS = 2  # the refinements, each after the channels are weighed anew
-_REALISATIONS = 5  # the noise realisations the fit is refined with (a noisy run)
+_REALISATIONS = 4  # the noise realisations the fit is refined with (a noisy run)
 
 
 class Population:
@@ -289,7 +294,7 @@ class Identification:
 
 
 def identify(run: MeasuredRun, names: Sequence[str] = tuple(SEARCH), seed: int = 0,
-             optimiser: str = 'cma', popsize: int = 16, maxiter: int = 60,
+             optimiser: str = 'cma', popsize: int = 16, maxiter: int = 45,
              model: str = 'first_order', discrete: bool = True,
              noise_rad: Optional[float] = None) -> Identification:
     """Fit ``names`` (and, with ``discrete``, a jam or a stuck spool) to ``run``.
