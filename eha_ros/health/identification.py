@@ -308,10 +308,9 @@ def identify(run: MeasuredRun, names: Sequence[str] = tuple(SEARCH), seed: int =
     started = time.perf_counter()
     population = Population(run, names, model, noise_rad=noise_rad)
     if optimiser == 'cma':
-        best, starts, description = _cma(population, seed, popsize, maxiter)
+        best, description = _cma(population, seed, popsize, maxiter)
     else:
-        best, starts, description = _differential_evolution(population, seed, popsize,
-                                                            maxiter)
+        best, description = _differential_evolution(population, seed, popsize, maxiter)
     # The search weighs the channels by their ranges; the refinement by their noise
     # floors, each taken at the best point so far (``Population.weigh``), twice.
     u = np.clip(best, 0.0, 1.0)
@@ -319,16 +318,14 @@ def identify(run: MeasuredRun, names: Sequence[str] = tuple(SEARCH), seed: int =
         population.weigh(u)
         u = _refine(population, u)
     # The noise the candidates' loops are given is one realisation, not the run's own:
-    # the fit is refined again with others, each from another of the search's last
-    # good candidates, and the estimate is the mean of the fits, their spread the part
-    # of its error that the noise makes and that the search leaves (it adds to the
-    # curvature's, which sees only one realisation's cost about one minimum: along a
-    # valley of two degradations the run does not separate, the starts spread).
+    # the fit is refined again with others, and the estimate is the mean of the fits,
+    # their spread the part of its error that the noise makes (it adds to the
+    # curvature's, which sees only the residuals of one realisation).
     fits = [u]
     if population.noise_rad > 0.0:
         for k in range(1, _REALISATIONS):
             population.reseed(NOISE_SEED + k)
-            fits.append(_refine(population, np.clip(starts[k - 1], 0.0, 1.0)))
+            fits.append(_refine(population, u))
         population.reseed(NOISE_SEED)
     u = np.mean(fits, axis=0)
     spread = np.cov(np.array(fits).T, ddof=1).reshape(len(u), len(u)) if len(fits) > 1 \
@@ -402,11 +399,8 @@ def _healthy_point(population: Population) -> np.ndarray:
 
 
 def _cma(population: Population, seed: int, popsize: int, maxiter: int
-         ) -> Tuple[np.ndarray, np.ndarray, str]:
-    """Return the best ``u`` CMA-ES finds from the healthy actuator, and what ran.
-
-    Also the last generation's candidates, the best first (``_starts``).
-    """
+         ) -> Tuple[np.ndarray, str]:
+    """Return the best ``u`` CMA-ES finds from the healthy actuator, and what ran."""
     import cma
     options = {'bounds': [0.0, 1.0], 'popsize': popsize, 'maxiter': maxiter,
                'seed': seed + 1, 'verbose': -9, 'tolfun': 1e-12, 'tolx': 1e-7}
@@ -420,22 +414,13 @@ def _cma(population: Population, seed: int, popsize: int, maxiter: int
         k = int(np.argmin(costs))
         if costs[k] < best_cost:
             best, best_cost = np.array(candidates[k]), float(costs[k])
-    return best, _starts(np.array(candidates), costs), \
-        f'CMA-ES (cma {cma.__version__}, popsize {popsize}, {strategy.countiter} generations)'
-
-
-def _starts(candidates: np.ndarray, costs: np.ndarray) -> np.ndarray:
-    """Return the candidates of a generation by cost, the best first, at least 8 rows."""
-    ordered = candidates[np.argsort(costs, kind='stable')]
-    return np.resize(ordered, (max(len(ordered), 8), ordered.shape[1]))
+    return best, f'CMA-ES (cma {cma.__version__}, popsize {popsize}, ' \
+                 f'{strategy.countiter} generations)'
 
 
 def _differential_evolution(population: Population, seed: int, popsize: int, maxiter: int
-                            ) -> Tuple[np.ndarray, np.ndarray, str]:
-    """Return the best ``u`` scipy's vectorised differential evolution finds.
-
-    Also its last population, the best first (``_starts``).
-    """
+                            ) -> Tuple[np.ndarray, str]:
+    """Return the best ``u`` scipy's vectorised differential evolution finds."""
     from scipy.optimize import differential_evolution
     dimension = len(population.names)
     size = max(1, popsize // dimension)
@@ -444,9 +429,8 @@ def _differential_evolution(population: Population, seed: int, popsize: int, max
         vectorized=True, updating='deferred', popsize=size, maxiter=maxiter,
         tol=1e-8, seed=seed, polish=False, init='sobol',
         x0=_healthy_point(population))
-    return result.x, _starts(result.population, result.population_energies), (
-        f'scipy differential_evolution (vectorised, {size * dimension} members, '
-        f'{result.nit} generations)')
+    return result.x, (f'scipy differential_evolution (vectorised, {size * dimension} '
+                      f'members, {result.nit} generations)')
 
 
 def _jacobian(population: Population, u: np.ndarray, h: float = 2e-3
