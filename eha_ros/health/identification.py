@@ -60,7 +60,7 @@ DISCRETE_GAIN = 0.5
 _ONSET_S = 0.1  # the grid of onsets tried for a jam or a stuck spool
 NOISE_SEED = 1  # the seed of the sensor noise every candidate's loop is given
 _REWEIGHTINGS = 2  # the refinements, each after the channels are weighed anew
-_REALISATIONS = 4  # the noise realisations the fit is refined with (a noisy run)
+_REALISATIONS = 5  # the noise realisations the fit is refined with (a noisy run)
 
 
 class Population:
@@ -294,7 +294,7 @@ class Identification:
 
 
 def identify(run: MeasuredRun, names: Sequence[str] = tuple(SEARCH), seed: int = 0,
-             optimiser: str = 'cma', popsize: int = 16, maxiter: int = 45,
+             optimiser: str = 'cma', popsize: int = 16, maxiter: int = 60,
              model: str = 'first_order', discrete: bool = True,
              noise_rad: Optional[float] = None) -> Identification:
     """Fit ``names`` (and, with ``discrete``, a jam or a stuck spool) to ``run``.
