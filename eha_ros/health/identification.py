@@ -7,13 +7,18 @@ kernel call per stretch between two samples; an evolution strategy searches the
 bounded space ``SEARCH`` one generation (one fleet) at a time, and a
 Gauss-Newton refinement from its best point, with its Jacobian evaluated as one fleet
 too, ends the fit. The cost is the sum of squared residuals of the measured angle, and
-of the current and pressure when the run has them, each divided by its channel's range.
+of the current and pressure when the run has them, each divided by its channel's range
+in the search and by its noise floor in the refinement (``Population.weigh``). Every
+candidate's loop is given the run's sensor noise (``sensor_noise``) through its command,
+one realisation for all; the refinement is repeated with a few, their mean the
+estimate.
 The optimiser is CMA-ES (``cma``) by default, differential evolution on request: both
 were measured on the same runs (docs/prognostics.md, "The optimiser").
 
 Uncertainty and identifiability come from the same Jacobian J of the weighted residuals:
 the covariance ``(J^T J/s^2 + 12 I)^-1`` with ``s^2`` the residual variance (the search
-box as a uniform prior), one standard deviation per estimate, and the correlation of
+box as a uniform prior) plus the spread of the fits with the other noise realisations,
+one standard deviation per estimate, and the correlation of
 each pair: a pair correlated beyond
 ``CONFOUNDED`` is reported as not separable by this run, and an estimate whose
 deviation exceeds a tenth of its margin to the degraded threshold
@@ -32,9 +37,10 @@ import numpy as np
 from .measured import MeasuredRun
 from .verdicts import healthy_range, HEALTHY_VALUES, resolution, verdict
 from ..model.faults import FAULT_INFO, Faults
-from ..model.fleet import ActuatorFleet
+from ..model.fleet import ActuatorFleet, state_source, StateSource
 
-__all__ = ['CONFOUNDED', 'Identification', 'SEARCH', 'identify', 'Population']
+__all__ = ['CONFOUNDED', 'Identification', 'NOISE_SEED', 'SEARCH', 'identify', 'Population',
+           'sensor_noise']
 
 # name -> (low, high): the box searched, in the catalogue's units, inside its ranges.
 SEARCH = {
@@ -52,6 +58,9 @@ CONFOUNDED = 0.95
 # A discrete fault is kept when its cost is below this fraction of the continuous fit's.
 DISCRETE_GAIN = 0.5
 _ONSET_S = 0.1  # the grid of onsets tried for a jam or a stuck spool
+NOISE_SEED = 1  # the seed of the sensor noise every candidate's loop is given
+_REWEIGHTINGS = 2  # the refinements, each after the channels are weighed anew
+_REALISATIONS = 5  # the noise realisations the fit is refined with (a noisy run)
 
 
 class Population:
@@ -64,9 +73,25 @@ class Population:
     """
 
     def __init__(self, run: MeasuredRun, names: Sequence[str] = tuple(SEARCH),
-                 model: str = 'first_order', every_s: float = 0.005) -> None:
-        """Keep ``run``'s samples ``every_s`` [s] apart and their channels' weights."""
+                 model: str = 'first_order', every_s: float = 0.005,
+                 noise_rad: Optional[float] = None) -> None:
+        """Keep ``run``'s samples ``every_s`` [s] apart and their channels' weights.
+
+        ``noise_rad``: the position sensor's noise, default ``sensor_noise(run)``; every
+        candidate is simulated with it, inside its loop (``command``).
+        """
         self.run = run
+        self.noise_rad = sensor_noise(run) if noise_rad is None else float(noise_rad)
+        # The noise is inside the loop (the controller sees the measured angle), and in
+        # a loop with friction or backlash it changes the mean response, not only the
+        # measurement: it dithers the stick-slip and the play. A candidate simulated
+        # without it is the truth of a noiseless run, and the fit of a noisy one moves
+        # friction and backlash off their values to make up the difference. The loop
+        # sees Com - (theta + n), so each candidate is given the command minus a noise
+        # n of the run's level: the same error, and its angle without the noise. Every
+        # candidate has the same n (common random numbers, seed ``NOISE_SEED``), so the
+        # costs of two candidates differ by their degradations alone.
+        self.reseed(NOISE_SEED)
         self.names = tuple(names)
         self.model = model
         self.low = np.array([SEARCH[n][0] for n in self.names])
@@ -80,6 +105,34 @@ class Population:
         self.weights = np.concatenate([
             np.full(len(keep), 1.0 / _range(c, self.signals[c])) for c in self.channels])
         self.evaluations = 0
+
+    def reseed(self, seed: int) -> None:
+        """Give every candidate's loop the noise realisation ``seed`` (``command``)."""
+        noise = np.random.default_rng(seed).standard_normal(len(self.run.command))
+        self.command = self.run.command - self.noise_rad * noise
+
+    def weigh(self, u: np.ndarray) -> Dict[str, float]:
+        """Weigh each channel by the inverse of its residual's rms at candidate ``u``.
+
+        The residual a channel keeps at the truth is its noise floor, which is not its
+        range's share: the sensor noise enters the loop, so the current and the pressure
+        carry it amplified, and a stick-slip or a stall the noise moves by a few
+        milliseconds leaves spikes of megapascals. Weighed by its own floor each channel
+        counts as its information (the cost becomes the likelihood with one unknown
+        variance per channel), and none buys a better fit of its spikes with a worse
+        fit of the others. Returns the rms of each channel (its unit).
+        """
+        predicted = self.simulate([self.faults(u)])[0]
+        count, rms, weights = len(self.samples), {}, []
+        for c, channel in enumerate(self.channels):
+            error = predicted[c * count:(c + 1) * count] - self.signals[channel]
+            error = error[np.isfinite(error)]
+            rms[channel] = float(np.sqrt(np.mean(error ** 2))) if len(error) else math.inf
+            floor = _FLOOR * _range(channel, self.signals[channel])
+            weights.append(np.full(count, 1.0 / min(max(rms[channel], floor),
+                                                    _range(channel, self.signals[channel]))))
+        self.weights = np.concatenate(weights)
+        return rms
 
     def values(self, u: np.ndarray) -> Dict[str, float]:
         """Return the degradations ``{name: value}`` of one candidate ``u``."""
@@ -96,37 +149,61 @@ class Population:
 
         Every set is one member of one fleet, advanced from sample to sample in one
         kernel call each; member i's faults are injected at step ``onsets[i]`` (default
-        0: from the start).
+        0: from the start). At each sample the kernel's rows the channels live in are
+        copied (``fleet.state_arrays``, ``state_source``), the channels made of them at
+        the end.
         """
         run, n = self.run, len(fault_sets)
         fleet = ActuatorFleet(self.model, run.params, n=n, dt=run.dt)
         onsets = np.zeros(n, dtype=np.int64) if onsets is None else np.asarray(onsets)
         for i in np.flatnonzero(onsets == 0):
             fleet.set_faults(int(i), fault_sets[i])
-        commands = np.repeat(run.command[:, None], n, axis=1)
+        commands = np.repeat(self.command[:, None], n, axis=1)
         loads = np.repeat(run.load[:, None], n, axis=1)
-        order = np.argsort(onsets, kind='stable')
-        order = order[onsets[order] > 0]
-        pending = 0  # the next member of ``order`` whose faults are due
-        out = np.empty((len(self.channels), n, len(self.samples)))
-        step = 0
-        for j, sample in enumerate(self.samples):
-            end = int(sample) + 1
-            while step < end:
-                stop = end
-                if pending < len(order):
-                    stop = min(end, int(onsets[order[pending]]))
-                if stop > step:
-                    fleet.advance(commands[step:stop], loads[step:stop])
-                    step = stop
-                while pending < len(order) and onsets[order[pending]] == step:
-                    i = int(order[pending])
-                    fleet.set_faults(i, fault_sets[i])
-                    pending += 1
-            for c, channel in enumerate(self.channels):
-                out[c, :, j] = getattr(fleet, channel)
+        due: Dict[int, List[int]] = {}
+        for i in np.flatnonzero(onsets > 0):
+            due.setdefault(int(onsets[i]), []).append(int(i))
+        sources = [state_source(channel) for channel in self.channels]
+        float_rows, flag_rows = set(), set()
+        for source in sources:
+            if source.kind == StateSource.MEASURED:
+                float_rows |= {source.row, source.measured_row}
+                flag_rows.add(source.faulted_row)
+            elif source.kind == StateSource.FLOAT:
+                float_rows.add(source.row)
+            else:
+                flag_rows.add(source.row)
+        float_rows, flag_rows = sorted(float_rows), sorted(flag_rows)
+        floats, flags = fleet.state_arrays
+        taken_floats = np.empty((len(self.samples), len(float_rows), n))
+        taken_flags = np.empty((len(self.samples), len(flag_rows), n), dtype=flags.dtype)
+        ends = self.samples + 1
+        stops = np.union1d(ends, np.array(sorted(due), dtype=np.int64))
+        j, step = 0, 0
+        for stop in stops:
+            stop = int(stop)
+            if stop > step:
+                fleet.advance(commands[step:stop], loads[step:stop])
+                step = stop
+            for i in due.get(step, ()):
+                fleet.set_faults(i, fault_sets[i])
+            while j < len(ends) and ends[j] == step:
+                taken_floats[j] = floats[float_rows]
+                taken_flags[j] = flags[flag_rows]
+                j += 1
+        out = []
+        for source in sources:
+            if source.kind == StateSource.FLOAT:
+                values = taken_floats[:, float_rows.index(source.row)]
+            elif source.kind == StateSource.MEASURED:
+                values = np.where(taken_flags[:, flag_rows.index(source.faulted_row)] != 0,
+                                  taken_floats[:, float_rows.index(source.measured_row)],
+                                  taken_floats[:, float_rows.index(source.row)])
+            else:
+                values = taken_flags[:, flag_rows.index(source.row)].astype(float)
+            out.append(values.T)  # (n, samples)
         self.evaluations += n
-        return np.concatenate(list(out), axis=1)
+        return np.concatenate(out, axis=1)
 
     def residuals(self, fault_sets: Sequence[Faults],
                   onsets: Optional[Sequence[int]] = None) -> np.ndarray:
@@ -141,6 +218,20 @@ class Population:
         return np.sum(self.residuals([self.faults(u) for u in population]) ** 2, axis=1)
 
 
+def sensor_noise(run: MeasuredRun) -> float:
+    """Return the standard deviation [rad] of the white noise on ``run``'s measured angle.
+
+    From the second differences of successive samples: the noise's are 6 times its
+    variance, the loop's own motion between two milliseconds is far smaller, and their
+    median absolute deviation (x1.4826, a normal's) ignores the steps and the stops.
+    """
+    angle = run.signals['measured_angle']
+    if len(angle) < 3:
+        return 0.0
+    second = np.diff(angle, 2)
+    return float(1.4826 * np.median(np.abs(second - np.median(second))) / math.sqrt(6.0))
+
+
 def _range(channel: str, values: np.ndarray) -> float:
     """Return a channel's range (its weight's inverse), at least ``_SMALLEST[channel]``."""
     return max(float(np.ptp(values)) if len(values) else 0.0, _SMALLEST[channel])
@@ -149,6 +240,9 @@ def _range(channel: str, values: np.ndarray) -> float:
 # The least range a channel is weighted by: a run that barely moves is not weighted as
 # if its few micro-radians were the signal.
 _SMALLEST = {'measured_angle': 1e-3, 'current': 1e-4, 'pressure': 1e5}
+# The least residual rms a channel is weighed by, as a fraction of its range: a channel
+# fitted exactly (a run without noise) is not weighted without bound.
+_FLOOR = 1e-6
 
 
 @dataclass
@@ -201,24 +295,45 @@ class Identification:
 
 def identify(run: MeasuredRun, names: Sequence[str] = tuple(SEARCH), seed: int = 0,
              optimiser: str = 'cma', popsize: int = 16, maxiter: int = 60,
-             model: str = 'first_order', discrete: bool = True) -> Identification:
+             model: str = 'first_order', discrete: bool = True,
+             noise_rad: Optional[float] = None) -> Identification:
     """Fit ``names`` (and, with ``discrete``, a jam or a stuck spool) to ``run``.
 
     ``optimiser``: ``cma`` (CMA-ES) or ``de`` (scipy's differential evolution), about
     ``popsize`` members per generation (DE: a multiple of D), at most ``maxiter``
-    generations, each one fleet; ``seed`` makes the fit repeatable.
+    generations, each one fleet; ``seed`` makes the fit repeatable. ``noise_rad``: the
+    position sensor's noise the candidates are simulated with (default: estimated from
+    the run, ``sensor_noise``).
     """
     started = time.perf_counter()
-    population = Population(run, names, model)
+    population = Population(run, names, model, noise_rad=noise_rad)
     if optimiser == 'cma':
         best, description = _cma(population, seed, popsize, maxiter)
     else:
         best, description = _differential_evolution(population, seed, popsize, maxiter)
-    u = _refine(population, np.clip(best, 0.0, 1.0))
+    # The search weighs the channels by their ranges; the refinement by their noise
+    # floors, each taken at the best point so far (``Population.weigh``), twice.
+    u = np.clip(best, 0.0, 1.0)
+    for _ in range(_REWEIGHTINGS):
+        population.weigh(u)
+        u = _refine(population, u)
+    # The noise the candidates' loops are given is one realisation, not the run's own:
+    # the fit is refined again with others, and the estimate is the mean of the fits,
+    # their spread the part of its error that the noise makes (it adds to the
+    # curvature's, which sees only the residuals of one realisation).
+    fits = [u]
+    if population.noise_rad > 0.0:
+        for k in range(1, _REALISATIONS):
+            population.reseed(NOISE_SEED + k)
+            fits.append(_refine(population, u))
+        population.reseed(NOISE_SEED)
+    u = np.mean(fits, axis=0)
+    spread = np.cov(np.array(fits).T, ddof=1).reshape(len(u), len(u)) if len(fits) > 1 \
+        else np.zeros((len(u), len(u)))
     best = population.residuals([population.faults(u)])[0]
     cost = float(best @ best)
     jacobian, stepped = _jacobian(population, u)
-    covariance, correlation = _covariance(jacobian, best, len(population.names))
+    covariance, correlation = _covariance(jacobian, best, len(population.names), spread)
     sigma = np.sqrt(np.maximum(np.diag(covariance), 0.0)) * population.span
     values = population.values(u)
     fixed, discrete_notes = {}, []
@@ -377,18 +492,19 @@ def _refine(population: Population, u: np.ndarray, iterations: int = 6) -> np.nd
     return u
 
 
-def _covariance(jacobian: np.ndarray, residual: np.ndarray, dimension: int
-                ) -> Tuple[np.ndarray, np.ndarray]:
+def _covariance(jacobian: np.ndarray, residual: np.ndarray, dimension: int,
+                spread: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """Return the covariance of ``u`` and the correlation matrix of the estimates.
 
     The residuals' information ``J^T J / s^2`` plus the search box as a uniform prior
     (variance 1/12 in ``u``), so that a degradation the run does not show gets the
-    box's spread rather than none.
+    box's spread rather than none; its inverse plus ``spread``, the covariance of the
+    fits with other noise realisations.
     """
     dof = max(len(residual) - dimension, 1)
     variance = max(float(residual @ residual) / dof, 1e-12)
     information = jacobian.T @ jacobian / variance + 12.0 * np.eye(dimension)
-    covariance = np.linalg.inv(information)
+    covariance = np.linalg.inv(information) + spread
     deviation = np.sqrt(np.diag(covariance))
     correlation = covariance / np.outer(deviation, deviation)
     return covariance, correlation
