@@ -39,6 +39,12 @@ _HEARTBEAT_NS = 500_000
 _ACK_TIMEOUT = Duration(seconds=10)
 _MATCH_S = 30.0
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# The history of a writer of the node's inputs (the commands, the FDM's loads): a
+# reliable KEEP_LAST writer drops what its history cannot hold before the node has
+# acknowledged it, which the node counts lost (docs/node.md, "Queues and
+# acknowledgements"); 1000 is 10 s of commands at the law's 100 Hz, so a node starved of
+# CPU for seconds still receives every one.
+INPUT_WRITER_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def stamp_ns(header) -> int:
@@ -59,7 +65,7 @@ class AutopilotNode:
         self._step_ns = round(1e9 * config.dt)
         self._ros = PrivateNode('eha_autopilot', _HEARTBEAT_NS if lock_step else None)
         node = self.node = self._ros.node
-        self._commands = node.create_publisher(JointState, 'joint_commands', QOS)
+        self._commands = node.create_publisher(JointState, 'joint_commands', INPUT_WRITER_QOS)
         self._status = node.create_publisher(Float64MultiArray, 'autopilot/status', QOS)
         node.create_subscription(Imu, 'aircraft/imu', self._on_imu, QOS)
         self._names = list(config.actuator_names)

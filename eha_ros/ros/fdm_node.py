@@ -40,7 +40,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 
-from .autopilot_node import QOS
+from .autopilot_node import INPUT_WRITER_QOS, QOS
 from .clock_stepper import ClockStepper
 from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
 from .input_subscription import TakenSubscription
@@ -98,7 +98,7 @@ class FdmNode:
         self._imu = ros.create_publisher(Imu, 'aircraft/imu', QOS)
         self._odometry = ros.create_publisher(Odometry, 'aircraft/odometry', QOS)
         self._air_data = ros.create_publisher(Float64MultiArray, 'aircraft/air_data', QOS)
-        self._loads = ros.create_publisher(JointState, 'joint_loads', QOS)
+        self._loads = ros.create_publisher(JointState, 'joint_loads', INPUT_WRITER_QOS)
         self._clock = ros.create_publisher(Clock, '/clock', QOS) if lock_step else None
         self._positions = None
         self._stamp_ns = -1
