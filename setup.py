@@ -48,8 +48,8 @@ setup(
     entry_points={
         'console_scripts': [
             'eha_sim = eha_ros.cli.sim:main',
-            'eha_node = eha_ros.cli.node:run',
-            'eha_managed_node = eha_ros.cli.managed_node:run',
+            'eha_node = eha_ros.cli.node:main',
+            'eha_managed_node = eha_ros.cli.managed_node:main',
             'eha_scenario = eha_ros.cli.scenario:main',
             'eha_demo = eha_ros.cli.demo:main',
             'eha_replay = eha_ros.cli.replay:main',

@@ -19,7 +19,7 @@ WIDTH = '100'
 def console_scripts():
     """Return ``{program: module}`` of setup.py's console scripts."""
     with open(os.path.join(REPO, 'setup.py'), encoding='utf-8') as stream:
-        return dict(re.findall(r"'(eha_\w+) = ([\w.]+):(?:main|run)'", stream.read()))
+        return dict(re.findall(r"'(eha_\w+) = ([\w.]+):main'", stream.read()))
 
 
 def help_text(module):

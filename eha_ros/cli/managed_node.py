@@ -6,9 +6,11 @@ Unconfigured until a lifecycle manager (``ros2 lifecycle set /eha configure``,
 and what each does: docs/node.md.
 """
 
-from .node import exit_now, main as node_main
+import sys
 
-__all__ = ['main', 'run']
+from .node import main as node_main
+
+__all__ = ['main']
 
 
 def main(args=None) -> int:
@@ -16,10 +18,5 @@ def main(args=None) -> int:
     return node_main(args, managed=True)
 
 
-def run() -> None:
-    """Run the ``eha_managed_node`` program: ``main``, then ``exit_now`` with its status."""
-    exit_now(main())
-
-
 if __name__ == '__main__':
-    run()
+    sys.exit(main())

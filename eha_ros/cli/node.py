@@ -38,7 +38,7 @@ from ..ros.rclpy_private import RCLError, UnknownROSArgsError
 if TYPE_CHECKING:  # the node and the recorder load the kernels: imported by main()
     from ..ros.node import EhaNode
 
-__all__ = ['check_remapped_names', 'exit_now', 'main', 'run', 'startup_error',
+__all__ = ['check_remapped_names', 'main', 'startup_error',
            'STARTUP_ERRORS']
 
 # What a bad start-up raises: rclpy.init for the ROS arguments and params files (rcl's
@@ -283,23 +283,5 @@ def main(args=None, managed: bool = False) -> int:
     return 0
 
 
-def exit_now(status: int) -> None:
-    """End the process with ``status`` once ``main`` has closed everything, without teardown.
-
-    By then the run file is closed and rclpy shut down; what the interpreter's own
-    teardown would add is freeing every object one by one, which after a flood takes
-    seconds on a busy machine and would hold up the exit that SIGINT asked for.
-    """
-    for stream in (sys.stdout, sys.stderr):
-        if stream is not None:
-            stream.flush()
-    os._exit(status)
-
-
-def run() -> None:
-    """Run the ``eha_node`` program: ``main``, then :func:`exit_now` with its status."""
-    exit_now(main())
-
-
 if __name__ == '__main__':
-    run()
+    sys.exit(main())
