@@ -46,6 +46,7 @@ from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
 from .input_subscription import TakenSubscription
 from .private_node import PrivateNode
 from .rclpy_private import WaitSet
+from .spin_until import wait_until
 from ..flight.aircraft import Aircraft, STATE_INDEX
 from ..flight.law import allocation, LAW_OUTPUTS
 from ..flight.loop import FlightRun, trim_pitch
@@ -163,22 +164,17 @@ class FdmNode:
         ``retry()`` every ``retry_period_s``. :raises TimeoutError: past ``timeout_s``.
         """
         wait_set = self._wait_set
-        deadline = time.monotonic() + timeout_s
-        next_retry = time.monotonic() + retry_period_s
-        while True:
-            self._take()
-            if condition():
-                return
-            now = time.monotonic()
-            if now > deadline:
-                raise TimeoutError(f'timed out after {timeout_s:g} s waiting for {what}')
-            if retry is not None and now > next_retry:
-                retry()
-                next_retry = now + retry_period_s
+
+        def wait_and_take():
             wait_set.clear_entities()
             for subscription, _ in self._subscriptions:
                 wait_set.add_subscription(subscription.handle)
             wait_set.wait(_WAIT_SLICE_NS)
+            self._take()
+
+        self._take()
+        wait_until(condition, timeout_s, what, wait_and_take, retry=retry,
+                   retry_period_s=retry_period_s)
 
     def _spin(self, condition, what, timeout_s=_TIMEOUT_S):
         """Spin the executor (a service's answer) until ``condition()``, within ``timeout_s``."""
