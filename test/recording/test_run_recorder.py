@@ -722,14 +722,15 @@ def test_a_full_disk_is_a_gap_and_the_recording_resumes_in_a_new_part(
 
 
 def test_input_losses_are_recorded_at_each_call_and_the_last_totals_read_back(tmp_path):
-    recorder = RunRecorder(tmp_path / 'run')
+    # Written inline: the file is read while recording, and a writer thread with an empty
+    # queue may still be in the middle of the record it took last.
+    recorder = RunRecorder(tmp_path / 'run', threaded=False)
     recorder.on_start(info())
     feed_steps(recorder, 1, 100)
     recorder.on_input_losses({'command/oversized': 2, 'command/malformed': 0}, T0_NS, 100)
     feed_steps(recorder, 101, 100)
     recorder.on_input_losses({'command/oversized': 3, 'joint_commands/queue_overflow': 7},
                              T0_NS + 10**8, 200)
-    wait_until(lambda: not recorder._queue, 5.0, what='the writer took the queue')
     # Committed at once, before close: a kill -9 now keeps these totals.
     with open(bag_parts(tmp_path / 'run')[0], 'rb') as stream:
         records = [record.metadata for record in make_reader(stream).iter_metadata()
