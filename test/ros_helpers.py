@@ -19,7 +19,7 @@ import tempfile
 import time
 
 from domain_claims import claim_domain_id
-from eha_ros.ros.dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
+from eha_ros.ros.dds_heartbeat import PROFILES_VARIABLE, write_profile
 from eha_ros.ros.message_types import message_class
 from rcl_interfaces.srv import GetParameters, SetParameters
 import rclpy
@@ -51,7 +51,7 @@ os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 # The probe's writers send a heartbeat every 5 ms instead of Fast DDS's 3 s, so that
 # ``Publisher.wait_for_all_acked`` (the proof that an input sits in the node's reader)
 # returns within milliseconds. Only the probe gets it: node processes run with defaults.
-os.environ[PROFILES_VARIABLE] = write_heartbeat_profile(5_000_000)
+os.environ[PROFILES_VARIABLE] = write_profile(5_000_000)
 atexit.register(os.unlink, os.environ[PROFILES_VARIABLE])
 
 

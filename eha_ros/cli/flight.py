@@ -172,10 +172,10 @@ def _ros(options, scenario, aircraft) -> int:
     flight = ['--scenario', options.scenario, '--config', options.config or config.path]
     if options.duration is not None:
         flight += ['--duration', repr(options.duration)]
-    from ..ros.dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
+    from ..ros.dds_heartbeat import PROFILES_VARIABLE, write_profile
     # In lock-step the autopilot waits at every law step for the node's acknowledgement
     # of its commands: the node's readers answer a heartbeat at once.
-    profile = write_heartbeat_profile(NODE_HEARTBEAT_NS, 0) if lock_step else None
+    profile = write_profile(NODE_HEARTBEAT_NS, 0) if lock_step else None
     node_env = dict(os.environ)
     if profile is not None:
         node_env[PROFILES_VARIABLE] = profile

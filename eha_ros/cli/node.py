@@ -267,7 +267,7 @@ def main(args=None, managed: bool = False) -> int:
         executor.add_node(node)
         # What start-up made (the modules, the compiled kernels, the node) is kept for the
         # process's life: frozen, the collector does not walk it, in a tick nor at exit
-        # (where walking it took seconds after a flood).
+        # (where walking it takes seconds after a flood).
         gc.freeze()
         while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)

@@ -37,7 +37,7 @@ import numpy as np
 from .measured import MeasuredRun
 from .verdicts import healthy_range, HEALTHY_VALUES, resolution, verdict
 from ..model.faults import FAULT_INFO, Faults
-from ..model.fleet import ActuatorFleet, state_source, StateSource
+from ..model.fleet import ActuatorFleet, state_array, state_source, StateSource
 
 __all__ = ['CONFOUNDED', 'Identification', 'NOISE_SEED', 'SEARCH', 'identify', 'Population',
            'sensor_noise']
@@ -150,8 +150,8 @@ class Population:
         Every set is one member of one fleet, advanced from sample to sample in one
         kernel call each; member i's faults are injected at step ``onsets[i]`` (default
         0: from the start). At each sample the kernel's rows the channels live in are
-        copied (``fleet.state_arrays``, ``state_source``), the channels made of them at
-        the end.
+        copied (``fleet.state_arrays``, ``state_source``), the channels read from the
+        copies at the end (``state_array``).
         """
         run, n = self.run, len(fault_sets)
         fleet = ActuatorFleet(self.model, run.params, n=n, dt=run.dt)
@@ -175,8 +175,9 @@ class Population:
                 flag_rows.add(source.row)
         float_rows, flag_rows = sorted(float_rows), sorted(flag_rows)
         floats, flags = fleet.state_arrays
-        taken_floats = np.empty((len(self.samples), len(float_rows), n))
-        taken_flags = np.empty((len(self.samples), len(flag_rows), n), dtype=flags.dtype)
+        # Every row's place kept (the layout's), only those rows filled.
+        taken_floats = np.empty((len(self.samples),) + floats.shape, dtype=floats.dtype)
+        taken_flags = np.empty((len(self.samples),) + flags.shape, dtype=flags.dtype)
         ends = self.samples + 1
         stops = np.union1d(ends, np.array(sorted(due), dtype=np.int64))
         j, step = 0, 0
@@ -188,20 +189,11 @@ class Population:
             for i in due.get(step, ()):
                 fleet.set_faults(i, fault_sets[i])
             while j < len(ends) and ends[j] == step:
-                taken_floats[j] = floats[float_rows]
-                taken_flags[j] = flags[flag_rows]
+                taken_floats[j, float_rows] = floats[float_rows]
+                taken_flags[j, flag_rows] = flags[flag_rows]
                 j += 1
-        out = []
-        for source in sources:
-            if source.kind == StateSource.FLOAT:
-                values = taken_floats[:, float_rows.index(source.row)]
-            elif source.kind == StateSource.MEASURED:
-                values = np.where(taken_flags[:, flag_rows.index(source.faulted_row)] != 0,
-                                  taken_floats[:, float_rows.index(source.measured_row)],
-                                  taken_floats[:, float_rows.index(source.row)])
-            else:
-                values = taken_flags[:, flag_rows.index(source.row)].astype(float)
-            out.append(values.T)  # (n, samples)
+        out = [np.asarray(state_array(channel, taken_floats, taken_flags), dtype=float).T
+               for channel in self.channels]  # each (n, samples)
         self.evaluations += n
         return np.concatenate(out, axis=1)
 

@@ -30,8 +30,8 @@ from .parameters import EhaParameters, ParameterError
 from .second_order import SecondOrderModel
 from .state import ActuatorState
 
-__all__ = ['ActuatorFleet', 'FirstOrderFleet', 'FleetSteps', 'SATURATION_FLAGS', 'state_source',
-           'StateSource', 'write_state']
+__all__ = ['ActuatorFleet', 'FirstOrderFleet', 'FleetSteps', 'SATURATION_FLAGS', 'state_array',
+           'state_source', 'StateSource', 'write_state']
 
 # The rows of ``ActuatorFleet.saturation_flags``.
 SATURATION_FLAGS = ('current_saturated', 'spool_on_stop', 'pressure_saturated', 'end_stop')
@@ -97,7 +97,7 @@ class ActuatorFleet:
         self._faults = [HEALTHY] * self.n
         self._floats, self._flags = new_arrays(self.n)
         for name in (*_FLOAT_ATTRIBUTES, *_FLAG_ATTRIBUTES):
-            setattr(self, name, _state_array(name, self._floats, self._flags))
+            setattr(self, name, state_array(name, self._floats, self._flags))
         # The four saturation flags as one (4, n) view, rows in ``SATURATION_FLAGS`` order.
         self.saturation_flags = self._flags[CURRENT_SATURATED:END_STOP + 1]
         self.reset()
@@ -224,7 +224,7 @@ class ActuatorFleet:
 
         A new array (the surface is kept only for a faulted actuator).
         """
-        return _state_array('surface_angle', self._floats, self._flags)
+        return state_array('surface_angle', self._floats, self._flags)
 
     @property
     def state_arrays(self) -> Tuple[np.ndarray, np.ndarray]:
@@ -379,7 +379,7 @@ def state_source(name: str) -> StateSource:
     raise AttributeError(name)
 
 
-def _state_array(name: str, floats: np.ndarray, flags: np.ndarray) -> np.ndarray:
+def state_array(name: str, floats: np.ndarray, flags: np.ndarray) -> np.ndarray:
     """Return the state array ``name`` of ``floats`` and ``flags`` (their last two axes).
 
     A view of its row, or for ``measured_angle`` a new array: theta where healthy, the
@@ -432,7 +432,7 @@ class FleetSteps:
         """Return state array ``name`` over the K steps, shape (K, n)."""
         if name.startswith('_'):
             raise AttributeError(name)
-        return _state_array(name, self._floats, self._flags)
+        return state_array(name, self._floats, self._flags)
 
 
 class FirstOrderFleet(ActuatorFleet):

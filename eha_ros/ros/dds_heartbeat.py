@@ -1,4 +1,4 @@
-"""A Fast DDS profile with a short writer heartbeat, for processes that wait on acks.
+"""Fast DDS profiles for this package's processes: heartbeats, acknowledgements, takes.
 
 A reliable writer learns that its sample arrived only at the reader's next acknowledgement,
 which Fast DDS solicits with a heartbeat every 3 s by default; ``wait_for_all_acked`` then
@@ -6,45 +6,52 @@ takes seconds. Lock-step players (``eha_replay --publish --clock``, the tests' p
 a few milliseconds for their own writers through ``FASTRTPS_DEFAULT_PROFILES_FILE``. The
 reader answers a heartbeat after its ``heartbeatResponseDelay`` (5 ms by default): a
 process whose readers' acknowledgements another waits for at every step (the actuator
-node in the lock-step aircraft loop) can have them answer at once.
+node in the lock-step aircraft loop) can have them answer at once. A take waits for the
+reader's lock up to its ``max_blocking_time`` (100 ms by default; ``eha_node`` bounds it,
+``input_process``).
 """
 
 import os
 import tempfile
 from typing import Optional
 
-__all__ = ['PROFILES_VARIABLE', 'write_heartbeat_profile']
+__all__ = ['PROFILES_VARIABLE', 'write_profile']
 
 PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 
-_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <data_writer profile_name="eha_fast_heartbeat" is_default_profile="true">
-    <times><heartbeatPeriod><sec>0</sec><nanosec>{nanosec}</nanosec></heartbeatPeriod></times>
-  </data_writer>{reader}
-</profiles>
-"""
-_READER = """
-  <data_reader profile_name="eha_prompt_acknowledgement" is_default_profile="true">
-    <times>
-      <heartbeatResponseDelay><sec>{sec}</sec><nanosec>{nanosec}</nanosec></heartbeatResponseDelay>
-    </times>
-  </data_reader>"""
+
+def _duration(tag: str, ns: int) -> str:
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return f'<{tag}><sec>{sec}</sec><nanosec>{nanosec}</nanosec></{tag}>'
 
 
-def write_heartbeat_profile(period_ns: int, response_delay_ns: Optional[int] = None) -> str:
-    """Write the profile (heartbeat every ``period_ns`` [ns]) to a temporary file; return it.
+def write_profile(heartbeat_ns: Optional[int] = None, response_delay_ns: Optional[int] = None,
+                  take_wait_ns: Optional[int] = None) -> str:
+    """Write a profile of default writer and reader settings to a temporary file; return it.
 
-    ``response_delay_ns``: also the readers' heartbeat response delay [ns] (default: Fast
-    DDS's). The caller sets ``os.environ[PROFILES_VARIABLE]`` to the path before rclpy
-    creates its participant (or passes it to a child process), and removes the file when
-    done.
+    ``heartbeat_ns``: the writers' heartbeat period; ``response_delay_ns``: the readers'
+    heartbeat response delay; ``take_wait_ns``: the longest a take waits for its reader's
+    lock (each [ns]; None: Fast DDS's default). The caller sets
+    ``os.environ[PROFILES_VARIABLE]`` to the path before rclpy creates its participant
+    (or passes it to a child process), and removes the file when done.
     """
-    reader = ''
-    if response_delay_ns is not None:
-        sec, nanosec = divmod(int(response_delay_ns), 1_000_000_000)
-        reader = _READER.format(sec=sec, nanosec=nanosec)
+    parts = ['<?xml version="1.0" encoding="UTF-8"?>',
+             '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">']
+    if heartbeat_ns is not None:
+        parts += ['  <data_writer profile_name="eha_writer" is_default_profile="true">',
+                  f'    <times>{_duration("heartbeatPeriod", heartbeat_ns)}</times>',
+                  '  </data_writer>']
+    if response_delay_ns is not None or take_wait_ns is not None:
+        parts.append('  <data_reader profile_name="eha_reader" is_default_profile="true">')
+        if take_wait_ns is not None:
+            parts.append('    <qos><reliability>'
+                         f'{_duration("max_blocking_time", take_wait_ns)}</reliability></qos>')
+        if response_delay_ns is not None:
+            parts.append(
+                f'    <times>{_duration("heartbeatResponseDelay", response_delay_ns)}</times>')
+        parts.append('  </data_reader>')
+    parts.append('</profiles>\n')
     with tempfile.NamedTemporaryFile('w', suffix='.xml', prefix='eha_dds_',
                                      delete=False) as profile:
-        profile.write(_PROFILE.format(nanosec=int(period_ns), reader=reader))
+        profile.write('\n'.join(parts))
     return os.path.abspath(profile.name)

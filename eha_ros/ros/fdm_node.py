@@ -43,9 +43,8 @@ from std_msgs.msg import Float64MultiArray
 from .autopilot_node import INPUT_WRITER_QOS, QOS
 from .clock_stepper import ClockStepper
 from .diagnostics import CLOCK_LOCKED, CLOCK_STATE_KEY
-from .input_subscription import TakenSubscription
+from .input_subscription import InputWaitSet, TakenSubscription
 from .private_node import PrivateNode
-from .rclpy_private import WaitSet
 from .spin_until import wait_until
 from ..flight.aircraft import Aircraft, STATE_INDEX
 from ..flight.law import allocation, LAW_OUTPUTS
@@ -119,8 +118,7 @@ class FdmNode:
              lambda data: self._on_status(decode_float64_multi_array(data))),
             (TakenSubscription(ros, DiagnosticArray, '/diagnostics', QOS),
              lambda data: self._on_diagnostics(deserialize_message(data, DiagnosticArray))))
-        self._wait_set = WaitSet(len(self._subscriptions), 0, 0, 0, 0, 0,
-                                 self._ros.context.handle)
+        self._wait_set = InputWaitSet([s for s, _ in self._subscriptions], self._ros.context)
         self._parameters = ros.create_client(SetParameters, node + '/set_parameters')
         self._names = list(config.actuator_names)
         # joint_loads as CDR bytes: a template whose stamp and efforts each step fills in.
@@ -163,13 +161,8 @@ class FdmNode:
 
         ``retry()`` every ``retry_period_s``. :raises TimeoutError: past ``timeout_s``.
         """
-        wait_set = self._wait_set
-
         def wait_and_take():
-            wait_set.clear_entities()
-            for subscription, _ in self._subscriptions:
-                wait_set.add_subscription(subscription.handle)
-            wait_set.wait(_WAIT_SLICE_NS)
+            self._wait_set.wait(_WAIT_SLICE_NS)
             self._take()
 
         self._take()

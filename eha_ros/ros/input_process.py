@@ -22,10 +22,9 @@ No rclpy (the profile is a file and an environment variable, the heap a C call).
 import ctypes
 import ctypes.util
 import os
-import tempfile
 from typing import Optional
 
-from .dds_heartbeat import PROFILES_VARIABLE
+from .dds_heartbeat import PROFILES_VARIABLE, write_profile
 
 __all__ = ['HEAP_MMAP_BYTES', 'HEAP_TRIM_BYTES', 'keep_freed_heap', 'READER_WAIT_US',
            'set_reader_profile']
@@ -34,16 +33,6 @@ READER_WAIT_US = 100  # the longest a take waits for the middleware's reader loc
 HEAP_MMAP_BYTES = 4 * 2 ** 20
 HEAP_TRIM_BYTES = 16 * 2 ** 20
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
-
-_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <data_reader profile_name="eha_short_take_wait" is_default_profile="true">
-    <qos><reliability><max_blocking_time>
-      <sec>0</sec><nanosec>{nanosec}</nanosec>
-    </max_blocking_time></reliability></qos>
-  </data_reader>
-</profiles>
-"""
 
 
 def set_reader_profile() -> Optional[str]:
@@ -55,10 +44,7 @@ def set_reader_profile() -> Optional[str]:
     """
     if os.environ.get(PROFILES_VARIABLE):
         return None
-    with tempfile.NamedTemporaryFile('w', suffix='.xml', prefix='eha_reader_',
-                                     delete=False) as profile:
-        profile.write(_PROFILE.format(nanosec=READER_WAIT_US * 1000))
-    path = os.path.abspath(profile.name)
+    path = write_profile(take_wait_ns=READER_WAIT_US * 1000)
     os.environ[PROFILES_VARIABLE] = path
     return path
 

@@ -18,7 +18,7 @@ from rclpy.type_support import check_is_valid_msg_type
 
 from .rclpy_private import message_lost_event, Subscription, WaitSet
 
-__all__ = ['messages_waiting', 'TakenSubscription']
+__all__ = ['InputWaitSet', 'messages_waiting', 'TakenSubscription']
 
 
 class TakenSubscription:
@@ -72,16 +72,31 @@ class TakenSubscription:
         self._handle.destroy_when_not_in_use()
 
 
+class InputWaitSet:
+    """One wait set of ``subscriptions`` in ``context`` (their node's), made once."""
+
+    def __init__(self, subscriptions: Sequence[TakenSubscription], context) -> None:
+        """Create the wait set."""
+        self.subscriptions = list(subscriptions)
+        self._wait_set = WaitSet(len(self.subscriptions), 0, 0, 0, 0, 0, context.handle)
+
+    def wait(self, timeout_ns: int) -> List[bool]:
+        """Wait up to ``timeout_ns`` [ns] for a message; return which have one waiting.
+
+        It takes nothing: what an executor asks before it takes.
+        """
+        wait_set = self._wait_set
+        wait_set.clear_entities()
+        for subscription in self.subscriptions:
+            wait_set.add_subscription(subscription.handle)
+        wait_set.wait(timeout_ns)
+        ready = set(wait_set.get_ready_entities('subscription'))
+        return [subscription.handle.pointer in ready for subscription in self.subscriptions]
+
+
 def messages_waiting(subscriptions: Sequence[TakenSubscription], context) -> List[bool]:
     """Return, for each of ``subscriptions``, whether a message waits to be taken now.
 
-    One wait set with a zero timeout (it does not block and takes nothing), in
-    ``context`` (the node's): what an executor asks before it takes.
+    An ``InputWaitSet`` with a zero timeout: it does not block.
     """
-    wait_set = WaitSet(len(subscriptions), 0, 0, 0, 0, 0, context.handle)
-    wait_set.clear_entities()
-    for subscription in subscriptions:
-        wait_set.add_subscription(subscription.handle)
-    wait_set.wait(0)
-    ready = set(wait_set.get_ready_entities('subscription'))
-    return [subscription.handle.pointer in ready for subscription in subscriptions]
+    return InputWaitSet(subscriptions, context).wait(0)

@@ -12,7 +12,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
-from .dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
+from .dds_heartbeat import PROFILES_VARIABLE, write_profile
 from .spin_until import spin_until
 
 __all__ = ['PrivateNode']
@@ -30,7 +30,7 @@ class PrivateNode:
         """Set the heartbeat profile if asked, then create the context, node and executor."""
         self._profile = None
         if heartbeat_ns is not None and PROFILES_VARIABLE not in os.environ:
-            self._profile = write_heartbeat_profile(heartbeat_ns)
+            self._profile = write_profile(heartbeat_ns)
             os.environ[PROFILES_VARIABLE] = self._profile
         self.context = Context()
         rclpy.init(context=self.context)

@@ -9,7 +9,7 @@ import os
 import subprocess
 import sys
 
-from eha_ros.ros.dds_heartbeat import PROFILES_VARIABLE, write_heartbeat_profile
+from eha_ros.ros.dds_heartbeat import PROFILES_VARIABLE, write_profile
 import pytest
 from rclpy.duration import Duration
 from ros_helpers import node_env, REPO, RosProbe
@@ -29,7 +29,7 @@ rclpy.spin(node)
 @pytest.mark.parametrize('delay_ns, acknowledged', [(0, True), (30_000_000_000, False)])
 def test_the_reader_response_delay_decides_when_an_acknowledgement_comes(delay_ns,
                                                                          acknowledged):
-    profile = write_heartbeat_profile(100_000_000, delay_ns)
+    profile = write_profile(100_000_000, delay_ns)
     env = dict(node_env(), **{PROFILES_VARIABLE: profile})
     subscriber = subprocess.Popen([sys.executable, '-c', _SUBSCRIBER], cwd=REPO, env=env,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
