@@ -1,7 +1,7 @@
 """``eha_identify``: estimate an actuator's degradations from a recorded run.
 
     eha_identify INPUT [--params FILE] [--json FILE] [--plot FILE.png]
-                 [--optimiser {cma,de}] [--seed N]
+                 [--optimiser {cma,de}] [--seed N] [--noise RAD]
 
 INPUT is a run file or bag directory (``eha_sim --mcap``, ``eha_node``'s recordings) or a
 CSV with the columns ``t``, ``command``, ``load_torque``, ``measured_angle`` (``current``
@@ -9,6 +9,8 @@ and ``pressure`` used when present; SI units), as ``eha_sim --csv`` writes. Prin
 row per degradation of the catalogue (estimate, uncertainty, healthy range, verdict with
 its threshold), the residual of the best fit and what the run cannot separate; ``--json``
 writes the same report, ``--plot`` the measured and fitted response with the residual.
+The position sensor's noise, which every candidate's loop is simulated with, is
+estimated from the run as white noise of one level, or given with ``--noise``.
 The nominal parameters are the run's own, or ``--params`` (a ROS params file, as
 ``eha_node`` takes). Exit status 0 when fitted, 2 on bad or unusable input
 (docs/prognostics.md).
@@ -18,7 +20,8 @@ import json
 import sys
 from typing import Optional, Sequence
 
-from .arguments import ArgumentParser, print_error, UsageError
+from .arguments import ArgumentParser, bounded_number, print_error, UsageError
+from ..model.faults import FAULT_RANGES
 from ..model.parameters import ParameterError
 
 __all__ = ['main']
@@ -40,6 +43,11 @@ def _parser():
     parser.add_argument('--optimiser', choices=('cma', 'de'), default='cma',
                         help='CMA-ES (default) or scipy differential evolution')
     parser.add_argument('--seed', type=int, default=0, help='the optimiser seed (default 0)')
+    low, high = FAULT_RANGES['sensor_noise_rad'][:2]
+    parser.add_argument('--noise', metavar='RAD', type=bounded_number('rad', at_least=low,
+                                                                      at_most=high),
+                        help="the position sensor's noise (standard deviation) the fit "
+                             'simulates; default: estimated from the run as white noise')
     return parser
 
 
@@ -74,7 +82,8 @@ def run(argv: Optional[Sequence[str]] = None) -> int:
         measured = read_measured(args.input, params)
     except MeasuredRunError as error:
         raise UsageError(str(error)) from None
-    result = identify(measured, seed=args.seed, optimiser=args.optimiser)
+    result = identify(measured, seed=args.seed, optimiser=args.optimiser,
+                      noise_rad=args.noise)
     print(result.table())
     print(f'fitted in {result.wall_time_s:.2f} s, {result.evaluations} simulated runs '
           f'({result.optimiser})')

@@ -253,6 +253,8 @@ class Identification:
     wall_time_s: float
     source: str
     optimiser: str
+    noise_rad: float = 0.0
+    noise_given: bool = False
     notes: List[str] = field(default_factory=list)
 
     def as_json(self) -> dict:
@@ -261,6 +263,8 @@ class Identification:
                 'identifiability': self.identifiability, 'residual': self.residual,
                 'cost': self.cost, 'evaluations': self.evaluations,
                 'wall_time_s': self.wall_time_s, 'optimiser': self.optimiser,
+                'sensor_noise': {'rad': self.noise_rad,
+                                 'source': 'given' if self.noise_given else 'estimated'},
                 'notes': self.notes}
 
     def table(self) -> str:
@@ -278,6 +282,9 @@ class Identification:
         for channel, summary in self.residual.items():
             lines.append(f'residual {channel}: rms {summary["rms"]:.3g}, '
                          f'max {summary["max"]:.3g} ({summary["unit"]})')
+        lines.append(f'sensor noise: {self.noise_rad:.3g} rad ' + (
+            '(given)' if self.noise_given else
+            "(estimated from the measured angle's second differences)"))
         for pair in self.identifiability.get('confounded', []):
             lines.append(f'not separable: {pair["names"][0]} and {pair["names"][1]} '
                          f'(correlation {pair["correlation"]:+.3f})')
@@ -381,7 +388,8 @@ def identify(run: MeasuredRun, names: Sequence[str] = tuple(SEARCH), seed: int =
         residual=residual, fitted=fitted, measured=measured,
         time_s=(population.samples + 1) * run.dt, cost=cost, evaluations=population.evaluations,
         wall_time_s=time.perf_counter() - started, source=run.source,
-        optimiser=description + ' + Gauss-Newton', notes=discrete_notes)
+        optimiser=description + ' + Gauss-Newton', noise_rad=population.noise_rad,
+        noise_given=noise_rad is not None, notes=discrete_notes)
 
 
 def _healthy_point(population: Population) -> np.ndarray:

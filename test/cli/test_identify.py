@@ -82,6 +82,8 @@ def test_bad_input_is_one_line_and_exit_2(runs, tmp_path):
         ((csv, '--plot', tmp_path / 'fit.pdf'), 'expected a .png'),
         ((csv, '--params', tmp_path / 'params.yaml'), 'kp_a_per_rad'),
         ((csv, '--optimiser', 'newton'), 'invalid choice'),
+        ((csv, '--noise=-1e-4'), 'must be >= 0 rad'),
+        ((csv, '--noise', 'nan'), 'is not finite'),
     ]
     for args, message in cases:
         completed = run_module('eha_ros.cli.identify', *args)
@@ -89,6 +91,30 @@ def test_bad_input_is_one_line_and_exit_2(runs, tmp_path):
         assert message in completed.stderr, (args, completed.stderr)
         assert len(completed.stderr.strip().splitlines()) == 1, completed.stderr
         assert 'Traceback' not in completed.stderr
+
+
+def test_the_sensor_noise_is_estimated_from_the_run_or_given(tmp_path):
+    # White noise of 1e-4 rad injected on the sensor: the estimate (the MAD of the
+    # measured angle's second differences) is within 5 % of it; a given level is used as
+    # given, and the report says which.
+    csv = tmp_path / 'noisy.csv'
+    completed = run_module('eha_ros.cli.sim', *SINE, '--fault', 'sensor_noise_rad=1e-4',
+                           '--csv', csv)
+    assert completed.returncode == 0, completed.stderr
+    for extra, source in (((), 'estimated'), (('--noise', '2e-4'), 'given')):
+        report = tmp_path / f'{source}.json'
+        completed = run_module('eha_ros.cli.identify', csv, '--json', report, *extra,
+                               timeout_s=120)
+        assert completed.returncode == 0, completed.stderr
+        noise = json.loads(report.read_text())['sensor_noise']
+        assert noise['source'] == source
+        (line,) = [line for line in completed.stdout.splitlines()
+                   if line.startswith('sensor noise: ')]
+        assert f'({source}' in line
+        if extra:
+            assert noise['rad'] == 2e-4
+        else:
+            assert noise['rad'] == pytest.approx(1e-4, rel=0.05)
 
 
 def test_without_the_optimiser_library_it_says_so_in_one_line(runs):
