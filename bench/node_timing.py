@@ -15,7 +15,7 @@ thread: DDS's too), in % of one core.
   each tick by the node's own encoder, with the same QoS), spun by a
   ``SingleThreadedExecutor``. Its publishers keep rclpy's default QoS event handlers, as a
   user's node has them (the eha node turns them off);
-- ``floor``: the rclpy I/O of a one-actuator node alone (its 9 publishes and 6 input
+- ``floor``: the rclpy I/O of a one-actuator node alone (its publishes and 6 input
   topics' takes per tick from a sleeping thread, one fleet step and its encoding; no
   decoding, watchdog, recorder or /diagnostics), idle and with inputs: what any Python
   node of this design over rclpy costs at least; with ``--floor-parts`` also idle with
@@ -255,7 +255,7 @@ def worker_floor(spec):
 
     A ``clock_nanosleep`` loop at 1 kHz in a thread of its own (as the node's stepping
     thread) that per tick takes every message of the node's 6 input topics (raw, with the
-    node's input QoS) and publishes the node's 9 payloads (``publish_raw``, the node's
+    node's input QoS) and publishes the node's payloads (``publish_raw``, the node's
     output QoS without event handlers), after one fleet step and its encoding; the main
     thread spins an executor with nothing in it. No decoding, no watchdog, no recorder,
     no /diagnostics, no parameters: the floor of the node's design over rclpy. ``parts``
@@ -678,11 +678,15 @@ def main():
     load_after = os.getloadavg()
     print(f'load average (1 min) before {load_before[0]:.2f}, after {load_after[0]:.2f}')
     if options.json == '-':
+        from eha_ros.model.actuators import Actuators
+        from eha_ros.recording.output_messages import node_output_topics
+        messages = len(node_output_topics(Actuators(['eha']), per_actuator=True))
         emit('node_timing', json_figures(results), [('node timing', (
             f'{duration_s:g} s measured per worker after a {WARMUP_S:g} s warm-up, each worker '
             f'its own process; CPU = process CPU time over wall time, in % of one core; '
             f'inputs: commands and load_torques at {INPUT_RATE_HZ:g} Hz each from another '
-            f'process. The bare rclpy timer node publishes the 9 messages a one-actuator '
+            f'process. The bare rclpy timer node publishes the {messages} messages a '
+            f'one-actuator '
             f'node publishes per tick. A bare clock_nanosleep loop at 1 kHz cost '
             f'{results["sleep 1 kHz"]["cpu"]:.1%} of a core.'))])
     elif options.json:

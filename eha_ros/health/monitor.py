@@ -256,11 +256,15 @@ class HealthMonitor:
         self._schmitt = 0
         self._crossings: List[float] = []
 
-    def update(self, t: float, command: float, load: float, measured: float) -> None:
+    def update(self, t: float, command: float, load: float, measured: float,
+               timing_s: Optional[float] = None) -> None:
         """Take one sample: inputs held over the step(s) ending at ``t`` [s], angle at ``t``.
 
         The twins run the steps from the previous sample's time to ``t`` (a sample every
         few steps is fine; a sample not later than the previous one is ignored).
+        ``timing_s``: how far the inputs' timing may be off the actuator's for this sample
+        [s] (default ``command_timing_s``; 0 for the inputs the actuator itself says its
+        step was given).
 
         :raises ValueError: a non-finite value.
         """
@@ -293,7 +297,8 @@ class HealthMonitor:
         # residual of that speed times it.
         twin = measured - float(residuals[self._best])
         speed = (twin - self._previous_twin) / (steps * self.dt)
-        self._timing_residual = abs(speed) * th.command_timing_s
+        self._timing_residual = abs(speed) * (th.command_timing_s if timing_s is None
+                                              else timing_s)
         if (settled and self.names and not self.failures
                 and self._mean_square < th.residual_error_rad ** 2):
             forget = self._forget ** steps

@@ -185,7 +185,7 @@ class ActuatorModel:
         (_, s.angle, s.velocity, s.spool_position, s.integral, s.error, s.motor_torque,
          s.friction_torque, s.stuck, s.aiding, s.pressure, s.current, s.flapper_position,
          s.current_saturated, s.spool_on_stop, s.pressure_saturated, s.end_stop,
-         s.measured_angle) = result
+         s.measured_angle, s.applied_command, s.applied_load) = result
         self.steps += 1
         return s
 

@@ -20,11 +20,10 @@ from .actuator import ActuatorModel, InputError
 from .faults import Faults, HEALTHY
 from .first_order import FirstOrderModel
 from .layout import (
-    AIDING, ANGLE, CURRENT, CURRENT_SATURATED, END_STOP, ERROR, FAILED, FAULTED, FLAPPER,
-    FRICTION, INTEGRAL, MEASURED, measured_angles, MOTOR_TORQUE, new_arrays, NO_FAILED_AFTER,
-    NO_FLAGS_AFTER,
-    NO_FLOATS_AFTER, place_faults, PRESSURE, PRESSURE_SATURATED, SPOOL, SPOOL_ON_STOP, STUCK,
-    SUBSTEPS, SURFACE, VELOCITY)
+    AIDING, ANGLE, APPLIED_COMMAND, APPLIED_LOAD, CURRENT, CURRENT_SATURATED, END_STOP,
+    ERROR, FAILED, FAULTED, FLAPPER, FRICTION, INTEGRAL, MEASURED, measured_angles,
+    MOTOR_TORQUE, new_arrays, NO_FAILED_AFTER, NO_FLAGS_AFTER, NO_FLOATS_AFTER, place_faults,
+    PRESSURE, PRESSURE_SATURATED, SPOOL, SPOOL_ON_STOP, STUCK, SUBSTEPS, SURFACE, VELOCITY)
 from .limits import check_faults, check_step
 from .parameters import EhaParameters, ParameterError
 from .second_order import SecondOrderModel
@@ -334,7 +333,8 @@ class ActuatorFleet:
 _FLOAT_ATTRIBUTES = {
     'angle': ANGLE, 'velocity': VELOCITY, 'spool_position': SPOOL, 'integral': INTEGRAL,
     'current': CURRENT, 'pressure': PRESSURE, 'motor_torque': MOTOR_TORQUE,
-    'friction_torque': FRICTION, 'flapper_position': FLAPPER}
+    'friction_torque': FRICTION, 'flapper_position': FLAPPER,
+    'applied_command': APPLIED_COMMAND, 'applied_load': APPLIED_LOAD}
 _FLAG_ATTRIBUTES = {
     'stuck': STUCK, 'aiding': AIDING, 'failed': FAILED, 'current_saturated': CURRENT_SATURATED,
     'spool_on_stop': SPOOL_ON_STOP, 'pressure_saturated': PRESSURE_SATURATED,

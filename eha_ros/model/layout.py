@@ -12,8 +12,9 @@ A model step works on three arrays, one column (state) or row (parameters) per a
   each ramped fault magnitude (``faults.RAMPED``, rows ``PRESENT`` on), then the faults
   injected (``fault_column``): the model step, the booleans and choices, the noise
   seed, and the target and per-step increment of each ramped magnitude (rows
-  ``FAULT_DT`` on). The measured angle is kept only while the actuator is faulted;
-  healthy, it is theta;
+  ``FAULT_DT`` on), then the command and the load the last step was given (rows
+  ``APPLIED_COMMAND``, ``APPLIED_LOAD``). The measured angle is kept only while the
+  actuator is faulted; healthy, it is theta;
 - ``flags`` (``FLAG_ROWS``, N) int8: stuck, aiding (0/1), then the saturations -1/0/+1
   of Cor, XS, P12 and theta (rows ``STUCK`` .. ``END_STOP``), then ``FAILED`` (set to 1
   by a step refused as non-finite; its caller clears it), ``SENSOR_MODE`` (0: the loop
@@ -60,7 +61,10 @@ FAULT_DT, RUNAWAY, JAM, SPOOL_STUCK, BYPASS, BYPASS_DAMPING, SENSOR_FROZEN, \
         PRESENT + len(RAMPED), PRESENT + len(RAMPED) + 11)
 TARGET = SENSOR_AT_MOTOR + 1
 DELTA = TARGET + len(RAMPED)
-FLOAT_ROWS = DELTA + len(RAMPED)
+# The inputs the last step was given: its command Com [rad] and load TLD [N*m].
+APPLIED_COMMAND = DELTA + len(RAMPED)
+APPLIED_LOAD = APPLIED_COMMAND + 1
+FLOAT_ROWS = APPLIED_LOAD + 1
 # Rows of ``flags``.
 STUCK, AIDING, CURRENT_SATURATED, SPOOL_ON_STOP, PRESSURE_SATURATED, END_STOP, FAILED, \
     SENSOR_MODE, FAULTED = range(9)
@@ -169,7 +173,7 @@ def place_faults(floats: np.ndarray, flags: np.ndarray, i: int, faults: Faults, 
         flags[SENSOR_MODE, i] = 0
     present = tuple(float(v) for v in floats[PRESENT:PRESENT + len(RAMPED), i])
     faulted, rows = fault_column(faults, present, dt)
-    floats[FAULT_DT:, i] = rows
+    floats[FAULT_DT:APPLIED_COMMAND, i] = rows
     if faults.sensor_drift_rad_per_s == 0.0:
         floats[DRIFT, i] = 0.0
     if not flags[FAULTED, i]:  # from healthy: the sensor and the surface start from theta
@@ -195,7 +199,7 @@ _MATRIX = types.float64[:, ::1]
 KERNEL_ARGUMENTS = (_MATRIX, types.int8[:, ::1], _MATRIX, _MATRIX, _MATRIX, types.int64,
                     types.float64[:, :, ::1], types.int8[:, :, ::1], types.int64[::1])
 # The Python type of each field of ``state_tuple`` after its status.
-STATE_TYPES = (float,) * 7 + (bool, bool) + (float,) * 3 + (int,) * 4 + (float,)
+STATE_TYPES = (float,) * 7 + (bool, bool) + (float,) * 3 + (int,) * 4 + (float,) * 3
 
 
 @njit
@@ -207,7 +211,17 @@ def state_tuple(floats: np.ndarray, flags: np.ndarray, i: int, status: int) -> t
             floats[PRESSURE, i], floats[CURRENT, i], floats[FLAPPER, i],
             int(flags[CURRENT_SATURATED, i]), int(flags[SPOOL_ON_STOP, i]),
             int(flags[PRESSURE_SATURATED, i]), int(flags[END_STOP, i]),
-            measured_angle(floats, flags, i))
+            measured_angle(floats, flags, i), floats[APPLIED_COMMAND, i],
+            floats[APPLIED_LOAD, i])
+
+
+@njit
+def store_inputs(floats: np.ndarray, commands: np.ndarray, loads: np.ndarray) -> None:
+    """Store a step's inputs (N values, or one for all) as its ``APPLIED_*`` rows."""
+    shared_command, shared_load = commands.shape[0] == 1, loads.shape[0] == 1
+    for i in range(floats.shape[1]):
+        floats[APPLIED_COMMAND, i] = commands[0 if shared_command else i]
+        floats[APPLIED_LOAD, i] = loads[0 if shared_load else i]
 
 
 @njit
@@ -235,8 +249,10 @@ def step_kernel(step: Callable, name: str) -> Callable:
     actuators' step was not finite). The kernel takes ``KERNEL_ARGUMENTS`` and runs it
     once per row k of ``commands`` and ``loads`` (N values, or one for all): before step
     k > 0 it clears the ``FAILED`` flags of step k - 1 (the caller clears them before
-    step 0), after it it calls ``keep_step``, and a non-finite input ends the loop before
-    its step. It returns ``state_tuple`` of actuator ``report`` with the last status.
+    step 0), after it it stores the row's inputs as every actuator's ``APPLIED_COMMAND``
+    and ``APPLIED_LOAD`` (``store_inputs``) and calls ``keep_step``, and a non-finite
+    input ends the loop before its step. It returns ``state_tuple`` of actuator
+    ``report`` with the last status.
     """
     def kernel(floats: np.ndarray, flags: np.ndarray, params: np.ndarray,
                commands: np.ndarray, loads: np.ndarray, report: int,
@@ -249,6 +265,7 @@ def step_kernel(step: Callable, name: str) -> Callable:
             status = step(floats, flags, params, commands[k], loads[k])
             if status < 0:
                 break
+            store_inputs(floats, commands[k], loads[k])
             keep_step(k, status, floats, flags, floats_after, flags_after, failed_after)
         return state_tuple(floats, flags, report, status)
 

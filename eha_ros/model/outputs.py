@@ -77,6 +77,13 @@ OUTPUTS: Tuple[Output, ...] = (
     Output('current', 'A', 'current', 'servo/current', FLOAT64, 'data'),
     # The true output angle theta, apart from what the sensor reads.
     Output('angle', 'rad', 'angle', 'truth/angle', FLOAT64, 'data'),
+    # The command and the load the step was given (the latest the node had taken when
+    # it ran the step): what a monitor's twin follows. Not CSV columns: the CSV's
+    # command and load_torque are the same values.
+    Output('applied_command', 'rad', 'applied_command', 'applied/command', FLOAT64, 'data',
+           csv=False),
+    Output('applied_load', 'N*m', 'applied_load', 'applied/load', FLOAT64, 'data',
+           csv=False),
 )
 
 OUTPUT_NAMES: Tuple[str, ...] = tuple(o.name for o in OUTPUTS)

@@ -23,14 +23,15 @@ class ActuatorState:
     ``spool_on_stop``, ``pressure_saturated``, ``end_stop`` (contact with -THM or +THM);
     ``measured_angle`` [rad], the position sensor's sample of theta after the step, which
     the loop sees at the next step (theta itself unless a sensor fault or an OFC at the
-    sensor is injected, see ``faults``).
+    sensor is injected, see ``faults``); ``applied_command`` Com [rad] and
+    ``applied_load`` TLD [N*m], the inputs the step was given (0 before the first step).
     """
 
     __slots__ = (
         'angle', 'velocity', 'spool_position', 'integral', 'error', 'motor_torque',
         'friction_torque', 'stuck', 'aiding', 'pressure', 'current', 'flapper_position',
         'current_saturated', 'spool_on_stop', 'pressure_saturated', 'end_stop',
-        'measured_angle',
+        'measured_angle', 'applied_command', 'applied_load',
     )
 
     def __init__(self, angle: float = 0.0, velocity: float = 0.0, spool_position: float = 0.0,
@@ -53,6 +54,8 @@ class ActuatorState:
         self.pressure_saturated = 0
         self.end_stop = 0
         self.measured_angle = self.angle
+        self.applied_command = 0.0
+        self.applied_load = 0.0
 
     def as_dict(self) -> Dict[str, object]:
         """Return every field as ``{name: value}``."""

@@ -2,15 +2,19 @@
 
 Thin: the twin, the detectors and the estimator are ``eha_ros.health.monitor``. It
 subscribes, in the namespace of the monitored node (``/eha``: ``/``), to
-``joint_commands`` (``position``: the commands), ``joint_loads`` (``effort``: the loads)
-and ``joint_states`` (``position``: the measured angles, stamped with the time of the
-step), the ``sensor_msgs/JointState`` topics of ``eha_node`` and of a real actuator
-driven through ``topic_based_ros2_control``, keeping the joints it monitors by name. It
-takes their raw messages itself every ``1/poll_hz`` s (no executor wakes per message)
-and feeds them to the monitors in time order: a command or a load from its header stamp
-(from the time it arrived when the stamp is zero) until the next one, each
-``joint_states`` one sample at its stamp, from the actuator's first command on (before
-it, the twin would have nothing to follow). The stamps and the arrival times are compared
+``joint_commands`` (``position``: the commands), ``joint_loads`` (``effort``: the loads),
+``joint_states`` (``position``: the measured angles, stamped with the time of the step)
+and ``actuator_states``, the ``sensor_msgs/JointState`` topics of ``eha_node`` and of a
+real actuator driven through ``topic_based_ros2_control``, keeping the joints it
+monitors by name. It takes their raw messages itself every ``1/poll_hz`` s (no executor
+wakes per message) and feeds them to the monitors in time order, each ``joint_states``
+one sample at its stamp. The inputs of a sample: once the actuator's
+``actuator_states`` name ``<actuator>/applied_command`` (``eha_node``'s do: the inputs
+each step was given), those of the ``actuator_states`` of the sample's stamp (the
+sample waits for it), with no timing allowance; otherwise a command or a load from its
+header stamp (from the time it arrived when the stamp is zero) until the next one, from
+the actuator's first command on (before it, the twin would have nothing to follow), with
+the allowance ``command_timing_s``. The stamps and the arrival times are compared
 on the system clock: a node in real time (not on ``/clock``), or a rig whose clock is
 the monitor's.
 
@@ -31,9 +35,10 @@ double each), ``node``, ``actuators``, ``rate``, ``estimate``, ``status_rate_hz`
 ``poll_hz``.
 """
 
+import collections
 import json
 import math
-from typing import Dict, List
+from typing import Deque, Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
@@ -44,6 +49,7 @@ from std_msgs.msg import String
 from .input_subscription import TakenSubscription
 from .private_node import PrivateNode
 from ..health.monitor import HealthMonitor, HealthStatus, MonitorThresholds, THRESHOLD_INFO
+from ..model.outputs import ACTUATOR_STATES
 from ..model.parameters import EhaParameters
 from ..recording.cdr import CdrDecodeError, decode_joint_state_fields
 
@@ -51,8 +57,9 @@ __all__ = ['MonitorNode', 'NODE_NAME', 'topic_namespace']
 
 NODE_NAME = 'eha_monitor'
 # What the subscriptions keep between two polls (a poll every 20 ms takes 20 states at
-# 1 kHz; the queue holds 10 polls); reliable, as eha_node's outputs and inputs are.
-_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+# 1 kHz; the queue holds 2 s of them, for a monitor starved of CPU that long on a loaded
+# machine); reliable, as eha_node's outputs and inputs are.
+_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000,
                   reliability=ReliabilityPolicy.RELIABLE)
 _TAKE_LIMIT = 2000
 
@@ -81,6 +88,15 @@ class MonitorNode:
                          for name, p in params.items()}
         self._commands = dict.fromkeys(self.names)  # None until the first command
         self._loads = dict.fromkeys(self.names, 0.0)
+        # The inputs the node says each step was given: {actuator: [(stamp, (command,
+        # load))] in stamp order} once its actuator_states name them (else None), and the
+        # states waiting for theirs, in stamp order.
+        self._applied: Dict[str, Optional[Deque[Tuple[int, Tuple[float, float]]]]] = (
+            dict.fromkeys(self.names))
+        self._last_applied = dict.fromkeys(self.names, (0.0, 0.0))
+        self._waiting: Dict[str, List[Tuple[int, float]]] = {name: [] for name in self.names}
+        self._applied_keys = {f'{name}/{quantity}': (name, j) for name in self.names
+                              for j, quantity in enumerate(('applied_command', 'applied_load'))}
         self._reported = dict.fromkeys(self.names, 0)
         self._ros = PrivateNode(NODE_NAME)
         ros = self.node = self._ros.node
@@ -89,7 +105,8 @@ class MonitorNode:
         self._inputs = [(kind, TakenSubscription(ros, JointState, f'{namespace}/{topic}', _QOS))
                         for kind, topic in (('command', 'joint_commands'),
                                             ('load', 'joint_loads'),
-                                            ('state', 'joint_states'))]
+                                            ('state', 'joint_states'),
+                                            ('applied', ACTUATOR_STATES))]
         self._diagnostics = ros.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._health = ros.create_publisher(String, '~/health', 10)
         self._status_name = ros.get_fully_qualified_name() + ': health '
@@ -147,6 +164,9 @@ class MonitorNode:
                 events.append((at, order, kind, stamp, names, values))
         events.sort(key=lambda event: (event[0], event[1]))
         for _, _, kind, stamp, names, values in events:
+            if kind == 'applied':
+                self._take_applied(stamp, names, values)
+                continue
             for name, value in zip(names, values):
                 if name not in self._reported or not math.isfinite(value):
                     continue
@@ -154,12 +174,52 @@ class MonitorNode:
                     self._commands[name] = value
                 elif kind == 'load':
                     self._loads[name] = value
+                elif self._applied[name] is not None:
+                    self._waiting[name].append((stamp, value))  # events in stamp order
                 elif self._commands[name] is not None:
                     self.monitors[name].update(stamp * 1e-9, self._commands[name],
                                                self._loads[name], value)
                     self.samples += 1
+        for name in self.names:
+            if self._applied[name] is not None:
+                self._feed_applied(name)
         if any(len(self.monitors[n].failures) != self._reported[n] for n in self.names):
             self.publish()
+
+    def _take_applied(self, stamp: int, names, values) -> None:
+        """Keep the applied command and load of each actuator an actuator_states names."""
+        found = {}
+        for key, value in zip(names, values):
+            where = self._applied_keys.get(key)
+            if where is not None and math.isfinite(value):
+                found.setdefault(where[0], [None, None])[where[1]] = value
+        for name, (command, load) in found.items():
+            if command is None:
+                continue
+            if self._applied[name] is None:
+                self._applied[name] = collections.deque()
+                self._waiting[name].clear()
+            self._applied[name].append((stamp, (command, 0.0 if load is None else load)))
+
+    def _feed_applied(self, name: str) -> None:
+        """Feed the waiting states of ``name`` whose step's applied inputs are known.
+
+        A state waits for the actuator_states of its stamp (the two topics of one step
+        may come in different polls); once that or a later step's has come, it takes the
+        inputs of the latest step at or before its stamp (its own unless it was lost).
+        """
+        applied, waiting, monitor = self._applied[name], self._waiting[name], self.monitors[name]
+        fed = 0
+        for stamp, value in waiting:
+            if not applied or applied[-1][0] < stamp:
+                break
+            while applied and applied[0][0] <= stamp:
+                self._last_applied[name] = applied.popleft()[1]
+            command, load = self._last_applied[name]
+            monitor.update(stamp * 1e-9, command, load, value, timing_s=0.0)
+            fed += 1
+        self.samples += fed
+        del waiting[:fed]
 
     def statuses(self) -> Dict[str, HealthStatus]:
         """Return each actuator's ``HealthStatus`` now."""

@@ -21,6 +21,8 @@ ONE_ACTUATOR = {
     '/valve/pressure': 'std_msgs/msg/Float64',
     '/servo/current': 'std_msgs/msg/Float64',
     '/truth/angle': 'std_msgs/msg/Float64',
+    '/applied/command': 'std_msgs/msg/Float64',
+    '/applied/load': 'std_msgs/msg/Float64',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     '/joint_commands': 'sensor_msgs/msg/JointState',
     '/commands': 'std_msgs/msg/Float64MultiArray',
@@ -68,7 +70,7 @@ def test_a_namespaced_node_of_several_actuators():
     extra = {t.name for t in with_own} - set(names)
     assert '/left_tab/rudder/truth/angle' in extra
     assert '/left_tab/aileron/joint_states' in extra
-    assert len(extra) == 2 * 8  # each actuator's joint_states and its 7 one-value topics
+    assert len(extra) == 2 * 10  # each actuator's joint_states and its 9 one-value topics
 
 
 def test_the_rate_limit_passes_every_tenth_message_of_1_khz_at_100_hz():

@@ -636,7 +636,7 @@ def test_a_node_records_the_topics_of_every_actuator_and_not_the_per_actuator_vi
                            actuators=['eha']))
     for step in range(1, 21):
         payloads = encode(fake_fleet_state(step), T0_NS + step * 1_000_000)
-        assert len(payloads) == 9  # joint_states, actuator_states and 7 views
+        assert len(payloads) == 11  # joint_states, actuator_states and 9 views
         recorder.on_step(step, T0_NS + step * 1_000_000, payloads)
     recorder.close()
     with open(path, 'rb') as stream:

@@ -106,7 +106,8 @@ def synthetic(angle, command, load=None, dt=1e-3):
         load_torque=zeros if load is None else np.asarray(load, dtype=float), angle=angle,
         velocity=zeros, motor_torque=zeros, friction_torque=zeros, stuck=zeros > 0,
         aiding=zeros > 0, spool_position=zeros, pressure=zeros, current=zeros,
-        measured_angle=angle)
+        measured_angle=angle, applied_command=np.asarray(command, dtype=float),
+        applied_load=zeros if load is None else np.asarray(load, dtype=float))
 
 
 def test_metrics_of_a_first_order_lag():
