@@ -4,7 +4,9 @@ The node runs as a process, the monitor as another (``eha_ros.cli.monitor``); th
 drives the node with a triangle command from a thread of its own, collects the node's
 ``joint_states``, ``/parameter_events`` and the monitor's ``/diagnostics``, and sets
 ``fault.jam``, ``fault.runaway`` or an OFC at the sensor (5 Hz, 10 mrad) through the
-node's parameters. The truth of the onset is the node's own output: a jammed actuator's
+node's parameters. The monitor follows the inputs the node reports each step was given
+(``applied_command``, ``applied_load`` on ``actuator_states``). The truth of the onset is
+the node's own output, read from its run file (every step): a jammed actuator's
 angle is held exactly from the step the jam took effect (``docs/faults.md``), a
 runaway's leaves the command at its full slew; the OFC's onset is the first step after
 the node accepted its amplitude, which its parameter event stamps (so the latency is
@@ -19,7 +21,9 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from eha_ros.health.monitor import MonitorThresholds
+from eha_ros.recording.run_file import read_run
 from eha_ros.recording.status_levels import ERROR
+import numpy as np
 import pytest
 from rcl_interfaces.msg import ParameterEvent
 from ros_helpers import diagnostic_values, NodeProcess, RosProbe
@@ -103,9 +107,11 @@ def _monitored(probe, sender, states, arrays, fault, node, monitor):
                        'statuses of the monitor')
         sender.probe.wait_for(lambda: sender.publisher.get_subscription_count() >= 2, 30.0,
                               'the monitor on joint_commands')
-        # Two seconds of healthy motion: no failure reported. (The level may be WARN
-        # there: on a loaded machine a late tick of the node runs steps on a command the
-        # monitor took as newer, a residual of the twin's speed times the delay.)
+        # Two seconds of healthy motion: no failure reported. The monitor's twin follows
+        # the inputs the node says each step was given (actuator_states), so late ticks
+        # of the node on a loaded machine leave no residual. (The level may be WARN
+        # there from an estimate: the twin starts with the loop's integrator at rest
+        # beside a node in motion, a transient the bank takes for friction at first.)
         healthy_until = time.monotonic() + 2.0
         probe.wait_for(lambda: time.monotonic() > healthy_until, 5.0, 'healthy motion')
         before = _monitor_statuses(arrays)
@@ -126,11 +132,14 @@ def _monitored(probe, sender, states, arrays, fault, node, monitor):
 
 
 @pytest.mark.parametrize('fault', sorted(FAULTS))
-def test_the_monitor_names_a_fault_set_at_runtime_within_its_bound(fault):
+def test_the_monitor_names_a_fault_set_at_runtime_within_its_bound(fault, tmp_path):
     # The node follows the triangle before the monitor starts beside it (as a monitor
     # joins a running actuator): a command the node's reader missed while it matched
-    # the sender would be a surface that did not move, which is what a jam is.
-    with NodeProcess() as node, RosProbe() as probe:
+    # the sender would be a surface that did not move, which is what a jam is. The
+    # truth of the onset is the node's run file: every step's output (the probe may
+    # miss some on a loaded machine).
+    with NodeProcess('-p', 'record:=true', '-p', f'record_dir:={tmp_path}') as node, \
+            RosProbe() as probe:
         states = probe.collect(JointState, 'joint_states', qos=1000)
         arrays = probe.collect(DiagnosticArray, '/diagnostics', qos=100)
         events = probe.collect(ParameterEvent, '/parameter_events', qos=100)
@@ -142,12 +151,17 @@ def test_the_monitor_names_a_fault_set_at_runtime_within_its_bound(fault):
                 set_at = _monitored(probe, sender, states, arrays, fault, node, monitor)
         finally:
             sender.close()
+        assert node.stop() == 0, node.output()
     level, message, values = _monitor_statuses(arrays)[-1]
     assert level == ERROR and values['failure'] == fault, message
     assert message.startswith(f'{fault} detected'), message
     detected = float(values['failure_time_s'])
-    after = [s for s in states if _stamp(s) > set_at - 0.1]
-    positions = [s.position[0] for s in after]
+    (path,) = tmp_path.iterdir()
+    run = read_run(str(path))
+    stamps = run.outputs['stamp_ns'] * 1e-9
+    assert (np.diff(run.output_steps) == 1).all()  # every step, in order
+    keep = stamps > set_at - 0.1
+    after, positions = stamps[keep], run.outputs['measured_angle'][keep].tolist()
     if fault == 'jam':
         # The onset: the first step of the angle held to the end (the jam's step: its
         # angle is the one before).
@@ -155,7 +169,7 @@ def test_the_monitor_names_a_fault_set_at_runtime_within_its_bound(fault):
         while first > 0 and positions[first - 1] == positions[-1]:
             first -= 1
         assert 0 < first < len(positions) - 100, positions[:50]
-        onset = _stamp(after[first])
+        onset = after[first]
         bound = THRESHOLDS.jam_window_s + 0.002
     elif fault == 'oscillation':
         # The onset is not in the outputs: it is the first step after the node accepted
@@ -166,12 +180,11 @@ def test_the_monitor_names_a_fault_set_at_runtime_within_its_bound(fault):
         onset, bound = event.stamp.sec + 1e-9 * event.stamp.nanosec, 3.0 / OFC_HZ
         assert abs(float(values['oscillation_hz']) - OFC_HZ) < 0.15 * OFC_HZ, values
     else:
-        # The onset: the first step moving up faster than the triangle ever does (by the
-        # stamps: the probe may miss a message).
+        # The onset: the first step moving up faster than the triangle ever does.
         first = next((i for i in range(1, len(after))
-                      if positions[i] - positions[i - 1]
-                      > 1.0 * (_stamp(after[i]) - _stamp(after[i - 1]))), None)
+                      if positions[i] - positions[i - 1] > 1.0 * (after[i] - after[i - 1])),
+                     None)
         assert first is not None, positions[:50]
-        onset = _stamp(after[first - 1])
+        onset = after[first - 1]
         bound = 0.04
     assert onset <= detected <= onset + bound, (onset, detected, message)
