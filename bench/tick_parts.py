@@ -7,7 +7,7 @@ publisher on its inputs and no subscriber on its outputs) in this process, in RO
 ``--domain-id`` with discovery on localhost only. Each figure is the thread CPU time of
 ``--ticks`` calls over their count, in µs, three rounds: the whole tick (one step due
 each), then its parts alone (the six takes from empty input topics, the fleet step, the
-saturation counts, the encoding, the nine publishes), then what one ``commands`` message
+saturation counts, the encoding, the publishes), then what one ``commands`` message
 costs beyond its take (``apply_input``, the watchdog). Warm caches: between the 1 kHz
 node's sleeps a tick costs two to three times as much (``bench/node_timing.py``'s
 ``_tick CPU``). No target is set: each part's figure is its fastest round, beside the
@@ -76,7 +76,8 @@ def main():
              ('fleet step', lambda: fleet.step(node._commands, node._loads)),
              ('saturation counts', count_flags),
              ('encoding', lambda: node._encode(fleet.state_arrays, 0)),
-             ('9 publishes', publish), ('a command message beyond its take', command))
+             (f'{len(payloads)} publishes', publish),
+             ('a command message beyond its take', command))
     try:
         print('thread CPU per call [us], warm, rounds 1-3')
         figures = [[_per_call_us(function, ticks) for _, function in parts]
