@@ -5,7 +5,7 @@ Not a test: it prints the figures. Usage::
     AMENT_PREFIX_PATH=$VENV PYTHONPATH=. python bench/recording_cost.py [--seconds 20 |
         --quick] [--json]
 
-1. The hook call itself: mean and worst time of one tick's ``on_step`` call (the nine
+1. The hook call itself: mean and worst time of one tick's ``on_step`` call (the
    payloads a one-actuator node publishes per step, of which the two of every actuator
    are recorded) with the writer thread and with inline writes.
 2. The node at 1 kHz, the same run three times (no recording; recording with the writer
@@ -413,8 +413,9 @@ def main():
     if args.commit_cost:
         commit_cost(60.0, args.part_minutes)
         return
-    print('1. recorder hook, one tick (on_step with the 9 payloads of a one-actuator node; 2 '
-          'recorded):')
+    payloads = len(node_output_topics(Actuators(['eha']), True))
+    print(f'1. recorder hook, one tick (on_step with the {payloads} payloads of a one-actuator '
+          'node; 2 recorded):')
     hooks = {}
     for threaded in (True, False):
         mean_us, worst_us = hooks[threaded] = hook_cost(threaded, hook_ticks)
