@@ -7,7 +7,8 @@ Usage::
 
 By default it starts the three nodes -- ``eha_node`` (the actuators file of the flight
 params file, recording its run into DIR), ``eha_autopilot`` and the FDM node -- in
-lock-step on ``/clock``, which the FDM owns, and flies the scenario. ``--real-time``: the
+lock-step on ``/clock``, which the FDM owns, and flies the scenario; the node's bag also
+records the aircraft state and the autopilot's references (``record_topics``). ``--real-time``: the
 nodes on their own clocks, the FDM at its own rate. ``--offline`` flies the same loop in
 one process (``eha_ros.flight.loop``). It prints the summary (tracking errors, each
 surface's travel, peak rate and peak hinge load against stall), writes
@@ -29,7 +30,8 @@ from .arguments import (ArgumentParser, default_domain_id, domain_id_argument, M
                         number_argument, print_error, run_program, UsageError)
 from .child_processes import stop_child
 
-__all__ = ['add_flight_arguments', 'build_parser', 'flight_scenario', 'main']
+__all__ = ['add_flight_arguments', 'build_parser', 'flight_scenario', 'main',
+           'record_topics_value']
 
 PROG = 'eha_flight'
 # The node's writer heartbeat in lock-step [ns] (it waits for no acknowledgement itself).
@@ -150,6 +152,17 @@ def _report(options, scenario, run) -> None:
     print(f'  plot: {plot}')
 
 
+def record_topics_value() -> str:
+    """Return the node's ``record_topics`` of a flight, as a ``-p`` value (quoted YAML).
+
+    The FDM's aircraft state and the autopilot's references and status
+    (``fdm_node.RECORDED_TOPICS``), so that the node's bag holds the whole flight.
+    """
+    from ..ros.fdm_node import RECORDED_TOPICS
+    return '[' + ', '.join(f'"/{topic}:{msg_type}"' for topic, msg_type
+                           in RECORDED_TOPICS) + ']'
+
+
 def _run_dirs(directory):
     """Return the bag directories (the node's runs) in ``directory``."""
     if not os.path.isdir(directory):
@@ -182,12 +195,13 @@ def _ros(options, scenario, aircraft) -> int:
     node = subprocess.Popen([sys.executable, '-m', 'eha_ros.cli.node', '--ros-args',
                              '--params-file', config.actuators_file,
                              '-p', f'use_sim_time:={str(lock_step).lower()}',
-                             '-p', f'record_dir:={options.out}'], env=node_env)
+                             '-p', f'record_dir:={options.out}',
+                             '-p', f'record_topics:={record_topics_value()}'], env=node_env)
     autopilot = subprocess.Popen([sys.executable, '-m', 'eha_ros.cli.autopilot', *flight]
                                  + ([] if lock_step else ['--real-time']))
     fdm = None
     try:
-        fdm = FdmNode(scenario, aircraft, lock_step=lock_step)
+        fdm = FdmNode(scenario, aircraft, lock_step=lock_step, recorded=True)
         run = fdm.fly_lock_step() if lock_step else fdm.fly_real_time()
         timing = fdm.node_timing
     except (TimeoutError, RuntimeError) as error:

@@ -110,7 +110,20 @@ def _shortfalls(run):
     if losses:
         shortfalls.append(f'the node lost {sum(losses.values())} input message(s) ('
                           + ', '.join(losses) + ')')
+    if run.info.record_topics:
+        lines.append(_recorded_extras(run))
     return lines, shortfalls
+
+
+def _recorded_extras(run):
+    """Return the report line of the recorded extras (``record_topics``): not replayed."""
+    listed = ', '.join(f'{extra["topic"]} ({extra["type"]}) '
+                       f'{run.record_topics.get(extra["topic"], 0)}'
+                       for extra in run.info.record_topics)
+    losses = ', '.join(f'{key} {count}' for key, count
+                       in sorted(run.record_topic_losses.items())) or 'none'
+    return (f'recorded extras (messages; not actuator inputs, not replayed): {listed}; '
+            f'lost: {losses}')
 
 
 def _coverage(verification):

@@ -24,10 +24,11 @@ from .mcap_messages import McapReadError, McapStream, read_messages, TopicMessag
 from .run_format import (
     describe_topics, DIAGNOSTICS_TOPIC, EVENT_SOURCES, FORMAT_3_INPUT_SOURCES, FORMAT_VERSION,
     GAP_NAME, IDENTITY_PARAMETERS, INPUT_LOSSES_NAME, INPUT_SOURCE_BASE, InputStream,
-    METADATA_NAME, output_keys, OUTPUT_SOURCE_BASE, PARAMETER_EVENTS_TOPIC, RELOCATED_NAME, Run,
-    RUN_KEY, RunFileError, RunInfo, SOURCE_COMMAND, SOURCE_COMMAND_UNDECODABLE, SOURCE_END,
-    SOURCE_FAILED, SOURCE_LOAD, SOURCE_LOAD_UNDECODABLE, SOURCE_MARK, SOURCE_PARAMETERS,
-    SOURCE_RESUMED, TABLE_PERIOD_S, undecodable_role)
+    METADATA_NAME, output_keys, OUTPUT_SOURCE_BASE, PARAMETER_EVENTS_TOPIC,
+    RECORD_TOPIC_LOSSES_NAME, RELOCATED_NAME, Run, RUN_KEY, RunFileError, RunInfo,
+    SOURCE_COMMAND, SOURCE_COMMAND_UNDECODABLE, SOURCE_END, SOURCE_FAILED, SOURCE_LOAD,
+    SOURCE_LOAD_UNDECODABLE, SOURCE_MARK, SOURCE_PARAMETERS, SOURCE_RESUMED, TABLE_PERIOD_S,
+    undecodable_role)
 from .run_format import run_topics, steps_topic
 from ..model.outputs import OUTPUT_TOPICS
 
@@ -168,11 +169,11 @@ def merge_metadata(metadata, part_metadata):
     """Add a later part's metadata records to ``metadata`` (the run's so far).
 
     Every part repeats the identity (the first is kept); of a moved run's and of the
-    input losses the latest record counts.
+    input losses (the inputs' and the recorded extras') the latest record counts.
     """
     for name, record in part_metadata.items():
         metadata.setdefault(name, record)
-        if name in (RELOCATED_NAME, INPUT_LOSSES_NAME):
+        if name in (RELOCATED_NAME, INPUT_LOSSES_NAME, RECORD_TOPIC_LOSSES_NAME):
             metadata[name] = record
 
 
@@ -427,12 +428,20 @@ class RunEnd:
         self.mark = None  # the last mark after the gaps
         self.closed = False
         self.complete = True
+        self.record_topics = {extra['topic']: 0 for extra in info.record_topics}
 
     def messages(self, messages) -> None:
-        """Take one batch ``{topic: TopicMessages}``: the node's last timing report."""
+        """Take one batch ``{topic: TopicMessages}``: the node's last timing report.
+
+        The recorded extras' messages are counted.
+        """
         received = messages.get(self.topics['diagnostics'])
         if received is not None and len(received):
             self.last_diagnostics = received[len(received) - 1][1]
+        for topic in self.record_topics:
+            received = messages.get(topic)
+            if received is not None:
+                self.record_topics[topic] += len(received)
 
     def scan_gaps(self, path, segments, last_mark) -> None:
         """Read the segments after the first (their step tables only): the gaps."""
@@ -473,15 +482,9 @@ class RunEnd:
     def finish(self, run: Run) -> Run:
         """Set the facts known at the end on ``run``, the run's last window."""
         run.relocated = self.metadata.get(RELOCATED_NAME)
-        losses = self.metadata.get(INPUT_LOSSES_NAME)
-        if losses is not None:
-            try:
-                totals = json.loads(losses.get('totals', '{}'))
-                run.input_losses = {str(key): int(value) for key, value in totals.items()
-                                    if int(value)}
-            except (ValueError, TypeError, AttributeError) as error:
-                raise RunFileError('%s: the %s record does not parse: %s'
-                                   % (run.path, INPUT_LOSSES_NAME, error)) from None
+        run.input_losses = self._totals(run, INPUT_LOSSES_NAME)
+        run.record_topic_losses = self._totals(run, RECORD_TOPIC_LOSSES_NAME)
+        run.record_topics = dict(self.record_topics)
         if self.last_diagnostics is not None:
             with decode_errors(run.path):
                 skipped = _timing_value(self.last_diagnostics, self.info.node, 'skipped_steps')
@@ -493,6 +496,18 @@ class RunEnd:
             run.complete = run.complete and self.complete
             run.node_steps = self.mark if self.closed and self.info.format >= 3 else None
         return run
+
+    def _totals(self, run, name):
+        """Return the non-zero ``totals`` of the loss record ``name`` (empty without it)."""
+        losses = self.metadata.get(name)
+        if losses is None:
+            return {}
+        try:
+            totals = json.loads(losses.get('totals', '{}'))
+            return {str(key): int(value) for key, value in totals.items() if int(value)}
+        except (ValueError, TypeError, AttributeError) as error:
+            raise RunFileError('%s: the %s record does not parse: %s'
+                               % (run.path, name, error)) from None
 
 
 def _table_rows(messages, topic):

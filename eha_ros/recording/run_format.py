@@ -26,7 +26,8 @@ __all__ = [
     'DIAGNOSTICS_TOPIC', 'EVENT_KINDS', 'EVENT_SOURCES', 'FORMAT_3_INPUTS',
     'FORMAT_3_INPUT_SOURCES', 'FORMAT_VERSION', 'GAP_NAME', 'IDENTITY_PARAMETERS',
     'INPUT_LOSSES_NAME', 'INPUT_SOURCE_BASE', 'InputStream', 'METADATA_NAME',
-    'OUTPUT_SOURCE_BASE', 'PARAMETER_EVENTS_TOPIC', 'RELOCATED_NAME', 'RUN_KEY', 'Run',
+    'OUTPUT_SOURCE_BASE', 'PARAMETER_EVENTS_TOPIC', 'RECORD_TOPIC_LOSSES_NAME',
+    'RELOCATED_NAME', 'RUN_KEY', 'Run',
     'RunFileError', 'RunInfo', 'SOURCE_ACTIVATED', 'SOURCE_COMMAND',
     'SOURCE_COMMAND_UNDECODABLE', 'SOURCE_DEACTIVATED', 'SOURCE_END', 'SOURCE_FAILED',
     'SOURCE_LOAD', 'SOURCE_LOAD_UNDECODABLE', 'SOURCE_MARK', 'SOURCE_PARAMETERS',
@@ -80,6 +81,8 @@ GAP_NAME = 'eha_ros_gap'
 # The node's cumulative input losses (``totals``: JSON ``{'<role>/<kind>': count}``,
 # ``step``, ``time_ns``), written again at every change; the last one counts.
 INPUT_LOSSES_NAME = 'eha_ros_input_losses'
+# The same for the recorded extras (``record_topics``): ``{'<topic>/<kind>': count}``.
+RECORD_TOPIC_LOSSES_NAME = 'eha_ros_record_topic_losses'
 
 _UINT8_ARRAY = 'std_msgs/msg/UInt8MultiArray'
 _JOINT_STATE = 'sensor_msgs/msg/JointState'
@@ -156,8 +159,10 @@ class RunInfo:
     topics in step-table order: role, type, actuator and the quantities each carries,
     from ``eha_ros.outputs``), ``parameters`` (every parameter at start except those
     stated above: ``IDENTITY_PARAMETERS``), ``actuators`` (the node's actuator names in
-    order; empty before format 4: one actuator, ``joint_name``), ``source`` (``eha_node``
-    or ``eha_sim``) and ``format`` (:data:`FORMAT_VERSION`).
+    order; empty before format 4: one actuator, ``joint_name``), ``record_topics`` (the
+    other nodes' topics recorded as they came, ``[{'topic', 'type'}]``: not inputs, not
+    replayed; none in a file without the key), ``source`` (``eha_node`` or ``eha_sim``)
+    and ``format`` (:data:`FORMAT_VERSION`).
     """
 
     node: str
@@ -173,6 +178,7 @@ class RunInfo:
     topics: Dict[str, str] = field(default_factory=dict)
     output_topics: List[dict] = field(default_factory=lambda: describe_topics(OUTPUT_TOPICS))
     actuators: List[str] = field(default_factory=list)
+    record_topics: List[dict] = field(default_factory=list)
     source: str = 'eha_node'
     format: int = FORMAT_VERSION  # noqa: A003  (the JSON key)
 
@@ -203,6 +209,12 @@ class RunInfo:
         if not (isinstance(actuators, list) and all(isinstance(a, str) for a in actuators)):
             raise ValueError("identity field 'actuators': not a list of names")
         known['actuators'] = actuators
+        extras = data.get('record_topics', [])
+        if not (isinstance(extras, list) and all(
+                isinstance(e, dict) and isinstance(e.get('topic'), str)
+                and isinstance(e.get('type'), str) for e in extras)):
+            raise ValueError("identity field 'record_topics': not a list of {topic, type}")
+        known['record_topics'] = [{'topic': e['topic'], 'type': e['type']} for e in extras]
         known['rate_hz'], known['dt_s'] = float(known['rate_hz']), float(known['dt_s'])
         return cls(**known)
 
@@ -304,6 +316,11 @@ class Run:
     last mark of the whole file (the steps recorded after the last gap included), None without
     a gap.
 
+    ``record_topics``: the messages of each recorded extra in the file, ``{topic: count}``
+    (of the identity's ``record_topics``; counted as the file is read, so known on the last
+    window), and ``record_topic_losses`` its losses as last recorded
+    (``{'<topic>/<kind>': count}``, the non-zero ones).
+
     ``events``: the node's resets and lifecycle transitions, ``(steps done, kind, time_ns,
     inputs before)`` in order, ``kind`` one of ``EVENT_SOURCES``' (``reset``,
     ``deactivate``, ``activate``), ``inputs before`` the input messages of the run (in the
@@ -335,6 +352,8 @@ class Run:
     recorded_steps: Optional[int] = None
     skipped_steps: int = 0
     events: List[Tuple[int, str, int, int]] = field(default_factory=list)
+    record_topics: Dict[str, int] = field(default_factory=dict)
+    record_topic_losses: Dict[str, int] = field(default_factory=dict)
 
 
 def output_keys(topic: OutputTopic, actuators: Actuators) -> List[str]:

@@ -29,7 +29,8 @@ from .mcap_writer import BagFileGoneError, BagWriter
 from .output_messages import FleetEncoder, run_output_topics
 from .run_format import (
     describe_topics, EVENT_KINDS, GAP_NAME, IDENTITY_PARAMETERS, INPUT_LOSSES_NAME,
-    INPUT_SOURCE_BASE, METADATA_NAME, OUTPUT_SOURCE_BASE, RELOCATED_NAME, RUN_KEY, run_topics,
+    INPUT_SOURCE_BASE, METADATA_NAME, OUTPUT_SOURCE_BASE, RECORD_TOPIC_LOSSES_NAME,
+    RELOCATED_NAME, RUN_KEY, run_topics,
     RunInfo, SOURCE_END, SOURCE_FAILED, SOURCE_MARK, SOURCE_PARAMETERS, SOURCE_RESUMED,
     TABLE_PERIOD_S, undecodable_role)
 from .status_levels import ERROR, OK, WARN
@@ -179,11 +180,18 @@ class RunRecorder:
         self._gap_first_step = None
         self._lost_in_gaps_by_caller = 0
         self._input_losses = None
+        # The recorded extras (``record_topics``): topic -> channel; what the thread that
+        # hands them (the node's executor) counted: recorded, dropped, lost in a gap; the
+        # last loss totals.
+        self._extra_channels = {}
+        self.extras_recorded = 0
+        self._dropped_by_extras = 0
+        self._extra_losses = None
 
     @property
     def dropped(self) -> int:
         """Messages not recorded because of a failure."""
-        return self._dropped_by_caller + self._dropped_by_writer
+        return self._dropped_by_caller + self._dropped_by_writer + self._dropped_by_extras
 
     @property
     def lost_in_gaps(self) -> int:
@@ -214,6 +222,9 @@ class RunRecorder:
                 channel = self._bag.add_topic(topic, msg_type)
                 self._channels[role] = channel
                 self._counts[channel] = 0
+            for extra in info.record_topics:
+                self._extra_channels[extra['topic']] = self._bag.add_topic(extra['topic'],
+                                                                           extra['type'])
         except (OSError, LookupError, ValueError) as error:
             self._fail(error)
             return
@@ -247,6 +258,42 @@ class RunRecorder:
                                   receive_time_ns - age_ns)
             self._rows.append((source + 1, sequence, step))
         self._last_step = max(self._last_step, step)
+
+    def on_record_message(self, topic: str, data: bytes, receive_time_ns: int,
+                          age_ns: int = 0) -> None:
+        """Record a message of the recorded extra ``topic`` as received (no step-table row).
+
+        Called from another thread than the other hooks (the node's executor): it only
+        appends to the writer's queue (one ``deque.append``) and counts in its own
+        counters. ``receive_time_ns`` is the log time, ``receive_time_ns - age_ns`` the
+        publish time, as for an input.
+        """
+        channel = self._extra_channels[topic]
+        if not (self._started and self.error is None and self._overflow is None):
+            self._dropped_by_extras += 1
+            return
+        item = (channel, data, receive_time_ns, receive_time_ns - age_ns)
+        if not self._threaded:
+            self._write(*item)
+        elif len(self._queue) >= self._max_queued:
+            self._overflow = 'the writer fell %d messages behind' % self._max_queued
+            self._dropped_by_extras += 1
+            return
+        else:
+            self._queue.append(item)
+        self.extras_recorded += 1
+
+    def on_record_losses(self, totals: Mapping[str, int], time_ns: int, step: int) -> None:
+        """Record the recorded extras' losses: ``{'<topic>/<kind>': total since start}``.
+
+        As :meth:`on_input_losses`, in the record ``eha_ros_record_topic_losses``.
+        """
+        record = {'totals': json.dumps({str(key): int(value) for key, value
+                                        in sorted(totals.items())}),
+                  'step': int(step), 'time_ns': int(time_ns)}
+        self._extra_losses = record
+        if self._recording(1, step):
+            self._emit_metadata(RECORD_TOPIC_LOSSES_NAME, record)
 
     def on_step_failed(self, step: int, time_ns: int) -> None:
         """Record that the model refused step ``step`` (it counts as done, without state).
@@ -385,6 +432,14 @@ class RunRecorder:
                   ('bytes', size), ('queued', queued),
                   ('messages_dropped', self.dropped), ('messages_lost_in_gaps', self.lost_in_gaps),
                   ('gaps', self._gaps_begun)]
+        extra_losses = {}
+        if self._extra_channels:
+            values.append(('record_topics_messages', self.extras_recorded))
+            if self._extra_losses is not None:
+                extra_losses = {key: count for key, count
+                                in json.loads(self._extra_losses['totals']).items() if count}
+            values.append(('record_topics_lost', ', '.join(
+                f'{key} {count}' for key, count in extra_losses.items()) or 'none'))
         error = self.error
         if error is None and self._overflow is not None:
             error = self._overflow  # the writer stops the recording at its next batch
@@ -421,6 +476,11 @@ class RunRecorder:
             level, message = ERROR, (
                 f'the run file {old} {what} (noticed at step {step}); recording continues '
                 f'in {new}, which holds the whole run')
+        elif extra_losses:
+            level, message = WARN, (
+                f'recording to {self.path}; recorded topics lost '
+                f'{sum(extra_losses.values())} message(s): '
+                + ', '.join(f'{key} {count}' for key, count in extra_losses.items()))
         elif queued > _BEHIND_WARN_SHARE * self._max_queued:
             level, message = WARN, (f'the writer is {queued} messages behind (it stops '
                                     f'the recording at {self._max_queued})')
@@ -477,6 +537,8 @@ class RunRecorder:
         self._write_table(SOURCE_MARK)
         if self._input_losses is not None:
             self._emit_metadata(INPUT_LOSSES_NAME, self._input_losses)
+        if self._extra_losses is not None:
+            self._emit_metadata(RECORD_TOPIC_LOSSES_NAME, self._extra_losses)
 
     def _emit_metadata(self, name, record):
         """Queue (or write) a metadata record for the bag (committed at once)."""

@@ -28,14 +28,17 @@ class TakeRecorder:
     """A recorder's hooks with the steps counted from step ``first_step`` of the node.
 
     ``losses``: the node's input-loss totals at the take's start, taken off the later
-    totals, so that the take reports only its own.
+    totals, so that the take reports only its own; ``record_losses`` the same for the
+    recorded extras (``record_topics``).
     """
 
-    def __init__(self, recorder, first_step: int, losses: Mapping[str, int]) -> None:
+    def __init__(self, recorder, first_step: int, losses: Mapping[str, int],
+                 record_losses: Mapping[str, int] = None) -> None:
         """Wrap ``recorder`` (a ``RunRecorder``, started by the caller's ``on_start``)."""
         self.recorder = recorder
         self.first_step = first_step
         self._losses_at_start = collections.Counter(losses)
+        self._record_losses_at_start = collections.Counter(record_losses or {})
 
     @property
     def path(self):
@@ -81,10 +84,17 @@ class TakeRecorder:
 
     def on_input_losses(self, totals, time_ns, step) -> None:
         """Record the losses since the take began."""
-        own = collections.Counter(totals)
-        own.subtract(self._losses_at_start)
-        self.recorder.on_input_losses({key: count for key, count in own.items() if count > 0},
-                                      time_ns, step - self.first_step)
+        self.recorder.on_input_losses(_since(totals, self._losses_at_start), time_ns,
+                                      step - self.first_step)
+
+    def on_record_message(self, topic, data, receive_time_ns, age_ns=0) -> None:
+        """Record a message of a recorded extra."""
+        self.recorder.on_record_message(topic, data, receive_time_ns, age_ns)
+
+    def on_record_losses(self, totals, time_ns, step) -> None:
+        """Record the recorded extras' losses since the take began."""
+        self.recorder.on_record_losses(_since(totals, self._record_losses_at_start), time_ns,
+                                       step - self.first_step)
 
     def close(self) -> None:
         """Close the take's file."""
@@ -93,6 +103,13 @@ class TakeRecorder:
     def diagnostic_status(self):
         """Return the recorder's status (``RunRecorder.diagnostic_status``)."""
         return self.recorder.diagnostic_status()
+
+
+def _since(totals, at_start):
+    """Return the non-zero ``totals`` less ``at_start`` (a ``Counter``)."""
+    own = collections.Counter(totals)
+    own.subtract(at_start)
+    return {key: count for key, count in own.items() if count > 0}
 
 
 class RecorderTee:
@@ -119,6 +136,8 @@ class RecorderTee:
     on_parameters = _each('on_parameters')
     on_event = _each('on_event')
     on_input_losses = _each('on_input_losses')
+    on_record_message = _each('on_record_message')
+    on_record_losses = _each('on_record_losses')
     del _each
 
     def diagnostic_status(self):

@@ -66,7 +66,9 @@ class AutopilotNode:
         self._ros = PrivateNode('eha_autopilot', _HEARTBEAT_NS if lock_step else None)
         node = self.node = self._ros.node
         self._commands = node.create_publisher(JointState, 'joint_commands', INPUT_WRITER_QOS)
-        self._status = node.create_publisher(Float64MultiArray, 'autopilot/status', QOS)
+        # A deep history, as the commands': the node records the status too.
+        self._status = node.create_publisher(Float64MultiArray, 'autopilot/status',
+                                             INPUT_WRITER_QOS)
         node.create_subscription(Imu, 'aircraft/imu', self._on_imu, QOS)
         self._names = list(config.actuator_names)
         self._first_ns: Optional[int] = None

@@ -56,7 +56,7 @@ from ..recording.cdr import (decode_float64_multi_array, decode_joint_state_fiel
                              encode_time, joint_state_template)
 from ..sim.fault_schedule import FaultSchedule
 
-__all__ = ['AIR_DATA_LABELS', 'FdmNode', 'ORIGIN_NS']
+__all__ = ['AIR_DATA_LABELS', 'FdmNode', 'ORIGIN_NS', 'RECORDED_TOPICS']
 
 # The fields of aircraft/air_data, in order (its layout's label lists them): the model
 # time [s], true airspeed [m/s], altitude above sea level [m], alpha and beta [rad],
@@ -66,6 +66,13 @@ AIR_DATA_LABELS = ('time_s', 'airspeed_mps', 'altitude_m', 'alpha_rad', 'beta_ra
 # Where the law's three deflections are in the autopilot's status (after its stamp).
 _DEFLECTIONS = tuple(LAW_OUTPUTS.index(name)
                      for name in ('aileron_rad', 'elevator_rad', 'rudder_rad'))
+# What the node records of the flight besides its own topics (``record_topics``): the
+# aircraft state this node publishes and the autopilot's references and status, by their
+# names relative to the namespace of the flight.
+RECORDED_TOPICS = (('aircraft/imu', 'sensor_msgs/msg/Imu'),
+                   ('aircraft/odometry', 'nav_msgs/msg/Odometry'),
+                   ('aircraft/air_data', 'std_msgs/msg/Float64MultiArray'),
+                   ('autopilot/status', 'std_msgs/msg/Float64MultiArray'))
 # The sim time of step 0 [ns] (the node's stamps start there).
 ORIGIN_NS = 1_000_000_000
 _TIMEOUT_S = 10.0
@@ -82,11 +89,12 @@ class FdmNode:
     """The aircraft as a node on a context of its own (``fly_lock_step``, ``fly_real_time``).
 
     ``node``: the emulator node's fully qualified name, whose ``set_parameters`` takes the
-    scenario's faults.
+    scenario's faults. ``recorded``: the node records the state topics
+    (``RECORDED_TOPICS``): the flight waits for its subscriptions to them too.
     """
 
     def __init__(self, scenario: FlightScenario, aircraft: Aircraft, lock_step: bool = True,
-                 node: str = '/eha') -> None:
+                 node: str = '/eha', recorded: bool = False) -> None:
         """Create the node's publishers and subscriptions (the clock in lock-step)."""
         self.scenario = scenario
         self.aircraft = aircraft
@@ -95,9 +103,13 @@ class FdmNode:
         # Default heartbeats: this node never waits for an acknowledgement.
         self._ros = PrivateNode('eha_fdm')
         ros = self.node = self._ros.node
-        self._imu = ros.create_publisher(Imu, 'aircraft/imu', QOS)
-        self._odometry = ros.create_publisher(Odometry, 'aircraft/odometry', QOS)
-        self._air_data = ros.create_publisher(Float64MultiArray, 'aircraft/air_data', QOS)
+        self._recorded = recorded
+        # The state as the node's inputs are written (a deep history): the node recording
+        # it receives every message even when its CPU is starved for a while.
+        self._imu = ros.create_publisher(Imu, 'aircraft/imu', INPUT_WRITER_QOS)
+        self._odometry = ros.create_publisher(Odometry, 'aircraft/odometry', INPUT_WRITER_QOS)
+        self._air_data = ros.create_publisher(Float64MultiArray, 'aircraft/air_data',
+                                              INPUT_WRITER_QOS)
         self._loads = ros.create_publisher(JointState, 'joint_loads', INPUT_WRITER_QOS)
         self._clock = ros.create_publisher(Clock, '/clock', QOS) if lock_step else None
         self._positions = None
@@ -236,10 +248,19 @@ class FdmNode:
         return changes
 
     def _match(self):
-        """Wait for the node and the autopilot to be on the graph."""
-        for publisher, what in ((self._loads, 'the node on joint_loads'),
-                                (self._imu, 'the autopilot on aircraft/imu')):
-            self._wait(lambda p=publisher: p.get_subscription_count() > 0, what,
+        """Wait for the node and the autopilot to be on the graph.
+
+        A node recording the state subscribes to every state topic (the Imu then has two
+        subscribers), and no state message may precede its subscription.
+        """
+        matches = [(self._loads, 1, 'the node on joint_loads'),
+                   (self._imu, 1, 'the autopilot on aircraft/imu')]
+        if self._recorded:
+            matches += [(self._imu, 2, 'the autopilot and the node on aircraft/imu'),
+                        (self._odometry, 1, 'the node on aircraft/odometry'),
+                        (self._air_data, 1, 'the node on aircraft/air_data')]
+        for publisher, count, what in matches:
+            self._wait(lambda p=publisher, n=count: p.get_subscription_count() >= n, what,
                        _MATCH_TIMEOUT_S)
         if any(self.scenario.faults.values()):
             self._prime_parameters()

@@ -41,7 +41,8 @@ from .parameter_descriptors import (as_declared_type, close_matches, fault_descr
                                     node_descriptors, NODE_PARAMETER_DEFAULTS,
                                     physical_descriptor, preset_descriptor,
                                     UndeclaredParameterError)
-from .rclpy_private import parameter_overrides, RCLError
+from .rclpy_private import (declare_empty_string_array, message_lost_event,
+                            parameter_overrides, RCLError)
 from .. import __version__, MODEL_NAMES
 from ..model.actuators import Actuators, FAULT_PREFIX
 from ..model.command_watchdog import arrival_steps_done, check_watchdog, CommandWatchdog
@@ -54,7 +55,8 @@ from ..recording.bag_directory import check_split_limit, SPLIT_LIMITS
 from ..recording.cdr import encode_diagnostic_array
 from ..recording.input_messages import apply_input, COMMAND, input_topics, max_payload_size
 from ..recording.output_messages import FleetEncoder, node_output_topics, run_output_topics
-from ..recording.run_format import describe_topics, IDENTITY_PARAMETERS, RunInfo
+from ..recording.record_topics import parse_record_topics
+from ..recording.run_format import describe_topics, IDENTITY_PARAMETERS, run_topics, RunInfo
 from ..recording.run_recorder import RunRecorder
 from ..recording.takes import check_take_name, RecorderTee, TakeRecorder
 
@@ -180,6 +182,7 @@ class EhaNode(LifecycleNode):
         self._create_counters()
         self._create_outputs()
         self._create_inputs()
+        self._create_recorded()
         self._create_timers()
         self._configured = True
 
@@ -287,6 +290,82 @@ class EhaNode(LifecycleNode):
         self._live_takers = list(self._takers)
         self._drained = False  # the queues are drained once, at the stop (_drain_inputs)
 
+    def _create_recorded(self):
+        """Subscribe to the recorded extras (``record_topics``), raw, on the executor.
+
+        Their callbacks hand each message to the recorder, off the stepping thread; the
+        queues keep every message until the executor takes it (KEEP_ALL, as the inputs'),
+        so what is lost is lost at the sender, and the middleware reports it.
+        """
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                         reliability=_INPUT_RELIABILITY[self._input_reliability],
+                         durability=DurabilityPolicy.VOLATILE)
+        self._recorded = []
+        for topic, msg_type in self._record_topics:
+            subscription = self.create_subscription(
+                message_class(msg_type), topic,
+                lambda data, info, topic=topic: self._on_recorded(topic, data, info), qos,
+                raw=True)
+            self._recorded.append((topic, subscription, message_lost_event(subscription.handle)))
+        self._record_losses = collections.Counter()  # '<topic>/<kind>' -> messages
+        self._reported_record_losses = {}
+
+    def _on_recorded(self, topic, data, info):
+        """Hand a recorded extra's message to the recorder (the executor's thread)."""
+        recorder = self._recorder
+        if recorder is not None:
+            age_ns = 0 if self._sim_time else max(0, time.time_ns() - info['received_timestamp'])
+            recorder.on_record_message(topic, data, self.get_clock().now().nanoseconds, age_ns)
+
+    def _count_recorded_lost(self):
+        """Add the recorded extras' messages the middleware reported lost since the last look."""
+        for topic, _, lost in self._recorded:
+            total = lost.take_event().total_count
+            key = f'{topic}/lost'
+            if total > self._record_losses[key]:
+                if self._lost_log():
+                    self.get_logger().warning(
+                        f'{topic}: {total - self._record_losses[key]} message(s) lost on the '
+                        'way (recorded topic)')
+                self._record_losses[key] = total
+
+    def _report_record_losses(self):
+        """Hand the recorded extras' loss totals to the recorder when they changed."""
+        losses = {key: count for key, count in self._record_losses.items() if count}
+        report = getattr(self._recorder, 'on_record_losses', None)
+        if report is not None and losses != self._reported_record_losses:
+            report(losses, self.get_clock().now().nanoseconds, self.fleet.steps)
+            self._reported_record_losses = losses
+
+    def _drain_recorded(self):
+        """Record the recorded extras' messages still queued at the stop, for a while.
+
+        As the inputs' drain (``_drain_inputs``): what had arrived when it began, recorded
+        for ``DRAIN_RECORD_S``, the rest counted (``<topic>/unrecorded_at_shutdown``).
+        """
+        recorder = self._recorder
+        began_ns = time.time_ns()
+        record_until = time.monotonic() + DRAIN_RECORD_S
+        for topic, subscription, _ in self._recorded:
+            for _ in range(TAKE_LIMIT * 100):
+                taken = subscription.handle.take_message(subscription.msg_type, True)
+                if taken is None:
+                    break
+                data, info = taken
+                if recorder is not None and time.monotonic() < record_until:
+                    self._on_recorded(topic, data, info)
+                elif recorder is not None:
+                    self._record_losses[f'{topic}/unrecorded_at_shutdown'] += 1
+                if info['received_timestamp'] > began_ns:
+                    break
+        self._count_recorded_lost()
+
+    def _destroy_recorded(self):
+        for _, subscription, lost in self._recorded:
+            lost.destroy_when_not_in_use()
+            self.destroy_subscription(subscription)
+        self._recorded = []
+
     def _add_parameter_callbacks(self):
         self.add_pre_set_parameters_callback(self._on_parameter_request)
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -344,6 +423,7 @@ class EhaNode(LifecycleNode):
         if self._configured:
             self._drain_inputs()
             self._destroy_inputs()
+            self._destroy_recorded()
         super().destroy_node()
 
     def _destroy_inputs(self):
@@ -453,6 +533,7 @@ class EhaNode(LifecycleNode):
     def _teardown(self):
         self.close_recorder()
         self._destroy_inputs()
+        self._destroy_recorded()
         for publisher in self._outputs.values():
             if self._managed:
                 self.destroy_lifecycle_publisher(publisher)
@@ -593,7 +674,7 @@ class EhaNode(LifecycleNode):
         value = self.get_parameter
         take = TakeRecorder(RunRecorder(path, max_duration_s=value('record_max_duration_s').value,
                                         max_size_mb=value('record_max_size_mb').value),
-                            self.fleet.steps, self._losses)
+                            self.fleet.steps, self._losses, self._record_losses)
         take.on_start(self.run_info())
         if take.error is not None:
             take.close()
@@ -619,6 +700,8 @@ class EhaNode(LifecycleNode):
         losses = {key: count for key, count in self._losses.items() if count}
         now = self.get_clock().now().nanoseconds
         take.on_input_losses(losses, now, self.fleet.steps)
+        take.on_record_losses({key: count for key, count in self._record_losses.items()
+                               if count}, now, self.fleet.steps)
         take.on_steps_done(self.fleet.steps, now)
         self._take = None
         self._hook_recorders()
@@ -639,6 +722,10 @@ class EhaNode(LifecycleNode):
                 default = [self.get_parameter('joint_name').value]
             elif name == 'per_actuator_topics':
                 default = len(self.get_parameter('actuators').value) == 1
+            elif name == 'record_topics':
+                declare_empty_string_array(self, name, descriptors[name])
+                self._own_names.append(name)
+                continue
             self._declare(name, default, descriptors[name])
         self.actuators = Actuators(self.get_parameter('actuators').value)
         # Every physical parameter's default follows from the values given (the rule of
@@ -717,6 +804,26 @@ class EhaNode(LifecycleNode):
         if not value('record_dir').value.strip():
             raise ParameterError('record_dir', 'a directory, not empty',
                                  value('record_dir').value)
+        self._record_topics = self._read_record_topics(value('record_topics').value)
+
+    def _read_record_topics(self, entries):
+        """Return ``[(topic, type)]`` of ``record_topics``; refuse a bad entry, naming it."""
+        own = run_topics(self.get_fully_qualified_name(),
+                         output_topics=run_output_topics(self.actuators),
+                         inputs=input_topics(self.actuators))
+        rule = ('absolute TOPIC:TYPE entries of installed message types, each topic once and '
+                'none the node records itself')
+        try:
+            parsed = parse_record_topics(
+                entries, {self.resolve_topic_name(topic) for topic, _ in own.values()})
+            for _, msg_type in parsed:
+                try:
+                    message_class(msg_type)
+                except (ImportError, AttributeError):
+                    raise ValueError(f'no Python module of the message type {msg_type}')
+        except ValueError as error:
+            raise ParameterError('record_topics', f'{rule}: {error}') from None
+        return parsed
 
     def _check_runnable(self, i, params, dt, faults):
         """Refuse actuator ``i``'s set and faults as the model would, naming the parameter."""
@@ -1157,6 +1264,8 @@ class EhaNode(LifecycleNode):
     def _publish_diagnostics(self):
         self._count_lost()
         self._report_losses()
+        self._count_recorded_lost()
+        self._report_record_losses()
         now_steady = time.monotonic_ns()
         timing = self.stepper.counters.as_dict()
         inputs = self.inputs.as_dict()
@@ -1223,6 +1332,8 @@ class EhaNode(LifecycleNode):
             return
         self._drain_inputs()
         self._report_losses()
+        self._drain_recorded()
+        self._report_record_losses()
         if self._take is not None:
             self._detach_take().close()
         recorder, self._run_recorder, self._recorder = self._run_recorder, None, None
@@ -1260,5 +1371,7 @@ class EhaNode(LifecycleNode):
             start_time_ns=self.get_clock().now().nanoseconds, topics=topics,
             output_topics=describe_topics(run_output_topics(self.actuators)),
             actuators=list(self.actuators.names),
+            record_topics=[{'topic': topic, 'type': msg_type}
+                           for topic, msg_type in self._record_topics],
             parameters={name: value for name, value in self._values().items()
                         if name not in IDENTITY_PARAMETERS})

@@ -56,6 +56,7 @@ NODE_PARAMETER_DEFAULTS = {
     'record_dir': 'eha_runs',
     'record_max_duration_s': 600.0,
     'record_max_size_mb': 0.0,
+    'record_topics': [],
     'take_name': '',
 }
 
@@ -190,6 +191,13 @@ def node_descriptors():
             additional_constraints=split_limit_rule('record_max_size_mb'),
             floating_point_range=[FloatingPointRange(
                 from_value=0.0, to_value=math.inf, step=0.0)]),
+        'record_topics': ParameterDescriptor(
+            name='record_topics', type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
+            description="other nodes' topics recorded into the run's bag as they come, "
+                        "each 'TOPIC:TYPE' (/aircraft/imu:sensor_msgs/msg/Imu); not inputs: "
+                        'replay lists them and does not apply them',
+            additional_constraints="absolute topic names, each once, none of the node's own "
+                                   'recorded topics; installed message types (pkg/msg/Type)'),
         'take_name': ParameterDescriptor(
             name='take_name', type=ParameterType.PARAMETER_STRING,
             description='the bag directory in record_dir of the next take (~/start_take); '

@@ -16,8 +16,8 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-__all__ = ['message_lost_event', 'parameter_overrides', 'RCLError', 'Subscription',
-           'UnknownROSArgsError', 'WaitSet']
+__all__ = ['declare_empty_string_array', 'message_lost_event', 'parameter_overrides',
+           'RCLError', 'Subscription', 'UnknownROSArgsError', 'WaitSet']
 
 # rcl's subscription on a node's handle: take_message, get_publisher_count,
 # get_topic_name, destroy_when_not_in_use, pointer.
@@ -36,6 +36,18 @@ def parameter_overrides(node: Node) -> Dict[str, Parameter]:
     is the value declared.
     """
     return node._parameter_overrides
+
+
+def declare_empty_string_array(node: Node, name: str, descriptor) -> None:
+    """Declare the string-array parameter ``name`` with the value ``[]`` unless overridden.
+
+    rclpy takes an empty list for a byte array, so a string array cannot be declared with
+    the default ``[]``: it is declared by its type (uninitialized without an override), and
+    then given the empty string array.
+    """
+    parameter = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor)
+    if parameter.type_ == Parameter.Type.NOT_SET:
+        node._parameters[name] = Parameter(name, Parameter.Type.STRING_ARRAY, [])
 
 
 def message_lost_event(subscription):
