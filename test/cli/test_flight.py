@@ -1,5 +1,6 @@
 """``eha_flight`` as a user runs it: offline flights, their summary and plots, bad input."""
 
+import math
 import os
 import subprocess
 import sys
@@ -77,9 +78,29 @@ def test_without_jsbsim_the_flight_tools_say_so_and_the_node_still_starts(tmp_pa
         assert started.returncode == 0, started.stderr
 
 
+def _decoded(bag, topic):
+    """Return every message of ``topic`` in the bag's parts, decoded (mcap + mcap_ros2)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from eha_ros.recording.bag_directory import bag_parts
+    found = []
+    for part in bag_parts(bag):
+        with open(part, 'rb') as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            for _, channel, _, message in reader.iter_decoded_messages(log_time_order=False):
+                if channel.topic == topic:
+                    found.append(message)
+    return found
+
+
+def _stamp_ns(message):
+    return message.header.stamp.sec * 10 ** 9 + message.header.stamp.nanosec
+
+
 def test_a_lock_step_flight_over_ros_is_checked_and_replayed(tmp_path):
     # The three nodes in the session's domain; the node's run recorded under --out, every
-    # input taken at its step, the actuators replayed from it bit for bit.
+    # input taken at its step, the actuators replayed from it bit for bit; the same bag
+    # holds the aircraft state and the autopilot's references and status.
     scenario = scenario_file(tmp_path, 'jammed_aileron', lambda d: d.update(
         duration_s=0.3, bank='step:20deg@0.05', faults={'left_aileron': ['jam=true@0.1']}))
     done = _run('--scenario', scenario, '--out', tmp_path / 'out', '--domain-id', DOMAIN_ID,
@@ -95,6 +116,39 @@ def test_a_lock_step_flight_over_ros_is_checked_and_replayed(tmp_path):
         'jam=True' in out
     assert 'the run is reproduced (steps 1-300)' in out
     assert os.path.getsize(tmp_path / 'out' / 'scenario.png') > 10000
+    from eha_ros.flight.law import LAW_OUTPUTS
+    from eha_ros.ros.fdm_node import AIR_DATA_LABELS, ORIGIN_NS
+    bag, = [path for path in (tmp_path / 'out').iterdir() if path.is_dir()]
+    # The state of every law step (100 Hz: every 10th of the 300 steps), each stamped with
+    # its model time; the FDM repeats a state the autopilot has not answered yet (the
+    # same message again), so each stamp is there once or more, and no other.
+    law_steps = [ORIGIN_NS + k * 10_000_000 for k in range(30)]
+    for topic in ('/aircraft/imu', '/aircraft/odometry'):
+        stamps = [_stamp_ns(message) for message in _decoded(bag, topic)]
+        assert sorted(set(stamps)) == law_steps, topic
+        assert stamps == sorted(stamps), topic
+    imu = {_stamp_ns(m): m for m in _decoded(bag, '/aircraft/imu')}
+    assert all(m.header.frame_id == 'base_link' for m in imu.values())
+    assert all(9.0 < m.linear_acceleration.z < 10.6 for m in imu.values())  # about 1 g up
+    air_data = _decoded(bag, '/aircraft/air_data')
+    assert air_data[0].layout.dim[0].label == ','.join(AIR_DATA_LABELS)
+    times = sorted({round(m.data[0] * 1e9) for m in air_data})
+    assert times == [stamp - ORIGIN_NS for stamp in law_steps]
+    assert all(200.0 < m.data[1] < 260.0 for m in air_data)  # the cruise's true airspeed
+    status = _decoded(bag, '/autopilot/status')
+    assert status[0].layout.dim[0].label == ','.join(('imu_stamp_ns',) + LAW_OUTPUTS)
+    assert sorted({round(m.data[0]) for m in status}) == law_steps
+    bank = LAW_OUTPUTS.index('bank_ref_rad') + 1
+    # The bank reference the law read: the scenario's 20 deg step at 0.05 s.
+    assert all(m.data[bank] == (math.radians(20.0) if m.data[0] >= ORIGIN_NS + 50_000_000
+                                else 0.0) for m in status)
+    from eha_ros.recording.run_file import read_run
+    run = read_run(str(bag))
+    assert run.record_topic_losses == {}
+    assert set(run.record_topics) == {'/aircraft/imu', '/aircraft/odometry',
+                                      '/aircraft/air_data', '/autopilot/status'}
+    assert 'recorded extras (messages; not actuator inputs, not replayed): /aircraft/imu ' \
+        '(sensor_msgs/msg/Imu) ' in out and 'lost: none' in out
 
 
 def test_a_real_time_flight_over_ros_runs_and_replays(tmp_path):
@@ -107,6 +161,18 @@ def test_a_real_time_flight_over_ros_runs_and_replays(tmp_path):
     assert 'eha_node + eha_autopilot + eha_fdm, real time' in out
     assert 'bank error: RMS' in out and 'eha_node exit 0' in out
     assert 'every output bit-identical to the recording: the run is reproduced' in out
+    # The FDM publishes the state at every one of its steps (120 Hz: 180 in 1.5 s), once
+    # each, stamped with its step's time on the FDM's clock; the node's bag has every one.
+    from eha_ros.ros.fdm_node import ORIGIN_NS
+    bag, = [path for path in (tmp_path / 'out').iterdir() if path.is_dir()]
+    period_ns = round(1e9 / 120.0)
+    for topic in ('/aircraft/imu', '/aircraft/odometry'):
+        stamps = [_stamp_ns(message) for message in _decoded(bag, topic)]
+        assert stamps == [ORIGIN_NS + k * period_ns for k in range(180)], topic
+    assert len(_decoded(bag, '/aircraft/air_data')) == 180
+    # The law at its own 100 Hz on the latest Imu: each status names a state published.
+    status = _decoded(bag, '/autopilot/status')
+    assert status and {round(m.data[0]) for m in status} <= set(stamps)
 
 
 @pytest.mark.parametrize('program', ['fdm', 'autopilot'])

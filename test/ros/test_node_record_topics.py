@@ -19,14 +19,16 @@ import pytest
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
-from ros_helpers import diagnostic_values, NodeProcess, RosProbe, run_bag_in, run_module, wait_until
+from ros_helpers import diagnostic_values, NodeProcess, RosProbe, run_bag_in, run_module
 from rosbag2_rules import check_bag_directory
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 IMU = '/probe/imu'
 STATUS = '/probe/status'
-RECORD_TOPICS = f'record_topics:=["{IMU}:sensor_msgs/msg/Imu", "{STATUS}:std_msgs/Float64MultiArray"]'
+# The status's type as pkg/Type: the node takes it as pkg/msg/Type.
+RECORD_TOPICS = (f'record_topics:=["{IMU}:sensor_msgs/msg/Imu", '
+                 f'"{STATUS}:std_msgs/Float64MultiArray"]')
 
 
 def imu(k):
