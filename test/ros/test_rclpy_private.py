@@ -65,3 +65,21 @@ def test_a_subscription_message_lost_event_counts_from_zero_and_is_destroyed(con
         subscription.destroy_when_not_in_use()
     finally:
         node.destroy_node()
+
+
+def test_an_empty_string_array_is_declared_and_an_override_replaces_it(context):
+    from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+    node = rclpy.create_node('private_probe', context=context, parameter_overrides=[
+        Parameter('given', Parameter.Type.STRING_ARRAY, ['/a:b/msg/C'])])
+    try:
+        for name in ('empty', 'given'):
+            rclpy_private.declare_empty_string_array(node, name, ParameterDescriptor(
+                type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True))
+        empty, given = node.get_parameter('empty'), node.get_parameter('given')
+        assert (empty.type_, empty.value) == (Parameter.Type.STRING_ARRAY, [])
+        assert (given.type_, given.value) == (Parameter.Type.STRING_ARRAY, ['/a:b/msg/C'])
+        assert empty.to_parameter_msg().value.type == ParameterType.PARAMETER_STRING_ARRAY
+        assert not node.set_parameters([Parameter('empty', Parameter.Type.STRING_ARRAY,
+                                                  ['x'])])[0].successful  # read-only
+    finally:
+        node.destroy_node()
