@@ -1139,30 +1139,33 @@ class EhaNode(LifecycleNode):
     def _check_graph(self):
         """Look in the graph for what no input message shows: deaf inputs, namesakes.
 
-        The input publishers the subscriptions cannot match (best effort, reliable), those
-        of another message type than their topic's, and the other nodes of this node's
+        The publishers of the inputs and of the recorded topics that the subscriptions
+        cannot match (best effort, reliable), those of another message type than their
+        topic's, and the other nodes of this node's
         fully qualified name. Each finding is logged (WARN) when it changes, and reported
         on ``/diagnostics`` as long as it lasts.
         """
         unmatched, wrong_type = [], []
-        for topic, taker in self._takers:
-            for info in self.get_publishers_info_by_topic(taker.topic_name):
+        # The inputs, and the recorded extras (whose subscriptions have the inputs' QoS).
+        topics = [(taker.topic_name, topic.msg_type) for topic, taker in self._takers]
+        for name, msg_type in topics + self._record_topics:
+            for info in self.get_publishers_info_by_topic(name):
                 if info.node_name == UNKNOWN_NODE_NAME:
                     continue  # reported by its node's name at a later look
-                publisher = f'{taker.topic_name} from {_node_of(info)}'
+                publisher = f'{name} from {_node_of(info)}'
                 if (self._input_reliability == 'reliable' and info.qos_profile.reliability
                         == ReliabilityPolicy.BEST_EFFORT):
                     unmatched.append(f'{publisher} (best effort)')
-                if info.topic_type != topic.msg_type:
-                    wrong_type.append(f'{publisher} ({info.topic_type}, not {topic.msg_type})')
+                if info.topic_type != msg_type:
+                    wrong_type.append(f'{publisher} ({info.topic_type}, not {msg_type})')
         logger = self.get_logger()
         if unmatched and unmatched != self._unmatched:
             logger.warning(
                 'publishers that cannot connect to the reliable inputs: '
                 + ', '.join(unmatched) + '; restart with -p input_reliability:=best_effort')
         if wrong_type and wrong_type != self._wrong_type:
-            logger.warning('publishers of the wrong message type on the inputs (none of '
-                           'their messages arrives): ' + ', '.join(wrong_type))
+            logger.warning('publishers of the wrong message type on the inputs or recorded '
+                           'topics (none of their messages arrives): ' + ', '.join(wrong_type))
         self._unmatched, self._wrong_type = unmatched, wrong_type
         me = (self.get_name(), self.get_namespace())
         duplicates = max(0, self.get_node_names_and_namespaces().count(me) - 1)

@@ -64,8 +64,9 @@ def test_a_publisher_of_the_wrong_type_is_reported_by_topic_type_and_node(eha):
         assert values['unmatched_publishers'] == '' and values['duplicate_nodes'] == '0'
         wait_until(lambda: warnings(node, expected), 10.0, what='the warning logged')
         (line,) = warnings(node, 'wrong message type')
-        assert line.endswith('publishers of the wrong message type on the inputs (none of '
-                             'their messages arrives): ' + expected), line
+        assert line.endswith('publishers of the wrong message type on the inputs or '
+                             'recorded topics (none of their messages arrives): '
+                             + expected), line
     wait_inputs(probe, diagnostics, lambda level, message, values:
                 values['wrong_type_publishers'] == '', 'the report cleared')
 

@@ -172,6 +172,24 @@ def test_a_burst_while_the_node_is_stopped_is_counted_recorded_or_lost(tmp_path)
     assert deserialize_message(raw_messages(run.path, IMU)[0][2], Imu) == imu(0)
 
 
+def test_a_publisher_of_the_wrong_type_on_a_recorded_topic_is_reported(tmp_path):
+    # Its messages never reach the node's subscription: the graph look says why.
+    with NodeProcess('-p', f'record_dir:={tmp_path}', '-p', RECORD_TOPICS) as node, \
+            RosProbe() as probe, RosProbe('float_sender') as sender:
+        diagnostics = probe.collect(DiagnosticArray, '/diagnostics')
+        sender.node.create_publisher(Float64, IMU, 10)
+        expected = f'{IMU} from /float_sender (std_msgs/msg/Float64, not sensor_msgs/msg/Imu)'
+
+        def reported():
+            return bool(diagnostics) and diagnostic_values(
+                diagnostics[-1], ': inputs')[2]['wrong_type_publishers'] == expected
+
+        probe.wait_for(reported, 30.0, 'the wrong type reported')
+        assert node.stop(signal.SIGINT) == 0, node.output()
+        assert ('publishers of the wrong message type on the inputs or recorded topics '
+                '(none of their messages arrives): ' + expected) in node.output()
+
+
 @pytest.mark.parametrize('value, reason', [
     ('["/aircraft/imu"]', "'/aircraft/imu' is not TOPIC:TYPE"),
     ('["aircraft/imu:sensor_msgs/msg/Imu"]', "topic 'aircraft/imu' is not absolute"),
