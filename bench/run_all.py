@@ -55,6 +55,8 @@ SCRIPTS = (
      ['--quick', '--domain-id', '{domain}']),
     ('recording_cost', ('recording', 'replay/plot'), [], ['--quick']),
     ('codec_cost', ('recording',), [], ['--quick']),
+    ('record_topics', ('recording',), ['--domain-id', '{domain}'],
+     ['--quick', '--domain-id', '{domain}']),
     ('plot_envelope', ('replay/plot',), [], ['--quick']),
     ('startup', ('start-up',), ['--domain-id', '{domain}'],
      ['--quick', '--domain-id', '{domain}']),

@@ -311,7 +311,21 @@ class EhaNode(LifecycleNode):
         self._reported_record_losses = {}
 
     def _on_recorded(self, topic, data, info):
-        """Hand a recorded extra's message to the recorder (the executor's thread)."""
+        """Record a recorded extra's message, then every message their queues hold.
+
+        The executor's callback: a burst (the state topics of one step) costs it one wake,
+        not one per message (the other subscriptions' wakes then find their queue empty).
+        """
+        self._record_taken(topic, data, info)
+        for other, subscription, _ in self._recorded:
+            for _ in range(TAKE_LIMIT):
+                taken = subscription.handle.take_message(subscription.msg_type, True)
+                if taken is None:
+                    break
+                self._record_taken(other, *taken)
+
+    def _record_taken(self, topic, data, info):
+        """Hand a recorded extra's message to the recorder."""
         recorder = self._recorder
         if recorder is not None:
             age_ns = 0 if self._sim_time else max(0, time.time_ns() - info['received_timestamp'])
@@ -353,7 +367,7 @@ class EhaNode(LifecycleNode):
                     break
                 data, info = taken
                 if recorder is not None and time.monotonic() < record_until:
-                    self._on_recorded(topic, data, info)
+                    self._record_taken(topic, data, info)
                 elif recorder is not None:
                     self._record_losses[f'{topic}/unrecorded_at_shutdown'] += 1
                 if info['received_timestamp'] > began_ns:
