@@ -6,7 +6,7 @@ Two measures, each against a node of one actuator (``config/eha.yaml``, no recor
 
 - **the cost of refusing an oversized message**: an ``EhaNode`` in this process, on sim
   time with no ``/clock`` (so nothing but the calls below takes its inputs), set up as
-  ``eha_node`` sets its process up (``eha_ros.ros.input_process``), gets ``MESSAGES``
+  ``eha_node`` sets its process up (``input_process.keep_freed_heap``), gets ``MESSAGES``
   messages from a publisher in another process; then its input take
   (``EhaNode._take_inputs``, the tick's first part) is called until all are taken, and
   the time per message is the total over the count. For a ``Float64MultiArray`` of
@@ -21,6 +21,9 @@ Two measures, each against a node of one actuator (``config/eha.yaml``, no recor
   timed with the stepping thread's CPU clock (a preemption does not count), quiet and
   while the largest accepted ``JointState`` floods it (as below): against the take's
   bound, ``INPUT_BUDGET_OF_STEP`` of a step period and the one message it finishes.
+  The same run gives the stepping thread's worst and 99th-percentile tick and the
+  messages applied per second during the flood, once with the node's other threads at
+  ``OTHER_THREADS_NICE`` (the node's default) and once with every thread at nice 0.
 - **the worst tick under a flood**: ``eha_node`` in real time, with a publisher in
   another process sending the largest accepted ``JointState`` as fast as it can for
   ``FLOOD_S`` s; the worst tick latency of the node's ``/diagnostics`` windows during the
@@ -172,27 +175,37 @@ def take_costs(messages, rounds, domain_id):
     return costs
 
 
-def take_cpu(domain_id):
-    """Return the worst thread CPU [ms] of one tick's input take, quiet and under a flood.
+def take_cpu(domain_id, nice):
+    """Return the stepping thread's figures, quiet and under a flood, the others at ``nice``.
 
-    An ``EhaNode`` in this process in real time (no recording), its take
-    (``EhaNode._take_inputs``, called by the stepping thread) timed with the thread's CPU
-    clock, which a preemption does not advance: what the take itself does in a tick.
+    An ``EhaNode`` in this process in real time (no recording), the process's threads
+    but its stepping thread at ``nice`` (``EhaNode(other_threads_nice=...)``; 0: all at
+    the same priority). Its take (``EhaNode._take_inputs``, called by the stepping
+    thread) timed with the thread's CPU clock, which a preemption does not advance: what
+    the take itself does in a tick; each tick (``EhaNode._tick``) on the steady clock.
+    ``{'take_quiet', 'take_flood', 'tick_quiet', 'tick_flood', 'tick_p99_flood'}`` [ms]
+    and ``applied_per_s``, the messages applied per second during the flood.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     from eha_ros.ros.node import EhaNode
     rclpy.init()
-    node = EhaNode(autostart=False, parameter_overrides=[Parameter('record', value=False)])
-    takes = []  # (steady time, thread CPU [ns])
-    take = node._take_inputs
+    node = EhaNode(autostart=False, other_threads_nice=nice,
+                   parameter_overrides=[Parameter('record', value=False)])
+    takes, ticks = [], []  # (steady time, thread CPU [ns]), (steady time, tick [ns])
+    take, tick = node._take_inputs, node._tick
 
     def timed_take():
         began = time.thread_time_ns()
         take()
         takes.append((time.monotonic(), time.thread_time_ns() - began))
-    node._take_inputs = timed_take
+
+    def timed_tick(now):
+        began = time.perf_counter_ns()
+        tick(now)
+        ticks.append((time.monotonic(), time.perf_counter_ns() - began))
+    node._take_inputs, node._tick = timed_take, timed_tick
     executor = SingleThreadedExecutor()
     executor.add_node(node)
 
@@ -209,17 +222,27 @@ def take_cpu(domain_id):
         publisher = _publisher('largest', 0, FLOOD_S, domain_id)
         publisher.stdout.readline()  # 'flooding'
         flood_from = time.monotonic()
-        spin_for(FLOOD_S)
+        spin_for(1.0)
+        applied_from, applied = time.monotonic(), node.inputs.commands
+        spin_for(FLOOD_S - 1.0)
         flood_to = time.monotonic()
+        applied_per_s = (node.inputs.commands - applied) / (flood_to - applied_from)
         publisher.wait(30)
     finally:
         node.stop()
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown()
-    quiet = [cpu for at, cpu in takes if quiet_from <= at < flood_from]
-    flood = [cpu for at, cpu in takes if flood_from + 1.0 <= at < flood_to]
-    return max(quiet) * 1e-6, max(flood) * 1e-6
+
+    def within(values, begin, end):
+        return sorted(value * 1e-6 for at, value in values if begin <= at < end)
+    quiet_ticks, flood_ticks = within(ticks, quiet_from, flood_from), \
+        within(ticks, flood_from + 1.0, flood_to)
+    return {'take_quiet': within(takes, quiet_from, flood_from)[-1],
+            'take_flood': within(takes, flood_from + 1.0, flood_to)[-1],
+            'tick_quiet': quiet_ticks[-1], 'tick_flood': flood_ticks[-1],
+            'tick_p99_flood': flood_ticks[int(0.99 * len(flood_ticks))],
+            'applied_per_s': applied_per_s}
 
 
 def flood_run(kind, domain_id, record=False):
@@ -292,16 +315,14 @@ def main():
     options = parser.parse_args()
     messages = 20 if options.quick else MESSAGES
     os.environ.update(_env(options.domain_id))
-    from eha_ros.ros.input_process import keep_freed_heap, set_reader_profile
+    from eha_ros.ros.input_process import keep_freed_heap, OTHER_THREADS_NICE
     from eha_ros.ros.node import INPUT_BUDGET_OF_STEP
     keep_freed_heap()  # as eha_node sets its process up
-    profile = set_reader_profile()
-    try:
-        costs = take_costs(messages, 1 if options.quick else ROUNDS, options.domain_id)
-        take_quiet_ms, take_flood_ms = take_cpu(options.domain_id)
-    finally:
-        if profile is not None:
-            os.remove(profile)
+    costs = take_costs(messages, 1 if options.quick else ROUNDS, options.domain_id)
+    # The stepping thread with the other threads at the node's nice, and at its own.
+    stepping = {nice: take_cpu(options.domain_id, nice) for nice in (OTHER_THREADS_NICE, 0)}
+    take_quiet_ms = stepping[OTHER_THREADS_NICE]['take_quiet']
+    take_flood_ms = stepping[OTHER_THREADS_NICE]['take_flood']
     size_mb = OVERSIZED_VALUES * 8 / 1e6
     print(f'take, per message: oversized ({size_mb:g} MB) {costs["oversized"]:.1f} us, '
           f'its raw take by a bare rclpy subscription {costs["transport"]:.1f} us, '
@@ -311,6 +332,12 @@ def main():
     take_bound_ms = INPUT_BUDGET_OF_STEP * 1.0 + costs['largest'] * 1e-3
     print(f'worst input take, thread CPU: quiet {take_quiet_ms:.3f} ms, during a flood of the '
           f'largest message {take_flood_ms:.3f} ms (bound {take_bound_ms:.3f} ms)')
+    for nice, figures in stepping.items():
+        print(f'other threads at nice {nice}: worst input take {figures["take_flood"]:.3f} ms '
+              f'CPU, worst tick quiet {figures["tick_quiet"]:.2f} ms, during the flood '
+              f'{figures["tick_flood"]:.2f} ms (99th percentile '
+              f'{figures["tick_p99_flood"]:.2f} ms), {figures["applied_per_s"]:.0f} '
+              'messages applied per second')
     ticks = {kind: flood_run(kind, options.domain_id) for kind in ('largest', 'oversized')}
     for kind, (quiet, flood, _) in ticks.items():
         print(f'worst tick: quiet {quiet:.2f} ms, during a flood of the {kind} message '
@@ -332,6 +359,14 @@ def main():
                    baseline='worst input take, quiet', baseline_value=take_quiet_ms,
                    target=f'<= {take_bound_ms:.3g} ms (half a step period and one message)',
                    met=take_flood_ms <= take_bound_ms),
+            *(figure(subject, f'{name} of the stepping thread during a flood of the largest '
+                     f'message, the other threads at nice {OTHER_THREADS_NICE}',
+                     stepping[OTHER_THREADS_NICE][key], unit,
+                     baseline='every thread at nice 0', baseline_value=stepping[0][key])
+              for name, key, unit in (('worst tick', 'tick_flood', 'ms'),
+                                      ('99th percentile tick', 'tick_p99_flood', 'ms'),
+                                      ('messages applied per second', 'applied_per_s',
+                                       '1/s'))),
             *(figure(subject, f'worst tick during a flood of the {kind} message',
                      ticks[kind][1], 'ms', baseline='worst tick, quiet',
                      baseline_value=ticks[kind][0]) for kind in ('largest', 'oversized')),

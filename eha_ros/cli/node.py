@@ -32,7 +32,7 @@ from rclpy.validate_node_name import validate_node_name
 from .arguments import wants_help
 from .stop_signals import StopSignals
 from ..model.parameters import ParameterError
-from ..ros.input_process import keep_freed_heap, set_reader_profile
+from ..ros.input_process import keep_freed_heap
 from ..ros.rclpy_private import RCLError, UnknownROSArgsError
 
 if TYPE_CHECKING:  # the node and the recorder load the kernels: imported by main()
@@ -244,7 +244,6 @@ def main(args=None, managed: bool = False) -> int:
     from ..ros.node import EhaNode, SPIN_TIMEOUT_S  # loads the kernels (numba's cache)
     node = None
     keep_freed_heap()
-    profile = set_reader_profile()  # before rclpy.init creates the participant
     try:
         try:
             check_remapped_names(args)
@@ -278,8 +277,6 @@ def main(args=None, managed: bool = False) -> int:
             node.close_recorder()
             node.destroy_node()
         rclpy.try_shutdown()
-        if profile is not None:
-            os.remove(profile)
     return 0
 
 

@@ -38,6 +38,8 @@ __all__ = [
     'decode_bool',
     'decode_float64',
     'decode_float64_multi_array',
+    'decode_float64_multi_array_end',
+    'decode_joint_state_end',
     'decode_joint_state_fields',
     'decode_joint_states',
     'decode_parameter_event',
@@ -461,7 +463,7 @@ class CdrReader:
         end = self.offset + size
         if size < 1 or end > len(self.data):
             raise CdrDecodeError('bad string length %d' % size)
-        text = bytes(self.data[self.offset:end - 1]).decode()
+        text = _text(self.data, self.offset, end - 1)
         self.offset = end
         self.sized += size
         return text
@@ -477,8 +479,26 @@ class CdrReader:
         return self._take((_double_run if code == 'd' else _int64_run)(count), 8)
 
     def strings(self):
-        """Read a sequence of strings."""
-        return [self.string() for _ in range(self.u32())]
+        """Read a sequence of strings, each as :meth:`string` reads it, in one loop."""
+        count = self.u32()
+        data, offset = self.data, self.offset
+        # Each string is 4-aligned, and the size count stays a multiple of 4 from the
+        # offset (only an empty sequence of 64-bit values moves it, by 4): both move alike.
+        moved = self.sized - offset
+        length, unpack = len(data), _U32.unpack_from
+        texts = []
+        for _ in range(count):
+            offset += -offset % 4
+            if offset + 4 > length:
+                raise CdrDecodeError('payload too short')
+            size = unpack(data, offset)[0]
+            start = offset + 4
+            offset = start + size
+            if size < 1 or offset > length:
+                raise CdrDecodeError('bad string length %d' % size)
+            texts.append(_text(data, start, offset - 1))
+        self.offset, self.sized = offset, offset + moved
+        return texts
 
     def skip_layout(self):
         """Read past a ``std_msgs/MultiArrayLayout`` (its dimensions and data_offset)."""
@@ -495,8 +515,15 @@ class CdrReader:
         (``sized``: with the alignment of each empty sequence of 64-bit values), what
         rclpy's ``serialize_message`` writes.
         """
-        if len(self.data) > max(self.offset + 3, self.sized):
+        if self.strict_end() is None:
             raise CdrDecodeError('%d bytes after the message' % (len(self.data) - self.offset))
+
+    def strict_end(self):
+        """Return the offset read when what follows is at most that padding, else None.
+
+        What a strict reader reads of the payload (:meth:`check_end`).
+        """
+        return self.offset if len(self.data) <= max(self.offset + 3, self.sized) else None
 
     def octets(self):
         """Read a sequence of octets as bytes."""
@@ -523,6 +550,28 @@ def decode_joint_state_fields(data, strict=False):
     if strict:
         reader.check_end()
     return fields
+
+
+def decode_joint_state_end(data):
+    """Return ``(fields, end)``: :func:`decode_joint_state_fields` and the strict length.
+
+    ``end``: the length a strict reader reads (:func:`strict_length`), None when more
+    than a serializer's padding follows the message (a reader that is not strict still
+    decodes the fields). One reading for both.
+
+    :raises CdrDecodeError: if the payload is not a ``JointState``.
+    """
+    reader = CdrReader(data)
+    fields = _read_joint_state(reader)
+    return fields, reader.strict_end()
+
+
+def _text(data, start, end):
+    """Return ``data[start:end]`` decoded as UTF-8 (a ``CdrDecodeError`` if it is not)."""
+    try:
+        return str(data[start:end], 'utf-8')
+    except UnicodeDecodeError:
+        raise CdrDecodeError('a string that is not UTF-8') from None
 
 
 def _read_joint_state(reader):
@@ -627,16 +676,29 @@ def decode_float64_multi_array(data, strict=False):
     :param strict: also refuse a payload with more than its alignment padding after it.
     :raises CdrDecodeError: if the payload is not such a message.
     """
+    values, end = decode_float64_multi_array_end(data)
+    if strict and end is None:
+        raise CdrDecodeError('bytes after the message')
+    return values
+
+
+def decode_float64_multi_array_end(data):
+    """Return ``(values, end)``: :func:`decode_float64_multi_array` and the strict length.
+
+    ``end`` as :func:`decode_joint_state_end` has it.
+
+    :raises CdrDecodeError: if the payload is not a ``Float64MultiArray``.
+    """
     if data[:8] == _EMPTY_LAYOUT and len(data) >= 16:  # what every sender sends: unpack it
         count = _U32.unpack_from(data, 12)[0]
         end = 20 + 8 * count if count else 16
-        if end <= len(data) and not (strict and len(data) - end > 3):
-            return _double_run(count).unpack_from(data, 20) if count else ()
+        if end <= len(data):
+            # The size count of an empty sequence of doubles holds its alignment (20).
+            strict = end if len(data) <= max(end + 3, end if count else 20) else None
+            return (_double_run(count).unpack_from(data, 20) if count else ()), strict
     reader = CdrReader(data)  # dimensions, or a payload to refuse: field by field
     values = _read_float64_multi_array(reader)
-    if strict:
-        reader.check_end()
-    return values
+    return values, reader.strict_end()
 
 
 def encode_float64_multi_array(values, label=None):

@@ -33,8 +33,8 @@ from typing import Dict, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .cdr import (CdrDecodeError, decode_float64, decode_float64_multi_array,
-                  decode_joint_state_fields, is_plain_float64, plain_float64_values,
+from .cdr import (CdrDecodeError, decode_float64, decode_float64_multi_array_end,
+                  decode_joint_state_end, is_plain_float64, plain_float64_values,
                   strict_length)
 from ..model.actuators import Actuators
 
@@ -66,7 +66,9 @@ class InputResult(NamedTuple):
     """What a message did: ``accepted`` and ``rejected`` values, ``reason`` of a rejection.
 
     ``actuators``: the indices of the actuators whose value it set; ``malformed``: the
-    payload is not a message of the topic's type (rejected whole).
+    payload is not a message of the topic's type (rejected whole); ``clean``: what a
+    recorder keeps of it, :func:`clean_payload` from the same reading (None: not a
+    message a strict reader decodes as the topic's type).
     """
 
     accepted: int
@@ -74,6 +76,7 @@ class InputResult(NamedTuple):
     reason: str = ''
     actuators: Tuple[int, ...] = ()
     malformed: bool = False
+    clean: Optional[bytes] = None
 
 
 def input_topics(actuators: Actuators) -> Tuple[InputTopic, ...]:
@@ -127,6 +130,7 @@ def clean_payload(msg_type: str, data: bytes) -> Optional[bytes]:
     of alignment (``cdr.strict_length``: rclpy's ``serialize_message`` leaves up to 8
     bytes after an empty sequence of doubles, which ``rosbags`` refuses). The values
     decoded are the same either way; None when the payload is not such a message.
+    (:func:`apply_input` finds the same, as ``InputResult.clean``, from its own reading.)
     """
     if msg_type == FLOAT64:
         return data if is_plain_float64(data) else None
@@ -134,7 +138,14 @@ def clean_payload(msg_type: str, data: bytes) -> Optional[bytes]:
         length = strict_length(data, msg_type)
     except CdrDecodeError:
         return None
-    return data if len(data) - length <= 3 else bytes(data[:length])
+    return _clean(data, length)
+
+
+def _clean(data, end):
+    """Return ``data`` cut at the strict length ``end`` beyond its alignment (None: None)."""
+    if end is None:
+        return None
+    return data if len(data) - end <= 3 else bytes(data[:end])
 
 
 def _not_finite(value):
@@ -159,46 +170,59 @@ def _unknown_names(unknown, index):
 
 
 def apply_input(topic: InputTopic, data: bytes, index: Dict[str, int],
-                values) -> InputResult:
+                values, explain: bool = True) -> InputResult:
     """Apply one message of ``topic`` to ``values`` (the commands or the loads, in place).
 
     :param index: ``{actuator name: index}`` (``Actuators.index``).
     :param values: the array (or list) of the quantity ``topic.quantity``, one per
         actuator; only accepted values are written.
+    :param explain: give the ``reason`` of a rejection for unknown names in full (with
+        the actuator a name was meant for: string matching, the dearest part); False
+        (a caller that will not show it): only their count.
     """
-    try:
-        if topic.msg_type == FLOAT64:
+    if topic.msg_type == FLOAT64:
+        clean = data if is_plain_float64(data) else None
+        try:
             value = decode_float64(data)
-            if not math.isfinite(value):
-                return InputResult(0, 1, _not_finite(value))
-            values[topic.actuator] = value
-            return InputResult(1, 0, '', (topic.actuator,))
+        except CdrDecodeError as error:
+            return InputResult(0, 1, str(error), malformed=True)
+        if not math.isfinite(value):
+            return InputResult(0, 1, _not_finite(value), clean=clean)
+        values[topic.actuator] = value
+        return InputResult(1, 0, '', (topic.actuator,), clean=clean)
+    try:
         if topic.msg_type == FLOAT64_ARRAY:
-            array = decode_float64_multi_array(data)
-            if len(array) != len(values):
-                return InputResult(0, 1, f'{len(array)} values for {len(values)} actuators')
-            pairs = list(enumerate(array))
+            array, end = decode_float64_multi_array_end(data)
         else:
-            _, names, position, _, effort = decode_joint_state_fields(data)
-            given = position if topic.quantity == COMMAND else effort
-            field = 'position' if topic.quantity == COMMAND else 'effort'
-            if len(given) != len(names) or not names:
-                return InputResult(0, 1, f'{len(given)} {field} values for '
-                                   f'{len(names)} names')
-            unknown = [name for name in names if name not in index]
-            pairs = [(index[name], value) for name, value in zip(names, given)
-                     if name in index]
-            if unknown:
-                written = _write(pairs, values)
-                return InputResult(len(written), len(names) - len(written),
-                                   _unknown_names(unknown, index), written)
+            (_, names, position, _, effort), end = decode_joint_state_end(data)
     except CdrDecodeError as error:
         return InputResult(0, 1, str(error), malformed=True)
+    clean = _clean(data, end)
+    if topic.msg_type == FLOAT64_ARRAY:
+        if len(array) != len(values):
+            return InputResult(0, 1, f'{len(array)} values for {len(values)} actuators',
+                               clean=clean)
+        pairs = list(enumerate(array))
+    else:
+        given = position if topic.quantity == COMMAND else effort
+        if len(given) != len(names) or not names:
+            field = 'position' if topic.quantity == COMMAND else 'effort'
+            return InputResult(0, 1, f'{len(given)} {field} values for {len(names)} names',
+                               clean=clean)
+        pairs = [(index[name], value) for name, value in zip(names, given) if name in index]
+        if len(pairs) < len(names):
+            unknown = [name for name in names if name not in index]
+            written = _write(pairs, values)
+            reason = (_unknown_names(unknown, index) if explain
+                      else f'{len(unknown)} unknown actuator name(s)')
+            return InputResult(len(written), len(names) - len(written), reason, written,
+                               clean=clean)
     written = _write(pairs, values)
     if len(written) < len(pairs):
         bad = next(value for _, value in pairs if not math.isfinite(value))
-        return InputResult(len(written), len(pairs) - len(written), _not_finite(bad), written)
-    return InputResult(len(written), 0, '', written)
+        return InputResult(len(written), len(pairs) - len(written), _not_finite(bad), written,
+                           clean=clean)
+    return InputResult(len(written), 0, '', written, clean=clean)
 
 
 def plain_values(topic: InputTopic, payloads: Sequence[bytes]) -> Tuple[np.ndarray, np.ndarray]:

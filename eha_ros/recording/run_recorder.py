@@ -39,8 +39,8 @@ from ..model.fleet import write_state
 from ..model.layout import new_arrays
 
 __all__ = ['MAX_QUEUED', 'RESUME_FREE_BYTES', 'RESUME_RETRY_S', 'RunRecorder',
-           'WRITER_PERIOD_S', 'bag_custom_data', 'record_simulation', 'run_file_path',
-           'run_metadata']
+           'UNREAD', 'WRITER_PERIOD_S', 'bag_custom_data', 'record_simulation',
+           'run_file_path', 'run_metadata']
 
 WRITER_PERIOD_S = 0.05
 # Messages the writer may fall behind by (about 25 s of a 1 kHz run) before dropping.
@@ -60,6 +60,7 @@ RESUME_FREE_BYTES = 256 * 1024
 # The writer behind by more than this share of ``max_queued``: the status is WARN.
 _BEHIND_WARN_SHARE = 0.1
 _RESUME = object()  # queued at a resume: what was queued before it belongs to the gap
+UNREAD = object()  # on_input's clean: the payload not decoded by the caller
 
 
 def run_metadata(info: RunInfo) -> Dict[str, Dict[str, str]]:
@@ -225,18 +226,22 @@ class RunRecorder:
             self._thread.start()
 
     def on_input(self, role: str, data: bytes, receive_time_ns: int, step: int,
-                 age_ns: int = 0) -> None:
+                 age_ns: int = 0, clean=UNREAD) -> None:
         """Record an input as received (``role``: its input topic's); step = steps done.
 
         ``receive_time_ns``: when the node took it (the message's log time); ``age_ns``:
         how long before that it arrived (its publish time is the log time less the age).
         A payload that a strict reader would not decode as the input's type goes, as its
-        bytes, on the role's ``undecodable`` channel.
+        bytes, on the role's ``undecodable`` channel. ``clean``: what a caller that has
+        decoded the payload found (``InputResult.clean`` of ``apply_input``: the payload
+        to record, None for undecodable); ``UNREAD``: the recorder reads it
+        (``input_messages.clean_payload``).
         """
         if not self._recording(1, step):
             return
         msg_type, source = self._inputs[role]
-        clean = clean_payload(msg_type, data)
+        if clean is UNREAD:
+            clean = clean_payload(msg_type, data)
         if clean is not None:
             sequence = self._emit(self._channels[role], clean, receive_time_ns,
                                   receive_time_ns - age_ns)

@@ -11,6 +11,8 @@ import collections
 import re
 from typing import Mapping
 
+from .run_recorder import UNREAD
+
 __all__ = ['check_take_name', 'RecorderTee', 'TakeRecorder']
 
 _TAKE_NAME = re.compile(r'[A-Za-z0-9][A-Za-z0-9_.-]*\Z')
@@ -51,9 +53,10 @@ class TakeRecorder:
         """Open the take's file with the identity ``info``."""
         self.recorder.on_start(info)
 
-    def on_input(self, role, data, receive_time_ns, step, age_ns=0) -> None:
+    def on_input(self, role, data, receive_time_ns, step, age_ns=0, clean=UNREAD) -> None:
         """Record an input."""
-        self.recorder.on_input(role, data, receive_time_ns, step - self.first_step, age_ns)
+        self.recorder.on_input(role, data, receive_time_ns, step - self.first_step, age_ns,
+                               clean)
 
     def on_step_failed(self, step, time_ns) -> None:
         """Record a failed step."""

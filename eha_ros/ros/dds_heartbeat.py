@@ -1,4 +1,4 @@
-"""Fast DDS profiles for this package's processes: heartbeats, acknowledgements, takes.
+"""Fast DDS profiles for this package's processes: heartbeats and acknowledgements.
 
 A reliable writer learns that its sample arrived only at the reader's next acknowledgement,
 which Fast DDS solicits with a heartbeat every 3 s by default; ``wait_for_all_acked`` then
@@ -6,9 +6,7 @@ takes seconds. Lock-step players (``eha_replay --publish --clock``, the tests' p
 a few milliseconds for their own writers through ``FASTRTPS_DEFAULT_PROFILES_FILE``. The
 reader answers a heartbeat after its ``heartbeatResponseDelay`` (5 ms by default): a
 process whose readers' acknowledgements another waits for at every step (the actuator
-node in the lock-step aircraft loop) can have them answer at once. A take waits for the
-reader's lock up to its ``max_blocking_time`` (100 ms by default; ``eha_node`` bounds it,
-``input_process``).
+node in the lock-step aircraft loop) can have them answer at once.
 """
 
 import os
@@ -25,13 +23,12 @@ def _duration(tag: str, ns: int) -> str:
     return f'<{tag}><sec>{sec}</sec><nanosec>{nanosec}</nanosec></{tag}>'
 
 
-def write_profile(heartbeat_ns: Optional[int] = None, response_delay_ns: Optional[int] = None,
-                  take_wait_ns: Optional[int] = None) -> str:
+def write_profile(heartbeat_ns: Optional[int] = None,
+                  response_delay_ns: Optional[int] = None) -> str:
     """Write a profile of default writer and reader settings to a temporary file; return it.
 
     ``heartbeat_ns``: the writers' heartbeat period; ``response_delay_ns``: the readers'
-    heartbeat response delay; ``take_wait_ns``: the longest a take waits for its reader's
-    lock (each [ns]; None: Fast DDS's default). The caller sets
+    heartbeat response delay (each [ns]; None: Fast DDS's default). The caller sets
     ``os.environ[PROFILES_VARIABLE]`` to the path before rclpy creates its participant
     (or passes it to a child process), and removes the file when done.
     """
@@ -41,15 +38,10 @@ def write_profile(heartbeat_ns: Optional[int] = None, response_delay_ns: Optiona
         parts += ['  <data_writer profile_name="eha_writer" is_default_profile="true">',
                   f'    <times>{_duration("heartbeatPeriod", heartbeat_ns)}</times>',
                   '  </data_writer>']
-    if response_delay_ns is not None or take_wait_ns is not None:
-        parts.append('  <data_reader profile_name="eha_reader" is_default_profile="true">')
-        if take_wait_ns is not None:
-            parts.append('    <qos><reliability>'
-                         f'{_duration("max_blocking_time", take_wait_ns)}</reliability></qos>')
-        if response_delay_ns is not None:
-            parts.append(
-                f'    <times>{_duration("heartbeatResponseDelay", response_delay_ns)}</times>')
-        parts.append('  </data_reader>')
+    if response_delay_ns is not None:
+        parts += ['  <data_reader profile_name="eha_reader" is_default_profile="true">',
+                  f'    <times>{_duration("heartbeatResponseDelay", response_delay_ns)}</times>',
+                  '  </data_reader>']
     parts.append('</profiles>\n')
     with tempfile.NamedTemporaryFile('w', suffix='.xml', prefix='eha_dds_',
                                      delete=False) as profile:

@@ -1,52 +1,37 @@
-"""What the ``eha_node`` process sets before its first input, so that a flood costs a tick little.
+"""What the ``eha_node`` process sets so that a flood of inputs costs its stepping thread little.
 
-Two process-wide settings, made by the program before rclpy creates its participant:
-
-- **the take's wait on the middleware**: Fast DDS takes a sample under its reader's lock,
-  which the reception thread holds for every sample it receives, and waits for it up to
-  the reader's ``max_blocking_time`` (100 ms by default). Under a flood the reception
-  thread takes the lock back sample after sample, so a take can wait that long, and the
-  tick with it. :func:`set_reader_profile` gives the process's readers a default profile
-  of ``READER_WAIT_US``: a take that cannot have the lock by then returns nothing, and
-  the message stays queued for the next tick. (A profile file the user has set is kept.)
 - **the heap**: glibc gives a freed block larger than its thresholds back to the kernel
   (``munmap``, or the heap trimmed), so every large message taken costs its pages'
   faults again when the next one is copied. :func:`keep_freed_heap` keeps blocks up to
   ``HEAP_MMAP_BYTES`` on the heap and up to ``HEAP_TRIM_BYTES`` of free heap before it is
   trimmed: what a flood of large messages takes and frees is reused, and the memory
-  above that goes back after it.
+  above that goes back after it. The program calls it before rclpy starts.
+- **the other threads' priority**: the middleware's reception thread copies every
+  message of a flood into the subscription's queue, on the same 2 cores as the stepping
+  thread. Without real-time privileges a process cannot raise a thread's priority, but
+  it may lower one: :func:`lower_other_threads` gives every thread but the stepping
+  thread a nice of ``OTHER_THREADS_NICE`` (``EhaNode`` does it when its stepping thread
+  starts), so that under load the stepping thread is the one the kernel runs first.
 
-No rclpy (the profile is a file and an environment variable, the heap a C call).
+A take does not wait a bounded time for the middleware: Fast DDS 2.14 takes a sample
+under its reader's lock and honours the reader's ``max_blocking_time`` there only when
+built with ``HAVE_STRICT_REALTIME`` (ROS's build is not: ``fastrtps/config.h``), so a
+take waits until the reception thread lets the lock go. No rclpy.
 """
 
 import ctypes
 import ctypes.util
 import os
-from typing import Optional
+from typing import Dict
 
-from .dds_heartbeat import PROFILES_VARIABLE, write_profile
+__all__ = ['HEAP_MMAP_BYTES', 'HEAP_TRIM_BYTES', 'keep_freed_heap', 'lower_other_threads',
+           'OTHER_THREADS_NICE', 'thread_nices']
 
-__all__ = ['HEAP_MMAP_BYTES', 'HEAP_TRIM_BYTES', 'keep_freed_heap', 'READER_WAIT_US',
-           'set_reader_profile']
-
-READER_WAIT_US = 100  # the longest a take waits for the middleware's reader lock [us]
+# The nice of the eha node's threads other than its stepping thread (lower_other_threads).
+OTHER_THREADS_NICE = 10
 HEAP_MMAP_BYTES = 4 * 2 ** 20
 HEAP_TRIM_BYTES = 16 * 2 ** 20
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
-
-
-def set_reader_profile() -> Optional[str]:
-    """Give this process's Fast DDS readers a take wait of ``READER_WAIT_US``; return the file.
-
-    Call before rclpy creates the participant (``rclpy.init``); the caller removes the
-    file when done. None (nothing set) when ``FASTRTPS_DEFAULT_PROFILES_FILE`` is already
-    set: the user's profile holds.
-    """
-    if os.environ.get(PROFILES_VARIABLE):
-        return None
-    path = write_profile(take_wait_ns=READER_WAIT_US * 1000)
-    os.environ[PROFILES_VARIABLE] = path
-    return path
 
 
 def keep_freed_heap() -> bool:
@@ -62,3 +47,33 @@ def keep_freed_heap() -> bool:
     mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
     return bool(mallopt(_M_MMAP_THRESHOLD, HEAP_MMAP_BYTES)
                 and mallopt(_M_TRIM_THRESHOLD, HEAP_TRIM_BYTES))
+
+
+def thread_nices() -> Dict[int, int]:
+    """Return ``{thread id: nice}`` of this process's threads (``/proc/self/task``)."""
+    nices = {}
+    for name in os.listdir('/proc/self/task'):
+        try:
+            nices[int(name)] = os.getpriority(os.PRIO_PROCESS, int(name))
+        except OSError:  # ended since the listing
+            continue
+    return nices
+
+
+def lower_other_threads(keep: int, nice: int) -> int:
+    """Give every thread of this process but ``keep`` (a thread id) at least ``nice``.
+
+    An unprivileged process may raise a thread's nice (lower its priority), not lower
+    it: the thread ``keep`` stays as it is, the others yield the CPU to it. A thread
+    created later inherits its creator's nice. Returns how many threads were changed.
+    """
+    changed = 0
+    for tid, current in thread_nices().items():
+        if tid == keep or current >= nice:
+            continue
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, nice)
+        except OSError:  # ended since the listing
+            continue
+        changed += 1
+    return changed

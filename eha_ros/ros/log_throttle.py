@@ -21,6 +21,10 @@ class LogThrottle:
         self._period_ns = round(period_s * 1e9)
         self._next_ns = 0
 
+    def due(self) -> bool:
+        """Return whether a call now would return True (the period is left as it is)."""
+        return time.monotonic_ns() >= self._next_ns
+
     def __call__(self) -> bool:
         """Return True when a message may be logged now (and start a new period)."""
         now = time.monotonic_ns()

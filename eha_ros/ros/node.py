@@ -34,6 +34,7 @@ from std_srvs.srv import Trigger
 from .clock_stepper import ClockStepper
 from .diagnostics import (actuator_status, ActuatorCounters, input_status, InputCounters,
                           timing_status)
+from .input_process import lower_other_threads, OTHER_THREADS_NICE
 from .input_subscription import messages_waiting, TakenSubscription
 from .log_throttle import LogThrottle
 from .message_types import message_class
@@ -41,7 +42,7 @@ from .parameter_descriptors import (as_declared_type, close_matches, fault_descr
                                     node_descriptors, NODE_PARAMETER_DEFAULTS,
                                     physical_descriptor, preset_descriptor,
                                     UndeclaredParameterError)
-from .rclpy_private import parameter_overrides, RCLError
+from .rclpy_private import parameter_overrides, RCLError, StepLogger
 from .. import __version__, MODEL_NAMES
 from ..model.actuators import Actuators, FAULT_PREFIX
 from ..model.command_watchdog import arrival_steps_done, check_watchdog, CommandWatchdog
@@ -140,10 +141,16 @@ class EhaNode(LifecycleNode):
     """
 
     def __init__(self, recorder=None, autostart: bool = True, managed: bool = False,
-                 on_configure=None, **node_kwargs) -> None:
-        """Declare the parameters; unmanaged, configure and activate (see the class)."""
+                 on_configure=None, other_threads_nice: int = OTHER_THREADS_NICE,
+                 **node_kwargs) -> None:
+        """Declare the parameters; unmanaged, configure and activate (see the class).
+
+        ``other_threads_nice``: the nice the real-time stepping thread gives the
+        process's other threads (``input_process.lower_other_threads``; 0: none).
+        """
         super().__init__('eha', enable_communication_interface=managed, **node_kwargs)
         self._managed = managed
+        self._other_threads_nice = int(other_threads_nice)
         self._on_configure = on_configure
         self._run_recorder = self._take = self._recorder = None
         self._thread = None
@@ -225,7 +232,9 @@ class EhaNode(LifecycleNode):
         n = len(self.actuators)
         self._worst_steps_behind = 0
         self.inputs = InputCounters()
-        # The stepping thread's warnings, at most one per WARN_THROTTLE_S each.
+        # The stepping thread's warnings, at most one per WARN_THROTTLE_S each, logged
+        # without rclpy's search for the caller (StepLogger).
+        self._step_log = StepLogger(self.get_logger().name)
         self._rejected_input_log = LogThrottle(WARN_THROTTLE_S)
         self._oversized_log = LogThrottle(WARN_THROTTLE_S)
         self._lost_log = LogThrottle(WARN_THROTTLE_S)
@@ -598,6 +607,7 @@ class EhaNode(LifecycleNode):
         if take.error is not None:
             take.close()
             raise ValueError(f'take not recorded: {take.error}')
+        self._lower_other_threads()  # the take's writer thread, made by this one
         self._take = take
         self._hook_recorders()
         return f'take {path}: recording from step {self.fleet.steps + 1}'
@@ -903,12 +913,13 @@ class EhaNode(LifecycleNode):
                 # How long ago it arrived (the backlog a tick takes late is not fresh);
                 # under sim time every input is taken at its step.
                 age_ns = 0 if self._sim_time else max(0, time.time_ns() - arrived_ns)
-                if recorder is not None:
-                    recorder.on_input(topic.role, data, self.get_clock().now().nanoseconds,
-                                      steps, age_ns)
                 command = topic.quantity == COMMAND
+                explain = self._rejected_input_log.due()  # the reason is logged
                 result = apply_input(topic, data, index,
-                                     self._commands if command else self._loads)
+                                     self._commands if command else self._loads, explain)
+                if recorder is not None:  # what apply_input read of it, not read again
+                    recorder.on_input(topic.role, data, self.get_clock().now().nanoseconds,
+                                      steps, age_ns, clean=result.clean)
                 if command:
                     if result.actuators:
                         self.watchdog.commanded(
@@ -922,7 +933,7 @@ class EhaNode(LifecycleNode):
                     counters.loads_rejected += result.rejected
                 counters.malformed += result.malformed
                 if result.rejected and self._rejected_input_log():
-                    self.get_logger().warning(
+                    self._step_log.warning(
                         f'{topic.topic}: {result.rejected} value(s) rejected: {result.reason}; '
                         'keeping the last good value (more in the next '
                         f'{WARN_THROTTLE_S:g} s are counted on /diagnostics, not logged)')
@@ -934,7 +945,7 @@ class EhaNode(LifecycleNode):
         self.inputs.oversized += 1
         self._losses[f'{topic.role}/oversized'] += 1
         if self._oversized_log():
-            self.get_logger().warning(
+            self._step_log.warning(
                 f'{name}: a message of {size} bytes refused unread: a node of '
                 f'{len(self.actuators)} actuator(s) takes at most {limit} bytes there '
                 f'(more in the next {WARN_THROTTLE_S:g} s are counted on /diagnostics, '
@@ -950,7 +961,7 @@ class EhaNode(LifecycleNode):
                 self._losses[key] = lost
                 self.inputs.lost += rise
                 if self._lost_log():
-                    self.get_logger().warning(
+                    self._step_log.warning(
                         f'{taker.topic_name}: {rise} message(s) lost on the way (the '
                         'sender could not keep them while the queue was full)')
 
@@ -1008,9 +1019,8 @@ class EhaNode(LifecycleNode):
     def _drain_taker(self, taker):
         """Yield the queued messages of ``taker`` as ``take_all`` does, to the queue's end.
 
-        A take returns nothing when the middleware's reader lock stays busy (a sender
-        still sending, ``input_process``) as when the queue is empty: the wait set tells
-        them apart, a few times over.
+        A take returns nothing once the queue is empty; a message that arrived between
+        that take and the wait set's look is taken on the next pass, a few times over.
         """
         for _ in range(DRAIN_RETRIES):
             yield from taker.take_all(TAKE_LIMIT * 100)
@@ -1068,8 +1078,22 @@ class EhaNode(LifecycleNode):
 
     # -- stepping -----------------------------------------------------------------------
 
+    def _lower_other_threads(self):
+        """Give the process's threads but the stepping thread ``other_threads_nice``.
+
+        The middleware's reception and event threads (which copy a flood into the
+        subscriptions' queues), the executor and the recorders' writers then yield the
+        CPU to the stepping thread, which keeps its own priority. A thread created later
+        inherits its creator's nice: only the stepping thread's own (a take's writer) are
+        lowered here after they start.
+        """
+        thread = self._thread
+        if self._other_threads_nice > 0 and thread is not None and thread.native_id:
+            lower_other_threads(thread.native_id, self._other_threads_nice)
+
     def _run_real_time(self):
         """Tick at the due time of each step until ``stop`` (the stepping thread)."""
+        self._lower_other_threads()
         now = time.monotonic_ns()
         self._ros_offset_ns = self.get_clock().now().nanoseconds - now
         self.stepper.start(now, self.fleet.steps)
@@ -1125,7 +1149,7 @@ class EhaNode(LifecycleNode):
             step = fleet.steps + 1
             engaged = watchdog.before_step(step - 1, self._commands, fleet)
             if engaged:
-                self.get_logger().warning(
+                self._step_log.warning(
                     f'step {step}: no command for {watchdog.timeout_s:g} s: '
                     + ', '.join(self.actuators.names[i] for i in engaged)
                     + f' to the safe state ({watchdog.action}) until the next command')
@@ -1134,7 +1158,7 @@ class EhaNode(LifecycleNode):
             except FloatingPointError as error:
                 self._failed_steps += fleet.failed
                 if self._failed_step_log():
-                    self.get_logger().error(f'step {step}: {error}')
+                    self._step_log.error(f'step {step}: {error}')
                 if fleet.failed.all():
                     self.failed_steps += 1
                     if recorder is not None:

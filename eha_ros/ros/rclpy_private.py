@@ -3,21 +3,24 @@
 rclpy has no public way to create a subscription that no executor serves, to ask a
 subscription whether a message waits without taking it, to read its message-lost count
 without an executor, to read a node's parameter
-overrides before declaring them, or to catch rcl's own start-up errors by type. These
+overrides before declaring them, to catch rcl's own start-up errors by type, or to log
+without its search for the caller's source file. These
 names stand for the private ones that do; test/ros/test_rclpy_private.py checks each of
 them against the installed rclpy, so an rclpy upgrade that moves one fails there, by
 name, rather than inside the node.
 """
 
+import sys
 from typing import Dict
 
 from rclpy.event_handler import QoSSubscriptionEventType
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-__all__ = ['message_lost_event', 'parameter_overrides', 'RCLError', 'Subscription',
-           'UnknownROSArgsError', 'WaitSet']
+__all__ = ['message_lost_event', 'parameter_overrides', 'RCLError', 'StepLogger',
+           'Subscription', 'UnknownROSArgsError', 'WaitSet']
 
 # rcl's subscription on a node's handle: take_message, get_publisher_count,
 # get_topic_name, destroy_when_not_in_use, pointer.
@@ -47,3 +50,36 @@ def message_lost_event(subscription):
     with subscription:
         return _rclpy.EventHandle(subscription,
                                   QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST)
+
+
+class StepLogger:
+    """A logger of ``name`` (a node's ``get_logger().name``) for the node's stepping thread.
+
+    rclpy's logger finds the caller's frame and source file at every call
+    (``inspect.getframeinfo`` and ``os.path.realpath``): a few tenths of a millisecond,
+    the cost of a tick's input take under a flood. This one hands the message straight to
+    rcutils' log call, which checks the logger's level and writes to the same outputs
+    (console, ``/rosout``, the log file), with the caller's function, file and line read
+    from its frame.
+    """
+
+    def __init__(self, name: str) -> None:
+        """Log as the logger ``name``."""
+        self.name = name
+
+    def _log(self, severity, message):
+        caller = sys._getframe(2)
+        _rclpy.rclpy_logging_rcutils_log(severity, self.name, message, caller.f_code.co_name,
+                                         caller.f_code.co_filename, caller.f_lineno)
+
+    def info(self, message: str) -> None:
+        """Log ``message`` at INFO."""
+        self._log(LoggingSeverity.INFO, message)
+
+    def warning(self, message: str) -> None:
+        """Log ``message`` at WARN."""
+        self._log(LoggingSeverity.WARN, message)
+
+    def error(self, message: str) -> None:
+        """Log ``message`` at ERROR."""
+        self._log(LoggingSeverity.ERROR, message)

@@ -99,3 +99,19 @@ def test_a_rejection_names_a_few_unknown_names_shortened_and_counts_the_rest():
     assert (result.accepted, result.rejected) == (1, 10) and commands[0] == 0.1
     assert result.reason == ("unknown actuator(s) 'ruder' (did you mean 'rudder'?), "
                              f"'{'x' * 64}'..., '{'x' * 64}'... and 7 more")
+
+
+def test_a_joint_state_whose_name_is_not_utf8_is_malformed_not_an_exception():
+    """A sender's raw bytes: a name of invalid UTF-8 is refused as the payload it is."""
+    import struct
+    from sensor_msgs.msg import JointState
+    from rclpy.serialization import serialize_message
+    topic = input_topics(Actuators(['eha']))[0]  # joint_commands
+    data = bytearray(serialize_message(JointState(name=['abc'], position=[0.1])))
+    at = bytes(data).index(b'abc\x00')
+    assert struct.unpack_from('<I', data, at - 4)[0] == 4  # the name's length, NUL included
+    data[at:at + 3] = b'\xff\xfe\xfd'
+    commands = np.zeros(1)
+    result = apply_input(topic, bytes(data), {'eha': 0}, commands)
+    assert result.malformed and (result.accepted, result.rejected) == (0, 1)
+    assert 'UTF-8' in result.reason and result.clean is None and commands[0] == 0.0

@@ -807,3 +807,71 @@ def test_a_writer_far_behind_is_warn_before_it_overflows(tmp_path, monkeypatch):
     monkeypatch.setattr(recorder, '_write_queued', write_queued)
     recorder.close()
     assert recorder.error is None and read_run(tmp_path / 'run').steps == step
+
+
+def test_what_apply_input_read_is_recorded_exactly_without_a_second_reading(
+        tmp_path, monkeypatch):
+    """The node hands the recorder ``InputResult.clean``: the recorder decodes nothing.
+
+    The payloads read back raw (``mcap``) and checked by ``rosbags``' strict CDR reader
+    and rclpy's: the largest JointState rclpy serializes (its stray bytes after the
+    empty velocity cut), one with 5 bytes too many (kept raw on the undecodable channel),
+    a Float64MultiArray with its 3 bytes of alignment (kept as sent).
+    """
+    from rosbags.typesys import get_typestore, Stores
+    from std_msgs.msg import Float64MultiArray
+    from eha_ros.recording import run_recorder
+    from eha_ros.recording.input_messages import (apply_input, input_topics,
+                                                  MAX_NAME_BYTES, MIN_JOINT_STATE_NAMES)
+    from eha_ros.model.actuators import Actuators
+    names = ['eha'] + ['n' * MAX_NAME_BYTES] * (MIN_JOINT_STATE_NAMES - 1)
+    largest = JointState(name=names, position=[0.05] * len(names))
+    largest.header.frame_id = 'f' * MAX_NAME_BYTES
+    joint = serialize_message(largest)
+    too_long = joint + b'\x01' * 5
+    array = serialize_message(Float64MultiArray(data=[0.25])) + bytes(3)
+    topics = {topic.role: topic for topic in input_topics(Actuators(['eha']))}
+    sent = [('joint_commands', joint), ('joint_commands', too_long), ('commands', array)]
+
+    def unread(*args):
+        raise AssertionError('the recorder decoded a payload the node had read')
+    path = tmp_path / 'run.mcap'
+    recorder = RunRecorder(path, threaded=False)
+    recorder.on_start(info())
+    with monkeypatch.context() as patch:
+        patch.setattr(run_recorder, 'clean_payload', unread)
+        for k, (role, data) in enumerate(sent):
+            result = apply_input(topics[role], data, {'eha': 0}, [0.0])
+            recorder.on_input(role, data, T0_NS + k, 0, clean=result.clean)
+    feed_steps(recorder, 1, 3)
+    recorder.close()
+    with open(path, 'rb') as stream:
+        recorded = {}
+        for _, channel, message in make_reader(stream).iter_messages():
+            recorded.setdefault(channel.topic, []).append(message.data)
+    typestore = get_typestore(Stores.ROS2_HUMBLE)
+    kept = recorded['/left_tab/joint_commands']
+    assert len(kept) == 1 and joint.startswith(kept[0]) and len(kept[0]) < len(joint)
+    strict = typestore.deserialize_cdr(kept[0], 'sensor_msgs/msg/JointState')
+    assert list(strict.name) == names and strict.position.tolist() == [0.05] * len(names)
+    # What a strict writer writes of it is as long (alignment bytes may differ).
+    assert len(typestore.serialize_cdr(strict, 'sensor_msgs/msg/JointState')) == len(kept[0])
+    assert deserialize_message(kept[0], JointState) == largest
+    raw = recorded['/left_tab/joint_commands/undecodable']
+    wrapped = typestore.deserialize_cdr(raw[0], 'std_msgs/msg/UInt8MultiArray')
+    assert len(raw) == 1 and wrapped.data.tobytes() == too_long
+    assert recorded['/left_tab/commands'] == [array]
+    # The same file as a recorder that reads each payload itself.
+    again = tmp_path / 'again.mcap'
+    recorder = RunRecorder(again, threaded=False)
+    recorder.on_start(info())
+    for k, (role, data) in enumerate(sent):
+        recorder.on_input(role, data, T0_NS + k, 0)
+    feed_steps(recorder, 1, 3)
+    recorder.close()
+    with open(again, 'rb') as stream:
+        read_again = {}
+        for _, channel, message in make_reader(stream).iter_messages():
+            read_again.setdefault(channel.topic, []).append(message.data)
+    assert {topic: data for topic, data in read_again.items() if 'diagnostics' not in topic} \
+        == {topic: data for topic, data in recorded.items() if 'diagnostics' not in topic}

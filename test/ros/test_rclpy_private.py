@@ -3,6 +3,9 @@
 Each test uses one private name as the package does, on the installed rclpy.
 """
 
+import sys
+import time
+
 from eha_ros.ros import rclpy_private
 import rclpy
 from rclpy.parameter import Parameter
@@ -64,4 +67,34 @@ def test_a_subscription_message_lost_event_counts_from_zero_and_is_destroyed(con
         event.destroy_when_not_in_use()
         subscription.destroy_when_not_in_use()
     finally:
+        node.destroy_node()
+
+
+def test_the_step_logger_logs_through_rcutils_with_its_callers_place_and_level(context):
+    """What it logs reaches /rosout as rclpy's logger would send it; below level, nothing."""
+    from rcl_interfaces.msg import Log
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.logging import LoggingSeverity
+    node = rclpy.create_node('step_logger_probe', context=context)
+    received = []
+    node.create_subscription(Log, '/rosout', received.append, 100)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        logger = rclpy_private.StepLogger(node.get_logger().name)
+        node.get_logger().set_level(LoggingSeverity.WARN)
+        logger.info('below the level')
+        line = sys._getframe().f_lineno + 1
+        logger.warning('from the stepping thread')
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and not any(
+                m.msg == 'from the stepping thread' for m in received):
+            executor.spin_once(timeout_sec=0.1)
+        mine = [m for m in received if m.name == node.get_logger().name]
+        assert [m.msg for m in mine] == ['from the stepping thread']
+        assert mine[0].level == Log.WARN and mine[0].line == line
+        assert mine[0].function == sys._getframe().f_code.co_name
+        assert mine[0].file == __file__
+    finally:
+        executor.shutdown()
         node.destroy_node()
