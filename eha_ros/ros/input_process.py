@@ -6,12 +6,16 @@
   ``HEAP_MMAP_BYTES`` on the heap and up to ``HEAP_TRIM_BYTES`` of free heap before it is
   trimmed: what a flood of large messages takes and frees is reused, and the memory
   above that goes back after it. The program calls it before rclpy starts.
-- **the other threads' priority**: the middleware's reception thread copies every
+- **the middleware's threads' priority**: Fast DDS's reception thread copies every
   message of a flood into the subscription's queue, on the same 2 cores as the stepping
   thread. Without real-time privileges a process cannot raise a thread's priority, but
-  it may lower one: :func:`lower_other_threads` gives every thread but the stepping
-  thread a nice of ``OTHER_THREADS_NICE`` (``EhaNode`` does it when its stepping thread
-  starts), so that under load the stepping thread is the one the kernel runs first.
+  it may lower one: :func:`lower_other_threads` gives the threads that Python did not
+  make (the middleware's reception, event and timer threads) a nice of
+  ``OTHER_THREADS_NICE`` (``EhaNode`` does it when its stepping thread starts), so that
+  under load the stepping thread runs first. Python's own threads keep their priority:
+  the main thread (the executor, and the stop: a lowered one makes the shutdown after a
+  flood take seconds) and the recorders' writers (which must keep up with what they are
+  handed, and flush it at the stop).
 
 A take does not wait a bounded time for the middleware: Fast DDS 2.14 takes a sample
 under its reader's lock and honours the reader's ``max_blocking_time`` there only when
@@ -22,7 +26,7 @@ take waits until the reception thread lets the lock go. No rclpy.
 import ctypes
 import ctypes.util
 import os
-from typing import Dict
+from typing import Collection, Dict
 
 __all__ = ['HEAP_MMAP_BYTES', 'HEAP_TRIM_BYTES', 'keep_freed_heap', 'lower_other_threads',
            'OTHER_THREADS_NICE', 'thread_nices']
@@ -60,16 +64,16 @@ def thread_nices() -> Dict[int, int]:
     return nices
 
 
-def lower_other_threads(keep: int, nice: int) -> int:
-    """Give every thread of this process but ``keep`` (a thread id) at least ``nice``.
+def lower_other_threads(keep: Collection[int], nice: int) -> int:
+    """Give every thread of this process but those of ``keep`` (thread ids) at least ``nice``.
 
     An unprivileged process may raise a thread's nice (lower its priority), not lower
-    it: the thread ``keep`` stays as it is, the others yield the CPU to it. A thread
-    created later inherits its creator's nice. Returns how many threads were changed.
+    it back: the threads ``keep`` stay as they are, the others yield the CPU to them. A
+    thread created later inherits its creator's nice. Returns how many were changed.
     """
     changed = 0
     for tid, current in thread_nices().items():
-        if tid == keep or current >= nice:
+        if tid in keep or current >= nice:
             continue
         try:
             os.setpriority(os.PRIO_PROCESS, tid, nice)

@@ -146,7 +146,8 @@ class EhaNode(LifecycleNode):
         """Declare the parameters; unmanaged, configure and activate (see the class).
 
         ``other_threads_nice``: the nice the real-time stepping thread gives the
-        process's other threads (``input_process.lower_other_threads``; 0: none).
+        process's threads that Python did not make, the middleware's
+        (``input_process.lower_other_threads``; 0: none).
         """
         super().__init__('eha', enable_communication_interface=managed, **node_kwargs)
         self._managed = managed
@@ -607,7 +608,6 @@ class EhaNode(LifecycleNode):
         if take.error is not None:
             take.close()
             raise ValueError(f'take not recorded: {take.error}')
-        self._lower_other_threads()  # the take's writer thread, made by this one
         self._take = take
         self._hook_recorders()
         return f'take {path}: recording from step {self.fleet.steps + 1}'
@@ -1079,17 +1079,16 @@ class EhaNode(LifecycleNode):
     # -- stepping -----------------------------------------------------------------------
 
     def _lower_other_threads(self):
-        """Give the process's threads but the stepping thread ``other_threads_nice``.
+        """Give the process's threads that Python did not make ``other_threads_nice``.
 
         The middleware's reception and event threads (which copy a flood into the
-        subscriptions' queues), the executor and the recorders' writers then yield the
-        CPU to the stepping thread, which keeps its own priority. A thread created later
-        inherits its creator's nice: only the stepping thread's own (a take's writer) are
-        lowered here after they start.
+        subscriptions' queues) then yield the CPU to the stepping thread; Python's own
+        threads (this one, the main thread that runs the executor and the stop, the
+        recorders' writers) keep their priority (``input_process``).
         """
-        thread = self._thread
-        if self._other_threads_nice > 0 and thread is not None and thread.native_id:
-            lower_other_threads(thread.native_id, self._other_threads_nice)
+        if self._other_threads_nice > 0:
+            lower_other_threads({thread.native_id for thread in threading.enumerate()},
+                                self._other_threads_nice)
 
     def _run_real_time(self):
         """Tick at the due time of each step until ``stop`` (the stepping thread)."""

@@ -1,9 +1,10 @@
-"""The eha node's threads: its stepping thread keeps its priority, the others yield to it.
+"""The eha node's threads: the stepping thread keeps its priority, the middleware's yield.
 
 A real ``eha_node`` in real time; its threads read from ``/proc/<pid>/task`` (each
 thread's ``stat``: its name, CPU time and nice). The stepping thread is found as the
 thread that runs the 1 kHz steps: the one that used the most CPU over a second, far
-more than any other of an idle node.
+more than any other of an idle node; the main thread's id is the process's; Fast DDS
+names its own threads ``dds.*``.
 """
 
 import os
@@ -32,7 +33,7 @@ def threads(pid):
     return found
 
 
-def test_the_stepping_thread_keeps_nice_0_and_every_other_thread_has_the_nodes_nice():
+def test_the_stepping_and_main_threads_keep_nice_0_the_middlewares_have_the_nodes():
     with NodeProcess('--params-file', 'config/eha.yaml') as node, RosProbe() as probe:
         states = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
         probe.wait_for(lambda: len(states) > 200, 30.0, 'the node publishing')
@@ -44,9 +45,9 @@ def test_the_stepping_thread_keeps_nice_0_and_every_other_thread_has_the_nodes_n
         stepping = max(used, key=used.get)
         others = sorted(used.values())[-2] if len(used) > 1 else 0.0
         assert used[stepping] > 0.05 and used[stepping] > 3 * others, used
-        assert after[stepping][2] == 0, after
-        nices = {tid: nice for tid, (_, _, nice) in after.items() if tid != stepping}
-        assert nices and all(nice == OTHER_THREADS_NICE for nice in nices.values()), after
-        # Among them the middleware's own threads (Fast DDS names them dds.*).
-        assert any(name.startswith('dds.') for name, _, _ in after.values()), after
+        assert after[stepping][2] == 0 and after[pid][2] == 0, after
+        middleware = {tid: nice for tid, (name, _, nice) in after.items()
+                      if name.startswith('dds.')}
+        assert middleware and set(middleware.values()) == {OTHER_THREADS_NICE}, after
+        assert stepping not in middleware and pid not in middleware
         assert node.stop() == 0
