@@ -22,8 +22,9 @@ Two measures, each against a node of one actuator (``config/eha.yaml``, no recor
   while the largest accepted ``JointState`` floods it (as below): against the take's
   bound, ``INPUT_BUDGET_OF_STEP`` of a step period and the one message it finishes.
   The same run gives the stepping thread's worst and 99th-percentile tick and the
-  messages applied per second during the flood, once with the node's other threads at
-  ``OTHER_THREADS_NICE`` (the node's default) and once with every thread at nice 0.
+  messages applied per second during the flood, with every thread at nice 0 (as
+  ``eha_node`` runs) and with the middleware's threads at ``NICE_TRIED``
+  (``EhaNode(other_threads_nice=...)``).
 - **the worst tick under a flood**: ``eha_node`` in real time, with a publisher in
   another process sending the largest accepted ``JointState`` as fast as it can for
   ``FLOOD_S`` s; the worst tick latency of the node's ``/diagnostics`` windows during the
@@ -57,6 +58,7 @@ FLOOD_S = 4.0
 STOP_BEFORE_END_S = 0.5  # the SIGINT, this long before the flood ends
 STOP_TARGET_S = 2.0
 QUIET_S = 3.0
+NICE_TRIED = 10  # the middleware threads' nice of the A/B (EhaNode(other_threads_nice=...))
 
 PUBLISHER = r"""
 import sys, time
@@ -315,14 +317,14 @@ def main():
     options = parser.parse_args()
     messages = 20 if options.quick else MESSAGES
     os.environ.update(_env(options.domain_id))
-    from eha_ros.ros.input_process import keep_freed_heap, OTHER_THREADS_NICE
+    from eha_ros.ros.input_process import keep_freed_heap
     from eha_ros.ros.node import INPUT_BUDGET_OF_STEP
     keep_freed_heap()  # as eha_node sets its process up
     costs = take_costs(messages, 1 if options.quick else ROUNDS, options.domain_id)
-    # The stepping thread with the other threads at the node's nice, and at its own.
-    stepping = {nice: take_cpu(options.domain_id, nice) for nice in (OTHER_THREADS_NICE, 0)}
-    take_quiet_ms = stepping[OTHER_THREADS_NICE]['take_quiet']
-    take_flood_ms = stepping[OTHER_THREADS_NICE]['take_flood']
+    # The stepping thread as eha_node runs it (every thread at nice 0), and with the
+    # middleware's threads at NICE_TRIED.
+    stepping = {nice: take_cpu(options.domain_id, nice) for nice in (0, NICE_TRIED)}
+    take_quiet_ms, take_flood_ms = stepping[0]['take_quiet'], stepping[0]['take_flood']
     size_mb = OVERSIZED_VALUES * 8 / 1e6
     print(f'take, per message: oversized ({size_mb:g} MB) {costs["oversized"]:.1f} us, '
           f'its raw take by a bare rclpy subscription {costs["transport"]:.1f} us, '
@@ -333,8 +335,9 @@ def main():
     print(f'worst input take, thread CPU: quiet {take_quiet_ms:.3f} ms, during a flood of the '
           f'largest message {take_flood_ms:.3f} ms (bound {take_bound_ms:.3f} ms)')
     for nice, figures in stepping.items():
-        print(f'other threads at nice {nice}: worst input take {figures["take_flood"]:.3f} ms '
-              f'CPU, worst tick quiet {figures["tick_quiet"]:.2f} ms, during the flood '
+        print(f'middleware threads at nice {nice}: worst input take '
+              f'{figures["take_flood"]:.3f} ms CPU, worst tick quiet '
+              f'{figures["tick_quiet"]:.2f} ms, during the flood '
               f'{figures["tick_flood"]:.2f} ms (99th percentile '
               f'{figures["tick_p99_flood"]:.2f} ms), {figures["applied_per_s"]:.0f} '
               'messages applied per second')
@@ -360,9 +363,10 @@ def main():
                    target=f'<= {take_bound_ms:.3g} ms (half a step period and one message)',
                    met=take_flood_ms <= take_bound_ms),
             *(figure(subject, f'{name} of the stepping thread during a flood of the largest '
-                     f'message, the other threads at nice {OTHER_THREADS_NICE}',
-                     stepping[OTHER_THREADS_NICE][key], unit,
-                     baseline='every thread at nice 0', baseline_value=stepping[0][key])
+                     f"message, the middleware's threads at nice {NICE_TRIED}",
+                     stepping[NICE_TRIED][key], unit,
+                     baseline='every thread at nice 0 (eha_node)',
+                     baseline_value=stepping[0][key])
               for name, key, unit in (('worst tick', 'tick_flood', 'ms'),
                                       ('99th percentile tick', 'tick_p99_flood', 'ms'),
                                       ('messages applied per second', 'applied_per_s',

@@ -6,16 +6,18 @@
   ``HEAP_MMAP_BYTES`` on the heap and up to ``HEAP_TRIM_BYTES`` of free heap before it is
   trimmed: what a flood of large messages takes and frees is reused, and the memory
   above that goes back after it. The program calls it before rclpy starts.
-- **the middleware's threads' priority**: Fast DDS's reception thread copies every
-  message of a flood into the subscription's queue, on the same 2 cores as the stepping
-  thread. Without real-time privileges a process cannot raise a thread's priority, but
-  it may lower one: :func:`lower_other_threads` gives the threads that Python did not
-  make (the middleware's reception, event and timer threads) a nice of
-  ``OTHER_THREADS_NICE`` (``EhaNode`` does it when its stepping thread starts), so that
-  under load the stepping thread runs first. Python's own threads keep their priority:
-  the main thread (the executor, and the stop: a lowered one makes the shutdown after a
-  flood take seconds) and the recorders' writers (which must keep up with what they are
-  handed, and flush it at the stop).
+- **the middleware's threads' priority** (off by default, ``OTHER_THREADS_NICE``):
+  Fast DDS's reception thread copies every message of a flood into the subscription's
+  queue, on the same cores as the stepping thread. Without real-time privileges a
+  process cannot raise a thread's priority, but it may lower one:
+  :func:`lower_other_threads` gives the threads that Python did not make (the
+  middleware's reception, event and timer threads) a higher nice
+  (``EhaNode(other_threads_nice=N)`` does it when its stepping thread starts), and
+  Python's own threads keep theirs (the main thread runs the executor and the stop, the
+  recorders' writers must keep up). Under load it makes the stepping thread's ticks
+  shorter and its takes faster, but the reception behind: a message's arrival time is
+  the reception's, so a flood's backlog arrives, and looks fresh to the command
+  watchdog, seconds late (docs/node.md).
 
 A take does not wait a bounded time for the middleware: Fast DDS 2.14 takes a sample
 under its reader's lock and honours the reader's ``max_blocking_time`` there only when
@@ -31,8 +33,8 @@ from typing import Collection, Dict
 __all__ = ['HEAP_MMAP_BYTES', 'HEAP_TRIM_BYTES', 'keep_freed_heap', 'lower_other_threads',
            'OTHER_THREADS_NICE', 'thread_nices']
 
-# The nice of the eha node's threads other than its stepping thread (lower_other_threads).
-OTHER_THREADS_NICE = 10
+# The nice EhaNode gives the middleware's threads by default (lower_other_threads): none.
+OTHER_THREADS_NICE = 0
 HEAP_MMAP_BYTES = 4 * 2 ** 20
 HEAP_TRIM_BYTES = 16 * 2 ** 20
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters

@@ -147,7 +147,7 @@ class EhaNode(LifecycleNode):
 
         ``other_threads_nice``: the nice the real-time stepping thread gives the
         process's threads that Python did not make, the middleware's
-        (``input_process.lower_other_threads``; 0: none).
+        (``input_process.lower_other_threads``; 0, the default: none).
         """
         super().__init__('eha', enable_communication_interface=managed, **node_kwargs)
         self._managed = managed

@@ -80,9 +80,10 @@ def test_sigint_during_a_flood_ends_the_node_within_2_s_its_run_file_complete(tm
     # counted in the file; replay reproduces the run and names what was not recorded.
     unrecorded = run.input_losses.get('joint_commands/unrecorded_at_shutdown', 0)
     assert set(run.input_losses) <= {'joint_commands/unrecorded_at_shutdown'}, run.input_losses
+    # (No line: nothing was queued at the stop, the node kept up with the flood.)
     counted = re.search(r'/joint_commands: (\d+) message\(s\) received after the last step',
                         output)
-    assert counted and int(counted[1]) >= unrecorded, output
+    assert (int(counted[1]) if counted else 0) >= unrecorded, output
     completed = replay(path)
     if unrecorded:
         assert completed.returncode == 3, completed.stdout + completed.stderr

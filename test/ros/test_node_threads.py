@@ -1,24 +1,24 @@
-"""The eha node's threads: the stepping thread keeps its priority, the middleware's yield.
+"""The eha node's threads: with ``other_threads_nice``, the middleware's yield to stepping.
 
-A real ``eha_node`` in real time; its threads read from ``/proc/<pid>/task`` (each
-thread's ``stat``: its name, CPU time and nice). The stepping thread is found as the
-thread that runs the 1 kHz steps: the one that used the most CPU over a second, far
-more than any other of an idle node; the main thread's id is the process's; Fast DDS
-names its own threads ``dds.*``.
+An ``EhaNode`` stepping in real time in a process of its own (``niced_node.py``); its
+threads read from ``/proc/<pid>/task/<tid>/stat`` (name and nice). Fast DDS names its
+own threads ``dds.*``; the main thread's id is the process's; the stepping thread's is
+the one the node reports. ``eha_node`` itself (the default, 0) changes no thread.
 """
 
 import os
-import time
+import re
 
 from eha_ros.ros.input_process import OTHER_THREADS_NICE
-from ros_helpers import NodeProcess, RosProbe
+import pytest
+from ros_helpers import NodeProcess, REPO, RosProbe
 from sensor_msgs.msg import JointState
 
-CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
+NICED_NODE = os.path.join(REPO, 'test', 'niced_node.py')
 
 
 def threads(pid):
-    """Return ``{tid: (name, cpu_s, nice)}`` of process ``pid`` from ``/proc``."""
+    """Return ``{tid: (name, nice)}`` of process ``pid`` from ``/proc``."""
     found = {}
     for tid in os.listdir(f'/proc/{pid}/task'):
         try:
@@ -28,26 +28,31 @@ def threads(pid):
             continue
         name = text[text.index('(') + 1:text.rindex(')')]
         fields = text[text.rindex(')') + 2:].split()  # from field 3 (state) on
-        cpu_s = (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime, stime
-        found[int(tid)] = (name, cpu_s, int(fields[16]))  # field 19: nice
+        found[int(tid)] = (name, int(fields[16]))  # field 19: nice
     return found
 
 
-def test_the_stepping_and_main_threads_keep_nice_0_the_middlewares_have_the_nodes():
+@pytest.mark.parametrize('nice', [10, 19])
+def test_the_stepping_and_main_threads_keep_nice_0_the_middlewares_get_the_nice(nice):
+    with NodeProcess(script=NICED_NODE, args=[str(nice)]) as node, RosProbe() as probe:
+        probe.wait_for(lambda: re.search(r'stepping (\d+)\n', node.output()), 60.0,
+                       'the node stepping')
+        stepping = int(re.search(r'stepping (\d+)\n', node.output())[1])
+        pid = node.process.pid
+        found = threads(pid)
+        assert found[stepping][1] == 0 and found[pid][1] == 0, found
+        middleware = {tid: value for tid, (name, value) in found.items()
+                      if name.startswith('dds.')}
+        assert middleware and set(middleware.values()) == {nice}, found
+        assert node.stop() == 0, node.output()
+
+
+def test_by_default_the_node_changes_no_threads_priority():
+    assert OTHER_THREADS_NICE == 0
     with NodeProcess('--params-file', 'config/eha.yaml') as node, RosProbe() as probe:
         states = probe.collect(JointState, 'joint_states', qos=1000, raw=True)
         probe.wait_for(lambda: len(states) > 200, 30.0, 'the node publishing')
-        pid = node.process.pid
-        before = threads(pid)
-        time.sleep(1.0)  # the CPU each thread uses in a second of stepping
-        after = threads(pid)
-        used = {tid: after[tid][1] - before[tid][1] for tid in after if tid in before}
-        stepping = max(used, key=used.get)
-        others = sorted(used.values())[-2] if len(used) > 1 else 0.0
-        assert used[stepping] > 0.05 and used[stepping] > 3 * others, used
-        assert after[stepping][2] == 0 and after[pid][2] == 0, after
-        middleware = {tid: nice for tid, (name, _, nice) in after.items()
-                      if name.startswith('dds.')}
-        assert middleware and set(middleware.values()) == {OTHER_THREADS_NICE}, after
-        assert stepping not in middleware and pid not in middleware
+        found = threads(node.process.pid)
+        assert any(name.startswith('dds.') for name, _ in found.values()), found
+        assert {value for _, value in found.values()} == {0}, found
         assert node.stop() == 0
