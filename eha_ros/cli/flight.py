@@ -32,8 +32,6 @@ from .child_processes import stop_child
 __all__ = ['add_flight_arguments', 'build_parser', 'flight_scenario', 'main']
 
 PROG = 'eha_flight'
-# The node's writer heartbeat in lock-step [ns] (it waits for no acknowledgement itself).
-NODE_HEARTBEAT_NS = 100_000_000
 
 
 def add_flight_arguments(parser) -> None:
@@ -172,17 +170,13 @@ def _ros(options, scenario, aircraft) -> int:
     flight = ['--scenario', options.scenario, '--config', options.config or config.path]
     if options.duration is not None:
         flight += ['--duration', repr(options.duration)]
-    from ..ros.dds_heartbeat import PROFILES_VARIABLE, write_profile
     # In lock-step the autopilot waits at every law step for the node's acknowledgement
-    # of its commands: the node's readers answer a heartbeat at once.
-    profile = write_profile(NODE_HEARTBEAT_NS, 0) if lock_step else None
-    node_env = dict(os.environ)
-    if profile is not None:
-        node_env[PROFILES_VARIABLE] = profile
+    # of its commands: under use_sim_time the node's readers answer a heartbeat at once
+    # (its own DDS profile, ros/input_process).
     node = subprocess.Popen([sys.executable, '-m', 'eha_ros.cli.node', '--ros-args',
                              '--params-file', config.actuators_file,
                              '-p', f'use_sim_time:={str(lock_step).lower()}',
-                             '-p', f'record_dir:={options.out}'], env=node_env)
+                             '-p', f'record_dir:={options.out}'])
     autopilot = subprocess.Popen([sys.executable, '-m', 'eha_ros.cli.autopilot', *flight]
                                  + ([] if lock_step else ['--real-time']))
     fdm = None
@@ -197,8 +191,6 @@ def _ros(options, scenario, aircraft) -> int:
         if fdm is not None:
             fdm.close()
         statuses = (stop_child(autopilot), stop_child(node))
-        if profile is not None:
-            os.unlink(profile)
     print(f'  flown in {run.wall_time_s:.2f} s: {len(run.t) * run.dt / run.wall_time_s:.2f} '
           f'model s per wall s; eha_autopilot exit {statuses[0]}, eha_node exit {statuses[1]}')
     print('  late ticks of eha_node: ' + ('no timing report seen' if timing is None else

@@ -28,6 +28,7 @@ from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.validate_namespace import validate_namespace
 from rclpy.validate_node_name import validate_node_name
+import yaml
 
 from .arguments import wants_help
 from .stop_signals import StopSignals
@@ -38,7 +39,7 @@ from ..ros.rclpy_private import RCLError, UnknownROSArgsError
 if TYPE_CHECKING:  # the node and the recorder load the kernels: imported by main()
     from ..ros.node import EhaNode
 
-__all__ = ['check_remapped_names', 'main', 'startup_error',
+__all__ = ['check_remapped_names', 'main', 'sim_time_requested', 'startup_error',
            'STARTUP_ERRORS']
 
 # What a bad start-up raises: rclpy.init for the ROS arguments and params files (rcl's
@@ -111,14 +112,48 @@ def check_remapped_names(args: Optional[List[str]] = None) -> None:
 
 def _remap_rules(words: List[str]) -> Iterator[str]:
     """Yield the rule after every ``-r`` / ``--remap`` within ``--ros-args ... [--]``."""
+    return _ros_arguments(words, ('-r', '--remap'))
+
+
+def _ros_arguments(words: List[str], flags) -> Iterator[str]:
+    """Yield the word after every one of ``flags`` within ``--ros-args ... [--]``."""
     ros_args = False
     for word, following in zip(words, [*words[1:], None]):
         if word == '--ros-args':
             ros_args = True
         elif word == '--':
             ros_args = False
-        elif ros_args and word in ('-r', '--remap') and following is not None:
+        elif ros_args and word in flags and following is not None:
             yield following
+
+
+def sim_time_requested(args: Optional[List[str]] = None, node_name: str = 'eha') -> bool:
+    """Return whether the command line sets ``use_sim_time`` true for the node.
+
+    Read before rclpy is initialized (the process's DDS profile depends on it,
+    ``input_process.set_reader_profile``): the params files' ``/**`` and node entries,
+    then the ``-p [node:]use_sim_time:=`` rules. A file or value rcl will refuse counts as
+    false here; rcl reports it at start-up.
+    """
+    words = sys.argv if args is None else args
+    value = False
+    for path in _ros_arguments(words, ('--params-file',)):
+        try:
+            with open(path) as file:
+                data = yaml.safe_load(file)
+        except (OSError, yaml.YAMLError):
+            continue
+        for key, entry in (data.items() if isinstance(data, dict) else ()):
+            parameters = entry.get('ros__parameters') if isinstance(entry, dict) else None
+            if (str(key) in ('/**', node_name) or str(key).endswith('/' + node_name)) \
+                    and isinstance(parameters, dict) and 'use_sim_time' in parameters:
+                value = parameters['use_sim_time'] is True
+    for rule in _ros_arguments(words, ('-p', '--param')):
+        name, sep, text = rule.partition(':=')
+        if sep and name.rpartition(':')[2] == 'use_sim_time' and name.rpartition(':')[0] in (
+                '', node_name):
+            value = text.strip().lower() == 'true'
+    return value
 
 
 @contextlib.contextmanager
@@ -244,7 +279,8 @@ def main(args=None, managed: bool = False) -> int:
     from ..ros.node import EhaNode, SPIN_TIMEOUT_S  # loads the kernels (numba's cache)
     node = None
     keep_freed_heap()
-    profile = set_reader_profile()  # before rclpy.init creates the participant
+    # before rclpy.init creates the participant
+    profile = set_reader_profile(sim_time_requested(args))
     try:
         try:
             check_remapped_names(args)

@@ -73,22 +73,32 @@ class TakenSubscription:
 
 
 class InputWaitSet:
-    """One wait set of ``subscriptions`` in ``context`` (their node's), made once."""
+    """One wait set of ``subscriptions`` (and ``guard_conditions``) in ``context``, made once.
 
-    def __init__(self, subscriptions: Sequence[TakenSubscription], context) -> None:
+    A guard condition (``rclpy.guard_condition.GuardCondition``, not a node's: no executor
+    waits on it) wakes a ``wait`` when triggered, so another thread can end one at once.
+    """
+
+    def __init__(self, subscriptions: Sequence[TakenSubscription], context,
+                 guard_conditions: Sequence = ()) -> None:
         """Create the wait set."""
         self.subscriptions = list(subscriptions)
-        self._wait_set = WaitSet(len(self.subscriptions), 0, 0, 0, 0, 0, context.handle)
+        self._guards = [guard.handle for guard in guard_conditions]
+        self._wait_set = WaitSet(len(self.subscriptions), len(self._guards), 0, 0, 0, 0,
+                                 context.handle)
 
     def wait(self, timeout_ns: int) -> List[bool]:
         """Wait up to ``timeout_ns`` [ns] for a message; return which have one waiting.
 
-        It takes nothing: what an executor asks before it takes.
+        It takes nothing: what an executor asks before it takes. A triggered guard
+        condition ends the wait too.
         """
         wait_set = self._wait_set
         wait_set.clear_entities()
         for subscription in self.subscriptions:
             wait_set.add_subscription(subscription.handle)
+        for guard in self._guards:
+            wait_set.add_guard_condition(guard)
         wait_set.wait(timeout_ns)
         ready = set(wait_set.get_ready_entities('subscription'))
         return [subscription.handle.pointer in ready for subscription in self.subscriptions]

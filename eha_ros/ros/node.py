@@ -22,10 +22,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import ListParameters
-from rclpy.clock import Clock, ClockType, JumpThreshold
-from rclpy.duration import Duration
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException, ParameterNotDeclaredException
+from rclpy.guard_condition import GuardCondition
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -34,7 +34,7 @@ from std_srvs.srv import Trigger
 from .clock_stepper import ClockStepper
 from .diagnostics import (actuator_status, ActuatorCounters, input_status, InputCounters,
                           timing_status)
-from .input_subscription import messages_waiting, TakenSubscription
+from .input_subscription import InputWaitSet, messages_waiting, TakenSubscription
 from .log_throttle import LogThrottle
 from .message_types import message_class
 from .parameter_descriptors import (as_declared_type, close_matches, fault_descriptor,
@@ -42,6 +42,7 @@ from .parameter_descriptors import (as_declared_type, close_matches, fault_descr
                                     physical_descriptor, preset_descriptor,
                                     UndeclaredParameterError)
 from .rclpy_private import parameter_overrides, RCLError
+from .sim_clock import SimClock
 from .. import __version__, MODEL_NAMES
 from ..model.actuators import Actuators, FAULT_PREFIX
 from ..model.command_watchdog import arrival_steps_done, check_watchdog, CommandWatchdog
@@ -81,6 +82,11 @@ INPUT_REFRESH_S = 0.1  # how often the real-time node looks for input topics in 
 WARN_THROTTLE_S = 1.0
 SPIN_TIMEOUT_S = 0.1  # the longest a stop request waits when nothing else wakes the node
 INACTIVE_PERIOD_S = 0.1  # how often an inactive node takes (and drops) its inputs
+# Under sim time: the longest the stepping thread waits for /clock before it looks at its
+# stop, its diagnostics and the services' requests (a request or a stop also wakes it).
+SIM_WAIT_S = 0.1
+# Under sim time, while nothing steps: how often the node's clock takes /clock.
+CLOCK_FOLLOW_S = 0.1
 # The longest a service waits for the stepping thread to act between two steps.
 BETWEEN_STEPS_TIMEOUT_S = 2.0
 _NS = 10 ** 9
@@ -151,9 +157,12 @@ class EhaNode(LifecycleNode):
         self._configured = self._active = self._reanchor = False
         self._between_steps = collections.deque()
         self._parameter_requests = 0
+        self._sim_clock = self._wake = None
         self._declare_parameters()
         self._check_overrides()
         self._add_parameter_callbacks()
+        if self.get_parameter('use_sim_time').value:
+            self._take_clock()
         self._diagnostics = self.create_publisher(
             DiagnosticArray, '/diagnostics', OUTPUT_QOS,
             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
@@ -292,27 +301,34 @@ class EhaNode(LifecycleNode):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._accept_parameters)
 
+    def _take_clock(self):
+        """Under sim time: /clock taken by the node itself (``SimClock``), not the executor.
+
+        While the stepping thread runs it takes /clock and ticks on it; while nothing steps
+        (before the start, inactive, unconfigured) a steady timer keeps the node's clock on
+        /clock. The guard condition ends the thread's wait for a service's request or the
+        stop.
+        """
+        self._sim_clock = SimClock(self)
+        self._wake = GuardCondition(None, None, context=self.context)
+        self.create_timer(CLOCK_FOLLOW_S, self._follow_clock,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _follow_clock(self):
+        """While nothing steps: the node's clock set to the /clock samples received."""
+        if self._thread is None:
+            self._sim_clock.take()
+
     def _create_timers(self):
-        """Create the graph look, the live-input refresh and, under sim time, the tick."""
+        """Create the graph look and, in real time, the live-input refresh."""
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # What the graph look finds (each swapped whole: the stepping thread reports it).
         self._unmatched, self._wrong_type, self._duplicate_nodes = [], [], 0
         timers = self._own_timers = [
             self.create_timer(DIAGNOSTICS_PERIOD_S, self._check_graph, clock=steady)]
-        self._sim_wake = self._clock_jumps = None
         if not self._sim_time and self.actuators.prefixed:
             self._refresh_live_takers()
             timers.append(self.create_timer(INPUT_REFRESH_S, self._refresh_live_takers,
-                                            clock=steady))
-        if self._sim_time:
-            # Every /clock update wakes a guard condition: its callback runs the tick, and
-            # sees the very first /clock (an rcl ROS-time timer misses it).
-            self._sim_wake = self.create_guard_condition(self._on_tick_sim_time)
-            self._clock_jumps = self.get_clock().create_jump_callback(
-                JumpThreshold(min_forward=Duration(nanoseconds=1),
-                              min_backward=Duration(nanoseconds=-1), on_clock_change=True),
-                post_callback=lambda jump: self._sim_wake.trigger())
-            timers.append(self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics,
                                             clock=steady))
         if self._managed:
             timers.append(self.create_timer(INACTIVE_PERIOD_S, self._on_inactive_tick,
@@ -322,17 +338,20 @@ class EhaNode(LifecycleNode):
     # -- start and stop -----------------------------------------------------------------
 
     def start(self) -> None:
-        """Start stepping: the real-time thread (under sim time the /clock does it)."""
-        if not self._active or self._sim_time or self._thread is not None:
+        """Start stepping: the stepping thread, on the steady clock or on /clock."""
+        if not self._active or self._thread is not None:
             return
         self._stopping.clear()
-        self._thread = threading.Thread(target=self._run_real_time, name='eha_steps',
-                                        daemon=True)
+        self._thread = threading.Thread(
+            target=self._run_sim_time if self._sim_time else self._run_real_time,
+            name='eha_steps', daemon=True)
         self._thread.start()
 
     def stop(self) -> None:
         """Stop the stepping thread (within one step period) and wait for it."""
         self._stopping.set()
+        if self._wake is not None:
+            self._wake.trigger()
         thread = self._thread
         if thread is not None and thread is not threading.current_thread():
             thread.join()
@@ -344,6 +363,10 @@ class EhaNode(LifecycleNode):
         if self._configured:
             self._drain_inputs()
             self._destroy_inputs()
+        if self._sim_clock is not None:
+            self._sim_clock.destroy()
+            self._wake.destroy()
+            self._sim_clock = None
         super().destroy_node()
 
     def _destroy_inputs(self):
@@ -461,9 +484,6 @@ class EhaNode(LifecycleNode):
         self._outputs, self._publish = {}, []
         for timer in self._own_timers:
             self.destroy_timer(timer)
-        if self._sim_wake is not None:
-            self._clock_jumps.unregister()
-            self.destroy_guard_condition(self._sim_wake)
         self._configured = False
 
     def _on_inactive_tick(self):
@@ -476,7 +496,7 @@ class EhaNode(LifecycleNode):
         if self._recorder is not None:
             self._recorder.on_steps_done(self.fleet.steps, self.get_clock().now().nanoseconds)
         now = time.monotonic_ns()
-        if not self._sim_time and now >= self._next_diagnostics_ns:
+        if now >= self._next_diagnostics_ns:
             self._next_diagnostics_ns = now + int(DIAGNOSTICS_PERIOD_S * _NS)
             self._publish_diagnostics()
 
@@ -507,14 +527,17 @@ class EhaNode(LifecycleNode):
     def _run_on_stepping(self, action):
         """Run ``action()`` between two steps; return its result (raise its ValueError).
 
-        Where nothing steps beside the executor (inactive, or sim time: the tick runs in
-        the executor) at once, else handed to the stepping thread's next tick.
+        Where nothing steps (inactive) at once, else handed to the stepping thread's
+        next tick (under sim time also run between two /clock ticks: the request wakes
+        the thread).
         """
         request = _BetweenSteps(action)
         if self._thread is None:
             request.run()
         else:
             self._between_steps.append(request)
+            if self._wake is not None:
+                self._wake.trigger()
             if not request.done.wait(BETWEEN_STEPS_TIMEOUT_S):
                 with request.lock:
                     if not request.done.is_set():
@@ -1084,11 +1107,30 @@ class EhaNode(LifecycleNode):
                 self._next_diagnostics_ns = now + int(DIAGNOSTICS_PERIOD_S * _NS)
                 self._publish_diagnostics()
 
-    def _on_tick_sim_time(self):
-        """Sim-time tick: anchor at the first /clock reading, then follow it."""
-        if not self._active:
-            return
-        now = self.get_clock().now().nanoseconds
+    def _run_sim_time(self):
+        """Tick at every change of /clock until ``stop`` (the stepping thread, sim time).
+
+        It waits on /clock itself, takes every sample received, sets the node's clock to
+        it and ticks at once; between two samples (at least every ``SIM_WAIT_S``, and as
+        soon as a request or the stop wakes it) it runs the services' requests and, once
+        a second of the steady clock, ``/diagnostics``.
+        """
+        sim_clock = self._sim_clock
+        wait_set = InputWaitSet([sim_clock.subscription], self.context, [self._wake])
+        wait_ns = int(SIM_WAIT_S * _NS)
+        self._next_diagnostics_ns = time.monotonic_ns() + int(DIAGNOSTICS_PERIOD_S * _NS)
+        while not self._stopping.is_set():
+            wait_set.wait(wait_ns)
+            for now in sim_clock.take():
+                self._on_clock(now)
+            self._run_between_steps()
+            steady = time.monotonic_ns()
+            if steady >= self._next_diagnostics_ns:
+                self._next_diagnostics_ns = steady + int(DIAGNOSTICS_PERIOD_S * _NS)
+                self._publish_diagnostics()
+
+    def _on_clock(self, now):
+        """Sim-time tick at /clock ``now`` [ns]: anchor at the first reading, then follow it."""
         if not self.stepper.started or self._reanchor:
             if now <= 0:
                 return

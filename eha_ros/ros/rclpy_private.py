@@ -2,8 +2,8 @@
 
 rclpy has no public way to create a subscription that no executor serves, to ask a
 subscription whether a message waits without taking it, to read its message-lost count
-without an executor, to read a node's parameter
-overrides before declaring them, or to catch rcl's own start-up errors by type. These
+without an executor, to read a node's parameter overrides before declaring them, to take
+``/clock`` from a node's time source, or to catch rcl's own start-up errors by type. These
 names stand for the private ones that do; test/ros/test_rclpy_private.py checks each of
 them against the installed rclpy, so an rclpy upgrade that moves one fails there, by
 name, rather than inside the node.
@@ -16,8 +16,8 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-__all__ = ['message_lost_event', 'parameter_overrides', 'RCLError', 'Subscription',
-           'UnknownROSArgsError', 'WaitSet']
+__all__ = ['detach_time_source', 'message_lost_event', 'parameter_overrides', 'RCLError',
+           'Subscription', 'UnknownROSArgsError', 'WaitSet']
 
 # rcl's subscription on a node's handle: take_message, get_publisher_count,
 # get_topic_name, destroy_when_not_in_use, pointer.
@@ -36,6 +36,15 @@ def parameter_overrides(node: Node) -> Dict[str, Parameter]:
     is the value declared.
     """
     return node._parameter_overrides
+
+
+def detach_time_source(node: Node) -> None:
+    """Detach the node's ``TimeSource``: its ``/clock`` subscription destroyed.
+
+    The node's clock stays as it was (under ``use_sim_time``: ROS time active, at the last
+    time set); from then on only ``clock.set_ros_time_override`` moves it.
+    """
+    node._time_source.detach_node()
 
 
 def message_lost_event(subscription):

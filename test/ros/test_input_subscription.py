@@ -64,9 +64,8 @@ def test_a_one_actuator_node_polls_every_input_topic(context):
     node = EhaNode(context=context, autostart=False)
     try:
         assert live_roles(node) == ALL | {'command', 'load_torque'}
-        # no refresh, and none of the sim-time set-up (the executor's diagnostics timer,
-        # the /clock wake-up): the stepping thread ticks and reports alone; the one timer
-        # is the graph look's
-        assert node._sim_wake is None and len(node._own_timers) == 1
+        # no refresh, and none of the sim-time set-up (its own /clock subscription): the
+        # stepping thread ticks and reports alone; the one timer is the graph look's
+        assert node._sim_clock is None and len(node._own_timers) == 1
     finally:
         node.destroy_node()

@@ -52,10 +52,14 @@ def test_a_failed_step_is_one_step_for_the_clock_lock_the_model_and_the_record(
         executor.spin_once(timeout_sec=0.01)
 
     def tick(time_ns):
-        """Publish /clock at ``time_ns`` until the node ran a tick at that reading."""
-        ticks = node.stepper.counters.ticks
+        """Publish /clock at ``time_ns`` until the node stepped to that reading.
+
+        (The stepping thread runs the tick: the model's step count, which the step adds
+        to after its kernel ran, says the step is over.)
+        """
+        steps = (time_ns - T0_NS) // STEP_NS
         deadline = time.monotonic() + 10.0
-        while not (node.stepper.started and node.stepper.counters.ticks > ticks
+        while not (node.stepper.started and node.fleet.steps >= steps
                    and node.get_clock().now().nanoseconds >= time_ns):
             assert time.monotonic() < deadline, f'no tick at /clock {time_ns}'
             clock.publish(clock_message(time_ns))
