@@ -5,8 +5,10 @@ Each test uses one private name as the package does, on the installed rclpy.
 
 from eha_ros.ros import rclpy_private
 import rclpy
+from rclpy.clock_type import ClockType
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
+from rclpy.time import Time
 from rclpy.type_support import check_is_valid_msg_type
 from std_msgs.msg import Float64
 
@@ -63,5 +65,20 @@ def test_a_subscription_message_lost_event_counts_from_zero_and_is_destroyed(con
         assert status.total_count == 0 and status.total_count_change == 0
         event.destroy_when_not_in_use()
         subscription.destroy_when_not_in_use()
+    finally:
+        node.destroy_node()
+
+
+def test_a_detached_time_source_leaves_the_clock_to_its_overrides(context):
+    node = rclpy.create_node('private_probe', context=context, parameter_overrides=[
+        Parameter('use_sim_time', value=True)])
+    try:
+        assert node.count_subscribers('/clock') == 1  # the time source's, in this graph
+        rclpy_private.detach_time_source(node)
+        assert node.count_subscribers('/clock') == 0
+        clock = node.get_clock()
+        assert clock.ros_time_is_active and clock.now().nanoseconds == 0
+        clock.set_ros_time_override(Time(nanoseconds=42, clock_type=ClockType.ROS_TIME))
+        assert clock.now().nanoseconds == 42
     finally:
         node.destroy_node()
