@@ -1,5 +1,13 @@
-"""What the ``eha_node`` process sets so that a flood of inputs costs its stepping thread little.
+"""What the ``eha_node`` process sets for its inputs: acknowledgements, the heap, priorities.
 
+- **the acknowledgements under sim time**: a reader answers a writer's heartbeat after its
+  ``heartbeatResponseDelay`` (5 ms by default). A lock-step driver waits for the node's
+  acknowledgement of its inputs before it advances ``/clock`` (``eha_replay --publish
+  --clock``, the autopilot in the aircraft loop), so under ``use_sim_time``
+  :func:`set_sim_time_profile` gives the process's readers a default profile that answers
+  at once (``SIM_TIME_RESPONSE_DELAY_NS``), and its writers a heartbeat every
+  ``SIM_TIME_HEARTBEAT_NS`` (the node waits for no acknowledgement). The program sets it
+  before rclpy creates its participant; a profile file the user has set is kept.
 - **the heap**: glibc gives a freed block larger than its thresholds back to the kernel
   (``munmap``, or the heap trimmed), so every large message taken costs its pages'
   faults again when the next one is copied. :func:`keep_freed_heap` keeps blocks up to
@@ -26,18 +34,37 @@ take waits until the reception thread lets the lock go. No rclpy.
 """
 
 import ctypes
-import ctypes.util
 import os
-from typing import Collection, Dict
+from typing import Collection, Dict, Optional
+
+from .dds_heartbeat import PROFILES_VARIABLE, write_profile
 
 __all__ = ['HEAP_MMAP_BYTES', 'HEAP_TRIM_BYTES', 'keep_freed_heap', 'lower_other_threads',
-           'OTHER_THREADS_NICE', 'thread_nices']
+           'OTHER_THREADS_NICE', 'set_sim_time_profile', 'SIM_TIME_HEARTBEAT_NS',
+           'SIM_TIME_RESPONSE_DELAY_NS', 'thread_nices']
 
 # The nice EhaNode gives the middleware's threads by default (lower_other_threads): none.
 OTHER_THREADS_NICE = 0
+SIM_TIME_RESPONSE_DELAY_NS = 0  # under sim time: a heartbeat answered at once
+SIM_TIME_HEARTBEAT_NS = 100_000_000  # under sim time: the writers' heartbeat period
 HEAP_MMAP_BYTES = 4 * 2 ** 20
 HEAP_TRIM_BYTES = 16 * 2 ** 20
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
+
+
+def set_sim_time_profile() -> Optional[str]:
+    """Give this process's readers and writers the sim-time acknowledgements; return the file.
+
+    The readers answer heartbeats at once, the writers heartbeat every
+    ``SIM_TIME_HEARTBEAT_NS``. Call before rclpy creates the participant (``rclpy.init``);
+    the caller removes the file when done. None (nothing set) when
+    ``FASTRTPS_DEFAULT_PROFILES_FILE`` is already set: the user's profile holds.
+    """
+    if os.environ.get(PROFILES_VARIABLE):
+        return None
+    path = write_profile(SIM_TIME_HEARTBEAT_NS, SIM_TIME_RESPONSE_DELAY_NS)
+    os.environ[PROFILES_VARIABLE] = path
+    return path
 
 
 def keep_freed_heap() -> bool:
@@ -45,10 +72,9 @@ def keep_freed_heap() -> bool:
 
     False where the C library is not glibc (nothing changed).
     """
-    name = ctypes.util.find_library('c')
     try:
-        mallopt = ctypes.CDLL(name).mallopt
-    except (OSError, AttributeError, TypeError):
+        mallopt = ctypes.CDLL(None).mallopt  # the C library's, among the process's symbols
+    except (OSError, AttributeError):
         return False
     mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
     return bool(mallopt(_M_MMAP_THRESHOLD, HEAP_MMAP_BYTES)

@@ -2,9 +2,9 @@
 
 rclpy has no public way to create a subscription that no executor serves, to ask a
 subscription whether a message waits without taking it, to read its message-lost count
-without an executor, to read a node's parameter
-overrides before declaring them, to catch rcl's own start-up errors by type, or to log
-without its search for the caller's source file. These
+without an executor, to read a node's parameter overrides before declaring them, to take
+``/clock`` from a node's time source, to catch rcl's own start-up errors by type, or to
+log without its search for the caller's source file. These
 names stand for the private ones that do; test/ros/test_rclpy_private.py checks each of
 them against the installed rclpy, so an rclpy upgrade that moves one fails there, by
 name, rather than inside the node.
@@ -19,8 +19,9 @@ from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-__all__ = ['declare_empty_string_array', 'message_lost_event', 'parameter_overrides',
-           'RCLError', 'StepLogger', 'Subscription', 'UnknownROSArgsError', 'WaitSet']
+__all__ = ['declare_empty_string_array', 'detach_time_source', 'message_lost_event',
+           'parameter_overrides', 'RCLError', 'StepLogger', 'Subscription',
+           'UnknownROSArgsError', 'WaitSet']
 
 # rcl's subscription on a node's handle: take_message, get_publisher_count,
 # get_topic_name, destroy_when_not_in_use, pointer.
@@ -51,6 +52,15 @@ def declare_empty_string_array(node: Node, name: str, descriptor) -> None:
     parameter = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor)
     if parameter.type_ == Parameter.Type.NOT_SET:
         node._parameters[name] = Parameter(name, Parameter.Type.STRING_ARRAY, [])
+
+
+def detach_time_source(node: Node) -> None:
+    """Detach the node's ``TimeSource``: its ``/clock`` subscription destroyed.
+
+    The node's clock stays as it was (under ``use_sim_time``: ROS time active, at the last
+    time set); from then on only ``clock.set_ros_time_override`` moves it.
+    """
+    node._time_source.detach_node()
 
 
 def message_lost_event(subscription):
