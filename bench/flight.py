@@ -4,7 +4,8 @@ Usage: ``python bench/flight.py [--quick] [--domain-id N] [--json]``
 
 1. Offline (``eha_ros.flight.loop.fly``, in this process): the bank doublet, the 737 on
    seven actuators at 1 kHz, for ``OFFLINE_S`` of model time; model seconds per wall
-   second. Target: at least ``OFFLINE_TARGET`` times real time.
+   second, the median of ``OFFLINE_RUNS`` flights. Target: at least ``OFFLINE_TARGET``
+   times real time.
 2. Lock-step over ROS (``eha_flight --scenario bank_doublet --duration LOCK_STEP_S``: three
    processes' worth of nodes, the FDM owning ``/clock``): the model seconds per wall
    second it prints for the flight itself (start-up aside). Target: at least real time.
@@ -30,6 +31,7 @@ import itertools
 import os
 import re
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -41,6 +43,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)
 OFFLINE_S, QUICK_OFFLINE_S = 12.0, 2.0
+OFFLINE_RUNS = 3
 LOCK_STEP_S, QUICK_LOCK_STEP_S = 2.0, 0.3
 REAL_TIME_S, QUICK_REAL_TIME_S = 10.0, 3.0
 PING_PONG_S, QUICK_PING_PONG_S = 5.0, 1.0
@@ -59,14 +62,19 @@ def _env(domain_id):
 
 
 def offline(duration_s):
-    """Return the offline loop's model seconds per wall second over ``duration_s``."""
+    """Return the offline loop's model seconds per wall second over ``duration_s``.
+
+    The median of ``OFFLINE_RUNS`` flights, after one that warms the kernels and JSBSim's
+    files: one flight lasts a fraction of a second, which another process's burst on the
+    shared cores can take a third of.
+    """
     from eha_ros.flight.loop import fly
     from eha_ros.flight.scenario import load_flight_scenario
     scenario = load_flight_scenario('bank_doublet')
     scenario.duration_s = duration_s
-    fly(scenario)  # the kernels and JSBSim's files warm
-    run = fly(scenario)
-    return duration_s / run.wall_time_s
+    fly(scenario)
+    return statistics.median(duration_s / fly(scenario).wall_time_s
+                             for _ in range(OFFLINE_RUNS))
 
 
 def lock_step(duration_s, domain_id):
@@ -221,8 +229,8 @@ def main():
     speed = offline(QUICK_OFFLINE_S if quick else OFFLINE_S)
     print(f'offline loop: {speed:.1f} model s per wall s (737, 7 EHAs, 1 kHz)')
     figures.append(figure('model', 'aircraft loop offline (737, 7 EHAs, 1 kHz): model s per '
-                          'wall s', speed, 'x', target=f'>= {OFFLINE_TARGET:g}x',
-                          met=speed >= OFFLINE_TARGET))
+                          f'wall s, median of {OFFLINE_RUNS} flights', speed, 'x',
+                          target=f'>= {OFFLINE_TARGET:g}x', met=speed >= OFFLINE_TARGET))
     speed = lock_step(QUICK_LOCK_STEP_S if quick else LOCK_STEP_S, options.domain_id)
     print(f'lock-step ROS loop: {speed:.2f} model s per wall s')
     trips = ping_pong(QUICK_PING_PONG_S if quick else PING_PONG_S, options.domain_id)
