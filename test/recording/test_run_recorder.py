@@ -809,6 +809,15 @@ def test_a_writer_far_behind_is_warn_before_it_overflows(tmp_path, monkeypatch):
     assert recorder.error is None and read_run(tmp_path / 'run').steps == step
 
 
+def _payloads_by_topic(path):
+    """Return ``{topic: [payload, ...]}`` of the MCAP file at ``path``, read by mcap."""
+    payloads = {}
+    with open(path, 'rb') as stream:
+        for _, channel, message in make_reader(stream).iter_messages():
+            payloads.setdefault(channel.topic, []).append(message.data)
+    return payloads
+
+
 def test_what_apply_input_read_is_recorded_exactly_without_a_second_reading(
         tmp_path, monkeypatch):
     """The node hands the recorder ``InputResult.clean``: the recorder decodes nothing.
@@ -845,10 +854,7 @@ def test_what_apply_input_read_is_recorded_exactly_without_a_second_reading(
             recorder.on_input(role, data, T0_NS + k, 0, clean=result.clean)
     feed_steps(recorder, 1, 3)
     recorder.close()
-    with open(path, 'rb') as stream:
-        recorded = {}
-        for _, channel, message in make_reader(stream).iter_messages():
-            recorded.setdefault(channel.topic, []).append(message.data)
+    recorded = _payloads_by_topic(path)
     typestore = get_typestore(Stores.ROS2_HUMBLE)
     kept = recorded['/left_tab/joint_commands']
     assert len(kept) == 1 and joint.startswith(kept[0]) and len(kept[0]) < len(joint)
@@ -869,9 +875,6 @@ def test_what_apply_input_read_is_recorded_exactly_without_a_second_reading(
         recorder.on_input(role, data, T0_NS + k, 0)
     feed_steps(recorder, 1, 3)
     recorder.close()
-    with open(again, 'rb') as stream:
-        read_again = {}
-        for _, channel, message in make_reader(stream).iter_messages():
-            read_again.setdefault(channel.topic, []).append(message.data)
+    read_again = _payloads_by_topic(again)
     assert {topic: data for topic, data in read_again.items() if 'diagnostics' not in topic} \
         == {topic: data for topic, data in recorded.items() if 'diagnostics' not in topic}

@@ -60,15 +60,19 @@ def test_an_invalid_startup_set_names_the_parameter(context):
 
 
 class ListRecorder:
-    """The recorder hook's consumer: keeps every call."""
+    """The recorder hook's consumer: keeps every call (its keyword arguments in ``keywords``)."""
 
     def __init__(self):
-        self.calls = []
+        self.calls, self.keywords = [], []
 
     def __getattr__(self, name):
         if not name.startswith('on_') and name != 'close':
             raise AttributeError(name)
-        return lambda *args: self.calls.append((name, args))
+
+        def call(*args, **keywords):
+            self.calls.append((name, args))
+            self.keywords.append(keywords)
+        return call
 
 
 def test_the_recorder_hook_gets_inputs_as_received_outputs_and_parameter_changes(context):
@@ -110,9 +114,11 @@ def test_the_recorder_hook_gets_inputs_as_received_outputs_and_parameter_changes
     assert info.model == 'first_order' and info.rate_hz == 1000.0
     assert 'rate' not in info.parameters  # stored once, as rate_hz
     assert info.topics['joint_states'] == '/joint_states'
-    role, data, _, step, age_ns = next(args for name, args in recorder.calls
-                                       if name == 'on_input')
+    (role, data, _, step, age_ns), keywords = next(
+        (args, keywords) for (name, args), keywords in zip(recorder.calls, recorder.keywords)
+        if name == 'on_input')
     assert role == 'command' and bytes(data)[:12] == encode_float64(0.25)
+    assert bytes(keywords['clean']) == encode_float64(0.25)  # as apply_input read it
     assert age_ns >= 0  # how long before it was taken the middleware had it
     assert decode_float64(data) == 0.25
     outputs = [args for name, args in recorder.calls if name == 'on_step']
