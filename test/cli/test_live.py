@@ -98,19 +98,23 @@ def test_a_foxglove_client_sees_the_angle_follow_a_command(running):
                        'the node and eha_live on joint_commands')
         publisher.publish(JointState(name=['eha'], position=[COMMAND_RAD]))
         commands, angles, stamps = [], [], []
-        for topic, log_time_ns, data in client.messages(30.0):
-            message = store.deserialize_cdr(data, 'sensor_msgs/msg/JointState')
-            stamp, names, positions, *_ = decode_joint_state_fields(data)
-            assert (list(message.name), list(message.position)) == (list(names),
-                                                                    list(positions))
-            if topic == '/joint_commands':
-                commands.append((list(names), list(positions)))
-                continue
-            assert names == ('eha',)
-            stamps.append(stamp)
-            angles.append(positions[0])
-            if commands and abs(angles[-1] - COMMAND_RAD) < 1e-3:
-                break
+        try:
+            for topic, log_time_ns, data in client.messages(30.0):
+                message = store.deserialize_cdr(data, 'sensor_msgs/msg/JointState')
+                stamp, names, positions, *_ = decode_joint_state_fields(data)
+                assert (list(message.name), list(message.position)) == (list(names),
+                                                                        list(positions))
+                if topic == '/joint_commands':
+                    commands.append((list(names), list(positions)))
+                    continue
+                assert names == ('eha',)
+                stamps.append(stamp)
+                angles.append(positions[0])
+                if commands and abs(angles[-1] - COMMAND_RAD) < 1e-3:
+                    break
+        except TimeoutError as error:  # what the client saw, to tell a stall from no command
+            raise AssertionError(f'{error}: commands {commands}, {len(angles)} states, the '
+                                 f'last angles {angles[-3:]}') from None
     assert commands == [(['eha'], [COMMAND_RAD])]
     assert stamps == sorted(stamps)
     assert len(angles) > 2 and min(angles) < COMMAND_RAD / 2  # it moved, on the way seen
