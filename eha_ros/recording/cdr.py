@@ -36,6 +36,7 @@ __all__ = [
     'PARAMETER_DOUBLE_ARRAY',
     'PARAMETER_STRING_ARRAY',
     'decode_bool',
+    'decode_clock',
     'decode_float64',
     'decode_float64_multi_array',
     'decode_float64_multi_array_end',
@@ -90,6 +91,7 @@ _I32 = struct.Struct('<i')
 _I64 = struct.Struct('<q')
 _BOOL_BODY = struct.Struct('<?')
 _TIME = struct.Struct('<iI')
+_TIME_BE = struct.Struct('>iI')
 _FLOAT64_MESSAGE = struct.Struct('<4sd')
 _BOOL_MESSAGE = struct.Struct('<4s?')
 _FLOAT64_LE = struct.Struct('<d')
@@ -762,6 +764,13 @@ def decode_float64(data):
     """Decode a ``std_msgs/msg/Float64`` payload (trailing DDS padding is ignored)."""
     unpacker = _body_unpacker(data, _FLOAT64_LE, _FLOAT64_BE, 'std_msgs/msg/Float64')
     return unpacker.unpack_from(data, 4)[0]
+
+
+def decode_clock(data):
+    """Return the time [ns] of a ``rosgraph_msgs/msg/Clock`` payload, either byte order."""
+    unpacker = _body_unpacker(data, _TIME, _TIME_BE, 'rosgraph_msgs/msg/Clock')
+    sec, nanosec = unpacker.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 def decode_bool(data):

@@ -10,7 +10,6 @@ a sample is taken. Each sample taken sets the node's ROS clock (``get_clock()``)
 anything reads it, so every stamp taken from that clock is what the ``TimeSource`` gave.
 """
 
-import struct
 from typing import List
 
 from rclpy.clock_type import ClockType
@@ -21,25 +20,13 @@ from rosgraph_msgs.msg import Clock
 
 from .input_subscription import TakenSubscription
 from .rclpy_private import detach_time_source
+from ..recording.cdr import decode_clock
 
-__all__ = ['CLOCK_QOS', 'decode_clock', 'SimClock']
+__all__ = ['CLOCK_QOS', 'SimClock']
 
 # What rclpy's TimeSource subscribes to /clock with.
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 TAKE_LIMIT = 100  # the most /clock samples one take hands out (depth 1: at most a few)
-_TIME = {True: struct.Struct('<iI'), False: struct.Struct('>iI')}
-_NS = 10 ** 9
-
-
-def decode_clock(data: bytes) -> int:
-    """Return the time [ns] of a serialized ``rosgraph_msgs/Clock`` (CDR, either order).
-
-    :raises ValueError: a payload too short for the header and the time.
-    """
-    if len(data) < 12:
-        raise ValueError(f'a /clock message of {len(data)} bytes (at least 12 expected)')
-    sec, nanosec = _TIME[data[1] == 1].unpack_from(data, 4)
-    return sec * _NS + nanosec
 
 
 class SimClock:

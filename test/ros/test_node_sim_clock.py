@@ -9,8 +9,8 @@ silent, and the stepping thread stops within its bound while ``/clock`` is silen
 
 import time
 
+from eha_ros.recording.cdr import decode_clock
 from eha_ros.ros.node import BETWEEN_STEPS_TIMEOUT_S, EhaNode
-from eha_ros.ros.sim_clock import decode_clock
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
